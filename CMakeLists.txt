@@ -1,0 +1,41 @@
+cmake_minimum_required(VERSION 3.25)
+project(lightstream VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(LS_WERROR "Treat warnings as errors (CI turns this on)" OFF)
+option(LS_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(LS_BUILD_BENCH "Build the Google Benchmark targets" ON)
+option(LS_BUILD_SERVER "Build the capture server (needs OpenCV)" ON)
+option(LS_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+
+include(cmake/Warnings.cmake)
+if(LS_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Source folder of the bundled sample data, for tests and the demo.
+set(LS_DATA_DIR ${CMAKE_SOURCE_DIR}/data)
+
+add_subdirectory(common/core)
+if(LS_BUILD_SERVER)
+  add_subdirectory(common/io)
+endif()
+
+if(LS_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(LS_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+message(STATUS "lightstream ${PROJECT_VERSION}: server=${LS_BUILD_SERVER} tests=${LS_BUILD_TESTS} bench=${LS_BUILD_BENCH} werror=${LS_WERROR}")

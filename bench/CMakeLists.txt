@@ -1,0 +1,12 @@
+# Google Benchmark targets for the hot functions: one executable per *_bench.cpp.
+find_package(benchmark REQUIRED)
+file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+foreach(src ${sources})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE ls_core ls_warnings benchmark::benchmark)
+  if(LS_BUILD_SERVER)
+    target_link_libraries(${name} PRIVATE ls_io)
+  endif()
+  target_compile_definitions(${name} PRIVATE LS_DATA_DIR="${LS_DATA_DIR}")
+endforeach()

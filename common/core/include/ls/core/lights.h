@@ -1,0 +1,47 @@
+#pragma once
+// From a PolarMap to an ordered LightSet: the paper's importance sampling (sections 3.1-3.2),
+// plus median cut for comparison.
+#include <cstddef>
+#include <span>
+
+#include <glm/vec3.hpp>
+
+#include "ls/core/light_set.h"
+#include "ls/core/pattern.h"
+#include "ls/core/polar_map.h"
+#include "ls/core/warp.h"
+
+namespace ls {
+
+struct SampleOptions {
+  std::size_t count = 72;                  ///< N, the number of lights
+  Method method = Method::Havran;          ///< inverse transform (or median cut)
+  Pattern pattern = Pattern::HaltonRelaxed;  ///< sample pattern for the inverse transforms
+};
+
+struct SampleResult {
+  LightSet lights;
+  glm::dvec3 totalRgb{0.0};   ///< the map's integral of L_rgb over the hemisphere (W/m^2-like)
+  double totalLuminance = 0;  ///< the map's luminous power Phi_Y
+};
+
+/// Samples N lights from a map.
+///
+/// Havran and Standard: light i is pattern point i warped to a direction; every light has
+/// luminance Phi_Y / N and the chromaticity of the warp's radiance model at its direction. A
+/// luminance-neutral colour offset shared by all lights then makes Sum rgb equal the map's
+/// integral of L_rgb (skipped as far as needed so that no channel goes negative).
+/// Median cut: N regions of near-equal power (see median_cut.h), each light at its energy
+/// centroid carrying its region's integral of L_rgb.
+///
+/// All-black map (Phi_Y == 0): N lights of zero rgb at the uniform-hemisphere directions of the
+/// pattern (identities stay stable across frames). N == 0 gives an empty set.
+SampleResult sampleLights(const PolarMap& map, const SampleOptions& options);
+
+/// The same from prebuilt warps (the per-frame path builds the warp once and samples many N).
+LightSet sampleLights(const HavranWarp& warp, std::span<const glm::dvec2> points,
+                      const glm::dvec3& totalRgb);
+LightSet sampleLights(const StandardWarp& warp, std::span<const glm::dvec2> points,
+                      const glm::dvec3& totalRgb);
+
+}  // namespace ls

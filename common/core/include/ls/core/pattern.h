@@ -1,0 +1,49 @@
+#pragma once
+// Progressive 2D sample patterns on the unit square. Point i of a pattern is light i, so every
+// pattern is progressive: the first n points of N are the points of n.
+//
+// Best prefix lengths (where the prefix is best stratified):
+//  - Halton(2,3): N = 2^a 3^b (8, 24, 72, 216, 648, ...; the paper's 72 and 216);
+//  - relaxed Halton: the layer boundaries 8 * 3^k (8, 24, 72, 216, 648, 1944), where each block
+//    was relaxed with all earlier points fixed; any N is blue-noise-like, these are best;
+//  - Owen-scrambled Sobol: powers of two, best at powers of four (elementary intervals of the
+//    (0,2)-sequence are square there).
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include <glm/vec2.hpp>
+
+namespace ls {
+
+enum class Pattern {
+  Halton,         ///< Halton(2,3), exact radical inverses
+  HaltonRelaxed,  ///< Halton(2,3) relaxed by Lloyd's method block by block (blue noise)
+  Sobol,          ///< Owen-scrambled Sobol (0,2)-sequence, fixed seed
+};
+
+std::string_view patternName(Pattern p);
+std::optional<Pattern> parsePattern(std::string_view name);
+
+/// Radical inverse of index in base 2 or 3 (or any base >= 2), exact (correctly rounded to
+/// double) for every index < 2^32 and beyond.
+double radicalInverse(unsigned base, std::uint64_t index);
+
+/// Point i of Halton(2,3).
+glm::dvec2 halton(std::uint64_t index);
+
+/// Point i of the Owen-scrambled Sobol (0,2)-sequence with the given seed.
+glm::dvec2 sobolOwen(std::uint64_t index, std::uint32_t seed = 0x6c737472u);
+
+/// The first n points of a pattern, each in [0,1)^2. The relaxed pattern is computed once per
+/// process and cached (thread-safe, deterministic); points past the largest relaxed block are
+/// plain Halton points.
+std::vector<glm::dvec2> generatePattern(Pattern p, std::size_t n);
+
+/// The largest n for which HaltonRelaxed is relaxed; later points are plain Halton.
+std::size_t relaxedPatternLimit();
+
+}  // namespace ls

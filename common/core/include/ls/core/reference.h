@@ -1,0 +1,49 @@
+#pragma once
+// Reference quadrature and error metrics: what a light list is measured against.
+#include <cstddef>
+#include <span>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "ls/core/light_set.h"
+#include "ls/core/polar_map.h"
+
+namespace ls {
+
+/// Exact quadrature of irradiance E(n) = integral of L(w) max(0, n.w) dw over all PolarMap
+/// cells (radiance constant per cell): the cosine is integrated analytically over each cell,
+/// and cells the terminator n.w = 0 crosses are subdivided.
+class IrradianceReference {
+ public:
+  explicit IrradianceReference(const PolarMap& map);
+  glm::dvec3 irradiance(const glm::dvec3& n) const;
+};
+
+/// The paper's Figure-6 scene: an opaque unit sphere centred 1.5 above the ground plane z = 0;
+/// irradiance (normal +z) with visibility at a grid of plane points.
+struct ShadowScene {
+  double sphereRadius = 1.0;
+  glm::dvec3 sphereCentre{0.0, 0.0, 1.5};
+  double halfExtent = 4.0;  ///< the grid covers [-halfExtent, halfExtent]^2
+  int gridSize = 24;        ///< gridSize x gridSize plane points
+  std::vector<glm::dvec3> points() const;
+};
+
+/// Exact irradiance with visibility at each plane point (cells crossing the sphere's shadow
+/// cone are subdivided).
+std::vector<glm::dvec3> shadowReference(const PolarMap& map, const ShadowScene& scene);
+/// The light list's estimate at the same points (shadow rays against the sphere).
+std::vector<glm::dvec3> shadowEstimate(const LightSet& lights, const ShadowScene& scene);
+
+/// A fixed set of n unit normals spread uniformly over the whole sphere (spherical Fibonacci).
+std::vector<glm::dvec3> referenceNormals(std::size_t n = 256);
+
+/// Relative RMSE of estimates against references, on luminance: sqrt(mean (Y_e - Y_r)^2) /
+/// mean(Y_r). 0 when both are all zero; returns the absolute RMSE if the mean reference is 0.
+double relativeRmse(std::span<const glm::dvec3> estimate, std::span<const glm::dvec3> reference);
+
+/// Diffuse error of a light list: relativeRmse over referenceNormals() of E(n).
+double diffuseError(const LightSet& lights, const IrradianceReference& ref,
+                    std::span<const glm::dvec3> normals);
+}  // namespace ls

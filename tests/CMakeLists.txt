@@ -1,0 +1,25 @@
+# One test executable per *_test.cpp, mirroring the code: tests/core/x_test.cpp tests
+# common/core/src/x.cpp. Tests find bundled data through LS_DATA_DIR.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+function(ls_add_tests folder)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cpp)
+  foreach(src ${sources})
+    get_filename_component(name ${src} NAME_WE)
+    set(target ${folder}_${name})
+    add_executable(${target} ${src})
+    target_link_libraries(${target} PRIVATE ${ARGN} ls_warnings GTest::gtest GTest::gtest_main)
+    target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(${target} PRIVATE LS_DATA_DIR="${LS_DATA_DIR}"
+                               LS_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+    set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+    gtest_discover_tests(${target} TEST_PREFIX "${folder}." DISCOVERY_TIMEOUT 60
+                         PROPERTIES TIMEOUT 300)
+  endforeach()
+endfunction()
+
+ls_add_tests(core ls_core)
+if(LS_BUILD_SERVER)
+  ls_add_tests(io ls_io)
+endif()
