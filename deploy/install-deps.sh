@@ -8,7 +8,7 @@ packages=(
   # ls_core
   libglm-dev libnanoflann-dev libliquid-dev
   # ls_io and the server
-  libopencv-imgcodecs-dev libopencv-imgproc-dev libopencv-calib3d-dev libopencv-videoio-dev
+  libopencv-dev
   nlohmann-json3-dev
   # command lines and logging
   libcli11-dev libspdlog-dev libfmt-dev

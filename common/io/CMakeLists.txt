@@ -1,5 +1,5 @@
 # ls_io: image files (OpenCV imgcodecs), JSON light lists, preview pictures.
-find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc)
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc videoio)
 find_package(nlohmann_json 3 REQUIRED)
 
 file(GLOB LS_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)

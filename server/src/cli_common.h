@@ -1,0 +1,44 @@
+#pragma once
+// Shared pieces of the server's subcommands: user errors, option parsing helpers, timing.
+#include <algorithm>
+#include <chrono>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+namespace ls::cli {
+
+/// A user error: printed as one line "lightstream-server: <message>", exit status 1.
+struct UserError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// "WxH" -> (W, H), both in [1, 16384].
+struct Size2 {
+  int width = 0;
+  int height = 0;
+};
+Size2 parseSize(const std::string& text);
+
+/// Seconds since an arbitrary epoch, monotonic.
+inline double nowSeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+/// Median of a sample (copy).
+inline double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+/// Halton-friendly light counts 2^a 3^b in [lo, hi], ascending.
+std::vector<std::size_t> haltonFriendlyCounts(std::size_t lo, std::size_t hi);
+
+/// Subcommand registration: each adds itself to the app and sets its callback.
+void addSampleCommand(CLI::App& app);
+void addBenchCommand(CLI::App& app);
+
+}  // namespace ls::cli

@@ -1,0 +1,198 @@
+// lightstream-server bench: error next to time, for every method and light count, on real maps.
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <spdlog/spdlog.h>
+
+#include "cli_common.h"
+#include "ls/core/lights.h"
+#include "ls/core/median_cut.h"
+#include "ls/core/reference.h"
+#include "ls/io/image_io.h"
+
+namespace ls::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct BenchOptions {
+  std::vector<std::string> maps;
+  std::vector<std::size_t> counts{4, 8, 16, 32, 64, 72, 128, 216, 256, 1024};
+  std::vector<std::string> methods{"havran", "standard", "median-cut"};
+  std::string pattern = "halton-relaxed";
+  std::string polar = "360x90";
+  int repeats = 15;
+  std::string csvPath;
+};
+
+struct Row {
+  std::string map, method;
+  std::size_t n = 0, produced = 0;
+  double buildUs = 0, sampleUs = 0, diffuse = 0, shadow = 0;
+};
+
+// Median wall time of fn over `repeats` runs, in microseconds (at least one warm-up run).
+template <class Fn>
+double medianMicros(int repeats, Fn&& fn) {
+  fn();
+  std::vector<double> t;
+  t.reserve(repeats);
+  for (int r = 0; r < repeats; ++r) {
+    const double t0 = nowSeconds();
+    fn();
+    t.push_back(1e6 * (nowSeconds() - t0));
+  }
+  return median(std::move(t));
+}
+
+std::vector<std::string> bundledMaps() {
+  std::vector<std::string> maps;
+  const fs::path dir = fs::path(LS_DATA_DIR) / "hdri";
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (e.path().extension() == ".exr" || e.path().extension() == ".hdr") {
+      maps.push_back(e.path().string());
+    }
+  }
+  std::sort(maps.begin(), maps.end());
+  if (maps.empty()) throw UserError(dir.string() + ": no bundled maps found; pass --maps");
+  return maps;
+}
+
+void runBench(BenchOptions& o) {
+  const Size2 polar = parseSize(o.polar);
+  const auto pattern = parsePattern(o.pattern);
+  if (!pattern) throw UserError("unknown --pattern '" + o.pattern + "'");
+  std::vector<Method> methods;
+  for (const std::string& m : o.methods) {
+    const auto method = parseMethod(m);
+    if (!method) throw UserError("unknown method '" + m + "' (havran, standard, median-cut)");
+    methods.push_back(*method);
+  }
+  if (o.maps.empty()) o.maps = bundledMaps();
+  const std::size_t maxN = *std::max_element(o.counts.begin(), o.counts.end());
+  const std::vector<glm::dvec2> points = generatePattern(*pattern, maxN);
+
+  std::vector<Row> rows;
+  const ShadowScene scene;
+  const std::vector<glm::dvec3> normals = referenceNormals();
+  for (const std::string& path : o.maps) {
+    Result<LoadedMap> loaded = loadEnvironmentMap(path, polar.width, polar.height);
+    if (!loaded) throw UserError(loaded.error());
+    const PolarMap& map = loaded->map;
+    const std::string name = fs::path(path).stem().string();
+    spdlog::info("bench: {} (references)", name);
+    const IrradianceReference ref(map);
+    const std::vector<glm::dvec3> shadowRef = shadowReference(map, scene);
+    const glm::dvec3 total = totalPower(map);
+
+    for (Method method : methods) {
+      spdlog::info("bench: {} {}", name, methodName(method));
+      // The CDF (or summed-area table) is built once per frame, whatever N.
+      double buildUs = 0.0;
+      switch (method) {
+        case Method::Havran:
+          buildUs = medianMicros(o.repeats, [&] { HavranWarp w(map); });
+          break;
+        case Method::Standard:
+          buildUs = medianMicros(o.repeats, [&] { StandardWarp w(map); });
+          break;
+        case Method::MedianCut:
+          buildUs = medianMicros(o.repeats, [&] { MedianCut m(map); });
+          break;
+      }
+      const HavranWarp havran(map);
+      const StandardWarp standard(map);
+      const MedianCut medianCut(map);
+      for (std::size_t n : o.counts) {
+        const std::span<const glm::dvec2> pts(points.data(), n);
+        LightSet lights;
+        auto run = [&] {
+          switch (method) {
+            case Method::Havran: lights = sampleLights(havran, pts, total); break;
+            case Method::Standard: lights = sampleLights(standard, pts, total); break;
+            case Method::MedianCut: lights = medianCut.cut(n); break;
+          }
+        };
+        Row row;
+        row.map = name;
+        row.method = std::string(methodName(method));
+        row.n = n;
+        row.buildUs = buildUs;
+        row.sampleUs = medianMicros(o.repeats, run);
+        row.produced = lights.size();
+        row.diffuse = diffuseError(lights, ref, normals);
+        row.shadow = relativeRmse(shadowEstimate(lights, scene), shadowRef);
+        rows.push_back(row);
+      }
+    }
+  }
+
+  std::printf("| map | method | N | CDF build (us) | sampling (us) | samples/ms | diffuse err | "
+              "shadow err |\n|---|---|---:|---:|---:|---:|---:|---:|\n");
+  for (const Row& r : rows) {
+    const double perMs = r.sampleUs > 0 ? 1e3 * static_cast<double>(r.n) / r.sampleUs : 0.0;
+    std::printf("| %s | %s | %zu%s | %.1f | %.1f | %.0f | %.4f | %.4f |\n", r.map.c_str(),
+                r.method.c_str(), r.n, r.produced == r.n ? "" : "*", r.buildUs, r.sampleUs, perMs,
+                r.diffuse, r.shadow);
+  }
+  // The same trade in one line per method: median over maps at each N.
+  std::printf("\nMedian over maps (diffuse / shadow error, samples/ms):\n\n| method |");
+  for (std::size_t n : o.counts) std::printf(" N=%zu |", n);
+  std::printf("\n|---|");
+  for (std::size_t k = 0; k < o.counts.size(); ++k) std::printf("---|");
+  std::printf("\n");
+  for (Method method : methods) {
+    std::printf("| %s |", std::string(methodName(method)).c_str());
+    for (std::size_t n : o.counts) {
+      std::vector<double> d, s, rate;
+      for (const Row& r : rows) {
+        if (r.method != methodName(method) || r.n != n) continue;
+        d.push_back(r.diffuse);
+        s.push_back(r.shadow);
+        rate.push_back(r.sampleUs > 0 ? 1e3 * static_cast<double>(n) / r.sampleUs : 0.0);
+      }
+      std::printf(" %.4f / %.4f, %.0f |", median(d), median(s), median(rate));
+    }
+    std::printf("\n");
+  }
+  if (std::any_of(rows.begin(), rows.end(), [](const Row& r) { return r.produced != r.n; })) {
+    std::printf("\n* fewer lights than asked (median cut stops at single cells or zero power)\n");
+  }
+
+  if (!o.csvPath.empty()) {
+    std::ofstream csv(o.csvPath);
+    if (!csv) throw UserError(o.csvPath + ": cannot open for writing");
+    csv << "map,method,n,lights,build_us,sample_us,diffuse_error,shadow_error\n";
+    for (const Row& r : rows) {
+      csv << r.map << ',' << r.method << ',' << r.n << ',' << r.produced << ',' << r.buildUs << ','
+          << r.sampleUs << ',' << r.diffuse << ',' << r.shadow << '\n';
+    }
+  }
+}
+
+}  // namespace
+
+void addBenchCommand(CLI::App& app) {
+  auto o = std::make_shared<BenchOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "bench", "Time and error of every method at every light count on environment maps");
+  cmd->add_option("--maps", o->maps, "Maps to measure (default: the bundled data/hdri maps)");
+  cmd->add_option("--lights", o->counts, "Light counts N")->capture_default_str();
+  cmd->add_option("--methods", o->methods, "Methods to compare")->capture_default_str();
+  cmd->add_option("--pattern", o->pattern, "Sample pattern of the inverse transforms")
+      ->capture_default_str();
+  cmd->add_option("--polar", o->polar, "PolarMap size WxH")->capture_default_str();
+  cmd->add_option("--repeats", o->repeats, "Timed runs per measurement (median reported)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000));
+  cmd->add_option("--csv", o->csvPath, "Also write the rows as CSV");
+  cmd->callback([o] { runBench(*o); });
+}
+
+}  // namespace ls::cli

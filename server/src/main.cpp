@@ -1,0 +1,37 @@
+// lightstream-server: the capture server's command line. main only fills option structs and
+// hands them to the libraries; every subcommand lives in its own file.
+#include <cstdio>
+#include <exception>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+
+#include "cli_common.h"
+
+int main(int argc, char** argv) {
+  // Logs go to stderr so that stdout can carry a light list.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("lightstream"));
+  spdlog::set_pattern("%v");
+
+  CLI::App app{"lightstream-server: HDR environment maps and video to ordered directional lights "
+               "(Havran et al., EGSR 2005)",
+               "lightstream-server"};
+  app.set_version_flag("--version", std::string("lightstream-server ") + LS_VERSION);
+  app.require_subcommand(1);
+  ls::cli::addSampleCommand(app);
+  ls::cli::addBenchCommand(app);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const ls::cli::UserError& e) {
+    std::fprintf(stderr, "lightstream-server: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lightstream-server: unexpected error: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}
