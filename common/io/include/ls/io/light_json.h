@@ -1,0 +1,72 @@
+#pragma once
+// Light lists as JSON (DESIGN.md "Contracts"):
+//   one frame:  {"lights": [{"direction": [x, y, z], "rgb": [r, g, b]}, ...]}
+//   a sequence: {"frames": [{"index": k, "lights": [...]}, ...]}
+// with an optional "meta" object of named strings, numbers and booleans beside them. Readers
+// ignore members they do not know.
+//
+// Numbers are the shortest decimal that reads back as the same float32 (std::to_chars), so a
+// write-read round trip is bit-exact and files stay small. Writers refuse NaN and Inf; both
+// writer and reader hold lights to the same rules: finite unit directions (|d| within 1e-3 of
+// 1), finite non-negative rgb.
+#include <cstdint>
+#include <filesystem>
+#include <span>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include "ls/core/light_set.h"
+#include "ls/core/result.h"
+
+namespace ls {
+
+/// Tolerance on |direction| - 1 for a light to count as a unit vector.
+inline constexpr double kUnitDirectionTolerance = 1e-3;
+
+/// Extra top-level information written as "meta": {"key": value, ...}, in insertion order.
+struct JsonMeta {
+  using Value = std::variant<std::string, double, std::int64_t, bool>;
+  struct Field {
+    std::string key;
+    Value value;
+  };
+  std::vector<Field> fields;
+
+  JsonMeta& set(std::string key, Value value) {
+    fields.push_back({std::move(key), std::move(value)});
+    return *this;
+  }
+  bool empty() const { return fields.empty(); }
+};
+
+/// One frame of a sequence.
+struct LightFrame {
+  std::uint64_t index = 0;  ///< frame number
+  LightSet lights;
+};
+
+/// {"lights": [...]} for one frame (plus "meta" when given and non-empty). Error if a value is
+/// NaN or Inf, a direction is not unit, an rgb is negative, or the arrays differ in length.
+Result<std::string> lightsToJson(const LightSet& lights, const JsonMeta* meta = nullptr);
+/// {"frames": [{"index": k, "lights": [...]}, ...]} (plus "meta"), same rules.
+Result<std::string> sequenceToJson(std::span<const LightFrame> frames,
+                                   const JsonMeta* meta = nullptr);
+
+/// Parses and validates a one-frame document; errors name the offending element
+/// ("lights[3].rgb[1]: negative").
+Result<LightSet> parseLightsJson(std::string_view json);
+/// Parses and validates a sequence document.
+Result<std::vector<LightFrame>> parseSequenceJson(std::string_view json);
+
+/// The same through files; errors start with the path.
+Status writeLightsJson(const std::filesystem::path& path, const LightSet& lights,
+                       const JsonMeta* meta = nullptr);
+Result<LightSet> readLightsJson(const std::filesystem::path& path);
+Status writeSequenceJson(const std::filesystem::path& path, std::span<const LightFrame> frames,
+                         const JsonMeta* meta = nullptr);
+Result<std::vector<LightFrame>> readSequenceJson(const std::filesystem::path& path);
+
+}  // namespace ls
