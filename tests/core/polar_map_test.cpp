@@ -111,7 +111,7 @@ TEST(PolarMap, TotalPowerKeepsDynamicRange) {
     EXPECT_NEAR(p[c], static_cast<double>(ref[c]), 1e-13 * static_cast<double>(ref[c])) << c;
   }
   // The small part of the green channel is ~1e-10 of the total: a float accumulator would
-  // drop it entirely; the double, compensated sums keep it to 1e-5 (1e-6 is double's limit).
+  // drop it entirely; double sums keep it to 1e-5 (~1e-6 is double's limit here).
   m.cell(100, 10)[1] = 0.0f;
   const double small = totalPower(m).y;
   m.cell(100, 10)[1] = 1e8f;

@@ -107,22 +107,29 @@ double polarCellSolidAngle(int i, int width, int height) {
 }
 
 glm::dvec3 totalPower(const PolarMap& map) {
+  // Power = Sum_i dw_i Sum_j L_ij. Within a row a plain double sum (error <= W eps Sum L, far
+  // below float resolution) in four independent lanes; across rows a compensated sum.
   CompensatedSum sum[3];
+  const std::size_t w = static_cast<std::size_t>(std::max(map.width, 0));
   for (int i = 0; i < map.height; ++i) {
-    // Sum L over the row, then times the row's common cell solid angle.
-    double row[3] = {0.0, 0.0, 0.0};
-    double rowCarry[3] = {0.0, 0.0, 0.0};
-    for (int j = 0; j < map.width; ++j) {
-      const float* c = map.cell(j, i);
-      for (int k = 0; k < 3; ++k) {
-        const double x = static_cast<double>(c[k]);
-        const double t = row[k] + x;
-        rowCarry[k] += std::abs(row[k]) >= std::abs(x) ? (row[k] - t) + x : (x - t) + row[k];
-        row[k] = t;
+    const float* row = map.cell(0, i);
+    double lane[4][3] = {};
+    std::size_t j = 0;
+    for (; j + 4 <= w; j += 4) {
+      for (int l = 0; l < 4; ++l) {
+        const float* c = row + 3 * (j + static_cast<std::size_t>(l));
+        lane[l][0] += static_cast<double>(c[0]);
+        lane[l][1] += static_cast<double>(c[1]);
+        lane[l][2] += static_cast<double>(c[2]);
       }
     }
+    for (; j < w; ++j) {
+      for (int k = 0; k < 3; ++k) lane[0][k] += static_cast<double>(row[3 * j + k]);
+    }
     const double dw = polarCellSolidAngle(i, map.width, map.height);
-    for (int k = 0; k < 3; ++k) sum[k].add((row[k] + rowCarry[k]) * dw);
+    for (int k = 0; k < 3; ++k) {
+      sum[k].add(((lane[0][k] + lane[1][k]) + (lane[2][k] + lane[3][k])) * dw);
+    }
   }
   return {sum[0].value(), sum[1].value(), sum[2].value()};
 }
