@@ -69,13 +69,18 @@ void chunk(std::vector<std::uint8_t>& out, const char* type,
   put32(out, crc32(body.data(), body.size()));
 }
 
-/// An 8-bit PNG of colour type 0 (grey, 1 channel), 4 (grey + alpha, 2) or 2 (RGB, 3).
-std::vector<std::uint8_t> makePng(int w, int h, int colorType, std::uint8_t value) {
-  const int channels = colorType == 0 ? 1 : colorType == 4 ? 2 : 3;
+/// A PNG of colour type 0 (grey, 1 channel), 4 (grey + alpha, 2), 2 (RGB, 3) or 6 (RGBA, 4),
+/// 8 or 16 bits per sample, every sample = value (big-endian for 16 bits).
+std::vector<std::uint8_t> makePng(int w, int h, int colorType, std::uint16_t value,
+                                  int bitDepth = 8) {
+  const int channels = colorType == 0 ? 1 : colorType == 4 ? 2 : colorType == 2 ? 3 : 4;
   std::vector<std::uint8_t> raw;  // filter byte 0, then the row
   for (int y = 0; y < h; ++y) {
     raw.push_back(0);
-    for (int x = 0; x < w * channels; ++x) raw.push_back(value);
+    for (int x = 0; x < w * channels; ++x) {
+      if (bitDepth == 16) raw.push_back(static_cast<std::uint8_t>(value >> 8));
+      raw.push_back(static_cast<std::uint8_t>(value));
+    }
   }
   // zlib stream: header, stored blocks of up to 65535 bytes, Adler-32.
   std::vector<std::uint8_t> z = {0x78, 0x01};
@@ -102,7 +107,8 @@ std::vector<std::uint8_t> makePng(int w, int h, int colorType, std::uint8_t valu
   std::vector<std::uint8_t> ihdr;
   put32(ihdr, static_cast<std::uint32_t>(w));
   put32(ihdr, static_cast<std::uint32_t>(h));
-  ihdr.insert(ihdr.end(), {8, static_cast<std::uint8_t>(colorType), 0, 0, 0});
+  ihdr.insert(ihdr.end(),
+              {static_cast<std::uint8_t>(bitDepth), static_cast<std::uint8_t>(colorType), 0, 0, 0});
   chunk(png, "IHDR", ihdr);
   chunk(png, "IDAT", z);
   chunk(png, "IEND", {});
@@ -178,6 +184,44 @@ TEST(ImageIo, ReadsEightBitPngScaledToUnitRange) {
   for (float v : img->rgb) EXPECT_FLOAT_EQ(v, 0.2f);
 }
 
+TEST(ImageIo, ReadsSixteenBitAndDropsAlpha) {
+  TempDir dir;
+  const fs::path p16 = dir / "rgb16.png";
+  writeBytes(p16, makePng(3, 2, 2, 0x8000, 16));
+  const Result<Image> a = readImage(p16);
+  ASSERT_TRUE(a.ok()) << a.error();
+  for (float v : a->rgb) EXPECT_FLOAT_EQ(v, 32768.0f / 65535.0f);
+  const fs::path rgba = dir / "rgba.png";
+  writeBytes(rgba, makePng(2, 2, 6, 255));
+  const Result<Image> b = readImage(rgba);
+  ASSERT_TRUE(b.ok()) << b.error();
+  EXPECT_EQ(b->rgb.size(), 12u);  // 3 channels kept of 4
+  for (float v : b->rgb) EXPECT_EQ(v, 1.0f);
+}
+
+TEST(ImageIo, WritesHdrAndPfm) {
+  TempDir dir;
+  Image img{4, 3, {}};
+  for (int k = 0; k < 36; ++k) img.rgb.push_back(0.01f * static_cast<float>(k * k + 1));
+  // PFM stores float32: bit-exact. Radiance HDR stores RGBE: 8-bit mantissas, ~1% of the
+  // pixel's largest channel.
+  const Status pfm = writeImage(dir / "a.pfm", img);
+  ASSERT_TRUE(pfm.ok()) << pfm.error();
+  const Result<Image> p = readImage(dir / "a.pfm");
+  ASSERT_TRUE(p.ok()) << p.error();
+  EXPECT_EQ(p->rgb, img.rgb);
+  const Status hdr = writeImage(dir / "a.HDR", img);
+  ASSERT_TRUE(hdr.ok()) << hdr.error();
+  const Result<Image> h = readImage(dir / "a.HDR");
+  ASSERT_TRUE(h.ok()) << h.error();
+  ASSERT_EQ(h->rgb.size(), img.rgb.size());
+  for (std::size_t k = 0; k < img.rgb.size(); ++k) {
+    const std::size_t px = k - k % 3;
+    const float big = std::max({img.rgb[px], img.rgb[px + 1], img.rgb[px + 2]});
+    EXPECT_NEAR(h->rgb[k], img.rgb[k], 0.01f * big) << k;
+  }
+}
+
 TEST(ImageIo, LoadsPolarSizedImageAsIs) {
   TempDir dir;
   Image img{360, 90, std::vector<float>(3 * 360 * 90, 0.5f)};
@@ -239,7 +283,7 @@ TEST(ImageIo, ErrorsNameThePathOnOneLine) {
                         {text, "cannot decode"},
                         {grey, "1-channel"},
                         {greyAlpha, "2-channel"},
-                        {truncated, "cannot decode"},
+                        {truncated, "cannot decode OpenEXR data"},
                         {empty, "zero-size"}};
   for (const Case& c : cases) {
     const Result<Image> r = readImage(c.path);

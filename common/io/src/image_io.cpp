@@ -48,6 +48,14 @@ int pngChannels(const std::filesystem::path& path) {
   }
 }
 
+/// True if the file starts with the OpenEXR magic number 76 2f 31 01.
+bool hasExrMagic(const std::filesystem::path& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::array<unsigned char, 4> head{};
+  if (!f.read(reinterpret_cast<char*>(head.data()), head.size())) return false;
+  return head == std::array<unsigned char, 4>{0x76, 0x2f, 0x31, 0x01};
+}
+
 }  // namespace
 
 Result<Image> readImage(const std::filesystem::path& path) {
@@ -71,6 +79,12 @@ Result<Image> readImage(const std::filesystem::path& path) {
     return pathError(path, "cannot decode image: " + firstLine(e.what()));
   }
   if (raw.data == nullptr) {
+    // Some OpenCV builds ship the EXR codec switched off; say so rather than "corrupt".
+    if (hasExrMagic(path)) {
+      return pathError(path,
+                       "cannot decode OpenEXR data (corrupt, or OpenCV's EXR codec is disabled: "
+                       "try OPENCV_IO_ENABLE_OPENEXR=1)");
+    }
     return pathError(path, "cannot decode image (unknown format or corrupt data)");
   }
   if (raw.cols <= 0 || raw.rows <= 0 || raw.dims != 2) return pathError(path, "zero-size image");

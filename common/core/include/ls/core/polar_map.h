@@ -47,7 +47,10 @@ glm::dvec3 totalPower(const PolarMap& map);
 /// cell is the solid-angle-weighted mean of the source pixels it overlaps (pixels are constant
 /// over their area), so the integral of L over the upper hemisphere is preserved exactly up to
 /// rounding. Source rows that straddle the horizon contribute only their upper part.
-/// Requires a non-empty source and width, height >= 1.
+/// Requires a non-empty source and width, height >= 1: an empty source gives a black map, a
+/// width or height < 1 an empty one. NaN and Inf in the source propagate: sanitize() first.
+/// The weights are separable (phi overlap x theta overlap), so the cost is one pass over the
+/// source's upper half plus H x W x (source columns per cell).
 PolarMap polarFromEquirect(const Image& equirect, int width = kDefaultPolarWidth,
                            int height = kDefaultPolarHeight);
 
