@@ -29,13 +29,17 @@ std::string_view patternName(Pattern p);
 std::optional<Pattern> parsePattern(std::string_view name);
 
 /// Radical inverse of index in base 2 or 3 (or any base >= 2), exact (correctly rounded to
-/// double) for every index < 2^32 and beyond.
+/// double) for every 64-bit index, except that a value that would round up to 1 is returned as
+/// the largest double below 1, so the result is always in [0,1). Base 0 or 1 gives 0.
+/// Exact for index < 2^32 in base 2 (a dyadic fraction of at most 32 bits).
 double radicalInverse(unsigned base, std::uint64_t index);
 
 /// Point i of Halton(2,3).
 glm::dvec2 halton(std::uint64_t index);
 
-/// Point i of the Owen-scrambled Sobol (0,2)-sequence with the given seed.
+/// Point i of the Owen-scrambled Sobol (0,2)-sequence with the given seed: 64-bit digits,
+/// nested-uniform scrambled per dimension with keys derived from seed, rounded down to 53 bits.
+/// Any 2^m consecutive points starting at a multiple of 2^m form a (0,m,2)-net.
 glm::dvec2 sobolOwen(std::uint64_t index, std::uint32_t seed = 0x6c737472u);
 
 /// The first n points of a pattern, each in [0,1)^2. The relaxed pattern is computed once per
@@ -45,5 +49,9 @@ std::vector<glm::dvec2> generatePattern(Pattern p, std::size_t n);
 
 /// The largest n for which HaltonRelaxed is relaxed; later points are plain Halton.
 std::size_t relaxedPatternLimit();
+
+/// Computes the relaxed Halton table (the first relaxedPatternLimit() points of HaltonRelaxed)
+/// from scratch, uncached; generatePattern serves a cached copy. For benchmarks and tests.
+std::vector<glm::dvec2> computeRelaxedHalton();
 
 }  // namespace ls

@@ -1,0 +1,356 @@
+#include "ls/core/pattern.h"
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cmath>
+#include <limits>
+
+namespace ls {
+namespace {
+
+__extension__ typedef unsigned __int128 U128;
+
+constexpr std::uint64_t kTwo53 = std::uint64_t{1} << 53;
+// The largest double below 1 (1 - 2^-53): where the exact value would round up to 1.
+constexpr double kOneMinusEpsilon = 0x1.fffffffffffffp-1;
+
+std::uint64_t reverseBits64(std::uint64_t x) {
+  // Swap ever larger halves: bits, pairs, nibbles, then bytes.
+  x = ((x >> 1) & 0x5555555555555555ull) | ((x & 0x5555555555555555ull) << 1);
+  x = ((x >> 2) & 0x3333333333333333ull) | ((x & 0x3333333333333333ull) << 2);
+  x = ((x >> 4) & 0x0f0f0f0f0f0f0f0full) | ((x & 0x0f0f0f0f0f0f0f0full) << 4);
+  return __builtin_bswap64(x);
+}
+
+int bitWidth128(U128 x) {
+  const auto hi = static_cast<std::uint64_t>(x >> 64);
+  return static_cast<int>(hi != 0 ? 64 + std::bit_width(hi)
+                                   : std::bit_width(static_cast<std::uint64_t>(x)));
+}
+
+// Correctly rounded n / d for 0 < n < d < 2^126, by long division: scale n by 2^e so that the
+// quotient lies in [1,2), take 53 quotient bits, round half to even on the remainder.
+double divideCorrectlyRounded(U128 n, U128 d) {
+  int e = bitWidth128(d) - bitWidth128(n);
+  U128 r = n << e;
+  if (r < d) {
+    r <<= 1;
+    ++e;
+  }
+  // Now d <= r < 2d: n/d = (r/d) 2^-e with r/d in [1,2).
+  std::uint64_t q = 0;
+  for (int bit = 0; bit < 53; ++bit) {
+    q <<= 1;
+    if (r >= d) {
+      q |= 1;
+      r -= d;
+    }
+    r <<= 1;  // r < 2d < 2^127
+  }
+  // r is twice the remainder: above d rounds up, equal to d is a tie.
+  if (r > d || (r == d && (q & 1) != 0)) ++q;  // q may become 2^53, still exact
+  return std::ldexp(static_cast<double>(q), -e - 52);
+}
+
+// Radical inverse for a base known at compile time, so that the digit divisions become
+// multiplications. The digits reversed form the integer n = sum d_j b^(k-1-j) over d = b^k:
+// while d <= 2^53 both are exact doubles and one IEEE division rounds n/d correctly; larger d
+// (indices >= b^33 for base 3) finish in 128-bit integers.
+template <unsigned B>
+double radicalInverseFixed(std::uint64_t index) {
+  std::uint64_t n = 0;
+  std::uint64_t d = 1;
+  while (index > 0 && d <= kTwo53 / B) {
+    n = n * B + index % B;
+    index /= B;
+    d *= B;
+  }
+  if (index == 0) return static_cast<double>(n) / static_cast<double>(d);
+  U128 n128 = n;
+  U128 d128 = d;
+  while (index > 0) {
+    n128 = n128 * B + index % B;
+    index /= B;
+    d128 *= B;
+  }
+  if (n128 == 0) return 0.0;
+  return std::min(divideCorrectlyRounded(n128, d128), kOneMinusEpsilon);
+}
+
+double radicalInverseAny(unsigned base, std::uint64_t index) {
+  std::uint64_t n = 0;
+  std::uint64_t d = 1;
+  while (index > 0 && d <= kTwo53 / base) {
+    n = n * base + index % base;
+    index /= base;
+    d *= base;
+  }
+  if (index == 0) return static_cast<double>(n) / static_cast<double>(d);
+  // b^k <= b * index < 2^96 here, so n and d fit in 128 bits.
+  U128 n128 = n;
+  U128 d128 = d;
+  while (index > 0) {
+    n128 = n128 * base + index % base;
+    index /= base;
+    d128 *= base;
+  }
+  if (n128 == 0) return 0.0;
+  return std::min(divideCorrectlyRounded(n128, d128), kOneMinusEpsilon);
+}
+
+// Base 2: the radical inverse is the reversed 64-bit index over 2^64. The conversion rounds
+// correctly (and is exact for index < 2^53, whose reversal has at most 53 significant bits);
+// the scaling by 2^-64 is exact.
+double radicalInverse2(std::uint64_t index) {
+  return std::min(static_cast<double>(reverseBits64(index)) * 0x1p-64, kOneMinusEpsilon);
+}
+
+// ---- Owen-scrambled Sobol --------------------------------------------------------------------
+
+// 64-bit avalanche mixer (the splitmix64 finalizer): derives independent-looking per-dimension
+// scramble keys from one seed.
+std::uint64_t mix64(std::uint64_t x) {
+  x ^= x >> 30;
+  x *= 0xbf58476d1ce4e5b9ull;
+  x ^= x >> 27;
+  x *= 0x94d049bb133111ebull;
+  x ^= x >> 31;
+  return x;
+}
+
+struct ScrambleKey {
+  std::uint64_t add0, mul, add1;
+};
+
+ScrambleKey scrambleKey(std::uint32_t seed, std::uint64_t dim) {
+  const std::uint64_t s = mix64(seed + 0x9e3779b97f4a7c15ull * (dim + 1));
+  return {mix64(s ^ 0x1ull), mix64(s ^ 0x2ull) | 1u, mix64(s ^ 0x3ull)};
+}
+
+// Nested uniform (Owen) scramble in reversed-bit order: y holds the coordinate's binary digits
+// with the most significant one in bit 0. Owen's scramble flips digit k by a random function
+// of digits 0..k-1; every step below has exactly that form (bit k of the result is bit k of y
+// XOR a function of lower bits), so the composition is a nested scramble keyed by the seed:
+//  - adding a key: the carry into bit k depends only on bits < k;
+//  - multiplying by an odd key: bit k is y_k plus products of lower bits;
+//  - y ^= y * E for even E, and y ^= (y*y) << 1: the added term depends on bits < k only
+//    (the square makes the flip functions non-linear in the digits).
+std::uint64_t nestedScramble(std::uint64_t y, const ScrambleKey& key) {
+  y += key.add0;
+  y ^= y * 0x7a3c5e9d2b14f686ull;
+  y *= key.mul;
+  y ^= (y * y) << 1;
+  y += key.add1;
+  y ^= y * 0xc2b2ae3d27d4eb4aull;
+  y ^= y * 0x165667b19e3779f2ull;
+  y ^= (y * y) << 1;
+  return y;
+}
+
+// Sobol's second dimension: generator matrix = Pascal's triangle mod 2; direction vector j
+// (MSB first) is row j of it, v_{j+1} = v_j ^ (v_j >> 1).
+std::uint64_t sobolDim1(std::uint64_t index) {
+  std::uint64_t v = std::uint64_t{1} << 63;
+  std::uint64_t r = 0;
+  for (; index != 0; index >>= 1, v ^= v >> 1)
+    if ((index & 1) != 0) r ^= v;
+  return r;
+}
+
+// The top 53 bits of a 64-bit fraction, as a double in [0,1).
+double toUnit(std::uint64_t bits) { return static_cast<double>(bits >> 11) * 0x1p-53; }
+
+// ---- Relaxed Halton --------------------------------------------------------------------------
+
+// Block boundaries 8 * 3^k: block k is [kRelaxedBlocks[k-1], kRelaxedBlocks[k]).
+constexpr std::array<std::size_t, 6> kRelaxedBlocks = {8, 24, 72, 216, 648, 1944};
+
+// Relaxation settings. 32 density samples per point place a Voronoi centroid to ~1/6 of the
+// point spacing per axis and, averaged over the cell, much finer; 10 Lloyd iterations per block
+// start from Halton points that are already well spread, and by then a point moves by well under
+// a density-sample spacing per iteration. Together they build the table in about 30 ms (Release,
+// one core; see bench/pattern_bench.cpp); doubling either changes the measured minimum distances
+// by a few per cent only.
+constexpr double kSamplesPerPoint = 32.0;
+constexpr int kLloydIterations = 10;
+
+// Uniform grid over the unit square for nearest-point queries (points sorted by cell).
+class PointGrid {
+ public:
+  explicit PointGrid(std::span<const glm::dvec2> pts)
+      : pts_(pts),
+        side_(std::max<std::size_t>(1, static_cast<std::size_t>(
+                                           std::sqrt(static_cast<double>(pts.size()))))),
+        start_(side_ * side_ + 1, 0),
+        order_(pts.size()) {
+    // Counting sort of the point indices by cell.
+    for (const glm::dvec2& p : pts_) ++start_[cellOf(p) + 1];
+    for (std::size_t c = 1; c < start_.size(); ++c) start_[c] += start_[c - 1];
+    std::vector<std::size_t> fill(start_.begin(), start_.end() - 1);
+    for (std::size_t i = 0; i < pts_.size(); ++i) order_[fill[cellOf(pts_[i])]++] = i;
+  }
+
+  /// Index of the point nearest to q (lowest index among exact ties): rings of cells around q's
+  /// cell are searched until no unsearched cell can hold a nearer point.
+  std::size_t nearest(const glm::dvec2& q) const {
+    const double h = 1.0 / static_cast<double>(side_);
+    const auto cx = static_cast<std::ptrdiff_t>(cellCoord(q.x));
+    const auto cy = static_cast<std::ptrdiff_t>(cellCoord(q.y));
+    const auto side = static_cast<std::ptrdiff_t>(side_);
+    double best = std::numeric_limits<double>::infinity();
+    std::size_t bestIndex = 0;
+    for (std::ptrdiff_t r = 0;; ++r) {
+      for (std::ptrdiff_t y = cy - r; y <= cy + r; ++y) {
+        if (y < 0 || y >= side) continue;
+        const bool edgeRow = (y == cy - r || y == cy + r);
+        for (std::ptrdiff_t x = cx - r; x <= cx + r; x += (edgeRow || r == 0) ? 1 : 2 * r) {
+          if (x < 0 || x >= side) continue;
+          const auto c = static_cast<std::size_t>(y * side + x);
+          for (std::size_t k = start_[c]; k < start_[c + 1]; ++k) {
+            const std::size_t i = order_[k];
+            const glm::dvec2 d = pts_[i] - q;
+            const double d2 = d.x * d.x + d.y * d.y;
+            if (d2 < best || (d2 == best && i < bestIndex)) {
+              best = d2;
+              bestIndex = i;
+            }
+          }
+        }
+      }
+      // Every point outside the searched (2r+1)^2 block lies beyond one of its sides that is
+      // inside the grid; with no such side left, the search is complete.
+      constexpr double kNone = std::numeric_limits<double>::infinity();
+      const double gap = std::min({cx - r > 0 ? q.x - static_cast<double>(cx - r) * h : kNone,
+                                   cx + r + 1 < side ? static_cast<double>(cx + r + 1) * h - q.x : kNone,
+                                   cy - r > 0 ? q.y - static_cast<double>(cy - r) * h : kNone,
+                                   cy + r + 1 < side ? static_cast<double>(cy + r + 1) * h - q.y : kNone});
+      if (gap == kNone || best <= gap * gap) return bestIndex;
+    }
+  }
+
+ private:
+  std::size_t cellCoord(double v) const {
+    const auto c = static_cast<std::size_t>(v * static_cast<double>(side_));
+    return std::min(c, side_ - 1);
+  }
+  std::size_t cellOf(const glm::dvec2& p) const {
+    return cellCoord(p.y) * side_ + cellCoord(p.x);
+  }
+
+  std::span<const glm::dvec2> pts_;
+  std::size_t side_;
+  std::vector<std::size_t> start_;
+  std::vector<std::size_t> order_;
+};
+
+// Lloyd's method on pts[fixed, pts.size()) with pts[0, fixed) held: each iteration assigns the
+// density samples (centres of a g x g grid) to their nearest point and moves every free point
+// to the centroid of its samples, c_i = sum_{s in V_i} s / |V_i|. The samples lie in the square,
+// so centroids (convex combinations) stay strictly inside (0,1)^2: a bounded, not toroidal,
+// relaxation.
+void relaxBlock(std::span<glm::dvec2> pts, std::size_t fixed) {
+  const std::size_t n = pts.size();
+  const auto g = static_cast<std::size_t>(
+      std::ceil(std::sqrt(kSamplesPerPoint * static_cast<double>(n))));
+  const double h = 1.0 / static_cast<double>(g);
+  std::vector<glm::dvec2> sum(n - fixed);
+  std::vector<std::size_t> count(n - fixed);
+  for (int iter = 0; iter < kLloydIterations; ++iter) {
+    const PointGrid grid(pts);
+    std::fill(sum.begin(), sum.end(), glm::dvec2(0.0));
+    std::fill(count.begin(), count.end(), 0);
+    for (std::size_t sy = 0; sy < g; ++sy) {
+      for (std::size_t sx = 0; sx < g; ++sx) {
+        const glm::dvec2 s{(static_cast<double>(sx) + 0.5) * h,
+                           (static_cast<double>(sy) + 0.5) * h};
+        const std::size_t i = grid.nearest(s);
+        if (i < fixed) continue;
+        sum[i - fixed] += s;
+        ++count[i - fixed];
+      }
+    }
+    for (std::size_t i = fixed; i < n; ++i)
+      if (count[i - fixed] > 0)
+        pts[i] = sum[i - fixed] / static_cast<double>(count[i - fixed]);
+  }
+}
+
+const std::vector<glm::dvec2>& relaxedTable() {
+  static const std::vector<glm::dvec2> table = computeRelaxedHalton();  // thread-safe init
+  return table;
+}
+
+}  // namespace
+
+std::string_view patternName(Pattern p) {
+  switch (p) {
+    case Pattern::Halton: return "halton";
+    case Pattern::HaltonRelaxed: return "halton-relaxed";
+    case Pattern::Sobol: return "sobol";
+  }
+  return "unknown";
+}
+
+std::optional<Pattern> parsePattern(std::string_view name) {
+  for (Pattern p : {Pattern::Halton, Pattern::HaltonRelaxed, Pattern::Sobol})
+    if (name == patternName(p)) return p;
+  return std::nullopt;
+}
+
+double radicalInverse(unsigned base, std::uint64_t index) {
+  switch (base) {
+    case 0:
+    case 1: return 0.0;
+    case 2: return radicalInverse2(index);
+    case 3: return radicalInverseFixed<3>(index);
+    case 5: return radicalInverseFixed<5>(index);
+    default: return radicalInverseAny(base, index);
+  }
+}
+
+glm::dvec2 halton(std::uint64_t index) {
+  return {radicalInverse2(index), radicalInverseFixed<3>(index)};
+}
+
+glm::dvec2 sobolOwen(std::uint64_t index, std::uint32_t seed) {
+  // Digits in reversed order (MSB in bit 0), scrambled, and reversed back.
+  const std::uint64_t x = nestedScramble(index, scrambleKey(seed, 0));  // reverse(reverse(i))
+  const std::uint64_t y = nestedScramble(reverseBits64(sobolDim1(index)), scrambleKey(seed, 1));
+  return {toUnit(reverseBits64(x)), toUnit(reverseBits64(y))};
+}
+
+std::size_t relaxedPatternLimit() { return kRelaxedBlocks.back(); }
+
+std::vector<glm::dvec2> computeRelaxedHalton() {
+  std::vector<glm::dvec2> pts(relaxedPatternLimit());
+  for (std::size_t i = 0; i < pts.size(); ++i) pts[i] = halton(i);
+  std::size_t begin = 0;
+  for (std::size_t end : kRelaxedBlocks) {
+    relaxBlock(std::span<glm::dvec2>(pts.data(), end), begin);
+    begin = end;
+  }
+  return pts;
+}
+
+std::vector<glm::dvec2> generatePattern(Pattern p, std::size_t n) {
+  std::vector<glm::dvec2> out(n);
+  switch (p) {
+    case Pattern::Halton:
+      for (std::size_t i = 0; i < n; ++i) out[i] = halton(i);
+      break;
+    case Pattern::HaltonRelaxed: {
+      const std::vector<glm::dvec2>& table = relaxedTable();
+      const std::size_t m = std::min(n, table.size());
+      std::copy(table.begin(), table.begin() + static_cast<std::ptrdiff_t>(m), out.begin());
+      for (std::size_t i = m; i < n; ++i) out[i] = halton(i);
+      break;
+    }
+    case Pattern::Sobol:
+      for (std::size_t i = 0; i < n; ++i) out[i] = sobolOwen(i);
+      break;
+  }
+  return out;
+}
+
+}  // namespace ls
