@@ -4,6 +4,8 @@
 #include <array>
 #include <bit>
 #include <cmath>
+
+#include <glm/common.hpp>
 #include <limits>
 
 namespace ls {
@@ -166,14 +168,23 @@ double toUnit(std::uint64_t bits) { return static_cast<double>(bits >> 11) * 0x1
 // Block boundaries 8 * 3^k: block k is [kRelaxedBlocks[k-1], kRelaxedBlocks[k]).
 constexpr std::array<std::size_t, 6> kRelaxedBlocks = {8, 24, 72, 216, 648, 1944};
 
-// Relaxation settings. 32 density samples per point place a Voronoi centroid to ~1/6 of the
-// point spacing per axis and, averaged over the cell, much finer; 10 Lloyd iterations per block
-// start from Halton points that are already well spread, and by then a point moves by well under
-// a density-sample spacing per iteration. Together they build the table in about 30 ms (Release,
-// one core; see bench/pattern_bench.cpp); doubling either changes the measured minimum distances
-// by a few per cent only.
+// Relaxation settings, chosen by measuring the minimum distance and the build time (see
+// tests/core/pattern_test.cpp and bench/pattern_bench.cpp):
+//  - 32 density samples per point: doubling it changes the measured minimum distances by under
+//    ten per cent, in either direction, at twice the cost;
+//  - 20 Lloyd iterations per block: the discrete iteration is nearly at its fixed point by then
+//    (10 lose up to ten per cent of the minimum distance at 72 and 1944; 30 change < 1 %);
+//  - Voronoi cells are computed over the square grown by 0.1 point spacings (1/sqrt(n)) on each
+//    side, centroids clamped back into [0,1)^2. In the plain square a block's boundary points
+//    settle half a spacing from the walls, which for the next, sqrt(3)-times denser block puts
+//    them 0.87 new spacings away: new points get squeezed into slivers between them and the
+//    wall, and those pairs set the minimum distance (0.47-0.59 / sqrt(n) measured). The small
+//    margin moves the boundary rows of all blocks closer to the walls and removes most of these
+//    slivers (0.63-0.72 / sqrt(n) measured); 0.05 and 0.15 were slightly worse.
+// The table then takes about 70 ms to build (Release, one core).
 constexpr double kSamplesPerPoint = 32.0;
-constexpr int kLloydIterations = 10;
+constexpr int kLloydIterations = 20;
+constexpr double kMarginSpacings = 0.1;
 
 // Uniform grid over the unit square for nearest-point queries (points sorted by cell).
 class PointGrid {
@@ -231,7 +242,7 @@ class PointGrid {
 
  private:
   std::size_t cellCoord(double v) const {
-    const auto c = static_cast<std::size_t>(v * static_cast<double>(side_));
+    const auto c = static_cast<std::size_t>(std::max(0.0, v * static_cast<double>(side_)));
     return std::min(c, side_ - 1);
   }
   std::size_t cellOf(const glm::dvec2& p) const {
@@ -245,34 +256,36 @@ class PointGrid {
 };
 
 // Lloyd's method on pts[fixed, pts.size()) with pts[0, fixed) held: each iteration assigns the
-// density samples (centres of a g x g grid) to their nearest point and moves every free point
-// to the centroid of its samples, c_i = sum_{s in V_i} s / |V_i|. The samples lie in the square,
-// so centroids (convex combinations) stay strictly inside (0,1)^2: a bounded, not toroidal,
-// relaxation.
-void relaxBlock(std::span<glm::dvec2> pts, std::size_t fixed) {
+// density samples (centres of a g x g grid over the square grown by the margin) to their nearest
+// point and moves every free point to the centroid of its samples, c_i = sum_{s in V_i} s / |V_i|,
+// clamped into [0,1)^2. Bounded, not toroidal: cells end at the (grown) square's sides.
+void relaxBlock(std::span<glm::dvec2> pts, std::size_t fixed, int iterations) {
   const std::size_t n = pts.size();
+  const double margin = kMarginSpacings / std::sqrt(static_cast<double>(n));
   const auto g = static_cast<std::size_t>(
-      std::ceil(std::sqrt(kSamplesPerPoint * static_cast<double>(n))));
-  const double h = 1.0 / static_cast<double>(g);
+      std::ceil(std::sqrt(kSamplesPerPoint * static_cast<double>(n)) * (1.0 + 2.0 * margin)));
+  const double h = (1.0 + 2.0 * margin) / static_cast<double>(g);
   std::vector<glm::dvec2> sum(n - fixed);
   std::vector<std::size_t> count(n - fixed);
-  for (int iter = 0; iter < kLloydIterations; ++iter) {
+  for (int iter = 0; iter < iterations; ++iter) {
     const PointGrid grid(pts);
     std::fill(sum.begin(), sum.end(), glm::dvec2(0.0));
     std::fill(count.begin(), count.end(), 0);
     for (std::size_t sy = 0; sy < g; ++sy) {
       for (std::size_t sx = 0; sx < g; ++sx) {
-        const glm::dvec2 s{(static_cast<double>(sx) + 0.5) * h,
-                           (static_cast<double>(sy) + 0.5) * h};
+        const glm::dvec2 s{(static_cast<double>(sx) + 0.5) * h - margin,
+                           (static_cast<double>(sy) + 0.5) * h - margin};
         const std::size_t i = grid.nearest(s);
         if (i < fixed) continue;
         sum[i - fixed] += s;
         ++count[i - fixed];
       }
     }
-    for (std::size_t i = fixed; i < n; ++i)
-      if (count[i - fixed] > 0)
-        pts[i] = sum[i - fixed] / static_cast<double>(count[i - fixed]);
+    for (std::size_t i = fixed; i < n; ++i) {
+      if (count[i - fixed] == 0) continue;
+      const glm::dvec2 c = sum[i - fixed] / static_cast<double>(count[i - fixed]);
+      pts[i] = glm::clamp(c, glm::dvec2(0.0), glm::dvec2(kOneMinusEpsilon));
+    }
   }
 }
 
@@ -327,7 +340,7 @@ std::vector<glm::dvec2> computeRelaxedHalton() {
   for (std::size_t i = 0; i < pts.size(); ++i) pts[i] = halton(i);
   std::size_t begin = 0;
   for (std::size_t end : kRelaxedBlocks) {
-    relaxBlock(std::span<glm::dvec2>(pts.data(), end), begin);
+    relaxBlock(std::span<glm::dvec2>(pts.data(), end), begin, kLloydIterations);
     begin = end;
   }
   return pts;
