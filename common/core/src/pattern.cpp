@@ -181,7 +181,8 @@ constexpr std::array<std::size_t, 6> kRelaxedBlocks = {8, 24, 72, 216, 648, 1944
 //    wall, and those pairs set the minimum distance (0.47-0.59 / sqrt(n) measured). The small
 //    margin moves the boundary rows of all blocks closer to the walls and removes most of these
 //    slivers (0.63-0.72 / sqrt(n) measured); 0.05 and 0.15 were slightly worse.
-// The table then takes about 70 ms to build (Release, one core).
+// The table then takes about 90 ms of CPU time to build (Release, one core, median of
+// BM_RelaxedTableBuild), well under the 0.5 s budget.
 constexpr double kSamplesPerPoint = 32.0;
 constexpr int kLloydIterations = 20;
 constexpr double kMarginSpacings = 0.1;

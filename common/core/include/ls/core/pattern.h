@@ -5,7 +5,9 @@
 // Best prefix lengths (where the prefix is best stratified):
 //  - Halton(2,3): N = 2^a 3^b (8, 24, 72, 216, 648, ...; the paper's 72 and 216);
 //  - relaxed Halton: the layer boundaries 8 * 3^k (8, 24, 72, 216, 648, 1944), where each block
-//    was relaxed with all earlier points fixed; any N is blue-noise-like, these are best;
+//    was relaxed with all earlier points fixed; any N is blue-noise-like, these are best
+//    (measured minimum distance 0.62-0.72 / sqrt(N) at 24..1944, 1.7-2.2x Halton's from 72 on;
+//    0.47-0.57 / sqrt(N) inside a block, where part of it is revealed);
 //  - Owen-scrambled Sobol: powers of two, best at powers of four (elementary intervals of the
 //    (0,2)-sequence are square there).
 #include <cstddef>
