@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -247,6 +248,49 @@ TEST(SobolOwen, FirstPointIsUniformOverSeeds) {
     for (int b : bins) chi2 += (b - 64.0) * (b - 64.0) / 64.0;
     EXPECT_LT(chi2, 118.0) << index;
   }
+}
+
+// Owen's nested uniform scramble flips digit L by an independent random bit per prefix of
+// digits 1..L-1: on three consecutive levels that is 1 + 2 + 4 = 7 bits, 128 equally likely
+// permutations of the 8 three-digit strings. For 128 * 200 seeds, the permutation taken by the
+// 8 points whose three digits there run through all strings must show all 128 patterns with
+// chi-square below 190 (127 d.o.f., p ~ 1e-4). Checked at the top levels in both dimensions,
+// across the scramble's 6-level hash groups (levels 5..7) and deep (33..35), in dimension 0,
+// where digit L of point i is bit L of i.
+void expectUniformFlipTrees(int dim, int level, std::uint64_t prefix) {
+  constexpr int kSeeds = 128 * 200;
+  std::map<std::uint32_t, int> counts;
+  for (std::uint32_t s = 0; s < kSeeds; ++s) {
+    const std::uint32_t seed = s * 2654435761u + 17u;
+    std::uint32_t key = 0;
+    for (std::uint64_t t = 0; t < 8; ++t) {
+      // Dimension 1 needs the first 8 points, whose 3-digit strings are all different too.
+      const std::uint64_t index = dim == 0 ? prefix | (t << level) : t;
+      const glm::dvec2 p = sobolOwen(index, seed);
+      const double v = dim == 0 ? p.x : p.y;
+      const auto digits = static_cast<std::uint32_t>(
+          static_cast<std::uint64_t>(std::ldexp(v, level + 3)) & 7u);
+      key = key * 8 + digits;
+    }
+    ++counts[key];
+  }
+  const double expected = kSeeds / 128.0;
+  int patterns = 0;
+  double chi2 = 0.0;
+  for (const auto& [pattern, c] : counts) {
+    ++patterns;
+    chi2 += (c - expected) * (c - expected) / expected;
+  }
+  chi2 += (128 - patterns) * expected;
+  EXPECT_EQ(patterns, 128) << "dim " << dim << " level " << level;
+  EXPECT_LT(chi2, 190.0) << "dim " << dim << " level " << level;
+}
+
+TEST(SobolOwen, DigitFlipsAreNestedUniform) {
+  expectUniformFlipTrees(0, 0, 0);
+  expectUniformFlipTrees(1, 0, 0);
+  expectUniformFlipTrees(0, 5, 0b10110);
+  expectUniformFlipTrees(0, 33, 0x1234567ull);
 }
 
 // Scrambled nets are unbiased with variance ~N^-3 for smooth integrands: over 256 seeds the

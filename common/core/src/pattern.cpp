@@ -110,8 +110,7 @@ double radicalInverse2(std::uint64_t index) {
 
 // ---- Owen-scrambled Sobol --------------------------------------------------------------------
 
-// 64-bit avalanche mixer (the splitmix64 finalizer): derives independent-looking per-dimension
-// scramble keys from one seed.
+// 64-bit avalanche mixer (the splitmix64 finalizer).
 std::uint64_t mix64(std::uint64_t x) {
   x ^= x >> 30;
   x *= 0xbf58476d1ce4e5b9ull;
@@ -121,33 +120,43 @@ std::uint64_t mix64(std::uint64_t x) {
   return x;
 }
 
-struct ScrambleKey {
-  std::uint64_t add0, mul, add1;
-};
+constexpr std::uint64_t kGolden = 0x9e3779b97f4a7c15ull;
 
-ScrambleKey scrambleKey(std::uint32_t seed, std::uint64_t dim) {
-  const std::uint64_t s = mix64(seed + 0x9e3779b97f4a7c15ull * (dim + 1));
-  return {mix64(s ^ 0x1ull), mix64(s ^ 0x2ull) | 1u, mix64(s ^ 0x3ull)};
+// Word v of the random stream keyed by key: splitmix64's output number v + 1 from state key.
+std::uint64_t hashWord(std::uint64_t key, std::uint64_t v) { return mix64(key + (v + 1) * kGolden); }
+
+// Per-dimension scramble key derived from the seed.
+std::uint64_t scrambleKey(std::uint32_t seed, std::uint64_t dim) {
+  return mix64(mix64(seed) + (dim + 1) * kGolden);
 }
 
-// Nested uniform (Owen) scramble in reversed-bit order: y holds the coordinate's binary digits
-// with the most significant one in bit 0. Owen's scramble flips digit k by a random function
-// of digits 0..k-1; every step below has exactly that form (bit k of the result is bit k of y
-// XOR a function of lower bits), so the composition is a nested scramble keyed by the seed:
-//  - adding a key: the carry into bit k depends only on bits < k;
-//  - multiplying by an odd key: bit k is y_k plus products of lower bits;
-//  - y ^= y * E for even E, and y ^= (y*y) << 1: the added term depends on bits < k only
-//    (the square makes the flip functions non-linear in the digits).
-std::uint64_t nestedScramble(std::uint64_t y, const ScrambleKey& key) {
-  y += key.add0;
-  y ^= y * 0x7a3c5e9d2b14f686ull;
-  y *= key.mul;
-  y ^= (y * y) << 1;
-  y += key.add1;
-  y ^= y * 0xc2b2ae3d27d4eb4aull;
-  y ^= y * 0x165667b19e3779f2ull;
-  y ^= (y * y) << 1;
-  return y;
+// Owen's nested uniform scramble of a binary fraction c (digit 1 in bit 63): digit L is flipped
+// by a random bit that depends on digits 1..L-1 of c only, one independent bit per node of the
+// binary tree of prefixes. The flips of six levels come from one hashed word: for levels
+// 6g .. 6g+5 below the prefix p = the first 6g digits, word = hash(key, (p, g)), and the flip at
+// level 6g+j under the j further digits t is bit 2^j - 1 + t of it (63 tree nodes in 64 bits).
+// Six groups scramble the first 36 digits exactly (given an ideal hash); digits 37..64 are XORed
+// with a random word of the 36-digit prefix, which for all points of index < 2^36 (whose later
+// input digits are zero) is again exactly Owen's scramble.
+std::uint64_t owenScramble(std::uint64_t c, std::uint64_t key) {
+  constexpr int kGroupLevels = 6;
+  constexpr int kGroups = 6;
+  std::uint64_t out = c;
+  for (int g = 0; g < kGroups; ++g) {
+    const int level0 = g * kGroupLevels;  // digits above this group
+    const std::uint64_t prefix = level0 == 0 ? 0 : c >> (64 - level0);
+    const std::uint64_t word = hashWord(key, (prefix << 3) | static_cast<std::uint64_t>(g));
+    for (int j = 0; j < kGroupLevels; ++j) {
+      const int level = level0 + j;  // 0-based digit index, bit 63 - level
+      const std::uint64_t t =
+          j == 0 ? 0 : (c >> (64 - level)) & ((std::uint64_t{1} << j) - 1);
+      const std::uint64_t node = (std::uint64_t{1} << j) - 1 + t;
+      out ^= ((word >> node) & 1) << (63 - level);
+    }
+  }
+  constexpr int kExact = kGroups * kGroupLevels;  // 36
+  const std::uint64_t tail = hashWord(key, ((c >> (64 - kExact)) << 3) | kGroups);
+  return out ^ (tail >> kExact);
 }
 
 // Sobol's second dimension: generator matrix = Pascal's triangle mod 2; direction vector j
@@ -328,10 +337,10 @@ glm::dvec2 halton(std::uint64_t index) {
 }
 
 glm::dvec2 sobolOwen(std::uint64_t index, std::uint32_t seed) {
-  // Digits in reversed order (MSB in bit 0), scrambled, and reversed back.
-  const std::uint64_t x = nestedScramble(index, scrambleKey(seed, 0));  // reverse(reverse(i))
-  const std::uint64_t y = nestedScramble(reverseBits64(sobolDim1(index)), scrambleKey(seed, 1));
-  return {toUnit(reverseBits64(x)), toUnit(reverseBits64(y))};
+  // Dimension 0 is the van der Corput sequence: the index's bits reversed.
+  const std::uint64_t x = owenScramble(reverseBits64(index), scrambleKey(seed, 0));
+  const std::uint64_t y = owenScramble(sobolDim1(index), scrambleKey(seed, 1));
+  return {toUnit(x), toUnit(y)};
 }
 
 std::size_t relaxedPatternLimit() { return kRelaxedBlocks.back(); }

@@ -39,8 +39,9 @@ double radicalInverse(unsigned base, std::uint64_t index);
 /// Point i of Halton(2,3).
 glm::dvec2 halton(std::uint64_t index);
 
-/// Point i of the Owen-scrambled Sobol (0,2)-sequence with the given seed: 64-bit digits,
-/// nested-uniform scrambled per dimension with keys derived from seed, rounded down to 53 bits.
+/// Point i of the Owen-scrambled Sobol (0,2)-sequence with the given seed: 64-bit digits, each
+/// dimension scrambled by Owen's nested uniform scramble driven by a hash keyed by (seed,
+/// dimension), exact to 36 digits (to all 64 for i < 2^36), then rounded down to 53 bits.
 /// Any 2^m consecutive points starting at a multiple of 2^m form a (0,m,2)-net.
 glm::dvec2 sobolOwen(std::uint64_t index, std::uint32_t seed = 0x6c737472u);
 
