@@ -146,12 +146,11 @@ std::uint64_t owenScramble(std::uint64_t c, std::uint64_t key) {
     const int level0 = g * kGroupLevels;  // digits above this group
     const std::uint64_t prefix = level0 == 0 ? 0 : c >> (64 - level0);
     const std::uint64_t word = hashWord(key, (prefix << 3) | static_cast<std::uint64_t>(g));
-    for (int j = 0; j < kGroupLevels; ++j) {
-      const int level = level0 + j;  // 0-based digit index, bit 63 - level
-      const std::uint64_t t =
-          j == 0 ? 0 : (c >> (64 - level)) & ((std::uint64_t{1} << j) - 1);
-      const std::uint64_t node = (std::uint64_t{1} << j) - 1 + t;
-      out ^= ((word >> node) & 1) << (63 - level);
+    // node = 2^j - 1 + t, built digit by digit: node' = 2 node + 1 + digit.
+    std::uint64_t node = 0;
+    for (int level = level0; level < level0 + kGroupLevels; ++level) {
+      out ^= ((word >> node) & 1) << (63 - level);  // digit index level is bit 63 - level
+      node = 2 * node + 1 + ((c >> (63 - level)) & 1);
     }
   }
   constexpr int kExact = kGroups * kGroupLevels;  // 36
