@@ -437,5 +437,52 @@ TEST(HaltonRelaxed, LargerMinimumDistanceAndBoundedDiscrepancy) {
   }
 }
 
+// Voronoi cell areas in the unit square (each point's share of the domain, a light's solid-angle
+// share after mapping), by brute force on a grid of ~400 samples per point: independent of the
+// relaxation's own 32 samples per point and margin. At the block boundaries relaxation evens
+// them out: coefficient of variation <= 0.65x Halton's (measured 0.126-0.131 vs 0.209-0.269)
+// and no cell below half the mean (measured >= 0.54; Halton 0.36-0.44).
+TEST(HaltonRelaxed, EvensOutVoronoiCellAreas) {
+  const std::vector<glm::dvec2> relaxed = generatePattern(Pattern::HaltonRelaxed, 648);
+  const std::vector<glm::dvec2> plain = generatePattern(Pattern::Halton, 648);
+  struct Areas {
+    double cv, minOverMean;
+  };
+  const auto cellAreas = [](std::span<const glm::dvec2> pts) {
+    const std::size_t n = pts.size();
+    const auto g = static_cast<std::size_t>(std::sqrt(400.0 * static_cast<double>(n)));
+    std::vector<double> area(n, 0.0);
+    for (std::size_t y = 0; y < g; ++y) {
+      for (std::size_t x = 0; x < g; ++x) {
+        const glm::dvec2 q{(static_cast<double>(x) + 0.5) / static_cast<double>(g),
+                           (static_cast<double>(y) + 0.5) / static_cast<double>(g)};
+        double best = std::numeric_limits<double>::infinity();
+        std::size_t bi = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+          const glm::dvec2 d = pts[i] - q;
+          const double d2 = d.x * d.x + d.y * d.y;
+          if (d2 < best) {
+            best = d2;
+            bi = i;
+          }
+        }
+        area[bi] += 1.0;
+      }
+    }
+    const double mean = static_cast<double>(g * g) / static_cast<double>(n);
+    double var = 0.0;
+    for (double a : area) var += (a - mean) * (a - mean) / static_cast<double>(n);
+    return Areas{std::sqrt(var) / mean, *std::min_element(area.begin(), area.end()) / mean};
+  };
+  for (std::size_t n : {72u, 216u, 648u}) {
+    const Areas r = cellAreas(std::span<const glm::dvec2>(relaxed.data(), n));
+    const Areas h = cellAreas(std::span<const glm::dvec2>(plain.data(), n));
+    std::printf("N=%zu Voronoi areas: CV relaxed %.3f halton %.3f; min/mean relaxed %.2f "
+                "halton %.2f\n", n, r.cv, h.cv, r.minOverMean, h.minOverMean);
+    EXPECT_LE(r.cv, 0.65 * h.cv) << n;
+    EXPECT_GE(r.minOverMean, 0.5) << n;
+  }
+}
+
 }  // namespace
 }  // namespace ls
