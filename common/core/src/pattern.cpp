@@ -4,9 +4,10 @@
 #include <array>
 #include <bit>
 #include <cmath>
+#include <limits>
+#include <type_traits>
 
 #include <glm/common.hpp>
-#include <limits>
 
 namespace ls {
 namespace {
@@ -55,32 +56,13 @@ double divideCorrectlyRounded(U128 n, U128 d) {
   return std::ldexp(static_cast<double>(q), -e - 52);
 }
 
-// Radical inverse for a base known at compile time, so that the digit divisions become
-// multiplications. The digits reversed form the integer n = sum d_j b^(k-1-j) over d = b^k:
-// while d <= 2^53 both are exact doubles and one IEEE division rounds n/d correctly; larger d
-// (indices >= b^33 for base 3) finish in 128-bit integers.
-template <unsigned B>
-double radicalInverseFixed(std::uint64_t index) {
-  std::uint64_t n = 0;
-  std::uint64_t d = 1;
-  while (index > 0 && d <= kTwo53 / B) {
-    n = n * B + index % B;
-    index /= B;
-    d *= B;
-  }
-  if (index == 0) return static_cast<double>(n) / static_cast<double>(d);
-  U128 n128 = n;
-  U128 d128 = d;
-  while (index > 0) {
-    n128 = n128 * B + index % B;
-    index /= B;
-    d128 *= B;
-  }
-  if (n128 == 0) return 0.0;
-  return std::min(divideCorrectlyRounded(n128, d128), kOneMinusEpsilon);
-}
-
-double radicalInverseAny(unsigned base, std::uint64_t index) {
+// Radical inverse by digits: the digits of index reversed form the integer n = sum d_j b^(k-1-j)
+// over d = b^k. While d <= 2^53 both are exact doubles and one IEEE division rounds n/d
+// correctly (indices < 3^33 ~ 5.6e15 in base 3); larger d finish in 128-bit integers, where
+// b^k <= b * index < 2^96. Base is unsigned, or std::integral_constant for a compile-time base
+// (the digit divisions then become multiplications).
+template <typename Base>
+double radicalInverseDigits(Base base, std::uint64_t index) {
   std::uint64_t n = 0;
   std::uint64_t d = 1;
   while (index > 0 && d <= kTwo53 / base) {
@@ -89,7 +71,6 @@ double radicalInverseAny(unsigned base, std::uint64_t index) {
     d *= base;
   }
   if (index == 0) return static_cast<double>(n) / static_cast<double>(d);
-  // b^k <= b * index < 2^96 here, so n and d fit in 128 bits.
   U128 n128 = n;
   U128 d128 = d;
   while (index > 0) {
@@ -100,6 +81,9 @@ double radicalInverseAny(unsigned base, std::uint64_t index) {
   if (n128 == 0) return 0.0;
   return std::min(divideCorrectlyRounded(n128, d128), kOneMinusEpsilon);
 }
+
+using Base3 = std::integral_constant<unsigned, 3>;
+using Base5 = std::integral_constant<unsigned, 5>;
 
 // Base 2: the radical inverse is the reversed 64-bit index over 2^64. The conversion rounds
 // correctly (and is exact for index < 2^53, whose reversal has at most 53 significant bits);
@@ -123,7 +107,9 @@ std::uint64_t mix64(std::uint64_t x) {
 constexpr std::uint64_t kGolden = 0x9e3779b97f4a7c15ull;
 
 // Word v of the random stream keyed by key: splitmix64's output number v + 1 from state key.
-std::uint64_t hashWord(std::uint64_t key, std::uint64_t v) { return mix64(key + (v + 1) * kGolden); }
+std::uint64_t hashWord(std::uint64_t key, std::uint64_t v) {
+  return mix64(key + (v + 1) * kGolden);
+}
 
 // Per-dimension scramble key derived from the seed.
 std::uint64_t scrambleKey(std::uint32_t seed, std::uint64_t dim) {
@@ -178,10 +164,10 @@ constexpr std::array<std::size_t, 6> kRelaxedBlocks = {8, 24, 72, 216, 648, 1944
 
 // Relaxation settings, chosen by measuring the minimum distance and the build time (see
 // tests/core/pattern_test.cpp and bench/pattern_bench.cpp):
-//  - 32 density samples per point: doubling it changes the measured minimum distances by under
-//    ten per cent, in either direction, at twice the cost;
-//  - 20 Lloyd iterations per block: the discrete iteration is nearly at its fixed point by then
-//    (10 lose up to ten per cent of the minimum distance at 72 and 1944; 30 change < 1 %);
+//  - 32 density samples per point: 16 lose 5-17 % of the minimum distance at 72..1944; 64, at
+//    twice the cost, are no better (-10 % .. +8 %: the local minimum Lloyd lands in shifts);
+//  - 20 Lloyd iterations per block: the discrete iteration is at its fixed point by then for
+//    all blocks (10 lose up to 11 %, at 72; 30 give identical minimum distances);
 //  - Voronoi cells are computed over the square grown by 0.1 point spacings (1/sqrt(n)) on each
 //    side, centroids clamped back into [0,1)^2. In the plain square a block's boundary points
 //    settle half a spacing from the walls, which for the next, sqrt(3)-times denser block puts
@@ -241,10 +227,13 @@ class PointGrid {
       // Every point outside the searched (2r+1)^2 block lies beyond one of its sides that is
       // inside the grid; with no such side left, the search is complete.
       constexpr double kNone = std::numeric_limits<double>::infinity();
-      const double gap = std::min({cx - r > 0 ? q.x - static_cast<double>(cx - r) * h : kNone,
-                                   cx + r + 1 < side ? static_cast<double>(cx + r + 1) * h - q.x : kNone,
-                                   cy - r > 0 ? q.y - static_cast<double>(cy - r) * h : kNone,
-                                   cy + r + 1 < side ? static_cast<double>(cy + r + 1) * h - q.y : kNone});
+      const auto lo = [&](std::ptrdiff_t c, double v) {
+        return c - r > 0 ? v - static_cast<double>(c - r) * h : kNone;
+      };
+      const auto hi = [&](std::ptrdiff_t c, double v) {
+        return c + r + 1 < side ? static_cast<double>(c + r + 1) * h - v : kNone;
+      };
+      const double gap = std::min({lo(cx, q.x), hi(cx, q.x), lo(cy, q.y), hi(cy, q.y)});
       if (gap == kNone || best <= gap * gap) return bestIndex;
     }
   }
@@ -325,14 +314,14 @@ double radicalInverse(unsigned base, std::uint64_t index) {
     case 0:
     case 1: return 0.0;
     case 2: return radicalInverse2(index);
-    case 3: return radicalInverseFixed<3>(index);
-    case 5: return radicalInverseFixed<5>(index);
-    default: return radicalInverseAny(base, index);
+    case 3: return radicalInverseDigits(Base3{}, index);
+    case 5: return radicalInverseDigits(Base5{}, index);
+    default: return radicalInverseDigits(base, index);
   }
 }
 
 glm::dvec2 halton(std::uint64_t index) {
-  return {radicalInverse2(index), radicalInverseFixed<3>(index)};
+  return {radicalInverse2(index), radicalInverseDigits(Base3{}, index)};
 }
 
 glm::dvec2 sobolOwen(std::uint64_t index, std::uint32_t seed) {
