@@ -6,6 +6,11 @@
 // region can be split. Each light sits at the power-weighted mean direction (normalised) of its
 // region and carries the region's integral of L_rgb. The lights are ordered by power,
 // descending; unlike the importance-sampled lists, a prefix is not a decomposition.
+//
+// A split always leaves non-zero power on both sides, so every region carries power: a map
+// whose power lies in fewer than N cells gives fewer than N lights, and an all-black map gives
+// none. Sum rgb equals the map's integral of L_rgb up to rounding. Non-finite and negative
+// radiance values count as 0 (sanitize() should have removed them already).
 #include <cstddef>
 #include <memory>
 
@@ -18,7 +23,8 @@ namespace ls {
 class MedianCut {
  public:
   explicit MedianCut(const PolarMap& map);
-  /// At most n lights (fewer when regions become single zero-power cells... or the map is black).
+  /// At most n lights, ordered by luminous power descending: exactly min(n, number of cells of
+  /// non-zero luminance) lights (0 for a black map or n == 0).
   LightSet cut(std::size_t n) const;
 
  private:
