@@ -1,6 +1,7 @@
 #pragma once
 // Reference quadrature and error metrics: what a light list is measured against.
 #include <cstddef>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -13,11 +14,19 @@ namespace ls {
 
 /// Exact quadrature of irradiance E(n) = integral of L(w) max(0, n.w) dw over all PolarMap
 /// cells (radiance constant per cell): the cosine is integrated analytically over each cell,
-/// and cells the terminator n.w = 0 crosses are subdivided.
+/// and cells the terminator n.w = 0 crosses are subdivided: there the integral over phi is
+/// analytic and the one over theta is Gauss-Legendre between the theta where the terminator
+/// meets a cell edge (relative error far below 1e-6). The map is copied; non-finite and
+/// negative radiance counts as 0.
 class IrradianceReference {
  public:
   explicit IrradianceReference(const PolarMap& map);
+  /// E(n) per channel for a non-zero normal n (normalised here); 0 for n = 0.
   glm::dvec3 irradiance(const glm::dvec3& n) const;
+
+ private:
+  struct Impl;
+  std::shared_ptr<const Impl> impl_;
 };
 
 /// The paper's Figure-6 scene: an opaque unit sphere centred 1.5 above the ground plane z = 0;
@@ -27,11 +36,14 @@ struct ShadowScene {
   glm::dvec3 sphereCentre{0.0, 0.0, 1.5};
   double halfExtent = 4.0;  ///< the grid covers [-halfExtent, halfExtent]^2
   int gridSize = 24;        ///< gridSize x gridSize plane points
+  /// The plane points (x, y, 0) at the centres of a gridSize^2 grid over the square, row by row
+  /// (y outer, x inner, both increasing).
   std::vector<glm::dvec3> points() const;
 };
 
 /// Exact irradiance with visibility at each plane point (cells crossing the sphere's shadow
-/// cone are subdivided).
+/// cone are subdivided), per channel: integral of L cos(theta) V dw, V = 0 inside the cone of
+/// half-angle asin(R / D) around the direction to the centre. Points inside the sphere get 0.
 std::vector<glm::dvec3> shadowReference(const PolarMap& map, const ShadowScene& scene);
 /// The light list's estimate at the same points (shadow rays against the sphere).
 std::vector<glm::dvec3> shadowEstimate(const LightSet& lights, const ShadowScene& scene);
