@@ -101,11 +101,13 @@ constexpr std::array<double, 5> kGaussW{0.5688888888888889, 0.4786286704993665,
 int floorInt(double x) { return static_cast<int>(std::floor(x)); }
 int ceilInt(double x) { return static_cast<int>(std::ceil(x)); }
 
-// Longest theta piece one Gauss-Legendre rule starts from (radians), the adaptive rule's
-// tolerance (relative to the largest possible integral of the piece) and bisection depth.
+// Longest theta piece one Gauss-Legendre rule covers (radians), and the most bisections of a
+// piece between two square-root singularities.
 constexpr double kMaxPiece = 0.02;
-constexpr double kTolerance = 1e-11;
-constexpr int kMaxDepth = 12;
+constexpr int kMaxDepth = 8;
+// Pieces closer than this many of their lengths to a square-root singularity are integrated in
+// the square root of the distance to it.
+constexpr double kNearSingular = 2.0;
 
 enum class Weight {
   kAxisCosine,  // a.w, the cap's own axis (irradiance: the normal, k = 0)
@@ -121,21 +123,26 @@ double cellIntegral(const Cap& cap, double u0, double u1, double t0, double t1) 
   std::array<double, 12> cuts{};
   int nc = 0;
   cuts[static_cast<std::size_t>(nc++)] = t0;
-  // Roots in (t0, t1) of a sin t + az cos t = k, i.e. r cos(t - beta) = k.
-  auto addRoots = [&](double a) {
+  // Roots in (t0, t1) of a sin t + az cos t = k, i.e. r cos(t - beta) = k. For a = +-rho the
+  // roots are where the arc vanishes or closes (acos at +-1, a square-root singularity): their
+  // distance from the cell decides whether the plain rule is accurate.
+  std::array<double, 12> sing{};
+  std::size_t ns = 0;
+  auto addRoots = [&](double a, bool isSingular) {
     const double r = std::hypot(a, cap.az);
     if (!(r > 0.0) || std::abs(cap.k) > r) return;
     const double beta = std::atan2(a, cap.az), g = std::acos(cap.k / r);
     for (double t : {beta - g, beta + g}) {
       for (double s : {t - kTwoPi, t, t + kTwoPi}) {
         if (s > t0 && s < t1) cuts[static_cast<std::size_t>(nc++)] = s;
+        if (isSingular) sing[ns++] = s;
       }
     }
   };
-  addRoots(cap.rho * std::cos(u0));
-  addRoots(cap.rho * std::cos(u1));
-  addRoots(cap.rho);
-  addRoots(-cap.rho);
+  addRoots(cap.rho * std::cos(u0), false);
+  addRoots(cap.rho * std::cos(u1), false);
+  addRoots(cap.rho, true);
+  addRoots(-cap.rho, true);
   std::sort(cuts.begin(), cuts.begin() + nc);
   cuts[static_cast<std::size_t>(nc++)] = t1;
 
@@ -154,26 +161,53 @@ double cellIntegral(const Cap& cap, double u0, double u1, double t0, double t1) 
     return sum;
   };
 
-  // Gauss-Legendre on [a, b] after t = a + (b - a)(3x^2 - 2x^3), x in [0, 1]: where the arc
-  // appears or closes its width grows like sqrt(t - a); the substitution makes that smooth.
-  auto rule = [&](double a, double b) {
+  // The integrand of the theta integral at t.
+  auto f = [&](double t) {
+    const double s = std::sin(t), c = std::cos(t);
+    return s * overU(s, c, std::acos(arcCosine(cap, s, c)));
+  };
+  // Gauss-Legendre on [a, b].
+  auto plain = [&](double a, double b) {
+    const double mid = 0.5 * (a + b), half = 0.5 * (b - a);
+    double sum = 0.0;
+    for (std::size_t g = 0; g < kGaussX.size(); ++g) sum += kGaussW[g] * f(mid + half * kGaussX[g]);
+    return half * sum;
+  };
+  // Gauss-Legendre in v = sqrt(|t - r|) for a square-root singularity at r outside (or at an
+  // end of) [a, b]: t = r +- v^2, dt = 2v dv, and the arc width is analytic in v.
+  auto towards = [&](double a, double b, double r) {
+    const double sign = r <= a ? 1.0 : -1.0;
+    const double va = std::sqrt(std::max(0.0, sign * (a - r)));
+    const double vb = std::sqrt(std::max(0.0, sign * (b - r)));
+    const double mid = 0.5 * (va + vb), half = 0.5 * (vb - va);
     double sum = 0.0;
     for (std::size_t g = 0; g < kGaussX.size(); ++g) {
-      const double x = 0.5 * (1.0 + kGaussX[g]);
-      const double t = a + (b - a) * x * x * (3.0 - 2.0 * x);
-      const double s = std::sin(t), c = std::cos(t);
-      sum += kGaussW[g] * 6.0 * x * (1.0 - x) * s * overU(s, c, std::acos(arcCosine(cap, s, c)));
+      const double v = mid + half * kGaussX[g];
+      sum += kGaussW[g] * 2.0 * v * f(r + sign * v * v);
     }
-    return 0.5 * (b - a) * sum;
+    return sign * half * sum;
   };
-  // Adaptive bisection of each piece (a nearby singularity of the arc just outside the cell
-  // slows plain Gauss down): accept when the halves agree with the whole to kTolerance of the
-  // largest possible value, |weight| <= 1 over the piece's (t, u) area.
-  struct Span {
-    double a, b, whole;
-    int depth;
+  // One piece: plain when no singularity lies within kNearSingular of its lengths; towards the
+  // one that does; bisected when two do (a tiny cap, or a normal near the pole).
+  auto piece = [&](double a, double b, auto&& self, int depth) -> double {
+    int near = 0;
+    double best = 0.0, bestDist = 1e300;
+    for (std::size_t k = 0; k < ns; ++k) {
+      const double d = std::max({0.0, a - sing[k], sing[k] - b});
+      if (d <= kNearSingular * (b - a)) {
+        ++near;
+        if (d < bestDist) bestDist = d, best = sing[k];
+      }
+    }
+    if (near == 0) return plain(a, b);
+    if (near == 1 || depth >= kMaxDepth) {
+      // A root inside [a, b] cannot happen (pieces are cut there); clamp to the nearer end.
+      const double r = best <= a || best >= b ? best : (best - a < b - best ? a : b);
+      return towards(a, b, r);
+    }
+    const double mid = 0.5 * (a + b);
+    return self(a, mid, self, depth + 1) + self(mid, b, self, depth + 1);
   };
-  std::array<Span, 64> stack{};
   double total = 0.0;
   for (int p = 0; p + 1 < nc; ++p) {
     const double a0 = cuts[static_cast<std::size_t>(p)], b0 = cuts[static_cast<std::size_t>(p + 1)];
@@ -182,21 +216,7 @@ double cellIntegral(const Cap& cap, double u0, double u1, double t0, double t1) 
     const double step = (b0 - a0) / m;
     for (int q = 0; q < m; ++q) {
       const double qa = a0 + q * step, qb = q + 1 == m ? b0 : qa + step;
-      std::size_t top = 0;
-      stack[top++] = {qa, qb, rule(qa, qb), 0};
-      while (top > 0) {
-        const Span sp = stack[--top];
-        const double mid = 0.5 * (sp.a + sp.b);
-        const double left = rule(sp.a, mid), right = rule(mid, sp.b);
-        const double limit = kTolerance * (sp.b - sp.a) * (u1 - u0);
-        if (sp.depth >= kMaxDepth || top + 2 > stack.size() ||
-            std::abs(left + right - sp.whole) <= limit) {
-          total += left + right;
-        } else {
-          stack[top++] = {sp.a, mid, left, sp.depth + 1};
-          stack[top++] = {mid, sp.b, right, sp.depth + 1};
-        }
-      }
+      total += piece(qa, qb, piece, 0);
     }
   }
   return std::max(0.0, total);
