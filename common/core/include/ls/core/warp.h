@@ -20,6 +20,7 @@
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
+#include "ls/core/mapping.h"
 #include "ls/core/polar_map.h"
 
 namespace ls {
@@ -33,49 +34,75 @@ class StandardWarp {
  public:
   /// Builds the CDFs of the map's luminance. A map of zero total luminance gives a warp with
   /// valid() == false, whose sample() is the uniform hemisphere mapping with pdf 1/(2pi).
-  /// The map is borrowed: it must outlive the warp (radiance() reads it).
+  /// The map is borrowed: it must outlive the warp (radiance() reads it). Cells whose
+  /// luminance is negative or not finite count as black.
   explicit StandardWarp(const PolarMap& map);
 
   bool valid() const { return total_ > 0.0; }
   /// Total luminous power: integral of Y over the hemisphere of the piecewise-constant map.
   double totalLuminance() const { return total_; }
+  /// u in [0,1]^2: u.y picks the row (marginal), u.x the column (conditional).
   WarpSample sample(const glm::dvec2& u) const;
+  /// The same, also giving radiance() at the sampled direction without locating it again.
+  WarpSample sample(const glm::dvec2& u, glm::dvec3& radiance) const;
   double pdf(const glm::dvec3& w) const;
   glm::dvec2 invert(const glm::dvec3& w) const;
-  /// Interpolated rgb radiance the warp's model assigns to direction w (the cell's value).
+  /// rgb radiance the warp's model assigns to direction w (the cell's value; channels that are
+  /// negative or not finite read as 0).
   glm::dvec3 radiance(const glm::dvec3& w) const;
 
  private:
+  WarpSample sampleImpl(const glm::dvec2& u, Cell* where) const;
+  glm::dvec3 cellRgb(int j, int i) const;
+
   int width_ = 0, height_ = 0;
   double total_ = 0.0;
-  std::vector<double> rowCdf_;   // H + 1 values, unnormalised, rowCdf_[0] = 0
-  std::vector<double> cellCdf_;  // H * (W + 1) values, per row unnormalised, first = 0
-  std::vector<double> cosTheta_; // H + 1 ring boundaries
-  std::vector<float> lum_;       // W * H luminance
+  int lastRow_ = 0;              // last row of positive mass
+  std::vector<double> rowCdf_;   // H + 1 values, unnormalised (Y sr), rowCdf_[0] = 0
+  std::vector<double> cellCdf_;  // H * (W + 1) values, per row unnormalised sum of Y, first = 0
+  std::vector<double> ringS_;    // H + 1 ring boundaries in s = 1 - cos theta
+  std::vector<double> lum_;      // W * H luminance (sanitised)
   const PolarMap* map_ = nullptr;
 };
 
 class HavranWarp {
  public:
   /// The map is borrowed: it must outlive the warp (radiance() reads it). A map of zero total
-  /// luminance gives valid() == false and the plain concentric hemisphere mapping.
+  /// luminance gives valid() == false and the plain concentric hemisphere mapping. Cells whose
+  /// luminance is negative or not finite count as black.
   explicit HavranWarp(const PolarMap& map);
 
   bool valid() const { return total_ > 0.0; }
   /// Total luminous power of the interpolated model (integral over s in [0,1], phi in [0,2pi)).
   double totalLuminance() const { return total_; }
   WarpSample sample(const glm::dvec2& u) const;
+  /// The same, also giving radiance() at the sampled direction without locating it again.
+  WarpSample sample(const glm::dvec2& u, glm::dvec3& radiance) const;
   double pdf(const glm::dvec3& w) const;
   glm::dvec2 invert(const glm::dvec3& w) const;
+  /// The model's rgb radiance at w: the same linear blend in s of the two rings' cells as the
+  /// luminance (channels that are negative or not finite read as 0).
   glm::dvec3 radiance(const glm::dvec3& w) const;
 
  private:
+  struct Located {
+    int k = 0;       // segment [knotS_[k], knotS_[k+1]]
+    double a = 0.0;  // blend factor within the segment
+    int j = 0;       // column
+  };
+  Located locate(const glm::dvec3& w, double* s, double* phi) const;
+  WarpSample sampleImpl(const glm::dvec2& u, Located* where) const;
+  glm::dvec3 blendRgb(const Located& at) const;
+  int knotRow(int k) const { return k <= 0 ? 0 : (k > height_ ? height_ - 1 : k - 1); }
+
   int width_ = 0, height_ = 0;
   double total_ = 0.0;
+  int lastSegment_ = 0;           // last segment of positive mass
   std::vector<double> knotS_;     // H + 2 knots in s: 0, ring centres, 1
   std::vector<double> knotMass_;  // per knot: integral over phi of the knot's row (M_k)
   std::vector<double> marginal_;  // H + 2 values: unnormalised CDF over s at each knot
-  std::vector<double> rowCdf_;    // H * (W + 1): unnormalised CDF over phi of each ring
+  std::vector<double> rowCdf_;    // H * (W + 1): unnormalised CDF (sum of Y) over phi per ring
+  std::vector<double> lum_;       // W * H luminance (sanitised)
   const PolarMap* map_ = nullptr;
 };
 

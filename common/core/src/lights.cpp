@@ -1,0 +1,78 @@
+// Warp-based light sampling (lights.h): pattern points -> directions of equal luminance.
+// The PolarMap + SampleOptions dispatch (patterns, median cut) is in its own source file.
+#include "ls/core/lights.h"
+
+#include <algorithm>
+#include <limits>
+#include <vector>
+
+#include <glm/common.hpp>
+
+namespace ls {
+namespace {
+
+constexpr double kMaxFinite = std::numeric_limits<double>::max();
+
+double cleanChannel(double v) { return (v >= 0.0 && v <= kMaxFinite) ? v : 0.0; }
+
+glm::dvec3 cleanRgb(const glm::dvec3& c) {
+  return {cleanChannel(c.x), cleanChannel(c.y), cleanChannel(c.z)};
+}
+
+double luminanceOf(const glm::dvec3& c) { return luminance(c.x, c.y, c.z); }
+
+template <class Warp>
+LightSet sampleWithWarp(const Warp& warp, std::span<const glm::dvec2> points,
+                        const glm::dvec3& totalRgb) {
+  LightSet out;
+  const std::size_t n = points.size();
+  if (n == 0) return out;
+  out.direction.resize(n);
+  out.rgb.assign(n, glm::vec3(0.0f));
+  const glm::dvec3 total = cleanRgb(totalRgb);
+  const double phiY = luminanceOf(total);
+  // Black map (or no power to share): zero lights at the warp's directions (uniform if black)
+  if (!warp.valid() || !(phiY > 0.0 && phiY <= kMaxFinite)) {
+    for (std::size_t i = 0; i < n; ++i)
+      out.direction[i] = glm::vec3(warp.sample(points[i]).direction);
+    return out;
+  }
+  // Light i: luminance Phi_Y / N with the chromaticity of the model's radiance at its direction
+  const double perLight = phiY / static_cast<double>(n);
+  const glm::dvec3 meanChroma = total / phiY;
+  std::vector<glm::dvec3> rgb(n);
+  glm::dvec3 sum(0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    glm::dvec3 radiance;
+    out.direction[i] = glm::vec3(warp.sample(points[i], radiance).direction);
+    const glm::dvec3 c = cleanRgb(radiance);
+    const double y = luminanceOf(c);
+    rgb[i] = (y > 0.0 && y <= kMaxFinite ? c / y : meanChroma) * perLight;
+    sum += rgb[i];
+  }
+  // Luminance-neutral offset delta = (total - Sum rgb) / N, scaled by the largest t in [0,1]
+  // that keeps every channel of every light >= 0
+  const glm::dvec3 delta = (total - sum) / static_cast<double>(n);
+  double t = 1.0;
+  for (std::size_t i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c)
+      if (delta[c] < 0.0 && rgb[i][c] + t * delta[c] < 0.0) t = rgb[i][c] / -delta[c];
+  t = std::clamp(t, 0.0, 1.0);
+  for (std::size_t i = 0; i < n; ++i)
+    out.rgb[i] = glm::vec3(glm::max(rgb[i] + t * delta, glm::dvec3(0.0)));
+  return out;
+}
+
+}  // namespace
+
+LightSet sampleLights(const HavranWarp& warp, std::span<const glm::dvec2> points,
+                      const glm::dvec3& totalRgb) {
+  return sampleWithWarp(warp, points, totalRgb);
+}
+
+LightSet sampleLights(const StandardWarp& warp, std::span<const glm::dvec2> points,
+                      const glm::dvec3& totalRgb) {
+  return sampleWithWarp(warp, points, totalRgb);
+}
+
+}  // namespace ls

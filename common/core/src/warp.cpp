@@ -1,0 +1,402 @@
+#include "ls/core/warp.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "ls/core/mapping.h"
+
+namespace ls {
+namespace {
+
+constexpr double kInvTwoPi = 1.0 / kTwoPi;
+constexpr double kUniformPdf = 1.0 / kTwoPi;
+constexpr double kMaxFinite = std::numeric_limits<double>::max();
+
+// Luminance of a cell in double; negative or non-finite values count as black.
+inline double cellLuminance(const float* c) {
+  const double y = luminance(static_cast<double>(c[0]), static_cast<double>(c[1]),
+                             static_cast<double>(c[2]));
+  return (y >= 0.0 && y <= kMaxFinite) ? y : 0.0;
+}
+
+// A radiance channel as the models read it: negative or non-finite values are 0.
+inline double cleanChannel(float v) {
+  const double d = static_cast<double>(v);
+  return (d >= 0.0 && d <= kMaxFinite) ? d : 0.0;
+}
+
+// Luminance and per-row running sums of R consecutive rows starting at row i0: R independent
+// addition chains, so the prefix sums are not bound by the latency of one chain.
+// cdf[i (W+1) + j] = sum_{j' < j} Y_{i j'}.
+template <int R>
+void cdfRows(const PolarMap& map, int i0, double* lum, double* cdf) {
+  const int w = map.width;
+  const std::size_t stride = static_cast<std::size_t>(w) + 1;
+  double acc[R];
+  const float* src[R];
+  double* lumRow[R];
+  double* cdfRow[R];
+  for (int r = 0; r < R; ++r) {
+    acc[r] = 0.0;
+    src[r] = map.cell(0, i0 + r);
+    lumRow[r] = lum + static_cast<std::size_t>(i0 + r) * w;
+    cdfRow[r] = cdf + static_cast<std::size_t>(i0 + r) * stride;
+    cdfRow[r][0] = 0.0;
+  }
+  for (int j = 0; j < w; ++j) {
+    for (int r = 0; r < R; ++r) {
+      const double y = cellLuminance(src[r] + 3 * j);
+      lumRow[r][j] = y;
+      acc[r] += y;
+      cdfRow[r][j + 1] = acc[r];
+    }
+  }
+}
+
+// Luminance of every cell and every row's unnormalised CDF over columns.
+void buildRowCdfs(const PolarMap& map, std::vector<double>& lum, std::vector<double>& cdf) {
+  const int h = map.height;
+  lum.resize(map.cellCount());
+  cdf.resize(static_cast<std::size_t>(h) * (static_cast<std::size_t>(map.width) + 1));
+  int i = 0;
+  for (; i + 4 <= h; i += 4) cdfRows<4>(map, i, lum.data(), cdf.data());
+  for (; i < h; ++i) cdfRows<1>(map, i, lum.data(), cdf.data());
+}
+
+// Ring boundaries in s = 1 - cos theta, theta_i = i pi / 2H: s_i = 2 sin^2(theta_i / 2)
+// (no cancellation near the pole); s_H = 1 exactly.
+void ringBoundaries(int h, std::vector<double>& s) {
+  s.resize(static_cast<std::size_t>(h) + 1);
+  for (int i = 0; i < h; ++i) {
+    const double half = std::sin(0.25 * kPi * i / h);
+    s[i] = 2.0 * half * half;
+  }
+  s[h] = 1.0;
+}
+
+// Index j in [0, n) of the interval cdf[j] <= t < cdf[j+1] of a non-decreasing array with
+// cdf[0] = 0 < cdf[n]; for t >= cdf[n] (rounding, u = 1) the last interval of positive width.
+int findInterval(const double* cdf, int n, double t) {
+  int j = static_cast<int>(std::upper_bound(cdf, cdf + n + 1, t) - cdf) - 1;
+  if (j >= n) j = static_cast<int>(std::lower_bound(cdf + 1, cdf + n + 1, cdf[n]) - (cdf + 1));
+  return std::clamp(j, 0, n - 1);
+}
+
+// Index k of the interval knots[k] <= x < knots[k+1] of increasing knots, clamped into range.
+int knotInterval(const std::vector<double>& knots, double x) {
+  const int k = static_cast<int>(std::upper_bound(knots.begin(), knots.end(), x) - knots.begin());
+  return std::clamp(k - 1, 0, static_cast<int>(knots.size()) - 2);
+}
+
+// s = 1 - cos theta and phi in [0, 2pi) of a direction (z < 0 is clamped to the horizon);
+// s = rho^2 / (1 + z) near the pole avoids cancellation.
+struct SPhi {
+  double s = 0.0;
+  double phi = 0.0;
+};
+SPhi toSPhi(const glm::dvec3& w) {
+  const double len2 = w.x * w.x + w.y * w.y + w.z * w.z;
+  const double len = std::sqrt(len2);
+  const double z = std::clamp(w.z / len, 0.0, 1.0);
+  const double s = z > 0.5 ? (w.x * w.x + w.y * w.y) / len2 / (1.0 + z) : 1.0 - z;
+  double phi = std::atan2(w.y, w.x);
+  if (phi < 0.0) phi += kTwoPi;
+  if (phi >= kTwoPi) phi = 0.0;
+  return {std::clamp(s, 0.0, 1.0), phi};
+}
+
+// Direction of (s, phi): cos theta = 1 - s, sin theta = sqrt(s (2 - s)).
+glm::dvec3 fromSPhi(double s, double phi) {
+  const double sinTheta = std::sqrt(std::max(0.0, s * (2.0 - s)));
+  return {sinTheta * std::cos(phi), sinTheta * std::sin(phi), 1.0 - s};
+}
+
+int columnOf(double phi, int w) {
+  return std::clamp(static_cast<int>(phi * kInvTwoPi * w), 0, w - 1);
+}
+
+}  // namespace
+
+// ============================================================================================
+// StandardWarp
+// ============================================================================================
+
+StandardWarp::StandardWarp(const PolarMap& map)
+    : width_(map.width), height_(map.height), map_(&map) {
+  if (width_ <= 0 || height_ <= 0 || map.rgb.size() < 3 * map.cellCount()) {
+    width_ = height_ = 0;
+    return;
+  }
+  buildRowCdfs(map, lum_, cellCdf_);
+  ringBoundaries(height_, ringS_);
+  // Compute marginal over rows: m_i = (sum_j Y_ij) * (2pi/W)(s_{i+1} - s_i)
+  const double dPhi = kTwoPi / width_;
+  const std::size_t stride = static_cast<std::size_t>(width_) + 1;
+  rowCdf_.resize(static_cast<std::size_t>(height_) + 1);
+  rowCdf_[0] = 0.0;
+  double acc = 0.0;
+  for (int i = 0; i < height_; ++i) {
+    const double mass = cellCdf_[i * stride + width_] * dPhi * (ringS_[i + 1] - ringS_[i]);
+    if (mass > 0.0) lastRow_ = i;
+    acc += mass;
+    rowCdf_[i + 1] = acc;
+  }
+  total_ = (acc > 0.0 && acc <= kMaxFinite) ? acc : 0.0;
+}
+
+WarpSample StandardWarp::sample(const glm::dvec2& u) const { return sampleImpl(u, nullptr); }
+
+WarpSample StandardWarp::sample(const glm::dvec2& u, glm::dvec3& radiance) const {
+  Cell at;
+  const WarpSample ws = sampleImpl(u, &at);
+  radiance = width_ > 0 ? cellRgb(at.j, at.i) : glm::dvec3(0.0);
+  return ws;
+}
+
+WarpSample StandardWarp::sampleImpl(const glm::dvec2& u, Cell* where) const {
+  if (!valid()) {
+    const glm::dvec3 w = squareToUniformHemisphere(u);
+    if (where && width_ > 0) *where = directionToPolarCell(w, width_, height_);
+    return {w, kUniformPdf};
+  }
+  // Pick the row from the marginal: R_i <= u.y total < R_{i+1}
+  const double ty = u.y * total_;
+  int i = findInterval(rowCdf_.data(), height_, ty);
+  if (i > lastRow_) i = lastRow_;
+  const double rowMass = rowCdf_[i + 1] - rowCdf_[i];
+  const double v = std::clamp((ty - rowCdf_[i]) / rowMass, 0.0, 1.0);
+  // Theta within the row is uniform in s = 1 - cos theta
+  const double s = ringS_[i] + v * (ringS_[i + 1] - ringS_[i]);
+  // Pick the column from the row's conditional: C_j <= u.x C_W < C_{j+1}
+  const double* cdf = cellCdf_.data() + static_cast<std::size_t>(i) * (width_ + 1);
+  const double tx = u.x * cdf[width_];
+  const int j = findInterval(cdf, width_, tx);
+  const double cellMass = cdf[j + 1] - cdf[j];
+  const double vx = cellMass > 0.0 ? std::clamp((tx - cdf[j]) / cellMass, 0.0, 1.0) : 0.5;
+  const double phi = (j + vx) * (kTwoPi / width_);
+  if (where) *where = {j, i};
+  // pdf per sr: the cell's probability Y dOmega / total spread uniformly over dOmega
+  return {fromSPhi(s, phi), lum_[static_cast<std::size_t>(i) * width_ + j] / total_};
+}
+
+double StandardWarp::pdf(const glm::dvec3& w) const {
+  if (!valid()) return kUniformPdf;
+  const SPhi sp = toSPhi(w);
+  const int i = knotInterval(ringS_, sp.s);
+  return lum_[static_cast<std::size_t>(i) * width_ + columnOf(sp.phi, width_)] / total_;
+}
+
+glm::dvec2 StandardWarp::invert(const glm::dvec3& w) const {
+  if (!valid()) return uniformHemisphereToSquare(w);
+  const SPhi sp = toSPhi(w);
+  const int i = knotInterval(ringS_, sp.s);
+  // u.y = (R_i + v m_i) / total with v the position of s within the row
+  const double v = std::clamp((sp.s - ringS_[i]) / (ringS_[i + 1] - ringS_[i]), 0.0, 1.0);
+  const double uy = (rowCdf_[i] + v * (rowCdf_[i + 1] - rowCdf_[i])) / total_;
+  // u.x = (C_j + vx Y_ij) / C_W within the row's conditional
+  const double* cdf = cellCdf_.data() + static_cast<std::size_t>(i) * (width_ + 1);
+  const double x = sp.phi * kInvTwoPi * width_;
+  const int j = std::clamp(static_cast<int>(x), 0, width_ - 1);
+  const double vx = std::clamp(x - j, 0.0, 1.0);
+  const double ux =
+      cdf[width_] > 0.0 ? (cdf[j] + vx * (cdf[j + 1] - cdf[j])) / cdf[width_] : sp.phi * kInvTwoPi;
+  return {std::clamp(ux, 0.0, 1.0), std::clamp(uy, 0.0, 1.0)};
+}
+
+glm::dvec3 StandardWarp::radiance(const glm::dvec3& w) const {
+  if (width_ <= 0) return glm::dvec3(0.0);
+  const SPhi sp = toSPhi(w);
+  const int i = knotInterval(ringS_, sp.s);
+  return cellRgb(columnOf(sp.phi, width_), i);
+}
+
+glm::dvec3 StandardWarp::cellRgb(int j, int i) const {
+  const float* c = map_->cell(j, i);
+  return {cleanChannel(c[0]), cleanChannel(c[1]), cleanChannel(c[2])};
+}
+
+// ============================================================================================
+// HavranWarp
+// ============================================================================================
+
+HavranWarp::HavranWarp(const PolarMap& map) : width_(map.width), height_(map.height), map_(&map) {
+  if (width_ <= 0 || height_ <= 0 || map.rgb.size() < 3 * map.cellCount()) {
+    width_ = height_ = 0;
+    return;
+  }
+  buildRowCdfs(map, lum_, rowCdf_);
+  // Knots in s: t_0 = 0, t_{i+1} = ring centre (b_i + b_{i+1}) / 2, t_{H+1} = 1
+  std::vector<double>& b = knotMass_;  // ring boundaries, reused as scratch before the masses
+  ringBoundaries(height_, b);
+  const std::size_t nKnots = static_cast<std::size_t>(height_) + 2;
+  knotS_.resize(nKnots);
+  knotS_[0] = 0.0;
+  for (int i = 0; i < height_; ++i) knotS_[i + 1] = 0.5 * (b[i] + b[i + 1]);
+  knotS_[nKnots - 1] = 1.0;
+  // Knot masses M_k = (2pi/W) sum_j Y_{row(k), j}
+  const double dPhi = kTwoPi / width_;
+  const std::size_t stride = static_cast<std::size_t>(width_) + 1;
+  knotMass_.resize(nKnots);
+  for (int k = 0; k < static_cast<int>(nKnots); ++k)
+    knotMass_[k] = dPhi * rowCdf_[knotRow(k) * stride + width_];
+  // Marginal CDF over s: P_{k+1} = P_k + (t_{k+1} - t_k)(M_k + M_{k+1}) / 2 (trapezoid, exact)
+  marginal_.resize(nKnots);
+  marginal_[0] = 0.0;
+  double acc = 0.0;
+  for (int k = 0; k + 1 < static_cast<int>(nKnots); ++k) {
+    const double mass = 0.5 * (knotS_[k + 1] - knotS_[k]) * (knotMass_[k] + knotMass_[k + 1]);
+    if (mass > 0.0) lastSegment_ = k;
+    acc += mass;
+    marginal_[k + 1] = acc;
+  }
+  total_ = (acc > 0.0 && acc <= kMaxFinite) ? acc : 0.0;
+}
+
+WarpSample HavranWarp::sample(const glm::dvec2& u) const { return sampleImpl(u, nullptr); }
+
+WarpSample HavranWarp::sample(const glm::dvec2& u, glm::dvec3& radiance) const {
+  Located at;
+  const WarpSample ws = sampleImpl(u, &at);
+  radiance = width_ > 0 ? blendRgb(at) : glm::dvec3(0.0);
+  return ws;
+}
+
+WarpSample HavranWarp::sampleImpl(const glm::dvec2& u, Located* where) const {
+  // Square -> concentric disc: u_s = r^2, u_phi = alpha / 2pi
+  const DiscPolar d = squareToConcentricDisc(u);
+  if (!valid()) {
+    if (where && width_ > 0) {
+      double s, phi;
+      *where = locate(discToHemisphere(d), &s, &phi);
+    }
+    return {discToHemisphere(d), kUniformPdf};
+  }
+  const double us = d.r * d.r;
+  const double uPhi = d.alpha * kInvTwoPi;
+  // Marginal over s: segment k with P_k <= u_s total < P_{k+1}
+  const double t = us * total_;
+  int k = findInterval(marginal_.data(), height_ + 1, t);
+  if (k > lastSegment_) k = lastSegment_;
+  const double mA = knotMass_[k], mB = knotMass_[k + 1];
+  const double dt = knotS_[k + 1] - knotS_[k];
+  // Invert the quadratic CDF within the segment: dt (A x + (B - A) x^2 / 2) = t - P_k,
+  // x = 2q / (A + sqrt(A^2 + 2 (B - A) q)) with q = (t - P_k) / dt (stable for A = B, A = 0)
+  const double q = std::max(0.0, t - marginal_[k]) / dt;
+  const double den = mA + std::sqrt(std::max(0.0, mA * mA + 2.0 * (mB - mA) * q));
+  const double x = den > 0.0 ? std::clamp(2.0 * q / den, 0.0, 1.0) : 0.0;
+  const double s = std::min(1.0, knotS_[k] + x * dt);
+  // Conditional over phi at s: C(j) = (1 - x) G_a(j) + x G_b(j), binary search on the blend
+  const std::size_t stride = static_cast<std::size_t>(width_) + 1;
+  const int rowA = knotRow(k), rowB = knotRow(k + 1);
+  const double* gA = rowCdf_.data() + rowA * stride;
+  const double* gB = rowCdf_.data() + rowB * stride;
+  double wA = 1.0 - x, wB = x;
+  if (wA * gA[width_] + wB * gB[width_] <= 0.0) {  // only at a zero-mass end of the segment
+    wA = gA[width_] > 0.0 ? 1.0 : 0.0;
+    wB = 1.0 - wA;
+  }
+  const double total = wA * gA[width_] + wB * gB[width_];
+  const double tp = uPhi * total;
+  int lo = 0, hi = width_;
+  while (hi - lo > 1) {
+    const int mid = (lo + hi) >> 1;
+    if (wA * gA[mid] + wB * gB[mid] <= tp) lo = mid;
+    else hi = mid;
+  }
+  double c0 = wA * gA[lo] + wB * gB[lo];
+  double c1 = wA * gA[lo + 1] + wB * gB[lo + 1];
+  if (c1 <= c0) {  // tp >= C(W) by rounding: the last column of positive width
+    while (lo > 0 && c1 <= c0) {
+      --lo;
+      c1 = c0;
+      c0 = wA * gA[lo] + wB * gB[lo];
+    }
+  }
+  const int j = lo;
+  const double v = c1 > c0 ? std::clamp((tp - c0) / (c1 - c0), 0.0, 1.0) : 0.5;
+  const double phi = (j + v) * (kTwoPi / width_);
+  // pdf per sr (ds dphi = dOmega): f(s, phi) / total with f the blend of the column's cells
+  const double f = (1.0 - x) * lum_[rowA * static_cast<std::size_t>(width_) + j] +
+                   x * lum_[rowB * static_cast<std::size_t>(width_) + j];
+  if (where) *where = {k, x, j};
+  return {fromSPhi(s, phi), f / total_};
+}
+
+HavranWarp::Located HavranWarp::locate(const glm::dvec3& w, double* s, double* phi) const {
+  const SPhi sp = toSPhi(w);
+  *s = sp.s;
+  *phi = sp.phi;
+  const int k = knotInterval(knotS_, sp.s);
+  const double a = std::clamp((sp.s - knotS_[k]) / (knotS_[k + 1] - knotS_[k]), 0.0, 1.0);
+  return {k, a, columnOf(sp.phi, width_)};
+}
+
+double HavranWarp::pdf(const glm::dvec3& w) const {
+  if (!valid()) return kUniformPdf;
+  double s, phi;
+  const Located at = locate(w, &s, &phi);
+  const double f = (1.0 - at.a) * lum_[knotRow(at.k) * static_cast<std::size_t>(width_) + at.j] +
+                   at.a * lum_[knotRow(at.k + 1) * static_cast<std::size_t>(width_) + at.j];
+  return f / total_;
+}
+
+glm::dvec2 HavranWarp::invert(const glm::dvec3& w) const {
+  if (!valid()) return uniformHemisphereToSquare(w);
+  double s, phi;
+  const Located at = locate(w, &s, &phi);
+  // u_s = P(s) / total, P(s) = P_k + dt (A a + (B - A) a^2 / 2)
+  const double mA = knotMass_[at.k], mB = knotMass_[at.k + 1];
+  const double dt = knotS_[at.k + 1] - knotS_[at.k];
+  const double p = marginal_[at.k] + dt * at.a * (mA + 0.5 * (mB - mA) * at.a);
+  const double us = std::clamp(p / total_, 0.0, 1.0);
+  // u_phi = C_s(phi) / C_s(W), C_s the blended conditional, linear within the column
+  const std::size_t stride = static_cast<std::size_t>(width_) + 1;
+  const double* gA = rowCdf_.data() + knotRow(at.k) * stride;
+  const double* gB = rowCdf_.data() + knotRow(at.k + 1) * stride;
+  const double wA = 1.0 - at.a, wB = at.a;
+  const double m = wA * gA[width_] + wB * gB[width_];
+  const double x = phi * kInvTwoPi * width_;
+  const double v = std::clamp(x - at.j, 0.0, 1.0);
+  const double c0 = wA * gA[at.j] + wB * gB[at.j];
+  const double c1 = wA * gA[at.j + 1] + wB * gB[at.j + 1];
+  const double uPhi = m > 0.0 ? std::clamp((c0 + v * (c1 - c0)) / m, 0.0, 1.0) : phi * kInvTwoPi;
+  // Disc (r = sqrt(u_s), alpha = 2pi u_phi) -> square
+  return concentricDiscToSquare({std::sqrt(us), kTwoPi * uPhi});
+}
+
+glm::dvec3 HavranWarp::radiance(const glm::dvec3& w) const {
+  if (width_ <= 0) return glm::dvec3(0.0);
+  double s, phi;
+  return blendRgb(locate(w, &s, &phi));
+}
+
+glm::dvec3 HavranWarp::blendRgb(const Located& at) const {
+  const float* a = map_->cell(at.j, knotRow(at.k));
+  const float* b = map_->cell(at.j, knotRow(at.k + 1));
+  const double wA = 1.0 - at.a, wB = at.a;
+  return {wA * cleanChannel(a[0]) + wB * cleanChannel(b[0]),
+          wA * cleanChannel(a[1]) + wB * cleanChannel(b[1]),
+          wA * cleanChannel(a[2]) + wB * cleanChannel(b[2])};
+}
+
+// ============================================================================================
+// Method names
+// ============================================================================================
+
+std::string_view methodName(Method m) {
+  switch (m) {
+    case Method::Havran: return "havran";
+    case Method::Standard: return "standard";
+    case Method::MedianCut: return "median-cut";
+  }
+  return "unknown";
+}
+
+std::optional<Method> parseMethod(std::string_view name) {
+  for (Method m : {Method::Havran, Method::Standard, Method::MedianCut})
+    if (methodName(m) == name) return m;
+  return std::nullopt;
+}
+
+}  // namespace ls
