@@ -1,0 +1,161 @@
+#pragma once
+// Temporal filter of the light stream (paper section 3.3): removes flicker from a sequence of
+// LightSets by low-pass filtering, per light index, the direction, and, per frame, the total
+// power (RGB). One TemporalFilter per stream; its state is the history.
+//
+// Per frame, input: a LightSet (light i keeps identity i across frames), the frame's total power
+// P = Sum rgb (RGB, irradiance) and the capture timestamp [ns]. Output: a LightSet of the same
+// size where
+//   direction_i = normalise(Sum_k w_k d_i[t-k])                       (the filtered 3D vector)
+//   rgb_i,c     = in_rgb_i,c * Pf_c / Sum_j in_rgb_j,c,  Pf = Sum_k w_k P[t-k]   (per channel c)
+// so Sum rgb_out = Pf (the filtered power) and the lights keep their relative colours.
+//
+// Alignment: a linear-phase FIR of order M (M + 1 symmetric taps) delays every frequency by
+// exactly M/2 frames, so the output produced at input frame t estimates the scene at frame
+// t - M/2, i.e. at capture time t_ns - delayMs() * 1e6. The output is not shifted back in time
+// (that would need future frames): a consumer that wants sync with another stream delays that
+// stream by delayFrames(). The paper's 9 taps at 21 fps: M/2 = 4 frames = 190.5 ms. The IIR
+// is not linear phase; delayFrames() is its group delay at DC (low frequencies, i.e. slow
+// lighting changes, lag by that much; faster ones by less).
+//
+// Defined behaviour (each is tested in tests/core/temporal_filter_test.cpp):
+// - Start-up: the first frame (and the first frame after a reset) fills the whole history, so a
+//   constant input is reproduced exactly from frame 0 and the start has no ramp from black.
+// - Dropped frames: a capture-time step dt > 1.5 frame periods means k = round(dt / period) - 1
+//   frames are missing. If k <= gapFillLimitFrames() the last frame is repeated k times (the
+//   filter runs as if the camera had held the picture), else the history is reset and the new
+//   frame starts it again as at start-up. A timestamp earlier than the previous one (a stream
+//   restart or a replay loop) also resets; an equal one counts as the next frame.
+// - Light count changes: lights with index >= the previous count start their own history,
+//   filled with their first value (as at start-up); lights beyond the new count are dropped
+//   (if they come back they are new lights). An empty set is valid and gives an empty output.
+// - Cancelling directions: when |Sum_k w_k d_i[t-k]| < Options::minFilteredNorm (a light that
+//   jumps to the antipode, opposite directions cancel) the output direction is the newest
+//   sanitised input direction of that light.
+// - Zero power: the power filter takes 0 like any value. Pf is clamped to >= 0 per channel (the
+//   FIR's negative taps undershoot after a step down to black). If a channel's Sum in_rgb is 0
+//   but Pf > 0 (the scene just went black, the filtered power fades out), Pf is shared equally
+//   among the lights, so Sum rgb_out = Pf still holds; with no lights nothing carries it.
+// - Non-finite input is sanitised, never propagated: a direction with a NaN/Inf component or
+//   length < 1e-6 is replaced by that light's previous input direction (+z for a new light); an
+//   rgb component that is NaN, Inf or negative becomes 0; a power component that is NaN, Inf or
+//   negative is replaced by Sum rgb of that channel (after sanitising). Output rgb is clamped to
+//   the largest finite float. lastFrame() counts what was sanitised.
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "ls/core/fir_design.h"
+#include "ls/core/light_set.h"
+
+namespace ls {
+
+enum class FilterKind {
+  PaperFir21Hz,  ///< the paper's 9 taps (designed for 21 fps), delay 4 frames
+  DesignedFir,   ///< Parks-McClellan for Options::fps (see firSpecFor, designLowpassFir)
+  Iir,           ///< critically damped 2nd order low-pass (two equal real poles), -3 dB at
+                 ///< min(7 Hz, fps / 3); low latency, not linear phase, no overshoot
+  None,          ///< identity (sanitising only), delay 0
+};
+
+/// The FIR for a frame rate: PaperFir21Hz within 21 +- 0.5 fps, DesignedFir otherwise.
+FilterKind kindFor(double fps);
+
+struct TemporalFilterOptions {
+  double fps = kPaperFps;                   ///< nominal frame rate [Hz], clamped to [1, 1000]
+  FilterKind kind = FilterKind::PaperFir21Hz;  ///< use kindFor(fps) for the FIR that fits fps
+  float minFilteredNorm = 1e-3f;            ///< below this |filtered vector|: newest direction
+  double gapFactor = 1.5;                   ///< dt > gapFactor periods means frames are missing
+};
+
+/// What happened to the last frame (for tests and the server's log).
+struct TemporalFilterFrame {
+  std::size_t missingFrames = 0;      ///< frames missing before this one (from timestamps)
+  std::size_t filledFrames = 0;       ///< of those, repeated from the previous frame
+  bool historyReset = false;          ///< start-up, long gap or time going backwards
+  std::size_t newLights = 0;          ///< lights that started their own history this frame
+  std::size_t sanitizedValues = 0;    ///< directions / rgb / power components replaced
+  std::size_t directionFallbacks = 0; ///< lights whose filtered vector cancelled
+};
+
+class TemporalFilter {
+ public:
+  explicit TemporalFilter(const TemporalFilterOptions& options = {});
+
+  /// Filter one frame into `out` (its storage is reused: no allocation once the light count
+  /// has been seen). `power` is the frame's total power, normally in.totalRgb().
+  void process(const LightSet& in, const glm::dvec3& power, std::uint64_t capture_time_ns,
+               LightSet& out);
+  /// As above, returning a new LightSet.
+  LightSet process(const LightSet& in, const glm::dvec3& power, std::uint64_t capture_time_ns);
+
+  /// Forget the history: the next frame starts as the first.
+  void reset();
+
+  FilterKind kind() const { return kind_; }
+  double fps() const { return fps_; }
+  /// The FIR taps in use (Sum = 1); empty for Iir and None.
+  std::span<const double> taps() const { return taps_; }
+  /// Group delay [frames]: M/2 for an FIR of order M, 2p/(1-p) for the IIR (at DC), 0 for None.
+  double delayFrames() const;
+  /// Group delay [ms] at a frame rate: delayFrames() * 1000 / fps.
+  double delayMs(double fps) const { return delayFrames() * 1000.0 / fps; }
+  /// Group delay [ms] at the configured frame rate.
+  double delayMs() const { return delayMs(fps_); }
+  /// Attenuation [dB] of this filter at a frequency (see attenuationDb in fir_design.h).
+  double attenuationDb(double freqHz) const;
+  /// Longest run of missing frames that is filled rather than reset: the tap count of the
+  /// FIR; for the IIR the frames until its pole's memory p^k falls below 1e-3; 0 for None.
+  std::size_t gapFillLimitFrames() const;
+  /// The IIR's per-stage smoothing factor a in y += a (x - y) (0 for the other kinds).
+  double iirAlpha() const { return alpha_; }
+
+  /// Filtered power Pf of the last frame (after clamping to >= 0): Sum of its output rgb.
+  glm::dvec3 filteredPower() const { return lastPower_; }
+  const TemporalFilterFrame& lastFrame() const { return frame_; }
+
+ private:
+  // History access: slot s holds 3 * capacity_ floats (x, y, z of each light, interleaved).
+  float* slot(std::size_t s) { return hist_.data() + s * 3 * capacity_; }
+  std::size_t slotBack(std::size_t k) const { return (head_ + length_ - k) % length_; }
+
+  void handleTime(std::uint64_t t_ns);
+  void ensureCapacity(std::size_t n);
+  void sanitizeInput(const LightSet& in, const glm::dvec3& power, const float* prev);
+  void pushFir(bool restart);
+  void stepIir(const float* x, const glm::dvec3& p);
+  void writeOutput(const LightSet& in, const float* filtered, const float* newest,
+                   const glm::dvec3& pf, LightSet& out);
+
+  TemporalFilterOptions options_;
+  FilterKind kind_;
+  double fps_;
+  std::vector<double> taps_;   // FIR taps (double, for the power)
+  std::vector<float> tapsF_;   // the same in float (for directions)
+  std::size_t length_ = 1;     // history slots (FIR taps; 1 otherwise)
+  double alpha_ = 0.0;         // IIR smoothing factor per stage
+
+  std::size_t capacity_ = 0;   // lights the buffers hold
+  std::size_t count_ = 0;      // lights in the history (last frame's size)
+  std::size_t countNew_ = 0;   // lights in this frame
+  std::size_t head_ = 0;       // slot of the newest frame
+  std::vector<float> hist_;    // FIR: length_ slots of 3 * capacity_
+  std::vector<glm::dvec3> powerHist_;  // FIR: length_ powers
+  std::vector<float> cur_;     // sanitised input directions of this frame
+  std::vector<float> prev_;    // IIR / None: last sanitised input directions
+  std::vector<float> acc_;     // filtered vectors
+  std::vector<float> s1_, s2_; // IIR stage states
+  glm::dvec3 pw1_{0.0}, pw2_{0.0};  // IIR power states
+  glm::dvec3 curPower_{0.0};   // sanitised power of this frame
+  glm::dvec3 sumRgb_{0.0};     // Sum of sanitised input rgb of this frame
+  glm::dvec3 lastPower_{0.0};
+  std::uint64_t lastTime_ = 0;
+  bool started_ = false;
+  bool restart_ = false;       // set by handleTime: this frame restarts the history
+  TemporalFilterFrame frame_;
+};
+
+}  // namespace ls

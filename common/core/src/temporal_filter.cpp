@@ -1,0 +1,362 @@
+#include "ls/core/temporal_filter.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numbers>
+
+namespace ls {
+namespace {
+
+constexpr float kMaxRgb = std::numeric_limits<float>::max();
+
+double sanitizeFps(double fps) {
+  if (!std::isfinite(fps)) return kPaperFps;
+  return std::clamp(fps, 1.0, 1000.0);
+}
+
+// A valid rgb component is finite and >= 0; anything else becomes 0.
+float cleanRgb(float c) { return (std::isfinite(c) && c > 0.0f) ? c : 0.0f; }
+
+// Per-stage factor a of y += a (x - y) such that two equal stages are -3 dB at omega:
+// |H1|^2 = a^2 / (1 - 2p cos w + p^2) = 1/sqrt2 with p = 1 - a, the root p in [0, 1) of
+// (sqrt2 - 1) p^2 + 2 (cos w - sqrt2) p + (sqrt2 - 1) = 0.
+double iirAlphaFor(double omega) {
+  const double a = std::numbers::sqrt2 - 1.0;
+  const double b = 2.0 * (std::cos(omega) - std::numbers::sqrt2);
+  const double p = (-b - std::sqrt(std::max(b * b - 4.0 * a * a, 0.0))) / (2.0 * a);
+  return 1.0 - std::clamp(p, 0.0, 1.0 - 1e-9);
+}
+
+}  // namespace
+
+FilterKind kindFor(double fps) {
+  return std::abs(fps - kPaperFps) <= 0.5 ? FilterKind::PaperFir21Hz : FilterKind::DesignedFir;
+}
+
+TemporalFilter::TemporalFilter(const TemporalFilterOptions& options)
+    : options_(options), kind_(options.kind), fps_(sanitizeFps(options.fps)) {
+  if (!(options_.gapFactor >= 1.0) || !std::isfinite(options_.gapFactor)) options_.gapFactor = 1.5;
+  if (!(options_.minFilteredNorm >= 0.0f)) options_.minFilteredNorm = 1e-3f;
+  switch (kind_) {
+    case FilterKind::PaperFir21Hz: {
+      const std::span<const double> t = paperTaps();
+      taps_.assign(t.begin(), t.end());
+      break;
+    }
+    case FilterKind::DesignedFir:
+      taps_ = designLowpassFir(firSpecFor(fps_)).taps;
+      break;
+    case FilterKind::Iir: {
+      // Cutoff: the pass-band edge rule of firSpecFor, min(7 Hz, fps / 3).
+      const double fc = firSpecFor(fps_).passHz;
+      alpha_ = iirAlphaFor(2.0 * std::numbers::pi * fc / fps_);
+      break;
+    }
+    case FilterKind::None:
+      break;
+  }
+  if (!taps_.empty()) {
+    length_ = taps_.size();
+    tapsF_.resize(length_);
+    for (std::size_t k = 0; k < length_; ++k) tapsF_[k] = static_cast<float>(taps_[k]);
+    powerHist_.assign(length_, glm::dvec3(0.0));
+  }
+}
+
+void TemporalFilter::reset() {
+  started_ = false;
+  count_ = 0;
+  head_ = 0;
+}
+
+double TemporalFilter::delayFrames() const {
+  switch (kind_) {
+    case FilterKind::PaperFir21Hz:
+    case FilterKind::DesignedFir:
+      return 0.5 * static_cast<double>(length_ - 1);
+    case FilterKind::Iir:
+      // Each stage y[n] = a x[n] + p y[n-1] delays DC by p / (1 - p); two stages.
+      return 2.0 * (1.0 - alpha_) / alpha_;
+    case FilterKind::None:
+      break;
+  }
+  return 0.0;
+}
+
+double TemporalFilter::attenuationDb(double freqHz) const {
+  if (!taps_.empty()) return ls::attenuationDb(taps_, freqHz, fps_);
+  if (kind_ != FilterKind::Iir) return 0.0;
+  // |H| = |H1|^2 = a^2 / (1 - 2p cos w + p^2).
+  const double p = 1.0 - alpha_;
+  const double w = 2.0 * std::numbers::pi * freqHz / fps_;
+  const double h = alpha_ * alpha_ / (1.0 - 2.0 * p * std::cos(w) + p * p);
+  return -20.0 * std::log10(std::max(h, 1e-15));
+}
+
+std::size_t TemporalFilter::gapFillLimitFrames() const {
+  switch (kind_) {
+    case FilterKind::PaperFir21Hz:
+    case FilterKind::DesignedFir:
+      return length_;
+    case FilterKind::Iir: {
+      const double p = 1.0 - alpha_;
+      if (p <= 1e-12) return 1;
+      return std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(std::log(1e-3) / std::log(p))));
+    }
+    case FilterKind::None:
+      break;
+  }
+  return 0;
+}
+
+void TemporalFilter::handleTime(std::uint64_t t_ns) {
+  restart_ = false;
+  if (!started_ || t_ns < lastTime_) {
+    restart_ = true;
+    lastTime_ = t_ns;
+    return;
+  }
+  // Missing frames: k = round(dt / period) - 1 when dt > gapFactor periods.
+  const double period = 1e9 / fps_;
+  const double dt = static_cast<double>(t_ns - lastTime_);
+  lastTime_ = t_ns;
+  if (dt <= options_.gapFactor * period) return;
+  const double k = std::max(1.0, std::round(dt / period) - 1.0);
+  frame_.missingFrames = k >= 1e18 ? static_cast<std::size_t>(1e18) : static_cast<std::size_t>(k);
+  if (kind_ == FilterKind::None) return;  // no history to fill
+  if (frame_.missingFrames > gapFillLimitFrames()) {
+    restart_ = true;
+    return;
+  }
+  // Fill: repeat the last frame k times, as if the camera had held the picture.
+  frame_.filledFrames = frame_.missingFrames;
+  const std::size_t n3 = 3 * count_;
+  for (std::size_t j = 0; j < frame_.filledFrames; ++j) {
+    if (kind_ == FilterKind::Iir) {
+      stepIir(prev_.data(), curPower_);
+      continue;
+    }
+    const std::size_t from = head_;
+    head_ = (head_ + 1) % length_;
+    if (n3 > 0) std::memcpy(slot(head_), slot(from), n3 * sizeof(float));
+    powerHist_[head_] = powerHist_[from];
+  }
+}
+
+void TemporalFilter::ensureCapacity(std::size_t n) {
+  if (n <= capacity_) return;
+  const std::size_t cap = std::max(n, 2 * capacity_);
+  if (!taps_.empty()) {
+    // Re-lay the history with the new stride, keeping the first 3 * count_ floats of each slot.
+    std::vector<float> h(length_ * 3 * cap, 0.0f);
+    for (std::size_t s = 0; s < length_; ++s)
+      std::copy_n(hist_.begin() + static_cast<std::ptrdiff_t>(s * 3 * capacity_), 3 * count_,
+                  h.begin() + static_cast<std::ptrdiff_t>(s * 3 * cap));
+    hist_.swap(h);
+  }
+  capacity_ = cap;
+  cur_.resize(3 * cap);
+  acc_.resize(3 * cap);
+  if (kind_ == FilterKind::Iir) {
+    s1_.resize(3 * cap);
+    s2_.resize(3 * cap);
+  }
+  prev_.resize(3 * cap);
+}
+
+void TemporalFilter::sanitizeInput(const LightSet& in, const glm::dvec3& power, const float* prev) {
+  const std::size_t n = in.size();
+  const std::size_t known = restart_ ? 0 : count_;  // lights with a previous input
+  glm::dvec3 sum(0.0);
+  std::size_t bad = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    glm::vec3 d = in.direction[i];
+    float* c = cur_.data() + 3 * i;
+    float len2 = d.x * d.x + d.y * d.y + d.z * d.z;
+    if (!std::isfinite(len2) && std::isfinite(d.x) && std::isfinite(d.y) && std::isfinite(d.z)) {
+      // Finite but too long to square: scale by the largest component first.
+      d /= std::max(std::abs(d.x), std::max(std::abs(d.y), std::abs(d.z)));
+      len2 = d.x * d.x + d.y * d.y + d.z * d.z;
+    }
+    if (std::isfinite(len2) && len2 >= 1e-12f) {
+      // Renormalise only what is visibly off unit length (valid input passes unchanged).
+      const float s = std::abs(len2 - 1.0f) > 1e-4f ? 1.0f / std::sqrt(len2) : 1.0f;
+      c[0] = d.x * s;
+      c[1] = d.y * s;
+      c[2] = d.z * s;
+    } else {
+      ++bad;
+      if (i < known) {
+        c[0] = prev[3 * i];
+        c[1] = prev[3 * i + 1];
+        c[2] = prev[3 * i + 2];
+      } else {
+        c[0] = 0.0f;
+        c[1] = 0.0f;
+        c[2] = 1.0f;
+      }
+    }
+    const glm::vec3 rgb = in.rgb[i];
+    for (int ch = 0; ch < 3; ++ch) {
+      const float v = cleanRgb(rgb[ch]);
+      if (v != rgb[ch]) ++bad;  // NaN, Inf, < 0 (-0 compares equal to 0)
+      sum[ch] += static_cast<double>(v);
+    }
+  }
+  for (int ch = 0; ch < 3; ++ch) {
+    if (std::isfinite(power[ch]) && power[ch] >= 0.0) {
+      curPower_[ch] = power[ch];
+    } else {
+      curPower_[ch] = sum[ch];
+      ++bad;
+    }
+  }
+  sumRgb_ = sum;
+  frame_.sanitizedValues = bad;
+}
+
+void TemporalFilter::pushFir(bool restart) {
+  const std::size_t n3 = 3 * countNew_;
+  const std::size_t next = (head_ + 1) % length_;
+  head_ = next;
+  if (n3 > 0) std::memcpy(slot(head_), cur_.data(), n3 * sizeof(float));
+  powerHist_[head_] = curPower_;
+  // Start-up padding: the whole history (or the new lights' part of it) is the first value.
+  const std::size_t from = restart ? 0 : 3 * count_;
+  if (from < n3) {
+    for (std::size_t s = 0; s < length_; ++s)
+      if (s != head_) std::memcpy(slot(s) + from, cur_.data() + from, (n3 - from) * sizeof(float));
+  }
+  if (restart) std::fill(powerHist_.begin(), powerHist_.end(), curPower_);
+}
+
+void TemporalFilter::stepIir(const float* x, const glm::dvec3& p) {
+  // Two equal one-pole stages: s1 += a (x - s1), s2 += a (s1 - s2).
+  const float a = static_cast<float>(alpha_);
+  float* s1 = s1_.data();
+  float* s2 = s2_.data();
+  const std::size_t n3 = 3 * count_;
+  for (std::size_t k = 0; k < n3; ++k) {
+    s1[k] += a * (x[k] - s1[k]);
+    s2[k] += a * (s1[k] - s2[k]);
+  }
+  pw1_ += alpha_ * (p - pw1_);
+  pw2_ += alpha_ * (pw1_ - pw2_);
+}
+
+void TemporalFilter::writeOutput(const LightSet& in, const float* filtered, const float* newest,
+                                 const glm::dvec3& pf, LightSet& out) {
+  const std::size_t n = in.size();
+  out.direction.resize(n);
+  out.rgb.resize(n);
+  // Direction: normalise the filtered vector, or the newest input where it cancels.
+  if (kind_ == FilterKind::None) {
+    for (std::size_t i = 0; i < n; ++i)
+      out.direction[i] = glm::vec3(newest[3 * i], newest[3 * i + 1], newest[3 * i + 2]);
+  } else {
+    const float eps2 = options_.minFilteredNorm * options_.minFilteredNorm;
+    std::size_t fallbacks = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const float* v = filtered + 3 * i;
+      const float len2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+      if (len2 >= eps2 && len2 > 0.0f) {
+        const float s = 1.0f / std::sqrt(len2);
+        out.direction[i] = glm::vec3(v[0] * s, v[1] * s, v[2] * s);
+      } else {
+        const float* d = newest + 3 * i;
+        out.direction[i] = glm::vec3(d[0], d[1], d[2]);
+        ++fallbacks;
+      }
+    }
+    frame_.directionFallbacks = fallbacks;
+  }
+  // Power: clamp Pf >= 0, then rgb_i,c = in_i,c * Pf_c / Sum in_c (or Pf_c / n if Sum in_c = 0).
+  glm::dvec3 p(0.0);
+  glm::dvec3 scale(0.0), share(0.0);
+  for (int ch = 0; ch < 3; ++ch) {
+    p[ch] = (std::isfinite(pf[ch]) && pf[ch] > 0.0) ? pf[ch] : 0.0;
+    if (sumRgb_[ch] > 0.0)
+      scale[ch] = p[ch] / sumRgb_[ch];
+    else if (n > 0)
+      share[ch] = p[ch] / static_cast<double>(n);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const glm::vec3 c = in.rgb[i];
+    glm::vec3 o;
+    for (int ch = 0; ch < 3; ++ch) {
+      const double v = static_cast<double>(cleanRgb(c[ch])) * scale[ch] + share[ch];
+      o[ch] = static_cast<float>(std::min(v, static_cast<double>(kMaxRgb)));
+    }
+    out.rgb[i] = o;
+  }
+  lastPower_ = n > 0 ? p : glm::dvec3(0.0);
+}
+
+void TemporalFilter::process(const LightSet& in, const glm::dvec3& power,
+                             std::uint64_t capture_time_ns, LightSet& out) {
+  frame_ = TemporalFilterFrame{};
+  const std::size_t n = in.size();
+  handleTime(capture_time_ns);
+  if (restart_) {
+    frame_.historyReset = true;
+    count_ = 0;
+  }
+  ensureCapacity(n);
+  countNew_ = n;
+  const bool fir = !taps_.empty();
+  sanitizeInput(in, power, fir ? slot(head_) : prev_.data());
+  if (!restart_ && n > count_) frame_.newLights = n - count_;
+
+  glm::dvec3 pf(0.0);
+  const float* filtered = cur_.data();
+  const std::size_t n3 = 3 * n;
+  if (fir) {
+    pushFir(restart_);
+    // acc = Sum_k w_k d[t-k], contiguous per tap.
+    float* acc = acc_.data();
+    std::fill_n(acc, n3, 0.0f);
+    for (std::size_t k = 0; k < length_; ++k) {
+      const std::size_t s = slotBack(k);
+      const float w = tapsF_[k];
+      const float* h = slot(s);
+      for (std::size_t j = 0; j < n3; ++j) acc[j] += w * h[j];
+      pf += taps_[k] * powerHist_[s];
+    }
+    filtered = acc;
+    count_ = n;
+  } else if (kind_ == FilterKind::Iir) {
+    // Start-up padding: states of the whole set (or of the new lights) start at the input.
+    const std::size_t from = restart_ ? 0 : 3 * count_;
+    if (from < n3) {
+      std::copy(cur_.begin() + static_cast<std::ptrdiff_t>(from),
+                cur_.begin() + static_cast<std::ptrdiff_t>(n3),
+                s1_.begin() + static_cast<std::ptrdiff_t>(from));
+      std::copy(cur_.begin() + static_cast<std::ptrdiff_t>(from),
+                cur_.begin() + static_cast<std::ptrdiff_t>(n3),
+                s2_.begin() + static_cast<std::ptrdiff_t>(from));
+    }
+    if (restart_) pw1_ = pw2_ = curPower_;
+    count_ = n;
+    stepIir(cur_.data(), curPower_);
+    std::copy_n(cur_.begin(), n3, prev_.begin());
+    filtered = s2_.data();
+    pf = pw2_;
+  } else {
+    count_ = n;
+    std::copy_n(cur_.begin(), n3, prev_.begin());
+    pf = curPower_;
+  }
+  writeOutput(in, filtered, cur_.data(), pf, out);
+  started_ = true;
+}
+
+LightSet TemporalFilter::process(const LightSet& in, const glm::dvec3& power,
+                                 std::uint64_t capture_time_ns) {
+  LightSet out;
+  process(in, power, capture_time_ns, out);
+  return out;
+}
+
+}  // namespace ls
