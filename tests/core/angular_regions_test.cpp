@@ -194,6 +194,23 @@ TEST(RegionLights, RebuildReusesBuffersForAnySize) {
   }
 }
 
+TEST(RegionLights, FastAndPortableBuildsAgreeExactly) {
+  const AngularRegions regions;
+  RegionLights fast;
+  RegionLights portable;
+  for (std::size_t n : {0u, 1u, 7u, 8u, 9u, 300u, 1024u, 1031u}) {
+    const LightSet lights = randomLights(n, 100 + n, n % 2 == 1);
+    buildRegionLights(regions, lights, fast);
+    buildRegionLightsPortable(regions, lights, portable);
+    ASSERT_EQ(fast.offsets, portable.offsets) << n;
+    for (std::size_t r = 0; r < regions.size(); ++r) {
+      const auto a = fast.lightsOf(r);
+      const auto b = portable.lightsOf(r);
+      ASSERT_TRUE(std::equal(a.begin(), a.end(), b.begin(), b.end())) << n << " " << r;
+    }
+  }
+}
+
 TEST(LightsWithinCone, MatchesBruteForceAndLimits) {
   const LightSet lights = randomLights(1024, 4, false);
   std::mt19937_64 rng(5);

@@ -196,12 +196,15 @@ TEST(Cluster, BruteForceAndKdTreeAgreeExactly) {
   std::vector<LightSet> inputs;
   for (const Case& c : cases()) inputs.push_back(c.lights);
   for (std::uint64_t seed = 10; seed < 20; ++seed) inputs.push_back(randomHemisphere(700, seed));
-  inputs.push_back(randomHemisphere(6000, 99));  // above the Auto threshold
+  inputs.push_back(randomHemisphere(6000, 99));
   for (const LightSet& in : inputs) {
-    for (std::size_t q : {1u, 7u, 64u, 200u}) {
+    for (std::size_t q : {1u, 7u, 64u, 200u, 600u}) {
       for (double cf : {0.5, 1.85, 3.0}) {
         const ClusterResult a = clusterLights(in, {q, cf, ClusterSearch::BruteForce});
         const ClusterResult b = clusterLights(in, {q, cf, ClusterSearch::KdTree});
+        const ClusterResult c = clusterLights(in, {q, cf, ClusterSearch::Auto});
+        ASSERT_EQ(a.members, c.members);
+        ASSERT_EQ(a.lights.direction, c.lights.direction);
         ASSERT_EQ(a.radius, b.radius);
         ASSERT_EQ(a.memberOffsets, b.memberOffsets);
         ASSERT_EQ(a.members, b.members);

@@ -1,7 +1,13 @@
 #include "ls/core/angular_regions.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstring>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include <glm/geometric.hpp>
 
@@ -129,10 +135,46 @@ std::uint32_t AngularRegions::nearestRegion(const glm::dvec3& normal) const {
   return best;
 }
 
-void buildRegionLights(const AngularRegions& regions, const LightSet& lights, RegionLights& out) {
+namespace {
+
+// Compaction table: for each 8-bit keep mask, the positions of its set bits, packed, and their
+// count; a block of 8 lights is written as 8 indices at once and the cursor advances by count.
+struct PackTable {
+  std::array<std::array<std::uint32_t, 8>, 256> pos{};
+  std::array<std::uint32_t, 256> count{};
+  PackTable() {
+    for (std::uint32_t m = 0; m < 256; ++m) {
+      std::uint32_t c = 0;
+      for (std::uint32_t b = 0; b < 8; ++b) {
+        if (m & (1u << b)) pos[m][c++] = b;
+      }
+      count[m] = c;
+    }
+  }
+};
+const PackTable& packTable() {
+  static const PackTable table;
+  return table;
+}
+
+// Eight 0/1 bytes -> the byte k in bit k (the multiply gathers each byte's low bit into the top
+// byte without carries).
+inline std::uint32_t gatherBits(const std::uint8_t* bytes) {
+  std::uint64_t w = 0;
+  std::memcpy(&w, bytes, 8);
+  return static_cast<std::uint32_t>((w * 0x0102040810204080ull) >> 56);
+}
+
+}  // namespace
+
+namespace {
+
+// Common set-up of both builds: SoA directions, offsets, room for k n indices plus one block
+// (a block writes 8 indices from the cursor); returns the float threshold cos(beta).
+float prepareRegionLights(const AngularRegions& regions, const LightSet& lights,
+                          RegionLights& out) {
   const std::size_t n = lights.size();
   const std::size_t k = regions.size();
-  // Directions as structure-of-arrays for the dot products.
   out.x.resize(n);
   out.y.resize(n);
   out.z.resize(n);
@@ -142,30 +184,100 @@ void buildRegionLights(const AngularRegions& regions, const LightSet& lights, Re
     out.z[i] = lights.direction[i].z;
   }
   out.offsets.resize(k + 1);
-  if (out.indices.size() < k * n) out.indices.resize(k * n);
-
-  // Per region: keep light i where c.d_i >= cos(beta) (branch-free compaction).
+  out.offsets[0] = 0;
+  if (out.indices.size() < k * n + 8) out.indices.resize(k * n + 8);
   // beta = pi takes every light (a float dot of unit vectors may fall just below -1).
-  const float t =
-      regions.beta() >= kPi ? -2.0f : static_cast<float>(std::cos(regions.beta()));
+  return regions.beta() >= kPi ? -2.0f : static_cast<float>(std::cos(regions.beta()));
+}
+
+// The dot product both builds use, in one fixed order: (c.x x + c.y y) + c.z z.
+inline float dotSoA(const glm::vec3& c, float x, float y, float z) {
+  return c.x * x + c.y * y + c.z * z;
+}
+
+}  // namespace
+
+void buildRegionLightsPortable(const AngularRegions& regions, const LightSet& lights,
+                               RegionLights& out) {
+  const float t = prepareRegionLights(regions, lights, out);
+  const std::size_t n = lights.size();
+  const std::size_t blocks = (n + 7) / 8;
+  out.keep.assign(8 * blocks, 0);  // the padding past n stays 0 (never kept)
+  const PackTable& table = packTable();
   const float* xs = out.x.data();
   const float* ys = out.y.data();
   const float* zs = out.z.data();
-  std::uint32_t* dst = out.indices.data();
+  std::uint8_t* keep = out.keep.data();
   std::uint32_t total = 0;
-  out.offsets[0] = 0;
-  for (std::size_t r = 0; r < k; ++r) {
+  for (std::size_t r = 0; r < regions.size(); ++r) {
     const glm::vec3 c = regions.centres()[r];
-    std::uint32_t* list = dst + total;
-    std::uint32_t cnt = 0;
+    // Dot products into 0/1 bytes (vectorised by the compiler), then 8 at a time compacted.
     for (std::size_t i = 0; i < n; ++i) {
-      const float d = c.x * xs[i] + c.y * ys[i] + c.z * zs[i];
-      list[cnt] = static_cast<std::uint32_t>(i);
-      cnt += (d >= t) ? 1u : 0u;
+      keep[i] = static_cast<std::uint8_t>(dotSoA(c, xs[i], ys[i], zs[i]) >= t);
+    }
+    std::uint32_t* list = out.indices.data() + total;
+    std::uint32_t cnt = 0;
+    for (std::size_t b = 0; b < blocks; ++b) {
+      const std::uint32_t m = gatherBits(keep + 8 * b);
+      const std::uint32_t base = static_cast<std::uint32_t>(8 * b);
+      const std::uint32_t* p = table.pos[m].data();
+      std::uint32_t* o = list + cnt;
+      for (int j = 0; j < 8; ++j) o[j] = base + p[j];
+      cnt += table.count[m];
     }
     total += cnt;
     out.offsets[r + 1] = total;
   }
+}
+
+void buildRegionLights(const AngularRegions& regions, const LightSet& lights, RegionLights& out) {
+#if defined(__SSE2__)
+  // SSE2: 8 lights per step, the keep mask straight from the compares (movmskps), the
+  // indices written as two 4-wide stores from the table; the tail as the portable build does.
+  const float t = prepareRegionLights(regions, lights, out);
+  const std::size_t n = lights.size();
+  const std::size_t full = n / 8;
+  const PackTable& table = packTable();
+  const float* xs = out.x.data();
+  const float* ys = out.y.data();
+  const float* zs = out.z.data();
+  const __m128 vt = _mm_set1_ps(t);
+  std::uint32_t total = 0;
+  for (std::size_t r = 0; r < regions.size(); ++r) {
+    const glm::vec3 c = regions.centres()[r];
+    const __m128 cx = _mm_set1_ps(c.x);
+    const __m128 cy = _mm_set1_ps(c.y);
+    const __m128 cz = _mm_set1_ps(c.z);
+    std::uint32_t* list = out.indices.data() + total;
+    std::uint32_t cnt = 0;
+    for (std::size_t b = 0; b < full; ++b) {
+      const std::size_t i = 8 * b;
+      const __m128 d0 = _mm_add_ps(
+          _mm_add_ps(_mm_mul_ps(cx, _mm_loadu_ps(xs + i)), _mm_mul_ps(cy, _mm_loadu_ps(ys + i))),
+          _mm_mul_ps(cz, _mm_loadu_ps(zs + i)));
+      const __m128 d1 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(cx, _mm_loadu_ps(xs + i + 4)),
+                                              _mm_mul_ps(cy, _mm_loadu_ps(ys + i + 4))),
+                                   _mm_mul_ps(cz, _mm_loadu_ps(zs + i + 4)));
+      const int m = _mm_movemask_ps(_mm_cmpge_ps(d0, vt)) |
+                    (_mm_movemask_ps(_mm_cmpge_ps(d1, vt)) << 4);
+      const __m128i base = _mm_set1_epi32(static_cast<int>(i));
+      const std::uint32_t* p = table.pos[static_cast<std::size_t>(m)].data();
+      const __m128i lo = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+      const __m128i hi = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 4));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(list + cnt), _mm_add_epi32(lo, base));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(list + cnt + 4), _mm_add_epi32(hi, base));
+      cnt += table.count[static_cast<std::size_t>(m)];
+    }
+    for (std::size_t i = 8 * full; i < n; ++i) {
+      list[cnt] = static_cast<std::uint32_t>(i);
+      cnt += dotSoA(c, xs[i], ys[i], zs[i]) >= t ? 1u : 0u;
+    }
+    total += cnt;
+    out.offsets[r + 1] = total;
+  }
+#else
+  buildRegionLightsPortable(regions, lights, out);
+#endif
 }
 
 void lightsWithinCone(const LightSet& lights, const glm::vec3& axis, double gamma,

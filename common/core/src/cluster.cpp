@@ -156,10 +156,9 @@ double clusterRadius(std::size_t budget, double radiusScale) {
   return radiusScale * std::asin(std::min(1.0, std::sqrt(2.0 / q)));
 }
 
-std::size_t kdTreeThreshold() {
-  // Measured in bench/cluster_bench.cpp (see the report there): the brute force wins at the
-  // sizes the renderer uses; the KD-tree only pays off for large sets.
-  return 4096;
+bool preferKdTree(std::size_t lights, std::size_t budget) {
+  // Crossovers measured in bench/cluster_bench.cpp (see cluster.h).
+  return (budget >= 192 && lights <= 2048) || budget >= 512;
 }
 
 ClusterResult clusterLights(const LightSet& lights, const ClusterOptions& options) {
@@ -186,11 +185,11 @@ ClusterResult clusterLights(const LightSet& lights, const ClusterOptions& option
 
   ClusterSearch search = options.search;
   if (search == ClusterSearch::Auto) {
-    search = n < kdTreeThreshold() ? ClusterSearch::BruteForce : ClusterSearch::KdTree;
+    search = preferKdTree(n, budget) ? ClusterSearch::KdTree : ClusterSearch::BruteForce;
   }
   std::unique_ptr<KdTree> tree;
   if (search == ClusterSearch::KdTree) {
-    tree = std::make_unique<KdTree>(3, pts, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+    tree = std::make_unique<KdTree>(3, pts, nanoflann::KDTreeSingleIndexAdaptorParams(32));
   }
 
   // Group, growing eps until at most Q clusters remain (ends: eps >= pi gives one cluster).

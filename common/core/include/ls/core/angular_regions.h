@@ -86,10 +86,15 @@ struct RegionLights {
 
   // Scratch reused between frames (light directions as structure-of-arrays).
   std::vector<float> x, y, z;
+  std::vector<std::uint8_t> keep;
 };
 
-/// Fills `out` with, per region, every light d with c.d >= cos(beta()) (see above).
+/// Fills `out` with, per region, every light d with c.d >= cos(beta()) (see above). Uses SSE2
+/// where the target has it, else buildRegionLightsPortable; both give identical lists.
 void buildRegionLights(const AngularRegions& regions, const LightSet& lights, RegionLights& out);
+/// The same in plain C++ (no intrinsics): the fallback, and the reference the tests compare to.
+void buildRegionLightsPortable(const AngularRegions& regions, const LightSet& lights,
+                               RegionLights& out);
 
 /// Glossy: the lights within gamma/2 radians of `axis` (d.axis >= cos(gamma/2) |axis|),
 /// ascending, into `out` (cleared first). gamma/2 >= pi takes every light.

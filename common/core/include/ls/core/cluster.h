@@ -54,8 +54,13 @@ struct ClusterResult {
 /// eps = c_f asin(sqrt(2/Q)) in radians; Q <= 2 gives c_f pi/2 (asin(1)). Q = 0 is taken as 1.
 double clusterRadius(std::size_t budget, double radiusScale);
 
-/// Below this many lights Auto uses the brute-force search, at and above it the KD-tree.
-std::size_t kdTreeThreshold();
+/// Auto's choice: the KD-tree when budget >= 192 and lights <= 2048, or budget >= 512; else the
+/// brute force. Measured (bench/cluster_bench.cpp, Grid/*): the brute force costs about
+/// N x clusters distance tests, the KD-tree its build (superlinear in N) plus a query per seed;
+/// at Q = 64 the brute force wins for 300..2048 lights (7 vs 11 us at 300), at Q = 128 they
+/// tie, at Q = 256 the KD-tree wins up to 2048 lights (48 vs 73 us at 1024) and loses from
+/// 3000 on, at Q >= 512 the KD-tree wins.
+bool preferKdTree(std::size_t lights, std::size_t budget);
 
 /// Clusters `lights` (unit directions, rgb >= 0 and finite) to at most max(1, Q) clusters.
 /// Sum of power equals Sum of input rgb (double, up to summation order); an empty input gives
