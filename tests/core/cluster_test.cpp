@@ -202,9 +202,9 @@ TEST(Cluster, BruteForceAndKdTreeAgreeExactly) {
       for (double cf : {0.5, 1.85, 3.0}) {
         const ClusterResult a = clusterLights(in, {q, cf, ClusterSearch::BruteForce});
         const ClusterResult b = clusterLights(in, {q, cf, ClusterSearch::KdTree});
-        const ClusterResult c = clusterLights(in, {q, cf, ClusterSearch::Auto});
-        ASSERT_EQ(a.members, c.members);
-        ASSERT_EQ(a.lights.direction, c.lights.direction);
+        const ClusterResult automatic = clusterLights(in, {q, cf, ClusterSearch::Auto});
+        ASSERT_EQ(a.members, automatic.members);
+        ASSERT_EQ(a.lights.direction, automatic.lights.direction);
         ASSERT_EQ(a.radius, b.radius);
         ASSERT_EQ(a.memberOffsets, b.memberOffsets);
         ASSERT_EQ(a.members, b.members);
