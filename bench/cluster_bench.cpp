@@ -72,6 +72,31 @@ BENCHMARK(BM_ClusterKdTree_Sunny)->LS_CLUSTER_ARGS;
 BENCHMARK(BM_ClusterBrute_Overcast)->Name("Grid/Brute")->LS_CLUSTER_ARGS_GRID;
 BENCHMARK(BM_ClusterKdTree_Overcast)->Name("Grid/KdTree")->LS_CLUSTER_ARGS_GRID;
 
+// Worst case for the budget: N directions spread evenly over the whole sphere (or hemisphere,
+// as a relaxed pattern gives under a uniform sky), so the first
+// pass makes more than Q clusters and eps grows (counter "eps" shows by how much).
+void BM_ClusterGrowth_FibonacciSphere(benchmark::State& state) {
+  const std::size_t n = static_cast<std::size_t>(state.range(0));
+  const bool hemisphere = state.range(2) != 0;
+  const std::vector<glm::vec3> dirs = ls::sphericalFibonacci(hemisphere ? 2 * n : n);
+  ls::LightSet lights;
+  for (const glm::vec3& d : dirs) {
+    if (!hemisphere || d.z > 0.0f) lights.push(d, glm::vec3(0.01f));
+  }
+  const ls::ClusterOptions options{static_cast<std::size_t>(state.range(1)), 1.85,
+                                   ls::ClusterSearch::Auto};
+  ls::ClusterResult r;
+  for (auto _ : state) {
+    r = ls::clusterLights(lights, options);
+    benchmark::DoNotOptimize(r.lights.direction.data());
+  }
+  state.counters["clusters"] = static_cast<double>(r.size());
+  state.counters["eps"] = r.radius;
+}
+BENCHMARK(BM_ClusterGrowth_FibonacciSphere)
+    ->ArgsProduct({{300, 1024}, {64}, {0, 1}})
+    ->ArgNames({"n", "Q", "hemisphere"});
+
 // Per-frame region lists: K regions x N lights.
 void BM_RegionLights(benchmark::State& state) {
   const ls::AngularRegions regions({static_cast<std::size_t>(state.range(0)), 32});

@@ -236,7 +236,25 @@ TEST(Cluster, UniformLightsExceedingTheBudgetStillFit) {
   const ClusterResult r = clusterLights(s, {64, 1.85, ClusterSearch::Auto});
   EXPECT_LE(r.size(), 64u);
   EXPECT_GT(r.radius, clusterRadius(64, 1.85));  // it did grow
+  EXPECT_GT(r.passes, 1);
+  EXPECT_LT(r.passes, 10);
   EXPECT_GT(r.size(), 16u);                      // and not to a single blob
+}
+
+TEST(Cluster, EvenlySpreadHemisphereFitsInOnePass) {
+  // c_f = 1.85 is sized for the hemisphere: lights spread evenly over it (as a relaxed pattern
+  // under a uniform sky) already give at most Q clusters, so eps keeps its nominal value.
+  LightSet s;
+  const LightSet sphere = fibonacciSphere(2048);
+  for (std::size_t i = 0; i < sphere.size(); ++i) {
+    if (sphere.direction[i].z > 0.0f) s.push(sphere.direction[i], sphere.rgb[i]);
+  }
+  for (std::size_t q : {16u, 64u, 256u}) {
+    const ClusterResult r = clusterLights(s, {q, 1.85, ClusterSearch::Auto});
+    EXPECT_LE(r.size(), q);
+    EXPECT_EQ(r.passes, 1) << q;
+    EXPECT_EQ(r.radius, clusterRadius(q, 1.85));
+  }
 }
 
 TEST(Cluster, BudgetAtLeastNKeepsSeparatedLightsApart) {

@@ -195,6 +195,7 @@ ClusterResult clusterLights(const LightSet& lights, const ClusterOptions& option
   // Group, growing eps until at most Q clusters remain (ends: eps >= pi gives one cluster).
   Grouping g;
   for (;;) {
+    ++out.passes;
     const double r2 = chord2OfAngle(eps);
     if (tree) {
       groupKdTree(pts, *tree, r2, g);

@@ -48,8 +48,8 @@ class AngularRegions {
   /// its normals (pi: every light is kept).
   double beta() const { return beta_; }
 
-  /// Region of a normal through the cube-map table (any non-zero vector; zero gives region of +z
-  /// face centre). O(1).
+  /// Region of a normal through the cube-map table (any non-zero vector; a zero or non-finite
+  /// one is taken as +z). O(1).
   std::uint32_t regionOf(const glm::vec3& normal) const;
   /// The exactly nearest centre (largest dot product, first on ties). O(K), for tests and builds.
   std::uint32_t nearestRegion(const glm::dvec3& normal) const;

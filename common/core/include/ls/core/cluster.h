@@ -7,7 +7,9 @@
 // normalised luminance-weighted mean of the members' directions. If more than Q clusters come
 // out, eps grows (eps *= max(1.05, 1.02 sqrt(count/Q)), since the count of eps-separated seeds
 // falls like 1/eps^2) and the whole clustering is redone, until count <= Q; at eps >= pi every
-// light joins the first seed, so the loop always ends with count <= Q. Growing eps (rather
+// light joins the first seed, so the loop always ends with count <= Q (eps starts at >= 1e-6
+// and grows by >= 1.05 per pass: at most ~300 passes, in practice one pass for hemisphere
+// inputs at c_f = 1.85 and a few for lights spread evenly over the whole sphere). Growing eps (rather
 // than merging clusters afterwards) keeps every cluster a disc of one radius around its seed,
 // and the seeds, taken in sample order, stay the same lights from frame to frame.
 #include <cstddef>
@@ -43,6 +45,7 @@ struct ClusterResult {
   std::vector<std::uint32_t> memberOffsets; ///< size clusters + 1 (size 1 for no lights)
   std::vector<std::uint32_t> members;       ///< every input index exactly once
   double radius = 0.0;                      ///< eps actually used, radians (after any growth)
+  int passes = 0;                           ///< clusterings run (1 when eps did not grow)
 
   std::size_t size() const { return lights.size(); }
   std::span<const std::uint32_t> membersOf(std::size_t c) const {
