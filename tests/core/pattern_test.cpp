@@ -8,6 +8,7 @@
 #include <limits>
 #include <map>
 #include <random>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -377,6 +378,21 @@ double gridStarDiscrepancy(std::span<const glm::dvec2> pts) {
     }
   }
   return worst;
+}
+
+// ctest runs every test in its own process, so this is the table's first use: four threads
+// racing to build it must all get the same table, equal to a fresh build.
+TEST(HaltonRelaxed, ConcurrentFirstUseAgrees) {
+  std::vector<std::vector<glm::dvec2>> got(4);
+  std::vector<std::thread> threads;
+  for (std::size_t t = 0; t < got.size(); ++t)
+    threads.emplace_back([&got, t] { got[t] = generatePattern(Pattern::HaltonRelaxed, 2000); });
+  for (std::thread& th : threads) th.join();
+  const std::vector<glm::dvec2> fresh = computeRelaxedHalton();
+  for (const std::vector<glm::dvec2>& g : got) {
+    ASSERT_EQ(g.size(), 2000u);
+    for (std::size_t i = 0; i < fresh.size(); ++i) ASSERT_EQ(g[i], fresh[i]) << i;
+  }
 }
 
 TEST(HaltonRelaxed, DeterministicInRangeAndHaltonPastTheLimit) {
