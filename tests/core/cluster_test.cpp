@@ -219,6 +219,40 @@ TEST(Cluster, BruteForceAndKdTreeAgreeExactly) {
   }
 }
 
+TEST(Cluster, IrradianceErrorWithinTheRadiusBound) {
+  // Members lie within eps of the seed and so does the cluster direction, so each member moves
+  // by at most angle 2 eps (chord 2 sin eps) and, max(0, n.d) being 1-Lipschitz in d, every
+  // channel of E(n) changes by at most 2 sin(eps) times the total power.
+  const LightSet in = randomHemisphere(1024, 21);
+  std::mt19937_64 rng(22);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (std::size_t q : {16u, 64u, 256u}) {
+    const ClusterResult r = clusterLights(in, {q, 1.85, ClusterSearch::Auto});
+    ASSERT_LT(r.radius, kHalfPi);
+    const glm::dvec3 total = in.totalRgb();
+    double worst = 0.0;
+    for (int k = 0; k < 2000; ++k) {
+      const double z = 2.0 * u(rng) - 1.0;
+      const double phi = kTwoPi * u(rng);
+      const double s = std::sqrt(1.0 - z * z);
+      const glm::dvec3 n(s * std::cos(phi), s * std::sin(phi), z);
+      const glm::dvec3 e = irradiance(in, n);
+      const glm::dvec3 ec = irradiance(r.lights, n);
+      for (int c = 0; c < 3; ++c) {
+        const double bound = 2.0 * std::sin(r.radius) * total[c] + 1e-6 * total[c];
+        EXPECT_LE(std::abs(ec[c] - e[c]), bound);
+        worst = std::max(worst, std::abs(ec[c] - e[c]) / total[c]);
+      }
+    }
+    // The luminance-weighted mean makes the error second order in eps: measured about
+    // 0.1 sin^2(eps) of the total (the seed's direction instead gives about 0.17 sin^2(eps));
+    // at Q = 16 (eps = 0.67) higher orders take it to about 0.16 sin^2(eps).
+    if (q >= 64) {
+      EXPECT_LT(worst, 0.14 * std::pow(std::sin(r.radius), 2.0)) << q;
+    }
+  }
+}
+
 TEST(Cluster, OneDirectionGivesOneClusterAtTheDirection) {
   LightSet s;
   const glm::vec3 d = glm::normalize(glm::vec3(0.1f, 0.7f, 0.5f));
