@@ -98,13 +98,11 @@ TEST(SampleCli, BadInputGivesOneLineAndNonZeroExit) {
   { std::FILE* f = std::fopen(text.c_str(), "w"); std::fputs("hello", f); std::fclose(f); }
   const std::string grey = (tempDir() / "grey.png").string();
   cv::imwrite(grey, cv::Mat(16, 32, CV_8UC1, cv::Scalar(128)));
-  const std::string greyAlpha = (tempDir() / "grey-alpha.png").string();
-  cv::imwrite(greyAlpha, cv::Mat(16, 32, CV_8UC2, cv::Scalar(128, 255)));
+  // (2-channel files are covered by tests/io/image_io_test.cpp: OpenCV cannot write them.)
   const std::string cases[] = {
       "sample /no/such/map.exr",
       "sample " + text,
       "sample " + grey,
-      "sample " + greyAlpha,
       "sample " + kPark + " --method nope",
       "sample " + kPark + " --pattern nope",
       "sample " + kPark + " --polar 0x90",
