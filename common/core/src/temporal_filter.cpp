@@ -6,6 +6,8 @@
 #include <limits>
 #include <numbers>
 
+#include <glm/geometric.hpp>
+
 namespace ls {
 namespace {
 
@@ -16,8 +18,27 @@ double sanitizeFps(double fps) {
   return std::clamp(fps, 1.0, 1000.0);
 }
 
-// A valid rgb component is finite and >= 0; anything else becomes 0.
-float cleanRgb(float c) { return (std::isfinite(c) && c > 0.0f) ? c : 0.0f; }
+// A valid rgb component is finite and >= 0; anything else (NaN, Inf, < 0) becomes 0.
+inline float cleanRgb(float c) { return ((c > 0.0f) & (c <= kMaxRgb)) ? c : 0.0f; }
+
+// The vec3 arrays of a LightSet as flat x, y, z floats.
+static_assert(sizeof(glm::vec3) == 3 * sizeof(float));
+const float* floats(const std::vector<glm::vec3>& v) { return reinterpret_cast<const float*>(v.data()); }
+float* floats(std::vector<glm::vec3>& v) { return reinterpret_cast<float*>(v.data()); }
+
+// Per-channel sums of a flat rgb array in double. Twelve accumulators (4 lights x 3 channels)
+// keep each sum in order and let the loop vectorise; accumulator j holds channel j % 3.
+template <bool kClean>
+glm::dvec3 channelSums(const float* rgb, std::size_t n3) {
+  double acc[12] = {};
+  const std::size_t body = n3 - n3 % 12;
+  for (std::size_t k = 0; k < body; k += 12)
+    for (std::size_t j = 0; j < 12; ++j)
+      acc[j] += static_cast<double>(kClean ? cleanRgb(rgb[k + j]) : rgb[k + j]);
+  for (std::size_t k = body; k < n3; ++k) acc[k - body] += static_cast<double>(cleanRgb(rgb[k]));
+  return {acc[0] + acc[3] + acc[6] + acc[9], acc[1] + acc[4] + acc[7] + acc[10],
+          acc[2] + acc[5] + acc[8] + acc[11]};
+}
 
 // Per-stage factor a of y += a (x - y) such that two equal stages are -3 dB at omega:
 // |H1|^2 = a^2 / (1 - 2p cos w + p^2) = 1/sqrt2 with p = 1 - a, the root p in [0, 1) of
@@ -169,42 +190,54 @@ void TemporalFilter::ensureCapacity(std::size_t n) {
 void TemporalFilter::sanitizeInput(const LightSet& in, const glm::dvec3& power, const float* prev) {
   const std::size_t n = in.size();
   const std::size_t known = restart_ ? 0 : count_;  // lights with a previous input
-  glm::dvec3 sum(0.0);
-  std::size_t bad = 0;
+  const float* src = floats(in.direction);
+  float* dst = cur_.data();
+  // Fast pass: copy, and count directions that are not unit length to 1e-4 (NaN fails too).
+  if (n > 0) std::memcpy(dst, src, 3 * n * sizeof(float));
+  std::size_t offUnit = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    glm::vec3 d = in.direction[i];
-    float* c = cur_.data() + 3 * i;
-    float len2 = d.x * d.x + d.y * d.y + d.z * d.z;
-    if (!std::isfinite(len2) && std::isfinite(d.x) && std::isfinite(d.y) && std::isfinite(d.z)) {
-      // Finite but too long to square: scale by the largest component first.
-      d /= std::max(std::abs(d.x), std::max(std::abs(d.y), std::abs(d.z)));
-      len2 = d.x * d.x + d.y * d.y + d.z * d.z;
-    }
-    if (std::isfinite(len2) && len2 >= 1e-12f) {
-      // Renormalise only what is visibly off unit length (valid input passes unchanged).
-      const float s = std::abs(len2 - 1.0f) > 1e-4f ? 1.0f / std::sqrt(len2) : 1.0f;
-      c[0] = d.x * s;
-      c[1] = d.y * s;
-      c[2] = d.z * s;
-    } else {
-      ++bad;
-      if (i < known) {
-        c[0] = prev[3 * i];
-        c[1] = prev[3 * i + 1];
-        c[2] = prev[3 * i + 2];
+    const float x = src[3 * i], y = src[3 * i + 1], z = src[3 * i + 2];
+    const float len2 = x * x + y * y + z * z;
+    offUnit += !((len2 > 1.0f - 1e-4f) & (len2 < 1.0f + 1e-4f));
+  }
+  std::size_t bad = 0;
+  if (offUnit > 0) {
+    // Slow pass: renormalise what is off unit length, replace what cannot be.
+    for (std::size_t i = 0; i < n; ++i) {
+      glm::vec3 d(src[3 * i], src[3 * i + 1], src[3 * i + 2]);
+      float len2 = glm::dot(d, d);
+      if (len2 > 1.0f - 1e-4f && len2 < 1.0f + 1e-4f) continue;
+      if (!std::isfinite(len2) && std::isfinite(d.x) && std::isfinite(d.y) && std::isfinite(d.z)) {
+        // Finite but too long to square: scale by the largest component first.
+        d /= std::max(std::abs(d.x), std::max(std::abs(d.y), std::abs(d.z)));
+        len2 = glm::dot(d, d);
+      }
+      float* c = dst + 3 * i;
+      if (std::isfinite(len2) && len2 >= 1e-12f) {
+        const float r = 1.0f / std::sqrt(len2);
+        c[0] = d.x * r;
+        c[1] = d.y * r;
+        c[2] = d.z * r;
       } else {
-        c[0] = 0.0f;
-        c[1] = 0.0f;
-        c[2] = 1.0f;
+        ++bad;
+        const bool hasPrev = i < known;
+        c[0] = hasPrev ? prev[3 * i] : 0.0f;
+        c[1] = hasPrev ? prev[3 * i + 1] : 0.0f;
+        c[2] = hasPrev ? prev[3 * i + 2] : 1.0f;
       }
     }
-    const glm::vec3 rgb = in.rgb[i];
-    for (int ch = 0; ch < 3; ++ch) {
-      const float v = cleanRgb(rgb[ch]);
-      if (v != rgb[ch]) ++bad;  // NaN, Inf, < 0 (-0 compares equal to 0)
-      sum[ch] += static_cast<double>(v);
-    }
   }
+  // rgb: Sum of the sanitised values per channel (NaN, Inf, < 0 count as 0).
+  const float* rgb = floats(in.rgb);
+  const std::size_t n3 = 3 * n;
+  std::size_t badRgb = 0;
+  for (std::size_t k = 0; k < n3; ++k) {
+    const float c = rgb[k];
+    badRgb += !((c >= 0.0f) & (c <= kMaxRgb));  // NaN, Inf, < 0 (-0 is valid)
+  }
+  bad += badRgb;
+  rgbClean_ = badRgb == 0;
+  const glm::dvec3 sum = rgbClean_ ? channelSums<false>(rgb, n3) : channelSums<true>(rgb, n3);
   for (int ch = 0; ch < 3; ++ch) {
     if (std::isfinite(power[ch]) && power[ch] >= 0.0) {
       curPower_[ch] = power[ch];
@@ -251,30 +284,33 @@ void TemporalFilter::writeOutput(const LightSet& in, const float* filtered, cons
   const std::size_t n = in.size();
   out.direction.resize(n);
   out.rgb.resize(n);
+  float* od = floats(out.direction);
   // Direction: normalise the filtered vector, or the newest input where it cancels.
   if (kind_ == FilterKind::None) {
-    for (std::size_t i = 0; i < n; ++i)
-      out.direction[i] = glm::vec3(newest[3 * i], newest[3 * i + 1], newest[3 * i + 2]);
+    if (n > 0) std::memcpy(od, newest, 3 * n * sizeof(float));
   } else {
-    const float eps2 = options_.minFilteredNorm * options_.minFilteredNorm;
+    const float eps2 = std::max(options_.minFilteredNorm * options_.minFilteredNorm, 1e-30f);
     std::size_t fallbacks = 0;
     for (std::size_t i = 0; i < n; ++i) {
-      const float* v = filtered + 3 * i;
-      const float len2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-      if (len2 >= eps2 && len2 > 0.0f) {
-        const float s = 1.0f / std::sqrt(len2);
-        out.direction[i] = glm::vec3(v[0] * s, v[1] * s, v[2] * s);
-      } else {
-        const float* d = newest + 3 * i;
-        out.direction[i] = glm::vec3(d[0], d[1], d[2]);
-        ++fallbacks;
+      const float x = filtered[3 * i], y = filtered[3 * i + 1], z = filtered[3 * i + 2];
+      const float len2 = x * x + y * y + z * z;
+      const float r = 1.0f / std::sqrt(std::max(len2, 1e-30f));
+      od[3 * i] = x * r;
+      od[3 * i + 1] = y * r;
+      od[3 * i + 2] = z * r;
+      fallbacks += !(len2 >= eps2);
+    }
+    if (fallbacks > 0) {
+      for (std::size_t i = 0; i < n; ++i) {
+        const float* v = filtered + 3 * i;
+        if (v[0] * v[0] + v[1] * v[1] + v[2] * v[2] >= eps2) continue;
+        std::memcpy(od + 3 * i, newest + 3 * i, 3 * sizeof(float));
       }
     }
     frame_.directionFallbacks = fallbacks;
   }
   // Power: clamp Pf >= 0, then rgb_i,c = in_i,c * Pf_c / Sum in_c (or Pf_c / n if Sum in_c = 0).
-  glm::dvec3 p(0.0);
-  glm::dvec3 scale(0.0), share(0.0);
+  glm::dvec3 p(0.0), scale(0.0), share(0.0);
   for (int ch = 0; ch < 3; ++ch) {
     p[ch] = (std::isfinite(pf[ch]) && pf[ch] > 0.0) ? pf[ch] : 0.0;
     if (sumRgb_[ch] > 0.0)
@@ -282,14 +318,33 @@ void TemporalFilter::writeOutput(const LightSet& in, const float* filtered, cons
     else if (n > 0)
       share[ch] = p[ch] / static_cast<double>(n);
   }
-  for (std::size_t i = 0; i < n; ++i) {
-    const glm::vec3 c = in.rgb[i];
-    glm::vec3 o;
-    for (int ch = 0; ch < 3; ++ch) {
-      const double v = static_cast<double>(cleanRgb(c[ch])) * scale[ch] + share[ch];
-      o[ch] = static_cast<float>(std::min(v, static_cast<double>(kMaxRgb)));
+  const float* rgb = floats(in.rgb);
+  float* orgb = floats(out.rgb);
+  if (std::max(p.x, std::max(p.y, p.z)) < 1e37) {
+    // Float path: in_i <= Sum in, so in_i * scale <= Pf stays far from overflow.
+    const float sc0 = static_cast<float>(scale.x), sc1 = static_cast<float>(scale.y),
+                sc2 = static_cast<float>(scale.z);
+    const float sh0 = static_cast<float>(share.x), sh1 = static_cast<float>(share.y),
+                sh2 = static_cast<float>(share.z);
+    if (rgbClean_) {
+      for (std::size_t i = 0; i < n; ++i) {
+        orgb[3 * i] = rgb[3 * i] * sc0 + sh0;
+        orgb[3 * i + 1] = rgb[3 * i + 1] * sc1 + sh1;
+        orgb[3 * i + 2] = rgb[3 * i + 2] * sc2 + sh2;
+      }
+    } else {
+      for (std::size_t i = 0; i < n; ++i) {
+        orgb[3 * i] = cleanRgb(rgb[3 * i]) * sc0 + sh0;
+        orgb[3 * i + 1] = cleanRgb(rgb[3 * i + 1]) * sc1 + sh1;
+        orgb[3 * i + 2] = cleanRgb(rgb[3 * i + 2]) * sc2 + sh2;
+      }
     }
-    out.rgb[i] = o;
+  } else {
+    for (std::size_t k = 0; k < 3 * n; ++k) {
+      const int ch = static_cast<int>(k % 3);
+      const double v = static_cast<double>(cleanRgb(rgb[k])) * scale[ch] + share[ch];
+      orgb[k] = static_cast<float>(std::min(v, static_cast<double>(kMaxRgb)));
+    }
   }
   lastPower_ = n > 0 ? p : glm::dvec3(0.0);
 }
@@ -316,8 +371,13 @@ void TemporalFilter::process(const LightSet& in, const glm::dvec3& power,
     pushFir(restart_);
     // acc = Sum_k w_k d[t-k], contiguous per tap.
     float* acc = acc_.data();
-    std::fill_n(acc, n3, 0.0f);
-    for (std::size_t k = 0; k < length_; ++k) {
+    {
+      const float w = tapsF_[0];
+      const float* h = slot(head_);
+      for (std::size_t j = 0; j < n3; ++j) acc[j] = w * h[j];
+      pf = taps_[0] * powerHist_[head_];
+    }
+    for (std::size_t k = 1; k < length_; ++k) {
       const std::size_t s = slotBack(k);
       const float w = tapsF_[k];
       const float* h = slot(s);

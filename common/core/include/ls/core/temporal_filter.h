@@ -151,6 +151,7 @@ class TemporalFilter {
   glm::dvec3 pw1_{0.0}, pw2_{0.0};  // IIR power states
   glm::dvec3 curPower_{0.0};   // sanitised power of this frame
   glm::dvec3 sumRgb_{0.0};     // Sum of sanitised input rgb of this frame
+  bool rgbClean_ = true;       // this frame's rgb needed no sanitising
   glm::dvec3 lastPower_{0.0};
   std::uint64_t lastTime_ = 0;
   bool started_ = false;
