@@ -590,6 +590,13 @@ TEST(TemporalFilter, NonFiniteInputIsSanitised) {
     for (int i = 0; i < 4; ++i) huge.push(glm::vec3(1e30f, 0, 0), glm::vec3(3e38f));
     out = g.process(huge, huge.totalRgb() * 10.0, dt);
     expectValid(out, "huge");
+    // Denormal rgb with a normal power: the scale overflows float, the output must not.
+    LightSet tiny;
+    for (int i = 0; i < 4; ++i) tiny.push(glm::vec3(0, 0, 1), glm::vec3(1e-44f));
+    TemporalFilter h(o);
+    out = h.process(tiny, glm::dvec3(1.0), 0);
+    expectValid(out, "denormal");
+    expectSumIs(out, h.filteredPower(), 1e-5, "denormal");
   }
 }
 

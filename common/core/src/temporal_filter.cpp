@@ -320,7 +320,9 @@ void TemporalFilter::writeOutput(const LightSet& in, const float* filtered, cons
   }
   const float* rgb = floats(in.rgb);
   float* orgb = floats(out.rgb);
-  if (std::max(p.x, std::max(p.y, p.z)) < 1e37) {
+  const double big = std::max(std::max(p.x, std::max(p.y, p.z)),
+                              std::max(scale.x, std::max(scale.y, scale.z)));
+  if (big < 1e37) {
     // Float path: in_i <= Sum in, so in_i * scale <= Pf stays far from overflow.
     const float sc0 = static_cast<float>(scale.x), sc1 = static_cast<float>(scale.y),
                 sc2 = static_cast<float>(scale.z);
