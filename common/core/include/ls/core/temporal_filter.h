@@ -8,7 +8,12 @@
 // size where
 //   direction_i = normalise(Sum_k w_k d_i[t-k])                       (the filtered 3D vector)
 //   rgb_i,c     = in_rgb_i,c * Pf_c / Sum_j in_rgb_j,c,  Pf = Sum_k w_k P[t-k]   (per channel c)
-// so Sum rgb_out = Pf (the filtered power) and the lights keep their relative colours.
+// so Sum rgb_out = Pf (the filtered power) and the lights keep their relative colours. (The IIR
+// applies its recursion to d_i and P in the same way; None passes both through.) `power` may
+// differ from Sum in_rgb (e.g. an exact integral of the map): it is what is filtered, and the
+// output sums to its filtered value either way. Directions are kept in float, power in double.
+// Storage is structure-of-arrays: one contiguous slot of 3N floats per tap in a ring buffer;
+// nothing is allocated per frame once the largest light count has been seen.
 //
 // Alignment: a linear-phase FIR of order M (M + 1 symmetric taps) delays every frequency by
 // exactly M/2 frames, so the output produced at input frame t estimates the scene at frame
@@ -21,11 +26,13 @@
 // Defined behaviour (each is tested in tests/core/temporal_filter_test.cpp):
 // - Start-up: the first frame (and the first frame after a reset) fills the whole history, so a
 //   constant input is reproduced exactly from frame 0 and the start has no ramp from black.
-// - Dropped frames: a capture-time step dt > 1.5 frame periods means k = round(dt / period) - 1
-//   frames are missing. If k <= gapFillLimitFrames() the last frame is repeated k times (the
-//   filter runs as if the camera had held the picture), else the history is reset and the new
-//   frame starts it again as at start-up. A timestamp earlier than the previous one (a stream
-//   restart or a replay loop) also resets; an equal one counts as the next frame.
+// - Dropped frames: a capture-time step dt > Options::gapFactor (1.5) frame periods of
+//   Options::fps means k = round(dt / period) - 1 frames are missing. If
+//   k <= gapFillLimitFrames() the last frame is repeated k times (the filter runs as if the
+//   camera had held the picture: the FIR pushes it k times, the IIR steps k times on it), else
+//   the history is reset and the new frame starts it again as at start-up. A timestamp earlier
+//   than the previous one (a stream restart or a replay loop) also resets; an equal one counts
+//   as the next frame. None only counts missing frames (it has no history).
 // - Light count changes: lights with index >= the previous count start their own history,
 //   filled with their first value (as at start-up); lights beyond the new count are dropped
 //   (if they come back they are new lights). An empty set is valid and gives an empty output.
@@ -36,8 +43,8 @@
 //   FIR's negative taps undershoot after a step down to black). If a channel's Sum in_rgb is 0
 //   but Pf > 0 (the scene just went black, the filtered power fades out), Pf is shared equally
 //   among the lights, so Sum rgb_out = Pf still holds; with no lights nothing carries it.
-// - Non-finite input is sanitised, never propagated: a direction with a NaN/Inf component or
-//   length < 1e-6 is replaced by that light's previous input direction (+z for a new light); an
+// - Non-finite input is sanitised, never propagated: a direction whose squared length is off 1
+//   by more than 1e-4 is renormalised; one with a NaN/Inf component or length < 1e-6 is replaced by that light's previous input direction (+z for a new light); an
 //   rgb component that is NaN, Inf or negative becomes 0; a power component that is NaN, Inf or
 //   negative is replaced by Sum rgb of that channel (after sanitising). Output rgb is clamped to
 //   the largest finite float. lastFrame() counts what was sanitised.
@@ -65,10 +72,16 @@ enum class FilterKind {
 FilterKind kindFor(double fps);
 
 struct TemporalFilterOptions {
-  double fps = kPaperFps;                   ///< nominal frame rate [Hz], clamped to [1, 1000]
-  FilterKind kind = FilterKind::PaperFir21Hz;  ///< use kindFor(fps) for the FIR that fits fps
-  float minFilteredNorm = 1e-3f;            ///< below this |filtered vector|: newest direction
-  double gapFactor = 1.5;                   ///< dt > gapFactor periods means frames are missing
+  /// Nominal frame rate [Hz], clamped to [1, 1000] (non-finite: 21). Sets the design of
+  /// DesignedFir, the IIR's cutoff and the frame period for gap detection.
+  double fps = kPaperFps;
+  /// Filter to run; kindFor(fps) picks the FIR that fits fps.
+  FilterKind kind = FilterKind::PaperFir21Hz;
+  /// Below this length of the filtered direction vector the newest input direction is output
+  /// (>= 0; negative or NaN gives 1e-3).
+  float minFilteredNorm = 1e-3f;
+  /// A capture-time step above gapFactor frame periods means frames are missing (>= 1, else 1.5).
+  double gapFactor = 1.5;
 };
 
 /// What happened to the last frame (for tests and the server's log).
@@ -99,7 +112,8 @@ class TemporalFilter {
   double fps() const { return fps_; }
   /// The FIR taps in use (Sum = 1); empty for Iir and None.
   std::span<const double> taps() const { return taps_; }
-  /// Group delay [frames]: M/2 for an FIR of order M, 2p/(1-p) for the IIR (at DC), 0 for None.
+  /// Group delay [frames]: M/2 for an FIR of order M (M + 1 taps); for the IIR its group delay
+  /// at DC, 2p/(1-p) with p = 1 - iirAlpha(); 0 for None. Output at frame t ~ scene at t - delay.
   double delayFrames() const;
   /// Group delay [ms] at a frame rate: delayFrames() * 1000 / fps.
   double delayMs(double fps) const { return delayFrames() * 1000.0 / fps; }
@@ -113,7 +127,8 @@ class TemporalFilter {
   /// The IIR's per-stage smoothing factor a in y += a (x - y) (0 for the other kinds).
   double iirAlpha() const { return alpha_; }
 
-  /// Filtered power Pf of the last frame (after clamping to >= 0): Sum of its output rgb.
+  /// Filtered power Pf of the last frame (after clamping to >= 0): Sum of its output rgb
+  /// (0 for an empty frame, which has no light to carry it).
   glm::dvec3 filteredPower() const { return lastPower_; }
   const TemporalFilterFrame& lastFrame() const { return frame_; }
 
