@@ -131,7 +131,7 @@ TEST(FirDesign, DesignedFiltersMeetTheirSpec) {
 }
 
 TEST(FirDesign, ExtremeFrameRatesStillMeetSpec) {
-  for (double fps : {1.0, 5.0, 240.0}) expectMeetsSpec(designLowpassFir(firSpecFor(fps)));
+  for (double fps : {1.0, 5.0, 240.0, 1000.0}) expectMeetsSpec(designLowpassFir(firSpecFor(fps)));
 }
 
 TEST(FirDesign, InvalidSpecGivesIdentity) {

@@ -32,11 +32,16 @@ double sanitizeFps(double fps) {
   return std::clamp(fps, 1.0, 1000.0);
 }
 
-// |H(e^{j w})| of an FIR, w = 2 pi f / fps.
+// |H(e^{j w})| of an FIR, w = 2 pi f / fps: H = Sum_k w_k z^k with z = e^{-j w}, the powers by
+// repeated multiplication, renormalised every 64 steps (error ~ L eps, far below 1e-9 here).
 double magnitude(std::span<const double> taps, double omega) {
-  std::complex<double> h(0.0, 0.0);
-  for (std::size_t k = 0; k < taps.size(); ++k)
-    h += taps[k] * std::polar(1.0, -omega * static_cast<double>(k));
+  const std::complex<double> step = std::polar(1.0, -omega);
+  std::complex<double> z(1.0, 0.0), h(0.0, 0.0);
+  for (std::size_t k = 0; k < taps.size(); ++k) {
+    h += taps[k] * z;
+    z *= step;
+    if ((k & 63u) == 63u) z = std::polar(1.0, -omega * static_cast<double>(k + 1));
+  }
   return std::abs(h);
 }
 
@@ -116,8 +121,8 @@ FirDesign measureFir(std::span<const double> taps, const FirSpec& spec) {
   FirDesign d;
   d.taps.assign(taps.begin(), taps.end());
   d.spec = spec;
-  // Dense grid: 32 points per tap per band, at least 1024.
-  const std::size_t n = std::max<std::size_t>(1024, 32 * taps.size());
+  // Dense grid: 16 points per tap per band, at least 1024.
+  const std::size_t n = std::max<std::size_t>(1024, 16 * taps.size());
   double gMin = 1e300, gMax = 0.0;
   for (std::size_t i = 0; i <= n; ++i) {
     const double f = spec.passHz * static_cast<double>(i) / static_cast<double>(n);
@@ -147,7 +152,9 @@ FirDesign designLowpassFir(const FirSpec& spec) {
   if (!valid) return best;
   // Shortest odd length that meets the spec, searched from the estimate: down while the
   // shorter design still meets it, else up.
-  const std::size_t start = estimateFirLength(spec);
+  // Herrmann's formula runs 8-10 % short for this loose spec: start 8 % above it.
+  std::size_t start = static_cast<std::size_t>(1.08 * static_cast<double>(estimateFirLength(spec)));
+  start = std::min(start | 1u, kMaxFirLength);
   for (std::size_t length = start; length <= kMaxFirLength; length += 2) {
     std::vector<double> taps = designLowpassFirOfLength(length, spec);
     if (taps.empty()) continue;

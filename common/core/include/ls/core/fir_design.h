@@ -66,8 +66,8 @@ struct FirDesign {
 };
 
 /// Parks-McClellan (liquid-dsp firdespm) equiripple low-pass for `spec`, pass weight 1, stop
-/// weight dp/ds, of the shortest odd length that meets the spec: starting at
-/// estimateFirLength(spec) it adds 2 taps until the response, measured on a dense grid after
+/// weight dp/ds, of the shortest odd length that meets the spec: starting at 1.08 x
+/// estimateFirLength(spec) (made odd) it adds 2 taps until the response, measured on a dense grid after
 /// normalising to DC gain 1, meets the spec, or removes 2 while it still does. If kMaxFirLength
 /// is reached the last design is returned with meetsSpec = false. Invalid specs (not
 /// 0 < pass < stop < fps/2, ripple or attenuation <= 0) give the identity {1}. Never returns non-finite taps: if
