@@ -3,15 +3,35 @@
 // count changes, cancelling directions, zero power, non-finite input).
 #include "ls/core/temporal_filter.h"
 
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
+#include <new>
 #include <random>
 #include <vector>
 
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
+
+// Count heap allocations in this test binary (for the no-allocation-per-frame test). GCC 12
+// flags the malloc/free pair of a replaced operator new/delete as mismatched once inlined.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+namespace {
+std::atomic<std::size_t> gAllocations{0};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  ++gAllocations;
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace ls {
 namespace {
@@ -626,6 +646,29 @@ TEST(TemporalFilter, FuzzNeverProducesNaN) {
       expectValid(out, "fuzz");
       ASSERT_TRUE(std::isfinite(f.filteredPower().x));
     }
+  }
+}
+
+// After warm-up at the largest light count, process() into a reused output allocates nothing,
+// for every kind, whatever the sizes, gaps and sanitising.
+TEST(TemporalFilter, NoAllocationPerFrameAfterWarmUp) {
+  std::mt19937_64 rng(77);
+  std::vector<LightSet> frames;
+  for (std::size_t n : {1024u, 300u, 0u, 1024u, 17u, 800u}) frames.push_back(randomSet(n, rng));
+  frames[4].direction[3] = glm::vec3(kNaN);
+  for (const TemporalFilterOptions& o : allKinds()) {
+    TemporalFilter f(o);
+    LightSet out;
+    const std::uint64_t dt = periodNs(o.fps);
+    std::uint64_t t = 0;
+    for (int k = 0; k < 3; ++k, t += dt) f.process(frames[0], frames[0].totalRgb(), t, out);
+    const std::size_t before = gAllocations.load();
+    for (int k = 0; k < 60; ++k) {
+      const LightSet& in = frames[static_cast<std::size_t>(k) % frames.size()];
+      t += (k % 13 == 12) ? 4 * dt : dt;  // a gap now and then
+      f.process(in, in.totalRgb(), t, out);
+    }
+    EXPECT_EQ(gAllocations.load(), before) << int(o.kind);
   }
 }
 
