@@ -103,32 +103,43 @@ MedianCut::MedianCut(const PolarMap& map) {
   impl->dPhi = kTwoPi / w;
   impl->dTheta = kHalfPi / h;
   impl->sat.assign(static_cast<std::size_t>(w + 1) * static_cast<std::size_t>(h + 1), Sums{});
+  // The integral of w dw over cell (j, i) is separable: (cos m_j h S_i, sin m_j h S_i, Z_i) with
+  // m_j the column's middle azimuth, h = 2 sin(dphi/2), S_i the row's integral of sin^2 and Z_i
+  // its integral of cos(theta) dw.
+  std::vector<double> cosMid(static_cast<std::size_t>(w)), sinMid(static_cast<std::size_t>(w));
+  for (int j = 0; j < w; ++j) {
+    const double m = (j + 0.5) * impl->dPhi;
+    cosMid[static_cast<std::size_t>(j)] = std::cos(m);
+    sinMid[static_cast<std::size_t>(j)] = std::sin(m);
+  }
+  const double h2 = 2.0 * std::sin(0.5 * impl->dPhi);
   // Build the tables: row sums along phi, added to the table row above.
   const std::size_t stride = static_cast<std::size_t>(w) + 1;
   for (int i = 0; i < h; ++i) {
-    const double t0 = i * impl->dTheta, t1 = (i + 1) * impl->dTheta;
+    const double t0 = i * impl->dTheta, t1 = i + 1 == h ? kHalfPi : (i + 1) * impl->dTheta;
     const double omega = detail::rectSolidAngle(0.0, impl->dPhi, t0, t1);
+    const double hs = h2 * detail::sinSquaredIntegral(t0, t1);
+    const double z = detail::rectCosIntegral(0.0, impl->dPhi, t0, t1);
     Sums row{};
+    const Sums* above = impl->sat.data() + static_cast<std::size_t>(i) * stride;
+    Sums* out = impl->sat.data() + static_cast<std::size_t>(i + 1) * stride;
     for (int j = 0; j < w; ++j) {
       const float* c = map.cell(j, i);
       const double r = finiteOrZero(c[0]), g = finiteOrZero(c[1]), b = finiteOrZero(c[2]);
       const double y = luminance(r, g, b);
       if (y > 0.0) {
         // Cell power Y dw, rgb dw and the power-weighted direction Y * integral of w dw.
-        const glm::dvec3 v =
-            detail::rectDirectionIntegral(j * impl->dPhi, (j + 1) * impl->dPhi, t0, t1);
+        const double yhs = y * hs;
         row[kY] += y * omega;
         row[kR] += r * omega;
         row[kG] += g * omega;
         row[kB] += b * omega;
-        row[kVx] += y * v.x;
-        row[kVy] += y * v.y;
-        row[kVz] += y * v.z;
+        row[kVx] += yhs * cosMid[static_cast<std::size_t>(j)];
+        row[kVy] += yhs * sinMid[static_cast<std::size_t>(j)];
+        row[kVz] += y * z;
         row[kCount] += 1.0;
       }
-      const Sums& above = impl->sat[static_cast<std::size_t>(i) * stride + j + 1];
-      Sums& out = impl->sat[static_cast<std::size_t>(i + 1) * stride + j + 1];
-      for (std::size_t k = 0; k < kChannels; ++k) out[k] = above[k] + row[k];
+      for (std::size_t k = 0; k < kChannels; ++k) out[j + 1][k] = above[j + 1][k] + row[k];
     }
   }
   impl_ = std::move(impl);
