@@ -87,7 +87,7 @@ std::vector<glm::dvec3> testNormals() {
 
 // E(n) of a uniform upper hemisphere: L pi (1 + cos alpha)/2, alpha the normal's zenith angle.
 TEST(IrradianceReference, UniformHemisphereClosedForm) {
-  for (const auto& [w, h] : {std::pair{360, 90}, std::pair{37, 11}, std::pair{3, 2}}) {
+  for (const auto& [w, h] : {std::pair{360, 90}, std::pair{37, 11}, std::pair{3, 2}, std::pair{1, 4}}) {
     const IrradianceReference ref(uniformMap(w, h, 1.5f));
     for (const glm::dvec3& n : testNormals()) {
       const glm::dvec3 e = ref.irradiance(n);
@@ -277,6 +277,36 @@ TEST(ShadowReference, SingleBrightCell) {
   }
   EXPECT_GT(inside, 3);  // the test really sees both cases
   EXPECT_GT(outside, 100);
+}
+
+// Against brute force: midpoint rule, 100 x 100 samples per cell of a coarse map, visibility by
+// the cone test. The rule's own error (the visibility edge) is about 3e-4 of the value at this
+// sampling; one misclassified 10 x 10 degree cell would be about 1e-2.
+TEST(ShadowReference, AgreesWithBruteForce) {
+  const PolarMap map = randomMap(36, 9, 12);
+  ShadowScene scene;
+  scene.gridSize = 5;
+  const std::vector<glm::dvec3> pts = scene.points();
+  const std::vector<glm::dvec3> e = shadowReference(map, scene);
+  const int s = 100;
+  const double dp = kTwoPi / (map.width * s), dt = kHalfPi / (map.height * s);
+  for (std::size_t p : {0u, 7u, 12u, 18u}) {
+    const glm::dvec3 toC = scene.sphereCentre - pts[p];
+    const double dist = glm::length(toC), cosHalf = std::sqrt(1.0 - 1.0 / (dist * dist));
+    const glm::dvec3 axis = toC / dist;
+    glm::dvec3 brute(0.0);
+    for (int i = 0; i < map.height * s; ++i) {
+      const double t = (i + 0.5) * dt;
+      for (int j = 0; j < map.width * s; ++j) {
+        const glm::dvec3 d = sphericalToDirection((j + 0.5) * dp, t);
+        if (glm::dot(d, axis) > cosHalf) continue;
+        const float* c = map.cell(j / s, i / s);
+        brute += d.z * std::sin(t) * glm::dvec3(c[0], c[1], c[2]);
+      }
+    }
+    brute *= dp * dt;
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(e[p][c], brute[c], 1e-3 * brute[c]) << p;
+  }
 }
 
 // Ray-traced lights one per cell (rgb = L dw at the cell centre) converge to the reference as

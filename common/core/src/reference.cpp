@@ -94,6 +94,8 @@ RowArc rowArc(const Cap& cap, double s0, double c0, double s1, double c1) {
 // Gauss-Legendre, 5 nodes on [-1, 1].
 constexpr std::array<double, 5> kGaussX{0.0, -0.5384693101056831, 0.5384693101056831,
                                         -0.9061798459386640, 0.9061798459386640};
+constexpr double kGauss3X1 = 0.7745966692414834;  // sqrt(3/5)
+constexpr double kGauss3W0 = 8.0 / 9.0, kGauss3W1 = 5.0 / 9.0;
 constexpr std::array<double, 5> kGaussW{0.5688888888888889, 0.4786286704993665,
                                         0.4786286704993665, 0.2369268850561891,
                                         0.2369268850561891};
@@ -108,6 +110,8 @@ constexpr int kMaxDepth = 8;
 // Pieces closer than this many of their lengths to a square-root singularity are integrated in
 // the square root of the distance to it.
 constexpr double kNearSingular = 2.0;
+// Pieces farther than this many lengths from every singularity use 3 Gauss nodes, not 5.
+constexpr double kFarSingular = 8.0;
 
 enum class Weight {
   kAxisCosine,  // a.w, the cap's own axis (irradiance: the normal, k = 0)
@@ -147,13 +151,20 @@ double cellIntegral(const Cap& cap, double u0, double u1, double t0, double t1) 
   cuts[static_cast<std::size_t>(nc++)] = t1;
 
   // Integral over u of the weight on [u0, u1] intersected with the arc |u| < alpha (mod 2pi).
-  auto overU = [&](double s, double c, double alpha) {
+  // sin(u) at the cell's sides is the same about both arc centres (0 and 2pi).
+  const double sinU0 = std::sin(u0), sinU1 = std::sin(u1);
+  auto overU = [&](double s, double c, double arcCos) {
+    const double alpha = std::acos(arcCos);
+    [[maybe_unused]] const double sinAlpha = std::sqrt(std::max(0.0, 1.0 - arcCos * arcCos));
     double sum = 0.0;
     for (double centre : {0.0, kTwoPi}) {
-      const double a = std::max(u0, centre - alpha), b = std::min(u1, centre + alpha);
+      const bool lowSide = u0 >= centre - alpha, highSide = u1 <= centre + alpha;
+      const double a = lowSide ? u0 : centre - alpha, b = highSide ? u1 : centre + alpha;
       if (b <= a) continue;
       if constexpr (kW == Weight::kAxisCosine) {
-        sum += cap.rho * s * (std::sin(b - centre) - std::sin(a - centre)) + cap.az * c * (b - a);
+        // rho sin(t) (sin b - sin a) + az cos(t) (b - a), sin(+-alpha) = +-sqrt(1 - cos^2).
+        const double sb = highSide ? sinU1 : sinAlpha, sa = lowSide ? sinU0 : -sinAlpha;
+        sum += cap.rho * s * (sb - sa) + cap.az * c * (b - a);
       } else {
         sum += c * (b - a);
       }
@@ -164,9 +175,15 @@ double cellIntegral(const Cap& cap, double u0, double u1, double t0, double t1) 
   // The integrand of the theta integral at t.
   auto f = [&](double t) {
     const double s = std::sin(t), c = std::cos(t);
-    return s * overU(s, c, std::acos(arcCosine(cap, s, c)));
+    return s * overU(s, c, arcCosine(cap, s, c));
   };
-  // Gauss-Legendre on [a, b].
+  // Gauss-Legendre, 3 nodes, on [a, b] (pieces far from every singularity).
+  auto plain3 = [&](double a, double b) {
+    const double mid = 0.5 * (a + b), half = 0.5 * (b - a);
+    return half * (kGauss3W0 * f(mid) + kGauss3W1 * (f(mid - half * kGauss3X1) +
+                                                      f(mid + half * kGauss3X1)));
+  };
+  // Gauss-Legendre, 5 nodes, on [a, b].
   auto plain = [&](double a, double b) {
     const double mid = 0.5 * (a + b), half = 0.5 * (b - a);
     double sum = 0.0;
@@ -194,11 +211,10 @@ double cellIntegral(const Cap& cap, double u0, double u1, double t0, double t1) 
     double best = 0.0, bestDist = 1e300;
     for (std::size_t k = 0; k < ns; ++k) {
       const double d = std::max({0.0, a - sing[k], sing[k] - b});
-      if (d <= kNearSingular * (b - a)) {
-        ++near;
-        if (d < bestDist) bestDist = d, best = sing[k];
-      }
+      if (d < bestDist) bestDist = d, best = sing[k];
+      if (d <= kNearSingular * (b - a)) ++near;
     }
+    if (bestDist > kFarSingular * (b - a)) return plain3(a, b);
     if (near == 0) return plain(a, b);
     if (near == 1 || depth >= kMaxDepth) {
       // A root inside [a, b] cannot happen (pieces are cut there); clamp to the nearer end.
@@ -286,13 +302,24 @@ struct IrradianceReference::Impl {
   explicit Impl(const PolarMap& map) : grid(map) {
     const std::size_t stride = static_cast<std::size_t>(grid.w) + 1;
     prefix.assign(stride * static_cast<std::size_t>(grid.h), Moments{});
+    // The integral of w dw over a cell is separable: (cos m_j, sin m_j) 2 sin(dphi/2) S_i in x
+    // and y (m_j the column's middle azimuth, S_i the row's integral of sin^2), Z_i in z.
+    std::vector<double> cosMid, sinMid;
+    for (int j = 0; j < grid.w; ++j) {
+      cosMid.push_back(std::cos((j + 0.5) * grid.dPhi));
+      sinMid.push_back(std::sin((j + 0.5) * grid.dPhi));
+    }
+    const double h2 = 2.0 * std::sin(0.5 * grid.dPhi);
     for (int i = 0; i < grid.h; ++i) {
       Moments* row = prefix.data() + static_cast<std::size_t>(i) * stride;
+      const double t0 = grid.theta(i), t1 = grid.theta(i + 1);
+      const double hs = h2 * detail::sinSquaredIntegral(t0, t1);
+      const double z = detail::rectCosIntegral(0.0, grid.dPhi, t0, t1);
       for (int j = 0; j < grid.w; ++j) {
-        const glm::dvec3 v = detail::rectDirectionIntegral(j * grid.dPhi, (j + 1) * grid.dPhi,
-                                                           grid.theta(i), grid.theta(i + 1));
         const glm::dvec3& l = grid.L(j, i);
-        row[j + 1] = row[j] + Moments{l * v.x, l * v.y, l * v.z};
+        const double vx = hs * cosMid[static_cast<std::size_t>(j)];
+        const double vy = hs * sinMid[static_cast<std::size_t>(j)];
+        row[j + 1] = row[j] + Moments{l * vx, l * vy, l * z};
       }
     }
   }

@@ -5,8 +5,6 @@
 // zenith keep full relative precision.
 #include <cmath>
 
-#include <glm/vec3.hpp>
-
 namespace ls::detail {
 
 /// x - sin x, without cancellation for small x.
@@ -34,15 +32,6 @@ inline double rectSolidAngle(double p0, double p1, double t0, double t1) {
 /// Integral of cos(theta) d omega = (phi1 - phi0)(sin^2 t1 - sin^2 t0)/2.
 inline double rectCosIntegral(double p0, double p1, double t0, double t1) {
   return 0.5 * (p1 - p0) * std::sin(t0 + t1) * std::sin(t1 - t0);
-}
-
-/// Integral of omega d omega over the rectangle:
-/// x = (sin p1 - sin p0) S, y = (cos p0 - cos p1) S, z = rectCosIntegral, S = sinSquaredIntegral.
-inline glm::dvec3 rectDirectionIntegral(double p0, double p1, double t0, double t1) {
-  const double s = sinSquaredIntegral(t0, t1);
-  const double m = 0.5 * (p0 + p1);
-  const double h = 2.0 * std::sin(0.5 * (p1 - p0));
-  return {std::cos(m) * h * s, std::sin(m) * h * s, rectCosIntegral(p0, p1, t0, t1)};
 }
 
 }  // namespace ls::detail
