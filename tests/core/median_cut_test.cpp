@@ -175,7 +175,7 @@ TEST(MedianCut, HotCellOnDimBackgroundExtremeRange) {
 TEST(MedianCut, UniformMapBalancedPowers) {
   const PolarMap map = uniformMap(360, 90, 1.0f);
   const MedianCut mc(map);
-  for (std::size_t n : {2u, 4u, 16u, 64u, 256u}) {
+  for (std::size_t n : {2u, 4u, 8u, 16u, 64u, 256u}) {
     const LightSet lights = mc.cut(n);
     ASSERT_EQ(lights.size(), n);
     double lo = 1e300, hi = 0.0;
@@ -183,7 +183,8 @@ TEST(MedianCut, UniformMapBalancedPowers) {
       lo = std::min(lo, static_cast<double>(c.y));
       hi = std::max(hi, static_cast<double>(c.y));
     }
-    const double tol = n <= 16 ? 0.05 : 0.25;
+    // Up to 8 the halvings are exact by symmetry; later ones are off by up to a slice.
+    const double tol = n <= 8 ? 1e-6 : n <= 16 ? 0.05 : n <= 64 ? 0.15 : 0.25;
     EXPECT_LE(hi / lo, 1.0 + tol) << "n = " << n;
   }
 }
