@@ -80,9 +80,14 @@ RowArc rowArc(const Cap& cap, double s0, double c0, double s1, double c1) {
   } else {
     // At the pole c(t) -> +-infinity with the sign of k - az; undetermined when it is ~0.
     const double num = cap.k - cap.az * c0;
-    if (num > 1e-12) include(1.0);
-    else if (num < -1e-12) include(-1.0);
-    else include(-1.0), include(1.0);
+    if (num > 1e-12) {
+      include(1.0);
+    } else if (num < -1e-12) {
+      include(-1.0);
+    } else {
+      include(-1.0);
+      include(1.0);
+    }
   }
   if (cap.k != 0.0) {
     const double cs = cap.az / cap.k;
@@ -94,11 +99,12 @@ RowArc rowArc(const Cap& cap, double s0, double c0, double s1, double c1) {
 // Gauss-Legendre, 5 nodes on [-1, 1].
 constexpr std::array<double, 5> kGaussX{0.0, -0.5384693101056831, 0.5384693101056831,
                                         -0.9061798459386640, 0.9061798459386640};
-constexpr double kGauss3X1 = 0.7745966692414834;  // sqrt(3/5)
-constexpr double kGauss3W0 = 8.0 / 9.0, kGauss3W1 = 5.0 / 9.0;
 constexpr std::array<double, 5> kGaussW{0.5688888888888889, 0.4786286704993665,
                                         0.4786286704993665, 0.2369268850561891,
                                         0.2369268850561891};
+// Gauss-Legendre, 3 nodes: 0 and +-sqrt(3/5), weights 8/9 and 5/9.
+constexpr double kGauss3X1 = 0.7745966692414834;
+constexpr double kGauss3W0 = 8.0 / 9.0, kGauss3W1 = 5.0 / 9.0;
 
 int floorInt(double x) { return static_cast<int>(std::floor(x)); }
 int ceilInt(double x) { return static_cast<int>(std::ceil(x)); }
@@ -121,7 +127,9 @@ enum class Weight {
 // Integral over the cell u in [u0, u1], t in [t0, t1] of weight(w) over the part inside the cap.
 // Per t, the integral over u is analytic on the arc; over t it is Gauss-Legendre on the pieces
 // between the t where the cap's boundary meets the cell's sides (u0, u1) or the arc becomes
-// empty or full (c(t) = +-1), so each piece is smooth.
+// empty or full (c(t) = +-1), so each piece is smooth; next to the latter (a square-root
+// singularity of the arc's width, inside or just outside the cell) the rule runs in the square
+// root of the distance to it, where the integrand is analytic again.
 template <Weight kW>
 double cellIntegral(const Cap& cap, double u0, double u1, double t0, double t1) {
   std::array<double, 12> cuts{};
