@@ -84,6 +84,32 @@ TEST(MedianCut, SingleLightIsTotalAtMeanDirection) {
   EXPECT_NEAR(lights.direction[0].z, 1.0, 1e-6);
 }
 
+// One light sits at the normalised power-weighted mean direction of the whole map, computed here
+// by an independent midpoint rule (16 x 16 samples per cell).
+TEST(MedianCut, DirectionIsPowerCentroid) {
+  const PolarMap map = randomMap(72, 18, 13);
+  const int s = 16;
+  const double dp = kTwoPi / (map.width * s), dt = kHalfPi / (map.height * s);
+  glm::dvec3 centroid(0.0);
+  for (int i = 0; i < map.height * s; ++i) {
+    const double t = (i + 0.5) * dt;
+    for (int j = 0; j < map.width * s; ++j) {
+      const float* c = map.cell(j / s, i / s);
+      centroid += luminance(c[0], c[1], c[2]) * std::sin(t) *
+                  sphericalToDirection((j + 0.5) * dp, t);
+    }
+  }
+  centroid = glm::normalize(centroid);
+  const LightSet one = MedianCut(map).cut(1);
+  ASSERT_EQ(one.size(), 1u);
+  // Angle between them (float direction: about 1e-7 rad of rounding).
+  const glm::dvec3 d = glm::normalize(glm::dvec3(one.direction[0]));
+  EXPECT_LT(glm::length(glm::cross(d, centroid)), 1e-6);
+  EXPECT_GT(glm::dot(d, centroid), 0.0);
+  // The weighting matters: the centroid of this random map is measurably off the zenith.
+  EXPECT_LT(centroid.z, 1.0 - 1e-6);
+}
+
 TEST(MedianCut, BlackMapGivesNoLights) {
   const PolarMap map(360, 90);
   const MedianCut mc(map);
