@@ -596,6 +596,25 @@ TYPED_TEST(WarpTest, OneByOneMapIsUniform) {
   }
 }
 
+// rebuild() for another map (other size, black, back) gives exactly what a fresh warp gives.
+TYPED_TEST(WarpTest, RebuildEqualsFreshWarp) {
+  const PolarMap a = testmaps::sunSky(2.0, 0.6, 0.03, 1e3);
+  const PolarMap b = testmaps::randomMap(71, -3.0, 3.0, 0.3, 48, 24);
+  const PolarMap black(360, 90);
+  TypeParam warp(a);
+  for (const PolarMap* m : {&b, &black, &a, &b}) {
+    warp.rebuild(*m);
+    const TypeParam fresh(*m);
+    EXPECT_EQ(warp.valid(), fresh.valid());
+    EXPECT_EQ(warp.totalLuminance(), fresh.totalLuminance());
+    for (const glm::dvec2& u : squarePoints()) {
+      const WarpSample x = warp.sample(u), y = fresh.sample(u);
+      ASSERT_EQ(x.direction, y.direction);
+      ASSERT_EQ(x.pdf, y.pdf);
+    }
+  }
+}
+
 // A 4096 x 2048 polar map: builds, samples consistently, round-trips (few samples).
 TYPED_TEST(WarpTest, LargeMap) {
   const PolarMap map = testmaps::randomMap(51, -1.0, 1.0, 0.3, 4096, 2048);

@@ -75,12 +75,48 @@ void ringBoundaries(int h, std::vector<double>& s) {
   s[h] = 1.0;
 }
 
+// Largest j in [lo, hi] with c(j) <= t for a non-decreasing c with c(lo) <= t; branch-free
+// halving (conditional moves), so the search costs no mispredictions.
+template <class C>
+inline int lastAtMost(const C& c, int lo, int hi, double t) {
+  int base = lo, len = hi - lo + 1;
+  while (len > 1) {
+    const int half = len >> 1;
+    base = c(base + half) <= t ? base + half : base;
+    len -= half;
+  }
+  return base;
+}
+
 // Index j in [0, n) of the interval cdf[j] <= t < cdf[j+1] of a non-decreasing array with
 // cdf[0] = 0 < cdf[n]; for t >= cdf[n] (rounding, u = 1) the last interval of positive width.
 int findInterval(const double* cdf, int n, double t) {
-  int j = static_cast<int>(std::upper_bound(cdf, cdf + n + 1, t) - cdf) - 1;
-  if (j >= n) j = static_cast<int>(std::lower_bound(cdf + 1, cdf + n + 1, cdf[n]) - (cdf + 1));
+  int j = lastAtMost([cdf](int k) { return cdf[k]; }, 0, n - 1, t);
+  if (!(cdf[j + 1] > cdf[j]))  // only when t >= cdf[n] and the last intervals are empty
+    j = static_cast<int>(std::lower_bound(cdf + 1, cdf + n + 1, cdf[n]) - (cdf + 1));
   return std::clamp(j, 0, n - 1);
+}
+
+// Guide table of a CDF cdf[0..n] with cdf[n] > 0: guide[b] = the interval holding
+// t_b = (b / K) cdf[n], b = 0..K, built by one merge pass, so that a query t = u cdf[n] only
+// searches [guide[floor(u K)], guide[floor(u K) + 1]] (usually one or two intervals).
+void buildGuide(const double* cdf, int n, int k, std::vector<int>& guide) {
+  guide.resize(static_cast<std::size_t>(k) + 1);
+  int j = 0;
+  for (int b = 0; b <= k; ++b) {
+    const double t = (static_cast<double>(b) / k) * cdf[n];
+    while (j + 1 < n && cdf[j + 1] <= t) ++j;
+    guide[b] = j;
+  }
+}
+
+// findInterval through a guide table; any rounding at a bucket edge falls back to the full search.
+inline int guidedInterval(const double* cdf, int n, const std::vector<int>& guide, double u,
+                          double t) {
+  const int k = static_cast<int>(guide.size()) - 1;
+  const int b = std::clamp(static_cast<int>(u * k), 0, k - 1);
+  const int j = lastAtMost([cdf](int i) { return cdf[i]; }, guide[b], guide[b + 1], t);
+  return (cdf[j] <= t && t < cdf[j + 1]) ? j : findInterval(cdf, n, t);
 }
 
 // Index k of the interval knots[k] <= x < knots[k+1] of increasing knots, clamped into range.
@@ -122,14 +158,20 @@ int columnOf(double phi, int w) {
 // StandardWarp
 // ============================================================================================
 
-StandardWarp::StandardWarp(const PolarMap& map)
-    : width_(map.width), height_(map.height), map_(&map) {
+StandardWarp::StandardWarp(const PolarMap& map) { rebuild(map); }
+
+void StandardWarp::rebuild(const PolarMap& map) {
+  map_ = &map;
+  total_ = 0.0;
+  lastRow_ = 0;
+  width_ = map.width;
+  height_ = map.height;
   if (width_ <= 0 || height_ <= 0 || map.rgb.size() < 3 * map.cellCount()) {
     width_ = height_ = 0;
     return;
   }
   buildRowCdfs(map, lum_, cellCdf_);
-  ringBoundaries(height_, ringS_);
+  if (ringS_.size() != static_cast<std::size_t>(height_) + 1) ringBoundaries(height_, ringS_);
   // Compute marginal over rows: m_i = (sum_j Y_ij) * (2pi/W)(s_{i+1} - s_i)
   const double dPhi = kTwoPi / width_;
   const std::size_t stride = static_cast<std::size_t>(width_) + 1;
@@ -143,6 +185,7 @@ StandardWarp::StandardWarp(const PolarMap& map)
     rowCdf_[i + 1] = acc;
   }
   total_ = (acc > 0.0 && acc <= kMaxFinite) ? acc : 0.0;
+  if (total_ > 0.0) buildGuide(rowCdf_.data(), height_, 2 * height_, guide_);
 }
 
 WarpSample StandardWarp::sample(const glm::dvec2& u) const { return sampleImpl(u, nullptr); }
@@ -162,7 +205,7 @@ WarpSample StandardWarp::sampleImpl(const glm::dvec2& u, Cell* where) const {
   }
   // Pick the row from the marginal: R_i <= u.y total < R_{i+1}
   const double ty = u.y * total_;
-  int i = findInterval(rowCdf_.data(), height_, ty);
+  int i = guidedInterval(rowCdf_.data(), height_, guide_, u.y, ty);
   if (i > lastRow_) i = lastRow_;
   const double rowMass = rowCdf_[i + 1] - rowCdf_[i];
   const double v = std::clamp((ty - rowCdf_[i]) / rowMass, 0.0, 1.0);
@@ -220,20 +263,29 @@ glm::dvec3 StandardWarp::cellRgb(int j, int i) const {
 // HavranWarp
 // ============================================================================================
 
-HavranWarp::HavranWarp(const PolarMap& map) : width_(map.width), height_(map.height), map_(&map) {
+HavranWarp::HavranWarp(const PolarMap& map) { rebuild(map); }
+
+void HavranWarp::rebuild(const PolarMap& map) {
+  map_ = &map;
+  total_ = 0.0;
+  lastSegment_ = 0;
+  width_ = map.width;
+  height_ = map.height;
   if (width_ <= 0 || height_ <= 0 || map.rgb.size() < 3 * map.cellCount()) {
     width_ = height_ = 0;
     return;
   }
   buildRowCdfs(map, lum_, rowCdf_);
   // Knots in s: t_0 = 0, t_{i+1} = ring centre (b_i + b_{i+1}) / 2, t_{H+1} = 1
-  std::vector<double>& b = knotMass_;  // ring boundaries, reused as scratch before the masses
-  ringBoundaries(height_, b);
   const std::size_t nKnots = static_cast<std::size_t>(height_) + 2;
-  knotS_.resize(nKnots);
-  knotS_[0] = 0.0;
-  for (int i = 0; i < height_; ++i) knotS_[i + 1] = 0.5 * (b[i] + b[i + 1]);
-  knotS_[nKnots - 1] = 1.0;
+  if (knotS_.size() != nKnots) {
+    std::vector<double>& b = marginal_;  // ring boundaries, scratch until the marginal is built
+    ringBoundaries(height_, b);
+    knotS_.resize(nKnots);
+    knotS_[0] = 0.0;
+    for (int i = 0; i < height_; ++i) knotS_[i + 1] = 0.5 * (b[i] + b[i + 1]);
+    knotS_[nKnots - 1] = 1.0;
+  }
   // Knot masses M_k = (2pi/W) sum_j Y_{row(k), j}
   const double dPhi = kTwoPi / width_;
   const std::size_t stride = static_cast<std::size_t>(width_) + 1;
@@ -251,6 +303,7 @@ HavranWarp::HavranWarp(const PolarMap& map) : width_(map.width), height_(map.hei
     marginal_[k + 1] = acc;
   }
   total_ = (acc > 0.0 && acc <= kMaxFinite) ? acc : 0.0;
+  if (total_ > 0.0) buildGuide(marginal_.data(), height_ + 1, 2 * (height_ + 1), guide_);
 }
 
 WarpSample HavranWarp::sample(const glm::dvec2& u) const { return sampleImpl(u, nullptr); }
@@ -276,7 +329,7 @@ WarpSample HavranWarp::sampleImpl(const glm::dvec2& u, Located* where) const {
   const double uPhi = d.alpha * kInvTwoPi;
   // Marginal over s: segment k with P_k <= u_s total < P_{k+1}
   const double t = us * total_;
-  int k = findInterval(marginal_.data(), height_ + 1, t);
+  int k = guidedInterval(marginal_.data(), height_ + 1, guide_, us, t);
   if (k > lastSegment_) k = lastSegment_;
   const double mA = knotMass_[k], mB = knotMass_[k + 1];
   const double dt = knotS_[k + 1] - knotS_[k];
@@ -286,11 +339,18 @@ WarpSample HavranWarp::sampleImpl(const glm::dvec2& u, Located* where) const {
   const double den = mA + std::sqrt(std::max(0.0, mA * mA + 2.0 * (mB - mA) * q));
   const double x = den > 0.0 ? std::clamp(2.0 * q / den, 0.0, 1.0) : 0.0;
   const double s = std::min(1.0, knotS_[k] + x * dt);
-  // Conditional over phi at s: C(j) = (1 - x) G_a(j) + x G_b(j), binary search on the blend
+  // Conditional over phi at s: C(j) = (1 - x) G_a(j) + x G_b(j). Its column lies between the
+  // columns of G_a and G_b at the same u_phi (a convex blend of two CDFs), so two independent
+  // single-row searches (they overlap with the quadratic above) bound a short search on C.
   const std::size_t stride = static_cast<std::size_t>(width_) + 1;
   const int rowA = knotRow(k), rowB = knotRow(k + 1);
   const double* gA = rowCdf_.data() + rowA * stride;
   const double* gB = rowCdf_.data() + rowB * stride;
+  const int last = width_ - 1;
+  int jA = lastAtMost([gA](int c) { return gA[c]; }, 0, last, uPhi * gA[width_]);
+  int jB = lastAtMost([gB](int c) { return gB[c]; }, 0, last, uPhi * gB[width_]);
+  if (!(gA[width_] > 0.0)) jA = jB;  // a black ring puts no bound
+  if (!(gB[width_] > 0.0)) jB = jA;
   double wA = 1.0 - x, wB = x;
   if (wA * gA[width_] + wB * gB[width_] <= 0.0) {  // only at a zero-mass end of the segment
     wA = gA[width_] > 0.0 ? 1.0 : 0.0;
@@ -298,12 +358,8 @@ WarpSample HavranWarp::sampleImpl(const glm::dvec2& u, Located* where) const {
   }
   const double total = wA * gA[width_] + wB * gB[width_];
   const double tp = uPhi * total;
-  int lo = 0, hi = width_;
-  while (hi - lo > 1) {
-    const int mid = (lo + hi) >> 1;
-    if (wA * gA[mid] + wB * gB[mid] <= tp) lo = mid;
-    else hi = mid;
-  }
+  int lo = lastAtMost([=](int c) { return wA * gA[c] + wB * gB[c]; }, std::min(jA, jB),
+                      std::max(jA, jB), tp);
   double c0 = wA * gA[lo] + wB * gB[lo];
   double c1 = wA * gA[lo + 1] + wB * gB[lo + 1];
   if (c1 <= c0) {  // tp >= C(W) by rounding: the last column of positive width

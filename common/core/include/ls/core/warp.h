@@ -37,6 +37,8 @@ class StandardWarp {
   /// The map is borrowed: it must outlive the warp (radiance() reads it). Cells whose
   /// luminance is negative or not finite count as black.
   explicit StandardWarp(const PolarMap& map);
+  /// Rebuilds the warp for another map (the per-frame path), reusing the storage.
+  void rebuild(const PolarMap& map);
 
   bool valid() const { return total_ > 0.0; }
   /// Total luminous power: integral of Y over the hemisphere of the piecewise-constant map.
@@ -62,6 +64,7 @@ class StandardWarp {
   std::vector<double> cellCdf_;  // H * (W + 1) values, per row unnormalised sum of Y, first = 0
   std::vector<double> ringS_;    // H + 1 ring boundaries in s = 1 - cos theta
   std::vector<double> lum_;      // W * H luminance (sanitised)
+  std::vector<int> guide_;       // guide table of rowCdf_ (2H + 1 entries)
   const PolarMap* map_ = nullptr;
 };
 
@@ -71,6 +74,8 @@ class HavranWarp {
   /// luminance gives valid() == false and the plain concentric hemisphere mapping. Cells whose
   /// luminance is negative or not finite count as black.
   explicit HavranWarp(const PolarMap& map);
+  /// Rebuilds the warp for another map (the per-frame path), reusing the storage.
+  void rebuild(const PolarMap& map);
 
   bool valid() const { return total_ > 0.0; }
   /// Total luminous power of the interpolated model (integral over s in [0,1], phi in [0,2pi)).
@@ -103,6 +108,7 @@ class HavranWarp {
   std::vector<double> marginal_;  // H + 2 values: unnormalised CDF over s at each knot
   std::vector<double> rowCdf_;    // H * (W + 1): unnormalised CDF (sum of Y) over phi per ring
   std::vector<double> lum_;       // W * H luminance (sanitised)
+  std::vector<int> guide_;        // guide table of marginal_ (2(H + 1) + 1 entries)
   const PolarMap* map_ = nullptr;
 };
 

@@ -1,0 +1,179 @@
+// Inverse transforms (warp.h) and warp-based light sampling (lights.h): build time of each warp
+// at 360 x 90, sample throughput, and sampleLights at the paper's light counts with the
+// irradiance error of the result next to its time.
+//
+// Budgets (DESIGN.md): CDF + power < 50 us at 360 x 90; sampling >= 20 000 samples/ms.
+// Run: build/bin/warp_bench --benchmark_repetitions=9 --benchmark_report_aggregates_only=true
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+
+#include "ls/core/lights.h"
+#include "ls/core/mapping.h"
+#include "ls/core/polar_map.h"
+#include "ls/core/warp.h"
+
+namespace {
+
+using namespace ls;
+
+// A sky brightening towards the horizon with a sun of 5e4 at theta 0.6 rad (no zero cells).
+PolarMap benchMap() {
+  PolarMap m(kDefaultPolarWidth, kDefaultPolarHeight);
+  const glm::dvec3 sun = sphericalToDirection(2.0, 0.6);
+  for (int i = 0; i < m.height; ++i)
+    for (int j = 0; j < m.width; ++j) {
+      const glm::dvec3 d = polarToDirection({j + 0.5, i + 0.5}, m.width, m.height);
+      const double theta = kHalfPi * (i + 0.5) / m.height;
+      double k = (0.4 + 0.6 * theta / kHalfPi) * (1.0 + 0.5 * std::cos(kTwoPi * (j + 0.5) / m.width));
+      if (d.x * sun.x + d.y * sun.y + d.z * sun.z > std::cos(0.03)) k = 5e4;
+      float* c = m.cell(j, i);
+      c[0] = static_cast<float>(0.45 * k);
+      c[1] = static_cast<float>(0.6 * k);
+      c[2] = static_cast<float>(1.0 * k);
+    }
+  return m;
+}
+
+const PolarMap& map() {
+  static const PolarMap m = benchMap();
+  return m;
+}
+
+std::vector<glm::dvec2> randomPoints(std::size_t n) {
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::vector<glm::dvec2> pts(n);
+  for (glm::dvec2& p : pts) p = {U(rng), U(rng)};
+  return pts;
+}
+
+// Halton(2,3), local so the benchmark needs only the warps.
+double radicalInverse(unsigned base, std::uint64_t i) {
+  double inv = 1.0 / base, f = inv, r = 0.0;
+  for (; i > 0; i /= base, f *= inv) r += f * static_cast<double>(i % base);
+  return r;
+}
+
+glm::dvec3 totalRgb(const PolarMap& m) {
+  glm::dvec3 sum(0.0);
+  for (int i = 0; i < m.height; ++i) {
+    const double c0 = std::cos(kHalfPi * i / m.height), c1 = std::cos(kHalfPi * (i + 1) / m.height);
+    for (int j = 0; j < m.width; ++j) {
+      const float* c = m.cell(j, i);
+      sum += glm::dvec3(c[0], c[1], c[2]) * (kTwoPi / m.width) * (c0 - c1);
+    }
+  }
+  return sum;
+}
+
+// Exact E(+z) of the piecewise-constant map: sum L (2pi/W)(sin^2 theta_{i+1} - sin^2 theta_i)/2.
+double exactIrradianceY(const PolarMap& m) {
+  double e = 0.0;
+  for (int i = 0; i < m.height; ++i) {
+    const double s0 = std::sin(kHalfPi * i / m.height), s1 = std::sin(kHalfPi * (i + 1) / m.height);
+    for (int j = 0; j < m.width; ++j) {
+      const float* c = m.cell(j, i);
+      e += luminance(c[0], c[1], c[2]) * (kTwoPi / m.width) * 0.5 * (s1 * s1 - s0 * s0);
+    }
+  }
+  return e;
+}
+
+template <class Warp>
+void BM_Build(benchmark::State& state) {
+  const PolarMap& m = map();
+  for (auto _ : state) {
+    Warp warp(m);
+    benchmark::DoNotOptimize(warp.totalLuminance());
+  }
+  state.counters["ns_per_build"] = benchmark::Counter(
+      static_cast<double>(state.iterations()) * 1e-9,
+      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_Build<StandardWarp>)->Name("BuildStandard/360x90")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Build<HavranWarp>)->Name("BuildHavran/360x90")->Unit(benchmark::kMicrosecond);
+
+// The per-frame path keeps one warp and rebuilds it: no allocation.
+template <class Warp>
+void BM_Rebuild(benchmark::State& state) {
+  const PolarMap& m = map();
+  Warp warp(m);
+  for (auto _ : state) {
+    warp.rebuild(m);
+    benchmark::DoNotOptimize(warp.totalLuminance());
+  }
+  state.counters["ns_per_build"] = benchmark::Counter(
+      static_cast<double>(state.iterations()) * 1e-9,
+      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_Rebuild<StandardWarp>)->Name("RebuildStandard/360x90")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Rebuild<HavranWarp>)->Name("RebuildHavran/360x90")->Unit(benchmark::kMicrosecond);
+
+template <class Warp>
+void BM_Sample(benchmark::State& state) {
+  const Warp warp(map());
+  const std::vector<glm::dvec2> pts = randomPoints(4096);
+  for (auto _ : state) {
+    double acc = 0.0;
+    for (const glm::dvec2& u : pts) {
+      const WarpSample s = warp.sample(u);
+      acc += s.direction.z + s.pdf;
+    }
+    benchmark::DoNotOptimize(acc);
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * pts.size()));
+  state.counters["samples_per_ms"] = benchmark::Counter(
+      static_cast<double>(state.iterations() * pts.size()) * 1e-3, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Sample<StandardWarp>)->Name("SampleStandard/360x90")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Sample<HavranWarp>)->Name("SampleHavran/360x90")->Unit(benchmark::kMicrosecond);
+
+template <class Warp>
+void BM_Invert(benchmark::State& state) {
+  const Warp warp(map());
+  std::vector<glm::dvec3> dirs;
+  for (const glm::dvec2& u : randomPoints(4096)) dirs.push_back(warp.sample(u).direction);
+  for (auto _ : state) {
+    double acc = 0.0;
+    for (const glm::dvec3& w : dirs) acc += warp.invert(w).x;
+    benchmark::DoNotOptimize(acc);
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * dirs.size()));
+}
+BENCHMARK(BM_Invert<StandardWarp>)->Name("InvertStandard/360x90")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Invert<HavranWarp>)->Name("InvertHavran/360x90")->Unit(benchmark::kMicrosecond);
+
+// The per-frame path: build the warp once, then N lights; irradiance error at +z reported.
+template <class Warp>
+void BM_BuildAndSampleLights(benchmark::State& state) {
+  const PolarMap& m = map();
+  const std::size_t n = static_cast<std::size_t>(state.range(0));
+  std::vector<glm::dvec2> pts(n);
+  for (std::size_t i = 0; i < n; ++i) pts[i] = {radicalInverse(2, i), radicalInverse(3, i)};
+  const glm::dvec3 total = totalRgb(m);
+  LightSet set;
+  for (auto _ : state) {
+    const Warp warp(m);
+    set = sampleLights(warp, pts, total);
+    benchmark::DoNotOptimize(set.rgb.data());
+  }
+  const glm::dvec3 e = irradiance(set, {0.0, 0.0, 1.0});
+  const double exact = exactIrradianceY(m);
+  state.counters["irradiance_rel_err"] = std::abs(luminance(e.x, e.y, e.z) - exact) / exact;
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * n));
+}
+BENCHMARK(BM_BuildAndSampleLights<StandardWarp>)
+    ->Name("FrameStandard/360x90")->Arg(72)->Arg(216)->Arg(1024)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_BuildAndSampleLights<HavranWarp>)
+    ->Name("FrameHavran/360x90")->Arg(72)->Arg(216)->Arg(1024)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
