@@ -84,6 +84,32 @@ TEST(MedianCut, SingleLightIsTotalAtMeanDirection) {
   EXPECT_NEAR(lights.direction[0].z, 1.0, 1e-6);
 }
 
+// One light sits at the normalised power-weighted mean direction of the whole map, computed here
+// by an independent midpoint rule (16 x 16 samples per cell).
+TEST(MedianCut, DirectionIsPowerCentroid) {
+  const PolarMap map = randomMap(72, 18, 13);
+  const int s = 16;
+  const double dp = kTwoPi / (map.width * s), dt = kHalfPi / (map.height * s);
+  glm::dvec3 centroid(0.0);
+  for (int i = 0; i < map.height * s; ++i) {
+    const double t = (i + 0.5) * dt;
+    for (int j = 0; j < map.width * s; ++j) {
+      const float* c = map.cell(j / s, i / s);
+      centroid += luminance(c[0], c[1], c[2]) * std::sin(t) *
+                  sphericalToDirection((j + 0.5) * dp, t);
+    }
+  }
+  centroid = glm::normalize(centroid);
+  const LightSet one = MedianCut(map).cut(1);
+  ASSERT_EQ(one.size(), 1u);
+  // Angle between them (float direction: about 1e-7 rad of rounding).
+  const glm::dvec3 d = glm::normalize(glm::dvec3(one.direction[0]));
+  EXPECT_LT(glm::length(glm::cross(d, centroid)), 1e-6);
+  EXPECT_GT(glm::dot(d, centroid), 0.0);
+  // The weighting matters: the centroid of this random map is measurably off the zenith.
+  EXPECT_LT(centroid.z, 1.0 - 1e-6);
+}
+
 TEST(MedianCut, BlackMapGivesNoLights) {
   const PolarMap map(360, 90);
   const MedianCut mc(map);
@@ -175,7 +201,7 @@ TEST(MedianCut, HotCellOnDimBackgroundExtremeRange) {
 TEST(MedianCut, UniformMapBalancedPowers) {
   const PolarMap map = uniformMap(360, 90, 1.0f);
   const MedianCut mc(map);
-  for (std::size_t n : {2u, 4u, 16u, 64u, 256u}) {
+  for (std::size_t n : {2u, 4u, 8u, 16u, 64u, 256u}) {
     const LightSet lights = mc.cut(n);
     ASSERT_EQ(lights.size(), n);
     double lo = 1e300, hi = 0.0;
@@ -183,7 +209,8 @@ TEST(MedianCut, UniformMapBalancedPowers) {
       lo = std::min(lo, static_cast<double>(c.y));
       hi = std::max(hi, static_cast<double>(c.y));
     }
-    const double tol = n <= 16 ? 0.05 : 0.25;
+    // Up to 8 the halvings are exact by symmetry; later ones are off by up to a slice.
+    const double tol = n <= 8 ? 1e-6 : n <= 16 ? 0.05 : n <= 64 ? 0.15 : 0.25;
     EXPECT_LE(hi / lo, 1.0 + tol) << "n = " << n;
   }
 }
