@@ -1,6 +1,8 @@
 // lightstream-server sample: environment map(s) -> ordered light list JSON (+ preview).
 #include <cmath>
 #include <cstdio>
+#include <deque>
+#include <optional>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -12,7 +14,9 @@
 #include "cli_common.h"
 #include "ls/core/lights.h"
 #include "ls/core/reference.h"
+#include "ls/core/temporal_filter.h"
 #include "ls/io/image_io.h"
+#include "ls/io/sequence.h"
 #include "ls/io/light_json.h"
 #include "ls/io/preview.h"
 
@@ -32,6 +36,65 @@ struct SampleCommandOptions {
   double targetError = 0.0; // 0: off
   std::string metric = "diffuse";
   std::size_t maxLights = 16384;
+  double fps = 21.0;
+  std::string filter = "fir";
+  std::size_t maxFrames = 0;  // 0: all
+};
+
+// The frames of a sequence, one PolarMap at a time: a list of map files or a video.
+class MapSequence {
+ public:
+  MapSequence(const std::vector<std::string>& inputs, Size2 polar) : polar_(polar) {
+    if (inputs.size() == 1 && isVideoSource(inputs.front())) {
+      Result<VideoReader> v = VideoReader::open(inputs.front());
+      if (!v) throw UserError(v.error());
+      video_ = std::make_unique<VideoReader>(std::move(v.value()));
+      return;
+    }
+    Result<std::vector<std::filesystem::path>> files = expandInputs(inputs);
+    if (!files) throw UserError(files.error());
+    files_ = std::move(files.value());
+  }
+  bool isVideo() const { return video_ != nullptr; }
+  /// Frame count if known in advance (files), else 0.
+  std::size_t knownCount() const { return files_.size(); }
+  double videoFps() const { return video_ ? video_->fps() : 0.0; }
+
+  /// The next map, or nullopt at the end. `name` says where it came from.
+  std::optional<PolarMap> next(std::string& name) {
+    if (video_) {
+      Result<std::optional<Image>> frame = video_->next();
+      if (!frame) throw UserError(frame.error());
+      if (!frame.value()) return std::nullopt;
+      Image& img = *frame.value();
+      const SanitizeReport s = sanitize(img.rgb);
+      name = video_->source() + "#" + std::to_string(index_++);
+      report(name, s);
+      if (img.width == polar_.width && img.height == polar_.height) return polarFromImage(img);
+      return polarFromEquirect(img, polar_.width, polar_.height);
+    }
+    if (index_ >= files_.size()) return std::nullopt;
+    name = files_[index_++].string();
+    Result<LoadedMap> loaded = loadEnvironmentMap(name, polar_.width, polar_.height);
+    if (!loaded) throw UserError(loaded.error());
+    report(name, loaded->sanitized);
+    wasPolar_ = loaded->wasPolar;
+    return std::move(loaded->map);
+  }
+  bool lastWasPolar() const { return wasPolar_; }
+
+ private:
+  static void report(const std::string& name, const SanitizeReport& s) {
+    if (s.total() > 0) {
+      spdlog::warn("{}: sanitised {} pixel values to 0 ({} NaN, {} infinite, {} negative)", name,
+                   s.total(), s.nan, s.infinite, s.negative);
+    }
+  }
+  Size2 polar_;
+  std::vector<std::filesystem::path> files_;
+  std::unique_ptr<VideoReader> video_;
+  std::size_t index_ = 0;
+  bool wasPolar_ = false;
 };
 
 // The error of a light list against the exact quadrature of its map, for one metric. The
@@ -72,6 +135,142 @@ void writeText(const std::string& path, const std::string& text) {
   if (!out.flush()) throw UserError(path + ": write failed");
 }
 
+// Model only what the scene requires: the smallest Halton-friendly N whose error against the
+// exact quadrature of this map is at most the target.
+std::size_t chooseCount(const PolarMap& map, const std::string& name,
+                        const SampleCommandOptions& o) {
+  const Metric metric = o.metric == "shadow" ? Metric::Shadow : Metric::Diffuse;
+  const ErrorMeter meter(map, metric);
+  double best = INFINITY;
+  std::size_t bestN = 1;
+  for (std::size_t n : haltonFriendlyCounts(1, o.maxLights)) {
+    SampleOptions so = o.sample;
+    so.count = n;
+    const double err = meter(sampleLights(map, so).lights);
+    if (err <= o.targetError) {
+      spdlog::info("{}: target {} error {:.4g} reached with N = {} (error {:.4g})", name,
+                   o.metric, o.targetError, n, err);
+      return n;
+    }
+    if (err < best) {
+      best = err;
+      bestN = n;
+    }
+  }
+  spdlog::warn("{}: target {} error {:.4g} not reached up to N = {}; using N = {} (error {:.4g})",
+               name, o.metric, o.targetError, o.maxLights, bestN, best);
+  return bestN;
+}
+
+void writePreviewOrThrow(const std::string& path, const PolarMap& map, const LightSet& lights) {
+  if (Status st = writePreview(path, map, lights); !st) throw UserError(st.error());
+}
+
+// One map: a single-frame light list.
+void sampleOne(const PolarMap& map, const std::string& name, bool wasPolar,
+               const SampleCommandOptions& o) {
+  const double t0 = nowSeconds();
+  const SampleResult result = sampleLights(map, o.sample);
+  const double ms = 1e3 * (nowSeconds() - t0);
+
+  Result<std::string> json = lightsToJson(result.lights);
+  if (!json) throw UserError(json.error());
+  writeText(o.jsonPath, json.value());
+
+  const IrradianceReference ref(map);
+  const double diffuse = diffuseError(result.lights, ref, referenceNormals());
+  spdlog::info("{}: {} lights ({}, {}, {}x{}{}), power rgb ({:.6g}, {:.6g}, {:.6g}) Y {:.6g}, "
+               "diffuse error {:.4g}, {:.3f} ms",
+               name, result.lights.size(), methodName(o.sample.method),
+               patternName(o.sample.pattern), map.width, map.height,
+               wasPolar ? ", read as polar map" : "", result.totalRgb.x, result.totalRgb.y,
+               result.totalRgb.z, result.totalLuminance, diffuse, ms);
+  if (!o.previewPath.empty()) {
+    writePreviewOrThrow(o.previewPath, map, result.lights);
+    spdlog::info("preview written to {}", o.previewPath);
+  }
+}
+
+FilterKind filterKind(const std::string& name, double fps) {
+  if (name == "iir") return FilterKind::Iir;
+  if (name == "none") return FilterKind::None;
+  return kindFor(fps);
+}
+
+// A sequence: sample every frame, filter in time, and write entry k aligned with input k. The
+// filter's output after frame t estimates frame t - D (D = its delay, rounded to frames), so
+// entry k is the output after frame k + D; past the last frame the stream is held (the last
+// lights are fed D more times, as a camera holding its picture would).
+void sampleSequence(MapSequence& sequence, PolarMap first, std::string name,
+                    const SampleCommandOptions& o) {
+  TemporalFilterOptions fo;
+  fo.fps = o.fps;
+  fo.kind = filterKind(o.filter, o.fps);
+  TemporalFilter filter(fo);
+  const std::size_t delay = static_cast<std::size_t>(std::lround(filter.delayFrames()));
+  const double periodNs = 1e9 / o.fps;
+
+  std::vector<LightFrame> frames;
+  std::deque<PolarMap> pendingMaps;  // maps whose aligned output is not out yet (for previews)
+  const bool perFramePreview = o.previewPath.find('%') != std::string::npos;
+  auto emit = [&](LightSet lights) {
+    const std::size_t k = frames.size();
+    if (!o.previewPath.empty() && !pendingMaps.empty()) {
+      if (perFramePreview || k == 0) {
+        char path[4096];
+        std::snprintf(path, sizeof path, o.previewPath.c_str(), static_cast<int>(k));
+        writePreviewOrThrow(perFramePreview ? path : o.previewPath, pendingMaps.front(), lights);
+      }
+      pendingMaps.pop_front();
+    }
+    frames.push_back({k, std::move(lights)});
+  };
+
+  std::optional<PolarMap> map = std::move(first);
+  std::size_t t = 0;
+  LightSet lastInput;
+  glm::dvec3 lastPower(0.0);
+  double sampleMs = 0.0;
+  while (map && (o.maxFrames == 0 || t < o.maxFrames)) {
+    const double t0 = nowSeconds();
+    SampleResult r = sampleLights(*map, o.sample);
+    LightSet out = filter.process(r.lights, r.totalRgb,
+                                  static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * periodNs)));
+    sampleMs += 1e3 * (nowSeconds() - t0);
+    if (!o.previewPath.empty()) pendingMaps.push_back(std::move(*map));
+    if (t >= delay) emit(std::move(out));
+    lastInput = std::move(r.lights);
+    lastPower = r.totalRgb;
+    if ((t + 1) % 100 == 0) spdlog::info("{} frames", t + 1);
+    ++t;
+    map = (o.maxFrames != 0 && t >= o.maxFrames) ? std::nullopt : sequence.next(name);
+  }
+  const std::size_t inputFrames = t;
+  for (std::size_t k = 0; k < std::min(delay, inputFrames); ++k, ++t) {
+    emit(filter.process(lastInput, lastPower,
+                        static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * periodNs))));
+  }
+
+  JsonMeta meta;
+  meta.set("fps", o.fps)
+      .set("filter", std::string(o.filter))
+      .set("filter_delay_frames", filter.delayFrames())
+      .set("filter_delay_ms", filter.delayMs())
+      .set("aligned_by_frames", static_cast<std::int64_t>(delay))
+      .set("method", std::string(methodName(o.sample.method)))
+      .set("pattern", std::string(patternName(o.sample.pattern)))
+      .set("lights", static_cast<std::int64_t>(o.sample.count))
+      .set("polar", o.polar);
+  Result<std::string> json = sequenceToJson(frames, &meta);
+  if (!json) throw UserError(json.error());
+  writeText(o.jsonPath, json.value());
+  spdlog::info("{} frames, {} lights each ({}, {}), filter {} (delay {:.3g} frames = {:.4g} ms at "
+               "{:g} fps), {:.3f} ms per frame",
+               inputFrames, o.sample.count, methodName(o.sample.method),
+               patternName(o.sample.pattern), o.filter, filter.delayFrames(), filter.delayMs(),
+               o.fps, sampleMs / static_cast<double>(std::max<std::size_t>(1, inputFrames)));
+}
+
 void runSample(SampleCommandOptions& o) {
   const Size2 polar = parseSize(o.polar);
   if (auto m = parseMethod(o.method)) {
@@ -90,73 +289,28 @@ void runSample(SampleCommandOptions& o) {
   if (o.targetError < 0.0 || !std::isfinite(o.targetError)) {
     throw UserError("--target-error must be a positive relative error, e.g. 0.05");
   }
-  if (o.inputs.size() != 1) throw UserError("sample takes exactly one map");
-
-  const std::string& input = o.inputs.front();
-  Result<LoadedMap> loaded = loadEnvironmentMap(input, polar.width, polar.height);
-  if (!loaded) throw UserError(loaded.error());
-  const PolarMap& map = loaded->map;
-  const SanitizeReport& s = loaded->sanitized;
-  if (s.total() > 0) {
-    spdlog::warn("{}: sanitised {} pixel values to 0 ({} NaN, {} infinite, {} negative)", input,
-                 s.total(), s.nan, s.infinite, s.negative);
+  if (!(o.fps > 0.0) || !std::isfinite(o.fps) || o.fps > 1000.0) {
+    throw UserError("--fps must be in (0, 1000]");
+  }
+  if (o.filter != "fir" && o.filter != "iir" && o.filter != "none") {
+    throw UserError("unknown --filter '" + o.filter + "' (fir, iir, none)");
   }
 
-  // Model only what the scene requires: the smallest Halton-friendly N below the target.
-  if (o.targetError > 0.0) {
-    const Metric metric = o.metric == "shadow" ? Metric::Shadow : Metric::Diffuse;
-    const ErrorMeter meter(map, metric);
-    double best = INFINITY;
-    std::size_t bestN = 0;
-    bool reached = false;
-    for (std::size_t n : haltonFriendlyCounts(1, o.maxLights)) {
-      SampleOptions so = o.sample;
-      so.count = n;
-      const double err = meter(sampleLights(map, so).lights);
-      if (err < best) {
-        best = err;
-        bestN = n;
-      }
-      if (err <= o.targetError) {
-        reached = true;
-        bestN = n;
-        best = err;
-        break;
-      }
-    }
-    if (reached) {
-      spdlog::info("{}: target {} error {:.4g} reached with N = {} (error {:.4g})", input,
-                   o.metric, o.targetError, bestN, best);
-    } else {
-      spdlog::warn("{}: target {} error {:.4g} not reached up to N = {}; using N = {} (error "
-                   "{:.4g})", input, o.metric, o.targetError, o.maxLights, bestN, best);
-    }
-    o.sample.count = bestN;
+  MapSequence sequence(o.inputs, polar);
+  const bool isSequence = sequence.isVideo() || sequence.knownCount() > 1 ||
+                          o.inputs.size() > 1 ||
+                          std::filesystem::is_directory(o.inputs.front());
+  std::string name;
+  std::optional<PolarMap> first = sequence.next(name);
+  if (!first) throw UserError(o.inputs.front() + ": no frames");
+
+  if (o.targetError > 0.0) o.sample.count = chooseCount(*first, name, o);
+
+  if (!isSequence) {
+    sampleOne(*first, name, sequence.lastWasPolar(), o);
+    return;
   }
-
-  const double t0 = nowSeconds();
-  const SampleResult result = sampleLights(map, o.sample);
-  const double ms = 1e3 * (nowSeconds() - t0);
-
-  Result<std::string> json = lightsToJson(result.lights);
-  if (!json) throw UserError(json.error());
-  writeText(o.jsonPath, json.value());
-
-  const IrradianceReference ref(map);
-  const double diffuse = diffuseError(result.lights, ref, referenceNormals());
-  spdlog::info("{}: {} lights ({}, {}, {}x{}{}), power rgb ({:.6g}, {:.6g}, {:.6g}) Y {:.6g}, "
-               "diffuse error {:.4g}, {:.3f} ms",
-               input, result.lights.size(), methodName(o.sample.method),
-               patternName(o.sample.pattern), map.width, map.height,
-               loaded->wasPolar ? ", read as polar map" : "", result.totalRgb.x,
-               result.totalRgb.y, result.totalRgb.z, result.totalLuminance, diffuse, ms);
-
-  if (!o.previewPath.empty()) {
-    if (Status st = writePreview(o.previewPath, map, result.lights); !st) {
-      throw UserError(st.error());
-    }
-    spdlog::info("preview written to {}", o.previewPath);
-  }
+  sampleSequence(sequence, std::move(*first), name, o);
 }
 
 }  // namespace
@@ -165,9 +319,10 @@ void addSampleCommand(CLI::App& app) {
   auto o = std::make_shared<SampleCommandOptions>();
   CLI::App* cmd = app.add_subcommand(
       "sample", "Sample an HDR environment map into an ordered list of directional lights");
-  cmd->add_option("map", o->inputs,
+  cmd->add_option("maps", o->inputs,
                   "Environment map (.exr/.hdr): a full-sphere equirect map, or a map of exactly "
-                  "the --polar size read as a PolarMap")
+                  "the --polar size read as a PolarMap. Several maps, a folder (sorted by name), "
+                  "a glob or a video file make a sequence: {\"frames\": [...]}")
       ->required();
   cmd->add_option("-n,--lights", o->sample.count, "Number of lights N")
       ->capture_default_str()
@@ -187,6 +342,14 @@ void addSampleCommand(CLI::App& app) {
   cmd->add_option("--max-lights", o->maxLights, "Largest N --target-error may pick")
       ->capture_default_str()
       ->check(CLI::Range(1, 1 << 20));
+  cmd->add_option("--fps", o->fps, "Sequences: frame rate of the input, Hz")
+      ->capture_default_str();
+  cmd->add_option("--filter", o->filter,
+                  "Sequences: temporal filter fir | iir | none (fir: the paper's taps at 21 "
+                  "fps, a Parks-McClellan design at other rates)")
+      ->capture_default_str();
+  cmd->add_option("--frames", o->maxFrames, "Sequences: at most this many input frames (0: all)")
+      ->capture_default_str();
   cmd->callback([o] { runSample(*o); });
 }
 
