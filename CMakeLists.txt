@@ -28,6 +28,7 @@ set(LS_DATA_DIR ${CMAKE_SOURCE_DIR}/data)
 add_subdirectory(common/core)
 if(LS_BUILD_SERVER)
   add_subdirectory(common/io)
+  add_subdirectory(server/capture)
   add_subdirectory(server)
 endif()
 

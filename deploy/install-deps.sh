@@ -12,6 +12,8 @@ packages=(
   nlohmann-json3-dev
   # command lines and logging
   libcli11-dev libspdlog-dev libfmt-dev
+  # camera backends (optional at build time, built in CI)
+  libaravis-dev libusb-1.0-0-dev aravis-tools libcamera-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
 )

@@ -1,0 +1,92 @@
+#pragma once
+// Camera sources behind one small interface. A source yields RawFrames (sensor codes, not yet
+// radiance); photometric calibration (response.h) turns them into radiance, the unwarp
+// (unwarp.h) into a PolarMap. Sources are selected by "KIND:ARG" (openSource).
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ls/core/result.h"
+
+namespace ls::capture {
+
+enum class PixelFormat {
+  Mono8,
+  Mono16,     ///< 16-bit container; the code range is RawFrame::bitDepth bits (e.g. 12)
+  Rgb8,
+  Rgb16,
+  BayerRG8,   ///< Bayer mosaics, demosaiced to RGB by toFloatRgb()
+  BayerGR8,
+  BayerGB8,
+  BayerBG8,
+  BayerRG16,
+  BayerGR16,
+  BayerGB16,
+  BayerBG16,
+  RgbFloat,   ///< linear float RGB already (HDR files): the response is the identity
+};
+
+const char* pixelFormatName(PixelFormat f);
+int bytesPerPixel(PixelFormat f);
+int channelCount(PixelFormat f);  ///< 1 for mono and Bayer, 3 for RGB
+
+/// One frame as the sensor delivered it.
+struct RawFrame {
+  int width = 0;
+  int height = 0;
+  PixelFormat format = PixelFormat::Mono16;
+  int bitDepth = 16;               ///< significant bits of integer codes
+  std::vector<std::uint8_t> data;  ///< width * height * bytesPerPixel, row-major, tightly packed
+  std::uint64_t sequence = 0;          ///< frame counter of the source
+  std::uint64_t capture_time_ns = 0;   ///< monotonic clock of the capture host
+  double exposure_us = 0.0;            ///< 0 when unknown
+  double gain_db = 0.0;
+
+  /// Checks that data matches width, height and format: an error names the mismatch.
+  Result<bool> validate() const;
+};
+
+/// Counters every source keeps (what a user sees in the server's statistics).
+struct SourceStats {
+  std::uint64_t delivered = 0;    ///< frames handed to the pipeline
+  std::uint64_t completed = 0;    ///< complete buffers received from the device
+  std::uint64_t failures = 0;     ///< buffers that failed (timeouts, errors)
+  std::uint64_t incomplete = 0;   ///< partial buffers rejected (missing packets)
+  std::uint64_t missingPackets = 0;
+  std::uint64_t underruns = 0;    ///< no free buffer when a frame arrived
+  std::uint64_t skipped = 0;      ///< frames rejected by checks (size, format, black, ...)
+  std::uint64_t reconnects = 0;
+};
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  /// Blocks until the next frame. std::nullopt: the stream ended (files without --loop). An
+  /// error: this frame failed; the caller may call next() again (the stream goes on) unless
+  /// the error is fatal (fatal() then returns true).
+  virtual Result<std::optional<RawFrame>> next() = 0;
+  virtual bool fatal() const { return false; }
+  /// "KIND:ARG" plus what was found (camera model, file count, ...), one line.
+  virtual std::string describe() const = 0;
+  virtual SourceStats stats() const = 0;
+  /// Nominal frame rate, Hz (0 when unknown).
+  virtual double fps() const = 0;
+};
+
+struct SourceOptions {
+  double fps = 21.0;            ///< frame rate for file sequences and the synthetic camera
+  bool loop = false;            ///< files: start again after the last
+  double exposure_us = 0.0;     ///< cameras: 0 keeps the device's setting
+  double gain_db = -1.0;        ///< cameras: < 0 keeps the device's setting
+  std::string animation;        ///< synth: animation name (animation.h), empty = static
+  std::uint64_t seed = 1;       ///< synth: noise stream
+};
+
+/// Opens "files:GLOB", "video:PATH|DEVICE", "aravis:ID", "libcamera:ID", "synth:MAP". Kinds
+/// that were not built say so.
+Result<std::unique_ptr<FrameSource>> openSource(const std::string& spec,
+                                                const SourceOptions& options);
+
+}  // namespace ls::capture
