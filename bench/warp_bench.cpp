@@ -150,7 +150,7 @@ void BM_Invert(benchmark::State& state) {
 BENCHMARK(BM_Invert<StandardWarp>)->Name("InvertStandard/360x90")->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Invert<HavranWarp>)->Name("InvertHavran/360x90")->Unit(benchmark::kMicrosecond);
 
-// The per-frame path: build the warp once, then N lights; irradiance error at +z reported.
+// The per-frame path: rebuild the frame's warp, then N lights; irradiance error at +z reported.
 template <class Warp>
 void BM_BuildAndSampleLights(benchmark::State& state) {
   const PolarMap& m = map();
@@ -159,8 +159,9 @@ void BM_BuildAndSampleLights(benchmark::State& state) {
   for (std::size_t i = 0; i < n; ++i) pts[i] = {radicalInverse(2, i), radicalInverse(3, i)};
   const glm::dvec3 total = totalRgb(m);
   LightSet set;
+  Warp warp(m);
   for (auto _ : state) {
-    const Warp warp(m);
+    warp.rebuild(m);
     set = sampleLights(warp, pts, total);
     benchmark::DoNotOptimize(set.rgb.data());
   }
