@@ -9,6 +9,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "bench_temporal.h"
 #include "cli_common.h"
 #include "ls/core/lights.h"
 #include "ls/core/median_cut.h"
@@ -28,6 +29,8 @@ struct BenchOptions {
   std::string polar = "360x90";
   int repeats = 15;
   std::string csvPath;
+  std::string suite = "core";
+  TemporalBenchOptions temporal;
 };
 
 struct Row {
@@ -64,7 +67,7 @@ std::vector<std::string> bundledMaps() {
   return maps;
 }
 
-void runBench(BenchOptions& o) {
+void runCoreBench(BenchOptions& o) {
   const Size2 polar = parseSize(o.polar);
   const auto pattern = parsePattern(o.pattern);
   if (!pattern) throw UserError("unknown --pattern '" + o.pattern + "'");
@@ -96,12 +99,18 @@ void runBench(BenchOptions& o) {
       // The CDF (or summed-area table) is built once per frame, whatever N.
       double buildUs = 0.0;
       switch (method) {
-        case Method::Havran:
-          buildUs = medianMicros(o.repeats, [&] { HavranWarp w(map); });
+        // The per-frame path keeps one warp and rebuilds it (no allocation); median cut has
+        // no rebuild, so its time includes allocating the summed-area tables.
+        case Method::Havran: {
+          HavranWarp w(map);
+          buildUs = medianMicros(o.repeats, [&] { w.rebuild(map); });
           break;
-        case Method::Standard:
-          buildUs = medianMicros(o.repeats, [&] { StandardWarp w(map); });
+        }
+        case Method::Standard: {
+          StandardWarp w(map);
+          buildUs = medianMicros(o.repeats, [&] { w.rebuild(map); });
           break;
+        }
         case Method::MedianCut:
           buildUs = medianMicros(o.repeats, [&] { MedianCut m(map); });
           break;
@@ -176,6 +185,23 @@ void runBench(BenchOptions& o) {
   }
 }
 
+void runBench(BenchOptions& o) {
+  if (o.suite != "core" && o.suite != "temporal" && o.suite != "all") {
+    throw UserError("unknown --suite '" + o.suite + "' (core, temporal, all)");
+  }
+  if (o.suite != "temporal") runCoreBench(o);
+  if (o.suite != "core") {
+    if (o.suite == "all") std::printf("\n");
+    o.temporal.polar = o.polar;
+    if (o.temporal.maps.empty()) {
+      o.temporal.maps = o.maps.empty() ? std::vector<std::string>{std::string(LS_DATA_DIR) +
+                                                                  "/hdri/park.exr"}
+                                       : o.maps;
+    }
+    runTemporalBench(o.temporal);
+  }
+}
+
 }  // namespace
 
 void addBenchCommand(CLI::App& app) {
@@ -192,6 +218,21 @@ void addBenchCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::Range(1, 10000));
   cmd->add_option("--csv", o->csvPath, "Also write the rows as CSV");
+  cmd->add_option("--suite", o->suite,
+                  "core: methods x N on each map; temporal: flicker, error and latency of the "
+                  "filters on animated sequences; all: both")
+      ->capture_default_str();
+  cmd->add_option("--frames", o->temporal.frames, "Temporal: frames per sequence")
+      ->capture_default_str()
+      ->check(CLI::Range(3, 100000));
+  cmd->add_option("--sequences", o->temporal.sequences,
+                  "Temporal: rotate, flicker, noise, blink, seam-sun, occluder")
+      ->capture_default_str();
+  cmd->add_option("--temporal-lights", o->temporal.counts, "Temporal: light counts N")
+      ->capture_default_str();
+  cmd->add_option("--cluster", o->temporal.clusterBudget,
+                  "Temporal: also cluster the largest N to this budget Q (0: off)")
+      ->capture_default_str();
   cmd->callback([o] { runBench(*o); });
 }
 

@@ -1,0 +1,148 @@
+// Flicker against error against latency: every filter, light count and method on sequences that
+// exercise what a live sky does (rotation, power flicker, sensor noise, a fluorescent lamp, a
+// sun crossing the seam, an occluder). Flicker alone would reward freezing the lights, so each
+// row also gives the error against the reference aligned by the filter's delay.
+#include "bench_temporal.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include <spdlog/spdlog.h>
+
+#include "cli_common.h"
+#include "ls/core/animation.h"
+#include "ls/core/cluster.h"
+#include "ls/core/flicker.h"
+#include "ls/core/lights.h"
+#include "ls/core/reference.h"
+#include "ls/core/temporal_filter.h"
+#include "ls/io/image_io.h"
+
+namespace ls::cli {
+namespace {
+
+FilterKind kindOf(const std::string& name, double fps) {
+  if (name == "iir") return FilterKind::Iir;
+  if (name == "none") return FilterKind::None;
+  return kindFor(fps);
+}
+
+struct Row {
+  std::string map, sequence, method, filter;
+  std::size_t n = 0;
+  std::size_t q = 0;  // cluster budget, 0 = not clustered
+  double flicker = 0, referenceFlicker = 0, error = 0, latencyMs = 0;
+};
+
+}  // namespace
+
+void runTemporalBench(const TemporalBenchOptions& o) {
+  const Size2 polar = parseSize(o.polar);
+  std::vector<AnimationKind> kinds;
+  for (const std::string& s : o.sequences) {
+    const auto k = parseAnimation(s);
+    if (!k || *k == AnimationKind::Static) throw UserError("unknown sequence '" + s + "'");
+    kinds.push_back(*k);
+  }
+  std::vector<Method> methods;
+  for (const std::string& m : o.methods) {
+    const auto method = parseMethod(m);
+    if (!method || *method == Method::MedianCut) {
+      throw UserError("temporal bench method must be havran or standard, not '" + m + "'");
+    }
+    methods.push_back(*method);
+  }
+  for (const std::string& f : o.filters) {
+    if (f != "fir" && f != "iir" && f != "none") throw UserError("unknown filter '" + f + "'");
+  }
+  const std::size_t maxN = *std::max_element(o.counts.begin(), o.counts.end());
+  const ShadowScene scene;
+  std::vector<Row> rows;
+
+  for (const std::string& path : o.maps) {
+    Result<LoadedMap> loaded = loadEnvironmentMap(path, polar.width, polar.height);
+    if (!loaded) throw UserError(loaded.error());
+    const std::string mapName = std::filesystem::path(path).stem().string();
+    for (AnimationKind kind : kinds) {
+      AnimationOptions ao;
+      ao.kind = kind;
+      ao.fps = o.fps;
+      const Animator animator(loaded->map, ao);
+      // The exact reference of every frame: what the scene itself does.
+      std::vector<PolarMap> maps;
+      std::vector<FrameValues> reference;
+      for (std::size_t t = 0; t < o.frames; ++t) {
+        maps.push_back(animator.frame(t));
+        reference.push_back(shadowReference(maps.back(), scene));
+      }
+      const double refFlicker = flicker(reference, reference);
+      spdlog::info("temporal bench: {} {} ({} frames, reference flicker {:.4f})", mapName,
+                   animationName(kind), o.frames, refFlicker);
+
+      for (Method method : methods) {
+        for (std::size_t n : o.counts) {
+          // Sample every frame once; every filter runs on the same lights.
+          std::vector<SampleResult> samples;
+          SampleOptions so;
+          so.count = n;
+          so.method = method;
+          for (const PolarMap& m : maps) samples.push_back(sampleLights(m, so));
+
+          for (const std::string& filterName : o.filters) {
+            TemporalFilterOptions fo;
+            fo.fps = o.fps;
+            fo.kind = kindOf(filterName, o.fps);
+            const bool clusterToo = o.clusterBudget > 0 && n == maxN;
+            for (int clustered = 0; clustered <= (clusterToo ? 1 : 0); ++clustered) {
+              TemporalFilter filter(fo);
+              std::vector<FrameValues> estimate;
+              for (std::size_t t = 0; t < samples.size(); ++t) {
+                LightSet out = filter.process(
+                    samples[t].lights, samples[t].totalRgb,
+                    static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * 1e9 / o.fps)));
+                if (clustered) {
+                  ClusterOptions co;
+                  co.budget = o.clusterBudget;
+                  out = clusterLights(out, co).lights;
+                }
+                estimate.push_back(shadowEstimate(out, scene));
+              }
+              const auto delay = static_cast<std::size_t>(std::lround(filter.delayFrames()));
+              Row r;
+              r.map = mapName;
+              r.sequence = std::string(animationName(kind));
+              r.method = std::string(methodName(method));
+              r.filter = filterName;
+              r.n = n;
+              r.q = clustered ? o.clusterBudget : 0;
+              r.flicker = flicker(estimate, reference);
+              r.referenceFlicker = refFlicker;
+              r.error = delayAlignedError(estimate, reference, delay);
+              r.latencyMs = filter.delayMs(o.fps);
+              rows.push_back(r);
+            }
+          }
+        }
+      }
+    }
+  }
+
+  std::printf("Temporal bench at %g fps, %zu frames per sequence, shadow scene %dx%d points.\n"
+              "F = flicker of the estimate, F_ref = flicker of the exact reference (what the "
+              "scene does),\nerror = relative RMSE against the reference aligned by the filter's "
+              "delay, latency = that delay.\n\n",
+              o.fps, o.frames, scene.gridSize, scene.gridSize);
+  std::printf("| map | sequence | method | N | filter | F | F_ref | error | latency (ms) |\n"
+              "|---|---|---|---:|---|---:|---:|---:|---:|\n");
+  for (const Row& r : rows) {
+    const std::string n = r.q ? std::to_string(r.n) + "->Q" + std::to_string(r.q)
+                              : std::to_string(r.n);
+    std::printf("| %s | %s | %s | %s | %s | %.4f | %.4f | %.4f | %.1f |\n", r.map.c_str(),
+                r.sequence.c_str(), r.method.c_str(), n.c_str(), r.filter.c_str(), r.flicker,
+                r.referenceFlicker, r.error, r.latencyMs);
+  }
+}
+
+}  // namespace ls::cli
