@@ -7,3 +7,7 @@ target_compile_options(ls_warnings INTERFACE
 if(LS_WERROR)
   target_compile_options(ls_warnings INTERFACE -Werror)
 endif()
+# GCC 12 reports false -Wrestrict positives on std::string concatenation at -O3 (GCC bug 105329).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(ls_warnings INTERFACE -Wno-restrict)
+endif()

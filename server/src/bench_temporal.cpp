@@ -100,7 +100,7 @@ void runTemporalBench(const TemporalBenchOptions& o) {
               std::vector<FrameValues> estimate;
               for (std::size_t t = 0; t < samples.size(); ++t) {
                 LightSet out = filter.process(
-                    samples[t].lights, samples[t].totalRgb,
+                    samples[t].lights, samples[t].lights.totalRgb(),
                     static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * 1e9 / o.fps)));
                 if (clustered) {
                   ClusterOptions co;

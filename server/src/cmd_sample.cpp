@@ -234,21 +234,24 @@ void sampleSequence(MapSequence& sequence, PolarMap first, std::string name,
   while (map && (o.maxFrames == 0 || t < o.maxFrames)) {
     const double t0 = nowSeconds();
     SampleResult r = sampleLights(*map, o.sample);
-    LightSet out = filter.process(r.lights, r.totalRgb,
+    // The filter smooths the power the lights carry, so a steady scene keeps its colours.
+    LightSet out = filter.process(r.lights, r.lights.totalRgb(),
                                   static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * periodNs)));
     sampleMs += 1e3 * (nowSeconds() - t0);
     if (!o.previewPath.empty()) pendingMaps.push_back(std::move(*map));
     if (t >= delay) emit(std::move(out));
+    lastPower = r.lights.totalRgb();
     lastInput = std::move(r.lights);
-    lastPower = r.totalRgb;
     if ((t + 1) % 100 == 0) spdlog::info("{} frames", t + 1);
     ++t;
     map = (o.maxFrames != 0 && t >= o.maxFrames) ? std::nullopt : sequence.next(name);
   }
   const std::size_t inputFrames = t;
-  for (std::size_t k = 0; k < std::min(delay, inputFrames); ++k, ++t) {
-    emit(filter.process(lastInput, lastPower,
-                        static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * periodNs))));
+  for (; frames.size() < inputFrames; ++t) {
+    LightSet out = filter.process(
+        lastInput, lastPower,
+        static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * periodNs)));
+    if (t >= delay) emit(std::move(out));
   }
 
   JsonMeta meta;
