@@ -67,7 +67,7 @@ class MapSequence {
       if (!frame) throw UserError(frame.error());
       if (!frame.value()) return std::nullopt;
       Image& img = *frame.value();
-      const SanitizeReport s = sanitize(img.rgb);
+      const SanitizeReport s = sanitizeEnvironmentImage(img, polar_.width, polar_.height);
       name = video_->source() + "#" + std::to_string(index_++);
       report(name, s);
       if (img.width == polar_.width && img.height == polar_.height) return polarFromImage(img);

@@ -146,7 +146,8 @@ TEST(ImageIo, BundledMapsLoadSanitisedAndFinite) {
     // The polar map carries the sanitised image's upper-hemisphere power.
     Result<Image> img = readImage(p);
     ASSERT_TRUE(img.ok());
-    const SanitizeReport again = sanitize(img->rgb);
+    const SanitizeReport again = sanitizeEnvironmentImage(img.value(), kDefaultPolarWidth,
+                                                          kDefaultPolarHeight);
     EXPECT_EQ(again.total(), m->sanitized.total());
     const glm::dvec3 direct = totalPower(polarFromEquirect(img.value()));
     const glm::dvec3 loaded = totalPower(m->map);

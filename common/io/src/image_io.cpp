@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cctype>
+#include <cmath>
 #include <cstring>
 #include <exception>
 #include <fstream>
@@ -13,6 +14,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "ls/core/mapping.h"
 
 namespace ls {
 namespace {
@@ -153,6 +156,17 @@ Status writeImage(const std::filesystem::path& path, const Image& image) {
   return {};
 }
 
+SanitizeReport sanitizeEnvironmentImage(Image& image, int polarWidth, int polarHeight) {
+  std::vector<double> rowSolidAngle(static_cast<std::size_t>(std::max(0, image.height)));
+  const bool polar = image.width == polarWidth && image.height == polarHeight;
+  for (int y = 0; y < image.height; ++y) {
+    rowSolidAngle[y] = polar ? polarCellSolidAngle(y, image.width, image.height)
+                             : std::cos(kPi * y / image.height) -
+                                   std::cos(kPi * (y + 1) / image.height);
+  }
+  return sanitizeConservingEnergy(image, rowSolidAngle);
+}
+
 Result<LoadedMap> loadEnvironmentMap(const std::filesystem::path& path, int polarWidth,
                                      int polarHeight) {
   if (polarWidth < 1 || polarHeight < 1) {
@@ -166,7 +180,7 @@ Result<LoadedMap> loadEnvironmentMap(const std::filesystem::path& path, int pola
   out.sourceWidth = image->width;
   out.sourceHeight = image->height;
   // Sanitise before anything integrates the values.
-  out.sanitized = sanitize(image->rgb);
+  out.sanitized = sanitizeEnvironmentImage(image.value(), polarWidth, polarHeight);
   out.wasPolar = image->width == polarWidth && image->height == polarHeight;
   out.map = out.wasPolar ? polarFromImage(image.value())
                          : polarFromEquirect(image.value(), polarWidth, polarHeight);

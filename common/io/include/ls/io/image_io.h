@@ -20,6 +20,12 @@ Result<Image> readImage(const std::filesystem::path& path);
 /// for HDR data), .hdr or .pfm; anything else is refused, as it would clip the values.
 Status writeImage(const std::filesystem::path& path, const Image& image);
 
+/// Sanitises an environment image in place with the energy-conserving rule
+/// (sanitizeConservingEnergy): an image of exactly polarWidth x polarHeight is weighted as a
+/// PolarMap, any other as a full-sphere equirectangular map (row solid angle ~ the difference of
+/// cos theta across the row).
+SanitizeReport sanitizeEnvironmentImage(Image& image, int polarWidth, int polarHeight);
+
 /// An environment map as the pipeline wants it.
 struct LoadedMap {
   PolarMap map;               ///< upper-hemisphere radiance, sanitised
@@ -30,7 +36,8 @@ struct LoadedMap {
 };
 
 /// Reads an environment map and turns it into a polarWidth x polarHeight PolarMap: the image
-/// is sanitised (NaN, Inf, negative -> 0); an image of exactly the polar size is taken as a
+/// is sanitised (sanitizeEnvironmentImage: NaN, Inf -> 0, negative ringing -> 0 with its
+/// energy taken from its positive neighbours); an image of exactly the polar size is taken as a
 /// PolarMap (row 0 at the zenith), any other size as a full-sphere equirectangular map and
 /// resampled with polarFromEquirect() (area-weighted, power-preserving).
 Result<LoadedMap> loadEnvironmentMap(const std::filesystem::path& path,
