@@ -12,6 +12,8 @@
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
 
+#include "core/chi_square.h"
+#include "core/max_jump.h"
 #include "core/warp_test_maps.h"
 #include "ls/core/mapping.h"
 
@@ -21,42 +23,11 @@ namespace {
 using testmaps::dirFromSPhi;
 using testmaps::ringS;
 
-// --- Chi-square survival function ------------------------------------------------------------
-// Q(a, x) = Gamma(a, x) / Gamma(a), the regularized upper incomplete gamma function: the power
-// series of P = 1 - Q for x < a + 1, otherwise the continued fraction of Q (modified Lentz).
-double gammaQ(double a, double x) {
-  if (x <= 0.0) return 1.0;
-  const double logPrefix = -x + a * std::log(x) - std::lgamma(a);
-  if (x < a + 1.0) {
-    // P(a, x) = e^-x x^a / Gamma(a + 1) * sum_n x^n / ((a + 1) ... (a + n))
-    double term = 1.0 / a, sum = term;
-    for (int n = 1; n < 10000; ++n) {
-      term *= x / (a + n);
-      sum += term;
-      if (std::abs(term) < std::abs(sum) * 1e-16) break;
-    }
-    return std::max(0.0, 1.0 - std::exp(logPrefix) * sum);
-  }
-  // Q(a, x) = e^-x x^a / Gamma(a) * 1 / (x + 1 - a - 1 (1 - a) / (x + 3 - a - 2 (2 - a) / ...))
-  constexpr double kTiny = 1e-300;
-  double b = x + 1.0 - a, c = 1.0 / kTiny, d = 1.0 / b, h = d;
-  for (int i = 1; i < 10000; ++i) {
-    const double an = -i * (i - a);
-    b += 2.0;
-    d = an * d + b;
-    if (std::abs(d) < kTiny) d = kTiny;
-    c = b + an / c;
-    if (std::abs(c) < kTiny) c = kTiny;
-    d = 1.0 / d;
-    const double del = d * c;
-    h *= del;
-    if (std::abs(del - 1.0) < 1e-16) break;
-  }
-  return std::exp(logPrefix) * h;
-}
-
-/// P(X >= stat) for X chi-square distributed with dof degrees of freedom.
-double chiSquareSurvival(double stat, int dof) { return gammaQ(0.5 * dof, 0.5 * stat); }
+// --- Chi-square (tests/core/chi_square.h) ---------------------------------------------------
+using chisq::cellProbabilities;
+using chisq::chiSquareP;
+using chisq::chiSquareSurvival;
+using testmaps::maxJump;
 
 TEST(ChiSquare, SurvivalMatchesClosedForms) {
   for (double x : {0.1, 1.0, 3.0, 10.0, 40.0}) {
@@ -67,68 +38,6 @@ TEST(ChiSquare, SurvivalMatchesClosedForms) {
   }
   // Tabulated 1% critical value for 100 degrees of freedom.
   EXPECT_NEAR(chiSquareSurvival(135.807, 100), 0.01, 1e-4);
-}
-
-// --- Quadrature of a warp's pdf ---------------------------------------------------------------
-// Per cell: phi at the column centre (both models are constant in phi within a column), s at the
-// midpoints of the two halves of the ring. Both models are linear in s on each half (Havran's
-// knots are the ring midpoints in s), so the midpoint rule is exact up to rounding.
-template <class Warp>
-std::vector<double> cellProbabilities(const Warp& warp, int w, int h) {
-  std::vector<double> p(static_cast<std::size_t>(w) * h);
-  const double dPhi = kTwoPi / w;
-  for (int i = 0; i < h; ++i) {
-    const double s0 = ringS(i, h), s1 = ringS(i + 1, h), half = 0.5 * (s1 - s0);
-    for (int j = 0; j < w; ++j) {
-      const double phi = (j + 0.5) * dPhi;
-      p[static_cast<std::size_t>(i) * w + j] =
-          half * dPhi * (warp.pdf(dirFromSPhi(s0 + 0.5 * half, phi)) +
-                         warp.pdf(dirFromSPhi(s0 + 1.5 * half, phi)));
-    }
-  }
-  return p;
-}
-
-// Chi-square goodness of fit of `sampler`'s directions against the bin probabilities of
-// `reference`'s pdf; bins are blocks of cells (binCols x binRows bins). Bins expected to hold
-// fewer than 5 samples are pooled. Returns the p-value.
-template <class Sampler, class Reference>
-double chiSquareP(const Sampler& sampler, const Reference& reference, const PolarMap& map,
-                  int binCols, int binRows, int n, std::uint64_t seed) {
-  const int w = map.width, h = map.height;
-  const int cw = w / binCols, ch = h / binRows;
-  const std::vector<double> cellP = cellProbabilities(reference, w, h);
-  const int nBins = binCols * binRows;
-  std::vector<double> expected(nBins, 0.0), observed(nBins, 0.0);
-  for (int i = 0; i < h; ++i)
-    for (int j = 0; j < w; ++j)
-      expected[(i / ch) * binCols + j / cw] += n * cellP[static_cast<std::size_t>(i) * w + j];
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> U(0.0, 1.0);
-  for (int k = 0; k < n; ++k) {
-    const Cell c = directionToPolarCell(sampler.sample({U(rng), U(rng)}).direction, w, h);
-    observed[(c.i / ch) * binCols + c.j / cw] += 1.0;
-  }
-  // Pool the small bins; a sample in a bin of zero probability is an immediate failure.
-  double pooledE = 0.0, pooledO = 0.0, stat = 0.0;
-  int bins = 0;
-  for (int b = 0; b < nBins; ++b) {
-    if (expected[b] <= 0.0 && observed[b] > 0.0) return 0.0;
-    if (expected[b] < 5.0) {
-      pooledE += expected[b];
-      pooledO += observed[b];
-    } else {
-      stat += (observed[b] - expected[b]) * (observed[b] - expected[b]) / expected[b];
-      ++bins;
-    }
-  }
-  if (pooledE >= 5.0) {
-    stat += (pooledO - pooledE) * (pooledO - pooledE) / pooledE;
-    ++bins;
-  } else if (pooledO > 3.0 * pooledE + 10.0) {
-    return 0.0;  // too many samples where almost none are expected
-  }
-  return chiSquareSurvival(stat, bins - 1);
 }
 
 // --- Test points -----------------------------------------------------------------------------
@@ -391,26 +300,6 @@ TEST(StandardWarp, UniformMapHasUniformPdf) {
 }
 
 // --- Continuity --------------------------------------------------------------------------------
-
-template <class Warp>
-double maxJump(const Warp& warp, int n) {
-  std::vector<glm::dvec3> grid(static_cast<std::size_t>(n + 1) * (n + 1));
-  for (int b = 0; b <= n; ++b)
-    for (int a = 0; a <= n; ++a)
-      grid[static_cast<std::size_t>(b) * (n + 1) + a] =
-          warp.sample({static_cast<double>(a) / n, static_cast<double>(b) / n}).direction;
-  double worst = 0.0;
-  auto angle = [](const glm::dvec3& p, const glm::dvec3& q) {
-    return 2.0 * std::asin(std::min(1.0, 0.5 * glm::length(p - q)));
-  };
-  for (int b = 0; b <= n; ++b)
-    for (int a = 0; a <= n; ++a) {
-      const glm::dvec3& p = grid[static_cast<std::size_t>(b) * (n + 1) + a];
-      if (a < n) worst = std::max(worst, angle(p, grid[static_cast<std::size_t>(b) * (n + 1) + a + 1]));
-      if (b < n) worst = std::max(worst, angle(p, grid[static_cast<std::size_t>(b + 1) * (n + 1) + a]));
-    }
-  return worst;
-}
 
 // The largest angular jump between neighbouring points of an (h+1)^2 grid on the square, for
 // h = 32 .. 256: it shrinks with the grid step for HavranWarp (continuous wherever the map has
