@@ -34,8 +34,9 @@ struct SampleResult {
 /// Median cut: N regions of near-equal power (see median_cut.h), each light at its energy
 /// centroid carrying its region's integral of L_rgb.
 ///
-/// All-black map (Phi_Y == 0): N lights of zero rgb at the uniform-hemisphere directions of the
-/// pattern (identities stay stable across frames). N == 0 gives an empty set.
+/// All-black map (Phi_Y == 0): Havran and Standard give N lights of zero rgb at the
+/// uniform-hemisphere directions of the pattern (identities stay stable across frames); median
+/// cut gives no lights (no region carries power). N == 0 gives an empty set.
 SampleResult sampleLights(const PolarMap& map, const SampleOptions& options);
 
 /// The same from prebuilt warps (the per-frame path builds the warp once and samples many N).
