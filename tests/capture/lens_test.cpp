@@ -93,7 +93,20 @@ TEST(Lens, UnprojectThenProjectOverWholeCircle) {
         ++inside;
       }
     }
-    // The rim itself, at many azimuths, just inside the circle.
+    // The rim itself, at many azimuths: exactly on it, and just inside.
+    for (int a = 0; a < 360; ++a) {
+      const double phi = 2.0 * kPi * a / 360.0;
+      const auto rim = lens.project(lens.cameraToWorld *
+                                    glm::dvec3(std::sin(lens.maxThetaRad) * std::cos(phi),
+                                               std::sin(lens.maxThetaRad) * std::sin(phi),
+                                               std::cos(lens.maxThetaRad)));
+      ASSERT_TRUE(rim.has_value()) << phi;
+      const auto d = lens.unproject(*rim);
+      ASSERT_TRUE(d.has_value()) << phi;
+      const auto q = lens.project(*d);
+      ASSERT_TRUE(q.has_value()) << phi;
+      worst = std::max(worst, glm::length(*q - *rim));
+    }
     for (int a = 0; a < 720; ++a) {
       const double phi = 2.0 * kPi * a / 720.0;
       const double rd = rimD * (1.0 - 1e-12);

@@ -66,8 +66,8 @@ std::optional<double> FisheyeLens::undistortTheta(double thetaD) const {
   if (!finite(thetaD) || thetaD < 0.0) return std::nullopt;
   if (thetaD == 0.0) return 0.0;
   if (isEquidistant()) {
-    if (thetaD > maxThetaRad) return std::nullopt;
-    return thetaD;
+    if (thetaD > maxThetaRad * (1.0 + 1e-12)) return std::nullopt;
+    return std::min(thetaD, maxThetaRad);
   }
   // Bracket [lo, hi] with theta_d(lo) <= thetaD <= theta_d(hi); Newton inside, bisection when a
   // step leaves the bracket or the slope is not positive, so any monotone lens converges.
@@ -77,7 +77,7 @@ std::optional<double> FisheyeLens::undistortTheta(double thetaD) const {
   if (!finite(fHi)) return std::nullopt;
   if (fHi < 0.0) {
     // Allow a rounding-level overshoot at the rim of the circle.
-    if (fHi < -1e-12 * std::max(1.0, thetaD)) return std::nullopt;
+    if (fHi < -1e-12 * thetaD) return std::nullopt;
     return hi;
   }
   double theta = std::clamp(thetaD, lo, hi);
@@ -108,7 +108,9 @@ std::optional<glm::dvec2> FisheyeLens::project(const glm::dvec3& world) const {
   const double rho = std::hypot(d.x, d.y);
   if (!finite(rho) || !finite(d.z) || (rho == 0.0 && d.z == 0.0)) return std::nullopt;
   const double theta = std::atan2(rho, d.z);
-  if (theta > maxThetaRad) return std::nullopt;
+  // The same rounding-level tolerance at the rim as undistortTheta, so unproject's rim pixels
+  // project back.
+  if (theta > maxThetaRad * (1.0 + 1e-12)) return std::nullopt;
   if (rho == 0.0) return glm::dvec2(cx, cy);
   const double thetaD = distort(k, theta);
   return glm::dvec2(cx + fx * thetaD * d.x / rho, cy + fy * thetaD * d.y / rho);
