@@ -113,6 +113,13 @@ TEST(FisheyeCalibration, RecoversAKnownKannalaBrandtLens) {
     ro.seed = static_cast<unsigned>(views.size() + 1);
     views.push_back(renderCheckerboard(lens, board(), pose, ro));
   }
+  // One view drawn through another lens (as if a misdetected or foreign image): its error
+  // stands out, it is dropped and the fit repeated without it.
+  FisheyeLens other = lens;
+  other.fx = other.fy = 300.0;
+  other.k = {0.09, -0.01, 0.0, 0.0};
+  views.push_back(renderCheckerboard(other, board(), boardPoseFacing(board(), dirAt(50, 20), 0.3, 0.3, 0.2)));
+  const std::size_t rogue = views.size() - 1;
   // One view without a board: skipped and counted.
   GrayImage blank;
   blank.width = 1024;
@@ -143,6 +150,12 @@ TEST(FisheyeCalibration, RecoversAKnownKannalaBrandtLens) {
   EXPECT_FALSE(c.views.back().boardFound);
   EXPECT_EQ(c.views.back().note, "no board found");
   EXPECT_GE(c.viewsUsed, 12u);
+  std::printf("foreign view: %s, %.2f px\n", c.views[rogue].note.c_str(), c.views[rogue].rmsPx);
+  EXPECT_TRUE(c.views[rogue].boardFound);
+  EXPECT_NE(c.views[rogue].note.find("dropped"), std::string::npos) << c.views[rogue].note;
+  EXPECT_EQ(c.viewsUsed, views.size() - 2);
+  ASSERT_EQ(c.notes.size(), 1u);
+  EXPECT_NE(c.notes[0].find("dropped 1 view"), std::string::npos) << c.notes[0];
 
   const double fxErr = std::abs(c.lens.fx / lens.fx - 1.0);
   const double fyErr = std::abs(c.lens.fy / lens.fy - 1.0);
@@ -155,7 +168,7 @@ TEST(FisheyeCalibration, RecoversAKnownKannalaBrandtLens) {
   EXPECT_LT(fyErr, 0.005);
   EXPECT_LT(c.rmsPx, 0.5);
   for (const CalibrationView& v : c.views) {
-    if (v.boardFound) {
+    if (v.boardFound && v.note.empty()) {
       EXPECT_LT(v.rmsPx, 0.5) << v.name;
     }
   }
