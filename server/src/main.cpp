@@ -21,6 +21,10 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   ls::cli::addSampleCommand(app);
   ls::cli::addBenchCommand(app);
+  CLI::App* calibrate =
+      app.add_subcommand("calibrate", "Calibrate the camera: lens geometry or sensor response");
+  calibrate->require_subcommand(1);
+  ls::cli::addCalibrateFisheyeCommands(*calibrate);
 
   try {
     app.parse(argc, argv);
