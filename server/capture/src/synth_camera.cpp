@@ -1,0 +1,488 @@
+#include "ls/capture/synth_camera.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <system_error>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "ls/core/mapping.h"
+#include "ls/io/image_io.h"
+
+namespace ls::capture {
+namespace {
+
+constexpr std::uint32_t kOutside = std::numeric_limits<std::uint32_t>::max();
+
+// Counter-based random numbers: splitmix64 of (stream, index), so any frame, pixel and
+// channel can be generated alone and in any order.
+std::uint64_t splitmix(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+// A pair of independent N(0,1) values from one 64-bit key (Box-Muller).
+std::pair<double, double> gaussianPair(std::uint64_t key) {
+  const std::uint64_t r1 = splitmix(key);
+  const std::uint64_t r2 = splitmix(r1 ^ 0xD1B54A32D192ED03ull);
+  const double u1 = (static_cast<double>(r1 >> 11) + 0.5) * 0x1.0p-53;  // (0, 1)
+  const double u2 = static_cast<double>(r2 >> 11) * 0x1.0p-53;          // [0, 1)
+  const double m = std::sqrt(-2.0 * std::log(u1));
+  return {m * std::cos(kTwoPi * u2), m * std::sin(kTwoPi * u2)};
+}
+
+std::uint64_t streamKey(std::uint64_t seed, std::uint64_t stream) {
+  return splitmix(splitmix(seed) ^ (stream * 0xA24BAED4963EE407ull));
+}
+
+// Distorted angle of the Kannala-Brandt model: theta (1 + k1 t^2 + k2 t^4 + k3 t^6 + k4 t^8).
+double distortedAngle(const FisheyeLens& lens, double theta) {
+  const double t2 = theta * theta;
+  return theta * (1.0 + t2 * (lens.k[0] + t2 * (lens.k[1] + t2 * (lens.k[2] + t2 * lens.k[3]))));
+}
+
+// Fine cell index of a pixel position, kOutside beyond the image circle or below the horizon.
+std::uint32_t sampleCell(const FisheyeLens& lens, double x, double y, int fineW, int fineH) {
+  const std::optional<glm::dvec3> w = lens.unproject({x, y});
+  if (!w || !(w->z >= 0.0)) return kOutside;
+  const Cell c = directionToPolarCell(*w, fineW, fineH);
+  return static_cast<std::uint32_t>(c.i) * static_cast<std::uint32_t>(fineW) +
+         static_cast<std::uint32_t>(c.j);
+}
+
+double maxValue(const PolarMap& m) {
+  float mx = 0.0f;
+  for (float v : m.rgb) mx = std::max(mx, v);
+  return mx;
+}
+
+// The brightest radiance an animation can reach on top of the base map (auto exposure).
+double animationPeak(const PolarMap& base, double lmax, const AnimationOptions& o) {
+  const glm::dvec3 p = totalPower(base);
+  const double lum = luminance(p.x, p.y, p.z);
+  const double discSolidAngle =
+      kTwoPi * (1.0 - std::cos(o.sourceRadiusDeg * kPi / 180.0));
+  switch (o.kind) {
+    case AnimationKind::PowerFlicker: return lmax * (1.0 + std::abs(o.flickerAmplitude));
+    case AnimationKind::SensorNoise: return lmax * (1.0 + 5.0 * std::abs(o.noiseSigma));
+    case AnimationKind::FluorescentBlink:
+      return lmax + 2.0 * o.lampPowerRatio * lum / discSolidAngle;
+    case AnimationKind::SeamSun: return lmax + o.lampPowerRatio * lum / discSolidAngle;
+    default: return lmax;
+  }
+}
+
+}  // namespace
+
+FisheyeLens defaultSynthLens(int width, int height) {
+  FisheyeLens lens;
+  lens.width = width;
+  lens.height = height;
+  lens.cx = 0.5 * width;
+  lens.cy = 0.5 * height;
+  lens.k = {-0.01, 0.0, 0.0, 0.0};
+  lens.maxThetaRad = kHalfPi;
+  // Image circle radius 500/1024 of the smaller side at theta = 90 degrees: f = R / theta_d.
+  const double radius = 500.0 / 1024.0 * std::min(width, height);
+  lens.fx = lens.fy = radius / distortedAngle(lens, kHalfPi);
+  return lens;
+}
+
+Result<std::vector<ExposureStep>> parseExposureSteps(const std::string& text) {
+  std::vector<ExposureStep> steps;
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    std::size_t end = text.find(',', pos);
+    if (end == std::string::npos) end = text.size();
+    const std::string item = text.substr(pos, end - pos);
+    const std::size_t colon = item.find(':');
+    ExposureStep s;
+    bool ok = colon != std::string::npos;
+    if (ok) {
+      const char* b = item.data();
+      auto r1 = std::from_chars(b, b + colon, s.frame);
+      auto r2 = std::from_chars(b + colon + 1, b + item.size(), s.factor);
+      ok = r1.ec == std::errc{} && r1.ptr == b + colon && r2.ec == std::errc{} &&
+           r2.ptr == b + item.size() && std::isfinite(s.factor) && s.factor > 0.0;
+    }
+    if (!ok) {
+      return Error{"exposure steps: '" + item + "' is not FRAME:FACTOR with a factor > 0"};
+    }
+    steps.push_back(s);
+    pos = end + 1;
+  }
+  std::stable_sort(steps.begin(), steps.end(),
+                   [](const ExposureStep& a, const ExposureStep& b) { return a.frame < b.frame; });
+  return steps;
+}
+
+Result<PolarMap> downsamplePolar(const PolarMap& fine, int width, int height) {
+  if (width < 1 || height < 1 || fine.width % width != 0 || fine.height % height != 0) {
+    return Error{"downsample: " + std::to_string(width) + "x" + std::to_string(height) +
+                 " does not divide " + std::to_string(fine.width) + "x" +
+                 std::to_string(fine.height)};
+  }
+  const int bx = fine.width / width, by = fine.height / height;
+  PolarMap out(width, height);
+  for (int i = 0; i < height; ++i) {
+    // Sum of L dOmega over the block / sum of dOmega: every fine cell of a row has one weight.
+    std::vector<double> acc(3 * static_cast<std::size_t>(width), 0.0);
+    double omega = 0.0;
+    for (int r = i * by; r < (i + 1) * by; ++r) {
+      const double w = polarCellSolidAngle(r, fine.width, fine.height);
+      omega += w * bx;
+      for (int j = 0; j < fine.width; ++j) {
+        const float* c = fine.cell(j, r);
+        double* a = &acc[3 * static_cast<std::size_t>(j / bx)];
+        for (int k = 0; k < 3; ++k) a[k] += w * c[k];
+      }
+    }
+    for (int j = 0; j < width; ++j) {
+      float* o = out.cell(j, i);
+      for (int k = 0; k < 3; ++k) {
+        o[k] = static_cast<float>(acc[3 * static_cast<std::size_t>(j) + k] / omega);
+      }
+    }
+  }
+  return out;
+}
+
+Result<SynthCamera> SynthCamera::open(const std::filesystem::path& map,
+                                      const SynthCameraOptions& options) {
+  Result<LoadedMap> loaded = loadEnvironmentMap(map, options.fineWidth, options.fineHeight);
+  if (!loaded) return Error{loaded.error()};
+  return fromFineMap(std::move(loaded->map), options);
+}
+
+Result<SynthCamera> SynthCamera::fromEquirect(const Image& equirect,
+                                              const SynthCameraOptions& options) {
+  if (equirect.empty()) return Error{"synthetic camera: empty map"};
+  Image clean = equirect;
+  sanitize(clean.rgb);
+  return fromFineMap(polarFromEquirect(clean, options.fineWidth, options.fineHeight), options);
+}
+
+Result<SynthCamera> SynthCamera::fromFineMap(PolarMap fine, const SynthCameraOptions& options) {
+  SynthCamera cam;
+  Status s = cam.init(std::move(fine), options);
+  if (!s) return Error{s.error()};
+  return cam;
+}
+
+Status SynthCamera::init(PolarMap fine, const SynthCameraOptions& options) {
+  const SynthCameraOptions& o = options;
+  const FisheyeLens& lens = o.lens;
+  if (fine.width != o.fineWidth || fine.height != o.fineHeight ||
+      fine.rgb.size() != 3 * fine.cellCount()) {
+    return Error{"synthetic camera: fine map is " + std::to_string(fine.width) + "x" +
+                 std::to_string(fine.height) + ", expected " + std::to_string(o.fineWidth) +
+                 "x" + std::to_string(o.fineHeight)};
+  }
+  if (o.truthWidth < 1 || o.truthHeight < 1 || o.fineWidth % o.truthWidth != 0 ||
+      o.fineHeight % o.truthHeight != 0) {
+    return Error{"synthetic camera: truth size must divide the fine size"};
+  }
+  if (lens.width < 1 || lens.height < 1 || lens.width > 16384 || lens.height > 16384 ||
+      !(lens.fx > 0.0) || !(lens.fy > 0.0)) {
+    return Error{"synthetic camera: bad lens (size " + std::to_string(lens.width) + "x" +
+                 std::to_string(lens.height) + ", f " + std::to_string(lens.fx) + ")"};
+  }
+  if (o.bits < 2 || o.bits > 16 || !(o.highCode > o.lowCode) || !(o.decades > 0.0) ||
+      o.highCode > std::ldexp(1.0, o.bits) - 1.0) {
+    return Error{"synthetic camera: bad response window"};
+  }
+  if (o.supersample < 1 || o.supersample > 16 || o.refineSupersample < 1 ||
+      o.refineSupersample > 64 || !(o.fps > 0.0) || !(o.noiseSigmaCodes >= 0.0) ||
+      !(o.fixedPatternSigmaCodes >= 0.0) || !(o.vignetting >= 0.0) || !(o.exposure >= 0.0) ||
+      !(o.referenceExposureUs > 0.0)) {
+    return Error{"synthetic camera: bad options"};
+  }
+  for (const ExposureStep& e : o.exposureSteps) {
+    if (!(e.factor > 0.0) || !std::isfinite(e.factor)) {
+      return Error{"synthetic camera: exposure factors must be > 0"};
+    }
+  }
+  options_ = o;
+  std::stable_sort(options_.exposureSteps.begin(), options_.exposureSteps.end(),
+                   [](const ExposureStep& a, const ExposureStep& b) { return a.frame < b.frame; });
+  options_.animation.fps = o.fps;
+  sanitize(fine.rgb);
+  base_ = std::move(fine);
+  animator_ = std::make_shared<const Animator>(base_, options_.animation);
+
+  // Response: code = a ln X + lowCode with X = exposure L -> b = lowCode + a ln(exposure).
+  const double window = std::pow(10.0, o.decades);
+  slope_ = (o.highCode - o.lowCode) / std::log(window);
+  mapMax_ = maxValue(base_);
+  if (o.exposure > 0.0) {
+    exposure_ = o.exposure;
+  } else if (mapMax_ > 0.0) {
+    float lmin = std::numeric_limits<float>::max();
+    for (float v : base_.rgb) {
+      if (v > 0.0f) lmin = std::min(lmin, v);
+    }
+    const double peak = animationPeak(base_, mapMax_, options_.animation);
+    const double centre = std::sqrt(window / (static_cast<double>(lmin) * mapMax_));
+    exposure_ = std::min(centre, window / (2.0 * peak));
+    if (exposure_ * lmin < 1.0) exposure_ = std::min(1.0 / lmin, window / mapMax_);
+  } else {
+    exposure_ = 1.0;
+  }
+  response_ = Response::logarithmic(slope_, o.lowCode + slope_ * std::log(exposure_), o.bits);
+
+  // Sample table: the fine cell of every sub-sample of every pixel, built once.
+  const int s = o.supersample;
+  const std::size_t pixels = static_cast<std::size_t>(lens.width) * lens.height;
+  const std::size_t perPixel = static_cast<std::size_t>(s) * s;
+  auto cells = std::make_shared<std::vector<std::uint32_t>>(pixels * perPixel);
+  std::uint32_t* out = cells->data();
+  for (int y = 0; y < lens.height; ++y) {
+    for (int x = 0; x < lens.width; ++x) {
+      for (int b = 0; b < s; ++b) {
+        for (int a = 0; a < s; ++a) {
+          *out++ = sampleCell(lens, x + (a + 0.5) / s, y + (b + 0.5) / s, o.fineWidth,
+                              o.fineHeight);
+        }
+      }
+    }
+  }
+  sampleCells_ = std::move(cells);
+
+  // Per pixel and channel: a ln V (vignetting) + fixed-pattern offset, in codes.
+  const int channels = o.color ? 3 : 1;
+  if (o.vignetting > 0.0 || o.fixedPatternSigmaCodes > 0.0) {
+    auto gain = std::make_shared<std::vector<float>>(pixels * static_cast<std::size_t>(channels));
+    const std::uint64_t key = streamKey(o.seed, 0xF1ED0000ull);
+    for (int y = 0; y < lens.height; ++y) {
+      for (int x = 0; x < lens.width; ++x) {
+        const std::size_t p = static_cast<std::size_t>(y) * lens.width + x;
+        const double v = slope_ * std::log(vignettingGain(x + 0.5, y + 0.5));
+        for (int c = 0; c < channels; ++c) {
+          const double f = o.fixedPatternSigmaCodes > 0.0
+                               ? o.fixedPatternSigmaCodes *
+                                     gaussianPair(key + p * 3 + static_cast<std::size_t>(c)).first
+                               : 0.0;
+          (*gain)[p * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c)] =
+              static_cast<float>(v + f);
+        }
+      }
+    }
+    logGain_ = std::move(gain);
+  }
+  return {};
+}
+
+double SynthCamera::exposureFactor(std::uint64_t t) const {
+  double g = 1.0;
+  for (const ExposureStep& e : options_.exposureSteps) {
+    if (e.frame <= t) g = e.factor;
+  }
+  return g;
+}
+
+double SynthCamera::radianceScale(const RawFrame& frame) const {
+  return frame.exposure_us > 0.0 ? options_.referenceExposureUs / frame.exposure_us : 1.0;
+}
+
+double SynthCamera::vignettingGain(double x, double y) const {
+  if (options_.vignetting <= 0.0) return 1.0;
+  const FisheyeLens& l = options_.lens;
+  // rho = (distorted angle of the pixel) / (distorted angle of the circle's rim).
+  const double rim = distortedAngle(l, l.maxThetaRad);
+  const double rho = std::hypot((x - l.cx) / l.fx, (y - l.cy) / l.fy) / rim;
+  const double q = 1.0 + options_.vignetting * rho * rho;
+  return 1.0 / (q * q);
+}
+
+PolarMap SynthCamera::scene(std::uint64_t t) const {
+  if (t == 0) return base_;
+  return animator_->frame(t);
+}
+
+PolarMap SynthCamera::truth(std::uint64_t t) const {
+  // The sizes were checked in init(), so this cannot fail.
+  return std::move(downsamplePolar(scene(t), options_.truthWidth, options_.truthHeight).value());
+}
+
+RawFrame SynthCamera::frame(std::uint64_t t) const { return render(scene(t), t); }
+
+RawFrame SynthCamera::render(const PolarMap& scene, std::uint64_t t) const {
+  const SynthCameraOptions& o = options_;
+  const FisheyeLens& lens = o.lens;
+  const int channels = o.color ? 3 : 1;
+  RawFrame f;
+  f.width = lens.width;
+  f.height = lens.height;
+  f.format = o.color ? PixelFormat::Rgb16 : PixelFormat::Mono16;
+  f.bitDepth = o.bits;
+  f.sequence = t;
+  f.capture_time_ns = static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * 1e9 / o.fps));
+  const double g = exposureFactor(t);
+  f.exposure_us = o.referenceExposureUs * g;
+  const std::size_t pixels = static_cast<std::size_t>(f.width) * f.height;
+  f.data.assign(pixels * static_cast<std::size_t>(channels) * 2, 0);
+  if (scene.width != o.fineWidth || scene.height != o.fineHeight ||
+      scene.rgb.size() != 3 * scene.cellCount()) {
+    return f;  // not the camera's scene: a black frame
+  }
+
+  const double maxCode = std::ldexp(1.0, o.bits) - 1.0;
+  const double offset = o.lowCode + slope_ * std::log(exposure_ * g);  // code of L = 1
+  const float bright = static_cast<float>(o.refineFraction * maxValue(scene));
+  const std::uint64_t noiseKey = streamKey(o.seed, t + 1);
+  const int s = o.supersample;
+  const std::size_t perPixel = static_cast<std::size_t>(s) * s;
+  const float* rgb = scene.rgb.data();
+  const std::uint32_t* cells = sampleCells_->data();
+  const float* logGain = logGain_ ? logGain_->data() : nullptr;
+  std::vector<std::uint16_t> codes(pixels * static_cast<std::size_t>(channels));
+  double pendingNoise = 0.0;
+  bool havePending = false;
+  std::uint64_t noiseIndex = 0;
+  auto noise = [&]() {
+    if (o.noiseSigmaCodes <= 0.0) return 0.0;
+    if (havePending) {
+      havePending = false;
+      return pendingNoise;
+    }
+    const auto [n0, n1] = gaussianPair(noiseKey + noiseIndex++);
+    pendingNoise = o.noiseSigmaCodes * n1;
+    havePending = true;
+    return o.noiseSigmaCodes * n0;
+  };
+
+  for (int y = 0; y < f.height; ++y) {
+    for (int x = 0; x < f.width; ++x) {
+      const std::size_t p = static_cast<std::size_t>(y) * f.width + x;
+      const std::uint32_t* pc = cells + p * perPixel;
+      // Pixel footprint mean of the radiance: s x s samples, nearest fine cell each.
+      double e[3] = {0.0, 0.0, 0.0};
+      float lo = std::numeric_limits<float>::max(), hi = 0.0f;
+      for (std::size_t k = 0; k < perPixel; ++k) {
+        if (pc[k] == kOutside) {
+          lo = 0.0f;
+          continue;
+        }
+        const float* c = rgb + 3 * static_cast<std::size_t>(pc[k]);
+        const float m = std::max(c[0], std::max(c[1], c[2]));
+        lo = std::min(lo, m);
+        hi = std::max(hi, m);
+        e[0] += c[0];
+        e[1] += c[1];
+        e[2] += c[2];
+      }
+      double n = static_cast<double>(perPixel);
+      // Bright and not uniform (a sun's edge): integrate with refineSupersample^2 samples.
+      if (hi >= bright && hi > 0.0f && lo < 0.5f * hi && o.refineSupersample > s) {
+        const int r = o.refineSupersample;
+        e[0] = e[1] = e[2] = 0.0;
+        for (int b = 0; b < r; ++b) {
+          for (int a = 0; a < r; ++a) {
+            const std::uint32_t cell =
+                sampleCell(lens, x + (a + 0.5) / r, y + (b + 0.5) / r, o.fineWidth, o.fineHeight);
+            if (cell == kOutside) continue;
+            const float* c = rgb + 3 * static_cast<std::size_t>(cell);
+            e[0] += c[0];
+            e[1] += c[1];
+            e[2] += c[2];
+          }
+        }
+        n = static_cast<double>(r) * r;
+      }
+      double v[3] = {e[0] / n, e[1] / n, e[2] / n};
+      if (!o.color) v[0] = luminance(v[0], v[1], v[2]);
+      for (int c = 0; c < channels; ++c) {
+        // c = a ln(exposure g V E) + lowCode + noise, rounded and clamped.
+        double code = v[c] > 0.0 ? slope_ * std::log(v[c]) + offset : -1e9;
+        if (logGain) code += logGain[p * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c)];
+        code += noise();
+        code = std::clamp(std::nearbyint(code), 0.0, maxCode);
+        codes[p * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c)] =
+            static_cast<std::uint16_t>(code);
+      }
+    }
+  }
+  std::memcpy(f.data.data(), codes.data(), f.data.size());
+  return f;
+}
+
+Status writeSynthSequence(const SynthCamera& camera, std::uint64_t frames,
+                          const std::filesystem::path& dir,
+                          const std::function<void(std::uint64_t, std::uint64_t)>& progress) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir)) {
+    return Error{dir.string() + ": cannot create the folder" + (ec ? ": " + ec.message() : "")};
+  }
+  if (Status s = writeLens(dir / "lens.yaml", camera.lens()); !s) return s;
+  if (Status s = writeResponse(dir / "response.yaml", camera.response()); !s) return s;
+  char name[64];
+  for (std::uint64_t t = 0; t < frames; ++t) {
+    const PolarMap scene = camera.scene(t);
+    RawFrame f = camera.render(scene, t);
+    const bool color = f.format == PixelFormat::Rgb16;
+    cv::Mat img(f.height, f.width, color ? CV_16UC3 : CV_16UC1, f.data.data());
+    if (color) cv::cvtColor(img, img, cv::COLOR_RGB2BGR);  // OpenCV writes BGR
+    std::snprintf(name, sizeof name, "frame_%05llu.png", static_cast<unsigned long long>(t));
+    bool written = false;
+    try {
+      written = cv::imwrite((dir / name).string(), img);
+    } catch (const cv::Exception& e) {
+      return Error{(dir / name).string() + ": " + e.what()};
+    }
+    if (!written) return Error{(dir / name).string() + ": cannot write the PNG"};
+
+    const PolarMap truth = std::move(
+        downsamplePolar(scene, camera.options().truthWidth, camera.options().truthHeight)
+            .value());
+    Image ti{truth.width, truth.height, truth.rgb};
+    std::snprintf(name, sizeof name, "truth_%05llu.exr", static_cast<unsigned long long>(t));
+    if (Status s = writeImage(dir / name, ti); !s) return s;
+    if (progress) progress(t + 1, frames);
+  }
+  return {};
+}
+
+SynthSource::SynthSource(SynthCamera camera, std::string map)
+    : camera_(std::move(camera)), map_(std::move(map)) {}
+
+Result<std::optional<RawFrame>> SynthSource::next() {
+  RawFrame f = camera_.frame(next_++);
+  ++stats_.completed;
+  ++stats_.delivered;
+  return std::optional<RawFrame>(std::move(f));
+}
+
+std::string SynthSource::describe() const {
+  const SynthCameraOptions& o = camera_.options();
+  char buf[160];
+  std::snprintf(buf, sizeof buf, " (%dx%d %s, %d-bit log response over %.0f decades, exposure %.3g, %s)",
+                o.lens.width, o.lens.height, o.color ? "RGB16" : "Mono16", o.bits, o.decades,
+                camera_.exposure(), std::string(animationName(o.animation.kind)).c_str());
+  return "synth:" + map_ + buf;
+}
+
+Result<SynthCameraOptions> synthOptionsFrom(const SourceOptions& options) {
+  SynthCameraOptions o;
+  o.fps = options.fps > 0.0 ? options.fps : 21.0;
+  o.seed = options.seed;
+  o.animation.seed = options.seed;
+  if (!options.animation.empty()) {
+    const std::optional<AnimationKind> k = parseAnimation(options.animation);
+    if (!k) {
+      return Error{"unknown animation '" + options.animation +
+                   "' (static, rotate, flicker, noise, blink, seam-sun, occluder)"};
+    }
+    o.animation.kind = *k;
+  }
+  return o;
+}
+
+}  // namespace ls::capture
