@@ -1,0 +1,333 @@
+#include "ls/capture/response.h"
+
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+#include <cstring>
+#include <string>
+#include <utility>
+
+#include <opencv2/core.hpp>
+
+namespace ls::capture {
+namespace {
+
+constexpr int kMaxBits = 16;
+
+std::size_t codeCount(int bits) { return std::size_t{1} << static_cast<unsigned>(bits); }
+
+int clampBits(int bits) { return std::clamp(bits, 1, kMaxBits); }
+
+// A radiance as a float that is never Inf or NaN: overflow clamps to FLT_MAX, NaN -> 0.
+float toRadiance(double v) {
+  if (std::isnan(v) || v <= 0.0) return 0.0f;
+  if (v >= static_cast<double>(FLT_MAX)) return FLT_MAX;
+  return static_cast<float>(v);
+}
+
+std::string shortNumber(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+// The first line of an OpenCV exception's message (they span several lines).
+std::string firstLine(const std::string& s) {
+  const std::size_t nl = s.find('\n');
+  std::string line = s.substr(0, nl);
+  while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+  return line;
+}
+
+}  // namespace
+
+const char* modelName(Response::Model model) {
+  switch (model) {
+    case Response::Model::Identity: return "identity";
+    case Response::Model::Logarithmic: return "logarithmic";
+    case Response::Model::Linear: return "linear";
+    case Response::Model::Table: return "table";
+  }
+  return "unknown";
+}
+
+Response Response::logarithmic(double a, double b, int bits) {
+  Response r;
+  r.model_ = Model::Logarithmic;
+  r.bits_ = clampBits(bits);
+  r.a_ = a;
+  r.b_ = b;
+  // L(c) = exp((c - b) / a), evaluated in double and clamped to float range.
+  r.lut_.resize(codeCount(r.bits_));
+  for (std::size_t c = 0; c < r.lut_.size(); ++c) {
+    r.lut_[c] = toRadiance(std::exp((static_cast<double>(c) - b) / a));
+  }
+  return r;
+}
+
+Response Response::linear(double scale, int bits) {
+  Response r;
+  r.model_ = Model::Linear;
+  r.bits_ = clampBits(bits);
+  r.scale_ = scale;
+  // L(c) = c / scale.
+  r.lut_.resize(codeCount(r.bits_));
+  for (std::size_t c = 0; c < r.lut_.size(); ++c) {
+    r.lut_[c] = toRadiance(static_cast<double>(c) / scale);
+  }
+  return r;
+}
+
+Response Response::table(std::vector<float> radiancePerCode, int bits) {
+  Response r;
+  r.model_ = Model::Table;
+  r.bits_ = clampBits(bits);
+  const std::size_t n = codeCount(r.bits_);
+  const float last = radiancePerCode.empty() ? 0.0f : radiancePerCode.back();
+  radiancePerCode.resize(n, last);
+  for (float& v : radiancePerCode) v = toRadiance(static_cast<double>(v));
+  r.lut_ = std::move(radiancePerCode);
+  return r;
+}
+
+Status checkResponseParameters(Response::Model model, double a, double b, double scale, int bits) {
+  if (bits < 1 || bits > kMaxBits) {
+    return Error{"bits " + std::to_string(bits) + " out of range [1, 16]"};
+  }
+  if (model == Response::Model::Logarithmic) {
+    if (!std::isfinite(a) || a <= 0.0) {
+      return Error{"logarithmic response: slope a = " + shortNumber(a) + " must be finite and > 0"};
+    }
+    if (!std::isfinite(b)) return Error{"logarithmic response: offset b = " + shortNumber(b) + " is not finite"};
+  }
+  if (model == Response::Model::Linear && (!std::isfinite(scale) || scale <= 0.0)) {
+    return Error{"linear response: scale = " + shortNumber(scale) + " must be finite and > 0"};
+  }
+  return {};
+}
+
+Status checkTable(std::span<const float> t, int bits) {
+  if (bits < 1 || bits > kMaxBits) return Error{"bits " + std::to_string(bits) + " out of range [1, 16]"};
+  if (t.size() != codeCount(bits)) {
+    return Error{"table has " + std::to_string(t.size()) + " entries, " + std::to_string(bits) +
+                 " bits need " + std::to_string(codeCount(bits))};
+  }
+  for (std::size_t c = 0; c < t.size(); ++c) {
+    if (!std::isfinite(t[c]) || t[c] < 0.0f) {
+      return Error{"table entry " + std::to_string(c) + " = " + shortNumber(static_cast<double>(t[c])) +
+                   " is not a finite radiance >= 0"};
+    }
+    if (c > 0 && t[c] < t[c - 1]) {
+      return Error{"table is not monotone: entry " + std::to_string(c) + " = " +
+                   shortNumber(static_cast<double>(t[c])) + " < entry " + std::to_string(c - 1) +
+                   " = " + shortNumber(static_cast<double>(t[c - 1]))};
+    }
+  }
+  if (!(t.back() > t.front())) return Error{"table is constant: every code has the same radiance"};
+  return {};
+}
+
+Result<Response> readResponse(const std::filesystem::path& path) {
+  const std::string name = path.string();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return Error{name + ": no such file"};
+  try {
+    cv::FileStorage fs(name, cv::FileStorage::READ);
+    if (!fs.isOpened()) return Error{name + ": cannot read as YAML"};
+    const cv::FileNode root = fs.root();
+    if (!root.isMap()) return Error{name + ": not a YAML map of response fields"};
+    const cv::FileNode modelNode = fs["model"];
+    if (modelNode.empty() || !modelNode.isString()) return Error{name + ": missing field 'model'"};
+    const std::string model = modelNode.string();
+    const auto number = [&](const char* key, double& out) -> Status {
+      const cv::FileNode n = fs[key];
+      if (n.empty()) return Error{name + ": missing field '" + key + "'"};
+      if (!n.isReal() && !n.isInt()) return Error{name + ": field '" + key + "' is not a number"};
+      out = n.real();
+      return {};
+    };
+    double bitsValue = 0.0;
+    if (Status s = number("bits", bitsValue); !s) return Error{s.error()};
+    if (bitsValue != std::floor(bitsValue) || bitsValue < 1.0 || bitsValue > kMaxBits) {
+      return Error{name + ": bits " + shortNumber(bitsValue) + " out of range [1, 16]"};
+    }
+    const int bits = static_cast<int>(bitsValue);
+    if (model == "identity") {
+      Response r;
+      return r;
+    }
+    if (model == "logarithmic") {
+      double a = 0.0, b = 0.0;
+      if (Status s = number("a", a); !s) return Error{s.error()};
+      if (Status s = number("b", b); !s) return Error{s.error()};
+      if (Status s = checkResponseParameters(Response::Model::Logarithmic, a, b, 0.0, bits); !s) {
+        return Error{name + ": " + s.error()};
+      }
+      return Response::logarithmic(a, b, bits);
+    }
+    if (model == "linear") {
+      double scale = 0.0;
+      if (Status s = number("scale", scale); !s) return Error{s.error()};
+      if (Status s = checkResponseParameters(Response::Model::Linear, 0.0, 0.0, scale, bits); !s) {
+        return Error{name + ": " + s.error()};
+      }
+      return Response::linear(scale, bits);
+    }
+    if (model == "table") {
+      const cv::FileNode tableNode = fs["table"];
+      if (tableNode.empty()) return Error{name + ": missing field 'table'"};
+      if (!tableNode.isSeq()) return Error{name + ": field 'table' is not a sequence of numbers"};
+      std::vector<float> table;
+      table.reserve(tableNode.size());
+      for (cv::FileNodeIterator it = tableNode.begin(); it != tableNode.end(); ++it) {
+        const cv::FileNode v = *it;
+        if (!v.isReal() && !v.isInt()) {
+          return Error{name + ": table entry " + std::to_string(table.size()) + " is not a number"};
+        }
+        table.push_back(v.isInt() ? static_cast<float>(static_cast<int>(v)) : static_cast<float>(v));
+      }
+      if (Status s = checkTable(table, bits); !s) return Error{name + ": " + s.error()};
+      return Response::table(std::move(table), bits);
+    }
+    return Error{name + ": unknown model '" + model + "' (identity, logarithmic, linear or table)"};
+  } catch (const cv::Exception& e) {
+    return Error{name + ": bad YAML: " + firstLine(e.what())};
+  }
+}
+
+Status writeResponse(const std::filesystem::path& path, const Response& response) {
+  const std::string name = path.string();
+  try {
+    cv::FileStorage fs(name, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+    if (!fs.isOpened()) return Error{name + ": cannot open for writing"};
+    fs << "model" << modelName(response.model());
+    fs << "bits" << response.bits();
+    fs << "a" << response.a();
+    fs << "b" << response.b();
+    fs << "scale" << response.scale();
+    if (response.model() == Response::Model::Table) {
+      const std::span<const float> lut = response.lut();
+      fs << "table" << std::vector<float>(lut.begin(), lut.end());
+    }
+    fs.release();
+  } catch (const cv::Exception& e) {
+    return Error{name + ": cannot write: " + firstLine(e.what())};
+  }
+  return {};
+}
+
+// ---------------------------------------------------------------------------------------------
+// applyResponse
+
+namespace {
+
+// Code of channel c at pixel i (the frame was validated: sizes fit).
+template <class T>
+std::uint32_t codeAt(const std::uint8_t* data, std::size_t index) {
+  T v;
+  std::memcpy(&v, data + index * sizeof(T), sizeof(T));
+  return static_cast<std::uint32_t>(v);
+}
+
+// Colour (0 R, 1 G, 2 B) of mosaic site (x, y) for a 2x2 pattern given by its top-left pair.
+struct BayerPattern {
+  int colour[2][2];
+  int at(int x, int y) const { return colour[y & 1][x & 1]; }
+};
+
+bool bayerPattern(PixelFormat f, BayerPattern& p) {
+  switch (f) {
+    case PixelFormat::BayerRG8:
+    case PixelFormat::BayerRG16: p = {{{0, 1}, {1, 2}}}; return true;
+    case PixelFormat::BayerGR8:
+    case PixelFormat::BayerGR16: p = {{{1, 0}, {2, 1}}}; return true;
+    case PixelFormat::BayerGB8:
+    case PixelFormat::BayerGB16: p = {{{1, 2}, {0, 1}}}; return true;
+    case PixelFormat::BayerBG8:
+    case PixelFormat::BayerBG16: p = {{{2, 1}, {1, 0}}}; return true;
+    default: return false;
+  }
+}
+
+// Bilinear demosaic as a normalised convolution over the 3x3 neighbourhood:
+// out_c(p) = sum_q w_c(q - p) m_c(q) L(q) / sum_q w_c(q - p) m_c(q), with w_G = [0 1 0; 1 4 1; 0 1 0]
+// and w_R = w_B = [1 2 1; 2 4 2; 1 2 1]; in the interior this is the textbook bilinear demosaic.
+void demosaic(const std::vector<float>& mosaic, int width, int height, const BayerPattern& pattern,
+              Image& out) {
+  static constexpr float kRB[3][3] = {{1, 2, 1}, {2, 4, 2}, {1, 2, 1}};
+  static constexpr float kG[3][3] = {{0, 1, 0}, {1, 4, 1}, {0, 1, 0}};
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      float sum[3] = {0, 0, 0};
+      float weight[3] = {0, 0, 0};
+      for (int dy = -1; dy <= 1; ++dy) {
+        const int qy = y + dy;
+        if (qy < 0 || qy >= height) continue;
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int qx = x + dx;
+          if (qx < 0 || qx >= width) continue;
+          const int c = pattern.at(qx, qy);
+          const float w = c == 1 ? kG[dy + 1][dx + 1] : kRB[dy + 1][dx + 1];
+          sum[c] += w * mosaic[static_cast<std::size_t>(qy) * static_cast<std::size_t>(width) +
+                               static_cast<std::size_t>(qx)];
+          weight[c] += w;
+        }
+      }
+      float* o = out.pixel(x, y);
+      for (int c = 0; c < 3; ++c) o[c] = weight[c] > 0.0f ? sum[c] / weight[c] : 0.0f;
+    }
+  }
+}
+
+template <class T>
+void lookUp(const RawFrame& frame, const Response& response, int channels, std::vector<float>& out) {
+  const std::size_t n = static_cast<std::size_t>(frame.width) * static_cast<std::size_t>(frame.height) *
+                        static_cast<std::size_t>(channels);
+  out.resize(n);
+  for (std::size_t i = 0; i < n; ++i) out[i] = response.radiance(codeAt<T>(frame.data.data(), i));
+}
+
+}  // namespace
+
+Result<Image> applyResponse(const RawFrame& frame, const Response& response) {
+  if (Result<bool> v = frame.validate(); !v) return Error{v.error()};
+  Image out;
+  out.width = frame.width;
+  out.height = frame.height;
+  const std::size_t pixels = static_cast<std::size_t>(frame.width) * static_cast<std::size_t>(frame.height);
+  out.rgb.resize(3 * pixels);
+
+  // Float frames are radiance already: copy and sanitise.
+  if (frame.format == PixelFormat::RgbFloat) {
+    std::memcpy(out.rgb.data(), frame.data.data(), out.rgb.size() * sizeof(float));
+    sanitize(out.rgb);
+    return out;
+  }
+  if (response.model() != Response::Model::Identity && frame.bitDepth != response.bits()) {
+    return Error{"frame " + std::to_string(frame.sequence) + ": " + std::to_string(frame.bitDepth) +
+                 "-bit codes, the response is for " + std::to_string(response.bits()) + " bits"};
+  }
+  const int channels = channelCount(frame.format);
+  const bool wide = 8 * bytesPerPixel(frame.format) / channels == 16;
+  std::vector<float> values;
+  if (wide) {
+    lookUp<std::uint16_t>(frame, response, channels, values);
+  } else {
+    lookUp<std::uint8_t>(frame, response, channels, values);
+  }
+
+  BayerPattern pattern{};
+  if (bayerPattern(frame.format, pattern)) {
+    demosaic(values, frame.width, frame.height, pattern, out);
+  } else if (channels == 1) {
+    for (std::size_t i = 0; i < pixels; ++i) {
+      out.rgb[3 * i] = out.rgb[3 * i + 1] = out.rgb[3 * i + 2] = values[i];
+    }
+  } else {
+    out.rgb = std::move(values);
+  }
+  sanitize(out.rgb);
+  return out;
+}
+
+}  // namespace ls::capture
