@@ -42,12 +42,6 @@ std::uint64_t streamKey(std::uint64_t seed, std::uint64_t stream) {
   return splitmix(splitmix(seed) ^ (stream * 0xA24BAED4963EE407ull));
 }
 
-// Distorted angle of the Kannala-Brandt model: theta (1 + k1 t^2 + k2 t^4 + k3 t^6 + k4 t^8).
-double distortedAngle(const FisheyeLens& lens, double theta) {
-  const double t2 = theta * theta;
-  return theta * (1.0 + t2 * (lens.k[0] + t2 * (lens.k[1] + t2 * (lens.k[2] + t2 * lens.k[3]))));
-}
-
 // Fine cell index of a pixel position, kOutside beyond the image circle or below the horizon.
 std::uint32_t sampleCell(const FisheyeLens& lens, double x, double y, int fineW, int fineH) {
   const std::optional<glm::dvec3> w = lens.unproject({x, y});
@@ -91,7 +85,7 @@ FisheyeLens defaultSynthLens(int width, int height) {
   lens.maxThetaRad = kHalfPi;
   // Image circle radius 500/1024 of the smaller side at theta = 90 degrees: f = R / theta_d.
   const double radius = 500.0 / 1024.0 * std::min(width, height);
-  lens.fx = lens.fy = radius / distortedAngle(lens, kHalfPi);
+  lens.fx = lens.fy = radius / lens.distortTheta(kHalfPi);
   return lens;
 }
 
@@ -189,10 +183,9 @@ Status SynthCamera::init(PolarMap fine, const SynthCameraOptions& options) {
       o.fineHeight % o.truthHeight != 0) {
     return Error{"synthetic camera: truth size must divide the fine size"};
   }
-  if (lens.width < 1 || lens.height < 1 || lens.width > 16384 || lens.height > 16384 ||
-      !(lens.fx > 0.0) || !(lens.fy > 0.0)) {
-    return Error{"synthetic camera: bad lens (size " + std::to_string(lens.width) + "x" +
-                 std::to_string(lens.height) + ", f " + std::to_string(lens.fx) + ")"};
+  if (Status v = validateLens(lens); !v) return Error{"synthetic camera: " + v.error()};
+  if (lens.width > 16384 || lens.height > 16384) {
+    return Error{"synthetic camera: sensor larger than 16384 x 16384"};
   }
   if (o.bits < 2 || o.bits > 16 || !(o.highCode > o.lowCode) || !(o.decades > 0.0) ||
       o.highCode > std::ldexp(1.0, o.bits) - 1.0) {
@@ -295,7 +288,7 @@ double SynthCamera::vignettingGain(double x, double y) const {
   if (options_.vignetting <= 0.0) return 1.0;
   const FisheyeLens& l = options_.lens;
   // rho = (distorted angle of the pixel) / (distorted angle of the circle's rim).
-  const double rim = distortedAngle(l, l.maxThetaRad);
+  const double rim = l.distortTheta(l.maxThetaRad);
   const double rho = std::hypot((x - l.cx) / l.fx, (y - l.cy) / l.fy) / rim;
   const double q = 1.0 + options_.vignetting * rho * rho;
   return 1.0 / (q * q);
@@ -358,31 +351,51 @@ RawFrame SynthCamera::render(const PolarMap& scene, std::uint64_t t) const {
     return o.noiseSigmaCodes * n0;
   };
 
+  // Pass 1: per pixel, the smallest and largest sample radiance (max over channels).
+  std::vector<float> lo(pixels), hi(pixels);
+  for (std::size_t p = 0; p < pixels; ++p) {
+    const std::uint32_t* pc = cells + p * perPixel;
+    float l = std::numeric_limits<float>::max(), h = 0.0f;
+    for (std::size_t k = 0; k < perPixel; ++k) {
+      if (pc[k] == kOutside) {
+        l = 0.0f;
+        continue;
+      }
+      const float* c = rgb + 3 * static_cast<std::size_t>(pc[k]);
+      const float m = std::max(c[0], std::max(c[1], c[2]));
+      l = std::min(l, m);
+      h = std::max(h, m);
+    }
+    lo[p] = l;
+    hi[p] = h;
+  }
+
+  // Pass 2: pixel footprint means, codes.
   for (int y = 0; y < f.height; ++y) {
     for (int x = 0; x < f.width; ++x) {
       const std::size_t p = static_cast<std::size_t>(y) * f.width + x;
-      const std::uint32_t* pc = cells + p * perPixel;
-      // Pixel footprint mean of the radiance: s x s samples, nearest fine cell each.
-      double e[3] = {0.0, 0.0, 0.0};
-      float lo = std::numeric_limits<float>::max(), hi = 0.0f;
-      for (std::size_t k = 0; k < perPixel; ++k) {
-        if (pc[k] == kOutside) {
-          lo = 0.0f;
-          continue;
+      // Refine when the 3 x 3 neighbourhood is bright and not uniform (a sun's edge may pass
+      // between a pixel's own samples): refineSupersample^2 samples.
+      bool refine = false;
+      if (o.refineSupersample > s) {
+        float nl = std::numeric_limits<float>::max(), nh = 0.0f;
+        for (int dy = -1; dy <= 1; ++dy) {
+          const int yy = y + dy;
+          if (yy < 0 || yy >= f.height) continue;
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int xx = x + dx;
+            if (xx < 0 || xx >= f.width) continue;
+            const std::size_t q = static_cast<std::size_t>(yy) * f.width + xx;
+            nl = std::min(nl, lo[q]);
+            nh = std::max(nh, hi[q]);
+          }
         }
-        const float* c = rgb + 3 * static_cast<std::size_t>(pc[k]);
-        const float m = std::max(c[0], std::max(c[1], c[2]));
-        lo = std::min(lo, m);
-        hi = std::max(hi, m);
-        e[0] += c[0];
-        e[1] += c[1];
-        e[2] += c[2];
+        refine = nh >= bright && nh > 0.0f && nl < 0.5f * nh;
       }
-      double n = static_cast<double>(perPixel);
-      // Bright and not uniform (a sun's edge): integrate with refineSupersample^2 samples.
-      if (hi >= bright && hi > 0.0f && lo < 0.5f * hi && o.refineSupersample > s) {
-        const int r = o.refineSupersample;
-        e[0] = e[1] = e[2] = 0.0;
+      double e[3] = {0.0, 0.0, 0.0};
+      int r = s;
+      if (refine) {
+        r = o.refineSupersample;
         for (int b = 0; b < r; ++b) {
           for (int a = 0; a < r; ++a) {
             const std::uint32_t cell =
@@ -394,8 +407,18 @@ RawFrame SynthCamera::render(const PolarMap& scene, std::uint64_t t) const {
             e[2] += c[2];
           }
         }
-        n = static_cast<double>(r) * r;
+      } else {
+        // s x s samples from the table, nearest fine cell each (outside: black).
+        const std::uint32_t* pc = cells + p * perPixel;
+        for (std::size_t k = 0; k < perPixel; ++k) {
+          if (pc[k] == kOutside) continue;
+          const float* c = rgb + 3 * static_cast<std::size_t>(pc[k]);
+          e[0] += c[0];
+          e[1] += c[1];
+          e[2] += c[2];
+        }
       }
+      const double n = static_cast<double>(r) * r;
       double v[3] = {e[0] / n, e[1] / n, e[2] / n};
       if (!o.color) v[0] = luminance(v[0], v[1], v[2]);
       for (int c = 0; c < channels; ++c) {

@@ -14,16 +14,20 @@
 // The sensor, per pixel and channel (RGB16, or Mono16 = the luminance Y of the rgb):
 //   E   = mean of the fine-map radiance over the pixel's footprint: s x s sub-samples (default
 //         2 x 2) unprojected through the lens, nearest fine cell each; pixels whose samples
-//         disagree and reach bright radiance (>= refineFraction of the map's maximum) are
-//         re-rendered with refineSupersample^2 samples, so a sun a few pixels wide is integrated,
-//         not aliased. Samples outside the image circle or below the horizon see black.
+//         disagree within their 3 x 3 neighbourhood (min < max / 2) and reach bright radiance
+//         (>= refineFraction of the frame's maximum) are re-rendered with refineSupersample^2
+//         samples (default 16 x 16), so a sun a few pixels wide is integrated, not aliased
+//         (a 1 degree sun on a 512 px sensor: power within 0.03%). Samples outside the image
+//         circle or below the horizon see black; a rim pixel reads the mean over its whole
+//         area, black included.
 //   X   = exposure * g(t) * V(rho) * E          sensor signal, window X in [1, 10^decades]
 //   c   = round(a ln X + lowCode + n + f)       a = (highCode - lowCode) / ln(10^decades)
 //         clamped to [0, 2^bits - 1]; n ~ N(0, noiseSigmaCodes^2) new per frame, pixel and
 //         channel (seeded by (seed, t)); f ~ N(0, fixedPatternSigmaCodes^2) fixed per pixel.
 // Clipping: X below exp(-lowCode / a) (0.79 with the defaults) gives code 0, X above
 // 10^decades exp((2^bits - 1 - highCode) / a) (1.8e8) gives the top code. Black (E = 0) is
-// code 0 (plus noise).
+// code 0 (plus noise), which the log response reads as its floor exp(-lowCode / a) / exposure,
+// not 0: a map far darker than its brightest cell / 1e8 gains that floor's power.
 // Defaults: 12 bits, codes [50, 4045] for eight decades: a = 216.9 codes per e-fold (one code
 // is a 0.46% step of radiance).
 //
@@ -89,7 +93,7 @@ struct SynthCameraOptions {
   double fixedPatternSigmaCodes = 0.0;  ///< fixed-pattern offset per pixel, codes
   double vignetting = 0.0;           ///< v of V(rho) = 1 / (1 + v rho^2)^2; 0 = off
   int supersample = 2;               ///< s: s x s samples per pixel
-  int refineSupersample = 8;         ///< samples per side for bright, high-contrast pixels
+  int refineSupersample = 16;        ///< samples per side for bright, high-contrast pixels
   double refineFraction = 0.01;      ///< "bright": >= this fraction of the map's maximum
   std::uint64_t seed = 1;            ///< noise streams
   double fps = 21.0;                 ///< capture_time_ns = t 1e9 / fps
