@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <string>
@@ -19,6 +20,7 @@
 
 #include "ls/core/mapping.h"
 #include "ls/io/image_io.h"
+#include "../server/capture/src/sources.h"  // makeSynthSource (private factory)
 
 namespace ls::capture {
 namespace {
@@ -441,6 +443,13 @@ TEST(SynthCamera, WrittenFilesReadBack) {
     EXPECT_EQ(truth->height, 90);
     EXPECT_EQ(truth->rgb, cam->truth(static_cast<std::uint64_t>(t)).rgb);
   }
+  std::FILE* csv = std::fopen((dir / "frames.csv").string().c_str(), "r");
+  ASSERT_NE(csv, nullptr);
+  char line[256];
+  int rows = 0;
+  while (std::fgets(line, sizeof line, csv)) ++rows;
+  std::fclose(csv);
+  EXPECT_EQ(rows, 4);  // header + 3 frames
   Result<FisheyeLens> lens = readLens(dir / "lens.yaml");
   ASSERT_TRUE(lens.ok()) << lens.error();
   EXPECT_NEAR(lens->fx, cam->lens().fx, 1e-9);
@@ -460,6 +469,18 @@ TEST(SynthCamera, BadInputIsAClearError) {
   SourceOptions so;
   so.animation = "spin";
   EXPECT_FALSE(synthOptionsFrom(so).ok());
+  // The "synth:MAP" factory: the path in the error, and the camera behind a good source.
+  SourceOptions good;
+  Result<std::unique_ptr<FrameSource>> bad = makeSynthSource("/no/such/map.exr", good);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.error().rfind("synth:/no/such/map.exr", 0), 0u) << bad.error();
+  EXPECT_FALSE(makeSynthSource("", good).ok());
+  Result<std::unique_ptr<FrameSource>> src = makeSynthSource(kData + "/hdri/night.exr", good);
+  ASSERT_TRUE(src.ok()) << src.error();
+  const auto* synth = dynamic_cast<const SynthSource*>(src.value().get());
+  ASSERT_NE(synth, nullptr);
+  EXPECT_EQ(synth->camera().response().model(), Response::Model::Logarithmic);
+  EXPECT_EQ(synth->camera().lens().width, 1024);
   SynthCameraOptions o;
   o.truthWidth = 7;
   EXPECT_FALSE(SynthCamera::fromFineMap(PolarMap(1440, 360), o).ok());

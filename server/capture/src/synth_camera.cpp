@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <system_error>
 
 #include <opencv2/core.hpp>
@@ -446,6 +448,11 @@ Status writeSynthSequence(const SynthCamera& camera, std::uint64_t frames,
   }
   if (Status s = writeLens(dir / "lens.yaml", camera.lens()); !s) return s;
   if (Status s = writeResponse(dir / "response.yaml", camera.response()); !s) return s;
+  // frames.csv: what a PNG cannot carry (the exposure of every frame, its capture time).
+  std::FILE* csv = std::fopen((dir / "frames.csv").string().c_str(), "w");
+  if (!csv) return Error{(dir / "frames.csv").string() + ": cannot write"};
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> csvCloser(csv, &std::fclose);
+  std::fprintf(csv, "frame,capture_time_ns,exposure_us,radiance_scale\n");
   char name[64];
   for (std::uint64_t t = 0; t < frames; ++t) {
     const PolarMap scene = camera.scene(t);
@@ -461,6 +468,9 @@ Status writeSynthSequence(const SynthCamera& camera, std::uint64_t frames,
       return Error{(dir / name).string() + ": " + e.what()};
     }
     if (!written) return Error{(dir / name).string() + ": cannot write the PNG"};
+    std::fprintf(csv, "%llu,%llu,%.17g,%.17g\n", static_cast<unsigned long long>(t),
+                 static_cast<unsigned long long>(f.capture_time_ns), f.exposure_us,
+                 camera.radianceScale(f));
 
     const PolarMap truth = std::move(
         downsamplePolar(scene, camera.options().truthWidth, camera.options().truthHeight)

@@ -161,8 +161,9 @@ class SynthCamera {
 
 /// Writes frames [0, frames) of a camera into dir: frame_%05d.png (16-bit PNG, RGB or gray,
 /// codes as they are: 12-bit values in 16 bits), truth_%05d.exr (the ground truth PolarMap as a
-/// float EXR), lens.yaml and response.yaml. progress(k, frames) after every frame. The folder
-/// is created if needed.
+/// float EXR), lens.yaml, response.yaml and frames.csv (frame, capture_time_ns, exposure_us,
+/// radiance_scale: multiply response radiance by it). progress(k, frames) after every frame.
+/// The folder is created if needed.
 Status writeSynthSequence(const SynthCamera& camera, std::uint64_t frames,
                           const std::filesystem::path& dir,
                           const std::function<void(std::uint64_t, std::uint64_t)>& progress = {});
