@@ -398,10 +398,28 @@ RawFrame SynthCamera::render(const PolarMap& scene, std::uint64_t t) const {
       int r = s;
       if (refine) {
         r = o.refineSupersample;
+        // Sample directions bilinear in the pixel's four corner directions (exact to second
+        // order in the pixel's angular size); the exact unprojection on the rim.
+        const std::optional<glm::dvec3> c00 = lens.unproject({x, y});
+        const std::optional<glm::dvec3> c10 = lens.unproject({x + 1.0, y});
+        const std::optional<glm::dvec3> c01 = lens.unproject({x, y + 1.0});
+        const std::optional<glm::dvec3> c11 = lens.unproject({x + 1.0, y + 1.0});
+        const bool corners = c00 && c10 && c01 && c11;
         for (int b = 0; b < r; ++b) {
           for (int a = 0; a < r; ++a) {
-            const std::uint32_t cell =
-                sampleCell(lens, x + (a + 0.5) / r, y + (b + 0.5) / r, o.fineWidth, o.fineHeight);
+            const double u = (a + 0.5) / r, v = (b + 0.5) / r;
+            std::uint32_t cell = kOutside;
+            if (corners) {
+              const glm::dvec3 d = (1.0 - v) * ((1.0 - u) * *c00 + u * *c10) +
+                                   v * ((1.0 - u) * *c01 + u * *c11);
+              if (d.z >= 0.0) {
+                const Cell fc = directionToPolarCell(d, o.fineWidth, o.fineHeight);
+                cell = static_cast<std::uint32_t>(fc.i) * static_cast<std::uint32_t>(o.fineWidth) +
+                       static_cast<std::uint32_t>(fc.j);
+              }
+            } else {
+              cell = sampleCell(lens, x + u, y + v, o.fineWidth, o.fineHeight);
+            }
             if (cell == kOutside) continue;
             const float* c = rgb + 3 * static_cast<std::size_t>(cell);
             e[0] += c[0];
