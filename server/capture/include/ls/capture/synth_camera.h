@@ -140,7 +140,10 @@ class SynthCamera {
   PolarMap truth(std::uint64_t t) const;
   /// Frame t, rendered from scene(t). Pure in (map, options, t).
   RawFrame frame(std::uint64_t t) const;
-  /// Frame t rendered from a given fine scene (fineWidth x fineHeight), exposure g(t), noise of t.
+  /// Frame t rendered from a given fine scene (fineWidth x fineHeight; another size gives a
+  /// black frame), exposure g(t), noise of t.
+  /// Cost (one core, 1024 x 1024, park.exr): 123 ms RGB16, 74 ms Mono16 (CPU time); building
+  /// the camera (its sample table, 4 M unprojections) 0.58 s.
   RawFrame render(const PolarMap& scene, std::uint64_t t) const;
 
  private:
