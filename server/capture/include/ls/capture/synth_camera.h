@@ -19,7 +19,10 @@
 //         samples (default 16 x 16), so a sun a few pixels wide is integrated, not aliased
 //         (a 1 degree sun on a 512 px sensor: power within 0.03%). Samples outside the image
 //         circle or below the horizon see black; a rim pixel reads the mean over its whole
-//         area, black included.
+//         area, black included, so integrating a frame back it counts with its whole solid
+//         angle (the lens continued past the rim); counting only its part inside the circle
+//         loses the horizon ring's outer half (-0.47% of a uniform sky at 512 px, ~-0.25% at
+//         1024 px).
 //   X   = exposure * g(t) * V(rho) * E          sensor signal, window X in [1, 10^decades]
 //   c   = round(a ln X + lowCode + n + f)       a = (highCode - lowCode) / ln(10^decades)
 //         clamped to [0, 2^bits - 1]; n ~ N(0, noiseSigmaCodes^2) new per frame, pixel and
