@@ -40,6 +40,8 @@ std::vector<std::size_t> haltonFriendlyCounts(std::size_t lo, std::size_t hi);
 /// Subcommand registration: each adds itself to the app and sets its callback.
 void addSampleCommand(CLI::App& app);
 void addBenchCommand(CLI::App& app);
+/// `synth` (cmd_synth.cpp): a synthetic HDR fisheye sequence on disk.
+void addSynthCommand(CLI::App& app);
 /// `calibrate fisheye` and `calibrate equidistant` (cmd_calibrate_fisheye.cpp).
 void addCalibrateFisheyeCommands(CLI::App& calibrate);
 

@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   ls::cli::addSampleCommand(app);
   ls::cli::addBenchCommand(app);
+  ls::cli::addSynthCommand(app);
   CLI::App* calibrate =
       app.add_subcommand("calibrate", "Calibrate the camera: lens geometry or sensor response");
   calibrate->require_subcommand(1);
