@@ -92,31 +92,33 @@ TYPED_TEST(LightsTest, PowerConservedAndLuminanceEqual) {
   }
 }
 
-// Light i's rgb = chromaticity of the model's radiance at its direction, scaled to Phi_Y / N,
-// plus one offset shared by all lights, of zero luminance.
-TYPED_TEST(LightsTest, ColourIsTheModelsChromaticityPlusASharedOffset) {
+// Light i's rgb = the chromaticity of the model's radiance at its direction, scaled to Phi_Y / N,
+// then times a white balance s shared by all lights (and renormalised to Phi_Y / N).
+TYPED_TEST(LightsTest, ColourIsTheModelsChromaticityTimesASharedBalance) {
   PolarMap map = testmaps::sunSky(1.0, 0.9, 0.1, 30.0);  // blue sky, warm sun
   const TypeParam warp(map);
   const glm::dvec3 total = testmaps::mapTotalRgb(map);
-  const double perLight = Y(total) / 500.0;
   const std::vector<glm::dvec2> pts = randomPoints(500, 3);
   const LightSet set = sampleLights(warp, pts, total);
   expectSumEquals(set, total, 1e-6);
-  glm::dvec3 offset0(0.0);
+  glm::dvec3 ratio0(0.0);
+  bool balanced = false;
   for (std::size_t i = 0; i < set.size(); ++i) {
     glm::dvec3 radiance;
     warp.sample(pts[i], radiance);
-    const glm::dvec3 offset = glm::dvec3(set.rgb[i]) - radiance / Y(radiance) * perLight;
+    // rgb_c / radiance_c = r_i s_c: divided by the green ratio it is s_c / s_G for every light.
+    const glm::dvec3 q = glm::dvec3(set.rgb[i]) / radiance;
+    const glm::dvec3 ratio = q / q.y;
     if (i == 0) {
-      offset0 = offset;
-      EXPECT_NEAR(Y(offset), 0.0, 1e-6 * perLight);
-      EXPECT_GT(glm::length(offset), 1e-4 * perLight);  // the map has two colours
+      ratio0 = ratio;
+      balanced = std::abs(ratio.x - 1.0) > 1e-4 || std::abs(ratio.z - 1.0) > 1e-4;
     }
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(offset[c], offset0[c], 1e-5 * perLight) << i;
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(ratio[c], ratio0[c], 1e-4 * ratio0[c]) << i;
   }
+  EXPECT_TRUE(balanced) << "the two-colour map needs a balance other than 1";
 }
 
-// A map of one chromaticity: every light has exactly that chromaticity (offset 0).
+// A map of one chromaticity: every light has exactly that chromaticity (balance 1).
 TYPED_TEST(LightsTest, OneChromaticityMapGivesThatColour) {
   PolarMap map = testmaps::randomMap(62, -3.0, 3.0, 0.0);
   for (std::size_t k = 0; k < map.rgb.size(); k += 3) {
@@ -196,8 +198,8 @@ TYPED_TEST(LightsTest, BlackMapGivesDarkUniformLights) {
   }
 }
 
-// Saturated colours (pure red and pure blue halves): the offset would drive channels negative,
-// so it is scaled down; every channel stays >= 0 and the luminance stays exact.
+// Saturated colours (pure red and pure blue halves): no white balance can fix the count of red
+// against blue lights, so the balance stops short; channels stay >= 0, luminance stays exact.
 TYPED_TEST(LightsTest, SaturatedMapKeepsChannelsNonNegative) {
   PolarMap map(kDefaultPolarWidth, kDefaultPolarHeight);
   for (int i = 0; i < map.height; ++i)
@@ -211,8 +213,7 @@ TYPED_TEST(LightsTest, SaturatedMapKeepsChannelsNonNegative) {
     EXPECT_NEAR(Y(set.totalRgb()), Y(total), 1e-5 * Y(total));
     for (std::size_t i = 0; i < n; ++i)
       EXPECT_NEAR(Y(set.rgb[i]), Y(total) / static_cast<double>(n), 1e-5 * Y(total) / static_cast<double>(n));
-    // Any luminance-neutral offset needs a negative channel somewhere, and every light has two
-    // zero channels, so the offset is scaled to 0: each light keeps its pure colour.
+    // A multiplicative balance keeps zero channels zero: each light keeps its pure colour.
     for (const glm::vec3& c : set.rgb) {
       EXPECT_EQ(c.y, 0.0f);
       EXPECT_TRUE((c.x > 0.0f) != (c.z > 0.0f));

@@ -2,6 +2,8 @@
 // The PolarMap + SampleOptions dispatch (patterns, median cut) is in its own source file.
 #include "ls/core/lights.h"
 
+#include "ls/core/colour_balance.h"
+
 #include <algorithm>
 #include <limits>
 #include <vector>
@@ -40,26 +42,15 @@ LightSet sampleWithWarp(const Warp& warp, std::span<const glm::dvec2> points,
   // Light i: luminance Phi_Y / N with the chromaticity of the model's radiance at its direction
   const double perLight = phiY / static_cast<double>(n);
   const glm::dvec3 meanChroma = total / phiY;
-  std::vector<glm::dvec3> rgb(n);
-  glm::dvec3 sum(0.0);
   for (std::size_t i = 0; i < n; ++i) {
     glm::dvec3 radiance;
     out.direction[i] = glm::vec3(warp.sample(points[i], radiance).direction);
     const glm::dvec3 c = cleanRgb(radiance);
     const double y = luminanceOf(c);
-    rgb[i] = (y > 0.0 && y <= kMaxFinite ? c / y : meanChroma) * perLight;
-    sum += rgb[i];
+    out.rgb[i] = glm::vec3((y > 0.0 && y <= kMaxFinite ? c / y : meanChroma) * perLight);
   }
-  // Luminance-neutral offset delta = (total - Sum rgb) / N, scaled by the largest t in [0,1]
-  // that keeps every channel of every light >= 0
-  const glm::dvec3 delta = (total - sum) / static_cast<double>(n);
-  double t = 1.0;
-  for (std::size_t i = 0; i < n; ++i)
-    for (int c = 0; c < 3; ++c)
-      if (delta[c] < 0.0 && rgb[i][c] + t * delta[c] < 0.0) t = rgb[i][c] / -delta[c];
-  t = std::clamp(t, 0.0, 1.0);
-  for (std::size_t i = 0; i < n; ++i)
-    out.rgb[i] = glm::vec3(glm::max(rgb[i] + t * delta, glm::dvec3(0.0)));
+  // A white balance shared by all lights makes Sum rgb the map's integral (colour_balance.h)
+  balanceColours(out, total, perLight);
   return out;
 }
 
