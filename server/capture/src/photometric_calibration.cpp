@@ -14,6 +14,8 @@
 #include <utility>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 namespace ls::capture {
 namespace {
@@ -557,6 +559,53 @@ Result<Image> mergeExposures(std::span<const RawFrame> frames, std::span<const d
   }
   sanitize(out.rgb);
   return out;
+}
+
+Result<RawFrame> readExposureImage(const std::filesystem::path& path, int bits) {
+  const std::string name = path.string();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return Error{name + ": no such file"};
+  cv::Mat m;
+  try {
+    m = cv::imread(name, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    return Error{name + ": cannot decode: " + std::string(e.what()).substr(0, std::string(e.what()).find('\n'))};
+  }
+  if (m.empty()) return Error{name + ": cannot decode as an image"};
+  if (m.depth() != CV_8U && m.depth() != CV_16U) {
+    return Error{name + ": not an 8- or 16-bit integer image (float files are radiance already)"};
+  }
+  const int container = m.depth() == CV_8U ? 8 : 16;
+  if (bits == 0) bits = container;
+  if (bits < 1 || bits > container) {
+    return Error{name + ": " + std::to_string(bits) + " bits do not fit its " + std::to_string(container) +
+                 "-bit samples"};
+  }
+  // Channels: 1 stays mono; BGR / BGRA -> RGB.
+  if (m.channels() == 3) {
+    cv::cvtColor(m, m, cv::COLOR_BGR2RGB);
+  } else if (m.channels() == 4) {
+    cv::cvtColor(m, m, cv::COLOR_BGRA2RGB);
+  } else if (m.channels() != 1) {
+    return Error{name + ": " + std::to_string(m.channels()) + " channels (1, 3 or 4 expected)"};
+  }
+  RawFrame f;
+  f.width = m.cols;
+  f.height = m.rows;
+  f.bitDepth = bits;
+  f.format = m.channels() == 1 ? (container == 8 ? PixelFormat::Mono8 : PixelFormat::Mono16)
+                               : (container == 8 ? PixelFormat::Rgb8 : PixelFormat::Rgb16);
+  const std::size_t rowBytes = static_cast<std::size_t>(m.cols) * m.elemSize();
+  f.data.resize(rowBytes * static_cast<std::size_t>(m.rows));
+  for (int y = 0; y < m.rows; ++y) std::memcpy(f.data.data() + rowBytes * static_cast<std::size_t>(y), m.ptr(y), rowBytes);
+  if (bits < container) {
+    double lo = 0.0, hi = 0.0;
+    cv::minMaxLoc(m.reshape(1), &lo, &hi);
+    if (hi > maxCode(bits)) {
+      return Error{name + ": code " + num(hi) + " above the " + std::to_string(bits) + "-bit range 0.." + num(maxCode(bits))};
+    }
+  }
+  return f;
 }
 
 }  // namespace ls::capture

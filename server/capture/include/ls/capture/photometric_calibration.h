@@ -118,4 +118,9 @@ Result<DebevecFit> fitDebevecMalik(std::span<const RawFrame> frames, std::span<c
 Result<Image> mergeExposures(std::span<const RawFrame> frames, std::span<const double> exposures_us,
                              const Response& response);
 
+/// An 8- or 16-bit image file (PNG, TIFF, PGM, ...) as sensor codes: 1 channel -> Mono8/16,
+/// 3 or 4 -> RGB8/16 (alpha dropped). bits = 0 keeps the container depth (8 or 16); a smaller
+/// depth (12-bit data in 16-bit files) is checked: a code above 2^bits - 1 is an error.
+Result<RawFrame> readExposureImage(const std::filesystem::path& path, int bits = 0);
+
 }  // namespace ls::capture
