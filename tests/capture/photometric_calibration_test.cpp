@@ -4,11 +4,15 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <random>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 namespace ls::capture {
 namespace {
@@ -443,6 +447,104 @@ TEST(DebevecMalik, MergeOfSaturatedAndBlackPixelsIsFiniteAndOrdered) {
   EXPECT_FLOAT_EQ(m->rgb[0], 255.0f);  // saturated: 255 / 1 us
   EXPECT_FLOAT_EQ(m->rgb[3], 0.0f);    // black: L(0) = 0
   EXPECT_NEAR(m->rgb[6], 10.0f, 1e-4f);  // both exposures agree: 10 / 1 = 100 / 10
+}
+
+}  // namespace
+}  // namespace ls::capture
+
+// ---------------------------------------------------------------------------------------------
+// Exposure images from files, and RGB stacks.
+
+namespace ls::capture {
+namespace {
+
+std::filesystem::path tempPath(const std::string& name) {
+  return std::filesystem::path(::testing::TempDir()) / ("ls_photometric_" + name);
+}
+
+TEST(ReadExposureImage, MonoAndRgbCodesComeBackInRgbOrder) {
+  cv::Mat mono(3, 5, CV_8UC1);
+  for (int i = 0; i < 15; ++i) mono.at<std::uint8_t>(i / 5, i % 5) = static_cast<std::uint8_t>(17 * i);
+  const auto monoPath = tempPath("mono.png");
+  ASSERT_TRUE(cv::imwrite(monoPath.string(), mono));
+  Result<RawFrame> m = readExposureImage(monoPath);
+  ASSERT_TRUE(m.ok()) << m.error();
+  EXPECT_EQ(m->format, PixelFormat::Mono8);
+  EXPECT_EQ(m->bitDepth, 8);
+  ASSERT_EQ(m->data.size(), 15u);
+  for (int i = 0; i < 15; ++i) EXPECT_EQ(m->data[static_cast<std::size_t>(i)], 17 * i);
+
+  cv::Mat bgr(2, 2, CV_16UC3, cv::Scalar(100, 2000, 4000));  // B, G, R
+  const auto rgbPath = tempPath("rgb16.png");
+  ASSERT_TRUE(cv::imwrite(rgbPath.string(), bgr));
+  Result<RawFrame> c = readExposureImage(rgbPath, 12);
+  ASSERT_TRUE(c.ok()) << c.error();
+  EXPECT_EQ(c->format, PixelFormat::Rgb16);
+  EXPECT_EQ(c->bitDepth, 12);
+  std::uint16_t px[3];
+  std::memcpy(px, c->data.data(), sizeof px);
+  EXPECT_EQ(px[0], 4000);
+  EXPECT_EQ(px[1], 2000);
+  EXPECT_EQ(px[2], 100);
+  EXPECT_TRUE(c->validate().ok());
+
+  Result<RawFrame> ten = readExposureImage(rgbPath, 10);
+  ASSERT_FALSE(ten.ok());
+  EXPECT_NE(ten.error().find("code 4000 above the 10-bit range 0..1023"), std::string::npos) << ten.error();
+  Result<RawFrame> deep = readExposureImage(monoPath, 12);
+  ASSERT_FALSE(deep.ok());
+  EXPECT_NE(deep.error().find("12 bits do not fit its 8-bit samples"), std::string::npos) << deep.error();
+  Result<RawFrame> missing = readExposureImage(tempPath("none.png"));
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.error().find("no such file"), std::string::npos) << missing.error();
+  const auto junk = tempPath("junk.png");
+  { std::ofstream(junk) << "not an image"; }
+  Result<RawFrame> bad = readExposureImage(junk);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().find("cannot decode"), std::string::npos) << bad.error();
+}
+
+TEST(DebevecMalik, RgbStackPoolsChannelsAndKeepsColourRatios) {
+  // One curve for all channels; the channels see E, E/3 and E/10: the merged image keeps the
+  // ratios 1 : 1/3 : 1/10 within 2% on pixels well exposed in some frame.
+  const Scene scene = makeScene();
+  std::mt19937 rng(9);
+  std::normal_distribution<double> noise(0.0, 0.5);
+  const double tint[3] = {1.0, 1.0 / 3.0, 0.1};
+  std::vector<RawFrame> frames(kExposures.size());
+  for (std::size_t j = 0; j < kExposures.size(); ++j) {
+    RawFrame& f = frames[j];
+    f.width = scene.width;
+    f.height = scene.height;
+    f.format = PixelFormat::Rgb8;
+    f.bitDepth = 8;
+    f.data.resize(3 * scene.E.size());
+    for (std::size_t i = 0; i < scene.E.size(); ++i) {
+      for (int c = 0; c < 3; ++c) {
+        const double x = std::min(1.0, scene.E[i] * tint[c] * kExposures[j]);
+        f.data[3 * i + static_cast<std::size_t>(c)] =
+            static_cast<std::uint8_t>(std::clamp(std::round(255.0 * std::pow(x, 1.0 / kGamma) + noise(rng)), 0.0, 255.0));
+      }
+    }
+  }
+  Result<DebevecFit> fit = fitDebevecMalik(frames, kExposures);
+  ASSERT_TRUE(fit.ok()) << fit.error();
+  Result<Image> merged = mergeExposures(frames, kExposures, fit->response);
+  ASSERT_TRUE(merged.ok()) << merged.error();
+  double ss[2] = {0, 0};
+  int n = 0;
+  for (std::size_t i = 0; i < scene.E.size(); ++i) {
+    if (scene.E[i] * 0.1 < 1e-4) continue;  // the blue channel must be above the darkest bins
+    const float* p = merged->rgb.data() + 3 * i;
+    ss[0] += std::pow(static_cast<double>(p[1] / p[0]) * 3.0 - 1.0, 2);
+    ss[1] += std::pow(static_cast<double>(p[2] / p[0]) * 10.0 - 1.0, 2);
+    ++n;
+  }
+  ASSERT_GT(n, 1000);
+  EXPECT_LT(std::sqrt(ss[0] / n), 0.02);
+  EXPECT_LT(std::sqrt(ss[1] / n), 0.02);
+  std::printf("RGB stack: colour ratio rms errors G/R %.3f%%, B/R %.3f%% over %d pixels\n", 100 * std::sqrt(ss[0] / n),
+              100 * std::sqrt(ss[1] / n), n);
 }
 
 }  // namespace
