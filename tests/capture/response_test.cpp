@@ -206,7 +206,9 @@ TEST(ApplyResponse, BayerFlatColourFieldIsExactEverywhere) {
   const PixelFormat formats[] = {PixelFormat::BayerRG16, PixelFormat::BayerGR16, PixelFormat::BayerGB16,
                                  PixelFormat::BayerBG16};
   const int colourOf[4][2][2] = {{{0, 1}, {1, 2}}, {{1, 0}, {2, 1}}, {{1, 2}, {0, 1}}, {{2, 1}, {1, 0}}};
-  const int w = 7, h = 5;  // odd sizes: every border case
+  const int sizes[][2] = {{7, 5}, {2, 2}, {3, 2}, {2, 3}, {8, 6}};  // every border case
+  for (const auto& size : sizes) {
+  const int w = size[0], h = size[1];
   for (int p = 0; p < 4; ++p) {
     std::vector<std::uint16_t> codes(static_cast<std::size_t>(w * h));
     for (int y = 0; y < h; ++y) {
@@ -217,10 +219,12 @@ TEST(ApplyResponse, BayerFlatColourFieldIsExactEverywhere) {
     for (int y = 0; y < h; ++y) {
       for (int x = 0; x < w; ++x) {
         for (int c = 0; c < 3; ++c) {
-          ASSERT_FLOAT_EQ(img->pixel(x, y)[c], r.radiance(k[c])) << pixelFormatName(formats[p]) << " " << x << "," << y;
+          ASSERT_FLOAT_EQ(img->pixel(x, y)[c], r.radiance(k[c]))
+              << pixelFormatName(formats[p]) << " " << w << "x" << h << " at " << x << "," << y;
         }
       }
     }
+  }
   }
 }
 
@@ -283,6 +287,28 @@ TEST(ApplyResponse, BadFramesAreErrors) {
   Result<Image> c = applyResponse(makeFrame<std::uint8_t>(2, 1, PixelFormat::Mono8, 8, {7, 255}), Response());
   ASSERT_TRUE(c.ok()) << c.error();
   EXPECT_EQ(c->rgb[3], 255.0f);
+}
+
+TEST(ApplyResponse, IntoAnImageReusesItsStorage) {
+  const Response r = Response::logarithmic(200.0, 2048.0, 12);
+  std::vector<std::uint16_t> codes(64 * 48);
+  for (std::size_t i = 0; i < codes.size(); ++i) codes[i] = static_cast<std::uint16_t>(i % 4096);
+  const RawFrame frame = makeFrame(64, 48, PixelFormat::Mono16, 12, codes);
+  Image out;
+  ASSERT_TRUE(applyResponse(frame, r, out).ok());
+  const float* storage = out.rgb.data();
+  Result<Image> fresh = applyResponse(frame, r);
+  ASSERT_TRUE(fresh.ok());
+  EXPECT_EQ(out.rgb, fresh->rgb);
+  ASSERT_TRUE(applyResponse(frame, r, out).ok());
+  EXPECT_EQ(out.rgb.data(), storage);
+  // An error leaves the image as it was.
+  const std::vector<float> before = out.rgb;
+  RawFrame broken = frame;
+  broken.data.pop_back();
+  EXPECT_FALSE(applyResponse(broken, r, out).ok());
+  EXPECT_EQ(out.rgb, before);
+  EXPECT_EQ(out.width, 64);
 }
 
 }  // namespace

@@ -252,81 +252,131 @@ bool bayerPattern(PixelFormat f, BayerPattern& p) {
 // Bilinear demosaic as a normalised convolution over the 3x3 neighbourhood:
 // out_c(p) = sum_q w_c(q - p) m_c(q) L(q) / sum_q w_c(q - p) m_c(q), with w_G = [0 1 0; 1 4 1; 0 1 0]
 // and w_R = w_B = [1 2 1; 2 4 2; 1 2 1]; in the interior this is the textbook bilinear demosaic.
-void demosaic(const std::vector<float>& mosaic, int width, int height, const BayerPattern& pattern,
-              Image& out) {
+void demosaicPixel(const float* mosaic, int width, int height, const BayerPattern& pattern, int x, int y,
+                   float* o) {
   static constexpr float kRB[3][3] = {{1, 2, 1}, {2, 4, 2}, {1, 2, 1}};
   static constexpr float kG[3][3] = {{0, 1, 0}, {1, 4, 1}, {0, 1, 0}};
+  float sum[3] = {0, 0, 0};
+  float weight[3] = {0, 0, 0};
+  for (int dy = -1; dy <= 1; ++dy) {
+    const int qy = y + dy;
+    if (qy < 0 || qy >= height) continue;
+    for (int dx = -1; dx <= 1; ++dx) {
+      const int qx = x + dx;
+      if (qx < 0 || qx >= width) continue;
+      const int c = pattern.at(qx, qy);
+      const float w = c == 1 ? kG[dy + 1][dx + 1] : kRB[dy + 1][dx + 1];
+      sum[c] += w * mosaic[static_cast<std::size_t>(qy) * static_cast<std::size_t>(width) + static_cast<std::size_t>(qx)];
+      weight[c] += w;
+    }
+  }
+  for (int c = 0; c < 3; ++c) o[c] = weight[c] > 0.0f ? sum[c] / weight[c] : 0.0f;
+}
+
+void demosaic(const std::vector<float>& mosaic, int width, int height, const BayerPattern& pattern, Image& out) {
+  const float* m = mosaic.data();
+  const std::size_t W = static_cast<std::size_t>(width);
   for (int y = 0; y < height; ++y) {
-    for (int x = 0; x < width; ++x) {
-      float sum[3] = {0, 0, 0};
-      float weight[3] = {0, 0, 0};
-      for (int dy = -1; dy <= 1; ++dy) {
-        const int qy = y + dy;
-        if (qy < 0 || qy >= height) continue;
-        for (int dx = -1; dx <= 1; ++dx) {
-          const int qx = x + dx;
-          if (qx < 0 || qx >= width) continue;
-          const int c = pattern.at(qx, qy);
-          const float w = c == 1 ? kG[dy + 1][dx + 1] : kRB[dy + 1][dx + 1];
-          sum[c] += w * mosaic[static_cast<std::size_t>(qy) * static_cast<std::size_t>(width) +
-                               static_cast<std::size_t>(qx)];
-          weight[c] += w;
-        }
-      }
+    const bool border = y == 0 || y == height - 1;
+    if (border || width < 3) {
+      for (int x = 0; x < width; ++x) demosaicPixel(m, width, height, pattern, x, y, out.pixel(x, y));
+      continue;
+    }
+    demosaicPixel(m, width, height, pattern, 0, y, out.pixel(0, y));
+    demosaicPixel(m, width, height, pattern, width - 1, y, out.pixel(width - 1, y));
+    // Interior: the same weights written out per site. At an R (B) site: G = mean of the 4
+    // orthogonal neighbours, B (R) = mean of the 4 diagonals; at a G site: the colour of its
+    // row = mean of left and right, the other = mean of up and down.
+    const float* up = m + (static_cast<std::size_t>(y) - 1) * W;
+    const float* row = m + static_cast<std::size_t>(y) * W;
+    const float* down = m + (static_cast<std::size_t>(y) + 1) * W;
+    for (int x = 1; x < width - 1; ++x) {
+      const std::size_t i = static_cast<std::size_t>(x);
+      const int c = pattern.at(x, y);
       float* o = out.pixel(x, y);
-      for (int c = 0; c < 3; ++c) o[c] = weight[c] > 0.0f ? sum[c] / weight[c] : 0.0f;
+      if (c == 1) {
+        const float horizontal = 0.5f * (row[i - 1] + row[i + 1]);
+        const float vertical = 0.5f * (up[i] + down[i]);
+        const int rowColour = pattern.at(x + 1, y);  // R or B beside this G
+        o[1] = row[i];
+        o[rowColour] = horizontal;
+        o[2 - rowColour] = vertical;
+      } else {
+        o[c] = row[i];
+        o[1] = 0.25f * ((up[i] + down[i]) + (row[i - 1] + row[i + 1]));
+        o[2 - c] = 0.25f * ((up[i - 1] + up[i + 1]) + (down[i - 1] + down[i + 1]));
+      }
     }
   }
 }
 
+// Codes -> radiance, value by value, with the LUT (or the identity).
 template <class T>
-void lookUp(const RawFrame& frame, const Response& response, int channels, std::vector<float>& out) {
-  const std::size_t n = static_cast<std::size_t>(frame.width) * static_cast<std::size_t>(frame.height) *
-                        static_cast<std::size_t>(channels);
-  out.resize(n);
-  for (std::size_t i = 0; i < n; ++i) out[i] = response.radiance(codeAt<T>(frame.data.data(), i));
+void lookUp(const RawFrame& frame, const Response& response, std::size_t n, float* out) {
+  const std::uint8_t* data = frame.data.data();
+  const std::span<const float> lut = response.lut();
+  if (lut.empty()) {
+    for (std::size_t i = 0; i < n; ++i) out[i] = static_cast<float>(codeAt<T>(data, i));
+    return;
+  }
+  const std::uint32_t top = static_cast<std::uint32_t>(lut.size() - 1);
+  for (std::size_t i = 0; i < n; ++i) out[i] = lut[std::min(codeAt<T>(data, i), top)];
+}
+
+// Mono codes -> R = G = B.
+template <class T>
+void lookUpMono(const RawFrame& frame, const Response& response, std::size_t pixels, float* out) {
+  const std::uint8_t* data = frame.data.data();
+  for (std::size_t i = 0; i < pixels; ++i) {
+    const float v = response.radiance(codeAt<T>(data, i));
+    out[3 * i] = out[3 * i + 1] = out[3 * i + 2] = v;
+  }
 }
 
 }  // namespace
 
-Result<Image> applyResponse(const RawFrame& frame, const Response& response) {
+Status applyResponse(const RawFrame& frame, const Response& response, Image& out) {
   if (Result<bool> v = frame.validate(); !v) return Error{v.error()};
-  Image out;
-  out.width = frame.width;
-  out.height = frame.height;
   const std::size_t pixels = static_cast<std::size_t>(frame.width) * static_cast<std::size_t>(frame.height);
-  out.rgb.resize(3 * pixels);
-
   // Float frames are radiance already: copy and sanitise.
   if (frame.format == PixelFormat::RgbFloat) {
+    out.width = frame.width;
+    out.height = frame.height;
+    out.rgb.resize(3 * pixels);
     std::memcpy(out.rgb.data(), frame.data.data(), out.rgb.size() * sizeof(float));
     sanitize(out.rgb);
-    return out;
+    return {};
   }
   if (response.model() != Response::Model::Identity && frame.bitDepth != response.bits()) {
     return Error{"frame " + std::to_string(frame.sequence) + ": " + std::to_string(frame.bitDepth) +
                  "-bit codes, the response is for " + std::to_string(response.bits()) + " bits"};
   }
+  out.width = frame.width;
+  out.height = frame.height;
+  out.rgb.resize(3 * pixels);  // keeps the storage of an image of the same size
   const int channels = channelCount(frame.format);
   const bool wide = 8 * bytesPerPixel(frame.format) / channels == 16;
-  std::vector<float> values;
-  if (wide) {
-    lookUp<std::uint16_t>(frame, response, channels, values);
-  } else {
-    lookUp<std::uint8_t>(frame, response, channels, values);
-  }
-
+  // The LUT holds finite radiances >= 0 and the identity maps integers: no sanitising needed.
   BayerPattern pattern{};
   if (bayerPattern(frame.format, pattern)) {
-    demosaic(values, frame.width, frame.height, pattern, out);
+    thread_local std::vector<float> mosaic;
+    mosaic.resize(pixels);
+    wide ? lookUp<std::uint16_t>(frame, response, pixels, mosaic.data())
+         : lookUp<std::uint8_t>(frame, response, pixels, mosaic.data());
+    demosaic(mosaic, frame.width, frame.height, pattern, out);
   } else if (channels == 1) {
-    for (std::size_t i = 0; i < pixels; ++i) {
-      out.rgb[3 * i] = out.rgb[3 * i + 1] = out.rgb[3 * i + 2] = values[i];
-    }
+    wide ? lookUpMono<std::uint16_t>(frame, response, pixels, out.rgb.data())
+         : lookUpMono<std::uint8_t>(frame, response, pixels, out.rgb.data());
   } else {
-    out.rgb = std::move(values);
+    wide ? lookUp<std::uint16_t>(frame, response, 3 * pixels, out.rgb.data())
+         : lookUp<std::uint8_t>(frame, response, 3 * pixels, out.rgb.data());
   }
-  sanitize(out.rgb);
+  return {};
+}
+
+Result<Image> applyResponse(const RawFrame& frame, const Response& response) {
+  Image out;
+  if (Status s = applyResponse(frame, response, out); !s) return Error{s.error()};
   return out;
 }
 

@@ -67,5 +67,8 @@ Status writeResponse(const std::filesystem::path& path, const Response& response
 /// is already radiance (the response is not applied). NaN, Inf and negatives come out as 0.
 /// Errors: an invalid frame, or integer codes of another bit depth than the response's.
 Result<Image> applyResponse(const RawFrame& frame, const Response& response);
+/// The same into a caller's image, reusing its storage when the size repeats (the per-frame
+/// path: no allocation, no page faults). On error `out` is left as it was.
+Status applyResponse(const RawFrame& frame, const Response& response, Image& out);
 
 }  // namespace ls::capture
