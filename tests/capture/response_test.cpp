@@ -208,23 +208,23 @@ TEST(ApplyResponse, BayerFlatColourFieldIsExactEverywhere) {
   const int colourOf[4][2][2] = {{{0, 1}, {1, 2}}, {{1, 0}, {2, 1}}, {{1, 2}, {0, 1}}, {{2, 1}, {1, 0}}};
   const int sizes[][2] = {{7, 5}, {2, 2}, {3, 2}, {2, 3}, {8, 6}};  // every border case
   for (const auto& size : sizes) {
-  const int w = size[0], h = size[1];
-  for (int p = 0; p < 4; ++p) {
-    std::vector<std::uint16_t> codes(static_cast<std::size_t>(w * h));
-    for (int y = 0; y < h; ++y) {
-      for (int x = 0; x < w; ++x) codes[static_cast<std::size_t>(y * w + x)] = k[colourOf[p][y & 1][x & 1]];
-    }
-    Result<Image> img = applyResponse(makeFrame(w, h, formats[p], 12, codes), r);
-    ASSERT_TRUE(img.ok()) << img.error();
-    for (int y = 0; y < h; ++y) {
-      for (int x = 0; x < w; ++x) {
-        for (int c = 0; c < 3; ++c) {
-          ASSERT_FLOAT_EQ(img->pixel(x, y)[c], r.radiance(k[c]))
-              << pixelFormatName(formats[p]) << " " << w << "x" << h << " at " << x << "," << y;
+    const int w = size[0], h = size[1];
+    for (int p = 0; p < 4; ++p) {
+      std::vector<std::uint16_t> codes(static_cast<std::size_t>(w * h));
+      for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) codes[static_cast<std::size_t>(y * w + x)] = k[colourOf[p][y & 1][x & 1]];
+      }
+      Result<Image> img = applyResponse(makeFrame(w, h, formats[p], 12, codes), r);
+      ASSERT_TRUE(img.ok()) << img.error();
+      for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+          for (int c = 0; c < 3; ++c) {
+            ASSERT_FLOAT_EQ(img->pixel(x, y)[c], r.radiance(k[c]))
+                << pixelFormatName(formats[p]) << " " << w << "x" << h << " at " << x << "," << y;
+          }
         }
       }
     }
-  }
   }
 }
 
