@@ -20,7 +20,9 @@ namespace {
 
 // The commands hang under `calibrate`, which main() creates: skip until it is registered.
 bool calibrateRegistered() {
-  static const bool yes = run("lightstream-server calibrate photometric --help").status == 0;
+  // (CLI11 answers --help of an unknown subcommand with the top-level help: look for ours.)
+  static const bool yes = run("lightstream-server calibrate photometric --help").out.find(
+                              "logarithmic sensor response") != std::string::npos;
   return yes;
 }
 
