@@ -47,7 +47,9 @@ void runPhotometric(const PhotometricOptions& o) {
   Result<capture::LogFit> fit = capture::fitLogResponse(set->fit, o.bits);
   if (!fit) throw UserError(o.patches + ": " + fit.error());
   const capture::Response response = fit->response();
-  const std::vector<PatchResidual> check = capture::checkResponse(response, set->check);
+  Result<std::vector<PatchResidual>> checked = capture::checkResponse(response, set->check);
+  if (!checked) throw UserError(o.patches + ": " + checked.error());
+  const std::vector<PatchResidual>& check = checked.value();
 
   std::printf("logarithmic fit over %zu patches (%d bits): code = a ln(L) + b\n", set->fit.size(), o.bits);
   std::printf("  a = %.6f codes per e-fold (%.2f codes per decade), b = %.6f\n", fit->a, fit->a * std::log(10.0),
@@ -154,10 +156,10 @@ void addCalibratePhotometricCommands(CLI::App& calibrate) {
       ->capture_default_str()
       ->check(CLI::Range(0, 16));
   merge->add_option("--lambda", m->lambda, "Smoothness weight")->capture_default_str()->check(CLI::NonNegativeNumber);
-  merge->add_option("--samples", m->samples, "Pixel samples (0: automatic)")->capture_default_str()->check(CLI::Range(0, 100000));
+  merge->add_option("--samples", m->samples, "Pixel samples (0: automatic)")->capture_default_str()->check(CLI::Range(0, 2000));
   merge->add_option("--knots", m->knots, "Curve knots (0: one per code up to 1024)")
       ->capture_default_str()
-      ->check(CLI::Range(0, 65536));
+      ->check(CLI::Range(0, 2048));
   merge->callback([m] { runMerge(*m); });
 }
 

@@ -82,7 +82,9 @@ TEST(LogFit, SixNoisyPatchesRecoverEightDecadesWithinOnePercent) {
       worstLut = std::max(worstLut, err);
       ASSERT_LT(err, 0.01) << "seed " << seed << " code " << c;
     }
-    for (const PatchResidual& res : checkResponse(r, check)) {
+    Result<std::vector<PatchResidual>> checked = checkResponse(r, check);
+    ASSERT_TRUE(checked.ok()) << checked.error();
+    for (const PatchResidual& res : checked.value()) {
       worstCheck = std::max(worstCheck, std::abs(res.relativeError));
       ASSERT_LT(std::abs(res.relativeError), 0.01) << "seed " << seed << " L " << res.patch.luminance;
       ASSERT_LT(std::abs(res.codeResidual), 1.0);
@@ -104,12 +106,21 @@ TEST(CheckResponse, TableInterpolatesBetweenCodes) {
   const Response table = Response::table(std::vector<float>(log.lut().begin(), log.lut().end()), kBits);
   std::vector<Patch> patches;
   for (double L : {1e-3, 0.37, 12.0, 9e4}) patches.push_back({L, trueCode(L), 0});
-  for (const PatchResidual& res : checkResponse(table, patches)) {
+  Result<std::vector<PatchResidual>> viaTable = checkResponse(table, patches);
+  ASSERT_TRUE(viaTable.ok()) << viaTable.error();
+  for (const PatchResidual& res : viaTable.value()) {
     // Linear interpolation of exp over one code: error <= (1/a)^2 / 8 ~ 3e-6, plus float rounding.
     EXPECT_LT(std::abs(res.relativeError), 1e-5) << res.patch.luminance;
     EXPECT_LT(std::abs(res.codeResidual), 1e-3) << res.patch.luminance;
   }
-  for (const PatchResidual& res : checkResponse(log, patches)) EXPECT_LT(std::abs(res.relativeError), 1e-12);
+  Result<std::vector<PatchResidual>> viaLog = checkResponse(log, patches);
+  ASSERT_TRUE(viaLog.ok()) << viaLog.error();
+  for (const PatchResidual& res : viaLog.value()) EXPECT_LT(std::abs(res.relativeError), 1e-12);
+  // A patch no fit would take is an error, not an infinite relative error.
+  const std::vector<Patch> zero = {{0.0, 100.0, 12}};
+  Result<std::vector<PatchResidual>> bad = checkResponse(log, zero);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().find("check line 12: luminance 0 must be finite and > 0"), std::string::npos) << bad.error();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -420,6 +431,12 @@ TEST(DebevecMalik, BadStacksAreErrors) {
   Result<DebevecFit> dark = fitDebevecMalik(black, kExposures);
   ASSERT_FALSE(dark.ok());
   EXPECT_NE(dark.error().find("well exposed"), std::string::npos) << dark.error();
+
+  DebevecOptions huge;
+  huge.samples = 100000;
+  Result<DebevecFit> big = fitDebevecMalik(all, kExposures, huge);
+  ASSERT_FALSE(big.ok());
+  EXPECT_NE(big.error().find("at most 2000"), std::string::npos) << big.error();
 
   // Merging with a response of another depth.
   Result<Image> m = mergeExposures(frames, kExposures, Response::logarithmic(100.0, 10.0, 12));

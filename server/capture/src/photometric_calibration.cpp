@@ -28,6 +28,10 @@ std::string num(double v) {
 
 double maxCode(int bits) { return std::ldexp(1.0, bits) - 1.0; }
 
+// Limits of the dense normal equations: (knots + samples)^2 doubles, at most ~ 50 MB.
+constexpr int kMaxKnots = 2048;
+constexpr int kMaxSamples = 2000;
+
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r')) s.remove_prefix(1);
   while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
@@ -300,10 +304,13 @@ Result<LogFit> fitLogResponse(std::span<const Patch> fit, int bits) {
   return out;
 }
 
-std::vector<PatchResidual> checkResponse(const Response& response, std::span<const Patch> check) {
+Result<std::vector<PatchResidual>> checkResponse(const Response& response, std::span<const Patch> check) {
   std::vector<PatchResidual> out;
   out.reserve(check.size());
-  for (const Patch& p : check) out.push_back(residualOf(response, p));
+  for (std::size_t i = 0; i < check.size(); ++i) {
+    if (Status s = checkPatch(check[i], i, response.bits()); !s) return Error{"check " + s.error()};
+    out.push_back(residualOf(response, check[i]));
+  }
   return out;
 }
 
@@ -329,6 +336,13 @@ Result<DebevecFit> fitDebevecMalik(std::span<const RawFrame> frames, std::span<c
   const int codes = 1 << bits;
   const int knots = options.knots > 0 ? std::min(options.knots, codes) : std::min(codes, 1024);
   if (knots < 3) return Error{"the curve needs at least 3 knots, got " + std::to_string(knots)};
+  if (options.knots > kMaxKnots) {
+    return Error{std::to_string(options.knots) + " knots, at most " + std::to_string(kMaxKnots)};
+  }
+  if (options.samples > kMaxSamples) {
+    return Error{std::to_string(options.samples) + " samples, at most " + std::to_string(kMaxSamples) +
+                 " (the normal equations are dense)"};
+  }
   if (!std::isfinite(options.lambda) || options.lambda < 0.0) {
     return Error{"smoothness lambda " + num(options.lambda) + " must be finite and >= 0"};
   }

@@ -65,7 +65,8 @@ Result<LogFit> fitLogResponse(std::span<const Patch> fit, int bits = 12);
 
 /// Relative luminance error of each patch under the response: L(code) / L - 1, with L(code)
 /// exact for the logarithmic and linear models and interpolated between codes for tables.
-std::vector<PatchResidual> checkResponse(const Response& response, std::span<const Patch> check);
+/// Errors: a patch that fitLogResponse would refuse (luminance <= 0, saturated codes, ...).
+Result<std::vector<PatchResidual>> checkResponse(const Response& response, std::span<const Patch> check);
 
 /// Radiance of a fractional code: the model's formula, or the LUT interpolated linearly.
 double radianceAtCode(const Response& response, double code);
@@ -78,8 +79,8 @@ struct DebevecOptions {
   /// with v the hat over the knots (v^2 g'' is the same at every dark code for any power law
   /// z^p, so the steep dark end of gamma and linear curves is not flattened).
   double lambda = 1000.0;
-  int samples = 0;       ///< pixel samples N (0: N (P - 1) >= 8 knots, within [50, 1000])
-  int knots = 0;         ///< curve knots (0: one per code up to 10 bits, else 1024)
+  int samples = 0;       ///< pixel samples N (0: N (P - 1) >= 8 knots, within [50, 1000]; <= 2000)
+  int knots = 0;         ///< curve knots (0: one per code up to 10 bits, else 1024; <= 2048)
 };
 
 struct DebevecFit {
