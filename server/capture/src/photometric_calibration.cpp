@@ -321,6 +321,7 @@ double hatWeight(double code, int bits) {
   // w(z) = 1 - |2 (z - m) / (zmax - 2 m) - 1|: 0 on [0, m] and [zmax - m, zmax], 1 at zmax / 2.
   const double top = maxCode(bits);
   const double m = hatMargin(bits);
+  if (top - 2.0 * m <= 0.0) return 0.0;  // 1-bit codes: nothing is inside the margins
   return std::max(0.0, 1.0 - std::abs(2.0 * (code - m) / (top - 2.0 * m) - 1.0));
 }
 
