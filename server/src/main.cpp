@@ -8,6 +8,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 
 #include "cli_common.h"
+#include "cmd_calibrate_photometric.h"
 
 int main(int argc, char** argv) {
   // Logs go to stderr so that stdout can carry a light list.
@@ -26,6 +27,7 @@ int main(int argc, char** argv) {
       app.add_subcommand("calibrate", "Calibrate the camera: lens geometry or sensor response");
   calibrate->require_subcommand(1);
   ls::cli::addCalibrateFisheyeCommands(*calibrate);
+  ls::cli::addCalibratePhotometricCommands(*calibrate);
 
   try {
     app.parse(argc, argv);
