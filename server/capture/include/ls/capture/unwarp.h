@@ -1,5 +1,29 @@
 #pragma once
 // Fisheye radiance -> PolarMap through a table built once per lens and polar size.
+//
+// The table (the paper's polar conversion): every sensor pixel inside the image circle gets the
+// direction of its centre and its solid angle (the spherical quadrilateral of its four corner
+// directions). A pixel whose corners all fall in one PolarMap cell is one entry (pixel, cell,
+// weight = solid angle); a pixel spanning several cells (or the rim of the image circle, or the
+// horizon of a tilted camera) is split into s x s sub-pixel samples, each going to its own cell
+// with its share of the solid angle, so a source a few pixels wide is integrated, never aliased.
+// Entries are sorted by pixel, so a frame is read as one stream; each cell's value is the
+// solid-angle-weighted mean sum(w L) / sum(w).
+//
+// Cells: a cell is covered when its centre direction lies inside the image circle and on the
+// sensor; every other cell is masked (cellMask 0, value 0, its samples dropped). A covered cell
+// that received no sample (cells near the zenith are smaller than a pixel) takes the bilinear
+// sample of the frame at its centre's projection, so no covered cell is black. Directions below
+// the horizon (a tilted camera) are dropped.
+//
+// Bayer mosaics: a pixel feeds only its own colour; each cell keeps one weight sum per mosaic
+// phase, so R = sum(w L | R sites) / sum(w | R sites), and likewise G (both G sites) and B. A
+// covered cell that received no sample of a colour takes the value of the nearest pixel(s) of
+// that colour to its centre's projection (the nearest of each of the two G sites, averaged).
+//
+// Radiance that is NaN, infinite or negative counts as 0 (the core's sanitize rule), so the
+// output never holds NaN.
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -12,9 +36,9 @@
 namespace ls::capture {
 
 struct UnwarpOptions {
-  int polarWidth = 360;
-  int polarHeight = 90;
-  /// Pixels whose footprint spans several cells are split into s x s sub-pixel samples.
+  int polarWidth = 360;   ///< cells along phi, >= 1 (at most 2^20 cells in all)
+  int polarHeight = 90;   ///< cells along theta, >= 1
+  /// Pixels whose footprint spans several cells are split into s x s sub-pixel samples (>= 1).
   int subsamples = 4;
 };
 
@@ -23,16 +47,79 @@ class Unwarper {
   Unwarper(const FisheyeLens& lens, const UnwarpOptions& options = {});
 
   /// A float RGB radiance image of the lens's sensor size -> PolarMap: every cell is the
-  /// solid-angle-weighted mean radiance of the (sub-)pixels whose directions fall in it.
+  /// solid-angle-weighted mean radiance of the (sub-)pixels whose directions fall in it. An
+  /// image of another size gives a black map.
   PolarMap unwarp(const Image& radiance) const;
   /// The fused fast path: sensor codes -> response LUT -> PolarMap in one pass (Mono, RGB and
   /// Bayer formats; a Bayer pixel feeds only its own colour). Error if the frame's size or
-  /// format does not fit.
+  /// format does not fit. RgbFloat frames are radiance already: the response is not applied.
+  /// The frame's bitDepth must be the response's bits (unless the response is the identity);
+  /// codes above the table (stray high bits) clamp to its top entry.
   Result<PolarMap> unwarp(const RawFrame& frame, const Response& response) const;
+  /// The same into a caller's map (resized when needed), so a stream reuses its storage.
+  Status unwarpInto(const RawFrame& frame, const Response& response, PolarMap& out) const;
 
   /// 1 for cells the image circle covers, 0 for masked cells (they come out black).
   const std::vector<std::uint8_t>& cellMask() const;
   std::size_t maskedCells() const;
+
+  // --- What the table holds (tests, statistics) ------------------------------------------
+  /// Sum of the sample weights (sr) of every cell (0 for masked cells).
+  const std::vector<float>& cellWeights() const { return cellWeight_; }
+  /// Solid angle (sr) of every pixel's samples that fell in covered cells, sensor-sized.
+  std::vector<float> pixelSolidAngles() const;
+  /// Sum of the solid angles of all samples inside the image circle (sr), before masking and
+  /// the horizon cut: 2pi (1 - cos maxTheta) for a circle that lies on the sensor.
+  double sampledSolidAngle() const { return sampledSolidAngle_; }
+  std::size_t entryCount() const { return key_.size(); }
+  std::size_t splitPixels() const { return splitPixels_; }
+  /// Covered cells that received no sample and take the bilinear sample at their centre.
+  std::size_t filledCells() const { return bilinear_.size(); }
+  /// Ok, or why the lens cannot be used (then every cell is masked and frames are refused).
+  const Status& lensStatus() const { return lensStatus_; }
+  int sensorWidth() const { return sensorWidth_; }
+  int sensorHeight() const { return sensorHeight_; }
+  int polarWidth() const { return polarWidth_; }
+  int polarHeight() const { return polarHeight_; }
+
+ private:
+  /// A covered cell without samples: value = sum of 4 bilinear taps of the frame.
+  struct BilinearFill {
+    std::uint32_t cell = 0;
+    std::uint32_t pixel[4] = {0, 0, 0, 0};
+    float weight[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+  };
+  /// A covered cell where some Bayer phase got no sample: the nearest pixel of each phase.
+  struct PhaseFill {
+    std::uint32_t cell = 0;
+    std::uint32_t pixel[4] = {0, 0, 0, 0};  ///< phase = (x & 1) + 2 (y & 1)
+  };
+
+  Status lensStatus_;
+  int sensorWidth_ = 0;
+  int sensorHeight_ = 0;
+  int polarWidth_ = 0;
+  int polarHeight_ = 0;
+  // Entries in pixel order, SoA. key = slot | advance << kAdvanceShift, slot = 4 cell + phase,
+  // advance = pixel of the next entry - pixel of this one (zero-weight entries bridge longer
+  // gaps). The first entry's pixel is firstPixel_.
+  std::vector<std::uint32_t> key_;
+  std::vector<float> weight_;
+  std::uint32_t firstPixel_ = 0;
+  std::vector<float> cellWeight_;    ///< sum of weights per cell
+  std::vector<float> invWeight_;     ///< 1 / cellWeight_ (0 without samples or masked)
+  std::vector<float> invPhase_;      ///< per cell 6: 1/sum w of phases 0..3, of {1,2}, of {0,3}
+  std::vector<BilinearFill> bilinear_;
+  std::vector<PhaseFill> phaseFill_;
+  std::vector<std::uint8_t> cellMask_;
+  std::size_t maskedCells_ = 0;
+  std::size_t splitPixels_ = 0;
+  double sampledSolidAngle_ = 0.0;
+
+  template <class Load>
+  void runMono(const Load& load, bool bayer, PixelFormat format, PolarMap& out) const;
+  template <class Load>
+  void runRgb(const Load& load, PolarMap& out) const;
 };
 
 }  // namespace ls::capture

@@ -1,0 +1,638 @@
+#include "ls/capture/unwarp.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <optional>
+#include <span>
+#include <string>
+#include <utility>
+
+#include <glm/geometric.hpp>
+
+#include "ls/core/mapping.h"
+
+namespace ls::capture {
+namespace {
+
+// Entry keys: slot = 4 cell + phase in the low bits, the pixel advance to the next entry above.
+constexpr int kSlotBits = 22;
+constexpr std::uint32_t kSlotMask = (std::uint32_t{1} << kSlotBits) - 1u;
+constexpr int kAdvanceShift = kSlotBits;
+constexpr std::uint32_t kMaxAdvance = (std::uint32_t{1} << (32 - kSlotBits)) - 1u;
+constexpr std::size_t kMaxCells = std::size_t{1} << (kSlotBits - 2);
+constexpr float kFloatMax = 3.40282347e38f;
+
+/// The sanitising rule: NaN, +-Inf and negative radiance count as 0 (a select, no branch).
+inline float clean(float v) { return (v >= 0.0f && v <= kFloatMax) ? v : 0.0f; }
+
+/// Solid angle of a small geodesic triangle (Van Oosterom-Strackee):
+/// tan(Omega/2) = |a . (b x c)| / (1 + a.b + b.c + c.a), the triple product taken on edge
+/// vectors to keep its digits for pixel-sized triangles.
+double triangleSolidAngle(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c) {
+  const double num = std::abs(glm::dot(a, glm::cross(b - a, c - a)));
+  const double den = 1.0 + glm::dot(a, b) + glm::dot(b, c) + glm::dot(c, a);
+  return 2.0 * std::atan2(num, den);
+}
+
+/// Geodesic quadrilateral a b c d (in order around it) as two triangles.
+double quadSolidAngle(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c,
+                      const glm::dvec3& d) {
+  return triangleSolidAngle(a, b, c) + triangleSolidAngle(a, c, d);
+}
+
+/// Solid angle per unit pixel area at q: |dw/dx x dw/dy| by central differences of step h,
+/// one-sided where one side leaves the image circle.
+double solidAngleDensity(const FisheyeLens& lens, const glm::dvec2& q, const glm::dvec3& w,
+                         double h) {
+  const auto derivative = [&](const glm::dvec2& step) -> std::optional<glm::dvec3> {
+    const std::optional<glm::dvec3> plus = lens.unproject(q + step);
+    const std::optional<glm::dvec3> minus = lens.unproject(q - step);
+    if (plus && minus) return (*plus - *minus) / (2.0 * h);
+    if (plus) return (*plus - w) / h;
+    if (minus) return (w - *minus) / h;
+    return std::nullopt;
+  };
+  const std::optional<glm::dvec3> dx = derivative({h, 0.0});
+  const std::optional<glm::dvec3> dy = derivative({0.0, h});
+  if (!dx || !dy) return 0.0;
+  return glm::length(glm::cross(*dx, *dy));
+}
+
+/// A corner of the pixel grid: its direction and cell (-1 outside the circle or below the
+/// horizon).
+struct Corner {
+  glm::dvec3 dir{0.0};
+  int cell = -1;
+  bool valid = false;
+};
+
+std::uint16_t loadU16(const std::uint8_t* data, std::size_t i) {
+  std::uint16_t v;
+  std::memcpy(&v, data + 2 * i, sizeof v);
+  return v;
+}
+float loadF32(const std::uint8_t* data, std::size_t i) {
+  float v;
+  std::memcpy(&v, data + 4 * i, sizeof v);
+  return v;
+}
+
+// --- Loaders: pixel offset -> radiance ---------------------------------------------------------
+/// Integer codes through a table, codes above it clamped to the top entry.
+template <bool kWide>
+struct MonoLut {
+  const std::uint8_t* data;
+  const float* lut;
+  std::uint32_t maxCode;
+  float operator()(std::uint32_t p) const {
+    const std::uint32_t code = kWide ? loadU16(data, p) : data[p];
+    return lut[std::min(code, maxCode)];
+  }
+};
+template <bool kWide>
+struct MonoIdentity {
+  const std::uint8_t* data;
+  float operator()(std::uint32_t p) const {
+    return static_cast<float>(kWide ? loadU16(data, p) : data[p]);
+  }
+};
+template <bool kWide>
+struct RgbLut {
+  const std::uint8_t* data;
+  const float* lut;
+  std::uint32_t maxCode;
+  void operator()(std::uint32_t p, float* v) const {
+    const std::size_t i = 3 * static_cast<std::size_t>(p);
+    for (std::size_t c = 0; c < 3; ++c) {
+      const std::uint32_t code = kWide ? loadU16(data, i + c) : data[i + c];
+      v[c] = lut[std::min(code, maxCode)];
+    }
+  }
+};
+template <bool kWide>
+struct RgbIdentity {
+  const std::uint8_t* data;
+  void operator()(std::uint32_t p, float* v) const {
+    const std::size_t i = 3 * static_cast<std::size_t>(p);
+    for (std::size_t c = 0; c < 3; ++c) {
+      v[c] = static_cast<float>(kWide ? loadU16(data, i + c) : data[i + c]);
+    }
+  }
+};
+/// Float RGB bytes (RgbFloat frames), sanitised.
+struct RgbFloatBytes {
+  const std::uint8_t* data;
+  void operator()(std::uint32_t p, float* v) const {
+    const std::size_t i = 3 * static_cast<std::size_t>(p);
+    for (std::size_t c = 0; c < 3; ++c) v[c] = clean(loadF32(data, i + c));
+  }
+};
+/// A float RGB Image, sanitised.
+struct RgbImage {
+  const float* rgb;
+  void operator()(std::uint32_t p, float* v) const {
+    const std::size_t i = 3 * static_cast<std::size_t>(p);
+    for (std::size_t c = 0; c < 3; ++c) v[c] = clean(rgb[i + c]);
+  }
+};
+
+// --- The streaming kernels ----------------------------------------------------------------------
+// Two accumulator banks, alternate entries: consecutive entries of one cell do not wait on each
+// other's read-modify-write. Both paths (Image and RawFrame) run these same loops, so they add
+// the same numbers in the same order.
+
+/// acc[slot] += w L, slot = 4 cell + phase (kPhase) or cell.
+template <bool kPhase, class Load>
+void accumulateMono(std::span<const std::uint32_t> key, std::span<const float> weight,
+                    std::uint32_t p, const Load& load, float* __restrict acc0,
+                    float* __restrict acc1) {
+  const std::size_t n = key.size();
+  const std::uint32_t* k = key.data();
+  const float* w = weight.data();
+  const auto slot = [](std::uint32_t kk) {
+    return kPhase ? (kk & kSlotMask) : ((kk & kSlotMask) >> 2);
+  };
+  std::size_t e = 0;
+  for (; e + 2 <= n; e += 2) {
+    const std::uint32_t k0 = k[e];
+    acc0[slot(k0)] += w[e] * load(p);
+    p += k0 >> kAdvanceShift;
+    const std::uint32_t k1 = k[e + 1];
+    acc1[slot(k1)] += w[e + 1] * load(p);
+    p += k1 >> kAdvanceShift;
+  }
+  if (e < n) acc0[slot(k[e])] += w[e] * load(p);
+}
+
+/// acc[3 cell + c] += w L_c.
+template <class Load>
+void accumulateRgb(std::span<const std::uint32_t> key, std::span<const float> weight,
+                   std::uint32_t p, const Load& load, float* __restrict acc0,
+                   float* __restrict acc1) {
+  const std::size_t n = key.size();
+  const std::uint32_t* k = key.data();
+  const float* w = weight.data();
+  float v[3];
+  std::size_t e = 0;
+  for (; e + 2 <= n; e += 2) {
+    const std::uint32_t k0 = k[e];
+    load(p, v);
+    float* a0 = acc0 + 3 * ((k0 & kSlotMask) >> 2);
+    a0[0] += w[e] * v[0];
+    a0[1] += w[e] * v[1];
+    a0[2] += w[e] * v[2];
+    p += k0 >> kAdvanceShift;
+    const std::uint32_t k1 = k[e + 1];
+    load(p, v);
+    float* a1 = acc1 + 3 * ((k1 & kSlotMask) >> 2);
+    a1[0] += w[e + 1] * v[0];
+    a1[1] += w[e + 1] * v[1];
+    a1[2] += w[e + 1] * v[2];
+    p += k1 >> kAdvanceShift;
+  }
+  if (e < n) {
+    load(p, v);
+    float* a0 = acc0 + 3 * ((k[e] & kSlotMask) >> 2);
+    for (int c = 0; c < 3; ++c) a0[c] += w[e] * v[c];
+  }
+}
+
+/// Zeroed per-thread scratch of n floats (no allocation once it has grown).
+float* scratch(std::size_t n) {
+  thread_local std::vector<float> buffer;
+  if (buffer.size() < n) buffer.resize(n);
+  std::fill_n(buffer.begin(), n, 0.0f);
+  return buffer.data();
+}
+
+/// The table made safe to read: the response's LUT itself when every entry is finite and
+/// non-negative, else a sanitised copy.
+std::span<const float> cleanLut(std::span<const float> lut) {
+  if (std::all_of(lut.begin(), lut.end(), [](float v) { return clean(v) == v; })) return lut;
+  thread_local std::vector<float> copy;
+  copy.assign(lut.begin(), lut.end());
+  for (float& v : copy) v = clean(v);
+  return copy;
+}
+
+/// Mosaic phase (x & 1) + 2 (y & 1) of the red and blue sites of a Bayer format.
+struct BayerSites {
+  int red = 0;
+  int blue = 3;
+};
+std::optional<BayerSites> bayerSites(PixelFormat f) {
+  switch (f) {
+    case PixelFormat::BayerRG8:
+    case PixelFormat::BayerRG16: return BayerSites{0, 3};
+    case PixelFormat::BayerGR8:
+    case PixelFormat::BayerGR16: return BayerSites{1, 2};
+    case PixelFormat::BayerGB8:
+    case PixelFormat::BayerGB16: return BayerSites{2, 1};
+    case PixelFormat::BayerBG8:
+    case PixelFormat::BayerBG16: return BayerSites{3, 0};
+    default: return std::nullopt;
+  }
+}
+
+/// Index of the pixel of parity `parity` along one axis whose centre is nearest to coordinate
+/// q, kept inside [0, n).
+int nearestOfParity(double q, int parity, int n) {
+  int x = 2 * static_cast<int>(std::lround((q - 0.5 - parity) / 2.0)) + parity;
+  while (x < 0) x += 2;
+  while (x > n - 1) x -= 2;
+  return std::max(x, 0);
+}
+
+}  // namespace
+
+// --- Building the table ---------------------------------------------------------------------
+Unwarper::Unwarper(const FisheyeLens& lens, const UnwarpOptions& options) {
+  sensorWidth_ = std::max(lens.width, 0);
+  sensorHeight_ = std::max(lens.height, 0);
+  polarWidth_ = std::clamp(options.polarWidth, 1, static_cast<int>(kMaxCells));
+  polarHeight_ = std::clamp(options.polarHeight, 1,
+                            static_cast<int>(kMaxCells / static_cast<std::size_t>(polarWidth_)));
+  const int s = std::max(options.subsamples, 1);
+  const int PW = polarWidth_;
+  const int PH = polarHeight_;
+  const std::size_t cells = static_cast<std::size_t>(PW) * static_cast<std::size_t>(PH);
+  // A lens that cannot be used gives an empty table: every cell masked.
+  lensStatus_ = validateLens(lens);
+  const int W = lensStatus_.ok() ? sensorWidth_ : 0;
+  const int H = lensStatus_.ok() ? sensorHeight_ : 0;
+
+  // Step 1: the mask. A cell is covered when its centre projects inside the circle and onto the
+  // sensor; keep the projection for the cells that get no sample.
+  cellMask_.assign(cells, 0);
+  std::vector<glm::dvec2> centrePixel(cells, glm::dvec2(0.0));
+  for (int i = 0; i < PH; ++i) {
+    for (int j = 0; j < PW; ++j) {
+      const std::size_t c = static_cast<std::size_t>(i) * PW + j;
+      const glm::dvec3 d = polarToDirection({j + 0.5, i + 0.5}, PW, PH);
+      const std::optional<glm::dvec2> q = lens.project(d);
+      if (!q || !(q->x >= 0.0 && q->x < W && q->y >= 0.0 && q->y < H)) continue;
+      if (!lens.unproject(*q)) continue;
+      cellMask_[c] = 1;
+      centrePixel[c] = *q;
+    }
+  }
+  maskedCells_ = static_cast<std::size_t>(std::count(cellMask_.begin(), cellMask_.end(), 0));
+
+  const auto cellOf = [&](const glm::dvec3& d) -> int {
+    if (d.z < 0.0) return -1;  // below the horizon
+    const Cell cell = directionToPolarCell(d, PW, PH);
+    return cell.i * PW + cell.j;
+  };
+
+  // Step 2: the samples, row by row over the grid of pixel corners.
+  std::vector<std::uint32_t> entryPixel;
+  std::vector<std::uint32_t> entrySlot;
+  std::vector<float> entryWeight;
+  entryPixel.reserve(static_cast<std::size_t>(W) * H * 3 / 2);
+  entrySlot.reserve(entryPixel.capacity());
+  entryWeight.reserve(entryPixel.capacity());
+  const auto cornerRow = [&](int y, std::vector<Corner>& row) {
+    row.assign(static_cast<std::size_t>(W) + 1, Corner{});
+    for (int x = 0; x <= W; ++x) {
+      const std::optional<glm::dvec3> d = lens.unproject({static_cast<double>(x), y});
+      if (!d) continue;
+      row[static_cast<std::size_t>(x)] = Corner{*d, cellOf(*d), true};
+    }
+  };
+  std::vector<Corner> top;
+  std::vector<Corner> bottom;
+  if (W > 0 && H > 0) cornerRow(0, top);
+  std::vector<std::pair<int, double>> parts;  // (cell, solid angle) of one split pixel
+  for (int y = 0; y < H; ++y) {
+    cornerRow(y + 1, bottom);
+    for (int x = 0; x < W; ++x) {
+      const Corner& a = top[static_cast<std::size_t>(x)];
+      const Corner& b = top[static_cast<std::size_t>(x) + 1];
+      const Corner& c = bottom[static_cast<std::size_t>(x) + 1];
+      const Corner& d = bottom[static_cast<std::size_t>(x)];
+      const int validCorners = a.valid + b.valid + c.valid + d.valid;
+      if (validCorners == 0) continue;  // outside the circle (a rim sliver < 1/(8 R) px is lost)
+      const std::uint32_t pixel = static_cast<std::uint32_t>(y) * static_cast<std::uint32_t>(W) +
+                                  static_cast<std::uint32_t>(x);
+      const std::uint32_t phase = static_cast<std::uint32_t>((x & 1) + 2 * (y & 1));
+      const auto emit = [&](int cell, double omega) {
+        entryPixel.push_back(pixel);
+        entrySlot.push_back(4u * static_cast<std::uint32_t>(cell) + phase);
+        entryWeight.push_back(static_cast<float>(omega));
+      };
+      // One cell: one entry, weight = the quadrilateral's solid angle.
+      if (validCorners == 4 && a.cell >= 0 && a.cell == b.cell && a.cell == c.cell &&
+          a.cell == d.cell) {
+        const double omega = quadSolidAngle(a.dir, b.dir, c.dir, d.dir);
+        sampledSolidAngle_ += omega;
+        if (cellMask_[static_cast<std::size_t>(a.cell)]) emit(a.cell, omega);
+        continue;
+      }
+      // Several cells, the rim or the horizon: s x s sub-pixel samples. A rim pixel (a corner
+      // beyond the circle) is used when its centre is inside: its whole solid angle (density at
+      // the centre x 1 px^2, the midpoint rule, so rim slivers cancel) is shared by its samples
+      // inside the circle; a pixel whose centre is outside mixes in the dark beyond and is left
+      // out.
+      const bool inside = validCorners == 4;
+      double pixelOmega = 0.0;
+      if (inside) {
+        pixelOmega = quadSolidAngle(a.dir, b.dir, c.dir, d.dir);
+      } else {
+        const glm::dvec2 q{x + 0.5, y + 0.5};
+        const std::optional<glm::dvec3> w = lens.unproject(q);
+        if (!w) continue;
+        pixelOmega = solidAngleDensity(lens, q, *w, 0.25);
+      }
+      ++splitPixels_;
+      sampledSolidAngle_ += pixelOmega;
+      parts.clear();
+      int samples = 0;
+      for (int v = 0; v < s; ++v) {
+        for (int u = 0; u < s; ++u) {
+          const double fu = (u + 0.5) / s;
+          const double fv = (v + 0.5) / s;
+          glm::dvec3 dir;
+          if (inside) {
+            // The sub-pixel centre by bilinear interpolation of the corner directions (error
+            // second order in the pixel size).
+            dir = glm::normalize((1.0 - fv) * ((1.0 - fu) * a.dir + fu * b.dir) +
+                                 fv * ((1.0 - fu) * d.dir + fu * c.dir));
+          } else {
+            const std::optional<glm::dvec3> w = lens.unproject({x + fu, y + fv});
+            if (!w) continue;
+            dir = *w;
+          }
+          ++samples;
+          const int cell = cellOf(dir);
+          if (cell < 0 || !cellMask_[static_cast<std::size_t>(cell)]) continue;
+          auto it = std::find_if(parts.begin(), parts.end(),
+                                 [cell](const auto& e) { return e.first == cell; });
+          if (it == parts.end()) {
+            parts.emplace_back(cell, 1.0);
+          } else {
+            it->second += 1.0;
+          }
+        }
+      }
+      if (samples == 0) {
+        // No sample centre inside (a rim pixel at a tip of the circle): all at the centre's cell.
+        const std::optional<glm::dvec3> w = lens.unproject({x + 0.5, y + 0.5});
+        const int cell = w ? cellOf(*w) : -1;
+        if (cell >= 0 && cellMask_[static_cast<std::size_t>(cell)]) parts.emplace_back(cell, 1.0);
+        samples = 1;
+      }
+      // Equal shares of the pixel's solid angle per sample inside the circle.
+      for (auto& part : parts) part.second *= pixelOmega / samples;
+      for (const auto& [cell, omega] : parts) emit(cell, omega);
+    }
+    std::swap(top, bottom);
+  }
+
+  // Step 3: per-cell sums of the stored (float) weights, per cell and per mosaic phase.
+  std::vector<double> phaseSum(4 * cells, 0.0);
+  for (std::size_t e = 0; e < entrySlot.size(); ++e) phaseSum[entrySlot[e]] += entryWeight[e];
+  cellWeight_.assign(cells, 0.0f);
+  invWeight_.assign(cells, 0.0f);
+  invPhase_.assign(6 * cells, 0.0f);
+  const auto inverse = [](double sum) { return sum > 0.0 ? static_cast<float>(1.0 / sum) : 0.0f; };
+  for (std::size_t c = 0; c < cells; ++c) {
+    const double* ps = &phaseSum[4 * c];
+    const double total = ps[0] + ps[1] + ps[2] + ps[3];
+    cellWeight_[c] = static_cast<float>(total);
+    invWeight_[c] = inverse(total);
+    for (int k = 0; k < 4; ++k) invPhase_[6 * c + static_cast<std::size_t>(k)] = inverse(ps[k]);
+    invPhase_[6 * c + 4] = inverse(ps[1] + ps[2]);
+    invPhase_[6 * c + 5] = inverse(ps[0] + ps[3]);
+    if (!cellMask_[c]) continue;
+    const glm::dvec2 q = centrePixel[c];
+    if (total <= 0.0) {
+      // Step 4: a covered cell without samples: bilinear taps at its centre's projection.
+      BilinearFill f;
+      f.cell = static_cast<std::uint32_t>(c);
+      const double gx = q.x - 0.5;
+      const double gy = q.y - 0.5;
+      const double x0 = std::floor(gx);
+      const double y0 = std::floor(gy);
+      const double tx = gx - x0;
+      const double ty = gy - y0;
+      const auto clampX = [W](double v) { return static_cast<std::uint32_t>(std::clamp(static_cast<int>(v), 0, W - 1)); };
+      const auto clampY = [H](double v) { return static_cast<std::uint32_t>(std::clamp(static_cast<int>(v), 0, H - 1)); };
+      const std::uint32_t xs[2] = {clampX(x0), clampX(x0 + 1.0)};
+      const std::uint32_t ys[2] = {clampY(y0), clampY(y0 + 1.0)};
+      const double wx[2] = {1.0 - tx, tx};
+      const double wy[2] = {1.0 - ty, ty};
+      for (int t = 0; t < 4; ++t) {
+        const int ix = t & 1;
+        const int iy = t >> 1;
+        f.pixel[t] = ys[iy] * static_cast<std::uint32_t>(W) + xs[ix];
+        f.weight[t] = static_cast<float>(wx[ix] * wy[iy]);
+      }
+      bilinear_.push_back(f);
+    }
+    if (ps[0] <= 0.0 || ps[1] <= 0.0 || ps[2] <= 0.0 || ps[3] <= 0.0) {
+      // A Bayer phase without samples: the nearest pixel of each phase.
+      PhaseFill f;
+      f.cell = static_cast<std::uint32_t>(c);
+      for (int k = 0; k < 4; ++k) {
+        const int px = nearestOfParity(q.x, k & 1, W);
+        const int py = nearestOfParity(q.y, k >> 1, H);
+        f.pixel[k] = static_cast<std::uint32_t>(py) * static_cast<std::uint32_t>(W) +
+                     static_cast<std::uint32_t>(px);
+      }
+      phaseFill_.push_back(f);
+    }
+  }
+
+  // Step 5: pack the keys; advance = next pixel - this pixel, zero-weight entries bridging gaps
+  // longer than kMaxAdvance.
+  key_.reserve(entrySlot.size());
+  weight_.reserve(entrySlot.size());
+  firstPixel_ = entryPixel.empty() ? 0u : entryPixel.front();
+  for (std::size_t e = 0; e < entrySlot.size(); ++e) {
+    std::uint32_t gap = e + 1 < entrySlot.size() ? entryPixel[e + 1] - entryPixel[e] : 0u;
+    std::uint32_t step = std::min(gap, kMaxAdvance);
+    key_.push_back(entrySlot[e] | (step << kAdvanceShift));
+    weight_.push_back(entryWeight[e]);
+    for (gap -= step; gap > 0; gap -= step) {
+      step = std::min(gap, kMaxAdvance);
+      key_.push_back(entrySlot[e] | (step << kAdvanceShift));
+      weight_.push_back(0.0f);
+    }
+  }
+}
+
+const std::vector<std::uint8_t>& Unwarper::cellMask() const { return cellMask_; }
+std::size_t Unwarper::maskedCells() const { return maskedCells_; }
+
+std::vector<float> Unwarper::pixelSolidAngles() const {
+  std::vector<float> omega(static_cast<std::size_t>(sensorWidth_) * sensorHeight_, 0.0f);
+  std::uint32_t p = firstPixel_;
+  for (std::size_t e = 0; e < key_.size(); ++e) {
+    omega[p] += weight_[e];
+    p += key_[e] >> kAdvanceShift;
+  }
+  return omega;
+}
+
+// --- Running the table --------------------------------------------------------------------------
+template <class Load>
+void Unwarper::runMono(const Load& load, bool bayer, PixelFormat format, PolarMap& out) const {
+  const std::size_t cells = cellMask_.size();
+  const std::size_t slots = bayer ? 4 * cells : cells;
+  float* acc0 = scratch(2 * slots);
+  float* acc1 = acc0 + slots;
+  float* rgb = out.rgb.data();
+  if (!bayer) {
+    accumulateMono<false>(key_, weight_, firstPixel_, load, acc0, acc1);
+    // Mean = sum(w L) / sum(w), grey.
+    for (std::size_t c = 0; c < cells; ++c) {
+      const float v = (acc0[c] + acc1[c]) * invWeight_[c];
+      rgb[3 * c] = v;
+      rgb[3 * c + 1] = v;
+      rgb[3 * c + 2] = v;
+    }
+    for (const BilinearFill& f : bilinear_) {
+      const float v = f.weight[0] * load(f.pixel[0]) + f.weight[1] * load(f.pixel[1]) +
+                      f.weight[2] * load(f.pixel[2]) + f.weight[3] * load(f.pixel[3]);
+      std::fill_n(rgb + 3 * f.cell, 3, v);
+    }
+    return;
+  }
+  accumulateMono<true>(key_, weight_, firstPixel_, load, acc0, acc1);
+  // Per colour: R and B from one phase each, G from the other two.
+  const BayerSites sites = bayerSites(format).value_or(BayerSites{});
+  const std::size_t r = static_cast<std::size_t>(sites.red);
+  const std::size_t b = static_cast<std::size_t>(sites.blue);
+  const std::size_t g1 = (r == 0 || r == 3) ? 1 : 0;  // r + b == 3 in every pattern
+  const std::size_t g2 = 3 - g1;
+  const std::size_t gInv = g1 == 1 ? 4 : 5;
+  for (std::size_t c = 0; c < cells; ++c) {
+    const float* a0 = acc0 + 4 * c;
+    const float* a1 = acc1 + 4 * c;
+    const float* inv = invPhase_.data() + 6 * c;
+    rgb[3 * c] = (a0[r] + a1[r]) * inv[r];
+    rgb[3 * c + 1] = ((a0[g1] + a1[g1]) + (a0[g2] + a1[g2])) * inv[gInv];
+    rgb[3 * c + 2] = (a0[b] + a1[b]) * inv[b];
+  }
+  for (const PhaseFill& f : phaseFill_) {
+    const float* inv = invPhase_.data() + 6 * static_cast<std::size_t>(f.cell);
+    float* out3 = rgb + 3 * static_cast<std::size_t>(f.cell);
+    if (inv[r] == 0.0f) out3[0] = load(f.pixel[r]);
+    if (inv[gInv] == 0.0f) out3[1] = 0.5f * (load(f.pixel[g1]) + load(f.pixel[g2]));
+    if (inv[b] == 0.0f) out3[2] = load(f.pixel[b]);
+  }
+}
+
+template <class Load>
+void Unwarper::runRgb(const Load& load, PolarMap& out) const {
+  const std::size_t cells = cellMask_.size();
+  float* acc0 = scratch(6 * cells);
+  float* acc1 = acc0 + 3 * cells;
+  accumulateRgb(key_, weight_, firstPixel_, load, acc0, acc1);
+  float* rgb = out.rgb.data();
+  for (std::size_t c = 0; c < cells; ++c) {
+    const float inv = invWeight_[c];
+    for (std::size_t k = 0; k < 3; ++k) rgb[3 * c + k] = (acc0[3 * c + k] + acc1[3 * c + k]) * inv;
+  }
+  for (const BilinearFill& f : bilinear_) {
+    float v[4][3];
+    for (int t = 0; t < 4; ++t) load(f.pixel[t], v[t]);
+    for (int k = 0; k < 3; ++k) {
+      rgb[3 * f.cell + static_cast<std::uint32_t>(k)] =
+          f.weight[0] * v[0][k] + f.weight[1] * v[1][k] + f.weight[2] * v[2][k] +
+          f.weight[3] * v[3][k];
+    }
+  }
+}
+
+PolarMap Unwarper::unwarp(const Image& radiance) const {
+  PolarMap out(polarWidth_, polarHeight_);
+  if (radiance.width != sensorWidth_ || radiance.height != sensorHeight_ ||
+      radiance.rgb.size() != 3 * static_cast<std::size_t>(sensorWidth_) * sensorHeight_ ||
+      radiance.empty()) {
+    return out;
+  }
+  runRgb(RgbImage{radiance.rgb.data()}, out);
+  return out;
+}
+
+Result<PolarMap> Unwarper::unwarp(const RawFrame& frame, const Response& response) const {
+  PolarMap out(polarWidth_, polarHeight_);
+  if (Status s = unwarpInto(frame, response, out); !s) return Error{s.error()};
+  return out;
+}
+
+Status Unwarper::unwarpInto(const RawFrame& frame, const Response& response,
+                            PolarMap& out) const {
+  if (Result<bool> v = frame.validate(); !v) return Error{"unwarp: " + v.error()};
+  if (frame.width != sensorWidth_ || frame.height != sensorHeight_) {
+    return Error{"unwarp: frame " + std::to_string(frame.sequence) + " is " +
+                 std::to_string(frame.width) + "x" + std::to_string(frame.height) +
+                 ", the lens is " + std::to_string(sensorWidth_) + "x" +
+                 std::to_string(sensorHeight_)};
+  }
+  if (out.width != polarWidth_ || out.height != polarHeight_ || out.rgb.size() != 3 * cellMask_.size()) {
+    out = PolarMap(polarWidth_, polarHeight_);
+  }
+  if (!lensStatus_.ok()) return Error{"unwarp: unusable lens: " + lensStatus_.error()};
+  const bool integer = frame.format != PixelFormat::RgbFloat;
+  if (integer && response.model() != Response::Model::Identity &&
+      frame.bitDepth != response.bits()) {
+    return Error{"unwarp: frame " + std::to_string(frame.sequence) + " has " +
+                 std::to_string(frame.bitDepth) + "-bit codes, the response is for " +
+                 std::to_string(response.bits()) + " bits"};
+  }
+  const std::uint8_t* data = frame.data.data();
+  const std::span<const float> lut = cleanLut(response.lut());
+  const bool identity = lut.empty();
+  const float* table = lut.data();
+  const std::uint32_t maxCode = identity ? 0u : static_cast<std::uint32_t>(lut.size() - 1);
+  const PixelFormat f = frame.format;
+  const bool bayer = bayerSites(f).has_value();
+  switch (f) {
+    case PixelFormat::Mono8:
+    case PixelFormat::BayerRG8:
+    case PixelFormat::BayerGR8:
+    case PixelFormat::BayerGB8:
+    case PixelFormat::BayerBG8:
+      if (identity) {
+        runMono(MonoIdentity<false>{data}, bayer, f, out);
+      } else {
+        runMono(MonoLut<false>{data, table, maxCode}, bayer, f, out);
+      }
+      break;
+    case PixelFormat::Mono16:
+    case PixelFormat::BayerRG16:
+    case PixelFormat::BayerGR16:
+    case PixelFormat::BayerGB16:
+    case PixelFormat::BayerBG16:
+      if (identity) {
+        runMono(MonoIdentity<true>{data}, bayer, f, out);
+      } else {
+        runMono(MonoLut<true>{data, table, maxCode}, bayer, f, out);
+      }
+      break;
+    case PixelFormat::Rgb8:
+      if (identity) {
+        runRgb(RgbIdentity<false>{data}, out);
+      } else {
+        runRgb(RgbLut<false>{data, table, maxCode}, out);
+      }
+      break;
+    case PixelFormat::Rgb16:
+      if (identity) {
+        runRgb(RgbIdentity<true>{data}, out);
+      } else {
+        runRgb(RgbLut<true>{data, table, maxCode}, out);
+      }
+      break;
+    case PixelFormat::RgbFloat:
+      runRgb(RgbFloatBytes{data}, out);
+      break;
+  }
+  return {};
+}
+
+}  // namespace ls::capture
