@@ -150,6 +150,27 @@ TEST(Unwarp, ConstantRadianceGivesConstantMap) {
   EXPECT_GT(tilted.maskedCells(), 0u);
 }
 
+TEST(Unwarp, CircleCroppedBySensor) {
+  // A full-frame fisheye: the circle (radius 200 px) is wider than the 320 x 240 sensor. Only
+  // cells whose centre lands on the sensor are covered; they are still exact means.
+  const FisheyeLens lens = FisheyeLens::equidistant(320, 240, 160.0, 120.0, 200.0, 180.0);
+  const Unwarper u(lens);
+  EXPECT_GT(u.maskedCells(), 0u);
+  EXPECT_LT(u.sampledSolidAngle(), 0.9 * kTwoPi);
+  double pixels = 0.0;
+  for (int y = 0; y < 240; ++y) {
+    for (int x = 0; x < 320; ++x) pixels += densityAt(lens, {x + 0.5, y + 0.5});
+  }
+  EXPECT_NEAR(u.sampledSolidAngle() / pixels, 1.0, 1e-4);
+  const PolarMap m = u.unwarp(renderField(lens, [](const glm::dvec3&) { return glm::dvec3(7.0); }));
+  for (std::size_t c = 0; c < m.cellCount(); ++c) {
+    ASSERT_NEAR(m.rgb[3 * c], u.cellMask()[c] ? 7.0f : 0.0f, 1e-5f) << "cell " << c;
+  }
+  // The zenith is on the sensor; the horizon at phi = 0 (image right, x = 360 px) is not.
+  EXPECT_EQ(u.cellMask()[0], 1);
+  EXPECT_EQ(u.cellMask()[89 * 360], 0);
+}
+
 TEST(Unwarp, PowerPreservedForSmoothField) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> coef(-0.3, 0.3);

@@ -16,9 +16,9 @@
 namespace ls::capture {
 namespace {
 
-// Entry keys: slot = 4 cell + phase in the low bits, the pixel advance to the next entry above.
+// Entry keys: cell | phase << cellBits in the low kSlotBits bits (so one AND gives the cell, or
+// the phase-major slot of a Bayer frame), the pixel advance to the next entry above them.
 constexpr int kSlotBits = 22;
-constexpr std::uint32_t kSlotMask = (std::uint32_t{1} << kSlotBits) - 1u;
 constexpr int kAdvanceShift = kSlotBits;
 constexpr std::uint32_t kMaxAdvance = (std::uint32_t{1} << (32 - kSlotBits)) - 1u;
 constexpr std::size_t kMaxCells = std::size_t{1} << (kSlotBits - 2);
@@ -80,16 +80,12 @@ float loadF32(const std::uint8_t* data, std::size_t i) {
 }
 
 // --- Loaders: pixel offset -> radiance ---------------------------------------------------------
-/// Integer codes through a table, codes above it clamped to the top entry.
+/// Integer codes through a table that covers every code of the container (lutForCodes).
 template <bool kWide>
 struct MonoLut {
   const std::uint8_t* data;
   const float* lut;
-  std::uint32_t maxCode;
-  float operator()(std::uint32_t p) const {
-    const std::uint32_t code = kWide ? loadU16(data, p) : data[p];
-    return lut[std::min(code, maxCode)];
-  }
+  float operator()(std::uint32_t p) const { return lut[kWide ? loadU16(data, p) : data[p]]; }
 };
 template <bool kWide>
 struct MonoIdentity {
@@ -102,13 +98,9 @@ template <bool kWide>
 struct RgbLut {
   const std::uint8_t* data;
   const float* lut;
-  std::uint32_t maxCode;
   void operator()(std::uint32_t p, float* v) const {
     const std::size_t i = 3 * static_cast<std::size_t>(p);
-    for (std::size_t c = 0; c < 3; ++c) {
-      const std::uint32_t code = kWide ? loadU16(data, i + c) : data[i + c];
-      v[c] = lut[std::min(code, maxCode)];
-    }
+    for (std::size_t c = 0; c < 3; ++c) v[c] = lut[kWide ? loadU16(data, i + c) : data[i + c]];
   }
 };
 template <bool kWide>
@@ -139,64 +131,70 @@ struct RgbImage {
 };
 
 // --- The streaming kernels ----------------------------------------------------------------------
-// Two accumulator banks, alternate entries: consecutive entries of one cell do not wait on each
-// other's read-modify-write. Both paths (Image and RawFrame) run these same loops, so they add
-// the same numbers in the same order.
+// kBanks accumulator banks, entries dealt round-robin: consecutive entries of one cell do not
+// wait on each other's read-modify-write through memory. Both paths (Image and RawFrame) run
+// these same loops, so they add the same numbers in the same order.
+constexpr int kBanks = 2;
 
-/// acc[slot] += w L, slot = 4 cell + phase (kPhase) or cell.
-template <bool kPhase, class Load>
+/// bank[e % kBanks][key & mask] += w L (mask keeps the cell, or the cell and the Bayer phase);
+/// banks `stride` apart.
+template <class Load>
 void accumulateMono(std::span<const std::uint32_t> key, std::span<const float> weight,
-                    std::uint32_t p, const Load& load, float* __restrict acc0,
-                    float* __restrict acc1) {
+                    std::uint32_t p, const Load& load, std::uint32_t mask, float* __restrict acc,
+                    std::size_t stride) {
   const std::size_t n = key.size();
   const std::uint32_t* k = key.data();
   const float* w = weight.data();
-  const auto slot = [](std::uint32_t kk) {
-    return kPhase ? (kk & kSlotMask) : ((kk & kSlotMask) >> 2);
-  };
+  const auto slot = [mask](std::uint32_t kk) { return kk & mask; };
   std::size_t e = 0;
-  for (; e + 2 <= n; e += 2) {
-    const std::uint32_t k0 = k[e];
-    acc0[slot(k0)] += w[e] * load(p);
-    p += k0 >> kAdvanceShift;
-    const std::uint32_t k1 = k[e + 1];
-    acc1[slot(k1)] += w[e + 1] * load(p);
-    p += k1 >> kAdvanceShift;
+  for (; e + kBanks <= n; e += kBanks) {
+    for (int b = 0; b < kBanks; ++b) {
+      const std::uint32_t kb = k[e + static_cast<std::size_t>(b)];
+      acc[static_cast<std::size_t>(b) * stride + slot(kb)] += w[e + static_cast<std::size_t>(b)] * load(p);
+      p += kb >> kAdvanceShift;
+    }
   }
-  if (e < n) acc0[slot(k[e])] += w[e] * load(p);
+  for (; e < n; ++e) {
+    acc[slot(k[e])] += w[e] * load(p);
+    p += k[e] >> kAdvanceShift;
+  }
 }
 
-/// acc[3 cell + c] += w L_c.
+/// bank[e % kBanks][3 cell + c] += w L_c, cell = key & mask.
 template <class Load>
 void accumulateRgb(std::span<const std::uint32_t> key, std::span<const float> weight,
-                   std::uint32_t p, const Load& load, float* __restrict acc0,
-                   float* __restrict acc1) {
+                   std::uint32_t p, const Load& load, std::uint32_t mask, float* __restrict acc,
+                   std::size_t stride) {
   const std::size_t n = key.size();
   const std::uint32_t* k = key.data();
   const float* w = weight.data();
   float v[3];
   std::size_t e = 0;
-  for (; e + 2 <= n; e += 2) {
-    const std::uint32_t k0 = k[e];
-    load(p, v);
-    float* a0 = acc0 + 3 * ((k0 & kSlotMask) >> 2);
-    a0[0] += w[e] * v[0];
-    a0[1] += w[e] * v[1];
-    a0[2] += w[e] * v[2];
-    p += k0 >> kAdvanceShift;
-    const std::uint32_t k1 = k[e + 1];
-    load(p, v);
-    float* a1 = acc1 + 3 * ((k1 & kSlotMask) >> 2);
-    a1[0] += w[e + 1] * v[0];
-    a1[1] += w[e + 1] * v[1];
-    a1[2] += w[e + 1] * v[2];
-    p += k1 >> kAdvanceShift;
+  for (; e + kBanks <= n; e += kBanks) {
+    for (int b = 0; b < kBanks; ++b) {
+      const std::uint32_t kb = k[e + static_cast<std::size_t>(b)];
+      const float wb = w[e + static_cast<std::size_t>(b)];
+      load(p, v);
+      float* a = acc + static_cast<std::size_t>(b) * stride + 3 * (kb & mask);
+      a[0] += wb * v[0];
+      a[1] += wb * v[1];
+      a[2] += wb * v[2];
+      p += kb >> kAdvanceShift;
+    }
   }
-  if (e < n) {
+  for (; e < n; ++e) {
     load(p, v);
-    float* a0 = acc0 + 3 * ((k[e] & kSlotMask) >> 2);
-    for (int c = 0; c < 3; ++c) a0[c] += w[e] * v[c];
+    float* a = acc + 3 * (k[e] & mask);
+    for (int c = 0; c < 3; ++c) a[c] += w[e] * v[c];
+    p += k[e] >> kAdvanceShift;
   }
+}
+
+/// Sum of the banks at index i, in a fixed order.
+inline float bankSum(const float* acc, std::size_t stride, std::size_t i) {
+  float s = acc[i];
+  for (int b = 1; b < kBanks; ++b) s += acc[static_cast<std::size_t>(b) * stride + i];
+  return s;
 }
 
 /// Zeroed per-thread scratch of n floats (no allocation once it has grown).
@@ -207,14 +205,23 @@ float* scratch(std::size_t n) {
   return buffer.data();
 }
 
-/// The table made safe to read: the response's LUT itself when every entry is finite and
-/// non-negative, else a sanitised copy.
-std::span<const float> cleanLut(std::span<const float> lut) {
-  if (std::all_of(lut.begin(), lut.end(), [](float v) { return clean(v) == v; })) return lut;
-  thread_local std::vector<float> copy;
-  copy.assign(lut.begin(), lut.end());
-  for (float& v : copy) v = clean(v);
-  return copy;
+/// The response's table made safe to index with any code of the frame's container: entries
+/// sanitised, codes above the table mapped to its top entry, so the kernels index it without a
+/// clamp. Cached per thread: rebuilt only when the response's table changes (one memcmp/frame).
+const float* lutForCodes(std::span<const float> lut, int containerBits) {
+  struct Cache {
+    std::vector<float> source;
+    std::vector<float> table;
+  };
+  thread_local Cache cache;
+  const std::size_t codes = std::size_t{1} << containerBits;
+  if (cache.table.size() != codes || cache.source.size() != lut.size() ||
+      std::memcmp(cache.source.data(), lut.data(), lut.size_bytes()) != 0) {
+    cache.source.assign(lut.begin(), lut.end());
+    cache.table.resize(codes);
+    for (std::size_t c = 0; c < codes; ++c) cache.table[c] = clean(lut[std::min(c, lut.size() - 1)]);
+  }
+  return cache.table.data();
 }
 
 /// Mosaic phase (x & 1) + 2 (y & 1) of the red and blue sites of a Bayer format.
@@ -260,6 +267,10 @@ Unwarper::Unwarper(const FisheyeLens& lens, const UnwarpOptions& options) {
   const std::size_t cells = static_cast<std::size_t>(PW) * static_cast<std::size_t>(PH);
   // A lens that cannot be used gives an empty table: every cell masked.
   lensStatus_ = validateLens(lens);
+  if (lensStatus_.ok() && static_cast<std::uint64_t>(lens.width) * static_cast<std::uint64_t>(lens.height) >
+                              std::uint64_t{0xffffffffu}) {
+    lensStatus_ = Error{"unwarp: a sensor of more than 2^32 - 1 pixels"};
+  }
   const int W = lensStatus_.ok() ? sensorWidth_ : 0;
   const int H = lensStatus_.ok() ? sensorHeight_ : 0;
 
@@ -447,17 +458,22 @@ Unwarper::Unwarper(const FisheyeLens& lens, const UnwarpOptions& options) {
 
   // Step 5: pack the keys; advance = next pixel - this pixel, zero-weight entries bridging gaps
   // longer than kMaxAdvance.
+  cellBits_ = 0;
+  while ((std::size_t{1} << cellBits_) < cells) ++cellBits_;
+  const auto keyOf = [this](std::uint32_t slot) {  // 4 cell + phase -> cell | phase << cellBits
+    return (slot >> 2) | ((slot & 3u) << cellBits_);
+  };
   key_.reserve(entrySlot.size());
   weight_.reserve(entrySlot.size());
   firstPixel_ = entryPixel.empty() ? 0u : entryPixel.front();
   for (std::size_t e = 0; e < entrySlot.size(); ++e) {
     std::uint32_t gap = e + 1 < entrySlot.size() ? entryPixel[e + 1] - entryPixel[e] : 0u;
     std::uint32_t step = std::min(gap, kMaxAdvance);
-    key_.push_back(entrySlot[e] | (step << kAdvanceShift));
+    key_.push_back(keyOf(entrySlot[e]) | (step << kAdvanceShift));
     weight_.push_back(entryWeight[e]);
     for (gap -= step; gap > 0; gap -= step) {
       step = std::min(gap, kMaxAdvance);
-      key_.push_back(entrySlot[e] | (step << kAdvanceShift));
+      key_.push_back(keyOf(entrySlot[e]) | (step << kAdvanceShift));
       weight_.push_back(0.0f);
     }
   }
@@ -480,15 +496,16 @@ std::vector<float> Unwarper::pixelSolidAngles() const {
 template <class Load>
 void Unwarper::runMono(const Load& load, bool bayer, PixelFormat format, PolarMap& out) const {
   const std::size_t cells = cellMask_.size();
-  const std::size_t slots = bayer ? 4 * cells : cells;
-  float* acc0 = scratch(2 * slots);
-  float* acc1 = acc0 + slots;
+  const std::size_t stride = std::size_t{1} << cellBits_;  // between phases of a Bayer frame
+  const std::size_t slots = bayer ? 4 * stride : cells;
+  float* acc = scratch(kBanks * slots);
   float* rgb = out.rgb.data();
+  const std::uint32_t cellMask = static_cast<std::uint32_t>(stride - 1);
   if (!bayer) {
-    accumulateMono<false>(key_, weight_, firstPixel_, load, acc0, acc1);
+    accumulateMono(key_, weight_, firstPixel_, load, cellMask, acc, slots);
     // Mean = sum(w L) / sum(w), grey.
     for (std::size_t c = 0; c < cells; ++c) {
-      const float v = (acc0[c] + acc1[c]) * invWeight_[c];
+      const float v = bankSum(acc, slots, c) * invWeight_[c];
       rgb[3 * c] = v;
       rgb[3 * c + 1] = v;
       rgb[3 * c + 2] = v;
@@ -500,7 +517,7 @@ void Unwarper::runMono(const Load& load, bool bayer, PixelFormat format, PolarMa
     }
     return;
   }
-  accumulateMono<true>(key_, weight_, firstPixel_, load, acc0, acc1);
+  accumulateMono(key_, weight_, firstPixel_, load, (cellMask << 2) | 3u, acc, slots);
   // Per colour: R and B from one phase each, G from the other two.
   const BayerSites sites = bayerSites(format).value_or(BayerSites{});
   const std::size_t r = static_cast<std::size_t>(sites.red);
@@ -509,12 +526,11 @@ void Unwarper::runMono(const Load& load, bool bayer, PixelFormat format, PolarMa
   const std::size_t g2 = 3 - g1;
   const std::size_t gInv = g1 == 1 ? 4 : 5;
   for (std::size_t c = 0; c < cells; ++c) {
-    const float* a0 = acc0 + 4 * c;
-    const float* a1 = acc1 + 4 * c;
     const float* inv = invPhase_.data() + 6 * c;
-    rgb[3 * c] = (a0[r] + a1[r]) * inv[r];
-    rgb[3 * c + 1] = ((a0[g1] + a1[g1]) + (a0[g2] + a1[g2])) * inv[gInv];
-    rgb[3 * c + 2] = (a0[b] + a1[b]) * inv[b];
+    rgb[3 * c] = bankSum(acc, slots, r * stride + c) * inv[r];
+    rgb[3 * c + 1] =
+        (bankSum(acc, slots, g1 * stride + c) + bankSum(acc, slots, g2 * stride + c)) * inv[gInv];
+    rgb[3 * c + 2] = bankSum(acc, slots, b * stride + c) * inv[b];
   }
   for (const PhaseFill& f : phaseFill_) {
     const float* inv = invPhase_.data() + 6 * static_cast<std::size_t>(f.cell);
@@ -528,13 +544,13 @@ void Unwarper::runMono(const Load& load, bool bayer, PixelFormat format, PolarMa
 template <class Load>
 void Unwarper::runRgb(const Load& load, PolarMap& out) const {
   const std::size_t cells = cellMask_.size();
-  float* acc0 = scratch(6 * cells);
-  float* acc1 = acc0 + 3 * cells;
-  accumulateRgb(key_, weight_, firstPixel_, load, acc0, acc1);
+  float* acc = scratch(kBanks * 3 * cells);
+  const std::uint32_t cellMask = (std::uint32_t{1} << cellBits_) - 1u;
+  accumulateRgb(key_, weight_, firstPixel_, load, cellMask, acc, 3 * cells);
   float* rgb = out.rgb.data();
   for (std::size_t c = 0; c < cells; ++c) {
     const float inv = invWeight_[c];
-    for (std::size_t k = 0; k < 3; ++k) rgb[3 * c + k] = (acc0[3 * c + k] + acc1[3 * c + k]) * inv;
+    for (std::size_t k = 0; k < 3; ++k) rgb[3 * c + k] = bankSum(acc, 3 * cells, 3 * c + k) * inv;
   }
   for (const BilinearFill& f : bilinear_) {
     float v[4][3];
@@ -585,11 +601,11 @@ Status Unwarper::unwarpInto(const RawFrame& frame, const Response& response,
                  std::to_string(response.bits()) + " bits"};
   }
   const std::uint8_t* data = frame.data.data();
-  const std::span<const float> lut = cleanLut(response.lut());
-  const bool identity = lut.empty();
-  const float* table = lut.data();
-  const std::uint32_t maxCode = identity ? 0u : static_cast<std::uint32_t>(lut.size() - 1);
   const PixelFormat f = frame.format;
+  const std::span<const float> lut = response.lut();
+  const bool identity = lut.empty();
+  const int containerBits = 8 * bytesPerPixel(f) / channelCount(f);
+  const float* table = identity || !integer ? nullptr : lutForCodes(lut, containerBits);
   const bool bayer = bayerSites(f).has_value();
   switch (f) {
     case PixelFormat::Mono8:
@@ -600,7 +616,7 @@ Status Unwarper::unwarpInto(const RawFrame& frame, const Response& response,
       if (identity) {
         runMono(MonoIdentity<false>{data}, bayer, f, out);
       } else {
-        runMono(MonoLut<false>{data, table, maxCode}, bayer, f, out);
+        runMono(MonoLut<false>{data, table}, bayer, f, out);
       }
       break;
     case PixelFormat::Mono16:
@@ -611,21 +627,21 @@ Status Unwarper::unwarpInto(const RawFrame& frame, const Response& response,
       if (identity) {
         runMono(MonoIdentity<true>{data}, bayer, f, out);
       } else {
-        runMono(MonoLut<true>{data, table, maxCode}, bayer, f, out);
+        runMono(MonoLut<true>{data, table}, bayer, f, out);
       }
       break;
     case PixelFormat::Rgb8:
       if (identity) {
         runRgb(RgbIdentity<false>{data}, out);
       } else {
-        runRgb(RgbLut<false>{data, table, maxCode}, out);
+        runRgb(RgbLut<false>{data, table}, out);
       }
       break;
     case PixelFormat::Rgb16:
       if (identity) {
         runRgb(RgbIdentity<true>{data}, out);
       } else {
-        runRgb(RgbLut<true>{data, table, maxCode}, out);
+        runRgb(RgbLut<true>{data, table}, out);
       }
       break;
     case PixelFormat::RgbFloat:

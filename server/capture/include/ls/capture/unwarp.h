@@ -100,12 +100,13 @@ class Unwarper {
   int sensorHeight_ = 0;
   int polarWidth_ = 0;
   int polarHeight_ = 0;
-  // Entries in pixel order, SoA. key = slot | advance << kAdvanceShift, slot = 4 cell + phase,
-  // advance = pixel of the next entry - pixel of this one (zero-weight entries bridge longer
-  // gaps). The first entry's pixel is firstPixel_.
+  // Entries in pixel order, SoA. key = cell | phase << cellBits_ | advance << 22, phase =
+  // (x & 1) + 2 (y & 1), advance = pixel of the next entry - pixel of this one (zero-weight
+  // entries bridge longer gaps). The first entry's pixel is firstPixel_.
   std::vector<std::uint32_t> key_;
   std::vector<float> weight_;
   std::uint32_t firstPixel_ = 0;
+  int cellBits_ = 0;  ///< 2^cellBits_ >= cells
   std::vector<float> cellWeight_;    ///< sum of weights per cell
   std::vector<float> invWeight_;     ///< 1 / cellWeight_ (0 without samples or masked)
   std::vector<float> invPhase_;      ///< per cell 6: 1/sum w of phases 0..3, of {1,2}, of {0,3}
