@@ -1,5 +1,7 @@
 // Fisheye unwarp (server/capture/src/unwarp.cpp): the fused RawFrame -> LUT -> PolarMap pass
 // against one plain read of the same frame (the memory-bandwidth limit), at 1 and 4 Mpx.
+#include <benchmark/benchmark.h>
+
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -7,8 +9,6 @@
 #include <memory>
 #include <random>
 #include <vector>
-
-#include <benchmark/benchmark.h>
 
 #include "ls/capture/unwarp.h"
 
@@ -40,8 +40,8 @@ RawFrame frameOf(int n, PixelFormat format, int bits) {
   f.height = n;
   f.format = format;
   f.bitDepth = bits;
-  const std::size_t values = static_cast<std::size_t>(n) * n *
-                             static_cast<std::size_t>(ls::capture::channelCount(format));
+  const std::size_t values =
+      static_cast<std::size_t>(n) * n * static_cast<std::size_t>(ls::capture::channelCount(format));
   const int bytes = ls::capture::bytesPerPixel(format) / ls::capture::channelCount(format);
   f.data.resize(values * static_cast<std::size_t>(bytes));
   std::mt19937 rng(3);
@@ -112,7 +112,12 @@ void BM_UnwarpIntoMono16Log12(benchmark::State& state) {
   }
   setCounters(state, n, &u);
 }
-BENCHMARK(BM_UnwarpIntoMono16Log12)->Arg(256)->Arg(512)->Arg(1024)->Arg(2048)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_UnwarpIntoMono16Log12)
+    ->Arg(256)
+    ->Arg(512)
+    ->Arg(1024)
+    ->Arg(2048)
+    ->Unit(benchmark::kMicrosecond);
 
 /// Other formats at 1 Mpx: Bayer 12-bit (per-phase sums), RGB8 (three codes per pixel).
 void BM_UnwarpBayerRG16(benchmark::State& state) {

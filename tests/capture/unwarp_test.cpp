@@ -1,18 +1,18 @@
 #include "ls/capture/unwarp.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <functional>
+#include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
 #include <optional>
 #include <random>
 #include <set>
 #include <vector>
-
-#include <glm/geometric.hpp>
-#include <glm/gtc/matrix_transform.hpp>
-#include <gtest/gtest.h>
 
 #include "ls/core/mapping.h"
 
@@ -52,7 +52,8 @@ double densityAt(const FisheyeLens& lens, const glm::dvec2& q) {
 /// An image of the lens's size: pixel = L(direction of its centre), 0 outside the circle.
 Image renderField(const FisheyeLens& lens, const std::function<glm::dvec3(const glm::dvec3&)>& L,
                   float outside = 0.0f) {
-  Image img{lens.width, lens.height, std::vector<float>(3 * static_cast<std::size_t>(lens.width) * lens.height, outside)};
+  Image img{lens.width, lens.height,
+            std::vector<float>(3 * static_cast<std::size_t>(lens.width) * lens.height, outside)};
   for (int y = 0; y < lens.height; ++y) {
     for (int x = 0; x < lens.width; ++x) {
       const auto d = lens.unproject({x + 0.5, y + 0.5});
@@ -90,7 +91,8 @@ TEST(Unwarp, SolidAnglesSumToTheImageCircle) {
     const Unwarper u(lens);
     ASSERT_TRUE(u.lensStatus().ok()) << u.lensStatus().error();
     const double expected = circleSolidAngle(lens.maxThetaRad);
-    EXPECT_NEAR(u.sampledSolidAngle() / expected, 1.0, 1e-4) << "fov " << 2 * lens.maxThetaRad / kDeg;
+    EXPECT_NEAR(u.sampledSolidAngle() / expected, 1.0, 1e-4)
+        << "fov " << 2 * lens.maxThetaRad / kDeg;
     // What the cells hold is what the pixels gave.
     double cells = 0.0, pixels = 0.0;
     for (float w : u.cellWeights()) cells += w;
@@ -213,7 +215,8 @@ TEST(Unwarp, PowerPreservedForSmoothField) {
                           polarCellSolidAngle(i, m.width, m.height);
         }
       }
-      for (int k = 0; k < 3; ++k) EXPECT_NEAR(power[k] / coveredField[k], 1.0, 2e-3) << "channel " << k;
+      for (int k = 0; k < 3; ++k)
+        EXPECT_NEAR(power[k] / coveredField[k], 1.0, 2e-3) << "channel " << k;
     }
   }
 }
@@ -224,7 +227,8 @@ std::set<std::size_t> footprintCells(const FisheyeLens& lens, int x, int y, int 
   const int n = 64;
   for (int v = 0; v <= n; ++v) {
     for (int s = 0; s <= n; ++s) {
-      const auto d = lens.unproject({x + static_cast<double>(s) / n, y + static_cast<double>(v) / n});
+      const auto d =
+          lens.unproject({x + static_cast<double>(s) / n, y + static_cast<double>(v) / n});
       if (!d || d->z < 0.0) continue;
       const Cell c = directionToPolarCell(*d, w, h);
       cells.insert(static_cast<std::size_t>(c.i) * w + c.j);
@@ -269,13 +273,15 @@ TEST(Unwarp, HotPixelPowerStaysInItsFootprint) {
 
 /// A disc source of angular radius alpha around dir, rendered by 16 x 16 supersampling.
 Image renderSun(const FisheyeLens& lens, const glm::dvec3& dir, double alpha, float L) {
-  Image img{lens.width, lens.height, std::vector<float>(3 * static_cast<std::size_t>(lens.width) * lens.height, 0.0f)};
+  Image img{lens.width, lens.height,
+            std::vector<float>(3 * static_cast<std::size_t>(lens.width) * lens.height, 0.0f)};
   const auto centre = lens.project(dir);
   const double cosAlpha = std::cos(alpha);
   const int reach = 40;
   const int n = 16;
   for (int y = static_cast<int>(centre->y) - reach; y <= static_cast<int>(centre->y) + reach; ++y) {
-    for (int x = static_cast<int>(centre->x) - reach; x <= static_cast<int>(centre->x) + reach; ++x) {
+    for (int x = static_cast<int>(centre->x) - reach; x <= static_cast<int>(centre->x) + reach;
+         ++x) {
       int inside = 0;
       for (int v = 0; v < n; ++v) {
         for (int s = 0; s < n; ++s) {
@@ -293,7 +299,8 @@ TEST(Unwarp, SunPowerAndDirectionAreRecovered) {
   const FisheyeLens lens = equidistantLens(1024, 180.0);  // 1 px = 0.176 degrees
   for (const UnwarpOptions options : {UnwarpOptions{}, UnwarpOptions{720, 180, 4}}) {
     const Unwarper u(lens, options);
-    for (const auto& [theta, phi] : {std::pair{40.0, 70.0}, std::pair{72.5, 200.3}, std::pair{8.0, 315.0}}) {
+    for (const auto& [theta, phi] :
+         {std::pair{40.0, 70.0}, std::pair{72.5, 200.3}, std::pair{8.0, 315.0}}) {
       const glm::dvec3 dir = sphericalToDirection(phi * kDeg, theta * kDeg);
       const double alpha = 0.5 * kDeg;  // ~6 px wide
       const float L = 5e4f;
@@ -309,7 +316,8 @@ TEST(Unwarp, SunPowerAndDirectionAreRecovered) {
       }
       const double expected = L * circleSolidAngle(alpha);
       EXPECT_NEAR(power / expected, 1.0, 0.02) << "theta " << theta << " cells " << m.width;
-      const double errorDeg = std::acos(std::min(1.0, glm::dot(glm::normalize(centroid), dir))) / kDeg;
+      const double errorDeg =
+          std::acos(std::min(1.0, glm::dot(glm::normalize(centroid), dir))) / kDeg;
       EXPECT_LT(errorDeg, 0.5) << "theta " << theta << " cells " << m.width;
     }
   }
@@ -325,7 +333,8 @@ TEST(Unwarp, CellsBeyondMaxThetaAreMasked) {
     }
   }
   // Bright pixels outside the circle never leak in; masked cells are 0.
-  const PolarMap m = u.unwarp(renderField(lens, [](const glm::dvec3&) { return glm::dvec3(3.0); }, 1e9f));
+  const PolarMap m = u.unwarp(renderField(
+      lens, [](const glm::dvec3&) { return glm::dvec3(3.0); }, 1e9f));
   for (int i = 80; i < 90; ++i) {
     for (int j = 0; j < 360; ++j) ASSERT_EQ(m.cell(j, i)[0], 0.0f);
   }
@@ -358,11 +367,14 @@ RawFrame randomFrame(int w, int h, PixelFormat f, int bits, std::uint32_t seed) 
   frame.bitDepth = f == PixelFormat::RgbFloat ? 32 : bits;
   frame.data.resize(static_cast<std::size_t>(w) * h * static_cast<std::size_t>(bytesPerPixel(f)));
   std::mt19937 rng(seed);
-  const std::size_t values = static_cast<std::size_t>(w) * h * static_cast<std::size_t>(channelCount(f));
+  const std::size_t values =
+      static_cast<std::size_t>(w) * h * static_cast<std::size_t>(channelCount(f));
   for (std::size_t i = 0; i < values; ++i) {
-    const std::uint32_t code = static_cast<std::uint32_t>(rng()) & ((1u << std::min(bits, 16)) - 1u);
+    const std::uint32_t code =
+        static_cast<std::uint32_t>(rng()) & ((1u << std::min(bits, 16)) - 1u);
     if (f == PixelFormat::RgbFloat) {
-      const float v = static_cast<float>(std::exp(std::uniform_real_distribution<double>(-8, 8)(rng)));
+      const float v =
+          static_cast<float>(std::exp(std::uniform_real_distribution<double>(-8, 8)(rng)));
       std::memcpy(frame.data.data() + 4 * i, &v, 4);
     } else if (bytesPerPixel(f) / channelCount(f) == 2) {
       const auto c16 = static_cast<std::uint16_t>(code);
@@ -376,7 +388,8 @@ RawFrame randomFrame(int w, int h, PixelFormat f, int bits, std::uint32_t seed) 
 
 /// The frame's radiance computed here from the LUT (mono -> grey).
 Image radianceOf(const RawFrame& frame, const Response& r) {
-  Image img{frame.width, frame.height, std::vector<float>(3 * static_cast<std::size_t>(frame.width) * frame.height)};
+  Image img{frame.width, frame.height,
+            std::vector<float>(3 * static_cast<std::size_t>(frame.width) * frame.height)};
   const std::size_t n = static_cast<std::size_t>(frame.width) * frame.height;
   const bool mono = channelCount(frame.format) == 1;
   const int bytes = bytesPerPixel(frame.format) / channelCount(frame.format);
@@ -447,10 +460,33 @@ RawFrame bayerFrame(int w, int h, PixelFormat f, int bits,
   // Colour of phase (x & 1) + 2 (y & 1) for the four patterns.
   int colour[4];
   switch (f) {
-    case PixelFormat::BayerRG8: case PixelFormat::BayerRG16: colour[0] = 0; colour[1] = 1; colour[2] = 1; colour[3] = 2; break;
-    case PixelFormat::BayerGR8: case PixelFormat::BayerGR16: colour[0] = 1; colour[1] = 0; colour[2] = 2; colour[3] = 1; break;
-    case PixelFormat::BayerGB8: case PixelFormat::BayerGB16: colour[0] = 1; colour[1] = 2; colour[2] = 0; colour[3] = 1; break;
-    default: colour[0] = 2; colour[1] = 1; colour[2] = 1; colour[3] = 0; break;
+    case PixelFormat::BayerRG8:
+    case PixelFormat::BayerRG16:
+      colour[0] = 0;
+      colour[1] = 1;
+      colour[2] = 1;
+      colour[3] = 2;
+      break;
+    case PixelFormat::BayerGR8:
+    case PixelFormat::BayerGR16:
+      colour[0] = 1;
+      colour[1] = 0;
+      colour[2] = 2;
+      colour[3] = 1;
+      break;
+    case PixelFormat::BayerGB8:
+    case PixelFormat::BayerGB16:
+      colour[0] = 1;
+      colour[1] = 2;
+      colour[2] = 0;
+      colour[3] = 1;
+      break;
+    default:
+      colour[0] = 2;
+      colour[1] = 1;
+      colour[2] = 1;
+      colour[3] = 0;
+      break;
   }
   RawFrame frame;
   frame.width = w;
@@ -485,12 +521,14 @@ TEST(Unwarp, BayerPixelsFeedOnlyTheirColour) {
     const Response r = wide ? Response::logarithmic(200.0, 2000.0, 12) : Response::linear(2.0, 8);
     // A grey scene: every site the same code -> every covered cell grey.
     const std::uint32_t grey = wide ? 2345u : 123u;
-    const Result<PolarMap> g = u.unwarp(bayerFrame(256, 256, f, bits, [&](int, int, int) { return grey; }), r);
+    const Result<PolarMap> g =
+        u.unwarp(bayerFrame(256, 256, f, bits, [&](int, int, int) { return grey; }), r);
     ASSERT_TRUE(g.ok()) << g.error();
     const float want = r.radiance(grey);
     // Distinct codes per colour: each channel sees only its own sites, zenith cells included.
     const std::uint32_t codes[3] = {wide ? 1000u : 10u, wide ? 2500u : 100u, wide ? 4000u : 250u};
-    const Result<PolarMap> s = u.unwarp(bayerFrame(256, 256, f, bits, [&](int, int, int c) { return codes[c]; }), r);
+    const Result<PolarMap> s =
+        u.unwarp(bayerFrame(256, 256, f, bits, [&](int, int, int c) { return codes[c]; }), r);
     ASSERT_TRUE(s.ok()) << s.error();
     for (std::size_t c = 0; c < g->cellCount(); ++c) {
       for (int k = 0; k < 3; ++k) {
@@ -561,21 +599,24 @@ TEST(Unwarp, NeverNaN) {
   const float bad[] = {std::nanf(""), INFINITY, -INFINITY, -5.0f, 3.4e38f};
   for (std::size_t i = 0; i < img.rgb.size(); i += 7) img.rgb[i] = bad[(i / 7) % 5];
   const PolarMap m = u.unwarp(img);
-  EXPECT_TRUE(std::all_of(m.rgb.begin(), m.rgb.end(), [](float v) { return std::isfinite(v) && v >= 0.0f; }));
+  EXPECT_TRUE(std::all_of(m.rgb.begin(), m.rgb.end(),
+                          [](float v) { return std::isfinite(v) && v >= 0.0f; }));
   // The same as a float frame.
-  RawFrame frame{192, 192, PixelFormat::RgbFloat, 32, std::vector<std::uint8_t>(4 * img.rgb.size())};
+  RawFrame frame{192, 192, PixelFormat::RgbFloat, 32,
+                 std::vector<std::uint8_t>(4 * img.rgb.size())};
   std::memcpy(frame.data.data(), img.rgb.data(), frame.data.size());
   const Result<PolarMap> f = u.unwarp(frame, Response());
   ASSERT_TRUE(f.ok()) << f.error();
   expectMapsAgree(f.value(), m, 0.0);
   // A 16-bit log response whose table clamps to FLT_MAX at the top: huge but finite.
   const Response huge = Response::logarithmic(10.0, 30000.0, 16);
-  const Result<PolarMap> g =
-      u.unwarp(randomFrame(192, 192, PixelFormat::Mono16, 16, 9), huge);
+  const Result<PolarMap> g = u.unwarp(randomFrame(192, 192, PixelFormat::Mono16, 16, 9), huge);
   ASSERT_TRUE(g.ok()) << g.error();
   EXPECT_FALSE(std::any_of(g->rgb.begin(), g->rgb.end(), [](float v) { return std::isnan(v); }));
   // Black frames give black maps.
-  const Result<PolarMap> z = u.unwarp(RawFrame{192, 192, PixelFormat::Mono16, 12, std::vector<std::uint8_t>(2 * 192 * 192, 0)}, Response::linear(1.0, 12));
+  const Result<PolarMap> z = u.unwarp(
+      RawFrame{192, 192, PixelFormat::Mono16, 12, std::vector<std::uint8_t>(2 * 192 * 192, 0)},
+      Response::linear(1.0, 12));
   ASSERT_TRUE(z.ok());
   EXPECT_TRUE(std::all_of(z->rgb.begin(), z->rgb.end(), [](float v) { return v == 0.0f; }));
 }

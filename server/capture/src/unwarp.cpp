@@ -4,12 +4,11 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <glm/geometric.hpp>
 #include <optional>
 #include <span>
 #include <string>
 #include <utility>
-
-#include <glm/geometric.hpp>
 
 #include "ls/core/mapping.h"
 
@@ -150,7 +149,8 @@ void accumulateMono(std::span<const std::uint32_t> key, std::span<const float> w
   for (; e + kBanks <= n; e += kBanks) {
     for (int b = 0; b < kBanks; ++b) {
       const std::uint32_t kb = k[e + static_cast<std::size_t>(b)];
-      acc[static_cast<std::size_t>(b) * stride + slot(kb)] += w[e + static_cast<std::size_t>(b)] * load(p);
+      acc[static_cast<std::size_t>(b) * stride + slot(kb)] +=
+          w[e + static_cast<std::size_t>(b)] * load(p);
       p += kb >> kAdvanceShift;
     }
   }
@@ -219,7 +219,8 @@ const float* lutForCodes(std::span<const float> lut, int containerBits) {
       std::memcmp(cache.source.data(), lut.data(), lut.size_bytes()) != 0) {
     cache.source.assign(lut.begin(), lut.end());
     cache.table.resize(codes);
-    for (std::size_t c = 0; c < codes; ++c) cache.table[c] = clean(lut[std::min(c, lut.size() - 1)]);
+    for (std::size_t c = 0; c < codes; ++c)
+      cache.table[c] = clean(lut[std::min(c, lut.size() - 1)]);
   }
   return cache.table.data();
 }
@@ -267,8 +268,9 @@ Unwarper::Unwarper(const FisheyeLens& lens, const UnwarpOptions& options) {
   const std::size_t cells = static_cast<std::size_t>(PW) * static_cast<std::size_t>(PH);
   // A lens that cannot be used gives an empty table: every cell masked.
   lensStatus_ = validateLens(lens);
-  if (lensStatus_.ok() && static_cast<std::uint64_t>(lens.width) * static_cast<std::uint64_t>(lens.height) >
-                              std::uint64_t{0xffffffffu}) {
+  if (lensStatus_.ok() &&
+      static_cast<std::uint64_t>(lens.width) * static_cast<std::uint64_t>(lens.height) >
+          std::uint64_t{0xffffffffu}) {
     lensStatus_ = Error{"unwarp: a sensor of more than 2^32 - 1 pixels"};
   }
   const int W = lensStatus_.ok() ? sensorWidth_ : 0;
@@ -428,8 +430,12 @@ Unwarper::Unwarper(const FisheyeLens& lens, const UnwarpOptions& options) {
       const double y0 = std::floor(gy);
       const double tx = gx - x0;
       const double ty = gy - y0;
-      const auto clampX = [W](double v) { return static_cast<std::uint32_t>(std::clamp(static_cast<int>(v), 0, W - 1)); };
-      const auto clampY = [H](double v) { return static_cast<std::uint32_t>(std::clamp(static_cast<int>(v), 0, H - 1)); };
+      const auto clampX = [W](double v) {
+        return static_cast<std::uint32_t>(std::clamp(static_cast<int>(v), 0, W - 1));
+      };
+      const auto clampY = [H](double v) {
+        return static_cast<std::uint32_t>(std::clamp(static_cast<int>(v), 0, H - 1));
+      };
       const std::uint32_t xs[2] = {clampX(x0), clampX(x0 + 1.0)};
       const std::uint32_t ys[2] = {clampY(y0), clampY(y0 + 1.0)};
       const double wx[2] = {1.0 - tx, tx};
@@ -517,7 +523,8 @@ void Unwarper::runMono(const Load& load, bool bayer, PixelFormat format, PolarMa
     }
     return;
   }
-  accumulateMono(key_, weight_, firstPixel_, load, (cellMask << 2) | 3u, acc, slots);
+  const std::uint32_t slotMask = (std::uint32_t{4} << cellBits_) - 1u;  // cell and phase
+  accumulateMono(key_, weight_, firstPixel_, load, slotMask, acc, slots);
   // Per colour: R and B from one phase each, G from the other two.
   const BayerSites sites = bayerSites(format).value_or(BayerSites{});
   const std::size_t r = static_cast<std::size_t>(sites.red);
@@ -580,8 +587,7 @@ Result<PolarMap> Unwarper::unwarp(const RawFrame& frame, const Response& respons
   return out;
 }
 
-Status Unwarper::unwarpInto(const RawFrame& frame, const Response& response,
-                            PolarMap& out) const {
+Status Unwarper::unwarpInto(const RawFrame& frame, const Response& response, PolarMap& out) const {
   if (Result<bool> v = frame.validate(); !v) return Error{"unwarp: " + v.error()};
   if (frame.width != sensorWidth_ || frame.height != sensorHeight_) {
     return Error{"unwarp: frame " + std::to_string(frame.sequence) + " is " +
@@ -589,7 +595,8 @@ Status Unwarper::unwarpInto(const RawFrame& frame, const Response& response,
                  ", the lens is " + std::to_string(sensorWidth_) + "x" +
                  std::to_string(sensorHeight_)};
   }
-  if (out.width != polarWidth_ || out.height != polarHeight_ || out.rgb.size() != 3 * cellMask_.size()) {
+  if (out.width != polarWidth_ || out.height != polarHeight_ ||
+      out.rgb.size() != 3 * cellMask_.size()) {
     out = PolarMap(polarWidth_, polarHeight_);
   }
   if (!lensStatus_.ok()) return Error{"unwarp: unusable lens: " + lensStatus_.error()};
@@ -644,9 +651,7 @@ Status Unwarper::unwarpInto(const RawFrame& frame, const Response& response,
         runRgb(RgbLut<true>{data, table}, out);
       }
       break;
-    case PixelFormat::RgbFloat:
-      runRgb(RgbFloatBytes{data}, out);
-      break;
+    case PixelFormat::RgbFloat: runRgb(RgbFloatBytes{data}, out); break;
   }
   return {};
 }

@@ -36,8 +36,8 @@
 namespace ls::capture {
 
 struct UnwarpOptions {
-  int polarWidth = 360;   ///< cells along phi, >= 1 (at most 2^20 cells in all)
-  int polarHeight = 90;   ///< cells along theta, >= 1
+  int polarWidth = 360;  ///< cells along phi, >= 1 (at most 2^20 cells in all)
+  int polarHeight = 90;  ///< cells along theta, >= 1
   /// Pixels whose footprint spans several cells are split into s x s sub-pixel samples (>= 1).
   int subsamples = 4;
 };
@@ -106,10 +106,10 @@ class Unwarper {
   std::vector<std::uint32_t> key_;
   std::vector<float> weight_;
   std::uint32_t firstPixel_ = 0;
-  int cellBits_ = 0;  ///< 2^cellBits_ >= cells
-  std::vector<float> cellWeight_;    ///< sum of weights per cell
-  std::vector<float> invWeight_;     ///< 1 / cellWeight_ (0 without samples or masked)
-  std::vector<float> invPhase_;      ///< per cell 6: 1/sum w of phases 0..3, of {1,2}, of {0,3}
+  int cellBits_ = 0;               ///< 2^cellBits_ >= cells
+  std::vector<float> cellWeight_;  ///< sum of weights per cell
+  std::vector<float> invWeight_;   ///< 1 / cellWeight_ (0 without samples or masked)
+  std::vector<float> invPhase_;    ///< per cell 6: 1/sum w of phases 0..3, of {1,2}, of {0,3}
   std::vector<BilinearFill> bilinear_;
   std::vector<PhaseFill> phaseFill_;
   std::vector<std::uint8_t> cellMask_;
