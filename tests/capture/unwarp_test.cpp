@@ -152,6 +152,31 @@ TEST(Unwarp, ConstantRadianceGivesConstantMap) {
   EXPECT_GT(tilted.maskedCells(), 0u);
 }
 
+TEST(Unwarp, AnyPolarSizeAndSubsampling) {
+  // From one cell for the whole hemisphere to cells far smaller than a pixel; 1 to 8 samples.
+  const FisheyeLens lens = equidistantLens(256, 180.0);
+  const Image img = renderField(lens, [](const glm::dvec3&) { return glm::dvec3(0.5, 4.0, 2.0); });
+  for (const UnwarpOptions o : {UnwarpOptions{1, 1, 4}, UnwarpOptions{7, 3, 1},
+                                UnwarpOptions{360, 90, 1}, UnwarpOptions{1440, 360, 8}}) {
+    const Unwarper u(lens, o);
+    EXPECT_EQ(u.maskedCells(), 0u);
+    // The rim's midpoint rule counts whole pixels: the lattice error of a 127 px circle is
+    // ~4e-4 here (it falls as R^(-4/3)).
+    EXPECT_NEAR(u.sampledSolidAngle() / kTwoPi, 1.0, 1e-3);
+    double weights = 0.0;
+    for (float w : u.cellWeights()) weights += w;
+    EXPECT_NEAR(weights / u.sampledSolidAngle(), 1.0, 1e-6);
+    const PolarMap m = u.unwarp(img);
+    ASSERT_EQ(m.width, o.polarWidth);
+    ASSERT_EQ(m.height, o.polarHeight);
+    for (std::size_t c = 0; c < m.cellCount(); ++c) {
+      ASSERT_NEAR(m.rgb[3 * c + 1], 4.0f, 4e-5f)
+          << o.polarWidth << "x" << o.polarHeight << " cell " << c;
+    }
+    EXPECT_NEAR(totalPower(m).z / (2.0 * kTwoPi), 1.0, 1e-5);
+  }
+}
+
 TEST(Unwarp, CircleCroppedBySensor) {
   // A full-frame fisheye: the circle (radius 200 px) is wider than the 320 x 240 sensor. Only
   // cells whose centre lands on the sensor are covered; they are still exact means.

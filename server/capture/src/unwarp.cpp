@@ -403,6 +403,10 @@ Unwarper::Unwarper(const FisheyeLens& lens, const UnwarpOptions& options) {
     std::swap(top, bottom);
   }
 
+  const auto centreInside = [&](int x, int y) {
+    return lens.unproject({x + 0.5, y + 0.5}).has_value();
+  };
+
   // Step 3: per-cell sums of the stored (float) weights, per cell and per mosaic phase.
   std::vector<double> phaseSum(4 * cells, 0.0);
   for (std::size_t e = 0; e < entrySlot.size(); ++e) phaseSum[entrySlot[e]] += entryWeight[e];
@@ -440,11 +444,26 @@ Unwarper::Unwarper(const FisheyeLens& lens, const UnwarpOptions& options) {
       const std::uint32_t ys[2] = {clampY(y0), clampY(y0 + 1.0)};
       const double wx[2] = {1.0 - tx, tx};
       const double wy[2] = {1.0 - ty, ty};
+      // Taps whose centre lies beyond the circle (dark rim pixels) are left out, the others
+      // renormalised; with none inside, the pixel under the centre alone.
+      double sum = 0.0;
+      double tapWeight[4];
       for (int t = 0; t < 4; ++t) {
         const int ix = t & 1;
         const int iy = t >> 1;
         f.pixel[t] = ys[iy] * static_cast<std::uint32_t>(W) + xs[ix];
-        f.weight[t] = static_cast<float>(wx[ix] * wy[iy]);
+        tapWeight[t] = centreInside(static_cast<int>(xs[ix]), static_cast<int>(ys[iy]))
+                           ? wx[ix] * wy[iy]
+                           : 0.0;
+        sum += tapWeight[t];
+      }
+      for (int t = 0; t < 4; ++t) {
+        f.weight[t] = sum > 0.0 ? static_cast<float>(tapWeight[t] / sum) : 0.0f;
+      }
+      if (sum <= 0.0) {
+        f.pixel[0] =
+            clampY(std::floor(q.y)) * static_cast<std::uint32_t>(W) + clampX(std::floor(q.x));
+        f.weight[0] = 1.0f;
       }
       bilinear_.push_back(f);
     }
@@ -453,8 +472,29 @@ Unwarper::Unwarper(const FisheyeLens& lens, const UnwarpOptions& options) {
       PhaseFill f;
       f.cell = static_cast<std::uint32_t>(c);
       for (int k = 0; k < 4; ++k) {
-        const int px = nearestOfParity(q.x, k & 1, W);
-        const int py = nearestOfParity(q.y, k >> 1, H);
+        // The nearest of the phase; if its centre is beyond the circle, the nearest of its
+        // same-phase neighbours whose centre is inside.
+        int px = nearestOfParity(q.x, k & 1, W);
+        int py = nearestOfParity(q.y, k >> 1, H);
+        if (!centreInside(px, py)) {
+          double best = 1e300;
+          const int x0 = px;
+          const int y0 = py;
+          for (int dy = -2; dy <= 2; dy += 2) {
+            for (int dx = -2; dx <= 2; dx += 2) {
+              const int cx = x0 + dx;
+              const int cy = y0 + dy;
+              if (cx < 0 || cx >= W || cy < 0 || cy >= H || !centreInside(cx, cy)) continue;
+              const double d2 =
+                  (cx + 0.5 - q.x) * (cx + 0.5 - q.x) + (cy + 0.5 - q.y) * (cy + 0.5 - q.y);
+              if (d2 < best) {
+                best = d2;
+                px = cx;
+                py = cy;
+              }
+            }
+          }
+        }
         f.pixel[k] = static_cast<std::uint32_t>(py) * static_cast<std::uint32_t>(W) +
                      static_cast<std::uint32_t>(px);
       }
