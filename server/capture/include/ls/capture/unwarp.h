@@ -1,20 +1,26 @@
 #pragma once
 // Fisheye radiance -> PolarMap through a table built once per lens and polar size.
 //
-// The table (the paper's polar conversion): every sensor pixel inside the image circle gets the
-// direction of its centre and its solid angle (the spherical quadrilateral of its four corner
-// directions). A pixel whose corners all fall in one PolarMap cell is one entry (pixel, cell,
-// weight = solid angle); a pixel spanning several cells (or the rim of the image circle, or the
-// horizon of a tilted camera) is split into s x s sub-pixel samples, each going to its own cell
-// with its share of the solid angle, so a source a few pixels wide is integrated, never aliased.
-// Entries are sorted by pixel, so a frame is read as one stream; each cell's value is the
-// solid-angle-weighted mean sum(w L) / sum(w).
+// The table (the paper's polar conversion): every sensor pixel whose centre lies inside the
+// image circle gets its solid angle: the spherical quadrilateral of its four corner directions
+// (these tile the sphere, so they sum to the circle's solid angle), or for a rim pixel with a
+// corner beyond the circle the density |dw/dx x dw/dy| at its centre x 1 px^2 (the midpoint
+// rule). A pixel whose corners all fall in one PolarMap cell is one entry (pixel, cell,
+// weight = solid angle); a pixel spanning several cells (or the rim, or the horizon of a tilted
+// camera) is split into s x s sub-pixel samples, each going to its own cell with an equal share
+// of the pixel's solid angle, so a source a few pixels wide is integrated, never aliased.
+// Samples of one pixel in one cell are merged. Each cell's value is the solid-angle-weighted
+// mean sum(w L) / sum(w). Pixels whose centre is beyond the circle (dark, mixed) are not used.
+//
+// Storage: entries sorted by pixel, so a frame is read as one stream, as SoA: a uint32 key
+// (cell | Bayer phase | advance to the next entry's pixel: the pixel offset is implicit) and a
+// float weight, 8 bytes per entry; per cell the inverse weight sum (and per Bayer phase).
 //
 // Cells: a cell is covered when its centre direction lies inside the image circle and on the
 // sensor; every other cell is masked (cellMask 0, value 0, its samples dropped). A covered cell
 // that received no sample (cells near the zenith are smaller than a pixel) takes the bilinear
-// sample of the frame at its centre's projection, so no covered cell is black. Directions below
-// the horizon (a tilted camera) are dropped.
+// sample of the frame at its centre's projection (taps beyond the circle left out), so no
+// covered cell is black. Directions below the horizon (a tilted camera) are dropped.
 //
 // Bayer mosaics: a pixel feeds only its own colour; each cell keeps one weight sum per mosaic
 // phase, so R = sum(w L | R sites) / sum(w | R sites), and likewise G (both G sites) and B. A
@@ -22,7 +28,7 @@
 // that colour to its centre's projection (the nearest of each of the two G sites, averaged).
 //
 // Radiance that is NaN, infinite or negative counts as 0 (the core's sanitize rule), so the
-// output never holds NaN.
+// output never holds NaN. Unwarping is const and thread-safe (scratch is per thread).
 #include <cstddef>
 #include <cstdint>
 #include <vector>
