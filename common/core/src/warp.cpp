@@ -1,9 +1,12 @@
 #include "ls/core/warp.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
+#include "ls/core/fast_trig.h"
 #include "ls/core/mapping.h"
 
 namespace ls {
@@ -142,10 +145,40 @@ SPhi toSPhi(const glm::dvec3& w) {
   return {std::clamp(s, 0.0, 1.0), phi};
 }
 
-// Direction of (s, phi): cos theta = 1 - s, sin theta = sqrt(s (2 - s)).
-glm::dvec3 fromSPhi(double s, double phi) {
+// Direction of (s, phi = 2pi turns): cos theta = 1 - s, sin theta = sqrt(s (2 - s)).
+inline glm::dvec3 fromSTurns(double s, double turns) {
   const double sinTheta = std::sqrt(std::max(0.0, s * (2.0 - s)));
-  return {sinTheta * std::cos(phi), sinTheta * std::sin(phi), 1.0 - s};
+  const SinCos sc = sinCosTurns(turns);
+  return {sinTheta * sc.cos, sinTheta * sc.sin, 1.0 - s};
+}
+
+// Bitwise select of doubles, c ? a : b, without a branch (the concentric octant is random).
+inline double select(bool c, double a, double b) {
+  const std::uint64_t m = 0 - static_cast<std::uint64_t>(c);
+  return std::bit_cast<double>((std::bit_cast<std::uint64_t>(a) & m) |
+                               (std::bit_cast<std::uint64_t>(b) & ~m));
+}
+
+// Square -> concentric disc as (r^2, alpha / 2pi), branch-free (mapping.cpp's
+// squareToConcentricDisc up to rounding): the dominant coordinate of (a, b) = 2u - 1 is r, the
+// other divided by it is linear in alpha within the octant pair: u_phi = base + sign ratio / 8.
+struct DiscTurns {
+  double r2 = 0.0;
+  double turns = 0.0;
+};
+inline DiscTurns squareToDiscTurns(const glm::dvec2& u) {
+  const double a = 2.0 * u.x - 1.0;
+  const double b = 2.0 * u.y - 1.0;
+  const double aa = std::abs(a), ab = std::abs(b);
+  const bool horizontal = aa >= ab;
+  const double r = std::max(aa, ab);
+  const double major = select(horizontal, a, b);
+  const double minor = select(horizontal, b, a);
+  const double ratio = select(r > 0.0, minor / select(r > 0.0, major, 1.0), 0.0);
+  const double base = select(horizontal, select(a < 0.0, 0.5, 0.0), select(b < 0.0, 0.75, 0.25));
+  double turns = base + select(horizontal, 0.125, -0.125) * ratio;
+  turns += select(turns < 0.0, 1.0, 0.0);
+  return {r * r, turns};
 }
 
 int columnOf(double phi, int w) {
@@ -217,10 +250,20 @@ WarpSample StandardWarp::sampleImpl(const glm::dvec2& u, Cell* where) const {
   const int j = findInterval(cdf, width_, tx);
   const double cellMass = cdf[j + 1] - cdf[j];
   const double vx = cellMass > 0.0 ? std::clamp((tx - cdf[j]) / cellMass, 0.0, 1.0) : 0.5;
-  const double phi = (j + vx) * (kTwoPi / width_);
+  const double turns = (j + vx) / width_;
   if (where) *where = {j, i};
   // pdf per sr: the cell's probability Y dOmega / total spread uniformly over dOmega
-  return {fromSPhi(s, phi), lum_[static_cast<std::size_t>(i) * width_ + j] / total_};
+  return {fromSTurns(s, turns), lum_[static_cast<std::size_t>(i) * width_ + j] / total_};
+}
+
+void StandardWarp::sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,
+                               std::span<glm::dvec3> radiance) const {
+  const std::size_t n = std::min(u.size(), out.size());
+  if (radiance.size() < n) {
+    for (std::size_t i = 0; i < n; ++i) out[i] = sampleImpl(u[i], nullptr);
+    return;
+  }
+  for (std::size_t i = 0; i < n; ++i) out[i] = sample(u[i], radiance[i]);
 }
 
 double StandardWarp::pdf(const glm::dvec3& w) const {
@@ -285,7 +328,10 @@ void HavranWarp::rebuild(const PolarMap& map) {
     knotS_[0] = 0.0;
     for (int i = 0; i < height_; ++i) knotS_[i + 1] = 0.5 * (b[i] + b[i + 1]);
     knotS_[nKnots - 1] = 1.0;
+    invSpan_.resize(nKnots - 1);
+    for (std::size_t k = 0; k + 1 < nKnots; ++k) invSpan_[k] = 1.0 / (knotS_[k + 1] - knotS_[k]);
   }
+  invWidth_ = 1.0 / width_;
   // Knot masses M_k = (2pi/W) sum_j Y_{row(k), j}
   const double dPhi = kTwoPi / width_;
   const std::size_t stride = static_cast<std::size_t>(width_) + 1;
@@ -303,7 +349,8 @@ void HavranWarp::rebuild(const PolarMap& map) {
     marginal_[k + 1] = acc;
   }
   total_ = (acc > 0.0 && acc <= kMaxFinite) ? acc : 0.0;
-  if (total_ > 0.0) buildGuide(marginal_.data(), height_ + 1, 2 * (height_ + 1), guide_);
+  invTotal_ = total_ > 0.0 ? 1.0 / total_ : 0.0;
+  if (total_ > 0.0) buildGuide(marginal_.data(), height_ + 1, 4 * (height_ + 1), guide_);
 }
 
 WarpSample HavranWarp::sample(const glm::dvec2& u) const { return sampleImpl(u, nullptr); }
@@ -316,50 +363,63 @@ WarpSample HavranWarp::sample(const glm::dvec2& u, glm::dvec3& radiance) const {
 }
 
 WarpSample HavranWarp::sampleImpl(const glm::dvec2& u, Located* where) const {
-  // Square -> concentric disc: u_s = r^2, u_phi = alpha / 2pi
-  const DiscPolar d = squareToConcentricDisc(u);
   if (!valid()) {
+    // Square -> concentric disc -> hemisphere, uniform
+    const DiscPolar d = squareToConcentricDisc(u);
     if (where && width_ > 0) {
       double s, phi;
       *where = locate(discToHemisphere(d), &s, &phi);
     }
     return {discToHemisphere(d), kUniformPdf};
   }
-  const double us = d.r * d.r;
-  const double uPhi = d.alpha * kInvTwoPi;
+  const Marginal m = marginalStep(u);
+  // Columns of the two rings' conditionals at u_phi (independent, overlapping searches)
+  const double* gA = ringCdf(m.k);
+  const double* gB = ringCdf(m.k + 1);
+  const int last = width_ - 1;
+  const int jA = lastAtMost([gA](int c) { return gA[c]; }, 0, last, m.uPhi * gA[width_]);
+  const int jB = lastAtMost([gB](int c) { return gB[c]; }, 0, last, m.uPhi * gB[width_]);
+  return conditionalStep(m, jA, jB, where);
+}
+
+HavranWarp::Marginal HavranWarp::marginalStep(const glm::dvec2& u) const {
+  // Square -> concentric disc: u_s = r^2, u_phi = alpha / 2pi
+  const DiscTurns d = squareToDiscTurns(u);
   // Marginal over s: segment k with P_k <= u_s total < P_{k+1}
-  const double t = us * total_;
-  int k = guidedInterval(marginal_.data(), height_ + 1, guide_, us, t);
+  const double t = d.r2 * total_;
+  int k = guidedInterval(marginal_.data(), height_ + 1, guide_, d.r2, t);
   if (k > lastSegment_) k = lastSegment_;
   const double mA = knotMass_[k], mB = knotMass_[k + 1];
-  const double dt = knotS_[k + 1] - knotS_[k];
   // Invert the quadratic CDF within the segment: dt (A x + (B - A) x^2 / 2) = t - P_k,
   // x = 2q / (A + sqrt(A^2 + 2 (B - A) q)) with q = (t - P_k) / dt (stable for A = B, A = 0)
-  const double q = std::max(0.0, t - marginal_[k]) / dt;
+  const double q = std::max(0.0, t - marginal_[k]) * invSpan_[k];
   const double den = mA + std::sqrt(std::max(0.0, mA * mA + 2.0 * (mB - mA) * q));
   const double x = den > 0.0 ? std::clamp(2.0 * q / den, 0.0, 1.0) : 0.0;
-  const double s = std::min(1.0, knotS_[k] + x * dt);
+  const double s = std::min(1.0, knotS_[k] + x * (knotS_[k + 1] - knotS_[k]));
+  return {k, x, s, d.turns};
+}
+
+WarpSample HavranWarp::conditionalStep(const Marginal& m, int jA, int jB, Located* where) const {
   // Conditional over phi at s: C(j) = (1 - x) G_a(j) + x G_b(j). Its column lies between the
-  // columns of G_a and G_b at the same u_phi (a convex blend of two CDFs), so two independent
-  // single-row searches (they overlap with the quadratic above) bound a short search on C.
-  const std::size_t stride = static_cast<std::size_t>(width_) + 1;
-  const int rowA = knotRow(k), rowB = knotRow(k + 1);
-  const double* gA = rowCdf_.data() + rowA * stride;
-  const double* gB = rowCdf_.data() + rowB * stride;
-  const int last = width_ - 1;
-  int jA = lastAtMost([gA](int c) { return gA[c]; }, 0, last, uPhi * gA[width_]);
-  int jB = lastAtMost([gB](int c) { return gB[c]; }, 0, last, uPhi * gB[width_]);
-  if (!(gA[width_] > 0.0)) jA = jB;  // a black ring puts no bound
-  if (!(gB[width_] > 0.0)) jB = jA;
+  // columns jA of G_a and jB of G_b at the same u_phi (a convex blend of two CDFs), which bound
+  // a short search on C.
+  const int k = m.k;
+  const double x = m.x;
+  const double* gA = ringCdf(k);
+  const double* gB = ringCdf(k + 1);
+  const double massA = gA[width_], massB = gB[width_];
+  if (!(massA > 0.0)) jA = jB;  // a black ring puts no bound
+  if (!(massB > 0.0)) jB = jA;
   double wA = 1.0 - x, wB = x;
-  if (wA * gA[width_] + wB * gB[width_] <= 0.0) {  // only at a zero-mass end of the segment
-    wA = gA[width_] > 0.0 ? 1.0 : 0.0;
+  if (wA * massA + wB * massB <= 0.0) {  // only at a zero-mass end of the segment
+    wA = massA > 0.0 ? 1.0 : 0.0;
     wB = 1.0 - wA;
   }
-  const double total = wA * gA[width_] + wB * gB[width_];
-  const double tp = uPhi * total;
-  int lo = lastAtMost([=](int c) { return wA * gA[c] + wB * gB[c]; }, std::min(jA, jB),
-                      std::max(jA, jB), tp);
+  const double total = wA * massA + wB * massB;
+  const double tp = m.uPhi * total;
+  int lo = jA == jB ? jA
+                    : lastAtMost([=](int c) { return wA * gA[c] + wB * gB[c]; },
+                                 std::min(jA, jB), std::max(jA, jB), tp);
   double c0 = wA * gA[lo] + wB * gB[lo];
   double c1 = wA * gA[lo + 1] + wB * gB[lo + 1];
   if (c1 <= c0) {  // tp >= C(W) by rounding: the last column of positive width
@@ -371,12 +431,58 @@ WarpSample HavranWarp::sampleImpl(const glm::dvec2& u, Located* where) const {
   }
   const int j = lo;
   const double v = c1 > c0 ? std::clamp((tp - c0) / (c1 - c0), 0.0, 1.0) : 0.5;
-  const double phi = (j + v) * (kTwoPi / width_);
+  const double turns = (j + v) * invWidth_;
   // pdf per sr (ds dphi = dOmega): f(s, phi) / total with f the blend of the column's cells
-  const double f = (1.0 - x) * lum_[rowA * static_cast<std::size_t>(width_) + j] +
-                   x * lum_[rowB * static_cast<std::size_t>(width_) + j];
+  const std::size_t w = static_cast<std::size_t>(width_);
+  const double f = (1.0 - x) * lum_[static_cast<std::size_t>(knotRow(k)) * w + j] +
+                   x * lum_[static_cast<std::size_t>(knotRow(k + 1)) * w + j];
   if (where) *where = {k, x, j};
-  return {fromSPhi(s, phi), f / total_};
+  return {fromSTurns(m.s, turns), f * invTotal_};
+}
+
+void HavranWarp::sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,
+                             std::span<glm::dvec3> radiance) const {
+  const std::size_t n = std::min(u.size(), out.size());
+  const bool withRadiance = radiance.size() >= n && width_ > 0;
+  if (!valid()) {
+    for (std::size_t i = 0; i < n; ++i)
+      out[i] = withRadiance ? sample(u[i], radiance[i]) : sampleImpl(u[i], nullptr);
+    return;
+  }
+  // Blocks of kBlock samples: the marginal step, then both rings' column searches of the whole
+  // block in lockstep (2 kBlock independent load chains), then the conditional step.
+  constexpr int kBlock = 8;
+  Marginal m[kBlock];
+  const double* gA[kBlock];
+  const double* gB[kBlock];
+  double tA[kBlock], tB[kBlock];
+  int jA[kBlock], jB[kBlock];
+  for (std::size_t i0 = 0; i0 < n; i0 += kBlock) {
+    const int nb = static_cast<int>(std::min<std::size_t>(kBlock, n - i0));
+    for (int b = 0; b < kBlock; ++b) {
+      // a short last block repeats its first sample, so the lockstep loop has a fixed width
+      m[b] = marginalStep(u[i0 + (b < nb ? b : 0)]);
+      gA[b] = ringCdf(m[b].k);
+      gB[b] = ringCdf(m[b].k + 1);
+      tA[b] = m[b].uPhi * gA[b][width_];
+      tB[b] = m[b].uPhi * gB[b][width_];
+      jA[b] = jB[b] = 0;
+    }
+    // lastAtMost over [0, W - 1] for every sample and ring at once
+    for (int len = width_; len > 1;) {
+      const int half = len >> 1;
+      for (int b = 0; b < kBlock; ++b) {
+        jA[b] = gA[b][jA[b] + half] <= tA[b] ? jA[b] + half : jA[b];
+        jB[b] = gB[b][jB[b] + half] <= tB[b] ? jB[b] + half : jB[b];
+      }
+      len -= half;
+    }
+    for (int b = 0; b < nb; ++b) {
+      Located at;
+      out[i0 + b] = conditionalStep(m[b], jA[b], jB[b], withRadiance ? &at : nullptr);
+      if (withRadiance) radiance[i0 + b] = blendRgb(at);
+    }
+  }
 }
 
 HavranWarp::Located HavranWarp::locate(const glm::dvec3& w, double* s, double* phi) const {
@@ -394,7 +500,7 @@ double HavranWarp::pdf(const glm::dvec3& w) const {
   const Located at = locate(w, &s, &phi);
   const double f = (1.0 - at.a) * lum_[knotRow(at.k) * static_cast<std::size_t>(width_) + at.j] +
                    at.a * lum_[knotRow(at.k + 1) * static_cast<std::size_t>(width_) + at.j];
-  return f / total_;
+  return f * invTotal_;
 }
 
 glm::dvec2 HavranWarp::invert(const glm::dvec3& w) const {

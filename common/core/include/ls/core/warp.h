@@ -14,6 +14,7 @@
 #include <cstddef>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string_view>
 #include <vector>
 
@@ -47,6 +48,10 @@ class StandardWarp {
   WarpSample sample(const glm::dvec2& u) const;
   /// The same, also giving radiance() at the sampled direction without locating it again.
   WarpSample sample(const glm::dvec2& u, glm::dvec3& radiance) const;
+  /// sample() of every u[i] into out[i] (and radiance[i] when radiance is not empty); the
+  /// spans must have equal sizes (radiance may be empty). Equal to the single-sample calls.
+  void sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,
+                   std::span<glm::dvec3> radiance = {}) const;
   double pdf(const glm::dvec3& w) const;
   glm::dvec2 invert(const glm::dvec3& w) const;
   /// rgb radiance the warp's model assigns to direction w (the cell's value; channels that are
@@ -83,6 +88,11 @@ class HavranWarp {
   WarpSample sample(const glm::dvec2& u) const;
   /// The same, also giving radiance() at the sampled direction without locating it again.
   WarpSample sample(const glm::dvec2& u, glm::dvec3& radiance) const;
+  /// sample() of every u[i] into out[i] (and radiance[i] when radiance is not empty), bit for
+  /// bit equal to the single-sample calls; the column searches of a block of samples run in
+  /// lockstep, so their load latencies overlap. Spans of equal size (radiance may be empty).
+  void sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,
+                   std::span<glm::dvec3> radiance = {}) const;
   double pdf(const glm::dvec3& w) const;
   glm::dvec2 invert(const glm::dvec3& w) const;
   /// The model's rgb radiance at w: the same linear blend in s of the two rings' cells as the
@@ -95,8 +105,20 @@ class HavranWarp {
     double a = 0.0;  // blend factor within the segment
     int j = 0;       // column
   };
+  // The marginal step of one sample: segment k, blend x within it, s and u_phi.
+  struct Marginal {
+    int k = 0;
+    double x = 0.0;
+    double s = 0.0;
+    double uPhi = 0.0;
+  };
   Located locate(const glm::dvec3& w, double* s, double* phi) const;
   WarpSample sampleImpl(const glm::dvec2& u, Located* where) const;
+  Marginal marginalStep(const glm::dvec2& u) const;
+  const double* ringCdf(int knot) const {
+    return rowCdf_.data() + static_cast<std::size_t>(knotRow(knot)) * (width_ + 1);
+  }
+  WarpSample conditionalStep(const Marginal& m, int jA, int jB, Located* where) const;
   glm::dvec3 blendRgb(const Located& at) const;
   int knotRow(int k) const { return k <= 0 ? 0 : (k > height_ ? height_ - 1 : k - 1); }
 
@@ -105,7 +127,10 @@ class HavranWarp {
   int lastSegment_ = 0;           // last segment of positive mass
   std::vector<double> knotS_;     // H + 2 knots in s: 0, ring centres, 1
   std::vector<double> knotMass_;  // per knot: integral over phi of the knot's row (M_k)
+  double invTotal_ = 0.0;         // 1 / total_
+  double invWidth_ = 0.0;         // 1 / W
   std::vector<double> marginal_;  // H + 2 values: unnormalised CDF over s at each knot
+  std::vector<double> invSpan_;   // per segment 1 / (t_{k+1} - t_k)
   std::vector<double> rowCdf_;    // H * (W + 1): unnormalised CDF (sum of Y) over phi per ring
   std::vector<double> lum_;       // W * H luminance (sanitised)
   std::vector<int> guide_;        // guide table of marginal_ (2(H + 1) + 1 entries)
