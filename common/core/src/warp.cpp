@@ -417,9 +417,24 @@ WarpSample HavranWarp::conditionalStep(const Marginal& m, int jA, int jB, Locate
   }
   const double total = wA * massA + wB * massB;
   const double tp = m.uPhi * total;
-  int lo = jA == jB ? jA
-                    : lastAtMost([=](int c) { return wA * gA[c] + wB * gB[c]; },
-                                 std::min(jA, jB), std::max(jA, jB), tp);
+  int lo = std::min(jA, jB), hi = std::max(jA, jB);
+  if (hi - lo > 1) {
+    // Wide bracket (a ring much brighter than the other): with D the ring of larger weighted
+    // mass and O the other, w_D G_D(j) <= C(j) <= w_D G_D(j) + w_O M_O, so C(j) <= tp holds
+    // for G_D(j) <= (tp - w_O M_O) / w_D and fails for G_D(j) > tp / w_D: two single-ring
+    // searches (independent) narrow the bracket, widened by a few ulp against rounding.
+    const bool aDominant = wA * massA >= wB * massB;
+    const double* gD = aDominant ? gA : gB;
+    const double wD = aDominant ? wA : wB;
+    const double otherMass = aDominant ? wB * massB : wA * massA;
+    const double tHi = tp / wD * (1.0 + 1e-12);
+    const double tLo = (tp - otherMass) / wD * (1.0 - 1e-12) - 1e-300;
+    const int l2 = lastAtMost([gD](int c) { return gD[c]; }, lo, hi, tLo);
+    const int h2 = lastAtMost([gD](int c) { return gD[c]; }, lo, hi, tHi);
+    lo = std::max(lo, l2);
+    hi = std::max(lo, std::min(hi, h2));
+  }
+  if (hi > lo) lo = lastAtMost([=](int c) { return wA * gA[c] + wB * gB[c]; }, lo, hi, tp);
   double c0 = wA * gA[lo] + wB * gB[lo];
   double c1 = wA * gA[lo + 1] + wB * gB[lo + 1];
   if (c1 <= c0) {  // tp >= C(W) by rounding: the last column of positive width
