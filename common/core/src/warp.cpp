@@ -31,11 +31,10 @@ inline double cleanChannel(float v) {
 
 // Luminance and per-row running sums of R consecutive rows starting at row i0: R independent
 // addition chains, so the prefix sums are not bound by the latency of one chain.
-// cdf[i (W+1) + j] = sum_{j' < j} Y_{i j'}.
+// cdf[i stride + j] = sum_{j' < j} Y_{i j'} (stride >= W + 1; entries past W are left as set).
 template <int R>
-void cdfRows(const PolarMap& map, int i0, double* lum, double* cdf) {
+void cdfRows(const PolarMap& map, int i0, std::size_t stride, double* lum, double* cdf) {
   const int w = map.width;
-  const std::size_t stride = static_cast<std::size_t>(w) + 1;
   double acc[R];
   const float* src[R];
   double* lumRow[R];
@@ -57,14 +56,36 @@ void cdfRows(const PolarMap& map, int i0, double* lum, double* cdf) {
   }
 }
 
-// Luminance of every cell and every row's unnormalised CDF over columns.
-void buildRowCdfs(const PolarMap& map, std::vector<double>& lum, std::vector<double>& cdf) {
+// Luminance of every cell and every row's unnormalised CDF over columns, rows stride apart;
+// the padding past each row's W + 1 values is +infinity (never <= a search threshold).
+void buildRowCdfs(const PolarMap& map, std::size_t stride, std::vector<double>& lum,
+                  std::vector<double>& cdf) {
   const int h = map.height;
   lum.resize(map.cellCount());
-  cdf.resize(static_cast<std::size_t>(h) * (static_cast<std::size_t>(map.width) + 1));
+  cdf.resize(static_cast<std::size_t>(h) * stride);
   int i = 0;
-  for (; i + 4 <= h; i += 4) cdfRows<4>(map, i, lum.data(), cdf.data());
-  for (; i < h; ++i) cdfRows<1>(map, i, lum.data(), cdf.data());
+  for (; i + 4 <= h; i += 4) cdfRows<4>(map, i, stride, lum.data(), cdf.data());
+  for (; i < h; ++i) cdfRows<1>(map, i, stride, lum.data(), cdf.data());
+  const std::size_t w = static_cast<std::size_t>(map.width);
+  for (std::size_t r = 0; r < static_cast<std::size_t>(h); ++r)
+    std::fill(cdf.begin() + r * stride + w + 1, cdf.begin() + (r + 1) * stride,
+              std::numeric_limits<double>::infinity());
+}
+
+// Columns per block of the two-level column search.
+constexpr int kColumnBlock = 16;
+
+// Largest j in [0, last] with g(j) <= t, g a row CDF padded with +inf up to its block grid and
+// coarse[b] = g(16 b) padded with +inf to nCoarse: a count over the block starts, then over the
+// block's 15 inner values. Fixed trip counts and no dependent loads (the counts vectorise).
+inline int quantileColumn(const double* g, const double* coarse, int nCoarse, int last,
+                          double t) {
+  int block = 0;
+  for (int b = 1; b < nCoarse; ++b) block += coarse[b] <= t ? 1 : 0;
+  const double* f = g + kColumnBlock * block;
+  int inner = 0;
+  for (int q = 1; q < kColumnBlock; ++q) inner += f[q] <= t ? 1 : 0;
+  return std::min(kColumnBlock * block + inner, last);
 }
 
 // Ring boundaries in s = 1 - cos theta, theta_i = i pi / 2H: s_i = 2 sin^2(theta_i / 2)
@@ -203,7 +224,7 @@ void StandardWarp::rebuild(const PolarMap& map) {
     width_ = height_ = 0;
     return;
   }
-  buildRowCdfs(map, lum_, cellCdf_);
+  buildRowCdfs(map, static_cast<std::size_t>(width_) + 1, lum_, cellCdf_);
   if (ringS_.size() != static_cast<std::size_t>(height_) + 1) ringBoundaries(height_, ringS_);
   // Compute marginal over rows: m_i = (sum_j Y_ij) * (2pi/W)(s_{i+1} - s_i)
   const double dPhi = kTwoPi / width_;
@@ -318,7 +339,17 @@ void HavranWarp::rebuild(const PolarMap& map) {
     width_ = height_ = 0;
     return;
   }
-  buildRowCdfs(map, lum_, rowCdf_);
+  // Row CDFs on a grid of whole column blocks (+inf past W), and each row's block starts
+  const int blocks = (width_ + kColumnBlock - 1) / kColumnBlock;
+  stride_ = static_cast<std::size_t>(blocks) * kColumnBlock + 1;
+  nCoarse_ = (blocks + 3) / 4 * 4;
+  buildRowCdfs(map, stride_, lum_, rowCdf_);
+  coarse_.assign(static_cast<std::size_t>(height_) * nCoarse_,
+                 std::numeric_limits<double>::infinity());
+  for (int i = 0; i < height_; ++i)
+    for (int b = 0; b < blocks; ++b)
+      coarse_[static_cast<std::size_t>(i) * nCoarse_ + b] =
+          rowCdf_[i * stride_ + static_cast<std::size_t>(b) * kColumnBlock];
   // Knots in s: t_0 = 0, t_{i+1} = ring centre (b_i + b_{i+1}) / 2, t_{H+1} = 1
   const std::size_t nKnots = static_cast<std::size_t>(height_) + 2;
   if (knotS_.size() != nKnots) {
@@ -334,10 +365,9 @@ void HavranWarp::rebuild(const PolarMap& map) {
   invWidth_ = 1.0 / width_;
   // Knot masses M_k = (2pi/W) sum_j Y_{row(k), j}
   const double dPhi = kTwoPi / width_;
-  const std::size_t stride = static_cast<std::size_t>(width_) + 1;
   knotMass_.resize(nKnots);
   for (int k = 0; k < static_cast<int>(nKnots); ++k)
-    knotMass_[k] = dPhi * rowCdf_[knotRow(k) * stride + width_];
+    knotMass_[k] = dPhi * rowCdf_[knotRow(k) * stride_ + width_];
   // Marginal CDF over s: P_{k+1} = P_k + (t_{k+1} - t_k)(M_k + M_{k+1}) / 2 (trapezoid, exact)
   marginal_.resize(nKnots);
   marginal_[0] = 0.0;
@@ -377,8 +407,8 @@ WarpSample HavranWarp::sampleImpl(const glm::dvec2& u, Located* where) const {
   const double* gA = ringCdf(m.k);
   const double* gB = ringCdf(m.k + 1);
   const int last = width_ - 1;
-  const int jA = lastAtMost([gA](int c) { return gA[c]; }, 0, last, m.uPhi * gA[width_]);
-  const int jB = lastAtMost([gB](int c) { return gB[c]; }, 0, last, m.uPhi * gB[width_]);
+  const int jA = quantileColumn(gA, ringCoarse(m.k), nCoarse_, last, m.uPhi * gA[width_]);
+  const int jB = quantileColumn(gB, ringCoarse(m.k + 1), nCoarse_, last, m.uPhi * gB[width_]);
   return conditionalStep(m, jA, jB, where);
 }
 
@@ -481,16 +511,10 @@ void HavranWarp::sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample
       gB[b] = ringCdf(m[b].k + 1);
       tA[b] = m[b].uPhi * gA[b][width_];
       tB[b] = m[b].uPhi * gB[b][width_];
-      jA[b] = jB[b] = 0;
     }
-    // lastAtMost over [0, W - 1] for every sample and ring at once
-    for (int len = width_; len > 1;) {
-      const int half = len >> 1;
-      for (int b = 0; b < kBlock; ++b) {
-        jA[b] = gA[b][jA[b] + half] <= tA[b] ? jA[b] + half : jA[b];
-        jB[b] = gB[b][jB[b] + half] <= tB[b] ? jB[b] + half : jB[b];
-      }
-      len -= half;
+    for (int b = 0; b < kBlock; ++b) {
+      jA[b] = quantileColumn(gA[b], ringCoarse(m[b].k), nCoarse_, width_ - 1, tA[b]);
+      jB[b] = quantileColumn(gB[b], ringCoarse(m[b].k + 1), nCoarse_, width_ - 1, tB[b]);
     }
     for (int b = 0; b < nb; ++b) {
       Located at;
@@ -528,9 +552,8 @@ glm::dvec2 HavranWarp::invert(const glm::dvec3& w) const {
   const double p = marginal_[at.k] + dt * at.a * (mA + 0.5 * (mB - mA) * at.a);
   const double us = std::clamp(p / total_, 0.0, 1.0);
   // u_phi = C_s(phi) / C_s(W), C_s the blended conditional, linear within the column
-  const std::size_t stride = static_cast<std::size_t>(width_) + 1;
-  const double* gA = rowCdf_.data() + knotRow(at.k) * stride;
-  const double* gB = rowCdf_.data() + knotRow(at.k + 1) * stride;
+  const double* gA = ringCdf(at.k);
+  const double* gB = ringCdf(at.k + 1);
   const double wA = 1.0 - at.a, wB = at.a;
   const double m = wA * gA[width_] + wB * gB[width_];
   const double x = phi * kInvTwoPi * width_;

@@ -116,7 +116,10 @@ class HavranWarp {
   WarpSample sampleImpl(const glm::dvec2& u, Located* where) const;
   Marginal marginalStep(const glm::dvec2& u) const;
   const double* ringCdf(int knot) const {
-    return rowCdf_.data() + static_cast<std::size_t>(knotRow(knot)) * (width_ + 1);
+    return rowCdf_.data() + static_cast<std::size_t>(knotRow(knot)) * stride_;
+  }
+  const double* ringCoarse(int knot) const {
+    return coarse_.data() + static_cast<std::size_t>(knotRow(knot)) * nCoarse_;
   }
   WarpSample conditionalStep(const Marginal& m, int jA, int jB, Located* where) const;
   glm::dvec3 blendRgb(const Located& at) const;
@@ -131,7 +134,11 @@ class HavranWarp {
   double invWidth_ = 0.0;         // 1 / W
   std::vector<double> marginal_;  // H + 2 values: unnormalised CDF over s at each knot
   std::vector<double> invSpan_;   // per segment 1 / (t_{k+1} - t_k)
-  std::vector<double> rowCdf_;    // H * (W + 1): unnormalised CDF (sum of Y) over phi per ring
+  std::size_t stride_ = 0;        // row pitch of rowCdf_: whole 16-column blocks + 1
+  int nCoarse_ = 0;               // block starts per row in coarse_ (padded to 4)
+  std::vector<double> rowCdf_;    // H * stride_: unnormalised CDF (sum of Y) over phi per ring,
+                                  // +inf past column W
+  std::vector<double> coarse_;    // H * nCoarse_: rowCdf_ at each block start, +inf padding
   std::vector<double> lum_;       // W * H luminance (sanitised)
   std::vector<int> guide_;        // guide table of marginal_ (2(H + 1) + 1 entries)
   const PolarMap* map_ = nullptr;
