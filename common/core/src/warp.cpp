@@ -4,6 +4,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 
 #include "ls/core/fast_trig.h"
@@ -75,17 +76,23 @@ void buildRowCdfs(const PolarMap& map, std::size_t stride, std::vector<double>& 
 // Columns per block of the two-level column search.
 constexpr int kColumnBlock = 16;
 
-// Largest j in [0, last] with g(j) <= t, g a row CDF padded with +inf up to its block grid and
-// coarse[b] = g(16 b) padded with +inf to nCoarse: a count over the block starts, then over the
-// block's 15 inner values. Fixed trip counts and no dependent loads (the counts vectorise).
-inline int quantileColumn(const double* g, const double* coarse, int nCoarse, int last,
-                          double t) {
-  int block = 0;
-  for (int b = 1; b < nCoarse; ++b) block += coarse[b] <= t ? 1 : 0;
-  const double* f = g + kColumnBlock * block;
-  int inner = 0;
-  for (int q = 1; q < kColumnBlock; ++q) inner += f[q] <= t ? 1 : 0;
-  return std::min(kColumnBlock * block + inner, last);
+// Two doubles as one SSE2 / NEON register (GCC and Clang vector extensions; scalar elsewhere).
+using Double2 = double __attribute__((vector_size(16)));
+using Mask2 = long long __attribute__((vector_size(16)));
+inline Double2 load2(const double* p) {
+  Double2 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+
+// #{i < n : wA a[i] + wB b[i] <= t} for even n, two at a time (a compare gives -1 per lane).
+// A lane of +inf padding times a zero weight is NaN, which compares false like +inf itself.
+inline int countBlendAtMost(const double* a, const double* b, int n, double wA, double wB,
+                            double t) {
+  const Double2 va = {wA, wA}, vb = {wB, wB}, vt = {t, t};
+  Mask2 acc = {0, 0};
+  for (int i = 0; i < n; i += 2) acc -= (load2(a + i) * va + load2(b + i) * vb) <= vt;
+  return static_cast<int>(acc[0] + acc[1]);
 }
 
 // Ring boundaries in s = 1 - cos theta, theta_i = i pi / 2H: s_i = 2 sin^2(theta_i / 2)
@@ -402,14 +409,7 @@ WarpSample HavranWarp::sampleImpl(const glm::dvec2& u, Located* where) const {
     }
     return {discToHemisphere(d), kUniformPdf};
   }
-  const Marginal m = marginalStep(u);
-  // Columns of the two rings' conditionals at u_phi (independent, overlapping searches)
-  const double* gA = ringCdf(m.k);
-  const double* gB = ringCdf(m.k + 1);
-  const int last = width_ - 1;
-  const int jA = quantileColumn(gA, ringCoarse(m.k), nCoarse_, last, m.uPhi * gA[width_]);
-  const int jB = quantileColumn(gB, ringCoarse(m.k + 1), nCoarse_, last, m.uPhi * gB[width_]);
-  return conditionalStep(m, jA, jB, where);
+  return conditionalStep(marginalStep(u), where);
 }
 
 HavranWarp::Marginal HavranWarp::marginalStep(const glm::dvec2& u) const {
@@ -429,17 +429,14 @@ HavranWarp::Marginal HavranWarp::marginalStep(const glm::dvec2& u) const {
   return {k, x, s, d.turns};
 }
 
-WarpSample HavranWarp::conditionalStep(const Marginal& m, int jA, int jB, Located* where) const {
-  // Conditional over phi at s: C(j) = (1 - x) G_a(j) + x G_b(j). Its column lies between the
-  // columns jA of G_a and jB of G_b at the same u_phi (a convex blend of two CDFs), which bound
-  // a short search on C.
+WarpSample HavranWarp::conditionalStep(const Marginal& m, Located* where) const {
+  // Conditional over phi at s: C(j) = (1 - x) G_a(j) + x G_b(j), the blend of the two rings'
+  // unnormalised CDFs; column j is the largest with C(j) <= u_phi C(W).
   const int k = m.k;
   const double x = m.x;
   const double* gA = ringCdf(k);
   const double* gB = ringCdf(k + 1);
   const double massA = gA[width_], massB = gB[width_];
-  if (!(massA > 0.0)) jA = jB;  // a black ring puts no bound
-  if (!(massB > 0.0)) jB = jA;
   double wA = 1.0 - x, wB = x;
   if (wA * massA + wB * massB <= 0.0) {  // only at a zero-mass end of the segment
     wA = massA > 0.0 ? 1.0 : 0.0;
@@ -447,24 +444,13 @@ WarpSample HavranWarp::conditionalStep(const Marginal& m, int jA, int jB, Locate
   }
   const double total = wA * massA + wB * massB;
   const double tp = m.uPhi * total;
-  int lo = std::min(jA, jB), hi = std::max(jA, jB);
-  if (hi - lo > 1) {
-    // Wide bracket (a ring much brighter than the other): with D the ring of larger weighted
-    // mass and O the other, w_D G_D(j) <= C(j) <= w_D G_D(j) + w_O M_O, so C(j) <= tp holds
-    // for G_D(j) <= (tp - w_O M_O) / w_D and fails for G_D(j) > tp / w_D: two single-ring
-    // searches (independent) narrow the bracket, widened by a few ulp against rounding.
-    const bool aDominant = wA * massA >= wB * massB;
-    const double* gD = aDominant ? gA : gB;
-    const double wD = aDominant ? wA : wB;
-    const double otherMass = aDominant ? wB * massB : wA * massA;
-    const double tHi = tp / wD * (1.0 + 1e-12);
-    const double tLo = (tp - otherMass) / wD * (1.0 - 1e-12) - 1e-300;
-    const int l2 = lastAtMost([gD](int c) { return gD[c]; }, lo, hi, tLo);
-    const int h2 = lastAtMost([gD](int c) { return gD[c]; }, lo, hi, tHi);
-    lo = std::max(lo, l2);
-    hi = std::max(lo, std::min(hi, h2));
-  }
-  if (hi > lo) lo = lastAtMost([=](int c) { return wA * gA[c] + wB * gB[c]; }, lo, hi, tp);
+  // Two-level count (C is non-decreasing, C(0) = 0 <= tp): the 16-column block from the block
+  // starts, then the column within the block; +inf padding is never counted.
+  const int block = countBlendAtMost(ringCoarse(k), ringCoarse(k + 1), nCoarse_, wA, wB, tp) - 1;
+  const std::size_t first = static_cast<std::size_t>(block) * kColumnBlock;
+  const int inner =
+      countBlendAtMost(gA + first, gB + first, kColumnBlock, wA, wB, tp) - 1;
+  int lo = std::min(block * kColumnBlock + inner, width_ - 1);
   double c0 = wA * gA[lo] + wB * gB[lo];
   double c1 = wA * gA[lo + 1] + wB * gB[lo + 1];
   if (c1 <= c0) {  // tp >= C(W) by rounding: the last column of positive width
@@ -494,31 +480,16 @@ void HavranWarp::sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample
       out[i] = withRadiance ? sample(u[i], radiance[i]) : sampleImpl(u[i], nullptr);
     return;
   }
-  // Blocks of kBlock samples: the marginal step, then both rings' column searches of the whole
-  // block in lockstep (2 kBlock independent load chains), then the conditional step.
-  constexpr int kBlock = 8;
+  // Blocks of kBlock samples: the marginal steps (square roots and divisions of independent
+  // samples back to back), then the conditional steps.
+  constexpr int kBlock = 16;
   Marginal m[kBlock];
-  const double* gA[kBlock];
-  const double* gB[kBlock];
-  double tA[kBlock], tB[kBlock];
-  int jA[kBlock], jB[kBlock];
   for (std::size_t i0 = 0; i0 < n; i0 += kBlock) {
     const int nb = static_cast<int>(std::min<std::size_t>(kBlock, n - i0));
-    for (int b = 0; b < kBlock; ++b) {
-      // a short last block repeats its first sample, so the lockstep loop has a fixed width
-      m[b] = marginalStep(u[i0 + (b < nb ? b : 0)]);
-      gA[b] = ringCdf(m[b].k);
-      gB[b] = ringCdf(m[b].k + 1);
-      tA[b] = m[b].uPhi * gA[b][width_];
-      tB[b] = m[b].uPhi * gB[b][width_];
-    }
-    for (int b = 0; b < kBlock; ++b) {
-      jA[b] = quantileColumn(gA[b], ringCoarse(m[b].k), nCoarse_, width_ - 1, tA[b]);
-      jB[b] = quantileColumn(gB[b], ringCoarse(m[b].k + 1), nCoarse_, width_ - 1, tB[b]);
-    }
+    for (int b = 0; b < nb; ++b) m[b] = marginalStep(u[i0 + b]);
     for (int b = 0; b < nb; ++b) {
       Located at;
-      out[i0 + b] = conditionalStep(m[b], jA[b], jB[b], withRadiance ? &at : nullptr);
+      out[i0 + b] = conditionalStep(m[b], withRadiance ? &at : nullptr);
       if (withRadiance) radiance[i0 + b] = blendRgb(at);
     }
   }

@@ -89,8 +89,8 @@ class HavranWarp {
   /// The same, also giving radiance() at the sampled direction without locating it again.
   WarpSample sample(const glm::dvec2& u, glm::dvec3& radiance) const;
   /// sample() of every u[i] into out[i] (and radiance[i] when radiance is not empty), bit for
-  /// bit equal to the single-sample calls; the column searches of a block of samples run in
-  /// lockstep, so their load latencies overlap. Spans of equal size (radiance may be empty).
+  /// bit equal to the single-sample calls (the marginal steps of a block of samples run back to
+  /// back, then the conditional steps). Spans of equal size (radiance may be empty).
   void sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,
                    std::span<glm::dvec3> radiance = {}) const;
   double pdf(const glm::dvec3& w) const;
@@ -121,7 +121,7 @@ class HavranWarp {
   const double* ringCoarse(int knot) const {
     return coarse_.data() + static_cast<std::size_t>(knotRow(knot)) * nCoarse_;
   }
-  WarpSample conditionalStep(const Marginal& m, int jA, int jB, Located* where) const;
+  WarpSample conditionalStep(const Marginal& m, Located* where) const;
   glm::dvec3 blendRgb(const Located& at) const;
   int knotRow(int k) const { return k <= 0 ? 0 : (k > height_ ? height_ - 1 : k - 1); }
 
