@@ -173,10 +173,26 @@ SPhi toSPhi(const glm::dvec3& w) {
   return {std::clamp(s, 0.0, 1.0), phi};
 }
 
-// Direction of (s, phi = 2pi turns): cos theta = 1 - s, sin theta = sqrt(s (2 - s)).
-inline glm::dvec3 fromSTurns(double s, double turns) {
+// Columns from which the direction's azimuth comes from a per-column table: phi = 2pi j / W
+// + d with d = 2pi v / W <= 0.05 (sin and cos of d by short series, rotateSmall).
+constexpr int kMinTableWidth = 128;
+
+// sin, cos of the start of every column, 2pi j / W (empty below kMinTableWidth columns).
+void buildColumnTrig(int w, std::vector<SinCos>& trig) {
+  if (w < kMinTableWidth) {
+    trig.clear();
+    return;
+  }
+  if (trig.size() == static_cast<std::size_t>(w)) return;
+  trig.resize(static_cast<std::size_t>(w));
+  for (int j = 0; j < w; ++j) trig[j] = sinCosTurns(static_cast<double>(j) / w);
+}
+
+// Direction of (s, phi = 2pi (j + v) / W): cos theta = 1 - s, sin theta = sqrt(s (2 - s)).
+inline glm::dvec3 fromSColumn(double s, int j, double v, int w, double step,
+                              const std::vector<SinCos>& trig) {
   const double sinTheta = std::sqrt(std::max(0.0, s * (2.0 - s)));
-  const SinCos sc = sinCosTurns(turns);
+  const SinCos sc = trig.empty() ? sinCosTurns((j + v) / w) : rotateSmall(trig[j], v * step);
   return {sinTheta * sc.cos, sinTheta * sc.sin, 1.0 - s};
 }
 
@@ -232,6 +248,8 @@ void StandardWarp::rebuild(const PolarMap& map) {
     return;
   }
   buildRowCdfs(map, static_cast<std::size_t>(width_) + 1, lum_, cellCdf_);
+  columnStep_ = kTwoPi / width_;
+  buildColumnTrig(width_, columnTrig_);
   if (ringS_.size() != static_cast<std::size_t>(height_) + 1) ringBoundaries(height_, ringS_);
   // Compute marginal over rows: m_i = (sum_j Y_ij) * (2pi/W)(s_{i+1} - s_i)
   const double dPhi = kTwoPi / width_;
@@ -278,10 +296,10 @@ WarpSample StandardWarp::sampleImpl(const glm::dvec2& u, Cell* where) const {
   const int j = findInterval(cdf, width_, tx);
   const double cellMass = cdf[j + 1] - cdf[j];
   const double vx = cellMass > 0.0 ? std::clamp((tx - cdf[j]) / cellMass, 0.0, 1.0) : 0.5;
-  const double turns = (j + vx) / width_;
   if (where) *where = {j, i};
   // pdf per sr: the cell's probability Y dOmega / total spread uniformly over dOmega
-  return {fromSTurns(s, turns), lum_[static_cast<std::size_t>(i) * width_ + j] / total_};
+  return {fromSColumn(s, j, vx, width_, columnStep_, columnTrig_),
+          lum_[static_cast<std::size_t>(i) * width_ + j] / total_};
 }
 
 void StandardWarp::sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,
@@ -351,6 +369,7 @@ void HavranWarp::rebuild(const PolarMap& map) {
   stride_ = static_cast<std::size_t>(blocks) * kColumnBlock + 1;
   nCoarse_ = (blocks + 3) / 4 * 4;
   buildRowCdfs(map, stride_, lum_, rowCdf_);
+  buildColumnTrig(width_, columnTrig_);
   coarse_.assign(static_cast<std::size_t>(height_) * nCoarse_,
                  std::numeric_limits<double>::infinity());
   for (int i = 0; i < height_; ++i)
@@ -369,7 +388,7 @@ void HavranWarp::rebuild(const PolarMap& map) {
     invSpan_.resize(nKnots - 1);
     for (std::size_t k = 0; k + 1 < nKnots; ++k) invSpan_[k] = 1.0 / (knotS_[k + 1] - knotS_[k]);
   }
-  invWidth_ = 1.0 / width_;
+  columnStep_ = kTwoPi / width_;
   // Knot masses M_k = (2pi/W) sum_j Y_{row(k), j}
   const double dPhi = kTwoPi / width_;
   knotMass_.resize(nKnots);
@@ -462,13 +481,12 @@ WarpSample HavranWarp::conditionalStep(const Marginal& m, Located* where) const 
   }
   const int j = lo;
   const double v = c1 > c0 ? std::clamp((tp - c0) / (c1 - c0), 0.0, 1.0) : 0.5;
-  const double turns = (j + v) * invWidth_;
   // pdf per sr (ds dphi = dOmega): f(s, phi) / total with f the blend of the column's cells
   const std::size_t w = static_cast<std::size_t>(width_);
   const double f = (1.0 - x) * lum_[static_cast<std::size_t>(knotRow(k)) * w + j] +
                    x * lum_[static_cast<std::size_t>(knotRow(k + 1)) * w + j];
   if (where) *where = {k, x, j};
-  return {fromSTurns(m.s, turns), f * invTotal_};
+  return {fromSColumn(m.s, j, v, width_, columnStep_, columnTrig_), f * invTotal_};
 }
 
 void HavranWarp::sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,

@@ -52,4 +52,13 @@ inline SinCos sinCosTurns(double t) {
   return {std::bit_cast<double>(outS), std::bit_cast<double>(outC)};
 }
 
+/// sin and cos of a + d from sin a, cos a and a small d (|d| <= 0.05): the series of sin d to
+/// d^7 and cos d to d^8 truncate below 1e-19 there, then the angle-addition formulas.
+inline SinCos rotateSmall(const SinCos& a, double d) {
+  const double z = d * d;
+  const double sd = d + d * z * (-1.0 / 6.0 + z * (1.0 / 120.0 + z * (-1.0 / 5040.0)));
+  const double cd = 1.0 - 0.5 * z + z * z * (1.0 / 24.0 + z * (-1.0 / 720.0 + z * (1.0 / 40320.0)));
+  return {a.sin * cd + a.cos * sd, a.cos * cd - a.sin * sd};
+}
+
 }  // namespace ls

@@ -21,6 +21,7 @@
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
+#include "ls/core/fast_trig.h"
 #include "ls/core/mapping.h"
 #include "ls/core/polar_map.h"
 
@@ -70,6 +71,8 @@ class StandardWarp {
   std::vector<double> ringS_;    // H + 1 ring boundaries in s = 1 - cos theta
   std::vector<double> lum_;      // W * H luminance (sanitised)
   std::vector<int> guide_;       // guide table of rowCdf_ (2H + 1 entries)
+  double columnStep_ = 0.0;      // 2pi / W
+  std::vector<SinCos> columnTrig_;  // sin, cos of 2pi j / W (W >= 128, else empty)
   const PolarMap* map_ = nullptr;
 };
 
@@ -131,7 +134,7 @@ class HavranWarp {
   std::vector<double> knotS_;     // H + 2 knots in s: 0, ring centres, 1
   std::vector<double> knotMass_;  // per knot: integral over phi of the knot's row (M_k)
   double invTotal_ = 0.0;         // 1 / total_
-  double invWidth_ = 0.0;         // 1 / W
+  double columnStep_ = 0.0;       // 2pi / W
   std::vector<double> marginal_;  // H + 2 values: unnormalised CDF over s at each knot
   std::vector<double> invSpan_;   // per segment 1 / (t_{k+1} - t_k)
   std::size_t stride_ = 0;        // row pitch of rowCdf_: whole 16-column blocks + 1
@@ -140,7 +143,8 @@ class HavranWarp {
                                   // +inf past column W
   std::vector<double> coarse_;    // H * nCoarse_: rowCdf_ at each block start, +inf padding
   std::vector<double> lum_;       // W * H luminance (sanitised)
-  std::vector<int> guide_;        // guide table of marginal_ (2(H + 1) + 1 entries)
+  std::vector<int> guide_;        // guide table of marginal_ (4(H + 1) + 1 entries)
+  std::vector<SinCos> columnTrig_;  // sin, cos of 2pi j / W (W >= 128, else empty)
   const PolarMap* map_ = nullptr;
 };
 
