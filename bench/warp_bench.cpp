@@ -135,6 +135,96 @@ void BM_Sample(benchmark::State& state) {
 BENCHMARK(BM_Sample<StandardWarp>)->Name("SampleStandard/360x90")->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Sample<HavranWarp>)->Name("SampleHavran/360x90")->Unit(benchmark::kMicrosecond);
 
+// The batched path (sampleBatch) over the same points.
+template <class Warp>
+void BM_SampleBatch(benchmark::State& state) {
+  const Warp warp(map());
+  const std::vector<glm::dvec2> pts = randomPoints(4096);
+  std::vector<WarpSample> out(pts.size());
+  for (auto _ : state) {
+    warp.sampleBatch(pts, out);
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * pts.size()));
+  state.counters["samples_per_ms"] = benchmark::Counter(
+      static_cast<double>(state.iterations() * pts.size()) * 1e-3, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_SampleBatch<StandardWarp>)
+    ->Name("SampleBatchStandard/360x90")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SampleBatch<HavranWarp>)
+    ->Name("SampleBatchHavran/360x90")->Unit(benchmark::kMicrosecond);
+
+// A real-map-like sky: smooth gradient, value noise clouds over two octaves, a dark ground
+// band near the horizon and a sun of 1e5 (dynamic range ~1e6), no zero cells.
+PolarMap realLikeMap() {
+  PolarMap m(kDefaultPolarWidth, kDefaultPolarHeight);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::vector<double> coarse(24 * 8), fine(96 * 24);
+  for (double& v : coarse) v = U(rng);
+  for (double& v : fine) v = U(rng);
+  const glm::dvec3 sun = sphericalToDirection(4.1, 0.9);
+  for (int i = 0; i < m.height; ++i)
+    for (int j = 0; j < m.width; ++j) {
+      const glm::dvec3 d = polarToDirection({j + 0.5, i + 0.5}, m.width, m.height);
+      const double cloud = coarse[(j * 24 / m.width) + 24 * (i * 8 / m.height)] +
+                           0.5 * fine[(j * 96 / m.width) + 96 * (i * 24 / m.height)];
+      double k = (0.3 + 0.7 * i / m.height) * (0.2 + 2.0 * cloud * cloud);
+      if (i > m.height - 6) k *= 0.05;  // ground
+      const double c = d.x * sun.x + d.y * sun.y + d.z * sun.z;
+      if (c > std::cos(0.02)) k = 1e5;
+      else if (c > std::cos(0.15)) k += 50.0 * (c - std::cos(0.15)) / (1.0 - std::cos(0.15));
+      float* px = m.cell(j, i);
+      px[0] = static_cast<float>(0.9 * k);
+      px[1] = static_cast<float>(1.0 * k);
+      px[2] = static_cast<float>(1.1 * k);
+    }
+  return m;
+}
+
+template <class Warp>
+void BM_SampleRealLike(benchmark::State& state) {
+  static const PolarMap m = realLikeMap();
+  const Warp warp(m);
+  const std::vector<glm::dvec2> pts = randomPoints(4096);
+  for (auto _ : state) {
+    double acc = 0.0;
+    for (const glm::dvec2& u : pts) {
+      const WarpSample s = warp.sample(u);
+      acc += s.direction.z + s.pdf;
+    }
+    benchmark::DoNotOptimize(acc);
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * pts.size()));
+  state.counters["samples_per_ms"] = benchmark::Counter(
+      static_cast<double>(state.iterations() * pts.size()) * 1e-3, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_SampleRealLike<StandardWarp>)
+    ->Name("SampleStandard/realLike360x90")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SampleRealLike<HavranWarp>)
+    ->Name("SampleHavran/realLike360x90")->Unit(benchmark::kMicrosecond);
+
+// sampleLights alone (the warp built once), 1024 Halton points.
+template <class Warp>
+void BM_SampleLights(benchmark::State& state) {
+  const PolarMap& m = map();
+  const std::size_t n = static_cast<std::size_t>(state.range(0));
+  std::vector<glm::dvec2> pts(n);
+  for (std::size_t i = 0; i < n; ++i) pts[i] = {radicalInverse(2, i), radicalInverse(3, i)};
+  const glm::dvec3 total = totalRgb(m);
+  const Warp warp(m);
+  for (auto _ : state) {
+    LightSet set = sampleLights(warp, pts, total);
+    benchmark::DoNotOptimize(set.rgb.data());
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * n));
+}
+BENCHMARK(BM_SampleLights<StandardWarp>)
+    ->Name("LightsStandard/360x90")->Arg(1024)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SampleLights<HavranWarp>)
+    ->Name("LightsHavran/360x90")->Arg(1024)->Unit(benchmark::kMicrosecond);
+
 template <class Warp>
 void BM_Invert(benchmark::State& state) {
   const Warp warp(map());

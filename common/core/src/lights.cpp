@@ -42,13 +42,22 @@ LightSet sampleWithWarp(const Warp& warp, std::span<const glm::dvec2> points,
   const glm::dvec3 meanChroma = total / phiY;
   std::vector<glm::dvec3> rgb(n);
   glm::dvec3 sum(0.0);
-  for (std::size_t i = 0; i < n; ++i) {
-    glm::dvec3 radiance;
-    out.direction[i] = glm::vec3(warp.sample(points[i], radiance).direction);
-    const glm::dvec3 c = cleanRgb(radiance);
-    const double y = luminanceOf(c);
-    rgb[i] = (y > 0.0 && y <= kMaxFinite ? c / y : meanChroma) * perLight;
-    sum += rgb[i];
+  // Warp the points in chunks through the batched path (equal to warp.sample(u, radiance))
+  constexpr std::size_t kChunk = 128;
+  WarpSample ws[kChunk];
+  glm::dvec3 radiance[kChunk];
+  for (std::size_t i0 = 0; i0 < n; i0 += kChunk) {
+    const std::size_t m = std::min(kChunk, n - i0);
+    warp.sampleBatch(points.subspan(i0, m), std::span<WarpSample>(ws, m),
+                     std::span<glm::dvec3>(radiance, m));
+    for (std::size_t b = 0; b < m; ++b) {
+      const std::size_t i = i0 + b;
+      out.direction[i] = glm::vec3(ws[b].direction);
+      const glm::dvec3 c = cleanRgb(radiance[b]);
+      const double y = luminanceOf(c);
+      rgb[i] = (y > 0.0 && y <= kMaxFinite ? c / y : meanChroma) * perLight;
+      sum += rgb[i];
+    }
   }
   // Luminance-neutral offset delta = (total - Sum rgb) / N, scaled by the largest t in [0,1]
   // that keeps every channel of every light >= 0
