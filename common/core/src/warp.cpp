@@ -85,13 +85,20 @@ inline Double2 load2(const double* p) {
   return v;
 }
 
-// #{i < n : wA a[i] + wB b[i] <= t} for even n, two at a time (a compare gives -1 per lane).
-// A lane of +inf padding times a zero weight is NaN, which compares false like +inf itself.
+// #{i < n : wA a[i] + wB b[i] <= t} for n a multiple of 8, two at a time in two chains (a
+// compare gives -1 per lane). A lane of +inf padding times a zero weight is NaN, which
+// compares false like +inf itself.
 inline int countBlendAtMost(const double* a, const double* b, int n, double wA, double wB,
                             double t) {
   const Double2 va = {wA, wA}, vb = {wB, wB}, vt = {t, t};
-  Mask2 acc = {0, 0};
-  for (int i = 0; i < n; i += 2) acc -= (load2(a + i) * va + load2(b + i) * vb) <= vt;
+  Mask2 acc0 = {0, 0}, acc1 = {0, 0};
+  for (int i = 0; i < n; i += 8) {
+    acc0 -= (load2(a + i) * va + load2(b + i) * vb) <= vt;
+    acc1 -= (load2(a + i + 2) * va + load2(b + i + 2) * vb) <= vt;
+    acc0 -= (load2(a + i + 4) * va + load2(b + i + 4) * vb) <= vt;
+    acc1 -= (load2(a + i + 6) * va + load2(b + i + 6) * vb) <= vt;
+  }
+  const Mask2 acc = acc0 + acc1;
   return static_cast<int>(acc[0] + acc[1]);
 }
 
@@ -367,7 +374,7 @@ void HavranWarp::rebuild(const PolarMap& map) {
   // Row CDFs on a grid of whole column blocks (+inf past W), and each row's block starts
   const int blocks = (width_ + kColumnBlock - 1) / kColumnBlock;
   stride_ = static_cast<std::size_t>(blocks) * kColumnBlock + 1;
-  nCoarse_ = (blocks + 3) / 4 * 4;
+  nCoarse_ = (blocks + 7) / 8 * 8;
   buildRowCdfs(map, stride_, lum_, rowCdf_);
   buildColumnTrig(width_, columnTrig_);
   coarse_.assign(static_cast<std::size_t>(height_) * nCoarse_,
@@ -431,7 +438,7 @@ WarpSample HavranWarp::sampleImpl(const glm::dvec2& u, Located* where) const {
   return conditionalStep(marginalStep(u), where);
 }
 
-HavranWarp::Marginal HavranWarp::marginalStep(const glm::dvec2& u) const {
+inline HavranWarp::Marginal HavranWarp::marginalStep(const glm::dvec2& u) const {
   // Square -> concentric disc: u_s = r^2, u_phi = alpha / 2pi
   const DiscTurns d = squareToDiscTurns(u);
   // Marginal over s: segment k with P_k <= u_s total < P_{k+1}
@@ -448,7 +455,7 @@ HavranWarp::Marginal HavranWarp::marginalStep(const glm::dvec2& u) const {
   return {k, x, s, d.turns};
 }
 
-WarpSample HavranWarp::conditionalStep(const Marginal& m, Located* where) const {
+inline WarpSample HavranWarp::conditionalStep(const Marginal& m, Located* where) const {
   // Conditional over phi at s: C(j) = (1 - x) G_a(j) + x G_b(j), the blend of the two rings'
   // unnormalised CDFs; column j is the largest with C(j) <= u_phi C(W).
   const int k = m.k;

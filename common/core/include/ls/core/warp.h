@@ -138,7 +138,7 @@ class HavranWarp {
   std::vector<double> marginal_;  // H + 2 values: unnormalised CDF over s at each knot
   std::vector<double> invSpan_;   // per segment 1 / (t_{k+1} - t_k)
   std::size_t stride_ = 0;        // row pitch of rowCdf_: whole 16-column blocks + 1
-  int nCoarse_ = 0;               // block starts per row in coarse_ (padded to 4)
+  int nCoarse_ = 0;               // block starts per row in coarse_ (padded to 8)
   std::vector<double> rowCdf_;    // H * stride_: unnormalised CDF (sum of Y) over phi per ring,
                                   // +inf past column W
   std::vector<double> coarse_;    // H * nCoarse_: rowCdf_ at each block start, +inf padding
