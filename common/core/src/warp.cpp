@@ -202,33 +202,30 @@ inline glm::dvec3 fromSColumn(double s, int j, double v, int w, double step,
   return {sinTheta * sc.cos, sinTheta * sc.sin, 1.0 - s};
 }
 
-// Bitwise select of doubles, c ? a : b, without a branch (the concentric octant is random).
-inline double select(bool c, double a, double b) {
-  const std::uint64_t m = 0 - static_cast<std::uint64_t>(c);
-  return std::bit_cast<double>((std::bit_cast<std::uint64_t>(a) & m) |
-                               (std::bit_cast<std::uint64_t>(b) & ~m));
-}
-
-// Square -> concentric disc as (r^2, alpha / 2pi), branch-free (mapping.cpp's
-// squareToConcentricDisc up to rounding): the dominant coordinate of (a, b) = 2u - 1 is r, the
-// other divided by it is linear in alpha within the octant pair: u_phi = base + sign ratio / 8.
+// Square -> concentric disc as (r^2, alpha / 2pi) (mapping.cpp's squareToConcentricDisc up to
+// rounding), without unpredictable branches: the diagonals p = a + b, q = a - b of
+// (a, b) = 2u - 1 name the triangle, r is the dominant coordinate and the other divided by it is
+// linear in alpha: u_phi = base + sign ratio / 8, the base of the lower half of the right
+// triangle being 1 so that u_phi lands in [0, 1] without a wrap.
 struct DiscTurns {
   double r2 = 0.0;
   double turns = 0.0;
 };
 inline DiscTurns squareToDiscTurns(const glm::dvec2& u) {
+  // Triangle index: 0 right, 1 top, 2 bottom, 3 left; + 4 for the right one below the x axis
+  static constexpr double kBase[8] = {0.0, 0.25, 0.75, 0.5, 1.0, 0.25, 0.75, 0.5};
+  static constexpr double kSign[4] = {0.125, -0.125, -0.125, 0.125};
   const double a = 2.0 * u.x - 1.0;
   const double b = 2.0 * u.y - 1.0;
-  const double aa = std::abs(a), ab = std::abs(b);
-  const bool horizontal = aa >= ab;
-  const double r = std::max(aa, ab);
-  const double major = select(horizontal, a, b);
-  const double minor = select(horizontal, b, a);
-  const double ratio = select(r > 0.0, minor / select(r > 0.0, major, 1.0), 0.0);
-  const double base = select(horizontal, select(a < 0.0, 0.5, 0.0), select(b < 0.0, 0.75, 0.25));
-  double turns = base + select(horizontal, 0.125, -0.125) * ratio;
-  turns += select(turns < 0.0, 1.0, 0.0);
-  return {r * r, turns};
+  const double r = std::max(std::abs(a), std::abs(b));
+  const int t = 2 * static_cast<int>(a + b < 0.0) + static_cast<int>(a - b < 0.0);
+  const int lower = 4 * (static_cast<int>(t == 0) & static_cast<int>(b < 0.0));
+  const double ab[2] = {a, b};
+  const int horizontal = 1 - ((t ^ (t >> 1)) & 1);  // t is 0 or 3
+  const double den = ab[1 - horizontal];  // |den| = r
+  double ratio = 0.0;
+  if (r > 0.0) ratio = ab[horizontal] / den;  // not taken only at the centre
+  return {r * r, kBase[t + lower] + kSign[t] * ratio};
 }
 
 int columnOf(double phi, int w) {
