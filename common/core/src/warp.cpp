@@ -501,7 +501,7 @@ inline WarpSample HavranWarp::conditionalStep(const Marginal& m, Located* where)
 void HavranWarp::sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,
                              std::span<glm::dvec3> radiance) const {
   const std::size_t n = std::min(u.size(), out.size());
-  const bool withRadiance = radiance.size() >= n && width_ > 0;
+  const bool withRadiance = radiance.size() >= n;
   if (!valid()) {
     for (std::size_t i = 0; i < n; ++i)
       out[i] = withRadiance ? sample(u[i], radiance[i]) : sampleImpl(u[i], nullptr);
