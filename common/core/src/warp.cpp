@@ -456,8 +456,10 @@ inline WarpSample HavranWarp::conditionalStep(const Marginal& m, Located* where)
   // unnormalised CDFs; column j is the largest with C(j) <= u_phi C(W).
   const int k = m.k;
   const double x = m.x;
-  const double* gA = ringCdf(k);
-  const double* gB = ringCdf(k + 1);
+  const std::size_t rowA = static_cast<std::size_t>(knotRow(k));
+  const std::size_t rowB = static_cast<std::size_t>(knotRow(k + 1));
+  const double* gA = rowCdf_.data() + rowA * stride_;
+  const double* gB = rowCdf_.data() + rowB * stride_;
   const double massA = gA[width_], massB = gB[width_];
   double wA = 1.0 - x, wB = x;
   if (wA * massA + wB * massB <= 0.0) {  // only at a zero-mass end of the segment
@@ -474,8 +476,10 @@ inline WarpSample HavranWarp::conditionalStep(const Marginal& m, Located* where)
   const double tp = m.uPhi * total;
   // Two-level count (C is non-decreasing, C(0) = 0 <= tp): the 16-column block from the block
   // starts, then the column within the block; +inf padding is never counted.
-  const int block = countAxpyAtMost(ringCoarse(aMajor ? k : k + 1),
-                                    ringCoarse(aMajor ? k + 1 : k), nCoarse_, r, tp) - 1;
+  const std::size_t nCoarse = static_cast<std::size_t>(nCoarse_);
+  const double* cD = coarse_.data() + (aMajor ? rowA : rowB) * nCoarse;
+  const double* cO = coarse_.data() + (aMajor ? rowB : rowA) * nCoarse;
+  const int block = countAxpyAtMost(cD, cO, nCoarse_, r, tp) - 1;
   const std::size_t first = static_cast<std::size_t>(block) * kColumnBlock;
   const int inner = countAxpyAtMost(gD + first, gO + first, kColumnBlock, r, tp) - 1;
   int lo = std::min(block * kColumnBlock + inner, width_ - 1);
@@ -492,8 +496,7 @@ inline WarpSample HavranWarp::conditionalStep(const Marginal& m, Located* where)
   const double v = c1 > c0 ? std::clamp((tp - c0) / (c1 - c0), 0.0, 1.0) : 0.5;
   // pdf per sr (ds dphi = dOmega): f(s, phi) / total with f the blend of the column's cells
   const std::size_t w = static_cast<std::size_t>(width_);
-  const double f = (1.0 - x) * lum_[static_cast<std::size_t>(knotRow(k)) * w + j] +
-                   x * lum_[static_cast<std::size_t>(knotRow(k + 1)) * w + j];
+  const double f = (1.0 - x) * lum_[rowA * w + j] + x * lum_[rowB * w + j];
   if (where) *where = {k, x, j};
   return {fromSColumn(m.s, j, v, width_, columnStep_, columnTrig_), f * invTotal_};
 }

@@ -121,9 +121,6 @@ class HavranWarp {
   const double* ringCdf(int knot) const {
     return rowCdf_.data() + static_cast<std::size_t>(knotRow(knot)) * stride_;
   }
-  const double* ringCoarse(int knot) const {
-    return coarse_.data() + static_cast<std::size_t>(knotRow(knot)) * nCoarse_;
-  }
   WarpSample conditionalStep(const Marginal& m, Located* where) const;
   glm::dvec3 blendRgb(const Located& at) const;
   int knotRow(int k) const { return k <= 0 ? 0 : (k > height_ ? height_ - 1 : k - 1); }
