@@ -85,17 +85,19 @@ inline Double2 load2(const double* p) {
   return v;
 }
 
-// #{i < n : a[i] + r b[i] <= t} for n a multiple of 8, two at a time in two chains (a compare
-// gives -1 per lane). A lane of +inf padding times a zero r is NaN, which compares false like
-// +inf itself.
-inline int countAxpyAtMost(const double* a, const double* b, int n, double r, double t) {
-  const Double2 vr = {r, r}, vt = {t, t};
+// #{i < n : wA a[i] + wB b[i] <= t} for n a multiple of 8, two at a time in two chains (a
+// compare gives -1 per lane). A lane of +inf padding times a zero weight is NaN, which
+// compares false like +inf itself. (Dividing through by one weight saves a multiply per value
+// but puts a division on the latency chain: slower.)
+inline int countBlendAtMost(const double* a, const double* b, int n, double wA, double wB,
+                            double t) {
+  const Double2 va = {wA, wA}, vb = {wB, wB}, vt = {t, t};
   Mask2 acc0 = {0, 0}, acc1 = {0, 0};
   for (int i = 0; i < n; i += 8) {
-    acc0 -= (load2(a + i) + load2(b + i) * vr) <= vt;
-    acc1 -= (load2(a + i + 2) + load2(b + i + 2) * vr) <= vt;
-    acc0 -= (load2(a + i + 4) + load2(b + i + 4) * vr) <= vt;
-    acc1 -= (load2(a + i + 6) + load2(b + i + 6) * vr) <= vt;
+    acc0 -= (load2(a + i) * va + load2(b + i) * vb) <= vt;
+    acc1 -= (load2(a + i + 2) * va + load2(b + i + 2) * vb) <= vt;
+    acc0 -= (load2(a + i + 4) * va + load2(b + i + 4) * vb) <= vt;
+    acc1 -= (load2(a + i + 6) * va + load2(b + i + 6) * vb) <= vt;
   }
   const Mask2 acc = acc0 + acc1;
   return static_cast<int>(acc[0] + acc[1]);
@@ -466,30 +468,23 @@ inline WarpSample HavranWarp::conditionalStep(const Marginal& m, Located* where)
     wA = massA > 0.0 ? 1.0 : 0.0;
     wB = 1.0 - wA;
   }
-  // In units of the larger weight w_D (>= 1/2; O the other ring, r = w_O / w_D in [0, 1]):
-  // C(j) / w_D = G_D(j) + r G_O(j), one multiply per value
-  const bool aMajor = wA >= wB;
-  const double* gD = aMajor ? gA : gB;
-  const double* gO = aMajor ? gB : gA;
-  const double r = aMajor ? wB / wA : wA / wB;
-  const double total = gD[width_] + r * gO[width_];
+  const double total = wA * massA + wB * massB;
   const double tp = m.uPhi * total;
   // Two-level count (C is non-decreasing, C(0) = 0 <= tp): the 16-column block from the block
   // starts, then the column within the block; +inf padding is never counted.
   const std::size_t nCoarse = static_cast<std::size_t>(nCoarse_);
-  const double* cD = coarse_.data() + (aMajor ? rowA : rowB) * nCoarse;
-  const double* cO = coarse_.data() + (aMajor ? rowB : rowA) * nCoarse;
-  const int block = countAxpyAtMost(cD, cO, nCoarse_, r, tp) - 1;
+  const int block = countBlendAtMost(coarse_.data() + rowA * nCoarse,
+                                     coarse_.data() + rowB * nCoarse, nCoarse_, wA, wB, tp) - 1;
   const std::size_t first = static_cast<std::size_t>(block) * kColumnBlock;
-  const int inner = countAxpyAtMost(gD + first, gO + first, kColumnBlock, r, tp) - 1;
+  const int inner = countBlendAtMost(gA + first, gB + first, kColumnBlock, wA, wB, tp) - 1;
   int lo = std::min(block * kColumnBlock + inner, width_ - 1);
-  double c0 = gD[lo] + r * gO[lo];
-  double c1 = gD[lo + 1] + r * gO[lo + 1];
+  double c0 = wA * gA[lo] + wB * gB[lo];
+  double c1 = wA * gA[lo + 1] + wB * gB[lo + 1];
   if (c1 <= c0) {  // tp >= C(W) by rounding: the last column of positive width
     while (lo > 0 && c1 <= c0) {
       --lo;
       c1 = c0;
-      c0 = gD[lo] + r * gO[lo];
+      c0 = wA * gA[lo] + wB * gB[lo];
     }
   }
   const int j = lo;
