@@ -11,6 +11,10 @@
 //   ring centre), so the conditional at s blends the two rings' unnormalised CDFs and the
 //   marginal CDF over s is piecewise quadratic. The mapping is continuous wherever the map has
 //   no zero-luminance region, and the pdf is the exact density of the model.
+//   Sampling cost: the concentric step without unpredictable branches, a guide table for the
+//   marginal, the blended conditional's column by a two-level count (16-column block starts,
+//   then the block, two doubles per compare), and the azimuth's sin/cos from a per-column
+//   table turned by the in-column angle (fast_trig.h).
 #include <cstddef>
 #include <memory>
 #include <optional>
@@ -49,8 +53,8 @@ class StandardWarp {
   WarpSample sample(const glm::dvec2& u) const;
   /// The same, also giving radiance() at the sampled direction without locating it again.
   WarpSample sample(const glm::dvec2& u, glm::dvec3& radiance) const;
-  /// sample() of every u[i] into out[i] (and radiance[i] when radiance is not empty); the
-  /// spans must have equal sizes (radiance may be empty). Equal to the single-sample calls.
+  /// sample() of u[i] into out[i] for i < min(u.size(), out.size()), and radiance[i] when
+  /// radiance holds that many entries (else it is left untouched); equal to the single calls.
   void sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,
                    std::span<glm::dvec3> radiance = {}) const;
   double pdf(const glm::dvec3& w) const;
@@ -91,9 +95,10 @@ class HavranWarp {
   WarpSample sample(const glm::dvec2& u) const;
   /// The same, also giving radiance() at the sampled direction without locating it again.
   WarpSample sample(const glm::dvec2& u, glm::dvec3& radiance) const;
-  /// sample() of every u[i] into out[i] (and radiance[i] when radiance is not empty), bit for
-  /// bit equal to the single-sample calls (the marginal steps of a block of samples run back to
-  /// back, then the conditional steps). Spans of equal size (radiance may be empty).
+  /// sample() of u[i] into out[i] for i < min(u.size(), out.size()), and radiance[i] when
+  /// radiance holds that many entries (else it is left untouched); bit for bit equal to the
+  /// single-sample calls. The marginal steps of a block of samples run back to back, then the
+  /// conditional steps, so independent latency chains overlap (about 1.5x the throughput).
   void sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,
                    std::span<glm::dvec3> radiance = {}) const;
   double pdf(const glm::dvec3& w) const;
