@@ -1,9 +1,13 @@
 #include "ls/core/warp.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 
+#include "ls/core/fast_trig.h"
 #include "ls/core/mapping.h"
 
 namespace ls {
@@ -28,11 +32,10 @@ inline double cleanChannel(float v) {
 
 // Luminance and per-row running sums of R consecutive rows starting at row i0: R independent
 // addition chains, so the prefix sums are not bound by the latency of one chain.
-// cdf[i (W+1) + j] = sum_{j' < j} Y_{i j'}.
+// cdf[i stride + j] = sum_{j' < j} Y_{i j'} (stride >= W + 1; entries past W are left as set).
 template <int R>
-void cdfRows(const PolarMap& map, int i0, double* lum, double* cdf) {
+void cdfRows(const PolarMap& map, int i0, std::size_t stride, double* lum, double* cdf) {
   const int w = map.width;
-  const std::size_t stride = static_cast<std::size_t>(w) + 1;
   double acc[R];
   const float* src[R];
   double* lumRow[R];
@@ -54,14 +57,50 @@ void cdfRows(const PolarMap& map, int i0, double* lum, double* cdf) {
   }
 }
 
-// Luminance of every cell and every row's unnormalised CDF over columns.
-void buildRowCdfs(const PolarMap& map, std::vector<double>& lum, std::vector<double>& cdf) {
+// Luminance of every cell and every row's unnormalised CDF over columns, rows stride apart;
+// the padding past each row's W + 1 values is +infinity (never <= a search threshold).
+void buildRowCdfs(const PolarMap& map, std::size_t stride, std::vector<double>& lum,
+                  std::vector<double>& cdf) {
   const int h = map.height;
   lum.resize(map.cellCount());
-  cdf.resize(static_cast<std::size_t>(h) * (static_cast<std::size_t>(map.width) + 1));
+  cdf.resize(static_cast<std::size_t>(h) * stride);
   int i = 0;
-  for (; i + 4 <= h; i += 4) cdfRows<4>(map, i, lum.data(), cdf.data());
-  for (; i < h; ++i) cdfRows<1>(map, i, lum.data(), cdf.data());
+  for (; i + 4 <= h; i += 4) cdfRows<4>(map, i, stride, lum.data(), cdf.data());
+  for (; i < h; ++i) cdfRows<1>(map, i, stride, lum.data(), cdf.data());
+  const std::size_t w = static_cast<std::size_t>(map.width);
+  for (std::size_t r = 0; r < static_cast<std::size_t>(h); ++r)
+    std::fill(cdf.begin() + r * stride + w + 1, cdf.begin() + (r + 1) * stride,
+              std::numeric_limits<double>::infinity());
+}
+
+// Columns per block of the two-level column search.
+constexpr int kColumnBlock = 16;
+
+// Two doubles as one SSE2 / NEON register (GCC and Clang vector extensions; scalar elsewhere).
+using Double2 = double __attribute__((vector_size(16)));
+using Mask2 = long long __attribute__((vector_size(16)));
+inline Double2 load2(const double* p) {
+  Double2 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+
+// #{i < n : wA a[i] + wB b[i] <= t} for n a multiple of 8, two at a time in two chains (a
+// compare gives -1 per lane). A lane of +inf padding times a zero weight is NaN, which
+// compares false like +inf itself. (Dividing through by one weight saves a multiply per value
+// but puts a division on the latency chain: slower.)
+inline int countBlendAtMost(const double* a, const double* b, int n, double wA, double wB,
+                            double t) {
+  const Double2 va = {wA, wA}, vb = {wB, wB}, vt = {t, t};
+  Mask2 acc0 = {0, 0}, acc1 = {0, 0};
+  for (int i = 0; i < n; i += 8) {
+    acc0 -= (load2(a + i) * va + load2(b + i) * vb) <= vt;
+    acc1 -= (load2(a + i + 2) * va + load2(b + i + 2) * vb) <= vt;
+    acc0 -= (load2(a + i + 4) * va + load2(b + i + 4) * vb) <= vt;
+    acc1 -= (load2(a + i + 6) * va + load2(b + i + 6) * vb) <= vt;
+  }
+  const Mask2 acc = acc0 + acc1;
+  return static_cast<int>(acc[0] + acc[1]);
 }
 
 // Ring boundaries in s = 1 - cos theta, theta_i = i pi / 2H: s_i = 2 sin^2(theta_i / 2)
@@ -142,10 +181,53 @@ SPhi toSPhi(const glm::dvec3& w) {
   return {std::clamp(s, 0.0, 1.0), phi};
 }
 
-// Direction of (s, phi): cos theta = 1 - s, sin theta = sqrt(s (2 - s)).
-glm::dvec3 fromSPhi(double s, double phi) {
+// Columns from which the direction's azimuth comes from a per-column table: phi = 2pi j / W
+// + d with d = 2pi v / W <= 0.05 (sin and cos of d by short series, rotateSmall).
+constexpr int kMinTableWidth = 128;
+
+// sin, cos of the start of every column, 2pi j / W (empty below kMinTableWidth columns).
+void buildColumnTrig(int w, std::vector<SinCos>& trig) {
+  if (w < kMinTableWidth) {
+    trig.clear();
+    return;
+  }
+  if (trig.size() == static_cast<std::size_t>(w)) return;
+  trig.resize(static_cast<std::size_t>(w));
+  for (int j = 0; j < w; ++j) trig[j] = sinCosTurns(static_cast<double>(j) / w);
+}
+
+// Direction of (s, phi = 2pi (j + v) / W): cos theta = 1 - s, sin theta = sqrt(s (2 - s)).
+inline glm::dvec3 fromSColumn(double s, int j, double v, int w, double step,
+                              const std::vector<SinCos>& trig) {
   const double sinTheta = std::sqrt(std::max(0.0, s * (2.0 - s)));
-  return {sinTheta * std::cos(phi), sinTheta * std::sin(phi), 1.0 - s};
+  const SinCos sc = trig.empty() ? sinCosTurns((j + v) / w) : rotateSmall(trig[j], v * step);
+  return {sinTheta * sc.cos, sinTheta * sc.sin, 1.0 - s};
+}
+
+// Square -> concentric disc as (r^2, alpha / 2pi) (mapping.cpp's squareToConcentricDisc up to
+// rounding), without unpredictable branches: the diagonals p = a + b, q = a - b of
+// (a, b) = 2u - 1 name the triangle, r is the dominant coordinate and the other divided by it is
+// linear in alpha: u_phi = base + sign ratio / 8, the base of the lower half of the right
+// triangle being 1 so that u_phi lands in [0, 1] without a wrap.
+struct DiscTurns {
+  double r2 = 0.0;
+  double turns = 0.0;
+};
+inline DiscTurns squareToDiscTurns(const glm::dvec2& u) {
+  // Triangle index: 0 right, 1 top, 2 bottom, 3 left; + 4 for the right one below the x axis
+  static constexpr double kBase[8] = {0.0, 0.25, 0.75, 0.5, 1.0, 0.25, 0.75, 0.5};
+  static constexpr double kSign[4] = {0.125, -0.125, -0.125, 0.125};
+  const double a = 2.0 * u.x - 1.0;
+  const double b = 2.0 * u.y - 1.0;
+  const double r = std::max(std::abs(a), std::abs(b));
+  const int t = 2 * static_cast<int>(a + b < 0.0) + static_cast<int>(a - b < 0.0);
+  const int lower = 4 * (static_cast<int>(t == 0) & static_cast<int>(b < 0.0));
+  const double ab[2] = {a, b};
+  const int horizontal = 1 - ((t ^ (t >> 1)) & 1);  // t is 0 or 3
+  const double den = ab[1 - horizontal];  // |den| = r
+  double ratio = 0.0;
+  if (r > 0.0) ratio = ab[horizontal] / den;  // not taken only at the centre
+  return {r * r, kBase[t + lower] + kSign[t] * ratio};
 }
 
 int columnOf(double phi, int w) {
@@ -170,7 +252,9 @@ void StandardWarp::rebuild(const PolarMap& map) {
     width_ = height_ = 0;
     return;
   }
-  buildRowCdfs(map, lum_, cellCdf_);
+  buildRowCdfs(map, static_cast<std::size_t>(width_) + 1, lum_, cellCdf_);
+  columnStep_ = kTwoPi / width_;
+  buildColumnTrig(width_, columnTrig_);
   if (ringS_.size() != static_cast<std::size_t>(height_) + 1) ringBoundaries(height_, ringS_);
   // Compute marginal over rows: m_i = (sum_j Y_ij) * (2pi/W)(s_{i+1} - s_i)
   const double dPhi = kTwoPi / width_;
@@ -217,10 +301,20 @@ WarpSample StandardWarp::sampleImpl(const glm::dvec2& u, Cell* where) const {
   const int j = findInterval(cdf, width_, tx);
   const double cellMass = cdf[j + 1] - cdf[j];
   const double vx = cellMass > 0.0 ? std::clamp((tx - cdf[j]) / cellMass, 0.0, 1.0) : 0.5;
-  const double phi = (j + vx) * (kTwoPi / width_);
   if (where) *where = {j, i};
   // pdf per sr: the cell's probability Y dOmega / total spread uniformly over dOmega
-  return {fromSPhi(s, phi), lum_[static_cast<std::size_t>(i) * width_ + j] / total_};
+  return {fromSColumn(s, j, vx, width_, columnStep_, columnTrig_),
+          lum_[static_cast<std::size_t>(i) * width_ + j] / total_};
+}
+
+void StandardWarp::sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,
+                               std::span<glm::dvec3> radiance) const {
+  const std::size_t n = std::min(u.size(), out.size());
+  if (radiance.size() < n) {
+    for (std::size_t i = 0; i < n; ++i) out[i] = sampleImpl(u[i], nullptr);
+    return;
+  }
+  for (std::size_t i = 0; i < n; ++i) out[i] = sample(u[i], radiance[i]);
 }
 
 double StandardWarp::pdf(const glm::dvec3& w) const {
@@ -275,7 +369,18 @@ void HavranWarp::rebuild(const PolarMap& map) {
     width_ = height_ = 0;
     return;
   }
-  buildRowCdfs(map, lum_, rowCdf_);
+  // Row CDFs on a grid of whole column blocks (+inf past W), and each row's block starts
+  const int blocks = (width_ + kColumnBlock - 1) / kColumnBlock;
+  stride_ = static_cast<std::size_t>(blocks) * kColumnBlock + 1;
+  nCoarse_ = (blocks + 7) / 8 * 8;
+  buildRowCdfs(map, stride_, lum_, rowCdf_);
+  buildColumnTrig(width_, columnTrig_);
+  coarse_.assign(static_cast<std::size_t>(height_) * nCoarse_,
+                 std::numeric_limits<double>::infinity());
+  for (int i = 0; i < height_; ++i)
+    for (int b = 0; b < blocks; ++b)
+      coarse_[static_cast<std::size_t>(i) * nCoarse_ + b] =
+          rowCdf_[i * stride_ + static_cast<std::size_t>(b) * kColumnBlock];
   // Knots in s: t_0 = 0, t_{i+1} = ring centre (b_i + b_{i+1}) / 2, t_{H+1} = 1
   const std::size_t nKnots = static_cast<std::size_t>(height_) + 2;
   if (knotS_.size() != nKnots) {
@@ -285,13 +390,15 @@ void HavranWarp::rebuild(const PolarMap& map) {
     knotS_[0] = 0.0;
     for (int i = 0; i < height_; ++i) knotS_[i + 1] = 0.5 * (b[i] + b[i + 1]);
     knotS_[nKnots - 1] = 1.0;
+    invSpan_.resize(nKnots - 1);
+    for (std::size_t k = 0; k + 1 < nKnots; ++k) invSpan_[k] = 1.0 / (knotS_[k + 1] - knotS_[k]);
   }
+  columnStep_ = kTwoPi / width_;
   // Knot masses M_k = (2pi/W) sum_j Y_{row(k), j}
   const double dPhi = kTwoPi / width_;
-  const std::size_t stride = static_cast<std::size_t>(width_) + 1;
   knotMass_.resize(nKnots);
   for (int k = 0; k < static_cast<int>(nKnots); ++k)
-    knotMass_[k] = dPhi * rowCdf_[knotRow(k) * stride + width_];
+    knotMass_[k] = dPhi * rowCdf_[knotRow(k) * stride_ + width_];
   // Marginal CDF over s: P_{k+1} = P_k + (t_{k+1} - t_k)(M_k + M_{k+1}) / 2 (trapezoid, exact)
   marginal_.resize(nKnots);
   marginal_[0] = 0.0;
@@ -303,7 +410,8 @@ void HavranWarp::rebuild(const PolarMap& map) {
     marginal_[k + 1] = acc;
   }
   total_ = (acc > 0.0 && acc <= kMaxFinite) ? acc : 0.0;
-  if (total_ > 0.0) buildGuide(marginal_.data(), height_ + 1, 2 * (height_ + 1), guide_);
+  invTotal_ = total_ > 0.0 ? 1.0 / total_ : 0.0;
+  if (total_ > 0.0) buildGuide(marginal_.data(), height_ + 1, 4 * (height_ + 1), guide_);
 }
 
 WarpSample HavranWarp::sample(const glm::dvec2& u) const { return sampleImpl(u, nullptr); }
@@ -316,50 +424,60 @@ WarpSample HavranWarp::sample(const glm::dvec2& u, glm::dvec3& radiance) const {
 }
 
 WarpSample HavranWarp::sampleImpl(const glm::dvec2& u, Located* where) const {
-  // Square -> concentric disc: u_s = r^2, u_phi = alpha / 2pi
-  const DiscPolar d = squareToConcentricDisc(u);
   if (!valid()) {
+    // Square -> concentric disc -> hemisphere, uniform
+    const DiscPolar d = squareToConcentricDisc(u);
     if (where && width_ > 0) {
       double s, phi;
       *where = locate(discToHemisphere(d), &s, &phi);
     }
     return {discToHemisphere(d), kUniformPdf};
   }
-  const double us = d.r * d.r;
-  const double uPhi = d.alpha * kInvTwoPi;
+  return conditionalStep(marginalStep(u), where);
+}
+
+inline HavranWarp::Marginal HavranWarp::marginalStep(const glm::dvec2& u) const {
+  // Square -> concentric disc: u_s = r^2, u_phi = alpha / 2pi
+  const DiscTurns d = squareToDiscTurns(u);
   // Marginal over s: segment k with P_k <= u_s total < P_{k+1}
-  const double t = us * total_;
-  int k = guidedInterval(marginal_.data(), height_ + 1, guide_, us, t);
+  const double t = d.r2 * total_;
+  int k = guidedInterval(marginal_.data(), height_ + 1, guide_, d.r2, t);
   if (k > lastSegment_) k = lastSegment_;
   const double mA = knotMass_[k], mB = knotMass_[k + 1];
-  const double dt = knotS_[k + 1] - knotS_[k];
   // Invert the quadratic CDF within the segment: dt (A x + (B - A) x^2 / 2) = t - P_k,
   // x = 2q / (A + sqrt(A^2 + 2 (B - A) q)) with q = (t - P_k) / dt (stable for A = B, A = 0)
-  const double q = std::max(0.0, t - marginal_[k]) / dt;
+  const double q = std::max(0.0, t - marginal_[k]) * invSpan_[k];
   const double den = mA + std::sqrt(std::max(0.0, mA * mA + 2.0 * (mB - mA) * q));
   const double x = den > 0.0 ? std::clamp(2.0 * q / den, 0.0, 1.0) : 0.0;
-  const double s = std::min(1.0, knotS_[k] + x * dt);
-  // Conditional over phi at s: C(j) = (1 - x) G_a(j) + x G_b(j). Its column lies between the
-  // columns of G_a and G_b at the same u_phi (a convex blend of two CDFs), so two independent
-  // single-row searches (they overlap with the quadratic above) bound a short search on C.
-  const std::size_t stride = static_cast<std::size_t>(width_) + 1;
-  const int rowA = knotRow(k), rowB = knotRow(k + 1);
-  const double* gA = rowCdf_.data() + rowA * stride;
-  const double* gB = rowCdf_.data() + rowB * stride;
-  const int last = width_ - 1;
-  int jA = lastAtMost([gA](int c) { return gA[c]; }, 0, last, uPhi * gA[width_]);
-  int jB = lastAtMost([gB](int c) { return gB[c]; }, 0, last, uPhi * gB[width_]);
-  if (!(gA[width_] > 0.0)) jA = jB;  // a black ring puts no bound
-  if (!(gB[width_] > 0.0)) jB = jA;
+  const double s = std::min(1.0, knotS_[k] + x * (knotS_[k + 1] - knotS_[k]));
+  return {k, x, s, d.turns};
+}
+
+inline WarpSample HavranWarp::conditionalStep(const Marginal& m, Located* where) const {
+  // Conditional over phi at s: C(j) = (1 - x) G_a(j) + x G_b(j), the blend of the two rings'
+  // unnormalised CDFs; column j is the largest with C(j) <= u_phi C(W).
+  const int k = m.k;
+  const double x = m.x;
+  const std::size_t rowA = static_cast<std::size_t>(knotRow(k));
+  const std::size_t rowB = static_cast<std::size_t>(knotRow(k + 1));
+  const double* gA = rowCdf_.data() + rowA * stride_;
+  const double* gB = rowCdf_.data() + rowB * stride_;
+  const double massA = gA[width_], massB = gB[width_];
   double wA = 1.0 - x, wB = x;
-  if (wA * gA[width_] + wB * gB[width_] <= 0.0) {  // only at a zero-mass end of the segment
-    wA = gA[width_] > 0.0 ? 1.0 : 0.0;
+  if (wA * massA + wB * massB <= 0.0) {  // only at a zero-mass end of the segment
+    wA = massA > 0.0 ? 1.0 : 0.0;
     wB = 1.0 - wA;
   }
-  const double total = wA * gA[width_] + wB * gB[width_];
-  const double tp = uPhi * total;
-  int lo = lastAtMost([=](int c) { return wA * gA[c] + wB * gB[c]; }, std::min(jA, jB),
-                      std::max(jA, jB), tp);
+  const double total = wA * massA + wB * massB;
+  const double tp = m.uPhi * total;
+  // Two-level count (C is non-decreasing, C(0) = 0 <= tp): the 16-column block from the block
+  // starts, then the column within the block; +inf padding is never counted.
+  const std::size_t nCoarse = static_cast<std::size_t>(nCoarse_);
+  const int block = countBlendAtMost(coarse_.data() + rowA * nCoarse,
+                                     coarse_.data() + rowB * nCoarse, nCoarse_, wA, wB, tp) - 1;
+  const std::size_t first = static_cast<std::size_t>(block) * kColumnBlock;
+  const int inner = countBlendAtMost(gA + first, gB + first, kColumnBlock, wA, wB, tp) - 1;
+  int lo = std::min(block * kColumnBlock + inner, width_ - 1);
   double c0 = wA * gA[lo] + wB * gB[lo];
   double c1 = wA * gA[lo + 1] + wB * gB[lo + 1];
   if (c1 <= c0) {  // tp >= C(W) by rounding: the last column of positive width
@@ -371,12 +489,35 @@ WarpSample HavranWarp::sampleImpl(const glm::dvec2& u, Located* where) const {
   }
   const int j = lo;
   const double v = c1 > c0 ? std::clamp((tp - c0) / (c1 - c0), 0.0, 1.0) : 0.5;
-  const double phi = (j + v) * (kTwoPi / width_);
   // pdf per sr (ds dphi = dOmega): f(s, phi) / total with f the blend of the column's cells
-  const double f = (1.0 - x) * lum_[rowA * static_cast<std::size_t>(width_) + j] +
-                   x * lum_[rowB * static_cast<std::size_t>(width_) + j];
+  const std::size_t w = static_cast<std::size_t>(width_);
+  const double f = (1.0 - x) * lum_[rowA * w + j] + x * lum_[rowB * w + j];
   if (where) *where = {k, x, j};
-  return {fromSPhi(s, phi), f / total_};
+  return {fromSColumn(m.s, j, v, width_, columnStep_, columnTrig_), f * invTotal_};
+}
+
+void HavranWarp::sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,
+                             std::span<glm::dvec3> radiance) const {
+  const std::size_t n = std::min(u.size(), out.size());
+  const bool withRadiance = radiance.size() >= n;
+  if (!valid()) {
+    for (std::size_t i = 0; i < n; ++i)
+      out[i] = withRadiance ? sample(u[i], radiance[i]) : sampleImpl(u[i], nullptr);
+    return;
+  }
+  // Blocks of kBlock samples: the marginal steps (square roots and divisions of independent
+  // samples back to back), then the conditional steps.
+  constexpr int kBlock = 16;
+  Marginal m[kBlock];
+  for (std::size_t i0 = 0; i0 < n; i0 += kBlock) {
+    const int nb = static_cast<int>(std::min<std::size_t>(kBlock, n - i0));
+    for (int b = 0; b < nb; ++b) m[b] = marginalStep(u[i0 + b]);
+    for (int b = 0; b < nb; ++b) {
+      Located at;
+      out[i0 + b] = conditionalStep(m[b], withRadiance ? &at : nullptr);
+      if (withRadiance) radiance[i0 + b] = blendRgb(at);
+    }
+  }
 }
 
 HavranWarp::Located HavranWarp::locate(const glm::dvec3& w, double* s, double* phi) const {
@@ -394,7 +535,7 @@ double HavranWarp::pdf(const glm::dvec3& w) const {
   const Located at = locate(w, &s, &phi);
   const double f = (1.0 - at.a) * lum_[knotRow(at.k) * static_cast<std::size_t>(width_) + at.j] +
                    at.a * lum_[knotRow(at.k + 1) * static_cast<std::size_t>(width_) + at.j];
-  return f / total_;
+  return f * invTotal_;
 }
 
 glm::dvec2 HavranWarp::invert(const glm::dvec3& w) const {
@@ -407,9 +548,8 @@ glm::dvec2 HavranWarp::invert(const glm::dvec3& w) const {
   const double p = marginal_[at.k] + dt * at.a * (mA + 0.5 * (mB - mA) * at.a);
   const double us = std::clamp(p / total_, 0.0, 1.0);
   // u_phi = C_s(phi) / C_s(W), C_s the blended conditional, linear within the column
-  const std::size_t stride = static_cast<std::size_t>(width_) + 1;
-  const double* gA = rowCdf_.data() + knotRow(at.k) * stride;
-  const double* gB = rowCdf_.data() + knotRow(at.k + 1) * stride;
+  const double* gA = ringCdf(at.k);
+  const double* gB = ringCdf(at.k + 1);
   const double wA = 1.0 - at.a, wB = at.a;
   const double m = wA * gA[width_] + wB * gB[width_];
   const double x = phi * kInvTwoPi * width_;

@@ -11,15 +11,21 @@
 //   ring centre), so the conditional at s blends the two rings' unnormalised CDFs and the
 //   marginal CDF over s is piecewise quadratic. The mapping is continuous wherever the map has
 //   no zero-luminance region, and the pdf is the exact density of the model.
+//   Sampling cost: the concentric step without unpredictable branches, a guide table for the
+//   marginal, the blended conditional's column by a two-level count (16-column block starts,
+//   then the block, two doubles per compare), and the azimuth's sin/cos from a per-column
+//   table turned by the in-column angle (fast_trig.h).
 #include <cstddef>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string_view>
 #include <vector>
 
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
+#include "ls/core/fast_trig.h"
 #include "ls/core/mapping.h"
 #include "ls/core/polar_map.h"
 
@@ -47,6 +53,10 @@ class StandardWarp {
   WarpSample sample(const glm::dvec2& u) const;
   /// The same, also giving radiance() at the sampled direction without locating it again.
   WarpSample sample(const glm::dvec2& u, glm::dvec3& radiance) const;
+  /// sample() of u[i] into out[i] for i < min(u.size(), out.size()), and radiance[i] when
+  /// radiance holds that many entries (else it is left untouched); equal to the single calls.
+  void sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,
+                   std::span<glm::dvec3> radiance = {}) const;
   double pdf(const glm::dvec3& w) const;
   glm::dvec2 invert(const glm::dvec3& w) const;
   /// rgb radiance the warp's model assigns to direction w (the cell's value; channels that are
@@ -65,6 +75,8 @@ class StandardWarp {
   std::vector<double> ringS_;    // H + 1 ring boundaries in s = 1 - cos theta
   std::vector<double> lum_;      // W * H luminance (sanitised)
   std::vector<int> guide_;       // guide table of rowCdf_ (2H + 1 entries)
+  double columnStep_ = 0.0;      // 2pi / W
+  std::vector<SinCos> columnTrig_;  // sin, cos of 2pi j / W (W >= 128, else empty)
   const PolarMap* map_ = nullptr;
 };
 
@@ -83,6 +95,12 @@ class HavranWarp {
   WarpSample sample(const glm::dvec2& u) const;
   /// The same, also giving radiance() at the sampled direction without locating it again.
   WarpSample sample(const glm::dvec2& u, glm::dvec3& radiance) const;
+  /// sample() of u[i] into out[i] for i < min(u.size(), out.size()), and radiance[i] when
+  /// radiance holds that many entries (else it is left untouched); bit for bit equal to the
+  /// single-sample calls. The marginal steps of a block of samples run back to back, then the
+  /// conditional steps, so independent latency chains overlap (about 1.5x the throughput).
+  void sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,
+                   std::span<glm::dvec3> radiance = {}) const;
   double pdf(const glm::dvec3& w) const;
   glm::dvec2 invert(const glm::dvec3& w) const;
   /// The model's rgb radiance at w: the same linear blend in s of the two rings' cells as the
@@ -95,8 +113,20 @@ class HavranWarp {
     double a = 0.0;  // blend factor within the segment
     int j = 0;       // column
   };
+  // The marginal step of one sample: segment k, blend x within it, s and u_phi.
+  struct Marginal {
+    int k = 0;
+    double x = 0.0;
+    double s = 0.0;
+    double uPhi = 0.0;
+  };
   Located locate(const glm::dvec3& w, double* s, double* phi) const;
   WarpSample sampleImpl(const glm::dvec2& u, Located* where) const;
+  Marginal marginalStep(const glm::dvec2& u) const;
+  const double* ringCdf(int knot) const {
+    return rowCdf_.data() + static_cast<std::size_t>(knotRow(knot)) * stride_;
+  }
+  WarpSample conditionalStep(const Marginal& m, Located* where) const;
   glm::dvec3 blendRgb(const Located& at) const;
   int knotRow(int k) const { return k <= 0 ? 0 : (k > height_ ? height_ - 1 : k - 1); }
 
@@ -105,10 +135,18 @@ class HavranWarp {
   int lastSegment_ = 0;           // last segment of positive mass
   std::vector<double> knotS_;     // H + 2 knots in s: 0, ring centres, 1
   std::vector<double> knotMass_;  // per knot: integral over phi of the knot's row (M_k)
+  double invTotal_ = 0.0;         // 1 / total_
+  double columnStep_ = 0.0;       // 2pi / W
   std::vector<double> marginal_;  // H + 2 values: unnormalised CDF over s at each knot
-  std::vector<double> rowCdf_;    // H * (W + 1): unnormalised CDF (sum of Y) over phi per ring
+  std::vector<double> invSpan_;   // per segment 1 / (t_{k+1} - t_k)
+  std::size_t stride_ = 0;        // row pitch of rowCdf_: whole 16-column blocks + 1
+  int nCoarse_ = 0;               // block starts per row in coarse_ (padded to 8)
+  std::vector<double> rowCdf_;    // H * stride_: unnormalised CDF (sum of Y) over phi per ring,
+                                  // +inf past column W
+  std::vector<double> coarse_;    // H * nCoarse_: rowCdf_ at each block start, +inf padding
   std::vector<double> lum_;       // W * H luminance (sanitised)
-  std::vector<int> guide_;        // guide table of marginal_ (2(H + 1) + 1 entries)
+  std::vector<int> guide_;        // guide table of marginal_ (4(H + 1) + 1 entries)
+  std::vector<SinCos> columnTrig_;  // sin, cos of 2pi j / W (W >= 128, else empty)
   const PolarMap* map_ = nullptr;
 };
 
