@@ -82,6 +82,10 @@ struct SourceOptions {
   double gain_db = -1.0;        ///< cameras: < 0 keeps the device's setting
   std::string animation;        ///< synth: animation name (animation.h), empty = static
   std::uint64_t seed = 1;       ///< synth: noise stream
+  /// files: sleep until each frame's time (frame k at k / fps after the first). Live serving
+  /// wants this; offline runs (sample --source) set false to read frames as fast as they load.
+  bool pace = true;
+  std::string pixelFormat;      ///< cameras: GenICam PixelFormat to select ("Mono16"), empty keeps
 };
 
 /// Opens "files:GLOB", "video:PATH|DEVICE", "aravis:ID", "libcamera:ID", "synth:MAP". Kinds
