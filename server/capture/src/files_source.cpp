@@ -10,6 +10,7 @@
 // and the pipeline (which knows the lens) rejects it and counts it.
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <thread>
@@ -47,6 +48,12 @@ std::uint64_t nowNs() {
 }
 
 std::string firstLine(const std::string& s) { return s.substr(0, s.find('\n')); }
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
 
 /// Float files through ls_io (its errors name the cause), to a RgbFloat frame.
 Result<RawFrame> readFloatFrame(const fs::path& path) {
@@ -149,7 +156,7 @@ class FilesSource final : public FrameSource {
   std::string describe() const override {
     return "files:" + glob_ + " (" + std::to_string(files_.size()) + " files" +
            (options_.loop ? ", looped" : "") +
-           (options_.pace ? ", paced at " + std::to_string(options_.fps) + " Hz" : ", unpaced") +
+           (options_.pace ? ", paced at " + num(options_.fps) + " Hz" : ", unpaced") +
            ")";
   }
   SourceStats stats() const override { return stats_; }
@@ -181,7 +188,7 @@ class FilesSource final : public FrameSource {
 Result<std::unique_ptr<FrameSource>> makeFilesSource(const std::string& glob,
                                                      const SourceOptions& options) {
   if (options.pace && !(options.fps > 0.0 && options.fps < 1e6)) {
-    return Error{"files:" + glob + ": frame rate " + std::to_string(options.fps) +
+    return Error{"files:" + glob + ": frame rate " + num(options.fps) +
                  " Hz is not positive"};
   }
   auto files = expandInputs({glob});

@@ -7,6 +7,7 @@
 // the device. A device that stops delivering gives errors, and is fatal after kMaxFailures in
 // a row.
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <thread>
 
@@ -25,6 +26,12 @@ using Clock = std::chrono::steady_clock;
 constexpr int kMaxFailures = 10;
 
 std::string firstLine(const std::string& s) { return s.substr(0, s.find('\n')); }
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
 
 bool isDeviceIndex(const std::string& s) {
   return !s.empty() && s.size() < 4 &&
@@ -79,7 +86,7 @@ class VideoSource final : public FrameSource {
   std::string describe() const override {
     return "video:" + target_ + " (" + (device_ ? "device" : "file") + ", " +
            std::to_string(width_) + "x" + std::to_string(height_) +
-           (fps_ > 0.0 ? ", " + std::to_string(fps_) + " Hz" : "") + ", sRGB codes)";
+           (fps_ > 0.0 ? ", " + num(fps_) + " Hz" : "") + ", sRGB codes)";
   }
   SourceStats stats() const override { return stats_; }
   double fps() const override { return fps_; }

@@ -86,6 +86,7 @@ struct SourceOptions {
   /// wants this; offline runs (sample --source) set false to read frames as fast as they load.
   bool pace = true;
   std::string pixelFormat;      ///< cameras: GenICam PixelFormat to select ("Mono16"), empty keeps
+  int packetSize = 0;           ///< GigE cameras: GVSP packet size, bytes; 0 = negotiate the largest
 };
 
 /// Opens "files:GLOB", "video:PATH|DEVICE", "aravis:ID", "libcamera:ID", "synth:MAP". Kinds
