@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <thread>
 
 #include <opencv2/core.hpp>
@@ -161,6 +162,10 @@ Result<std::unique_ptr<FrameSource>> makeVideoSource(const std::string& pathOrDe
                                                      const SourceOptions& options) {
   const bool index = isDeviceIndex(pathOrDevice);
   const bool device = index || pathOrDevice.rfind("/dev/", 0) == 0;
+  std::error_code ec;
+  if (!device && !std::filesystem::is_regular_file(pathOrDevice, ec)) {
+    return Error{"video:" + pathOrDevice + ": no such file"};
+  }
   cv::VideoCapture capture;
   try {
     if (index) {
