@@ -220,6 +220,67 @@ TEST_F(FilesSourceTest, AWrongSizeFrameIsDeliveredAsItIsForThePipelineToReject) 
   EXPECT_EQ(sizes[2], std::make_pair(8, 6));
 }
 
+/// PNG chunk CRC (ISO 3309 CRC-32 over type and data).
+std::uint32_t crc32(const std::string& bytes) {
+  std::uint32_t c = 0xffffffffu;
+  for (unsigned char b : bytes) {
+    c ^= b;
+    for (int k = 0; k < 8; ++k) c = (c & 1u) != 0 ? 0xedb88320u ^ (c >> 1) : c >> 1;
+  }
+  return c ^ 0xffffffffu;
+}
+
+/// Inserts an sBIT chunk declaring `bits` after the IHDR chunk of a grey PNG.
+void addSbit(const std::string& file, int bits) {
+  std::string png(static_cast<std::size_t>(fs::file_size(file)), '\0');
+  std::ifstream(file, std::ios::binary).read(png.data(), static_cast<std::streamsize>(png.size()));
+  const std::size_t afterIhdr = 8 + 4 + 4 + 13 + 4;
+  const std::string body = std::string("sBIT") + static_cast<char>(bits);
+  const std::uint32_t crc = crc32(body);
+  std::string chunk{'\0', '\0', '\0', '\1'};
+  chunk += body;
+  for (int s = 24; s >= 0; s -= 8) chunk += static_cast<char>((crc >> s) & 0xffu);
+  png.insert(afterIhdr, chunk);
+  std::ofstream(file, std::ios::binary | std::ios::trunc) << png;
+}
+
+TEST_F(FilesSourceTest, TheBitsOfSixteenBitCodesComeFromTheOptionOrTheFile) {
+  writeMono16("b_0.png", 4000);   // codes up to 4000 + 3*7 + 5*5 = 4046: fits 12 bits
+  writeMono16("b_1.png", 5000);   // beyond 12 bits
+  writeMono16("b_2.png", 100);
+  SourceOptions o = offline();
+  o.codeBits = 12;
+  auto source = makeFilesSource(dir_.string(), o);
+  ASSERT_TRUE(source) << source.error();
+  auto f0 = source.value()->next();
+  ASSERT_TRUE(f0 && f0.value());
+  EXPECT_EQ(f0.value()->bitDepth, 12);
+  EXPECT_TRUE(f0.value()->validate());
+  auto f1 = source.value()->next();
+  ASSERT_FALSE(f1);
+  EXPECT_NE(f1.error().find("12-bit range"), std::string::npos) << f1.error();
+  auto f2 = source.value()->next();
+  ASSERT_TRUE(f2 && f2.value());
+  EXPECT_EQ(f2.value()->bitDepth, 12);
+
+  // No option: a PNG's sBIT chunk says 10; one without says 16.
+  addSbit(path("b_2.png"), 10);
+  auto sbit = makeFilesSource(path("b_2.png"), offline());
+  ASSERT_TRUE(sbit);
+  auto g = sbit.value()->next();
+  ASSERT_TRUE(g && g.value()) << (g ? "" : g.error());
+  EXPECT_EQ(g.value()->bitDepth, 10);
+  EXPECT_EQ(code16(*g.value(), 0), 100) << "the PNG still decodes";
+  auto plain = makeFilesSource(path("b_0.png"), offline());
+  ASSERT_TRUE(plain);
+  auto h = plain.value()->next();
+  ASSERT_TRUE(h && h.value());
+  EXPECT_EQ(h.value()->bitDepth, 16);
+
+  o.codeBits = 17;
+  EXPECT_FALSE(makeFilesSource(dir_.string(), o));
+}
+
 TEST_F(FilesSourceTest, NothingToReadIsAnError) {
   auto none = makeFilesSource(path("*.exr"), offline());
   ASSERT_FALSE(none);

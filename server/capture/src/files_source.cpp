@@ -1,11 +1,12 @@
 // files:GLOB — a sequence of image files as camera frames, in name order (ls::expandInputs).
 // Float files (EXR, HDR, PFM, float TIFF) become RgbFloat frames (linear already, the response
-// is the identity); integer files keep their codes: 8-bit -> Mono8/Rgb8, 16-bit -> Mono16/Rgb16
-// with bitDepth 16 (OpenCV does not expose PNG's sBIT, so a 12-bit camera's codes stored in a
-// 16-bit PNG read as 16-bit codes: the response file says how codes map to radiance).
+// is the identity); integer files keep their codes: 8-bit -> Mono8/Rgb8, 16-bit -> Mono16/Rgb16.
+// The bit depth of 16-bit codes is options.codeBits when set (the synth camera stores 12-bit
+// codes in 16-bit PNGs), else the PNG's sBIT chunk, else 16; a frame with a code above
+// 2^bits - 1 is an error for that frame.
 // Pacing: with options.pace frame k is handed out at t0 + k / fps (steady clock, t0 = the first
-// next()); a slow read is not made up by bursts beyond the schedule's catch-up. Without pace
-// frames come as fast as they load (offline runs).
+// next()); a frame that loads late is not waited for. Without pace frames come as fast as they
+// load (offline runs: sample --source sets pace = false).
 // Frames are not checked against each other's size: a wrong-size frame is delivered as it is
 // and the pipeline (which knows the lens) rejects it and counts it.
 #include <algorithm>
@@ -13,6 +14,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include <opencv2/core.hpp>
@@ -53,6 +55,36 @@ std::string num(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%g", v);
   return buf;
+}
+
+/// Significant bits a PNG declares in its sBIT chunk (the largest over its colour channels), 0
+/// when it has none or is not a PNG. Chunks: 4-byte big-endian length, 4-byte type, data, CRC.
+int pngSignificantBits(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char sig[8];
+  if (!in.read(reinterpret_cast<char*>(sig), 8) || sig[0] != 0x89 || sig[1] != 'P' || sig[2] != 'N' ||
+      sig[3] != 'G') {
+    return 0;
+  }
+  for (int chunk = 0; chunk < 64; ++chunk) {
+    unsigned char head[8];
+    if (!in.read(reinterpret_cast<char*>(head), 8)) return 0;
+    const std::uint32_t length = (std::uint32_t{head[0]} << 24) | (std::uint32_t{head[1]} << 16) |
+                                 (std::uint32_t{head[2]} << 8) | std::uint32_t{head[3]};
+    const std::string type(reinterpret_cast<const char*>(head + 4), 4);
+    if (type == "IDAT" || type == "IEND" || length > (1u << 24)) return 0;
+    if (type == "sBIT" && length >= 1 && length <= 4) {
+      unsigned char bits[4] = {0, 0, 0, 0};
+      if (!in.read(reinterpret_cast<char*>(bits), length)) return 0;
+      // Grey+alpha (2 bytes) and RGBA (4) carry alpha's bits last: leave them out.
+      const std::uint32_t colour = length == 2 ? 1 : (length == 4 ? 3 : length);
+      int most = 0;
+      for (std::uint32_t k = 0; k < colour; ++k) most = std::max(most, static_cast<int>(bits[k]));
+      return most;
+    }
+    in.seekg(static_cast<std::streamoff>(length) + 4, std::ios::cur);
+  }
+  return 0;
 }
 
 /// Float files through ls_io (its errors name the cause), to a RgbFloat frame.
@@ -147,6 +179,10 @@ class FilesSource final : public FrameSource {
       return Error{"files: frame " + std::to_string(sequence) + ": " + frame.error()};
     }
     frame->sequence = sequence;
+    if (auto st = applyCodeBits(path, frame.value()); !st) {
+      ++stats_.failures;
+      return Error{"files: frame " + std::to_string(sequence) + ": " + st.error()};
+    }
     frame->capture_time_ns = nowNs();
     ++stats_.completed;
     ++stats_.delivered;
@@ -163,6 +199,27 @@ class FilesSource final : public FrameSource {
   double fps() const override { return options_.fps; }
 
  private:
+  // 16-bit codes: their significant bits, and a check that no code lies above that range.
+  Status applyCodeBits(const fs::path& path, RawFrame& frame) const {
+    if (frame.format != PixelFormat::Mono16 && frame.format != PixelFormat::Rgb16) return {};
+    int bits = options_.codeBits;
+    if (bits == 0) bits = pngSignificantBits(path);
+    if (bits <= 0 || bits >= 16) return {};
+    frame.bitDepth = bits;
+    const std::uint32_t top = (1u << bits) - 1u;
+    std::uint32_t most = 0;
+    for (std::size_t k = 0; k + 1 < frame.data.size(); k += 2) {
+      std::uint16_t v = 0;
+      std::memcpy(&v, frame.data.data() + k, 2);
+      most = std::max<std::uint32_t>(most, v);
+    }
+    if (most > top) {
+      return Error{path.string() + ": code " + std::to_string(most) + " exceeds the " +
+                   std::to_string(bits) + "-bit range (0.." + std::to_string(top) + ")"};
+    }
+    return {};
+  }
+
   // Frame k is due at t0 + k / fps; the first call sets t0. A late frame is not waited for.
   void waitForFrameTime() {
     if (!options_.pace || !(options_.fps > 0.0)) return;
@@ -187,6 +244,10 @@ class FilesSource final : public FrameSource {
 
 Result<std::unique_ptr<FrameSource>> makeFilesSource(const std::string& glob,
                                                      const SourceOptions& options) {
+  if (options.codeBits < 0 || options.codeBits > 16) {
+    return Error{"files:" + glob + ": code bits " + std::to_string(options.codeBits) +
+                 " not in 1..16"};
+  }
   if (options.pace && !(options.fps > 0.0 && options.fps < 1e6)) {
     return Error{"files:" + glob + ": frame rate " + num(options.fps) +
                  " Hz is not positive"};

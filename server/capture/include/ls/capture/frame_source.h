@@ -87,6 +87,9 @@ struct SourceOptions {
   bool pace = true;
   std::string pixelFormat;      ///< cameras: GenICam PixelFormat to select ("Mono16"), empty keeps
   int packetSize = 0;           ///< GigE cameras: GVSP packet size, bytes; 0 = negotiate the largest
+  /// files: significant bits of 16-bit codes (12 for the synth camera's PNGs; set it to the
+  /// response's bits). 0: a PNG's sBIT chunk when it has one, else the container's 16.
+  int codeBits = 0;
 };
 
 /// Opens "files:GLOB", "video:PATH|DEVICE", "aravis:ID", "libcamera:ID", "synth:MAP". Kinds
