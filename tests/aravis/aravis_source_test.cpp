@@ -309,6 +309,23 @@ TEST(AravisGigE, FramesArriveOverLoopback) {
               static_cast<unsigned long long>(s.underruns));
   EXPECT_GT(static_cast<double>(p.frames.size()) / p.seconds, 15.0);
   EXPECT_EQ(s.delivered, s.completed);
+  source.value().reset();
+
+  // As fast as the fake camera is asked to go: 200 Hz of 512x512 Mono8 (52 MB/s).
+  SourceOptions fast;
+  fast.cameraFps = 200.0;
+  auto quick = makeAravisSource("127.0.0.1", fast);
+  ASSERT_TRUE(quick) << quick.error();
+  (void)pull(*quick.value(), 5, 3.0, false);
+  const Pull q = pull(*quick.value(), 200, 4.0, false);
+  const SourceStats qs = quick.value()->stats();
+  std::printf("[ fake GigE, no loss, asked for 200 Hz ] %.1f frames/s received (%llu in %.2f s), "
+              "incomplete %llu, missing packets %llu\n",
+              static_cast<double>(qs.delivered - 5) / q.seconds,
+              static_cast<unsigned long long>(qs.delivered - 5), q.seconds,
+              static_cast<unsigned long long>(qs.incomplete),
+              static_cast<unsigned long long>(qs.missingPackets));
+  EXPECT_GT(static_cast<double>(qs.delivered - 5) / q.seconds, 25.0) << "faster than the default";
 }
 
 /// One lossy session: frames pulled for `seconds`; every delivered frame must be whole.
@@ -355,10 +372,10 @@ TEST(AravisGigE, PartialFramesUnderPacketLossAreRejectedAndCounted) {
   // (17 a frame) some do. Both runs must reject every partial frame.
   std::size_t deliveredSmall = 0;
   std::size_t rejectedSmall = 0;
-  lossySession(binary, 0, 2.0, &deliveredSmall, &rejectedSmall);
+  lossySession(binary, 0, 1.5, &deliveredSmall, &rejectedSmall);
   std::size_t deliveredLarge = 0;
   std::size_t rejectedLarge = 0;
-  lossySession(binary, 16000, 2.0, &deliveredLarge, &rejectedLarge);
+  lossySession(binary, 16000, 1.5, &deliveredLarge, &rejectedLarge);
   EXPECT_GT(deliveredLarge, 0u) << "some 17-packet frames survive 5 % loss";
   EXPECT_GT(rejectedLarge, 0u);
 }
@@ -398,6 +415,37 @@ TEST(AravisGigE, CameraKilledMidStreamGivesErrorsThenReconnects) {
   EXPECT_GE(source.value()->stats().reconnects, 1u);
   EXPECT_GT(source.value()->stats().failures, 0u);
   EXPECT_TRUE(isOneRamp(p.frames.back()));
+}
+
+TEST(AravisGigE, ACameraThatStaysAwayMakesTheSourceFatalInBoundedTime) {
+  REQUIRE_FAKE_GV(binary);
+  GvLock lock;
+  FakeGvCamera camera(binary);
+  ASSERT_TRUE(camera.start());
+  SourceOptions options;
+  options.reconnectTimeout_s = 2.0;
+  const auto t00 = Clock::now();
+  Result<std::unique_ptr<FrameSource>> source = Error{"not opened"};
+  while (!(source = makeAravisSource("127.0.0.1", options)) && secondsSince(t00) < 5.0) {
+    std::this_thread::sleep_for(100ms);
+  }
+  ASSERT_TRUE(source) << source.error();
+  ASSERT_EQ(pull(*source.value(), 2, 3.0).frames.size(), 2u);
+  camera.kill();
+  const auto t0 = Clock::now();
+  std::string last;
+  while (!source.value()->fatal() && secondsSince(t0) < 15.0) {
+    auto r = source.value()->next();
+    if (!r) last = r.error();
+  }
+  const double seconds = secondsSince(t0);
+  ASSERT_TRUE(source.value()->fatal()) << last;
+  std::printf("[ fake GigE gone for good ] fatal after %.2f s: %s\n", seconds, last.c_str());
+  EXPECT_NE(last.find("giving up"), std::string::npos) << last;
+  EXPECT_LT(seconds, 2.0 + 1.0 + 2 * 3.0) << "the timeout plus one attempt and the drop";
+  auto after = source.value()->next();
+  ASSERT_FALSE(after);
+  EXPECT_NE(after.error().find("source closed"), std::string::npos) << after.error();
 }
 
 TEST(AravisDiscovery, FirstCameraFoundOrAClearMessage) {

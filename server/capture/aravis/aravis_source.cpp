@@ -2,22 +2,23 @@
 // camera found; "aravis:Fake_1" (any id starting with "Fake") enables Aravis's in-library fake
 // camera; a GigE camera can be named by its IP address ("aravis:192.168.1.20").
 //
-// Steps: open the camera, select the pixel format (options.pixelFormat), set exposure and gain
-// (options), create the stream (GigE: socket buffer AUTO and packet resend ALWAYS, otherwise
+// Steps: open the camera, select the pixel format (options.pixelFormat), set exposure, gain and
+// frame rate (options), create the stream (GigE: socket buffer AUTO and packet resend ALWAYS, otherwise
 // most frames of a fast camera arrive incomplete), queue kBuffers buffers, start acquisition
 // on the first next(). Every next() pops one buffer with a timeout, so a camera that vanished
 // gives an error, never a hang. Buffers whose status is not SUCCESS (missing packets, timeout,
 // size mismatch, aborted) are counted in SourceStats::incomplete and never delivered. On
 // "control-lost" (the device signal, sent from Aravis's heartbeat thread) or kTimeoutsToDrop
 // pop timeouts in a row the camera is closed and each later next() makes one reconnect attempt
-// (kReconnectPause apart); after kMaxReconnectAttempts failed attempts in a row the source is
-// fatal.
+// (kReconnectPause apart, each bounded by Aravis's discovery timeout, ~2.5 s on GigE); once the
+// camera has been lost for options.reconnectTimeout_s the source is fatal.
 #include "aravis_source.h"
 
 #include <arv.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -37,7 +38,6 @@ using Clock = std::chrono::steady_clock;
 
 constexpr int kBuffers = 8;
 constexpr int kTimeoutsToDrop = 2;
-constexpr int kMaxReconnectAttempts = 20;
 constexpr auto kReconnectPause = std::chrono::milliseconds(250);
 
 std::string takeError(GError*& error) {
@@ -224,6 +224,7 @@ class AravisSource final : public FrameSource {
       if (error != nullptr) {
         const std::string why = takeError(error);
         ++failures_;
+        lostSince_ = Clock::now();
         disconnect();
         return Error{name() + ": cannot start acquisition: " + why + "; reconnecting"};
       }
@@ -343,6 +344,13 @@ class AravisSource final : public FrameSource {
                      " dB: " + takeError(error)};
       }
     }
+    if (options_.cameraFps > 0.0) {
+      arv_camera_set_frame_rate(camera_, options_.cameraFps, &error);
+      if (error != nullptr) {
+        return Error{name() + ": cannot set frame rate " + num(options_.cameraFps) + " Hz: " +
+                     takeError(error)};
+      }
+    }
     const ArvPixelFormat pf = arv_camera_get_pixel_format(camera_, &error);
     if (error != nullptr) return Error{name() + ": cannot read pixel format: " + takeError(error)};
     const auto info = mapFormat(pf);
@@ -444,6 +452,7 @@ class AravisSource final : public FrameSource {
   /// Closes the camera after a loss; the next call reconnects.
   Result<std::optional<RawFrame>> drop(const std::string& why) {
     ++failures_;
+    lostSince_ = Clock::now();
     disconnect(/*lost=*/true);
     return Error{name() + ": " + why + "; reconnecting"};
   }
@@ -459,23 +468,26 @@ class AravisSource final : public FrameSource {
   }
 
   Status reconnect() {
+    const double lostFor = std::chrono::duration<double>(Clock::now() - lostSince_).count();
+    auto giveUpIfLate = [&](const std::string& last) -> Status {
+      if (lostFor < options_.reconnectTimeout_s) return Error{name() + ": " + last};
+      fatal_ = true;
+      fatalReason_ = "camera lost for " + num(std::round(lostFor * 10.0) / 10.0) + " s (" +
+                     std::to_string(reconnectAttempts_) + " reconnect attempts): giving up; last: " +
+                     last;
+      return Error{name() + ": " + fatalReason_};
+    };
     // A lost GigE device says goodbye (releases control) when it is freed: wait for that
     // before opening the camera again, or the goodbye could reach the new connection.
     if (!reapersDone()) {
       std::this_thread::sleep_for(kReconnectPause);
-      if (!reapersDone()) return Error{name() + ": camera lost; closing the old connection"};
+      if (!reapersDone()) return giveUpIfLate("camera lost; closing the old connection");
     }
     if (reconnectAttempts_ > 0) std::this_thread::sleep_for(kReconnectPause);
     ++reconnectAttempts_;
     if (auto st = connect(); !st) {
-      if (reconnectAttempts_ >= kMaxReconnectAttempts) {
-        fatal_ = true;
-        fatalReason_ = "camera lost and " + std::to_string(kMaxReconnectAttempts) +
-                       " reconnect attempts failed (last: " + st.error() + ")";
-        return Error{name() + ": " + fatalReason_};
-      }
-      return Error{name() + ": reconnect attempt " + std::to_string(reconnectAttempts_) + "/" +
-                   std::to_string(kMaxReconnectAttempts) + " failed: " + st.error()};
+      return giveUpIfLate("reconnect attempt " + std::to_string(reconnectAttempts_) +
+                          " failed: " + st.error());
     }
     reconnectAttempts_ = 0;
     ++reconnects_;
@@ -564,6 +576,7 @@ class AravisSource final : public FrameSource {
 
   int timeoutsInRow_ = 0;
   int reconnectAttempts_ = 0;
+  Clock::time_point lostSince_{};
   bool fatal_ = false;
   std::string fatalReason_;
   std::uint64_t delivered_ = 0;

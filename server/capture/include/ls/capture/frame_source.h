@@ -86,6 +86,8 @@ struct SourceOptions {
   /// wants this; offline runs (sample --source) set false to read frames as fast as they load.
   bool pace = true;
   std::string pixelFormat;      ///< cameras: GenICam PixelFormat to select ("Mono16"), empty keeps
+  double cameraFps = 0.0;       ///< cameras: AcquisitionFrameRate to set, Hz; 0 keeps the device's
+  double reconnectTimeout_s = 30.0;  ///< cameras: fatal once the camera has been lost this long
   int packetSize = 0;           ///< GigE cameras: GVSP packet size, bytes; 0 = negotiate the largest
   /// files: significant bits of 16-bit codes (12 for the synth camera's PNGs; set it to the
   /// response's bits). 0: a PNG's sBIT chunk when it has one, else the container's 16.
