@@ -11,7 +11,8 @@
 // "control-lost" (the device signal, sent from Aravis's heartbeat thread) or kTimeoutsToDrop
 // pop timeouts in a row the camera is closed and each later next() makes one reconnect attempt
 // (kReconnectPause apart, each bounded by Aravis's discovery timeout, ~2.5 s on GigE); once the
-// camera has been lost for options.reconnectTimeout_s the source is fatal.
+// camera has been lost for options.reconnectTimeout_s the source is fatal. One consumer thread:
+// next() and stats() are not meant to be called concurrently.
 #include "aravis_source.h"
 
 #include <arv.h>
@@ -205,8 +206,13 @@ class AravisSource final : public FrameSource {
         nullptr, static_cast<GConnectFlags>(0));
     if (isA(device, arv_fake_device_get_type())) {
       isFake_ = true;
-      std::lock_guard lock(fakeHook_->mutex);
-      if (fakeHook_->fill) installFakeFill();
+      bool hasFill = false;
+      {
+        std::lock_guard lock(fakeHook_->mutex);
+        hasFill = static_cast<bool>(fakeHook_->fill);
+      }
+      // Outside the hook's lock: the fake camera calls the hook under a lock of its own.
+      if (hasFill) installFakeFill();
     }
     started_ = false;
     return {};
@@ -285,9 +291,12 @@ class AravisSource final : public FrameSource {
 
   Status setFakeFill(FakeFrameFill fill) {
     if (!isFake_) return Error{name() + ": not Aravis's in-library fake camera"};
-    std::lock_guard lock(fakeHook_->mutex);
-    fakeHook_->fill = std::move(fill);
-    fakeHook_->frames = 0;
+    {
+      std::lock_guard lock(fakeHook_->mutex);
+      fakeHook_->fill = std::move(fill);
+      fakeHook_->frames = 0;
+    }
+    // Outside the hook's lock: the fake camera calls the hook under a lock of its own.
     installFakeFill();
     return {};
   }

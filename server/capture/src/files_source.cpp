@@ -10,6 +10,7 @@
 // Frames are not checked against each other's size: a wrong-size frame is delivered as it is
 // and the pipeline (which knows the lens) rejects it and counts it.
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <cstring>

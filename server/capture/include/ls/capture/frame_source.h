@@ -82,12 +82,16 @@ struct SourceOptions {
   double gain_db = -1.0;        ///< cameras: < 0 keeps the device's setting
   std::string animation;        ///< synth: animation name (animation.h), empty = static
   std::uint64_t seed = 1;       ///< synth: noise stream
-  /// files: sleep until each frame's time (frame k at k / fps after the first). Live serving
-  /// wants this; offline runs (sample --source) set false to read frames as fast as they load.
+  /// files and video files: sleep until each frame's time (frame k at k / fps after the first;
+  /// a video file uses its own rate). Live serving wants this; offline runs (sample --source)
+  /// set false to read frames as fast as they load.
   bool pace = true;
-  std::string pixelFormat;      ///< cameras: GenICam PixelFormat to select ("Mono16"), empty keeps
-  double cameraFps = 0.0;       ///< cameras: AcquisitionFrameRate to set, Hz; 0 keeps the device's
-  double reconnectTimeout_s = 30.0;  ///< cameras: fatal once the camera has been lost this long
+  /// cameras: pixel format to select. Aravis: a GenICam name ("Mono16", "BayerRG12"), empty keeps
+  /// the device's. libcamera: "raw" for the sensor's Bayer stream, else a libcamera format
+  /// name, empty = BGR888.
+  std::string pixelFormat;
+  double cameraFps = 0.0;            ///< Aravis: AcquisitionFrameRate to set, Hz; 0 keeps it
+  double reconnectTimeout_s = 30.0;  ///< Aravis: fatal once the camera has been lost this long
   int packetSize = 0;           ///< GigE cameras: GVSP packet size, bytes; 0 = negotiate the largest
   /// files: significant bits of 16-bit codes (12 for the synth camera's PNGs; set it to the
   /// response's bits). 0: a PNG's sBIT chunk when it has one, else the container's 16.
