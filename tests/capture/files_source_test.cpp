@@ -333,6 +333,9 @@ TEST_F(FilesSourceTest, VideoFramesAreRgb8CodesInOrderAndTheFileEnds) {
   auto missing = makeVideoSource(path("none.avi"), offline());
   ASSERT_FALSE(missing);
   EXPECT_NE(missing.error().find("none.avi"), std::string::npos);
+  auto noDevice = makeVideoSource("/dev/video-none", offline());
+  ASSERT_FALSE(noDevice);
+  EXPECT_NE(noDevice.error().find("/dev/video-none"), std::string::npos) << noDevice.error();
 }
 
 TEST_F(FilesSourceTest, RegistrySplitsKindAndArgumentAndNamesEveryFailure) {

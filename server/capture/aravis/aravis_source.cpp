@@ -221,7 +221,10 @@ class AravisSource final : public FrameSource {
   Result<std::optional<RawFrame>> next() override {
     if (fatal_) return Error{name() + ": source closed: " + fatalReason_};
     if (camera_ == nullptr) {
-      if (auto st = reconnect(); !st) return Error{st.error()};
+      if (auto st = reconnect(); !st) {
+        ++failures_;
+        return Error{st.error()};
+      }
     }
     if (!started_) {
       GError* error = nullptr;
@@ -236,7 +239,10 @@ class AravisSource final : public FrameSource {
       }
       started_ = true;
     }
-    if (controlLost_.load()) return drop("control lost (camera gone, or another host took it)");
+    if (controlLost_.load()) {
+      ++failures_;
+      return drop("control lost (camera gone, or another host took it)");
+    }
 
     ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream_, timeoutUs_);
     if (buffer == nullptr) {
@@ -460,7 +466,6 @@ class AravisSource final : public FrameSource {
 
   /// Closes the camera after a loss; the next call reconnects.
   Result<std::optional<RawFrame>> drop(const std::string& why) {
-    ++failures_;
     lostSince_ = Clock::now();
     disconnect(/*lost=*/true);
     return Error{name() + ": " + why + "; reconnecting"};
