@@ -1,0 +1,262 @@
+// files:GLOB — a sequence of image files as camera frames, in name order (ls::expandInputs).
+// Float files (EXR, HDR, PFM, float TIFF) become RgbFloat frames (linear already, the response
+// is the identity); integer files keep their codes: 8-bit -> Mono8/Rgb8, 16-bit -> Mono16/Rgb16.
+// The bit depth of 16-bit codes is options.codeBits when set (the synth camera stores 12-bit
+// codes in 16-bit PNGs), else the PNG's sBIT chunk, else 16; a frame with a code above
+// 2^bits - 1 is an error for that frame.
+// Pacing: with options.pace frame k is handed out at t0 + k / fps (steady clock, t0 = the first
+// next()); a frame that loads late is not waited for. Without pace frames come as fast as they
+// load (offline runs: sample --source sets pace = false).
+// Frames are not checked against each other's size: a wrong-size frame is delivered as it is
+// and the pipeline (which knows the lens) rejects it and counts it.
+#include <algorithm>
+#include <cctype>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "ls/io/image_io.h"
+#include "ls/io/sequence.h"
+#include "sources.h"
+
+namespace ls::capture {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+bool isFloatFile(const fs::path& path) {
+  const std::string ext = lower(path.extension().string());
+  return ext == ".exr" || ext == ".hdr" || ext == ".pfm" || ext == ".pic";
+}
+
+std::uint64_t nowNs() {
+  return static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
+          .count());
+}
+
+std::string firstLine(const std::string& s) { return s.substr(0, s.find('\n')); }
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+/// Significant bits a PNG declares in its sBIT chunk (the largest over its colour channels), 0
+/// when it has none or is not a PNG. Chunks: 4-byte big-endian length, 4-byte type, data, CRC.
+int pngSignificantBits(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char sig[8];
+  if (!in.read(reinterpret_cast<char*>(sig), 8) || sig[0] != 0x89 || sig[1] != 'P' || sig[2] != 'N' ||
+      sig[3] != 'G') {
+    return 0;
+  }
+  for (int chunk = 0; chunk < 64; ++chunk) {
+    unsigned char head[8];
+    if (!in.read(reinterpret_cast<char*>(head), 8)) return 0;
+    const std::uint32_t length = (std::uint32_t{head[0]} << 24) | (std::uint32_t{head[1]} << 16) |
+                                 (std::uint32_t{head[2]} << 8) | std::uint32_t{head[3]};
+    const std::string type(reinterpret_cast<const char*>(head + 4), 4);
+    if (type == "IDAT" || type == "IEND" || length > (1u << 24)) return 0;
+    if (type == "sBIT" && length >= 1 && length <= 4) {
+      unsigned char bits[4] = {0, 0, 0, 0};
+      if (!in.read(reinterpret_cast<char*>(bits), length)) return 0;
+      // Grey+alpha (2 bytes) and RGBA (4) carry alpha's bits last: leave them out.
+      const std::uint32_t colour = length == 2 ? 1 : (length == 4 ? 3 : length);
+      int most = 0;
+      for (std::uint32_t k = 0; k < colour; ++k) most = std::max(most, static_cast<int>(bits[k]));
+      return most;
+    }
+    in.seekg(static_cast<std::streamoff>(length) + 4, std::ios::cur);
+  }
+  return 0;
+}
+
+/// Float files through ls_io (its errors name the cause), to a RgbFloat frame.
+Result<RawFrame> readFloatFrame(const fs::path& path) {
+  auto image = readImage(path);
+  if (!image) return Error{image.error()};
+  RawFrame frame;
+  frame.width = image->width;
+  frame.height = image->height;
+  frame.format = PixelFormat::RgbFloat;
+  frame.bitDepth = 32;
+  frame.data.resize(image->rgb.size() * sizeof(float));
+  std::memcpy(frame.data.data(), image->rgb.data(), frame.data.size());
+  return frame;
+}
+
+/// Integer (and float TIFF) files through imread, codes kept, BGR -> RGB, alpha dropped.
+Result<RawFrame> readCodeFrame(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) return Error{path.string() + ": no such file"};
+  cv::Mat raw;
+  try {
+    raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  } catch (const std::exception& e) {
+    return Error{path.string() + ": cannot decode image: " + firstLine(e.what())};
+  }
+  if (raw.data == nullptr || raw.dims != 2 || raw.cols <= 0 || raw.rows <= 0) {
+    return Error{path.string() + ": cannot decode image (unknown format or corrupt data)"};
+  }
+  const int channels = raw.channels();
+  if (channels == 2 || channels > 4) {
+    return Error{path.string() + ": " + std::to_string(channels) +
+                 "-channel image; need grey, RGB or RGBA"};
+  }
+  cv::Mat px;
+  if (channels == 1) {
+    px = raw;
+  } else {
+    cv::cvtColor(raw, px, channels == 4 ? cv::COLOR_BGRA2RGB : cv::COLOR_BGR2RGB);
+  }
+  RawFrame frame;
+  frame.width = px.cols;
+  frame.height = px.rows;
+  const bool mono = px.channels() == 1;
+  switch (px.depth()) {
+    case CV_8U:
+      frame.format = mono ? PixelFormat::Mono8 : PixelFormat::Rgb8;
+      frame.bitDepth = 8;
+      break;
+    case CV_16U:
+      frame.format = mono ? PixelFormat::Mono16 : PixelFormat::Rgb16;
+      frame.bitDepth = 16;
+      break;
+    case CV_32F: {
+      // Float TIFF: grey is spread to RGB so the frame is RgbFloat like the other HDR files.
+      cv::Mat rgb;
+      if (mono) {
+        cv::cvtColor(px, rgb, cv::COLOR_GRAY2RGB);
+      } else {
+        rgb = px;
+      }
+      px = rgb;
+      frame.format = PixelFormat::RgbFloat;
+      frame.bitDepth = 32;
+      break;
+    }
+    default:
+      return Error{path.string() + ": unsupported sample type (need 8/16-bit unsigned or float)"};
+  }
+  if (!px.isContinuous()) px = px.clone();
+  frame.data.resize(px.total() * px.elemSize());
+  std::memcpy(frame.data.data(), px.data, frame.data.size());
+  return frame;
+}
+
+class FilesSource final : public FrameSource {
+ public:
+  FilesSource(std::string glob, std::vector<fs::path> files, const SourceOptions& options)
+      : glob_(std::move(glob)), files_(std::move(files)), options_(options) {}
+
+  Result<std::optional<RawFrame>> next() override {
+    if (index_ >= files_.size()) {
+      if (!options_.loop) return std::optional<RawFrame>{};
+      index_ = 0;
+    }
+    waitForFrameTime();
+    const fs::path& path = files_[index_++];
+    const std::uint64_t sequence = sequence_++;
+    auto frame = isFloatFile(path) ? readFloatFrame(path) : readCodeFrame(path);
+    if (!frame) {
+      ++stats_.failures;
+      return Error{"files: frame " + std::to_string(sequence) + ": " + frame.error()};
+    }
+    frame->sequence = sequence;
+    if (auto st = applyCodeBits(path, frame.value()); !st) {
+      ++stats_.failures;
+      return Error{"files: frame " + std::to_string(sequence) + ": " + st.error()};
+    }
+    frame->capture_time_ns = nowNs();
+    ++stats_.completed;
+    ++stats_.delivered;
+    return std::optional<RawFrame>{std::move(frame).value()};
+  }
+
+  std::string describe() const override {
+    return "files:" + glob_ + " (" + std::to_string(files_.size()) + " files" +
+           (options_.loop ? ", looped" : "") +
+           (options_.pace ? ", paced at " + num(options_.fps) + " Hz" : ", unpaced") +
+           ")";
+  }
+  SourceStats stats() const override { return stats_; }
+  double fps() const override { return options_.fps; }
+
+ private:
+  // 16-bit codes: their significant bits, and a check that no code lies above that range.
+  Status applyCodeBits(const fs::path& path, RawFrame& frame) const {
+    if (frame.format != PixelFormat::Mono16 && frame.format != PixelFormat::Rgb16) return {};
+    int bits = options_.codeBits;
+    if (bits == 0) bits = pngSignificantBits(path);
+    if (bits <= 0 || bits >= 16) return {};
+    frame.bitDepth = bits;
+    const std::uint32_t top = (1u << bits) - 1u;
+    std::uint32_t most = 0;
+    for (std::size_t k = 0; k + 1 < frame.data.size(); k += 2) {
+      std::uint16_t v = 0;
+      std::memcpy(&v, frame.data.data() + k, 2);
+      most = std::max<std::uint32_t>(most, v);
+    }
+    if (most > top) {
+      return Error{path.string() + ": code " + std::to_string(most) + " exceeds the " +
+                   std::to_string(bits) + "-bit range (0.." + std::to_string(top) + ")"};
+    }
+    return {};
+  }
+
+  // Frame k is due at t0 + k / fps; the first call sets t0. A late frame is not waited for.
+  void waitForFrameTime() {
+    if (!options_.pace || !(options_.fps > 0.0)) return;
+    const auto now = Clock::now();
+    if (sequence_ == 0) start_ = now;
+    const auto due = start_ + std::chrono::duration_cast<Clock::duration>(
+                                  std::chrono::duration<double>(
+                                      static_cast<double>(sequence_) / options_.fps));
+    if (due > now) std::this_thread::sleep_until(due);
+  }
+
+  std::string glob_;
+  std::vector<fs::path> files_;
+  SourceOptions options_;
+  std::size_t index_ = 0;
+  std::uint64_t sequence_ = 0;
+  Clock::time_point start_{};
+  SourceStats stats_;
+};
+
+}  // namespace
+
+Result<std::unique_ptr<FrameSource>> makeFilesSource(const std::string& glob,
+                                                     const SourceOptions& options) {
+  if (options.codeBits < 0 || options.codeBits > 16) {
+    return Error{"files:" + glob + ": code bits " + std::to_string(options.codeBits) +
+                 " not in 1..16"};
+  }
+  if (options.pace && !(options.fps > 0.0 && options.fps < 1e6)) {
+    return Error{"files:" + glob + ": frame rate " + num(options.fps) +
+                 " Hz is not positive"};
+  }
+  auto files = expandInputs({glob});
+  if (!files) return Error{"files:" + glob + ": " + files.error()};
+  return std::unique_ptr<FrameSource>(
+      std::make_unique<FilesSource>(glob, std::move(files).value(), options));
+}
+
+}  // namespace ls::capture
