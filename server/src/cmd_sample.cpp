@@ -4,6 +4,7 @@
 #include <deque>
 #include <optional>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <memory>
 #include <string>
@@ -12,6 +13,10 @@
 #include <spdlog/spdlog.h>
 
 #include "cli_common.h"
+#include "ls/capture/frame_source.h"
+#include "ls/capture/lens.h"
+#include "ls/capture/pipeline.h"
+#include "ls/capture/response.h"
 #include "ls/core/lights.h"
 #include "ls/core/reference.h"
 #include "ls/core/temporal_filter.h"
@@ -39,6 +44,10 @@ struct SampleCommandOptions {
   double fps = 21.0;
   std::string filter = "fir";
   std::size_t maxFrames = 0;  // 0: all
+  std::string source;         // KIND:ARG, instead of maps
+  std::string lensPath, responsePath;
+  std::string animation;      // synth source
+  std::uint64_t seed = 1;
 };
 
 // The frames of a sequence, one PolarMap at a time: a list of map files or a video.
@@ -201,7 +210,14 @@ FilterKind filterKind(const std::string& name, double fps) {
 // filter's output after frame t estimates frame t - D (D = its delay, rounded to frames), so
 // entry k is the output after frame k + D; past the last frame the stream is held (the last
 // lights are fed D more times, as a camera holding its picture would).
-void sampleSequence(MapSequence& sequence, PolarMap first, std::string name,
+// One input frame of a sequence: the map, and its capture time when the source knows it.
+struct InputFrame {
+  PolarMap map;
+  std::optional<std::uint64_t> capture_time_ns;
+};
+using FrameProvider = std::function<std::optional<InputFrame>()>;
+
+void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
                     const SampleCommandOptions& o) {
   TemporalFilterOptions fo;
   fo.fps = o.fps;
@@ -226,31 +242,33 @@ void sampleSequence(MapSequence& sequence, PolarMap first, std::string name,
     frames.push_back({k, std::move(lights)});
   };
 
-  std::optional<PolarMap> map = std::move(first);
+  std::optional<InputFrame> input = std::move(first);
   std::size_t t = 0;
+  std::uint64_t lastTimeNs = 0;
   LightSet lastInput;
   glm::dvec3 lastPower(0.0);
   double sampleMs = 0.0;
-  while (map && (o.maxFrames == 0 || t < o.maxFrames)) {
+  while (input && (o.maxFrames == 0 || t < o.maxFrames)) {
     const double t0 = nowSeconds();
-    SampleResult r = sampleLights(*map, o.sample);
+    SampleResult r = sampleLights(input->map, o.sample);
+    // Capture times drive the filter's gap detection; files have none, so frames are regular.
+    lastTimeNs = input->capture_time_ns.value_or(
+        static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * periodNs)));
     // The filter smooths the power the lights carry, so a steady scene keeps its colours.
-    LightSet out = filter.process(r.lights, r.lights.totalRgb(),
-                                  static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * periodNs)));
+    LightSet out = filter.process(r.lights, r.lights.totalRgb(), lastTimeNs);
     sampleMs += 1e3 * (nowSeconds() - t0);
-    if (!o.previewPath.empty()) pendingMaps.push_back(std::move(*map));
+    if (!o.previewPath.empty()) pendingMaps.push_back(std::move(input->map));
     if (t >= delay) emit(std::move(out));
     lastPower = r.lights.totalRgb();
     lastInput = std::move(r.lights);
     if ((t + 1) % 100 == 0) spdlog::info("{} frames", t + 1);
     ++t;
-    map = (o.maxFrames != 0 && t >= o.maxFrames) ? std::nullopt : sequence.next(name);
+    input = (o.maxFrames != 0 && t >= o.maxFrames) ? std::nullopt : nextFrame();
   }
   const std::size_t inputFrames = t;
   for (; frames.size() < inputFrames; ++t) {
-    LightSet out = filter.process(
-        lastInput, lastPower,
-        static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * periodNs)));
+    lastTimeNs += static_cast<std::uint64_t>(std::llround(periodNs));
+    LightSet out = filter.process(lastInput, lastPower, lastTimeNs);
     if (t >= delay) emit(std::move(out));
   }
 
@@ -272,6 +290,65 @@ void sampleSequence(MapSequence& sequence, PolarMap first, std::string name,
                inputFrames, o.sample.count, methodName(o.sample.method),
                patternName(o.sample.pattern), o.filter, filter.delayFrames(), filter.delayMs(),
                o.fps, sampleMs / static_cast<double>(std::max<std::size_t>(1, inputFrames)));
+}
+
+// A camera source through the capture pipeline (calibration, unwarp), then as a sequence.
+void sampleSource(const SampleCommandOptions& o, Size2 polar) {
+  std::optional<capture::Response> response;
+  if (!o.responsePath.empty()) {
+    Result<capture::Response> r = capture::readResponse(o.responsePath);
+    if (!r) throw UserError(r.error());
+    response = std::move(r.value());
+  }
+  std::optional<capture::FisheyeLens> lens;
+  if (!o.lensPath.empty()) {
+    Result<capture::FisheyeLens> l = capture::readLens(o.lensPath);
+    if (!l) throw UserError(l.error());
+    lens = l.value();
+  }
+  capture::SourceOptions so;
+  so.fps = o.fps;
+  so.pace = false;  // offline: as fast as the frames come
+  so.animation = o.animation;
+  so.seed = o.seed;
+  if (response && response->model() != capture::Response::Model::Identity) {
+    so.codeBits = response->bits();
+  }
+  Result<std::unique_ptr<capture::FrameSource>> source = capture::openSource(o.source, so);
+  if (!source) throw UserError(source.error());
+  const std::string described = source.value()->describe();
+  capture::PipelineOptions po;
+  po.unwarp.polarWidth = polar.width;
+  po.unwarp.polarHeight = polar.height;
+  Result<capture::CapturePipeline> opened =
+      capture::CapturePipeline::open(std::move(source.value()), lens, response, po);
+  if (!opened) throw UserError(opened.error());
+  capture::CapturePipeline& pipeline = opened.value();
+  pipeline.setWarningHandler([](const std::string& line) { spdlog::warn("{}", line); });
+  spdlog::info("{}: lens covers {} of {} polar cells", described,
+               pipeline.unwarper().cellMask().size() - pipeline.unwarper().maskedCells(),
+               pipeline.unwarper().cellMask().size());
+
+  const FrameProvider next = [&]() -> std::optional<InputFrame> {
+    std::optional<capture::CapturedFrame> f = pipeline.next();
+    if (!f) return std::nullopt;
+    return InputFrame{std::move(f->map), f->capture_time_ns};
+  };
+  std::optional<InputFrame> first = next();
+  if (!first) {
+    throw UserError(described + ": no usable frame" +
+                    (pipeline.finalError().empty() ? "" : " (" + pipeline.finalError() + ")"));
+  }
+  SampleCommandOptions so2 = o;
+  if (o.targetError > 0.0) so2.sample.count = chooseCount(first->map, described, o);
+  sampleSequence(next, std::move(*first), so2);
+  const capture::PipelineStats& st = pipeline.stats();
+  spdlog::info("{}: {} frames calibrated, {} skipped ({} source errors, {} invalid, {} black, "
+               "{} saturated); capture {:.3f} ms, calibrate + unwarp {:.3f} ms per frame",
+               described, st.frames, st.skipped(), st.sourceErrors, st.invalid, st.black,
+               st.saturated, st.captureMs / static_cast<double>(std::max<std::uint64_t>(1, st.frames)),
+               st.calibrateMs / static_cast<double>(std::max<std::uint64_t>(1, st.frames)));
+  if (!pipeline.finalError().empty()) spdlog::warn("{}: stopped: {}", described, pipeline.finalError());
 }
 
 void runSample(SampleCommandOptions& o) {
@@ -299,6 +376,12 @@ void runSample(SampleCommandOptions& o) {
     throw UserError("unknown --filter '" + o.filter + "' (fir, iir, none)");
   }
 
+  if (!o.source.empty()) {
+    if (!o.inputs.empty()) throw UserError("give either maps or --source, not both");
+    sampleSource(o, polar);
+    return;
+  }
+  if (o.inputs.empty()) throw UserError("no input: give a map (or several) or --source KIND:ARG");
   MapSequence sequence(o.inputs, polar);
   const bool isSequence = sequence.isVideo() || sequence.knownCount() > 1 ||
                           o.inputs.size() > 1 ||
@@ -313,7 +396,12 @@ void runSample(SampleCommandOptions& o) {
     sampleOne(*first, name, sequence.lastWasPolar(), o);
     return;
   }
-  sampleSequence(sequence, std::move(*first), name, o);
+  const FrameProvider next = [&]() -> std::optional<InputFrame> {
+    std::optional<PolarMap> m = sequence.next(name);
+    if (!m) return std::nullopt;
+    return InputFrame{std::move(*m), std::nullopt};
+  };
+  sampleSequence(next, InputFrame{std::move(*first), std::nullopt}, o);
 }
 
 }  // namespace
@@ -325,8 +413,7 @@ void addSampleCommand(CLI::App& app) {
   cmd->add_option("maps", o->inputs,
                   "Environment map (.exr/.hdr): a full-sphere equirect map, or a map of exactly "
                   "the --polar size read as a PolarMap. Several maps, a folder (sorted by name), "
-                  "a glob or a video file make a sequence: {\"frames\": [...]}")
-      ->required();
+                  "a glob or a video file make a sequence: {\"frames\": [...]}");
   cmd->add_option("-n,--lights", o->sample.count, "Number of lights N")
       ->capture_default_str()
       ->check(CLI::Range(0, 1 << 20));
@@ -353,6 +440,15 @@ void addSampleCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--frames", o->maxFrames, "Sequences: at most this many input frames (0: all)")
       ->capture_default_str();
+  cmd->add_option("--source", o->source,
+                  "Camera source instead of maps: files:GLOB, video:PATH|DEVICE, aravis:ID, "
+                  "libcamera:ID, synth:MAP (through calibration and unwarp)");
+  cmd->add_option("--lens", o->lensPath, "Sources: lens file (calibrate fisheye/equidistant)");
+  cmd->add_option("--response", o->responsePath,
+                  "Sources: sensor response file (calibrate photometric/merge)");
+  cmd->add_option("--animation", o->animation,
+                  "synth source: rotate, flicker, noise, blink, seam-sun, occluder");
+  cmd->add_option("--seed", o->seed, "synth source: noise seed")->capture_default_str();
   cmd->callback([o] { runSample(*o); });
 }
 
