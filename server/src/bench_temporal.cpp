@@ -88,7 +88,8 @@ void runTemporalBench(const TemporalBenchOptions& o) {
           SampleOptions so;
           so.count = n;
           so.method = method;
-          for (const PolarMap& m : maps) samples.push_back(sampleLights(m, so));
+          LightSampler sampler(so);
+          for (const PolarMap& m : maps) samples.push_back(sampler.sample(m));
 
           for (const std::string& filterName : o.filters) {
             TemporalFilterOptions fo;

@@ -243,6 +243,7 @@ void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
   };
 
   std::optional<InputFrame> input = std::move(first);
+  LightSampler sampler(o.sample);
   std::size_t t = 0;
   std::uint64_t lastTimeNs = 0;
   LightSet lastInput;
@@ -250,7 +251,7 @@ void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
   double sampleMs = 0.0;
   while (input && (o.maxFrames == 0 || t < o.maxFrames)) {
     const double t0 = nowSeconds();
-    SampleResult r = sampleLights(input->map, o.sample);
+    SampleResult r = sampler.sample(input->map);
     // Capture times drive the filter's gap detection; files have none, so frames are regular.
     lastTimeNs = input->capture_time_ns.value_or(
         static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * periodNs)));

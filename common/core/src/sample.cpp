@@ -1,4 +1,4 @@
-// sampleLights(map, options): the per-frame entry point that picks the method.
+// sampleLights(map, options) and LightSampler: the per-frame entry points that pick the method.
 #include <vector>
 
 #include "ls/core/lights.h"
@@ -7,28 +7,44 @@
 
 namespace ls {
 
-SampleResult sampleLights(const PolarMap& map, const SampleOptions& options) {
+LightSampler::LightSampler(const SampleOptions& options) : options_(options) {
+  if (options_.method != Method::MedianCut) {
+    points_ = generatePattern(options_.pattern, options_.count);
+  }
+}
+
+SampleResult LightSampler::sample(const PolarMap& map) {
   SampleResult result;
   result.totalRgb = totalPower(map);
   result.totalLuminance = luminance(result.totalRgb.x, result.totalRgb.y, result.totalRgb.z);
-  if (options.count == 0) return result;
+  if (options_.count == 0) return result;
 
-  switch (options.method) {
+  switch (options_.method) {
     case Method::MedianCut:
-      result.lights = MedianCut(map).cut(options.count);
+      result.lights = MedianCut(map).cut(options_.count);
       break;
-    case Method::Havran: {
-      const std::vector<glm::dvec2> points = generatePattern(options.pattern, options.count);
-      result.lights = sampleLights(HavranWarp(map), points, result.totalRgb);
+    case Method::Havran:
+      if (havran_) {
+        havran_->rebuild(map);
+      } else {
+        havran_.emplace(map);
+      }
+      result.lights = sampleLights(*havran_, points_, result.totalRgb);
       break;
-    }
-    case Method::Standard: {
-      const std::vector<glm::dvec2> points = generatePattern(options.pattern, options.count);
-      result.lights = sampleLights(StandardWarp(map), points, result.totalRgb);
+    case Method::Standard:
+      if (standard_) {
+        standard_->rebuild(map);
+      } else {
+        standard_.emplace(map);
+      }
+      result.lights = sampleLights(*standard_, points_, result.totalRgb);
       break;
-    }
   }
   return result;
+}
+
+SampleResult sampleLights(const PolarMap& map, const SampleOptions& options) {
+  return LightSampler(options).sample(map);
 }
 
 }  // namespace ls

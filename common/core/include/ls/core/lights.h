@@ -2,7 +2,9 @@
 // From a PolarMap to an ordered LightSet: the paper's importance sampling (sections 3.1-3.2),
 // plus median cut for comparison.
 #include <cstddef>
+#include <optional>
 #include <span>
+#include <vector>
 
 #include <glm/vec3.hpp>
 
@@ -38,6 +40,22 @@ struct SampleResult {
 /// uniform-hemisphere directions of the pattern (identities stay stable across frames); median
 /// cut gives no lights (no region carries power). N == 0 gives an empty set.
 SampleResult sampleLights(const PolarMap& map, const SampleOptions& options);
+
+/// The per-frame sampler of a stream: keeps its warp and its pattern between frames, so a frame
+/// rebuilds the CDFs in place (no allocation once warmed up) instead of building new ones.
+/// sample(map) equals sampleLights(map, options).
+class LightSampler {
+ public:
+  explicit LightSampler(const SampleOptions& options);
+  SampleResult sample(const PolarMap& map);
+  const SampleOptions& options() const { return options_; }
+
+ private:
+  SampleOptions options_;
+  std::vector<glm::dvec2> points_;
+  std::optional<HavranWarp> havran_;
+  std::optional<StandardWarp> standard_;
+};
 
 /// The same from prebuilt warps (the per-frame path builds the warp once and samples many N).
 LightSet sampleLights(const HavranWarp& warp, std::span<const glm::dvec2> points,
