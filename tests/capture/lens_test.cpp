@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include <glm/gtc/matrix_transform.hpp>
 #include <glm/geometric.hpp>
 #include <glm/matrix.hpp>
 #include <gtest/gtest.h>
@@ -46,21 +47,7 @@ std::vector<FisheyeLens> lenses() {
 }
 
 glm::dmat3 rotation(const glm::dvec3& axis, double angle) {
-  const glm::dvec3 u = glm::normalize(axis);
-  const double c = std::cos(angle), s = std::sin(angle);
-  glm::dmat3 r;
-  for (int col = 0; col < 3; ++col) {
-    for (int row = 0; row < 3; ++row) {
-      r[col][row] = (1.0 - c) * u[row] * u[col] + (row == col ? c : 0.0);
-    }
-  }
-  r[1][0] -= s * u.z;
-  r[2][0] += s * u.y;
-  r[0][1] += s * u.z;
-  r[2][1] -= s * u.x;
-  r[0][2] -= s * u.y;
-  r[1][2] += s * u.x;
-  return r;
+  return glm::dmat3(glm::rotate(glm::dmat4(1.0), angle, glm::normalize(axis)));
 }
 
 TEST(Lens, AllLensesAreValid) {
