@@ -16,6 +16,10 @@ packages=(
   libaravis-dev libusb-1.0-0-dev aravis-tools libcamera-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
+  # wire format and network
+  libprotobuf-dev protobuf-compiler libzmq3-dev cppzmq-dev
+  # the independent Python subscriber of the tests (Debian interpreter /usr/bin/python3)
+  python3-zmq python3-protobuf
 )
 
 if [ "$(id -u)" -ne 0 ]; then

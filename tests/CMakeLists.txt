@@ -20,6 +20,12 @@ function(ls_add_tests folder)
 endfunction()
 
 ls_add_tests(core ls_core)
+if(TARGET ls_wire)
+  ls_add_tests(wire ls_wire)
+endif()
+if(TARGET ls_net)
+  ls_add_tests(net ls_net)
+endif()
 if(LS_BUILD_SERVER)
   ls_add_tests(io ls_io)
   # Command-line tests run the built executables; they write their inputs with OpenCV.
