@@ -18,7 +18,7 @@ option(LS_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 
 include(cmake/Warnings.cmake)
 if(LS_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
