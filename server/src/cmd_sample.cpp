@@ -2,11 +2,11 @@
 #include <cmath>
 #include <cstdio>
 #include <deque>
-#include <optional>
 #include <filesystem>
 #include <functional>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,9 +21,9 @@
 #include "ls/core/reference.h"
 #include "ls/core/temporal_filter.h"
 #include "ls/io/image_io.h"
-#include "ls/io/sequence.h"
 #include "ls/io/light_json.h"
 #include "ls/io/preview.h"
+#include "ls/io/sequence.h"
 
 namespace ls::cli {
 namespace {
