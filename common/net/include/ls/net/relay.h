@@ -1,0 +1,55 @@
+#pragma once
+// Relay: an XSUB socket connected upstream and an XPUB socket bound downstream, forwarded by
+// a poll loop on its own thread. Subscriptions travel upstream (XPUB_VERBOSE, so every
+// downstream subscription reaches the publisher and triggers its last-value cache), so a
+// layer no downstream node subscribes to never crosses the upstream link either. Stopping is
+// clean: stop() (or the destructor) signals the loop through an inproc PAIR socket and joins.
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "ls/core/result.h"
+#include "ls/net/curve.h"
+
+namespace ls::net {
+
+struct RelayOptions {
+  int highWaterMark = 1000;  ///< per pipe, both sides
+  int reconnectIntervalMs = 100;
+  int reconnectIntervalMaxMs = 1000;
+  std::optional<CurveClientOptions> upstreamCurve;    ///< as a client of the upstream server
+  std::optional<CurveServerOptions> downstreamCurve;  ///< as a server to downstream nodes
+};
+
+struct RelayStats {
+  std::uint64_t messagesDown = 0;   ///< messages forwarded downstream (multipart = 1)
+  std::uint64_t bytesDown = 0;      ///< their bytes (all frames): the upstream link's load
+  std::uint64_t subscriptionsUp = 0;  ///< (un)subscribe messages forwarded upstream
+  std::uint64_t authRefused = 0;
+};
+
+class Relay {
+ public:
+  static Result<std::unique_ptr<Relay>> start(const std::string& upstream,
+                                              const std::string& downstreamBind,
+                                              RelayOptions options = {});
+  ~Relay();
+  Relay(const Relay&) = delete;
+  Relay& operator=(const Relay&) = delete;
+
+  /// The bound downstream endpoint (ZMQ_LAST_ENDPOINT).
+  const std::string& endpoint() const;
+  /// Stops the forwarding thread and closes both sockets; idempotent.
+  void stop();
+  RelayStats stats() const;
+
+ private:
+  struct Impl;
+  explicit Relay(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ls::net

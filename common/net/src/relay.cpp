@@ -1,0 +1,133 @@
+#include "ls/net/relay.h"
+
+#include <zmq.hpp>
+
+#include "ls/net/context.h"
+#include "zap.h"
+
+namespace ls::net {
+
+struct Relay::Impl {
+  std::unique_ptr<detail::CurveServerBinding> curve;  // outlives the sockets
+  zmq::socket_t upstream;    // XSUB, connected
+  zmq::socket_t downstream;  // XPUB, bound
+  zmq::socket_t control;     // PAIR, the loop's end of the stop signal
+  zmq::socket_t stopper;     // PAIR, stop()'s end
+  std::string endpoint;
+  std::thread thread;
+  std::atomic<std::uint64_t> messagesDown{0};
+  std::atomic<std::uint64_t> bytesDown{0};
+  std::atomic<std::uint64_t> subscriptionsUp{0};
+  bool stopped = false;
+
+  // Moves one whole multipart message from `from` to `to`; returns its bytes.
+  static std::uint64_t forward(zmq::socket_t& from, zmq::socket_t& to) {
+    std::uint64_t bytes = 0;
+    for (;;) {
+      zmq::message_t part;
+      if (!from.recv(part, zmq::recv_flags::dontwait)) return bytes;
+      bytes += part.size();
+      const bool more = part.more();
+      (void)to.send(part, more ? zmq::send_flags::sndmore : zmq::send_flags::none);
+      if (!more) return bytes;
+    }
+  }
+
+  void run() {
+    try {
+      for (;;) {
+        zmq::pollitem_t items[] = {{upstream.handle(), 0, ZMQ_POLLIN, 0},
+                                   {downstream.handle(), 0, ZMQ_POLLIN, 0},
+                                   {control.handle(), 0, ZMQ_POLLIN, 0}};
+        zmq::poll(items, 3, std::chrono::milliseconds(-1));
+        if (items[2].revents & ZMQ_POLLIN) break;
+        if (items[0].revents & ZMQ_POLLIN) {
+          bytesDown += forward(upstream, downstream);
+          ++messagesDown;
+        }
+        if (items[1].revents & ZMQ_POLLIN) {
+          forward(downstream, upstream);
+          ++subscriptionsUp;
+        }
+      }
+    } catch (const zmq::error_t&) {
+      // The context is closing: leave the loop.
+    }
+    upstream.close();
+    downstream.close();
+    control.close();
+  }
+};
+
+Result<std::unique_ptr<Relay>> Relay::start(const std::string& upstreamEndpoint,
+                                            const std::string& downstreamBind,
+                                            RelayOptions options) {
+  static std::atomic<std::uint64_t> relayCount{0};
+  auto impl = std::make_unique<Impl>();
+  const std::string controlEndpoint = "inproc://ls-relay-control-" + std::to_string(relayCount++);
+  try {
+    impl->upstream = zmq::socket_t(context(), zmq::socket_type::xsub);
+    impl->upstream.set(zmq::sockopt::linger, 0);
+    impl->upstream.set(zmq::sockopt::rcvhwm, options.highWaterMark);
+    impl->upstream.set(zmq::sockopt::sndhwm, options.highWaterMark);
+    impl->upstream.set(zmq::sockopt::reconnect_ivl, options.reconnectIntervalMs);
+    impl->upstream.set(zmq::sockopt::reconnect_ivl_max, options.reconnectIntervalMaxMs);
+    if (options.upstreamCurve) {
+      if (Status s = detail::configureCurveClient(impl->upstream, *options.upstreamCurve); !s)
+        return Error{upstreamEndpoint + ": " + s.error()};
+    }
+    impl->upstream.connect(upstreamEndpoint);
+
+    impl->downstream = zmq::socket_t(context(), zmq::socket_type::xpub);
+    impl->downstream.set(zmq::sockopt::linger, 0);
+    impl->downstream.set(zmq::sockopt::sndhwm, options.highWaterMark);
+    impl->downstream.set(zmq::sockopt::rcvhwm, options.highWaterMark);
+    impl->downstream.set(zmq::sockopt::xpub_verbose, 1);
+    if (options.downstreamCurve) {
+      auto binding = detail::configureCurveServer(impl->downstream, *options.downstreamCurve);
+      if (!binding) return Error{downstreamBind + ": " + binding.error()};
+      impl->curve = std::move(binding.value());
+    }
+    impl->downstream.bind(downstreamBind);
+    impl->endpoint = impl->downstream.get(zmq::sockopt::last_endpoint);
+
+    impl->control = zmq::socket_t(context(), zmq::socket_type::pair);
+    impl->control.bind(controlEndpoint);
+    impl->stopper = zmq::socket_t(context(), zmq::socket_type::pair);
+    impl->stopper.set(zmq::sockopt::linger, 0);
+    impl->stopper.connect(controlEndpoint);
+  } catch (const zmq::error_t& e) {
+    return Error{"relay " + upstreamEndpoint + " -> " + downstreamBind + ": " + e.what()};
+  }
+  // The three loop sockets move to the thread (thread creation is a full memory barrier).
+  impl->thread = std::thread([raw = impl.get()] { raw->run(); });
+  return std::unique_ptr<Relay>(new Relay(std::move(impl)));
+}
+
+Relay::Relay(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Relay::~Relay() { stop(); }
+
+const std::string& Relay::endpoint() const { return impl_->endpoint; }
+
+void Relay::stop() {
+  if (impl_->stopped) return;
+  impl_->stopped = true;
+  try {
+    (void)impl_->stopper.send(zmq::str_buffer("stop"), zmq::send_flags::none);
+  } catch (const zmq::error_t&) {
+    // Cannot fail on a connected inproc PAIR short of the context closing.
+  }
+  if (impl_->thread.joinable()) impl_->thread.join();
+  impl_->stopper.close();
+}
+
+RelayStats Relay::stats() const {
+  RelayStats s;
+  s.messagesDown = impl_->messagesDown.load();
+  s.bytesDown = impl_->bytesDown.load();
+  s.subscriptionsUp = impl_->subscriptionsUp.load();
+  if (impl_->curve) s.authRefused = impl_->curve->domain->refused.load();
+  return s;
+}
+
+}  // namespace ls::net
