@@ -7,6 +7,8 @@
 #include <thread>
 #include <vector>
 
+#include <gtest/gtest.h>
+
 #include "ls/net/publisher.h"
 
 namespace ls::net::test {
@@ -32,6 +34,16 @@ inline std::uint64_t payloadSeq(const std::vector<std::uint8_t>& p) {
 
 inline bool payloadIntact(const std::vector<std::uint8_t>& p, std::size_t size) {
   return p.size() == std::max<std::size_t>(size, 8) && p == makePayload(payloadSeq(p), size);
+}
+
+/// The object of a successful Result, or null after recording the error as a test failure.
+template <class T>
+std::unique_ptr<T> take(Result<std::unique_ptr<T>> r) {
+  if (!r.ok()) {
+    ADD_FAILURE() << r.error();
+    return nullptr;
+  }
+  return std::move(r.value());
 }
 
 /// Pumps the publisher until `done()` or the timeout; true if done.
