@@ -128,6 +128,9 @@ TEST(Curve, OnlyAllowlistedKeysReceive) {
   ASSERT_TRUE(pumpUntil(*pub, [&] {
     return pub->stats().subscriptions >= 1 && pub->stats().authRefused >= 1;
   }));
+  // Give every other client time to finish (or fail) its handshake and subscribe.
+  const auto settle = Clock::now() + milliseconds(300);
+  while (Clock::now() < settle) pub->pump(milliseconds(10));
   for (int i = 0; i < 1000; ++i)
     ASSERT_TRUE(pub->publish(layerTopic("s", 0), makePayload(static_cast<std::uint64_t>(i), 200)));
 
