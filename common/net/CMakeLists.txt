@@ -7,3 +7,12 @@ if(LS_NET_SOURCES)
   target_include_directories(ls_net PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_link_libraries(ls_net PUBLIC ls_core PkgConfig::ZMQ PRIVATE ls_warnings)
 endif()
+
+# The network benchmark lives in bench/net/ (not globbed by bench/CMakeLists.txt, which links
+# only ls_core/ls_io) and is defined here, next to the library it measures.
+if(LS_BUILD_BENCH AND TARGET ls_net)
+  find_package(benchmark REQUIRED)
+  add_executable(net_bench ${CMAKE_SOURCE_DIR}/bench/net/net_bench.cpp)
+  target_link_libraries(net_bench PRIVATE ls_net ls_warnings benchmark::benchmark)
+  set_target_properties(net_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+endif()
