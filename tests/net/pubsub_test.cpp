@@ -300,6 +300,12 @@ TEST(PubSub, CacheResendGoesOnlyToCoveringPrefixes) {
   EXPECT_EQ(m->topic, infoTopic("s"));
   EXPECT_FALSE(sub->receive(milliseconds(50)).has_value());  // stats had no last value kept
   EXPECT_EQ(pub->stats().cacheResends, 1u);
+  // Forgotten last values are not re-sent.
+  pub->forgetLastValues(streamPrefix("s"));
+  ASSERT_TRUE(sub->subscribe(infoTopic("s")).ok());
+  ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= 3; }));
+  EXPECT_FALSE(sub->receive(milliseconds(50)).has_value());
+  EXPECT_EQ(pub->stats().cacheResends, 1u);
 }
 
 // After the server is destroyed and another binds the same tcp endpoint, the same Subscriber

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <thread>
+
 #include "ls/net/publisher.h"
 #include "ls/net/subscriber.h"
 #include "ls/net/topic.h"
@@ -90,8 +92,13 @@ TEST(Relay, StopsPromptlyAndIdempotently) {
   hop->stop();
   hop->stop();
   EXPECT_LT(Clock::now() - t0, milliseconds(500));
-  // The downstream endpoint is free again.
+  // The downstream endpoint is free again (libzmq closes listeners asynchronously, so allow
+  // it a moment, as a restarted server would).
   auto again = Relay::start(pub->endpoint(), down);
+  for (int i = 0; i < 50 && !again.ok(); ++i) {
+    std::this_thread::sleep_for(milliseconds(20));
+    again = Relay::start(pub->endpoint(), down);
+  }
   EXPECT_TRUE(again.ok()) << (again.ok() ? "" : again.error());
 }
 

@@ -131,6 +131,12 @@ bool Publisher::publish(std::string_view topic, std::string_view payload) {
                             payload.size()));
 }
 
+void Publisher::forgetLastValues(std::string_view prefix) {
+  std::erase_if(impl_->lastValue, [&](const auto& entry) {
+    return std::string_view(entry.first).starts_with(prefix);
+  });
+}
+
 bool Publisher::heartbeat(std::span<const std::uint8_t> payload) {
   return impl_->sendCounted(impl_->heartbeatTopic, payload);
 }

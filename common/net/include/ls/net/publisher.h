@@ -69,7 +69,11 @@ class Publisher {
   /// blocks. A sticky topic's payload becomes its last value.
   bool publish(std::string_view topic, std::span<const std::uint8_t> payload);
   bool publish(std::string_view topic, std::string_view payload);
-  /// Sends `payload` on heartbeatTopic(stream) (not sticky).
+  /// Forgets the last values of the sticky topics starting with `prefix` (e.g. when a stream
+  /// now has fewer layers, so a late joiner is not sent an older frame's extra layers).
+  void forgetLastValues(std::string_view prefix);
+  /// Sends `payload` on heartbeatTopic(stream) (not sticky). The caller calls it, e.g. once
+  /// per frame period while no frame is sent, so subscribers can tell a silent server.
   bool heartbeat(std::span<const std::uint8_t> payload = {});
 
   /// Serves pending subscriptions, waiting up to `wait` for the first; returns how many
