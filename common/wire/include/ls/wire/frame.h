@@ -1,0 +1,140 @@
+#pragma once
+// LightSet <-> LightFrame messages: progressive layers, topics, validation of untrusted bytes.
+//
+// A frame of N ordered lights is cut into layers at layerBoundaries(N) (8, 24, 72, 216, 648,
+// 1944, ... x3, clipped to N); each layer is one LightFrame message on its own topic
+// "ls1/<stream>/layer/<k>/", so a subscriber that does not subscribe to a layer never receives
+// its bytes. Layers 0..k hold exactly the first n_k lights; scaled by N / n_k they are
+// LightSet::prefix(n_k) of the decoded list.
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "ls/core/light_set.h"
+#include "ls/core/result.h"
+
+namespace ls::wire {
+
+inline constexpr std::uint32_t kSchemaMajor = 1;
+inline constexpr std::uint32_t kSchemaMinor = 0;
+
+/// Limits a decoder enforces on untrusted messages.
+inline constexpr std::size_t kMaxLightCount = 1u << 20;      ///< N per frame
+inline constexpr std::size_t kMaxMessageBytes = 16u << 20;   ///< one serialised layer
+inline constexpr std::size_t kMaxStreamIdBytes = 128;
+inline constexpr std::size_t kMaxNameBytes = 256;            ///< filter and other names
+inline constexpr std::size_t kErrorNormalCount = 64;         ///< normals of layer_error
+
+/// Bytes per light of each encoding.
+inline constexpr std::size_t kBytesPerLightEqual = 6;
+inline constexpr std::size_t kBytesPerLightUnequal = 8;
+
+enum class LightEncoding {
+  Auto,     ///< Equal when every light's luminance is within kEqualLuminanceTolerance of the mean
+  Equal,    ///< 6 bytes: direction + chromaticity, every light at luminance Phi_Y / N
+  Unequal,  ///< 8 bytes: + 16-bit log-luminance (median cut, clustered lists)
+};
+/// Relative luminance spread below which Auto picks Equal.
+inline constexpr double kEqualLuminanceTolerance = 1e-3;
+
+/// Everything about a frame but its lights.
+struct FrameMeta {
+  std::string streamId = "default";  ///< topic-safe: [A-Za-z0-9_.-], 1..kMaxStreamIdBytes
+  std::uint64_t sequence = 0;
+  std::uint64_t captureTimeNs = 0;
+  std::uint64_t publishTimeNs = 0;
+  float fps = 0.0f;                  ///< nominal frame rate (Hz)
+  std::string filter = "none";       ///< temporal filter name
+  float filterDelayMs = 0.0f;        ///< group delay of the filter
+  LightEncoding encoding = LightEncoding::Auto;
+};
+
+struct EncodedLayer {
+  int layer = 0;
+  std::string topic;  ///< topicForLayer(streamId, layer)
+  std::string bytes;  ///< serialised lightstream.v1.LightFrame
+};
+
+/// Cumulative layer ends n_0 < n_1 < ...: 8 * 3^k clipped to N, the last one N. N = 0 gives {0}
+/// (one empty layer, so that an empty frame is still published).
+std::vector<std::size_t> layerBoundaries(std::size_t n);
+/// The fewest layers whose union holds at least `lights` lights (all layers if N < lights).
+int layersForLights(std::size_t n, std::size_t lights);
+
+/// Topics; the trailing slash keeps a prefix subscription to layer 1 from matching layer 10.
+std::string topicForLayer(std::string_view streamId, int layer);
+std::string topicForInfo(std::string_view streamId);
+std::string topicForHeartbeat(std::string_view streamId);
+std::string topicForStats(std::string_view streamId);
+/// The prefix every message of a stream starts with: "ls1/<id>/".
+std::string topicForStream(std::string_view streamId);
+/// True for a usable stream id ([A-Za-z0-9_.-], 1..kMaxStreamIdBytes).
+bool validStreamId(std::string_view streamId);
+
+/// Estimated diffuse error of every layer prefix against the whole list: for layer k, the
+/// relative RMSE (luminance) over referenceNormals(kErrorNormalCount) of E_k(n) =
+/// (N / n_k) Sum_{i < n_k} rgb_i max(0, n.d_i) against E_N(n). The last entry is 0.
+std::vector<float> layerErrors(const LightSet& lights);
+
+/// Encodes a frame as one message per layer. Negative or non-finite rgb is encoded as 0, a
+/// non-finite direction as +z. Requires lights.size() <= kMaxLightCount and a valid stream id
+/// (otherwise an error).
+Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const FrameMeta& meta);
+
+/// One decoded layer: its lights as they are in the whole list (not yet rescaled by N / n_k).
+struct DecodedLayer {
+  FrameMeta meta;                ///< encoding is Equal or Unequal
+  std::uint32_t schemaMinor = 0;
+  std::size_t lightCount = 0;    ///< N
+  int layer = 0;
+  int layerCount = 0;
+  std::size_t firstLight = 0;
+  glm::dvec3 totalRgb{0.0};      ///< Sum rgb of the whole frame
+  std::vector<float> layerError; ///< one per layer
+  LightSet lights;               ///< lights [firstLight, firstLight + lights.size())
+};
+
+/// Decodes one untrusted LightFrame message. Every size, count, index, code and value is
+/// checked: malformed protobuf, a different major version, a missing field, counts that do not
+/// match layerBoundaries(N), a lights field of the wrong size, non-finite or out-of-range values,
+/// invalid direction codes give an Error with one line saying what; never NaN in the output.
+Result<DecodedLayer> decodeLayer(std::span<const std::uint8_t> bytes);
+Result<DecodedLayer> decodeLayer(std::string_view bytes);
+
+/// Stream info and heartbeat (plain structs over the schema's StreamInfo and Heartbeat).
+struct StreamInfoData {
+  std::string streamId = "default";
+  std::string source;
+  std::string calibration;
+  int polarWidth = 0;
+  int polarHeight = 0;
+  std::string pattern;
+  std::string method;
+  std::size_t lightCount = 0;
+  std::vector<std::size_t> layerBoundaries;
+  std::string serverVersion;
+  float fps = 0.0f;
+  std::string filter;
+  std::uint64_t wallClockOffsetNs = 0;
+};
+std::string encodeStreamInfo(const StreamInfoData& info);
+Result<StreamInfoData> decodeStreamInfo(std::span<const std::uint8_t> bytes);
+
+struct HeartbeatData {
+  std::string streamId = "default";
+  std::uint64_t sequence = 0;
+  std::uint64_t publishTimeNs = 0;
+};
+std::string encodeHeartbeat(const HeartbeatData& hb);
+Result<HeartbeatData> decodeHeartbeat(std::span<const std::uint8_t> bytes);
+
+/// The check every decoder does first: "lightstream wire schema major version M (this build
+/// reads 1)" for another major version, an error for 0 (field missing: not a lightstream message).
+Status checkSchemaVersion(std::uint32_t major, std::string_view what);
+
+}  // namespace ls::wire

@@ -1,0 +1,48 @@
+#pragma once
+// Quantisation of one light: octahedral directions (2 x 16 bits), chromaticity (2 x 8 bits over
+// a per-frame range), log-luminance (16 bits below a per-frame maximum).
+#include <cstdint>
+
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+
+namespace ls::wire {
+
+/// Octahedral code of a direction: each coordinate of the octahedron's unfolded square
+/// [-1,1]^2 as a 16-bit snorm, stored offset as q + 32767 in [0, 65534]; 65535 is invalid.
+struct OctCode {
+  std::uint16_t u = 32767;
+  std::uint16_t v = 32767;
+};
+inline constexpr std::uint16_t kOctMaxCode = 65534;
+
+/// Direction -> code: the nearest-grid candidates (floor/ceil of both coordinates, 4 codes) are
+/// decoded and the one whose direction is closest in angle to d wins (precise rounding). d need
+/// not be unit; non-finite or zero d gives the code of +z.
+OctCode octEncode(const glm::vec3& d);
+/// Code -> unit direction (normalised in double, then rounded to float). Codes above
+/// kOctMaxCode are clamped (decodeLayer rejects them before).
+glm::vec3 octDecode(OctCode c);
+
+/// Chromaticity (r, g) / (r + g + b) of a non-negative colour; (1/3, 1/3) for black.
+glm::dvec2 chromaticity(const glm::dvec3& rgb);
+/// Colour of luminance y with chromaticity c: b = 1 - c.r - c.g (clamped to >= 0), scaled so that
+/// luminance(rgb) = y. Finite for every c in [0,1]^2 and finite y.
+glm::dvec3 colourFromChromaticity(const glm::dvec2& c, double y);
+
+/// A per-frame range [lo, hi] of one chromaticity coordinate mapped linearly onto codes 0..255.
+struct ChromaRange {
+  float lo = 0.0f;
+  float hi = 1.0f;
+};
+std::uint8_t chromaEncode(double c, ChromaRange r);
+double chromaDecode(std::uint8_t code, ChromaRange r);
+
+/// Log-luminance below a per-frame maximum: Y = yMax * 2^(-q / 1024); q = 65535 means 0
+/// (and every Y below yMax * 2^-64). Relative step 2^(1/1024) - 1 = 0.068%.
+inline constexpr std::uint16_t kLogLumZero = 65535;
+inline constexpr double kLogLumStepsPerOctave = 1024.0;
+std::uint16_t logLumEncode(double y, double yMax);
+double logLumDecode(std::uint16_t q, double yMax);
+
+}  // namespace ls::wire

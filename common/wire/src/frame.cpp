@@ -1,0 +1,437 @@
+#include "ls/wire/frame.h"
+
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+#include <limits>
+
+#include <glm/geometric.hpp>
+
+#include "lightstream/v1/lightstream.pb.h"
+#include "ls/core/polar_map.h"
+#include "ls/core/reference.h"
+#include "ls/wire/quantize.h"
+
+namespace ls::wire {
+namespace {
+
+namespace pb = lightstream::v1;
+
+// Largest total power a frame may carry: per-light values times channel_scale stay finite floats.
+constexpr double kMaxTotal = static_cast<double>(FLT_MAX) / 128.0;
+constexpr double kMinChannelScale = 1.0 / 64.0;
+constexpr double kMaxChannelScale = 64.0;
+
+// The per-frame parameters that turn light codes into rgb.
+struct Dequant {
+  bool equal = true;
+  ChromaRange r, g;
+  double yEqual = 0.0;  // Equal: Phi_Y / N
+  double yMax = 0.0;    // Unequal: largest light luminance
+  glm::dvec3 scale{1.0};
+};
+
+std::size_t bytesPerLight(bool equal) { return equal ? kBytesPerLightEqual : kBytesPerLightUnequal; }
+
+std::uint16_t readU16(const std::uint8_t* p) {
+  return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
+}
+void writeU16(std::string& out, std::uint16_t v) {
+  out.push_back(static_cast<char>(v & 0xff));
+  out.push_back(static_cast<char>(v >> 8));
+}
+
+// rgb of one packed light before channel_scale, in double.
+glm::dvec3 dequantColour(const std::uint8_t* p, const Dequant& q) {
+  const glm::dvec2 c(chromaDecode(p[4], q.r), chromaDecode(p[5], q.g));
+  const double y = q.equal ? q.yEqual : logLumDecode(readU16(p + 6), q.yMax);
+  return colourFromChromaticity(c, y);
+}
+
+glm::dvec3 sanitizedRgb(const glm::vec3& c) {
+  glm::dvec3 out(c);
+  for (int k = 0; k < 3; ++k)
+    if (!std::isfinite(out[k]) || out[k] < 0.0) out[k] = 0.0;
+  return out;
+}
+
+bool finiteNonNegative(double v) { return std::isfinite(v) && v >= 0.0; }
+
+Error fail(const std::string& what) { return Error{"LightFrame: " + what}; }
+
+const std::vector<glm::dvec3>& errorNormals() {
+  static const std::vector<glm::dvec3> normals = referenceNormals(kErrorNormalCount);
+  return normals;
+}
+
+}  // namespace
+
+std::vector<std::size_t> layerBoundaries(std::size_t n) {
+  std::vector<std::size_t> ends;
+  for (std::size_t end = 8; end < n; end *= 3) ends.push_back(end);
+  ends.push_back(n);
+  return ends;
+}
+
+int layersForLights(std::size_t n, std::size_t lights) {
+  const std::vector<std::size_t> ends = layerBoundaries(n);
+  for (std::size_t k = 0; k < ends.size(); ++k)
+    if (ends[k] >= lights) return static_cast<int>(k) + 1;
+  return static_cast<int>(ends.size());
+}
+
+std::string topicForStream(std::string_view id) { return "ls1/" + std::string(id) + "/"; }
+std::string topicForLayer(std::string_view id, int layer) {
+  return topicForStream(id) + "layer/" + std::to_string(layer) + "/";
+}
+std::string topicForInfo(std::string_view id) { return topicForStream(id) + "info/"; }
+std::string topicForHeartbeat(std::string_view id) { return topicForStream(id) + "hb/"; }
+std::string topicForStats(std::string_view id) { return topicForStream(id) + "stats/"; }
+
+bool validStreamId(std::string_view id) {
+  if (id.empty() || id.size() > kMaxStreamIdBytes) return false;
+  return std::all_of(id.begin(), id.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+           c == '_' || c == '.' || c == '-';
+  });
+}
+
+Status checkSchemaVersion(std::uint32_t major, std::string_view what) {
+  if (major == 0)
+    return Error{std::string(what) + ": no schema version (not a lightstream message)"};
+  if (major != kSchemaMajor)
+    return Error{std::string(what) + ": lightstream wire schema major version " +
+                 std::to_string(major) + " (this build reads " + std::to_string(kSchemaMajor) +
+                 "); upgrade the older side"};
+  return {};
+}
+
+std::vector<float> layerErrors(const LightSet& lights) {
+  const std::vector<std::size_t> ends = layerBoundaries(lights.size());
+  const std::vector<glm::dvec3>& normals = errorNormals();
+  const std::size_t m = normals.size();
+  // Partial sums S(n) = Sum_{i < n_k} rgb_i max(0, n.d_i), kept per normal and layer end
+  std::vector<glm::dvec3> partial(m, glm::dvec3(0.0));
+  std::vector<std::vector<glm::dvec3>> atEnd;
+  atEnd.reserve(ends.size());
+  std::size_t i = 0;
+  for (const std::size_t end : ends) {
+    for (; i < end; ++i) {
+      const glm::dvec3 d(lights.direction[i]);
+      const glm::dvec3 c = sanitizedRgb(lights.rgb[i]);
+      for (std::size_t k = 0; k < m; ++k) {
+        const double cosine = glm::dot(normals[k], d);
+        if (cosine > 0.0) partial[k] += c * cosine;
+      }
+    }
+    atEnd.push_back(partial);
+  }
+  std::vector<float> errors;
+  errors.reserve(ends.size());
+  const std::vector<glm::dvec3>& full = atEnd.back();
+  for (std::size_t l = 0; l < ends.size(); ++l) {
+    // E_k = S_k * N / n_k against E_N
+    const double scale = ends[l] > 0 ? static_cast<double>(lights.size()) / static_cast<double>(ends[l]) : 0.0;
+    std::vector<glm::dvec3> est(atEnd[l]);
+    for (glm::dvec3& e : est) e *= scale;
+    const double err = l + 1 == ends.size() ? 0.0 : relativeRmse(est, full);
+    errors.push_back(std::isfinite(err) ? static_cast<float>(err) : 0.0f);
+  }
+  return errors;
+}
+
+Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const FrameMeta& meta) {
+  if (!validStreamId(meta.streamId))
+    return Error{"encodeFrame: invalid stream id '" + meta.streamId + "'"};
+  if (lights.size() > kMaxLightCount)
+    return Error{"encodeFrame: " + std::to_string(lights.size()) + " lights (at most " +
+                 std::to_string(kMaxLightCount) + ")"};
+  if (meta.filter.size() > kMaxNameBytes) return Error{"encodeFrame: filter name too long"};
+  const std::size_t n = lights.size();
+
+  // Totals and luminance spread decide the encoding
+  glm::dvec3 total(0.0);
+  double yMin = std::numeric_limits<double>::infinity();
+  double yMax = 0.0;
+  std::vector<glm::dvec3> rgb(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    rgb[i] = sanitizedRgb(lights.rgb[i]);
+    total += rgb[i];
+    const double y = luminance(rgb[i].x, rgb[i].y, rgb[i].z);
+    yMin = std::min(yMin, y);
+    yMax = std::max(yMax, y);
+  }
+  for (int k = 0; k < 3; ++k)
+    if (total[k] > kMaxTotal) return Error{"encodeFrame: total power too large"};
+  const double yTotal = luminance(total.x, total.y, total.z);
+  const double yMean = n > 0 ? yTotal / static_cast<double>(n) : 0.0;
+  bool equal = meta.encoding == LightEncoding::Equal;
+  if (meta.encoding == LightEncoding::Auto)
+    equal = n == 0 || yMax - yMin <= kEqualLuminanceTolerance * yMean;
+
+  Dequant q;
+  q.equal = equal;
+  q.yEqual = yMean;
+  q.yMax = static_cast<double>(static_cast<float>(yMax));
+  // Chromaticity ranges of this frame
+  std::vector<glm::dvec2> chroma(n);
+  glm::dvec2 lo(1.0), hi(0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    chroma[i] = chromaticity(rgb[i]);
+    lo = glm::min(lo, chroma[i]);
+    hi = glm::max(hi, chroma[i]);
+  }
+  if (n == 0) lo = hi = glm::dvec2(1.0 / 3.0);
+  // Float bounds that enclose the double ones
+  auto floatDown = [](double v) { return std::nextafter(static_cast<float>(v), -1.0f); };
+  auto floatUp = [](double v) { return std::nextafter(static_cast<float>(v), 2.0f); };
+  q.r = {std::max(0.0f, floatDown(lo.x)), std::min(1.0f, floatUp(hi.x))};
+  q.g = {std::max(0.0f, floatDown(lo.y)), std::min(1.0f, floatUp(hi.y))};
+
+  // Pack every light
+  const std::size_t bpl = bytesPerLight(equal);
+  std::string packed;
+  packed.reserve(n * bpl);
+  for (std::size_t i = 0; i < n; ++i) {
+    const OctCode oc = octEncode(lights.direction[i]);
+    writeU16(packed, oc.u);
+    writeU16(packed, oc.v);
+    packed.push_back(static_cast<char>(chromaEncode(chroma[i].x, q.r)));
+    packed.push_back(static_cast<char>(chromaEncode(chroma[i].y, q.g)));
+    if (!equal) writeU16(packed, logLumEncode(luminance(rgb[i].x, rgb[i].y, rgb[i].z), q.yMax));
+  }
+  // Channel scale: the decoded whole list sums to the transmitted total
+  glm::dvec3 decodedSum(0.0);
+  const auto* bytes = reinterpret_cast<const std::uint8_t*>(packed.data());
+  for (std::size_t i = 0; i < n; ++i) decodedSum += dequantColour(bytes + i * bpl, q);
+  glm::vec3 scale(1.0f);
+  for (int k = 0; k < 3; ++k)
+    if (decodedSum[k] > 0.0 && total[k] > 0.0)
+      scale[k] = static_cast<float>(
+          std::clamp(total[k] / decodedSum[k], kMinChannelScale, kMaxChannelScale));
+
+  const std::vector<std::size_t> ends = layerBoundaries(n);
+  const std::vector<float> errors = layerErrors(lights);
+  std::vector<EncodedLayer> out;
+  out.reserve(ends.size());
+  pb::LightFrame msg;
+  msg.set_schema_major(kSchemaMajor);
+  msg.set_schema_minor(kSchemaMinor);
+  msg.set_stream_id(meta.streamId);
+  msg.set_sequence(meta.sequence);
+  msg.set_capture_time_ns(meta.captureTimeNs);
+  msg.set_publish_time_ns(meta.publishTimeNs);
+  msg.set_fps(meta.fps);
+  msg.set_filter(meta.filter);
+  msg.set_filter_delay_ms(meta.filterDelayMs);
+  for (int k = 0; k < 3; ++k) msg.add_total_rgb(total[k]);
+  msg.set_light_count(static_cast<std::uint32_t>(n));
+  msg.set_layer_count(static_cast<std::uint32_t>(ends.size()));
+  msg.set_encoding(equal ? pb::LIGHT_ENCODING_OCT16_CHROMA8
+                         : pb::LIGHT_ENCODING_OCT16_CHROMA8_LOGLUM16);
+  for (const float v : {q.r.lo, q.r.hi, q.g.lo, q.g.hi}) msg.add_chroma_bounds(v);
+  for (int k = 0; k < 3; ++k) msg.add_channel_scale(scale[k]);
+  msg.set_max_luminance(equal ? 0.0f : static_cast<float>(q.yMax));
+  for (const float e : errors) msg.add_layer_error(e);
+  std::size_t first = 0;
+  for (std::size_t l = 0; l < ends.size(); ++l) {
+    msg.set_layer(static_cast<std::uint32_t>(l));
+    msg.set_first_light(static_cast<std::uint32_t>(first));
+    msg.set_layer_light_count(static_cast<std::uint32_t>(ends[l] - first));
+    msg.set_lights(packed.substr(first * bpl, (ends[l] - first) * bpl));
+    EncodedLayer layer;
+    layer.layer = static_cast<int>(l);
+    layer.topic = topicForLayer(meta.streamId, layer.layer);
+    layer.bytes = msg.SerializeAsString();
+    out.push_back(std::move(layer));
+    first = ends[l];
+  }
+  return out;
+}
+
+Result<DecodedLayer> decodeLayer(std::string_view bytes) {
+  return decodeLayer(std::span<const std::uint8_t>(
+      reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()));
+}
+
+Result<DecodedLayer> decodeLayer(std::span<const std::uint8_t> bytes) {
+  if (bytes.size() > kMaxMessageBytes)
+    return fail(std::to_string(bytes.size()) + " bytes, more than the limit of " +
+                std::to_string(kMaxMessageBytes));
+  pb::LightFrame msg;
+  if (!msg.ParseFromArray(bytes.data(), static_cast<int>(bytes.size())))
+    return fail("malformed protobuf (" + std::to_string(bytes.size()) + " bytes)");
+  if (Status s = checkSchemaVersion(msg.schema_major(), "LightFrame"); !s) return Error{s.error()};
+  if (!validStreamId(msg.stream_id())) return fail("invalid stream id");
+  if (msg.filter().size() > kMaxNameBytes) return fail("filter name too long");
+  const bool equal = msg.encoding() == pb::LIGHT_ENCODING_OCT16_CHROMA8;
+  if (!equal && msg.encoding() != pb::LIGHT_ENCODING_OCT16_CHROMA8_LOGLUM16)
+    return fail("unknown light encoding " + std::to_string(msg.encoding()));
+
+  // Counts and indices against the layer boundaries of N
+  const std::size_t n = msg.light_count();
+  if (n > kMaxLightCount)
+    return fail("light count " + std::to_string(n) + " above the limit of " +
+                std::to_string(kMaxLightCount));
+  const std::vector<std::size_t> ends = layerBoundaries(n);
+  if (msg.layer_count() != ends.size())
+    return fail("layer count " + std::to_string(msg.layer_count()) + ", expected " +
+                std::to_string(ends.size()) + " for " + std::to_string(n) + " lights");
+  if (msg.layer() >= ends.size())
+    return fail("layer " + std::to_string(msg.layer()) + " of " + std::to_string(ends.size()));
+  const std::size_t layer = msg.layer();
+  const std::size_t first = layer == 0 ? 0 : ends[layer - 1];
+  const std::size_t count = ends[layer] - first;
+  if (msg.first_light() != first || msg.layer_light_count() != count)
+    return fail("layer " + std::to_string(layer) + " holds lights [" +
+                std::to_string(msg.first_light()) + ", +" +
+                std::to_string(msg.layer_light_count()) + "), expected [" +
+                std::to_string(first) + ", +" + std::to_string(count) + ")");
+  const std::size_t bpl = bytesPerLight(equal);
+  if (msg.lights().size() != count * bpl)
+    return fail("lights field of " + std::to_string(msg.lights().size()) + " bytes, expected " +
+                std::to_string(count * bpl) + " for " + std::to_string(count) + " lights");
+
+  // Frame values
+  if (!std::isfinite(msg.fps()) || msg.fps() < 0.0f) return fail("fps not finite and >= 0");
+  if (!std::isfinite(msg.filter_delay_ms())) return fail("filter delay not finite");
+  if (msg.total_rgb_size() != 3) return fail("total_rgb needs 3 values");
+  glm::dvec3 total;
+  for (int k = 0; k < 3; ++k) {
+    total[k] = msg.total_rgb(k);
+    if (!finiteNonNegative(total[k]) || total[k] > kMaxTotal)
+      return fail("total_rgb not finite, >= 0 and <= " + std::to_string(kMaxTotal));
+  }
+  if (msg.chroma_bounds_size() != 4) return fail("chroma_bounds needs 4 values");
+  for (int k = 0; k < 4; ++k) {
+    const float v = msg.chroma_bounds(k);
+    if (!(v >= 0.0f && v <= 1.0f)) return fail("chroma bound outside [0, 1]");
+  }
+  if (msg.chroma_bounds(0) > msg.chroma_bounds(1) || msg.chroma_bounds(2) > msg.chroma_bounds(3))
+    return fail("chroma bounds lo > hi");
+  if (msg.channel_scale_size() != 3) return fail("channel_scale needs 3 values");
+  Dequant q;
+  for (int k = 0; k < 3; ++k) {
+    const float s = msg.channel_scale(k);
+    if (!(s >= kMinChannelScale && s <= kMaxChannelScale))
+      return fail("channel scale outside [1/64, 64]");
+    q.scale[k] = s;
+  }
+  const float yMax = msg.max_luminance();
+  if (!equal && !(finiteNonNegative(yMax) && yMax <= kMaxTotal))
+    return fail("max luminance not finite and >= 0");
+  if (static_cast<std::size_t>(msg.layer_error_size()) != ends.size())
+    return fail("layer_error needs one value per layer");
+  for (const float e : msg.layer_error())
+    if (!finiteNonNegative(e)) return fail("layer error not finite and >= 0");
+
+  q.equal = equal;
+  q.r = {msg.chroma_bounds(0), msg.chroma_bounds(1)};
+  q.g = {msg.chroma_bounds(2), msg.chroma_bounds(3)};
+  q.yEqual = n > 0 ? luminance(total.x, total.y, total.z) / static_cast<double>(n) : 0.0;
+  q.yMax = yMax;
+
+  DecodedLayer out;
+  out.meta.streamId = msg.stream_id();
+  out.meta.sequence = msg.sequence();
+  out.meta.captureTimeNs = msg.capture_time_ns();
+  out.meta.publishTimeNs = msg.publish_time_ns();
+  out.meta.fps = msg.fps();
+  out.meta.filter = msg.filter();
+  out.meta.filterDelayMs = msg.filter_delay_ms();
+  out.meta.encoding = equal ? LightEncoding::Equal : LightEncoding::Unequal;
+  out.schemaMinor = msg.schema_minor();
+  out.lightCount = n;
+  out.layer = static_cast<int>(layer);
+  out.layerCount = static_cast<int>(ends.size());
+  out.firstLight = first;
+  out.totalRgb = total;
+  out.layerError.assign(msg.layer_error().begin(), msg.layer_error().end());
+
+  // Lights: direction codes in range, values finite
+  const auto* p = reinterpret_cast<const std::uint8_t*>(msg.lights().data());
+  out.lights.reserve(count);
+  for (std::size_t i = 0; i < count; ++i, p += bpl) {
+    const OctCode oc{readU16(p), readU16(p + 2)};
+    if (oc.u > kOctMaxCode || oc.v > kOctMaxCode)
+      return fail("light " + std::to_string(first + i) + ": invalid direction code");
+    const glm::vec3 c(q.scale * dequantColour(p, q));
+    if (!std::isfinite(c.x) || !std::isfinite(c.y) || !std::isfinite(c.z))
+      return fail("light " + std::to_string(first + i) + ": colour not finite");
+    out.lights.push(octDecode(oc), c);
+  }
+  return out;
+}
+
+std::string encodeStreamInfo(const StreamInfoData& info) {
+  pb::StreamInfo msg;
+  msg.set_schema_major(kSchemaMajor);
+  msg.set_schema_minor(kSchemaMinor);
+  msg.set_stream_id(info.streamId);
+  msg.set_source(info.source);
+  msg.set_calibration(info.calibration);
+  msg.set_polar_width(static_cast<std::uint32_t>(std::max(0, info.polarWidth)));
+  msg.set_polar_height(static_cast<std::uint32_t>(std::max(0, info.polarHeight)));
+  msg.set_pattern(info.pattern);
+  msg.set_method(info.method);
+  msg.set_light_count(static_cast<std::uint32_t>(info.lightCount));
+  for (const std::size_t b : info.layerBoundaries)
+    msg.add_layer_boundaries(static_cast<std::uint32_t>(b));
+  msg.set_server_version(info.serverVersion);
+  msg.set_fps(info.fps);
+  msg.set_filter(info.filter);
+  msg.set_wall_clock_offset_ns(info.wallClockOffsetNs);
+  return msg.SerializeAsString();
+}
+
+Result<StreamInfoData> decodeStreamInfo(std::span<const std::uint8_t> bytes) {
+  if (bytes.size() > kMaxMessageBytes) return Error{"StreamInfo: message too large"};
+  pb::StreamInfo msg;
+  if (!msg.ParseFromArray(bytes.data(), static_cast<int>(bytes.size())))
+    return Error{"StreamInfo: malformed protobuf"};
+  if (Status s = checkSchemaVersion(msg.schema_major(), "StreamInfo"); !s) return Error{s.error()};
+  if (!validStreamId(msg.stream_id())) return Error{"StreamInfo: invalid stream id"};
+  if (msg.light_count() > kMaxLightCount) return Error{"StreamInfo: light count above limit"};
+  if (msg.polar_width() > 1u << 16 || msg.polar_height() > 1u << 16)
+    return Error{"StreamInfo: polar size above 65536"};
+  if (!std::isfinite(msg.fps()) || msg.fps() < 0.0f) return Error{"StreamInfo: fps not finite"};
+  StreamInfoData info;
+  info.streamId = msg.stream_id();
+  info.source = msg.source();
+  info.calibration = msg.calibration();
+  info.polarWidth = static_cast<int>(msg.polar_width());
+  info.polarHeight = static_cast<int>(msg.polar_height());
+  info.pattern = msg.pattern();
+  info.method = msg.method();
+  info.lightCount = msg.light_count();
+  info.layerBoundaries.assign(msg.layer_boundaries().begin(), msg.layer_boundaries().end());
+  if (info.layerBoundaries != layerBoundaries(info.lightCount))
+    return Error{"StreamInfo: layer boundaries do not match the light count"};
+  info.serverVersion = msg.server_version();
+  info.fps = msg.fps();
+  info.filter = msg.filter();
+  info.wallClockOffsetNs = msg.wall_clock_offset_ns();
+  return info;
+}
+
+std::string encodeHeartbeat(const HeartbeatData& hb) {
+  pb::Heartbeat msg;
+  msg.set_schema_major(kSchemaMajor);
+  msg.set_schema_minor(kSchemaMinor);
+  msg.set_stream_id(hb.streamId);
+  msg.set_sequence(hb.sequence);
+  msg.set_publish_time_ns(hb.publishTimeNs);
+  return msg.SerializeAsString();
+}
+
+Result<HeartbeatData> decodeHeartbeat(std::span<const std::uint8_t> bytes) {
+  if (bytes.size() > kMaxMessageBytes) return Error{"Heartbeat: message too large"};
+  pb::Heartbeat msg;
+  if (!msg.ParseFromArray(bytes.data(), static_cast<int>(bytes.size())))
+    return Error{"Heartbeat: malformed protobuf"};
+  if (Status s = checkSchemaVersion(msg.schema_major(), "Heartbeat"); !s) return Error{s.error()};
+  if (!validStreamId(msg.stream_id())) return Error{"Heartbeat: invalid stream id"};
+  return HeartbeatData{msg.stream_id(), msg.sequence(), msg.publish_time_ns()};
+}
+
+}  // namespace ls::wire

@@ -1,0 +1,113 @@
+#include "ls/wire/quantize.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <glm/geometric.hpp>
+
+#include "ls/core/polar_map.h"
+
+namespace ls::wire {
+namespace {
+
+constexpr double kOctScale = 32767.0;
+
+double signNotZero(double x) { return x < 0.0 ? -1.0 : 1.0; }
+
+// Unfolded-square point (x, y) in [-1,1]^2 -> unit direction (upper half: z = 1 - |x| - |y|,
+// lower half folded back over the diagonals).
+glm::dvec3 octToDirection(double x, double y) {
+  double z = 1.0 - std::abs(x) - std::abs(y);
+  if (z < 0.0) {
+    const double fx = (1.0 - std::abs(y)) * signNotZero(x);
+    const double fy = (1.0 - std::abs(x)) * signNotZero(y);
+    x = fx;
+    y = fy;
+  }
+  const double len = std::sqrt(x * x + y * y + z * z);
+  return {x / len, y / len, z / len};
+}
+
+double codeToSnorm(std::uint16_t c) {
+  const int q = std::min<int>(c, kOctMaxCode) - 32767;
+  return static_cast<double>(q) / kOctScale;
+}
+
+}  // namespace
+
+OctCode octEncode(const glm::vec3& dIn) {
+  glm::dvec3 d(dIn);
+  const double l1 = std::abs(d.x) + std::abs(d.y) + std::abs(d.z);
+  if (!std::isfinite(l1) || l1 <= 0.0) return OctCode{};
+  // Project onto the octahedron |x| + |y| + |z| = 1, unfold the lower half
+  d /= l1;
+  double x = d.x;
+  double y = d.y;
+  if (d.z < 0.0) {
+    x = (1.0 - std::abs(d.y)) * signNotZero(d.x);
+    y = (1.0 - std::abs(d.x)) * signNotZero(d.y);
+  }
+  // Precise rounding: of the 4 surrounding grid codes keep the one closest in angle to d
+  const glm::dvec3 unit = glm::normalize(glm::dvec3(dIn));
+  const double fx = std::floor(x * kOctScale);
+  const double fy = std::floor(y * kOctScale);
+  OctCode best;
+  double bestDot = -2.0;
+  for (int i = 0; i < 2; ++i)
+    for (int j = 0; j < 2; ++j) {
+      const double qx = std::clamp(fx + i, -kOctScale, kOctScale);
+      const double qy = std::clamp(fy + j, -kOctScale, kOctScale);
+      const glm::dvec3 w = octToDirection(qx / kOctScale, qy / kOctScale);
+      const double dot = w.x * unit.x + w.y * unit.y + w.z * unit.z;
+      if (dot > bestDot) {
+        bestDot = dot;
+        best.u = static_cast<std::uint16_t>(qx + kOctScale);
+        best.v = static_cast<std::uint16_t>(qy + kOctScale);
+      }
+    }
+  return best;
+}
+
+glm::vec3 octDecode(OctCode c) { return glm::vec3(octToDirection(codeToSnorm(c.u), codeToSnorm(c.v))); }
+
+glm::dvec2 chromaticity(const glm::dvec3& rgb) {
+  const double s = rgb.x + rgb.y + rgb.z;
+  if (!(s > 0.0) || !std::isfinite(s)) return {1.0 / 3.0, 1.0 / 3.0};
+  return {rgb.x / s, rgb.y / s};
+}
+
+glm::dvec3 colourFromChromaticity(const glm::dvec2& c, double y) {
+  // b = 1 - r - g, then scale to luminance y (luminance >= 0.0722 on the simplex)
+  const double r = std::clamp(c.x, 0.0, 1.0);
+  const double g = std::clamp(c.y, 0.0, 1.0);
+  const double b = std::max(0.0, 1.0 - r - g);
+  const double l = luminance(r, g, b);
+  if (!(l > 0.0)) return glm::dvec3(0.0);
+  return glm::dvec3(r, g, b) * (y / l);
+}
+
+std::uint8_t chromaEncode(double c, ChromaRange r) {
+  const double span = static_cast<double>(r.hi) - r.lo;
+  if (!(span > 0.0)) return 0;
+  const double t = std::round((c - r.lo) / span * 255.0);
+  return static_cast<std::uint8_t>(std::clamp(t, 0.0, 255.0));
+}
+
+double chromaDecode(std::uint8_t code, ChromaRange r) {
+  return r.lo + (static_cast<double>(r.hi) - r.lo) * (code / 255.0);
+}
+
+std::uint16_t logLumEncode(double y, double yMax) {
+  if (!(y > 0.0) || !(yMax > 0.0)) return kLogLumZero;
+  // q = round(-1024 log2(y / yMax)), 65535 reserved for 0
+  const double q = std::round(-kLogLumStepsPerOctave * std::log2(y / yMax));
+  if (!(q < 65535.0)) return kLogLumZero;
+  return static_cast<std::uint16_t>(std::max(q, 0.0));
+}
+
+double logLumDecode(std::uint16_t q, double yMax) {
+  if (q == kLogLumZero) return 0.0;
+  return yMax * std::exp2(-static_cast<double>(q) / kLogLumStepsPerOctave);
+}
+
+}  // namespace ls::wire
