@@ -41,10 +41,12 @@ void writeU16(std::string& out, std::uint16_t v) {
   out.push_back(static_cast<char>(v >> 8));
 }
 
-// rgb of one packed light before channel_scale, in double.
-glm::dvec3 dequantColour(const std::uint8_t* p, const Dequant& q) {
-  const glm::dvec2 c(chromaDecode(p[4], q.r), chromaDecode(p[5], q.g));
-  const double y = q.equal ? q.yEqual : logLumDecode(readU16(p + 6), q.yMax);
+// rgb of packed light `index` (of the whole list) before channel_scale, in double.
+glm::dvec3 dequantColour(const std::uint8_t* p, std::size_t index, const Dequant& q) {
+  const glm::dvec2 c(chromaDecode(p[4], q.r, ditherOffset(index, 0)),
+                     chromaDecode(p[5], q.g, ditherOffset(index, 1)));
+  const double y =
+      q.equal ? q.yEqual : logLumDecode(readU16(p + 6), q.yMax, ditherOffset(index, 2));
   return colourFromChromaticity(c, y);
 }
 
@@ -53,6 +55,12 @@ glm::dvec3 sanitizedRgb(const glm::vec3& c) {
   for (int k = 0; k < 3; ++k)
     if (!std::isfinite(out[k]) || out[k] < 0.0) out[k] = 0.0;
   return out;
+}
+
+// Names in frames: printable ASCII, at most kMaxNameBytes.
+bool printableName(std::string_view s) {
+  return s.size() <= kMaxNameBytes &&
+         std::all_of(s.begin(), s.end(), [](char c) { return c >= 0x20 && c <= 0x7e; });
 }
 
 bool finiteNonNegative(double v) { return std::isfinite(v) && v >= 0.0; }
@@ -146,7 +154,8 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
   if (lights.size() > kMaxLightCount)
     return Error{"encodeFrame: " + std::to_string(lights.size()) + " lights (at most " +
                  std::to_string(kMaxLightCount) + ")"};
-  if (meta.filter.size() > kMaxNameBytes) return Error{"encodeFrame: filter name too long"};
+  if (!printableName(meta.filter))
+    return Error{"encodeFrame: filter name too long or not printable ASCII"};
   const std::size_t n = lights.size();
 
   // Totals and luminance spread decide the encoding
@@ -196,14 +205,16 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
     const OctCode oc = octEncode(lights.direction[i]);
     writeU16(packed, oc.u);
     writeU16(packed, oc.v);
-    packed.push_back(static_cast<char>(chromaEncode(chroma[i].x, q.r)));
-    packed.push_back(static_cast<char>(chromaEncode(chroma[i].y, q.g)));
-    if (!equal) writeU16(packed, logLumEncode(luminance(rgb[i].x, rgb[i].y, rgb[i].z), q.yMax));
+    packed.push_back(static_cast<char>(chromaEncode(chroma[i].x, q.r, ditherOffset(i, 0))));
+    packed.push_back(static_cast<char>(chromaEncode(chroma[i].y, q.g, ditherOffset(i, 1))));
+    if (!equal)
+      writeU16(packed, logLumEncode(luminance(rgb[i].x, rgb[i].y, rgb[i].z), q.yMax,
+                                    ditherOffset(i, 2)));
   }
   // Channel scale: the decoded whole list sums to the transmitted total
   glm::dvec3 decodedSum(0.0);
   const auto* bytes = reinterpret_cast<const std::uint8_t*>(packed.data());
-  for (std::size_t i = 0; i < n; ++i) decodedSum += dequantColour(bytes + i * bpl, q);
+  for (std::size_t i = 0; i < n; ++i) decodedSum += dequantColour(bytes + i * bpl, i, q);
   glm::vec3 scale(1.0f);
   for (int k = 0; k < 3; ++k)
     if (decodedSum[k] > 0.0 && total[k] > 0.0)
@@ -263,7 +274,7 @@ Result<DecodedLayer> decodeLayer(std::span<const std::uint8_t> bytes) {
     return fail("malformed protobuf (" + std::to_string(bytes.size()) + " bytes)");
   if (Status s = checkSchemaVersion(msg.schema_major(), "LightFrame"); !s) return Error{s.error()};
   if (!validStreamId(msg.stream_id())) return fail("invalid stream id");
-  if (msg.filter().size() > kMaxNameBytes) return fail("filter name too long");
+  if (!printableName(msg.filter())) return fail("filter name too long or not printable ASCII");
   const bool equal = msg.encoding() == pb::LIGHT_ENCODING_OCT16_CHROMA8;
   if (!equal && msg.encoding() != pb::LIGHT_ENCODING_OCT16_CHROMA8_LOGLUM16)
     return fail("unknown light encoding " + std::to_string(msg.encoding()));
@@ -355,7 +366,7 @@ Result<DecodedLayer> decodeLayer(std::span<const std::uint8_t> bytes) {
     const OctCode oc{readU16(p), readU16(p + 2)};
     if (oc.u > kOctMaxCode || oc.v > kOctMaxCode)
       return fail("light " + std::to_string(first + i) + ": invalid direction code");
-    const glm::vec3 c(q.scale * dequantColour(p, q));
+    const glm::vec3 c(q.scale * dequantColour(p, first + i, q));
     if (!std::isfinite(c.x) || !std::isfinite(c.y) || !std::isfinite(c.z))
       return fail("light " + std::to_string(first + i) + ": colour not finite");
     out.lights.push(octDecode(oc), c);

@@ -86,28 +86,38 @@ glm::dvec3 colourFromChromaticity(const glm::dvec2& c, double y) {
   return glm::dvec3(r, g, b) * (y / l);
 }
 
-std::uint8_t chromaEncode(double c, ChromaRange r) {
+double ditherOffset(std::size_t index, int dim) {
+  // R3 sequence: alpha = 1/g, 1/g^2, 1/g^3 with g^4 = g + 1
+  constexpr double kAlpha[3] = {0.8191725133961645, 0.6710436067037893, 0.5497004779019703};
+  const double x = 0.5 + static_cast<double>(index % (1u << 24)) * kAlpha[dim % 3];
+  return x - std::floor(x) - 0.5;
+}
+
+std::uint8_t chromaEncode(double c, ChromaRange r, double dither) {
   const double span = static_cast<double>(r.hi) - r.lo;
   if (!(span > 0.0)) return 0;
-  const double t = std::round((c - r.lo) / span * 255.0);
+  const double t = std::round((c - r.lo) / span * 255.0 + dither);
   return static_cast<std::uint8_t>(std::clamp(t, 0.0, 255.0));
 }
 
-double chromaDecode(std::uint8_t code, ChromaRange r) {
-  return r.lo + (static_cast<double>(r.hi) - r.lo) * (code / 255.0);
+double chromaDecode(std::uint8_t code, ChromaRange r, double dither) {
+  const double span = static_cast<double>(r.hi) - r.lo;
+  if (!(span > 0.0)) return r.lo;
+  return std::clamp(r.lo + span * ((code - dither) / 255.0), static_cast<double>(r.lo),
+                    static_cast<double>(r.hi));
 }
 
-std::uint16_t logLumEncode(double y, double yMax) {
+std::uint16_t logLumEncode(double y, double yMax, double dither) {
   if (!(y > 0.0) || !(yMax > 0.0)) return kLogLumZero;
-  // q = round(-1024 log2(y / yMax)), 65535 reserved for 0
-  const double q = std::round(-kLogLumStepsPerOctave * std::log2(y / yMax));
+  // q = round(-1024 log2(y / yMax) + dither), 65535 reserved for 0
+  const double q = std::round(-kLogLumStepsPerOctave * std::log2(y / yMax) + dither);
   if (!(q < 65535.0)) return kLogLumZero;
   return static_cast<std::uint16_t>(std::max(q, 0.0));
 }
 
-double logLumDecode(std::uint16_t q, double yMax) {
+double logLumDecode(std::uint16_t q, double yMax, double dither) {
   if (q == kLogLumZero) return 0.0;
-  return yMax * std::exp2(-static_cast<double>(q) / kLogLumStepsPerOctave);
+  return yMax * std::exp2(-std::max(0.0, q - dither) / kLogLumStepsPerOctave);
 }
 
 }  // namespace ls::wire

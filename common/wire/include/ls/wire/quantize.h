@@ -1,6 +1,7 @@
 #pragma once
 // Quantisation of one light: octahedral directions (2 x 16 bits), chromaticity (2 x 8 bits over
 // a per-frame range), log-luminance (16 bits below a per-frame maximum).
+#include <cstddef>
 #include <cstdint>
 
 #include <glm/vec2.hpp>
@@ -35,14 +36,21 @@ struct ChromaRange {
   float lo = 0.0f;
   float hi = 1.0f;
 };
-std::uint8_t chromaEncode(double c, ChromaRange r);
-double chromaDecode(std::uint8_t code, ChromaRange r);
+/// Subtractive dither: the encoder rounds c * 255 + offset, the decoder subtracts the same
+/// offset, so the rounding errors of neighbouring lights (similar colours) are decorrelated and
+/// cancel in E(n) instead of adding up; the error stays within half a step.
+std::uint8_t chromaEncode(double c, ChromaRange r, double dither = 0.0);
+double chromaDecode(std::uint8_t code, ChromaRange r, double dither = 0.0);
+
+/// Dither offset in [-0.5, 0.5) for light `index` and coordinate dim (0, 1: chromaticity r, g;
+/// 2: log-luminance): the R3 low-discrepancy sequence, fract(0.5 + index * alpha_dim) - 0.5.
+double ditherOffset(std::size_t index, int dim);
 
 /// Log-luminance below a per-frame maximum: Y = yMax * 2^(-q / 1024); q = 65535 means 0
 /// (and every Y below yMax * 2^-64). Relative step 2^(1/1024) - 1 = 0.068%.
 inline constexpr std::uint16_t kLogLumZero = 65535;
 inline constexpr double kLogLumStepsPerOctave = 1024.0;
-std::uint16_t logLumEncode(double y, double yMax);
-double logLumDecode(std::uint16_t q, double yMax);
+std::uint16_t logLumEncode(double y, double yMax, double dither = 0.0);
+double logLumDecode(std::uint16_t q, double yMax, double dither = 0.0);
 
 }  // namespace ls::wire
