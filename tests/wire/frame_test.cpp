@@ -128,7 +128,9 @@ TEST(WireError, QuantisationBelowTenthOfSamplingAt256) {
       EXPECT_LT(quant, 0.1 * sampling) << m.name;
       // Per channel: below 1/10 of the sampling error for the importance-sampled lists; median
       // cut's error on smooth maps is far lower than sampling's, so there an absolute bound
-      if (method != Method::MedianCut) EXPECT_LT(channelWorst, 0.1 * sampling) << m.name;
+      if (method != Method::MedianCut) {
+        EXPECT_LT(channelWorst, 0.1 * sampling) << m.name;
+      }
       EXPECT_LT(channelWorst, 1e-3) << m.name;
       EXPECT_GT(quant, 0.0);  // quantisation is not lossless: the measurement is real
     }
