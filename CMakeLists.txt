@@ -38,6 +38,10 @@ if(LS_BUILD_SERVER)
   add_subdirectory(server)
 endif()
 
+if(LS_FUZZ)  # libFuzzer targets, clang only: see fuzz/CMakeLists.txt
+  add_subdirectory(fuzz)
+endif()
+
 if(LS_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -63,6 +63,13 @@ bool printableName(std::string_view s) {
          std::all_of(s.begin(), s.end(), [](char c) { return c >= 0x20 && c <= 0x7e; });
 }
 
+// Free text in StreamInfo: at most kMaxTextBytes, no control characters (UTF-8 passes).
+bool plainText(std::string_view s) {
+  return s.size() <= kMaxTextBytes && std::none_of(s.begin(), s.end(), [](char c) {
+           return static_cast<unsigned char>(c) < 0x20 || c == 0x7f;
+         });
+}
+
 bool finiteNonNegative(double v) { return std::isfinite(v) && v >= 0.0; }
 
 Error fail(const std::string& what) { return Error{"LightFrame: " + what}; }
@@ -406,6 +413,9 @@ Result<StreamInfoData> decodeStreamInfo(std::span<const std::uint8_t> bytes) {
   if (msg.polar_width() > 1u << 16 || msg.polar_height() > 1u << 16)
     return Error{"StreamInfo: polar size above 65536"};
   if (!std::isfinite(msg.fps()) || msg.fps() < 0.0f) return Error{"StreamInfo: fps not finite"};
+  for (const std::string* text : {&msg.source(), &msg.calibration(), &msg.pattern(), &msg.method(),
+                                  &msg.server_version(), &msg.filter()})
+    if (!plainText(*text)) return Error{"StreamInfo: text field too long or with control characters"};
   StreamInfoData info;
   info.streamId = msg.stream_id();
   info.source = msg.source();

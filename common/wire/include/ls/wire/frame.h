@@ -27,7 +27,8 @@ inline constexpr std::uint32_t kSchemaMinor = 0;
 inline constexpr std::size_t kMaxLightCount = 1u << 20;      ///< N per frame
 inline constexpr std::size_t kMaxMessageBytes = 16u << 20;   ///< one serialised layer
 inline constexpr std::size_t kMaxStreamIdBytes = 128;
-inline constexpr std::size_t kMaxNameBytes = 256;            ///< filter and other names
+inline constexpr std::size_t kMaxNameBytes = 256;            ///< filter name (printable ASCII)
+inline constexpr std::size_t kMaxTextBytes = 1024;           ///< StreamInfo text fields
 inline constexpr std::size_t kErrorNormalCount = 64;         ///< normals of layer_error
 
 /// Bytes per light of each encoding.

@@ -1,0 +1,148 @@
+// Wire format: encode/decode time, bytes per light/frame/second per layer count, and the error
+// the quantisation adds next to the sampling error (counters).
+// Built by the bench glob in every configuration: without ls_wire (LS_BUILD_NETWORK=OFF) its
+// headers are not on the include path and the executable only says so.
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+
+#if __has_include("ls/wire/frame.h")
+
+#include "../tests/core/warp_test_maps.h"
+#include "ls/core/lights.h"
+#include "ls/core/reference.h"
+#include "ls/wire/assembler.h"
+#include "ls/wire/frame.h"
+
+namespace {
+
+using namespace ls;
+
+// 360 x 90 RGB half floats: what sending the map itself would cost per frame.
+constexpr double kMapHalfBytes = 360.0 * 90.0 * 3.0 * 2.0;
+
+const PolarMap& benchMap() {
+  static const PolarMap map = testmaps::sunSky(1.0, 0.5, 0.05, 3000.0);
+  return map;
+}
+
+LightSet benchLights(std::size_t n, Method method = Method::Havran) {
+  SampleOptions opt;
+  opt.count = n;
+  opt.method = method;
+  return sampleLights(benchMap(), opt).lights;
+}
+
+wire::FrameMeta benchMeta() {
+  wire::FrameMeta m;
+  m.streamId = "cam0";
+  m.sequence = 123456;
+  m.captureTimeNs = 1'700'000'000'000'000'000ull;
+  m.publishTimeNs = 1'700'000'000'001'000'000ull;
+  m.fps = 30.0f;
+  m.filter = "fir";
+  m.filterDelayMs = 16.7f;
+  return m;
+}
+
+LightSet decodeAll(const std::vector<wire::EncodedLayer>& layers) {
+  LightSet all;
+  for (const wire::EncodedLayer& l : layers) {
+    auto d = wire::decodeLayer(l.bytes);
+    if (!d.ok()) continue;
+    for (std::size_t i = 0; i < d->lights.size(); ++i) all.push(d->lights.direction[i], d->lights.rgb[i]);
+  }
+  return all;
+}
+
+// Quantisation error (decoded vs original E(n)) and sampling error (original vs exact).
+void errorCounters(benchmark::State& state, const LightSet& lights,
+                   const std::vector<wire::EncodedLayer>& layers) {
+  static const IrradianceReference ref(benchMap());
+  const std::vector<glm::dvec3> normals = referenceNormals();
+  const LightSet decoded = decodeAll(layers);
+  std::vector<glm::dvec3> eo, ed;
+  for (const glm::dvec3& n : normals) {
+    eo.push_back(irradiance(lights, n));
+    ed.push_back(irradiance(decoded, n));
+  }
+  std::size_t bytes = 0;
+  for (const wire::EncodedLayer& l : layers) bytes += l.bytes.size();
+  state.counters["quant_err"] = relativeRmse(ed, eo);
+  state.counters["sampling_err"] = diffuseError(lights, ref, normals);
+  state.counters["frame_bytes"] = static_cast<double>(bytes);
+  state.counters["bytes_per_light"] = static_cast<double>(bytes) / static_cast<double>(lights.size());
+}
+
+void BM_EncodeFrame(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  const Method method = state.range(1) ? Method::MedianCut : Method::Havran;
+  const LightSet lights = benchLights(n, method);
+  const wire::FrameMeta meta = benchMeta();
+  for (auto _ : state) {
+    auto enc = wire::encodeFrame(lights, meta);
+    benchmark::DoNotOptimize(enc);
+  }
+  errorCounters(state, lights, wire::encodeFrame(lights, meta).value());
+  state.SetLabel(method == Method::MedianCut ? "median-cut (8 B/light)" : "havran (6 B/light)");
+}
+BENCHMARK(BM_EncodeFrame)->Args({256, 0})->Args({1944, 0})->Args({256, 1})->Args({1944, 1})
+    ->Unit(benchmark::kMicrosecond);
+
+void BM_LayerErrors(benchmark::State& state) {
+  const LightSet lights = benchLights(static_cast<std::size_t>(state.range(0)));
+  for (auto _ : state) benchmark::DoNotOptimize(wire::layerErrors(lights));
+}
+BENCHMARK(BM_LayerErrors)->Arg(256)->Arg(1944)->Unit(benchmark::kMicrosecond);
+
+void BM_DecodeFrame(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  const Method method = state.range(1) ? Method::MedianCut : Method::Havran;
+  const auto layers = wire::encodeFrame(benchLights(n, method), benchMeta()).value();
+  std::uint64_t seq = 0;
+  wire::FrameAssembler assembler;
+  for (auto _ : state) {
+    // Decode every layer, assemble, take the whole frame
+    for (const wire::EncodedLayer& l : layers) {
+      auto d = wire::decodeLayer(l.bytes);
+      d->meta.sequence = ++seq;  // a new frame each time: the assembler starts afresh
+      assembler.add(std::move(d).value());
+    }
+    benchmark::DoNotOptimize(assembler.frame());
+  }
+  state.SetLabel(method == Method::MedianCut ? "median-cut" : "havran");
+}
+BENCHMARK(BM_DecodeFrame)->Args({256, 0})->Args({1944, 0})->Args({256, 1})->Unit(benchmark::kMicrosecond);
+
+// Bytes on the wire for layers 0..k-1 of a 1944-light frame at a frame rate: payload plus
+// the ZeroMQ topic frame; the time measured is decoding those layers.
+void BM_LayerBandwidth(benchmark::State& state) {
+  const auto k = static_cast<std::size_t>(state.range(0));
+  const double fps = static_cast<double>(state.range(1));
+  static const auto layers = wire::encodeFrame(benchLights(1944), benchMeta()).value();
+  double payload = 0, topics = 0;
+  for (std::size_t l = 0; l < k; ++l) {
+    payload += static_cast<double>(layers[l].bytes.size());
+    topics += static_cast<double>(layers[l].topic.size());
+  }
+  for (auto _ : state)
+    for (std::size_t l = 0; l < k; ++l) benchmark::DoNotOptimize(wire::decodeLayer(layers[l].bytes));
+  state.counters["lights"] = static_cast<double>(wire::layerBoundaries(1944)[k - 1]);
+  state.counters["frame_bytes"] = payload + topics;
+  state.counters["KB_per_s"] = (payload + topics) * fps / 1000.0;
+  state.counters["map_half_KB_per_s"] = kMapHalfBytes * fps / 1000.0;
+  state.counters["x_smaller_than_map"] = kMapHalfBytes / (payload + topics);
+}
+BENCHMARK(BM_LayerBandwidth)
+    ->ArgsProduct({{1, 2, 3, 4, 5, 6}, {21, 30, 60}})
+    ->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
+#else
+int main() {
+  std::puts("wire_bench: ls_wire is not built (LS_BUILD_NETWORK=OFF)");
+  return 0;
+}
+#endif
