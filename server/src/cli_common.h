@@ -42,6 +42,10 @@ void addSampleCommand(CLI::App& app);
 void addBenchCommand(CLI::App& app);
 /// `synth` (cmd_synth.cpp): a synthetic HDR fisheye sequence on disk.
 void addSynthCommand(CLI::App& app);
+/// Streaming (cmd_serve.cpp, cmd_listen.cpp, cmd_relay.cpp): serve, listen, relay, keygen.
+void addServeCommand(CLI::App& app);
+void addListenCommand(CLI::App& app);
+void addRelayCommand(CLI::App& app);
 /// `calibrate fisheye` and `calibrate equidistant` (cmd_calibrate_fisheye.cpp).
 void addCalibrateFisheyeCommands(CLI::App& calibrate);
 

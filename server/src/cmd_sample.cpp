@@ -12,11 +12,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include "capture_cli.h"
 #include "cli_common.h"
-#include "ls/capture/frame_source.h"
-#include "ls/capture/lens.h"
 #include "ls/capture/pipeline.h"
-#include "ls/capture/response.h"
 #include "ls/core/lights.h"
 #include "ls/core/reference.h"
 #include "ls/core/temporal_filter.h"
@@ -44,10 +42,7 @@ struct SampleCommandOptions {
   double fps = 21.0;
   std::string filter = "fir";
   std::size_t maxFrames = 0;  // 0: all
-  std::string source;         // KIND:ARG, instead of maps
-  std::string lensPath, responsePath;
-  std::string animation;      // synth source
-  std::uint64_t seed = 1;
+  CaptureCliOptions capture;  // --source KIND:ARG instead of maps, and its calibration
 };
 
 // The frames of a sequence, one PolarMap at a time: a list of map files or a video.
@@ -295,41 +290,8 @@ void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
 
 // A camera source through the capture pipeline (calibration, unwarp), then as a sequence.
 void sampleSource(const SampleCommandOptions& o, Size2 polar) {
-  std::optional<capture::Response> response;
-  if (!o.responsePath.empty()) {
-    Result<capture::Response> r = capture::readResponse(o.responsePath);
-    if (!r) throw UserError(r.error());
-    response = std::move(r.value());
-  }
-  std::optional<capture::FisheyeLens> lens;
-  if (!o.lensPath.empty()) {
-    Result<capture::FisheyeLens> l = capture::readLens(o.lensPath);
-    if (!l) throw UserError(l.error());
-    lens = l.value();
-  }
-  capture::SourceOptions so;
-  so.fps = o.fps;
-  so.pace = false;  // offline: as fast as the frames come
-  so.animation = o.animation;
-  so.seed = o.seed;
-  if (response && response->model() != capture::Response::Model::Identity) {
-    so.codeBits = response->bits();
-  }
-  Result<std::unique_ptr<capture::FrameSource>> source = capture::openSource(o.source, so);
-  if (!source) throw UserError(source.error());
-  const std::string described = source.value()->describe();
-  capture::PipelineOptions po;
-  po.unwarp.polarWidth = polar.width;
-  po.unwarp.polarHeight = polar.height;
-  Result<capture::CapturePipeline> opened =
-      capture::CapturePipeline::open(std::move(source.value()), lens, response, po);
-  if (!opened) throw UserError(opened.error());
-  capture::CapturePipeline& pipeline = opened.value();
-  pipeline.setWarningHandler([](const std::string& line) { spdlog::warn("{}", line); });
-  spdlog::info("{}: lens covers {} of {} polar cells", described,
-               pipeline.unwarper().cellMask().size() - pipeline.unwarper().maskedCells(),
-               pipeline.unwarper().cellMask().size());
-
+  capture::CapturePipeline pipeline = openCapture(o.capture, o.fps, polar);
+  const std::string described = pipeline.source().describe();
   const FrameProvider next = [&]() -> std::optional<InputFrame> {
     std::optional<capture::CapturedFrame> f = pipeline.next();
     if (!f) return std::nullopt;
@@ -340,16 +302,13 @@ void sampleSource(const SampleCommandOptions& o, Size2 polar) {
     throw UserError(described + ": no usable frame" +
                     (pipeline.finalError().empty() ? "" : " (" + pipeline.finalError() + ")"));
   }
-  SampleCommandOptions so2 = o;
-  if (o.targetError > 0.0) so2.sample.count = chooseCount(first->map, described, o);
-  sampleSequence(next, std::move(*first), so2);
-  const capture::PipelineStats& st = pipeline.stats();
-  spdlog::info("{}: {} frames calibrated, {} skipped ({} source errors, {} invalid, {} black, "
-               "{} saturated); capture {:.3f} ms, calibrate + unwarp {:.3f} ms per frame",
-               described, st.frames, st.skipped(), st.sourceErrors, st.invalid, st.black,
-               st.saturated, st.captureMs / static_cast<double>(std::max<std::uint64_t>(1, st.frames)),
-               st.calibrateMs / static_cast<double>(std::max<std::uint64_t>(1, st.frames)));
-  if (!pipeline.finalError().empty()) spdlog::warn("{}: stopped: {}", described, pipeline.finalError());
+  SampleCommandOptions chosen = o;
+  if (o.targetError > 0.0) chosen.sample.count = chooseCount(first->map, described, o);
+  sampleSequence(next, std::move(*first), chosen);
+  spdlog::info("{}: {}", described, describeStats(pipeline.stats()));
+  if (!pipeline.finalError().empty()) {
+    spdlog::warn("{}: stopped: {}", described, pipeline.finalError());
+  }
 }
 
 void runSample(SampleCommandOptions& o) {
@@ -377,7 +336,7 @@ void runSample(SampleCommandOptions& o) {
     throw UserError("unknown --filter '" + o.filter + "' (fir, iir, none)");
   }
 
-  if (!o.source.empty()) {
+  if (!o.capture.source.empty()) {
     if (!o.inputs.empty()) throw UserError("give either maps or --source, not both");
     sampleSource(o, polar);
     return;
@@ -441,15 +400,10 @@ void addSampleCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--frames", o->maxFrames, "Sequences: at most this many input frames (0: all)")
       ->capture_default_str();
-  cmd->add_option("--source", o->source,
+  cmd->add_option("--source", o->capture.source,
                   "Camera source instead of maps: files:GLOB, video:PATH|DEVICE, aravis:ID, "
                   "libcamera:ID, synth:MAP (through calibration and unwarp)");
-  cmd->add_option("--lens", o->lensPath, "Sources: lens file (calibrate fisheye/equidistant)");
-  cmd->add_option("--response", o->responsePath,
-                  "Sources: sensor response file (calibrate photometric/merge)");
-  cmd->add_option("--animation", o->animation,
-                  "synth source: rotate, flicker, noise, blink, seam-sun, occluder");
-  cmd->add_option("--seed", o->seed, "synth source: noise seed")->capture_default_str();
+  addCaptureOptions(*cmd, o->capture);
   cmd->callback([o] { runSample(*o); });
 }
 

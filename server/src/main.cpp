@@ -23,6 +23,9 @@ int main(int argc, char** argv) {
   ls::cli::addSampleCommand(app);
   ls::cli::addBenchCommand(app);
   ls::cli::addSynthCommand(app);
+  ls::cli::addServeCommand(app);
+  ls::cli::addListenCommand(app);
+  ls::cli::addRelayCommand(app);
   CLI::App* calibrate =
       app.add_subcommand("calibrate", "Calibrate the camera: lens geometry or sensor response");
   calibrate->require_subcommand(1);
