@@ -1,0 +1,159 @@
+// serve / listen / relay / keygen as a user runs them, on loopback: frames arrive, a light
+// budget takes exactly N lights, layer filtering saves bytes, CURVE keeps strangers out, a relay
+// forwards, and SIGTERM stops the server cleanly.
+#include <csignal>
+#include <filesystem>
+#include <string>
+#include <thread>
+
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "cli/cli_util.h"
+
+namespace ls {
+namespace {
+
+namespace fs = std::filesystem;
+using test::run;
+
+// A command running in the background; killed with SIGTERM on destruction.
+class Background {
+ public:
+  explicit Background(const std::string& args, const fs::path& log) {
+    const std::string cmd = std::string(LS_BIN_DIR) + "/" + args + " > " + log.string() + " 2>&1";
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+  }
+  // SIGTERM, then the exit status (or -1).
+  int stop() {
+    if (pid_ <= 0) return -1;
+    ::kill(pid_, SIGTERM);
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+    pid_ = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  ~Background() { stop(); }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+int basePort() { return 20000 + static_cast<int>(::getpid() % 20000); }
+
+// A recorded 256 x 256 synthetic camera sequence: a fast, realistic source.
+const fs::path& recording() {
+  static const fs::path dir = [] {
+    const fs::path d = test::tempDir() / "stream-rec";
+    const auto r = run("lightstream-server synth " + std::string(LS_DATA_DIR) +
+                       "/hdri/park.exr --frames 4 --size 256x256 --out " + d.string());
+    EXPECT_EQ(r.status, 0) << r.err;
+    return d;
+  }();
+  return dir;
+}
+
+std::string serveArgs(int port, const std::string& extra = "") {
+  const fs::path& d = recording();
+  return "lightstream-server serve --source 'files:" + (d / "frame_*.png").string() +
+         "' --loop --lens " + (d / "lens.yaml").string() + " --response " +
+         (d / "response.yaml").string() + " --bind tcp://127.0.0.1:" + std::to_string(port) +
+         " --fps 30 --lights 648 " + extra;
+}
+
+std::string endpoint(int port) { return "tcp://127.0.0.1:" + std::to_string(port); }
+
+TEST(StreamCli, ListenTakesExactlyTheLightsItAsksFor) {
+  const int port = basePort();
+  Background server(serveArgs(port), test::tempDir() / "serve1.log");
+  const fs::path json = test::tempDir() / "listen1.json";
+  const auto r = run("lightstream-server listen --connect " + endpoint(port) +
+                     " --lights 100 --frames 8 --timeout 20 --json " + json.string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("lights 100/648"), std::string::npos) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(test::readFile(json));
+  ASSERT_EQ(j["frames"].size(), 8u);
+  double first = -1.0;
+  for (const auto& f : j["frames"]) {
+    ASSERT_EQ(f["lights"].size(), 100u);
+    double y = 0.0;
+    for (const auto& l : f["lights"]) {
+      y += 0.2126 * l["rgb"][0].get<double>() + 0.7152 * l["rgb"][1].get<double>() +
+           0.0722 * l["rgb"][2].get<double>();
+    }
+    if (first < 0.0) first = y;
+    EXPECT_NEAR(y, first, 0.02 * first);  // a steady scene: the prefix carries the power
+  }
+  EXPECT_EQ(server.stop(), 0);
+}
+
+TEST(StreamCli, FewerLayersMeanFewerBytes) {
+  const int port = basePort() + 1;
+  Background server(serveArgs(port), test::tempDir() / "serve2.log");
+  auto bytesFor = [&](const std::string& layers) {
+    const auto r = run("lightstream-server listen --connect " + endpoint(port) + " --layers " +
+                       layers + " --frames 6 --timeout 20");
+    EXPECT_EQ(r.status, 0) << r.err;
+    const auto at = r.out.rfind("bytes ");
+    return at == std::string::npos ? 0.0 : std::stod(r.out.substr(at + 6));
+  };
+  const double small = bytesFor("0"), large = bytesFor("4");
+  EXPECT_GT(small, 0.0);
+  // Layer 0 has 8 lights, layers 0..4 have 648: the bytes follow.
+  EXPECT_GT(large, 10.0 * small) << small << " vs " << large;
+}
+
+TEST(StreamCli, CurveAdmitsOnlyListedClients) {
+  const fs::path d = test::tempDir();
+  for (const char* k : {"server", "client", "stranger"}) {
+    ASSERT_EQ(run("lightstream-server keygen " + (d / k).string()).status, 0);
+  }
+  const int port = basePort() + 2;
+  Background server(serveArgs(port, "--curve-key " + (d / "server.key").string() + " --allow " +
+                                        (d / "client.pub").string()),
+                    d / "serve3.log");
+  const std::string base = "lightstream-server listen --connect " + endpoint(port) +
+                           " --frames 3 --server-key " + (d / "server.pub").string();
+  const auto ok = run(base + " --timeout 20 --client-key " + (d / "client.key").string());
+  EXPECT_EQ(ok.status, 0) << ok.err;
+  const auto refused = run(base + " --timeout 3 --client-key " + (d / "stranger.key").string());
+  EXPECT_NE(refused.status, 0);
+  EXPECT_NE(refused.err.find("no frame within"), std::string::npos) << refused.err;
+  const auto plain = run("lightstream-server listen --connect " + endpoint(port) +
+                         " --frames 1 --timeout 3");
+  EXPECT_NE(plain.status, 0);
+}
+
+TEST(StreamCli, RelayForwards) {
+  const int port = basePort() + 3;
+  Background server(serveArgs(port), test::tempDir() / "serve4.log");
+  Background relay("lightstream-server relay --connect " + endpoint(port) + " --bind " +
+                       endpoint(port + 100),
+                   test::tempDir() / "relay.log");
+  const auto r = run("lightstream-server listen --connect " + endpoint(port + 100) +
+                     " --lights 24 --frames 4 --timeout 20");
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("lights 24/648"), std::string::npos) << r.out;
+  EXPECT_EQ(relay.stop(), 0);
+}
+
+TEST(StreamCli, NoServerIsAClearError) {
+  const auto r = run("lightstream-server listen --connect " + endpoint(basePort() + 4) +
+                     " --timeout 1");
+  EXPECT_NE(r.status, 0);
+  EXPECT_EQ(test::lineCount(r.err), 1) << r.err;
+  const auto bad = run("lightstream-server serve --source synth:/no/map.exr --bind tcp://127.0.0.1:1");
+  EXPECT_NE(bad.status, 0);
+  EXPECT_EQ(test::lineCount(bad.err), 1) << bad.err;
+}
+
+}  // namespace
+}  // namespace ls
