@@ -3,6 +3,18 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Python code generated from proto/ for the independent Python subscriber (tests/python).
+if(TARGET ls_proto)
+  set(py_out ${CMAKE_BINARY_DIR}/python/lightstream/v1/lightstream_pb2.py)
+  add_custom_command(OUTPUT ${py_out}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/python
+    COMMAND $<TARGET_FILE:protobuf::protoc> --python_out=${CMAKE_BINARY_DIR}/python
+            -I ${CMAKE_SOURCE_DIR}/proto ${CMAKE_SOURCE_DIR}/proto/lightstream/v1/lightstream.proto
+    DEPENDS ${CMAKE_SOURCE_DIR}/proto/lightstream/v1/lightstream.proto
+    COMMENT "protoc --python_out (independent Python subscriber)")
+  add_custom_target(ls_proto_python ALL DEPENDS ${py_out})
+endif()
+
 function(ls_add_tests folder)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cpp)
   foreach(src ${sources})
@@ -12,7 +24,9 @@ function(ls_add_tests folder)
     target_link_libraries(${target} PRIVATE ${ARGN} ls_warnings GTest::gtest GTest::gtest_main)
     target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_compile_definitions(${target} PRIVATE LS_DATA_DIR="${LS_DATA_DIR}"
-                               LS_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+                               LS_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+                               LS_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                               LS_PY_PROTO_DIR="${CMAKE_BINARY_DIR}/python")
     set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
     gtest_discover_tests(${target} TEST_PREFIX "${folder}." DISCOVERY_TIMEOUT 60
                          PROPERTIES TIMEOUT 300)

@@ -4,6 +4,7 @@
 #include <csignal>
 #include <filesystem>
 #include <string>
+#include <cstdlib>
 #include <thread>
 
 #include <sys/types.h>
@@ -153,6 +154,55 @@ TEST(StreamCli, NoServerIsAClearError) {
   const auto bad = run("lightstream-server serve --source synth:/no/map.exr --bind tcp://127.0.0.1:1");
   EXPECT_NE(bad.status, 0);
   EXPECT_EQ(test::lineCount(bad.err), 1) << bad.err;
+}
+
+}  // namespace
+}  // namespace ls
+
+namespace ls {
+namespace {
+
+// An independent subscriber (Python, protobuf code generated from proto/, its own octahedral
+// decoding) receives the same frames as `listen`: same sequence numbers, light counts, layer
+// boundaries, directions, and Sum rgb equal to the frames' total power.
+TEST(StreamCli, IndependentPythonSubscriberAgrees) {
+  const int port = basePort() + 5;
+  Background server(serveArgs(port, "--lights 216 --fps 20"), test::tempDir() / "serve6.log");
+  const fs::path pyOut = test::tempDir() / "python.json";
+  const fs::path cppOut = test::tempDir() / "cpp.json";
+  const std::string py = std::string("/usr/bin/python3 ") + LS_SOURCE_DIR +
+                         "/tests/python/subscriber.py " + LS_PY_PROTO_DIR + " " + endpoint(port) +
+                         " default 12 " + pyOut.string() + " 30";
+  std::thread python([&] { EXPECT_EQ(std::system(py.c_str()), 0) << py; });
+  const auto r = run("lightstream-server listen --connect " + endpoint(port) +
+                     " --frames 12 --timeout 30 --quiet --json " + cppOut.string());
+  python.join();
+  ASSERT_EQ(r.status, 0) << r.err;
+  const nlohmann::json p = nlohmann::json::parse(test::readFile(pyOut));
+  const nlohmann::json c = nlohmann::json::parse(test::readFile(cppOut));
+  std::size_t compared = 0;
+  for (const auto& pf : p["frames"]) {
+    for (const auto& cf : c["frames"]) {
+      if (cf["index"] != pf["sequence"]) continue;
+      ++compared;
+      ASSERT_EQ(pf["light_count"].get<std::size_t>(), 216u);
+      ASSERT_EQ(cf["lights"].size(), 216u);
+      double sum[3] = {0, 0, 0};
+      for (std::size_t i = 0; i < 216; ++i) {
+        for (int k = 0; k < 3; ++k) {
+          EXPECT_NEAR(cf["lights"][i]["direction"][k].get<double>(),
+                      pf["directions"][i][k].get<double>(), 1e-6);
+          sum[k] += cf["lights"][i]["rgb"][k].get<double>();
+        }
+      }
+      for (int k = 0; k < 3; ++k) {
+        const double total = pf["total_rgb"][k].get<double>();
+        EXPECT_NEAR(sum[k], total, 1e-4 * total + 1e-9);
+      }
+      EXPECT_EQ(pf["boundaries"].back().get<std::size_t>(), 216u);
+    }
+  }
+  EXPECT_GE(compared, 6u) << "frames both subscribers saw";
 }
 
 }  // namespace
