@@ -19,7 +19,8 @@ inline std::string decodedLayerProblem(const DecodedLayer& d) {
   if (d.firstLight != first) return "first light";
   if (d.lights.size() != ends[static_cast<std::size_t>(d.layer)] - first) return "light count";
   if (d.lights.rgb.size() != d.lights.direction.size()) return "arrays";
-  if (d.layerError.size() != ends.size()) return "layer errors";
+  if (d.layerError.size() != ends.size() && !(d.layer > 0 && d.layerError.empty()))
+    return "layer errors";
   for (const float e : d.layerError)
     if (!std::isfinite(e) || e < 0.0f) return "layer error value";
   for (int k = 0; k < 3; ++k)

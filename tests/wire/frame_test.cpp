@@ -296,11 +296,18 @@ TEST(WireLayers, MetadataRoundTrip) {
     EXPECT_EQ(d->meta.sequence, m.sequence);
     EXPECT_EQ(d->meta.captureTimeNs, m.captureTimeNs);
     EXPECT_EQ(d->meta.publishTimeNs, m.publishTimeNs);
-    EXPECT_EQ(d->meta.fps, m.fps);
-    EXPECT_EQ(d->meta.filter, m.filter);
-    EXPECT_EQ(d->meta.filterDelayMs, m.filterDelayMs);
+    if (l.layer == 0) {  // frame-wide fields travel in layer 0 only
+      EXPECT_EQ(d->meta.fps, m.fps);
+      EXPECT_EQ(d->meta.filter, m.filter);
+      EXPECT_EQ(d->meta.filterDelayMs, m.filterDelayMs);
+      EXPECT_EQ(d->layerError.size(), 4u);
+    } else {
+      EXPECT_EQ(d->meta.fps, 0.0f);
+      EXPECT_TRUE(d->layerError.empty());
+    }
     EXPECT_EQ(d->meta.encoding, LightEncoding::Equal);
-    EXPECT_EQ(d->totalRgb, lights.totalRgb());
+    for (int k = 0; k < 3; ++k)  // sent as float
+      EXPECT_NEAR(d->totalRgb[k], lights.totalRgb()[k], 1e-7 * lights.totalRgb()[k]);
   }
 }
 
@@ -321,8 +328,8 @@ TEST(WireLayers, LayerErrorsAgreeWithDirectComputation) {
   }
   EXPECT_EQ(errors.back(), 0.0f);
   EXPECT_GT(errors[0], errors[3]);  // 8 lights are worse than 216
-  // Every message carries all of them
-  auto d = decodeLayer(encode(lights)[2].bytes);
+  // Layer 0 carries all of them
+  auto d = decodeLayer(encode(lights)[0].bytes);
   ASSERT_TRUE(d.ok());
   EXPECT_EQ(d->layerError, errors);
 }
@@ -342,18 +349,21 @@ void expectRejected(const std::string& bytes, const std::string& needle) {
   EXPECT_NE(d.error().find(needle), std::string::npos) << d.error();
 }
 
-std::string mutated(const std::function<void(pb::LightFrame&)>& f, Method method = Method::Havran) {
+std::string mutated(const std::function<void(pb::LightFrame&)>& f, Method method = Method::Havran,
+                    int layer = 1) {
   pb::LightFrame msg;
-  EXPECT_TRUE(msg.ParseFromString(validLayer(1, method)));
+  EXPECT_TRUE(msg.ParseFromString(validLayer(layer, method)));
   f(msg);
   return msg.SerializeAsString();
 }
 
 TEST(WireDecode, RejectsEveryTruncation) {
-  const std::string good = validLayer();
-  ASSERT_TRUE(decodeLayer(good).ok());
-  for (std::size_t len = 0; len < good.size(); ++len)
-    EXPECT_FALSE(decodeLayer(std::string_view(good).substr(0, len)).ok()) << len;
+  for (const int layer : {0, 1, 3}) {
+    const std::string good = validLayer(layer);
+    ASSERT_TRUE(decodeLayer(good).ok());
+    for (std::size_t len = 0; len < good.size(); ++len)
+      EXPECT_FALSE(decodeLayer(std::string_view(good).substr(0, len)).ok()) << layer << " " << len;
+  }
 }
 
 TEST(WireDecode, RejectsOversizedAndGarbage) {
@@ -405,11 +415,14 @@ TEST(WireDecode, RejectsNonFiniteAndOutOfRange) {
   const float nan = std::nanf("");
   const float inf = INFINITY;
   expectRejected(mutated([&](pb::LightFrame& m) { m.set_total_rgb(1, nan); }), "total_rgb");
-  expectRejected(mutated([&](pb::LightFrame& m) { m.set_total_rgb(0, -1.0); }), "total_rgb");
-  expectRejected(mutated([&](pb::LightFrame& m) { m.set_total_rgb(2, 1e300); }), "total_rgb");
+  expectRejected(mutated([&](pb::LightFrame& m) { m.set_total_rgb(0, -1.0f); }), "total_rgb");
+  expectRejected(mutated([&](pb::LightFrame& m) { m.set_total_rgb(2, 3e38f); }), "total_rgb");
   expectRejected(mutated([&](pb::LightFrame& m) { m.set_fps(nan); }), "fps");
   expectRejected(mutated([&](pb::LightFrame& m) { m.set_filter_delay_ms(inf); }), "filter delay");
-  expectRejected(mutated([&](pb::LightFrame& m) { m.set_layer_error(0, nan); }), "layer error");
+  expectRejected(mutated([&](pb::LightFrame& m) { m.set_layer_error(0, nan); }, Method::Havran, 0),
+                 "layer error");
+  expectRejected(mutated([&](pb::LightFrame& m) { m.clear_layer_error(); }, Method::Havran, 0),
+                 "layer_error");
   expectRejected(mutated([&](pb::LightFrame& m) { m.set_chroma_bounds(1, nan); }), "chroma bound");
   expectRejected(mutated([&](pb::LightFrame& m) { m.set_chroma_bounds(0, 0.9f); m.set_chroma_bounds(1, 0.1f); }),
                  "lo > hi");

@@ -179,6 +179,8 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
   }
   for (int k = 0; k < 3; ++k)
     if (total[k] > kMaxTotal) return Error{"encodeFrame: total power too large"};
+  // The total travels as float: everything the decoder derives from it uses the float value
+  total = glm::dvec3(glm::vec3(total));
   const double yTotal = luminance(total.x, total.y, total.z);
   const double yMean = n > 0 ? yTotal / static_cast<double>(n) : 0.0;
   bool equal = meta.encoding == LightEncoding::Equal;
@@ -239,10 +241,7 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
   msg.set_sequence(meta.sequence);
   msg.set_capture_time_ns(meta.captureTimeNs);
   msg.set_publish_time_ns(meta.publishTimeNs);
-  msg.set_fps(meta.fps);
-  msg.set_filter(meta.filter);
-  msg.set_filter_delay_ms(meta.filterDelayMs);
-  for (int k = 0; k < 3; ++k) msg.add_total_rgb(total[k]);
+  for (int k = 0; k < 3; ++k) msg.add_total_rgb(static_cast<float>(total[k]));
   msg.set_light_count(static_cast<std::uint32_t>(n));
   msg.set_layer_count(static_cast<std::uint32_t>(ends.size()));
   msg.set_encoding(equal ? pb::LIGHT_ENCODING_OCT16_CHROMA8
@@ -250,13 +249,25 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
   for (const float v : {q.r.lo, q.r.hi, q.g.lo, q.g.hi}) msg.add_chroma_bounds(v);
   for (int k = 0; k < 3; ++k) msg.add_channel_scale(scale[k]);
   msg.set_max_luminance(equal ? 0.0f : static_cast<float>(q.yMax));
-  for (const float e : errors) msg.add_layer_error(e);
   std::size_t first = 0;
   for (std::size_t l = 0; l < ends.size(); ++l) {
     msg.set_layer(static_cast<std::uint32_t>(l));
     msg.set_first_light(static_cast<std::uint32_t>(first));
     msg.set_layer_light_count(static_cast<std::uint32_t>(ends[l] - first));
     msg.set_lights(packed.substr(first * bpl, (ends[l] - first) * bpl));
+    // Frame-wide fields a subscriber needs once, in layer 0 only (without layer 0 no later
+    // layer is usable): the frame rate, the filter and the layer errors
+    if (l == 0) {
+      msg.set_fps(meta.fps);
+      msg.set_filter(meta.filter);
+      msg.set_filter_delay_ms(meta.filterDelayMs);
+      for (const float e : errors) msg.add_layer_error(e);
+    } else if (l == 1) {
+      msg.clear_fps();
+      msg.clear_filter();
+      msg.clear_filter_delay_ms();
+      msg.clear_layer_error();
+    }
     EncodedLayer layer;
     layer.layer = static_cast<int>(l);
     layer.topic = topicForLayer(meta.streamId, layer.layer);
@@ -338,8 +349,9 @@ Result<DecodedLayer> decodeLayer(std::span<const std::uint8_t> bytes) {
   const float yMax = msg.max_luminance();
   if (!equal && !(finiteNonNegative(yMax) && yMax <= kMaxTotal))
     return fail("max luminance not finite and >= 0");
-  if (static_cast<std::size_t>(msg.layer_error_size()) != ends.size())
-    return fail("layer_error needs one value per layer");
+  const auto errorCount = static_cast<std::size_t>(msg.layer_error_size());
+  if (errorCount != ends.size() && !(layer > 0 && errorCount == 0))
+    return fail("layer_error needs one value per layer (optional after layer 0)");
   for (const float e : msg.layer_error())
     if (!finiteNonNegative(e)) return fail("layer error not finite and >= 0");
 

@@ -88,6 +88,8 @@ std::vector<float> layerErrors(const LightSet& lights);
 Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const FrameMeta& meta);
 
 /// One decoded layer: its lights as they are in the whole list (not yet rescaled by N / n_k).
+/// fps, filter, filterDelayMs and layerError travel in layer 0 only: 0, "" and empty in the
+/// other layers (the assembler takes them from layer 0).
 struct DecodedLayer {
   FrameMeta meta;                ///< encoding is Equal or Unequal
   std::uint32_t schemaMinor = 0;
@@ -96,7 +98,7 @@ struct DecodedLayer {
   int layerCount = 0;
   std::size_t firstLight = 0;
   glm::dvec3 totalRgb{0.0};      ///< Sum rgb of the whole frame
-  std::vector<float> layerError; ///< one per layer
+  std::vector<float> layerError; ///< one per layer (layer 0; empty in the others)
   LightSet lights;               ///< lights [firstLight, firstLight + lights.size())
 };
 
