@@ -125,30 +125,38 @@ std::vector<float> layerErrors(const LightSet& lights) {
   const std::vector<std::size_t> ends = layerBoundaries(lights.size());
   const std::vector<glm::dvec3>& normals = errorNormals();
   const std::size_t m = normals.size();
-  // Partial sums S(n) = Sum_{i < n_k} rgb_i max(0, n.d_i), kept per normal and layer end
-  std::vector<glm::dvec3> partial(m, glm::dvec3(0.0));
-  std::vector<std::vector<glm::dvec3>> atEnd;
+  // The error is on luminance, so partial sums of luminance suffice:
+  // S_k(n) = Sum_{i < n_k} Y_i max(0, n.d_i), per normal (structure of arrays, vectorisable)
+  std::vector<double> nx(m), ny(m), nz(m);
+  for (std::size_t k = 0; k < m; ++k) {
+    nx[k] = normals[k].x;
+    ny[k] = normals[k].y;
+    nz[k] = normals[k].z;
+  }
+  std::vector<double> partial(m, 0.0);
+  std::vector<std::vector<double>> atEnd;
   atEnd.reserve(ends.size());
   std::size_t i = 0;
   for (const std::size_t end : ends) {
     for (; i < end; ++i) {
       const glm::dvec3 d(lights.direction[i]);
       const glm::dvec3 c = sanitizedRgb(lights.rgb[i]);
-      for (std::size_t k = 0; k < m; ++k) {
-        const double cosine = glm::dot(normals[k], d);
-        if (cosine > 0.0) partial[k] += c * cosine;
-      }
+      const double y = luminance(c.x, c.y, c.z);
+      for (std::size_t k = 0; k < m; ++k)
+        partial[k] += y * std::max(0.0, nx[k] * d.x + ny[k] * d.y + nz[k] * d.z);
     }
     atEnd.push_back(partial);
   }
   std::vector<float> errors;
   errors.reserve(ends.size());
-  const std::vector<glm::dvec3>& full = atEnd.back();
+  // relativeRmse takes luminance of its vectors: (Y, Y, Y) has luminance Y
+  std::vector<glm::dvec3> full(m), est(m);
+  for (std::size_t k = 0; k < m; ++k) full[k] = glm::dvec3(atEnd.back()[k]);
   for (std::size_t l = 0; l < ends.size(); ++l) {
     // E_k = S_k * N / n_k against E_N
-    const double scale = ends[l] > 0 ? static_cast<double>(lights.size()) / static_cast<double>(ends[l]) : 0.0;
-    std::vector<glm::dvec3> est(atEnd[l]);
-    for (glm::dvec3& e : est) e *= scale;
+    const double scale =
+        ends[l] > 0 ? static_cast<double>(lights.size()) / static_cast<double>(ends[l]) : 0.0;
+    for (std::size_t k = 0; k < m; ++k) est[k] = glm::dvec3(atEnd[l][k] * scale);
     const double err = l + 1 == ends.size() ? 0.0 : relativeRmse(est, full);
     errors.push_back(std::isfinite(err) ? static_cast<float>(err) : 0.0f);
   }
