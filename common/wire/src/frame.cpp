@@ -125,30 +125,38 @@ std::vector<float> layerErrors(const LightSet& lights) {
   const std::vector<std::size_t> ends = layerBoundaries(lights.size());
   const std::vector<glm::dvec3>& normals = errorNormals();
   const std::size_t m = normals.size();
-  // Partial sums S(n) = Sum_{i < n_k} rgb_i max(0, n.d_i), kept per normal and layer end
-  std::vector<glm::dvec3> partial(m, glm::dvec3(0.0));
-  std::vector<std::vector<glm::dvec3>> atEnd;
+  // The error is on luminance, so partial sums of luminance suffice:
+  // S_k(n) = Sum_{i < n_k} Y_i max(0, n.d_i), per normal (structure of arrays, vectorisable)
+  std::vector<double> nx(m), ny(m), nz(m);
+  for (std::size_t k = 0; k < m; ++k) {
+    nx[k] = normals[k].x;
+    ny[k] = normals[k].y;
+    nz[k] = normals[k].z;
+  }
+  std::vector<double> partial(m, 0.0);
+  std::vector<std::vector<double>> atEnd;
   atEnd.reserve(ends.size());
   std::size_t i = 0;
   for (const std::size_t end : ends) {
     for (; i < end; ++i) {
       const glm::dvec3 d(lights.direction[i]);
       const glm::dvec3 c = sanitizedRgb(lights.rgb[i]);
-      for (std::size_t k = 0; k < m; ++k) {
-        const double cosine = glm::dot(normals[k], d);
-        if (cosine > 0.0) partial[k] += c * cosine;
-      }
+      const double y = luminance(c.x, c.y, c.z);
+      for (std::size_t k = 0; k < m; ++k)
+        partial[k] += y * std::max(0.0, nx[k] * d.x + ny[k] * d.y + nz[k] * d.z);
     }
     atEnd.push_back(partial);
   }
   std::vector<float> errors;
   errors.reserve(ends.size());
-  const std::vector<glm::dvec3>& full = atEnd.back();
+  // relativeRmse takes luminance of its vectors: (Y, Y, Y) has luminance Y
+  std::vector<glm::dvec3> full(m), est(m);
+  for (std::size_t k = 0; k < m; ++k) full[k] = glm::dvec3(atEnd.back()[k]);
   for (std::size_t l = 0; l < ends.size(); ++l) {
     // E_k = S_k * N / n_k against E_N
-    const double scale = ends[l] > 0 ? static_cast<double>(lights.size()) / static_cast<double>(ends[l]) : 0.0;
-    std::vector<glm::dvec3> est(atEnd[l]);
-    for (glm::dvec3& e : est) e *= scale;
+    const double scale =
+        ends[l] > 0 ? static_cast<double>(lights.size()) / static_cast<double>(ends[l]) : 0.0;
+    for (std::size_t k = 0; k < m; ++k) est[k] = glm::dvec3(atEnd[l][k] * scale);
     const double err = l + 1 == ends.size() ? 0.0 : relativeRmse(est, full);
     errors.push_back(std::isfinite(err) ? static_cast<float>(err) : 0.0f);
   }
@@ -179,6 +187,8 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
   }
   for (int k = 0; k < 3; ++k)
     if (total[k] > kMaxTotal) return Error{"encodeFrame: total power too large"};
+  // The total travels as float: everything the decoder derives from it uses the float value
+  total = glm::dvec3(glm::vec3(total));
   const double yTotal = luminance(total.x, total.y, total.z);
   const double yMean = n > 0 ? yTotal / static_cast<double>(n) : 0.0;
   bool equal = meta.encoding == LightEncoding::Equal;
@@ -239,10 +249,7 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
   msg.set_sequence(meta.sequence);
   msg.set_capture_time_ns(meta.captureTimeNs);
   msg.set_publish_time_ns(meta.publishTimeNs);
-  msg.set_fps(meta.fps);
-  msg.set_filter(meta.filter);
-  msg.set_filter_delay_ms(meta.filterDelayMs);
-  for (int k = 0; k < 3; ++k) msg.add_total_rgb(total[k]);
+  for (int k = 0; k < 3; ++k) msg.add_total_rgb(static_cast<float>(total[k]));
   msg.set_light_count(static_cast<std::uint32_t>(n));
   msg.set_layer_count(static_cast<std::uint32_t>(ends.size()));
   msg.set_encoding(equal ? pb::LIGHT_ENCODING_OCT16_CHROMA8
@@ -250,13 +257,25 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
   for (const float v : {q.r.lo, q.r.hi, q.g.lo, q.g.hi}) msg.add_chroma_bounds(v);
   for (int k = 0; k < 3; ++k) msg.add_channel_scale(scale[k]);
   msg.set_max_luminance(equal ? 0.0f : static_cast<float>(q.yMax));
-  for (const float e : errors) msg.add_layer_error(e);
   std::size_t first = 0;
   for (std::size_t l = 0; l < ends.size(); ++l) {
     msg.set_layer(static_cast<std::uint32_t>(l));
     msg.set_first_light(static_cast<std::uint32_t>(first));
     msg.set_layer_light_count(static_cast<std::uint32_t>(ends[l] - first));
     msg.set_lights(packed.substr(first * bpl, (ends[l] - first) * bpl));
+    // Frame-wide fields a subscriber needs once, in layer 0 only (without layer 0 no later
+    // layer is usable): the frame rate, the filter and the layer errors
+    if (l == 0) {
+      msg.set_fps(meta.fps);
+      msg.set_filter(meta.filter);
+      msg.set_filter_delay_ms(meta.filterDelayMs);
+      for (const float e : errors) msg.add_layer_error(e);
+    } else if (l == 1) {
+      msg.clear_fps();
+      msg.clear_filter();
+      msg.clear_filter_delay_ms();
+      msg.clear_layer_error();
+    }
     EncodedLayer layer;
     layer.layer = static_cast<int>(l);
     layer.topic = topicForLayer(meta.streamId, layer.layer);
@@ -338,8 +357,9 @@ Result<DecodedLayer> decodeLayer(std::span<const std::uint8_t> bytes) {
   const float yMax = msg.max_luminance();
   if (!equal && !(finiteNonNegative(yMax) && yMax <= kMaxTotal))
     return fail("max luminance not finite and >= 0");
-  if (static_cast<std::size_t>(msg.layer_error_size()) != ends.size())
-    return fail("layer_error needs one value per layer");
+  const auto errorCount = static_cast<std::size_t>(msg.layer_error_size());
+  if (errorCount != ends.size() && !(layer > 0 && errorCount == 0))
+    return fail("layer_error needs one value per layer (optional after layer 0)");
   for (const float e : msg.layer_error())
     if (!finiteNonNegative(e)) return fail("layer error not finite and >= 0");
 
