@@ -8,7 +8,7 @@ if(TARGET ls_proto)
   set(py_out ${CMAKE_BINARY_DIR}/python/lightstream/v1/lightstream_pb2.py)
   add_custom_command(OUTPUT ${py_out}
     COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/python
-    COMMAND $<TARGET_FILE:protobuf::protoc> --python_out=${CMAKE_BINARY_DIR}/python
+    COMMAND ${Protobuf_PROTOC_EXECUTABLE} --python_out=${CMAKE_BINARY_DIR}/python
             -I ${CMAKE_SOURCE_DIR}/proto ${CMAKE_SOURCE_DIR}/proto/lightstream/v1/lightstream.proto
     DEPENDS ${CMAKE_SOURCE_DIR}/proto/lightstream/v1/lightstream.proto
     COMMENT "protoc --python_out (independent Python subscriber)")

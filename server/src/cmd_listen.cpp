@@ -30,9 +30,11 @@ struct ListenOptions {
   bool quiet = false;
 };
 
-std::uint64_t wallNs() {
+// Publish times are the server's monotonic clock: the same clock as ours on one host. Across
+// hosts, StreamInfo's wall-clock offset converts them (and the hosts' clocks must agree).
+std::uint64_t monoNs() {
   return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                        std::chrono::system_clock::now().time_since_epoch())
+                                        std::chrono::steady_clock::now().time_since_epoch())
                                         .count());
 }
 
@@ -145,7 +147,7 @@ void runListen(ListenOptions& o) {
     }
     std::size_t bytesNow = 0;
     for (const auto& [topic, c] : sub.receivedPerTopic()) bytesNow += c.bytes;
-    const double latencyMs = (static_cast<double>(wallNs()) -
+    const double latencyMs = (static_cast<double>(monoNs()) -
                               static_cast<double>(frame->meta.publishTimeNs)) * 1e-6;
     const glm::dvec3 p = lights.totalRgb();
     if (!o.quiet) {

@@ -160,7 +160,7 @@ void runServe(ServeOptions& o) {
     meta.streamId = o.stream;
     meta.sequence = sequence;
     meta.captureTimeNs = frame->capture_time_ns;
-    meta.publishTimeNs = wallNs();
+    meta.publishTimeNs = monoNs();  // the schema's clock: the capture host's monotonic one
     meta.fps = static_cast<float>(o.fps);
     meta.filter = o.filter;
     meta.filterDelayMs = static_cast<float>(filter.delayMs());
@@ -168,7 +168,7 @@ void runServe(ServeOptions& o) {
     if (!layers) throw UserError("frame " + std::to_string(sequence) + ": " + layers.error());
     const auto t4 = Clock::now();
     for (const wire::EncodedLayer& layer : layers.value()) pub.publish(layer.topic, layer.bytes);
-    const std::string hb = wire::encodeHeartbeat({o.stream, sequence, wallNs()});
+    const std::string hb = wire::encodeHeartbeat({o.stream, sequence, monoNs()});
     pub.heartbeat({reinterpret_cast<const std::uint8_t*>(hb.data()), hb.size()});
     const auto t5 = Clock::now();
     window.capture += ms(t0, t1);

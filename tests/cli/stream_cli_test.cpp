@@ -62,12 +62,12 @@ const fs::path& recording() {
   return dir;
 }
 
-std::string serveArgs(int port, const std::string& extra = "") {
+std::string serveArgs(int port, const std::string& extra = "", int lights = 648) {
   const fs::path& d = recording();
   return "lightstream-server serve --source 'files:" + (d / "frame_*.png").string() +
          "' --loop --lens " + (d / "lens.yaml").string() + " --response " +
          (d / "response.yaml").string() + " --bind tcp://127.0.0.1:" + std::to_string(port) +
-         " --fps 30 --lights 648 " + extra;
+         " --fps 30 --lights " + std::to_string(lights) + " " + extra;
 }
 
 std::string endpoint(int port) { return "tcp://127.0.0.1:" + std::to_string(port); }
@@ -167,7 +167,7 @@ namespace {
 // boundaries, directions, and Sum rgb equal to the frames' total power.
 TEST(StreamCli, IndependentPythonSubscriberAgrees) {
   const int port = basePort() + 5;
-  Background server(serveArgs(port, "--lights 216 --fps 20"), test::tempDir() / "serve6.log");
+  Background server(serveArgs(port, "", 216), test::tempDir() / "serve6.log");
   const fs::path pyOut = test::tempDir() / "python.json";
   const fs::path cppOut = test::tempDir() / "cpp.json";
   const std::string py = std::string("/usr/bin/python3 ") + LS_SOURCE_DIR +
