@@ -2,10 +2,11 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
 file(GLOB LS_NET_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-if(LS_NET_SOURCES)
+if(LS_NET_SOURCES AND TARGET ls_wire)
   add_library(ls_net STATIC ${LS_NET_SOURCES})
   target_include_directories(ls_net PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(ls_net PUBLIC ls_core PkgConfig::ZMQ PRIVATE ls_warnings)
+  # ls_net uses ls_wire (DESIGN.md): topic names and the frame-level StreamClient.
+  target_link_libraries(ls_net PUBLIC ls_core ls_wire PkgConfig::ZMQ PRIVATE ls_warnings)
 endif()
 
 # The network benchmark lives in bench/net/ (not globbed by bench/CMakeLists.txt, which links

@@ -2,17 +2,18 @@
 
 #include <charconv>
 
+#include "ls/wire/frame.h"
+
 namespace ls::net {
 
-std::string streamPrefix(std::string_view stream) {
-  return "ls1/" + std::string(stream) + "/";
-}
+// The names themselves are the wire format's (frame.h): one definition of the topic scheme.
+std::string streamPrefix(std::string_view stream) { return wire::topicForStream(stream); }
 std::string layerTopic(std::string_view stream, int layer) {
-  return streamPrefix(stream) + "layer/" + std::to_string(layer) + "/";
+  return wire::topicForLayer(stream, layer);
 }
-std::string infoTopic(std::string_view stream) { return streamPrefix(stream) + "info/"; }
-std::string heartbeatTopic(std::string_view stream) { return streamPrefix(stream) + "hb/"; }
-std::string statsTopic(std::string_view stream) { return streamPrefix(stream) + "stats/"; }
+std::string infoTopic(std::string_view stream) { return wire::topicForInfo(stream); }
+std::string heartbeatTopic(std::string_view stream) { return wire::topicForHeartbeat(stream); }
+std::string statsTopic(std::string_view stream) { return wire::topicForStats(stream); }
 
 TopicParts parseTopic(std::string_view topic) {
   TopicParts parts;
