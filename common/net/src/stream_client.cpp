@@ -102,8 +102,7 @@ std::optional<ClientFrame> StreamClient::poll(std::chrono::milliseconds wait) {
     std::optional<wire::AssembledFrame> frame = s.assembler.frame(s.layers);
     if (!frame || frame->layers < s.layers) continue;
     // Complete: it replaces any older complete frame of this poll (the mailbox).
-    if (s.lastReturned && seq > *s.lastReturned + 1) s.missed += seq - *s.lastReturned - 1;
-    s.lastReturned = seq;
+    if (newest && newest->meta.sequence >= seq) continue;
     ClientFrame out;
     out.meta = frame->meta;
     out.lightCount = frame->lightCount;
@@ -112,6 +111,11 @@ std::optional<ClientFrame> StreamClient::poll(std::chrono::milliseconds wait) {
     out.lights = s.keep < frame->lights.size() ? frame->lights.prefix(s.keep)
                                                : std::move(frame->lights);
     newest = std::move(out);
+  }
+  if (newest) {
+    const std::uint64_t seq = newest->meta.sequence;
+    if (s.lastReturned && seq > *s.lastReturned + 1) s.missed += seq - *s.lastReturned - 1;
+    s.lastReturned = seq;
   }
   return newest;
 }
