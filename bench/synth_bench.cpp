@@ -1,5 +1,7 @@
 // The synthetic HDR fisheye camera (server/capture/src/synth_camera.cpp): building the sample
-// table once, rendering a frame, and a frame of an animation (scene + render).
+// table once, a frame of a static scene (what `serve --source synth:MAP` renders 21 times a
+// second), and a frame of an animation (Animator fine map + render), RGB16 and Mono16.
+#include <cstdint>
 #include <string>
 
 #include <benchmark/benchmark.h>
@@ -10,45 +12,27 @@ namespace {
 
 const std::string kPark = std::string(LS_DATA_DIR) + "/hdri/park.exr";
 
-ls::capture::SynthCameraOptions optionsFor(int size) {
+ls::capture::SynthCameraOptions optionsFor(const benchmark::State& state) {
   ls::capture::SynthCameraOptions o;
+  const int size = static_cast<int>(state.range(0));
   o.lens = ls::capture::defaultSynthLens(size, size);
+  o.color = state.range(1) != 0;
   return o;
 }
 
 void BM_SynthCameraBuild(benchmark::State& state) {
-  const ls::capture::SynthCameraOptions o = optionsFor(static_cast<int>(state.range(0)));
+  const ls::capture::SynthCameraOptions o = optionsFor(state);
   for (auto _ : state) {
     auto cam = ls::capture::SynthCamera::open(kPark, o);
     benchmark::DoNotOptimize(cam.ok());
   }
 }
-BENCHMARK(BM_SynthCameraBuild)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SynthCameraBuild)->Args({512, 1})->Args({1024, 1})->Unit(benchmark::kMillisecond);
 
-void BM_SynthFrame(benchmark::State& state) {
-  ls::capture::SynthCameraOptions o = optionsFor(static_cast<int>(state.range(0)));
-  o.color = state.range(1) != 0;
-  auto cam = ls::capture::SynthCamera::open(kPark, o);
-  if (!cam) {
-    state.SkipWithError(cam.error().c_str());
-    return;
-  }
-  const ls::PolarMap scene = cam->scene(0);
-  std::uint64_t t = 0;
-  for (auto _ : state) {
-    ls::capture::RawFrame f = cam->render(scene, t++);
-    benchmark::DoNotOptimize(f.data.data());
-  }
-  state.counters["Mpx/s"] = benchmark::Counter(
-      static_cast<double>(state.range(0) * state.range(0)) * 1e-6 *
-          static_cast<double>(state.iterations()),
-      benchmark::Counter::kIsRate);
-}
-BENCHMARK(BM_SynthFrame)->Args({1024, 1})->Args({1024, 0})->Unit(benchmark::kMillisecond);
-
-void BM_SynthAnimatedFrame(benchmark::State& state) {
-  ls::capture::SynthCameraOptions o = optionsFor(1024);
-  o.animation.kind = ls::AnimationKind::SeamSun;
+// Frames 1, 2, 3, ... of a camera through frame(t): scene(t) + render.
+void runFrames(benchmark::State& state, ls::AnimationKind kind) {
+  ls::capture::SynthCameraOptions o = optionsFor(state);
+  o.animation.kind = kind;
   auto cam = ls::capture::SynthCamera::open(kPark, o);
   if (!cam) {
     state.SkipWithError(cam.error().c_str());
@@ -59,8 +43,20 @@ void BM_SynthAnimatedFrame(benchmark::State& state) {
     ls::capture::RawFrame f = cam->frame(t++);
     benchmark::DoNotOptimize(f.data.data());
   }
+  state.counters["Mpx/s"] = benchmark::Counter(
+      static_cast<double>(state.range(0) * state.range(0)) * 1e-6 *
+          static_cast<double>(state.iterations()),
+      benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_SynthAnimatedFrame)->Unit(benchmark::kMillisecond);
+
+void BM_SynthStaticFrame(benchmark::State& state) { runFrames(state, ls::AnimationKind::Static); }
+void BM_SynthRotateFrame(benchmark::State& state) { runFrames(state, ls::AnimationKind::Rotate); }
+void BM_SynthSeamSunFrame(benchmark::State& state) { runFrames(state, ls::AnimationKind::SeamSun); }
+
+#define LS_SYNTH_SIZES Args({512, 1})->Args({512, 0})->Args({1024, 1})->Args({1024, 0})
+BENCHMARK(BM_SynthStaticFrame)->LS_SYNTH_SIZES->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SynthRotateFrame)->LS_SYNTH_SIZES->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SynthSeamSunFrame)->LS_SYNTH_SIZES->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

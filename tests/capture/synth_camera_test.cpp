@@ -487,6 +487,67 @@ TEST(SynthCamera, BadInputIsAClearError) {
   EXPECT_FALSE(SynthCamera::fromFineMap(PolarMap(10, 10), SynthCameraOptions{}).ok());
 }
 
+// The fast path (cached noise-free codes, fast logarithm, cached refined sample runs) against
+// the straightforward render of the same frame (std::log, nothing cached, the same noise):
+// within one code everywhere, and equal almost everywhere. Static and rotating park (its sun
+// is refined), RGB16 and Mono16, with exposure steps and vignetting.
+TEST(SynthCamera, CachedRenderEqualsStraightforwardWithinOneCode) {
+  for (bool color : {true, false}) {
+    for (AnimationKind k : {AnimationKind::Static, AnimationKind::Rotate}) {
+      SynthCameraOptions o;
+      o.lens = defaultSynthLens(256, 256);
+      o.color = color;
+      o.animation.kind = k;
+      o.vignetting = 0.2;
+      o.fixedPatternSigmaCodes = 1.0;
+      o.exposureSteps = {{2, 4.0}};
+      Result<SynthCamera> cam = SynthCamera::open(kData + "/hdri/park.exr", o);
+      ASSERT_TRUE(cam.ok());
+      for (std::uint64_t t : {1u, 2u, 3u, 3u}) {  // 3 twice: the cache hits
+        const PolarMap scene = cam->scene(t);
+        const std::vector<std::uint16_t> fast = codesOf(cam->render(scene, t));
+        const std::vector<std::uint16_t> slow = codesOf(cam->renderUncached(scene, t));
+        ASSERT_EQ(fast.size(), slow.size());
+        std::size_t differ = 0;
+        int worst = 0;
+        for (std::size_t i = 0; i < fast.size(); ++i) {
+          const int d = std::abs(static_cast<int>(fast[i]) - static_cast<int>(slow[i]));
+          worst = std::max(worst, d);
+          differ += d != 0 ? 1u : 0u;
+        }
+        EXPECT_LE(worst, 1) << animationName(k) << " t " << t;
+        EXPECT_LE(differ, fast.size() / 10000) << animationName(k) << " t " << t;
+        EXPECT_EQ(cam->frame(t).data, cam->render(scene, t).data);
+      }
+    }
+  }
+}
+
+// Frame t is the same whether rendered alone, after frame t - 1, after another scene, or by a
+// copy of the camera: the caches never leak one frame into the next.
+TEST(SynthCamera, FrameAloneEqualsFrameAfterThePrevious) {
+  for (AnimationKind k : {AnimationKind::Static, AnimationKind::SeamSun}) {
+    SynthCameraOptions o;
+    o.lens = defaultSynthLens(128, 128);
+    o.animation.kind = k;
+    Result<SynthCamera> alone = SynthCamera::open(kData + "/hdri/park.exr", o);
+    Result<SynthCamera> sequence = SynthCamera::open(kData + "/hdri/park.exr", o);
+    ASSERT_TRUE(alone.ok() && sequence.ok());
+    const RawFrame a7 = alone->frame(7);
+    EXPECT_NE(sequence->frame(6).data, a7.data);
+    EXPECT_EQ(sequence->frame(7).data, a7.data) << animationName(k);
+    EXPECT_EQ(sequence->frame(7).data, a7.data) << animationName(k);  // cache hit
+    const SynthCamera copy = sequence.value();
+    EXPECT_EQ(copy.frame(0).data, alone->frame(0).data);
+    EXPECT_EQ(sequence->frame(7).data, a7.data) << animationName(k);  // after another scene
+    // A scene of the wrong size is a black frame and leaves the cache alone.
+    const RawFrame black = sequence->render(PolarMap(8, 4), 7);
+    EXPECT_TRUE(std::all_of(black.data.begin(), black.data.end(),
+                            [](std::uint8_t b) { return b == 0; }));
+    EXPECT_EQ(sequence->frame(7).data, a7.data) << animationName(k);
+  }
+}
+
 TEST(SynthSource, YieldsNumberedTimedFrames) {
   SynthCameraOptions o;
   o.lens = defaultSynthLens(64, 64);

@@ -7,7 +7,10 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <system_error>
+#include <unordered_map>
+#include <vector>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -75,7 +78,142 @@ double animationPeak(const PolarMap& base, double lmax, const AnimationOptions& 
   }
 }
 
+
+// Noise-free code of black (E = 0): far below code 0, whatever the noise.
+constexpr double kBlackCode = -1e9;
+// Refined pixels whose sample runs the cache keeps before it starts afresh (~0.5 KB each).
+constexpr std::size_t kMaxRefinedPixels = 1u << 17;
+
+// ln v for finite v > 0 (a double from float sums: never subnormal): v = m 2^e with m in
+// [sqrt(1/2), sqrt(2)), ln m = 2 atanh(z) = 2 (z + z^3/3 + ... + z^9/9), z = (m - 1)/(m + 1),
+// |z| <= 0.172: error < 1e-9 (one code is 1/216.9 of ln).
+double fastLn(double v) {
+  std::uint64_t bits;
+  std::memcpy(&bits, &v, sizeof bits);
+  int e = static_cast<int>((bits >> 52) & 0x7FF) - 1023;
+  bits = (bits & 0x000FFFFFFFFFFFFFull) | 0x3FF0000000000000ull;  // m in [1, 2)
+  double m;
+  std::memcpy(&m, &bits, sizeof m);
+  if (m > 1.4142135623730951) {
+    m *= 0.5;
+    ++e;
+  }
+  const double z = (m - 1.0) / (m + 1.0), z2 = z * z;
+  const double series =
+      1.0 + z2 * (1.0 / 3.0 + z2 * (1.0 / 5.0 + z2 * (1.0 / 7.0 + z2 * (1.0 / 9.0))));
+  return static_cast<double>(e) * 0.6931471805599453 + 2.0 * z * series;
+}
+
+// N(0, 1) as 4096 equiprobable levels: level k = Phi^-1((k + 1/2) / 4096), scaled so that the
+// table's variance is exactly 1 (it ends at +-3.6 sigma). Codes are integers, so the levels'
+// spacing (<= 0.02 sigma in the bulk) is invisible.
+constexpr int kGaussianBits = 12;
+const std::vector<float>& gaussianTable() {
+  static const std::vector<float> table = [] {
+    const int n = 1 << kGaussianBits;
+    std::vector<double> z(static_cast<std::size_t>(n));
+    double var = 0.0;
+    for (int k = 0; k < n; ++k) {
+      // Phi(x) = erfc(-x / sqrt 2) / 2 = p, by bisection.
+      const double p = (k + 0.5) / n;
+      double lo = -10.0, hi = 10.0;
+      for (int it = 0; it < 80; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
+      }
+      z[static_cast<std::size_t>(k)] = 0.5 * (lo + hi);
+      var += z[static_cast<std::size_t>(k)] * z[static_cast<std::size_t>(k)];
+    }
+    const double scale = 1.0 / std::sqrt(var / n);
+    std::vector<float> t(static_cast<std::size_t>(n));
+    for (std::size_t k = 0; k < t.size(); ++k) t[k] = static_cast<float>(z[k] * scale);
+    return t;
+  }();
+  return table;
+}
+
+// Per frame: the stream key of its noise, sigma, the code shift a ln g of its exposure and the
+// top code.
+struct Noise {
+  std::uint64_t key;
+  float sigma;
+  float shift;
+  float maxCode;
+};
+
+// Step: codes of a frame from the noise-free codes: c = round(signal + a ln g + sigma n),
+// clamped to [0, maxCode]. n of value k is field k mod 4 (12 of 16 bits) of
+// splitmix(key + k / 4): counter-based, so any frame and value can be produced alone.
+void quantise(const std::vector<float>& signal, const Noise& noise, std::uint8_t* out) {
+  const float* table = gaussianTable().data();
+  const std::size_t n = signal.size();
+  const bool noisy = noise.sigma > 0.0f;
+  for (std::size_t k0 = 0; k0 < n; k0 += 4) {
+    const std::uint64_t bits = noisy ? splitmix(noise.key + k0 / 4) : 0;
+    const std::size_t m = std::min<std::size_t>(4, n - k0);
+    for (std::size_t j = 0; j < m; ++j) {
+      float x = signal[k0 + j] + noise.shift;
+      if (noisy) x += noise.sigma * table[(bits >> (16 * j + 4)) & 0xFFF];
+      x = std::clamp(x, 0.0f, noise.maxCode);
+      const auto c = static_cast<std::uint16_t>(x + 0.5f);
+      std::memcpy(out + 2 * (k0 + j), &c, sizeof c);
+    }
+  }
+}
+
+// The refineSupersample^2 samples of pixel (x, y) as sorted (fine cell, count) runs, outside
+// samples left out. Sample directions bilinear in the pixel's four corner directions (exact to
+// second order in the pixel's angular size); the exact unprojection on the rim.
+std::vector<std::uint32_t> refinedCells(const FisheyeLens& lens, int x, int y, int r, int fineW,
+                                        int fineH) {
+  std::vector<std::uint32_t> samples;
+  samples.reserve(static_cast<std::size_t>(r) * r);
+  const std::optional<glm::dvec3> c00 = lens.unproject({x, y});
+  const std::optional<glm::dvec3> c10 = lens.unproject({x + 1.0, y});
+  const std::optional<glm::dvec3> c01 = lens.unproject({x, y + 1.0});
+  const std::optional<glm::dvec3> c11 = lens.unproject({x + 1.0, y + 1.0});
+  const bool corners = c00 && c10 && c01 && c11;
+  for (int b = 0; b < r; ++b) {
+    for (int a = 0; a < r; ++a) {
+      const double u = (a + 0.5) / r, v = (b + 0.5) / r;
+      std::uint32_t cell = kOutside;
+      if (corners) {
+        const glm::dvec3 d =
+            (1.0 - v) * ((1.0 - u) * *c00 + u * *c10) + v * ((1.0 - u) * *c01 + u * *c11);
+        if (d.z >= 0.0) {
+          const Cell fc = directionToPolarCell(d, fineW, fineH);
+          cell = static_cast<std::uint32_t>(fc.i) * static_cast<std::uint32_t>(fineW) +
+                 static_cast<std::uint32_t>(fc.j);
+        }
+      } else {
+        cell = sampleCell(lens, x + u, y + v, fineW, fineH);
+      }
+      if (cell != kOutside) samples.push_back(cell);
+    }
+  }
+  std::sort(samples.begin(), samples.end());
+  std::vector<std::uint32_t> runs;
+  for (std::size_t k = 0; k < samples.size();) {
+    std::size_t e = k;
+    while (e < samples.size() && samples[e] == samples[k]) ++e;
+    runs.push_back(samples[k]);
+    runs.push_back(static_cast<std::uint32_t>(e - k));
+    k = e;
+  }
+  return runs;
+}
 }  // namespace
+
+// The render cache, shared by copies of a camera: the noise-free codes of the last scene
+// rendered (with that scene, to compare), and the refined pixels' sample runs (fixed by the
+// lens, so kept across scenes).
+struct SynthCamera::Cache {
+  std::mutex mutex;
+  bool valid = false;
+  std::vector<float> scene;
+  std::vector<float> signal;
+  std::unordered_map<std::uint32_t, std::vector<std::uint32_t>> refined;
+};
 
 FisheyeLens defaultSynthLens(int width, int height) {
   FisheyeLens lens;
@@ -249,6 +387,7 @@ Status SynthCamera::init(PolarMap fine, const SynthCameraOptions& options) {
     }
   }
   sampleCells_ = std::move(cells);
+  cache_ = std::make_shared<Cache>();
 
   // Per pixel and channel: a ln V (vignetting) + fixed-pattern offset, in codes.
   const int channels = o.color ? 3 : 1;
@@ -297,7 +436,7 @@ double SynthCamera::vignettingGain(double x, double y) const {
 }
 
 PolarMap SynthCamera::scene(std::uint64_t t) const {
-  if (t == 0) return base_;
+  if (t == 0 || options_.animation.kind == AnimationKind::Static) return base_;
   return animator_->frame(t);
 }
 
@@ -306,9 +445,139 @@ PolarMap SynthCamera::truth(std::uint64_t t) const {
   return std::move(downsamplePolar(scene(t), options_.truthWidth, options_.truthHeight).value());
 }
 
-RawFrame SynthCamera::frame(std::uint64_t t) const { return render(scene(t), t); }
+RawFrame SynthCamera::frame(std::uint64_t t) const {
+  // A static scene is the base map itself: no copy, and the signal cache always hits.
+  if (t == 0 || options_.animation.kind == AnimationKind::Static) return render(base_, t);
+  return render(animator_->frame(t), t);
+}
 
 RawFrame SynthCamera::render(const PolarMap& scene, std::uint64_t t) const {
+  return renderWith(scene, t, false);
+}
+
+RawFrame SynthCamera::renderUncached(const PolarMap& scene, std::uint64_t t) const {
+  return renderWith(scene, t, true);
+}
+
+void SynthCamera::signalCodes(const PolarMap& scene, bool exactLog, Cache* cache,
+                              std::vector<float>& out) const {
+  const SynthCameraOptions& o = options_;
+  const FisheyeLens& lens = o.lens;
+  const int channels = o.color ? 3 : 1;
+  const int w = lens.width, h = lens.height;
+  const std::size_t pixels = static_cast<std::size_t>(w) * h;
+  out.resize(pixels * static_cast<std::size_t>(channels));
+  const double offset = o.lowCode + slope_ * std::log(exposure_);  // code of L = 1 at g = 1
+  const float bright = static_cast<float>(o.refineFraction * maxValue(scene));
+  const int s = o.supersample;
+  const std::size_t perPixel = static_cast<std::size_t>(s) * s;
+  const float* rgb = scene.rgb.data();
+  const std::uint32_t* cells = sampleCells_->data();
+  const float* logGain = logGain_ ? logGain_->data() : nullptr;
+
+  // Pass 1: which pixels to refine: the 3 x 3 neighbourhood is bright and not uniform (a sun's
+  // edge may pass between a pixel's own samples). lo, hi = smallest and largest sample radiance
+  // (max over channels) per pixel, then their 3 x 3 min and max, rows first then columns.
+  std::vector<std::uint8_t> refine(pixels, 0);
+  if (o.refineSupersample > s) {
+    std::vector<float> lo(pixels), hi(pixels);
+    for (std::size_t p = 0; p < pixels; ++p) {
+      const std::uint32_t* pc = cells + p * perPixel;
+      float l = std::numeric_limits<float>::max(), hh = 0.0f;
+      for (std::size_t k = 0; k < perPixel; ++k) {
+        if (pc[k] == kOutside) {
+          l = 0.0f;
+          continue;
+        }
+        const float* c = rgb + 3 * static_cast<std::size_t>(pc[k]);
+        const float m = std::max(c[0], std::max(c[1], c[2]));
+        l = std::min(l, m);
+        hh = std::max(hh, m);
+      }
+      lo[p] = l;
+      hi[p] = hh;
+    }
+    std::vector<float> rowLo(pixels), rowHi(pixels);
+    for (int y = 0; y < h; ++y) {
+      const std::size_t row = static_cast<std::size_t>(y) * w;
+      for (int x = 0; x < w; ++x) {
+        float l = lo[row + x], hh = hi[row + x];
+        if (x > 0) l = std::min(l, lo[row + x - 1]), hh = std::max(hh, hi[row + x - 1]);
+        if (x + 1 < w) l = std::min(l, lo[row + x + 1]), hh = std::max(hh, hi[row + x + 1]);
+        rowLo[row + x] = l;
+        rowHi[row + x] = hh;
+      }
+    }
+    for (int y = 0; y < h; ++y) {
+      const std::size_t row = static_cast<std::size_t>(y) * w;
+      for (int x = 0; x < w; ++x) {
+        float nl = rowLo[row + x], nh = rowHi[row + x];
+        if (y > 0) nl = std::min(nl, rowLo[row - w + x]), nh = std::max(nh, rowHi[row - w + x]);
+        if (y + 1 < h) {
+          nl = std::min(nl, rowLo[row + w + x]);
+          nh = std::max(nh, rowHi[row + w + x]);
+        }
+        refine[row + x] = nh >= bright && nh > 0.0f && nl < 0.5f * nh ? 1 : 0;
+      }
+    }
+  }
+
+  // Pass 2: pixel footprint means E, noise-free codes a ln E + offset (+ a ln V + pattern).
+  const int r = o.refineSupersample;
+  const double refineCount = static_cast<double>(r) * r;
+  std::vector<std::uint32_t> scratch;
+  if (cache && cache->refined.size() > kMaxRefinedPixels) cache->refined.clear();
+  for (std::size_t p = 0; p < pixels; ++p) {
+    double e[3] = {0.0, 0.0, 0.0};
+    double n = static_cast<double>(perPixel);
+    if (refine[p]) {
+      // refineSupersample^2 samples as (cell, count) runs; cached per pixel (lens only).
+      const int x = static_cast<int>(p % static_cast<std::size_t>(w));
+      const int y = static_cast<int>(p / static_cast<std::size_t>(w));
+      const std::vector<std::uint32_t>* runs = &scratch;
+      if (cache) {
+        auto it = cache->refined.find(static_cast<std::uint32_t>(p));
+        if (it == cache->refined.end()) {
+          it = cache->refined.emplace(static_cast<std::uint32_t>(p),
+                                      refinedCells(lens, x, y, r, o.fineWidth, o.fineHeight))
+                   .first;
+        }
+        runs = &it->second;
+      } else {
+        scratch = refinedCells(lens, x, y, r, o.fineWidth, o.fineHeight);
+      }
+      for (std::size_t k = 0; k + 1 < runs->size(); k += 2) {
+        const float* c = rgb + 3 * static_cast<std::size_t>((*runs)[k]);
+        const double count = (*runs)[k + 1];
+        e[0] += count * c[0];
+        e[1] += count * c[1];
+        e[2] += count * c[2];
+      }
+      n = refineCount;
+    } else {
+      // s x s samples from the table, nearest fine cell each (outside: black).
+      const std::uint32_t* pc = cells + p * perPixel;
+      for (std::size_t k = 0; k < perPixel; ++k) {
+        if (pc[k] == kOutside) continue;
+        const float* c = rgb + 3 * static_cast<std::size_t>(pc[k]);
+        e[0] += c[0];
+        e[1] += c[1];
+        e[2] += c[2];
+      }
+    }
+    double v[3] = {e[0] / n, e[1] / n, e[2] / n};
+    if (!o.color) v[0] = luminance(v[0], v[1], v[2]);
+    for (int c = 0; c < channels; ++c) {
+      const std::size_t k = p * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c);
+      double code = v[c] > 0.0 ? slope_ * (exactLog ? std::log(v[c]) : fastLn(v[c])) + offset
+                               : kBlackCode;
+      if (logGain) code += logGain[k];
+      out[k] = static_cast<float>(code);
+    }
+  }
+}
+
+RawFrame SynthCamera::renderWith(const PolarMap& scene, std::uint64_t t, bool reference) const {
   const SynthCameraOptions& o = options_;
   const FisheyeLens& lens = o.lens;
   const int channels = o.color ? 3 : 1;
@@ -322,137 +591,38 @@ RawFrame SynthCamera::render(const PolarMap& scene, std::uint64_t t) const {
   const double g = exposureFactor(t);
   f.exposure_us = o.referenceExposureUs * g;
   const std::size_t pixels = static_cast<std::size_t>(f.width) * f.height;
-  f.data.assign(pixels * static_cast<std::size_t>(channels) * 2, 0);
+  const std::size_t values = pixels * static_cast<std::size_t>(channels);
   if (scene.width != o.fineWidth || scene.height != o.fineHeight ||
       scene.rgb.size() != 3 * scene.cellCount()) {
+    f.data.assign(values * 2, 0);
     return f;  // not the camera's scene: a black frame
   }
-
-  const double maxCode = std::ldexp(1.0, o.bits) - 1.0;
-  const double offset = o.lowCode + slope_ * std::log(exposure_ * g);  // code of L = 1
-  const float bright = static_cast<float>(o.refineFraction * maxValue(scene));
-  const std::uint64_t noiseKey = streamKey(o.seed, t + 1);
-  const int s = o.supersample;
-  const std::size_t perPixel = static_cast<std::size_t>(s) * s;
-  const float* rgb = scene.rgb.data();
-  const std::uint32_t* cells = sampleCells_->data();
-  const float* logGain = logGain_ ? logGain_->data() : nullptr;
-  std::vector<std::uint16_t> codes(pixels * static_cast<std::size_t>(channels));
-  double pendingNoise = 0.0;
-  bool havePending = false;
-  std::uint64_t noiseIndex = 0;
-  auto noise = [&]() {
-    if (o.noiseSigmaCodes <= 0.0) return 0.0;
-    if (havePending) {
-      havePending = false;
-      return pendingNoise;
-    }
-    const auto [n0, n1] = gaussianPair(noiseKey + noiseIndex++);
-    pendingNoise = o.noiseSigmaCodes * n1;
-    havePending = true;
-    return o.noiseSigmaCodes * n0;
-  };
-
-  // Pass 1: per pixel, the smallest and largest sample radiance (max over channels).
-  std::vector<float> lo(pixels), hi(pixels);
-  for (std::size_t p = 0; p < pixels; ++p) {
-    const std::uint32_t* pc = cells + p * perPixel;
-    float l = std::numeric_limits<float>::max(), h = 0.0f;
-    for (std::size_t k = 0; k < perPixel; ++k) {
-      if (pc[k] == kOutside) {
-        l = 0.0f;
-        continue;
-      }
-      const float* c = rgb + 3 * static_cast<std::size_t>(pc[k]);
-      const float m = std::max(c[0], std::max(c[1], c[2]));
-      l = std::min(l, m);
-      h = std::max(h, m);
-    }
-    lo[p] = l;
-    hi[p] = h;
+  f.data.resize(values * 2);
+  const Noise noise{streamKey(o.seed, t + 1), static_cast<float>(o.noiseSigmaCodes),
+                    static_cast<float>(slope_ * std::log(g)),
+                    static_cast<float>(std::ldexp(1.0, o.bits) - 1.0)};
+  if (reference) {
+    std::vector<float> signal;
+    signalCodes(scene, true, nullptr, signal);
+    quantise(signal, noise, f.data.data());
+    return f;
   }
-
-  // Pass 2: pixel footprint means, codes.
-  for (int y = 0; y < f.height; ++y) {
-    for (int x = 0; x < f.width; ++x) {
-      const std::size_t p = static_cast<std::size_t>(y) * f.width + x;
-      // Refine when the 3 x 3 neighbourhood is bright and not uniform (a sun's edge may pass
-      // between a pixel's own samples): refineSupersample^2 samples.
-      bool refine = false;
-      if (o.refineSupersample > s) {
-        float nl = std::numeric_limits<float>::max(), nh = 0.0f;
-        for (int dy = -1; dy <= 1; ++dy) {
-          const int yy = y + dy;
-          if (yy < 0 || yy >= f.height) continue;
-          for (int dx = -1; dx <= 1; ++dx) {
-            const int xx = x + dx;
-            if (xx < 0 || xx >= f.width) continue;
-            const std::size_t q = static_cast<std::size_t>(yy) * f.width + xx;
-            nl = std::min(nl, lo[q]);
-            nh = std::max(nh, hi[q]);
-          }
-        }
-        refine = nh >= bright && nh > 0.0f && nl < 0.5f * nh;
-      }
-      double e[3] = {0.0, 0.0, 0.0};
-      int r = s;
-      if (refine) {
-        r = o.refineSupersample;
-        // Sample directions bilinear in the pixel's four corner directions (exact to second
-        // order in the pixel's angular size); the exact unprojection on the rim.
-        const std::optional<glm::dvec3> c00 = lens.unproject({x, y});
-        const std::optional<glm::dvec3> c10 = lens.unproject({x + 1.0, y});
-        const std::optional<glm::dvec3> c01 = lens.unproject({x, y + 1.0});
-        const std::optional<glm::dvec3> c11 = lens.unproject({x + 1.0, y + 1.0});
-        const bool corners = c00 && c10 && c01 && c11;
-        for (int b = 0; b < r; ++b) {
-          for (int a = 0; a < r; ++a) {
-            const double u = (a + 0.5) / r, v = (b + 0.5) / r;
-            std::uint32_t cell = kOutside;
-            if (corners) {
-              const glm::dvec3 d = (1.0 - v) * ((1.0 - u) * *c00 + u * *c10) +
-                                   v * ((1.0 - u) * *c01 + u * *c11);
-              if (d.z >= 0.0) {
-                const Cell fc = directionToPolarCell(d, o.fineWidth, o.fineHeight);
-                cell = static_cast<std::uint32_t>(fc.i) * static_cast<std::uint32_t>(o.fineWidth) +
-                       static_cast<std::uint32_t>(fc.j);
-              }
-            } else {
-              cell = sampleCell(lens, x + u, y + v, o.fineWidth, o.fineHeight);
-            }
-            if (cell == kOutside) continue;
-            const float* c = rgb + 3 * static_cast<std::size_t>(cell);
-            e[0] += c[0];
-            e[1] += c[1];
-            e[2] += c[2];
-          }
-        }
-      } else {
-        // s x s samples from the table, nearest fine cell each (outside: black).
-        const std::uint32_t* pc = cells + p * perPixel;
-        for (std::size_t k = 0; k < perPixel; ++k) {
-          if (pc[k] == kOutside) continue;
-          const float* c = rgb + 3 * static_cast<std::size_t>(pc[k]);
-          e[0] += c[0];
-          e[1] += c[1];
-          e[2] += c[2];
-        }
-      }
-      const double n = static_cast<double>(r) * r;
-      double v[3] = {e[0] / n, e[1] / n, e[2] / n};
-      if (!o.color) v[0] = luminance(v[0], v[1], v[2]);
-      for (int c = 0; c < channels; ++c) {
-        // c = a ln(exposure g V E) + lowCode + noise, rounded and clamped.
-        double code = v[c] > 0.0 ? slope_ * std::log(v[c]) + offset : -1e9;
-        if (logGain) code += logGain[p * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c)];
-        code += noise();
-        code = std::clamp(std::nearbyint(code), 0.0, maxCode);
-        codes[p * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c)] =
-            static_cast<std::uint16_t>(code);
-      }
-    }
+  // The signal cache: the noise-free codes of the last scene rendered; a frame whose scene
+  // equals it only adds noise and quantises. Busy (another thread): render without it.
+  std::unique_lock<std::mutex> lock(cache_->mutex, std::try_to_lock);
+  if (!lock.owns_lock()) {
+    std::vector<float> signal;
+    signalCodes(scene, false, nullptr, signal);
+    quantise(signal, noise, f.data.data());
+    return f;
   }
-  std::memcpy(f.data.data(), codes.data(), f.data.size());
+  if (!(cache_->valid && cache_->scene == scene.rgb)) {
+    cache_->valid = false;
+    signalCodes(scene, false, cache_.get(), cache_->signal);
+    cache_->scene = scene.rgb;
+    cache_->valid = true;
+  }
+  quantise(cache_->signal, noise, f.data.data());
   return f;
 }
 

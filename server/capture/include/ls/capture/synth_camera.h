@@ -144,10 +144,14 @@ class SynthCamera {
   /// Frame t, rendered from scene(t). Pure in (map, options, t).
   RawFrame frame(std::uint64_t t) const;
   /// Frame t rendered from a given fine scene (fineWidth x fineHeight; another size gives a
-  /// black frame), exposure g(t), noise of t.
-  /// Cost (one core, 1024 x 1024, park.exr): 123 ms RGB16, 74 ms Mono16 (CPU time); building
-  /// the camera (its sample table, 4 M unprojections) 0.58 s.
+  /// black frame), exposure g(t), noise of t. The noise-free codes of the last scene are
+  /// cached (shared by copies, thread-safe): a frame of the same scene only adds noise and
+  /// quantises; the refined pixels' sample cells are cached too.
   RawFrame render(const PolarMap& scene, std::uint64_t t) const;
+  /// The same frame the straightforward way: no caches, std::log instead of the fast
+  /// logarithm (error < 1e-9), the same noise. Within one code of render() (equal but where
+  /// a value lies within ~1e-6 code of a rounding edge). For tests.
+  RawFrame renderUncached(const PolarMap& scene, std::uint64_t t) const;
 
  private:
   SynthCamera() = default;
@@ -163,6 +167,14 @@ class SynthCamera {
   // Per pixel: s^2 fine-cell indices of its samples (kOutside for black), row-major.
   std::shared_ptr<const std::vector<std::uint32_t>> sampleCells_;
   std::shared_ptr<const std::vector<float>> logGain_;   // a ln V + fixed pattern, per pixel
+  struct Cache;
+  std::shared_ptr<Cache> cache_;  // the render cache (synth_camera.cpp)
+
+  // Noise-free codes a ln E + lowCode + a ln exposure (+ a ln V + pattern) of a scene, per pixel
+  // and channel; refined pixels' sample runs taken from / kept in cache when given.
+  void signalCodes(const PolarMap& scene, bool exactLog, Cache* cache,
+                   std::vector<float>& out) const;
+  RawFrame renderWith(const PolarMap& scene, std::uint64_t t, bool reference) const;
 };
 
 /// Writes frames [0, frames) of a camera into dir: frame_%05d.png (16-bit PNG, RGB or gray,
