@@ -1,6 +1,7 @@
 #include "ls/capture/synth_camera.h"
 
 #include <algorithm>
+#include <bit>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -80,28 +81,27 @@ double animationPeak(const PolarMap& base, double lmax, const AnimationOptions& 
 
 
 // Noise-free code of black (E = 0): far below code 0, whatever the noise.
-constexpr double kBlackCode = -1e9;
+constexpr float kBlackCode = -1e9f;
 // Refined pixels whose sample runs the cache keeps before it starts afresh (~0.5 KB each).
 constexpr std::size_t kMaxRefinedPixels = 1u << 17;
 
-// ln v for finite v > 0 (a double from float sums: never subnormal): v = m 2^e with m in
-// [sqrt(1/2), sqrt(2)), ln m = 2 atanh(z) = 2 (z + z^3/3 + ... + z^9/9), z = (m - 1)/(m + 1),
-// |z| <= 0.172: error < 1e-9 (one code is 1/216.9 of ln).
-double fastLn(double v) {
-  std::uint64_t bits;
-  std::memcpy(&bits, &v, sizeof bits);
-  int e = static_cast<int>((bits >> 52) & 0x7FF) - 1023;
-  bits = (bits & 0x000FFFFFFFFFFFFFull) | 0x3FF0000000000000ull;  // m in [1, 2)
-  double m;
-  std::memcpy(&m, &bits, sizeof m);
-  if (m > 1.4142135623730951) {
-    m *= 0.5;
-    ++e;
-  }
-  const double z = (m - 1.0) / (m + 1.0), z2 = z * z;
-  const double series =
-      1.0 + z2 * (1.0 / 3.0 + z2 * (1.0 / 5.0 + z2 * (1.0 / 7.0 + z2 * (1.0 / 9.0))));
-  return static_cast<double>(e) * 0.6931471805599453 + 2.0 * z * series;
+// ln v for v > 0 (finite or +inf; subnormal too), branch-free so that loops vectorise:
+// v = m 2^e with m in [sqrt(1/2), sqrt(2)), ln m = 2 atanh(z) = 2 (z + z^3/3 + z^5/5 + z^7/7),
+// z = (m - 1)/(m + 1), |z| <= 0.172: error < 1e-7 + float rounding (~3e-6 at e = 128), while
+// one code is 1/216.9 = 4.6e-3 of ln.
+float fastLn(float v) {
+  const bool tiny = v < 0x1p-100f;  // subnormal or near: scale up first
+  const float scaled = tiny ? v * 0x1p100f : v;
+  std::uint32_t bits = std::bit_cast<std::uint32_t>(scaled);
+  int e = static_cast<int>(bits >> 23) - 127 - (tiny ? 100 : 0);
+  bits = (bits & 0x007FFFFFu) | 0x3F800000u;  // m in [1, 2)
+  float m = std::bit_cast<float>(bits);
+  const bool high = m > 1.41421356f;
+  m = high ? 0.5f * m : m;
+  e += high ? 1 : 0;
+  const float z = (m - 1.0f) / (m + 1.0f), z2 = z * z;
+  const float series = 1.0f + z2 * (1.0f / 3.0f + z2 * (1.0f / 5.0f + z2 * (1.0f / 7.0f)));
+  return static_cast<float>(e) * 0.693147181f + 2.0f * z * series;
 }
 
 // N(0, 1) as 4096 equiprobable levels: level k = Phi^-1((k + 1/2) / 4096), scaled so that the
@@ -205,12 +205,20 @@ std::vector<std::uint32_t> refinedCells(const FisheyeLens& lens, int x, int y, i
 }  // namespace
 
 // The render cache, shared by copies of a camera: the noise-free codes of the last scene
-// rendered (with that scene, to compare), and the refined pixels' sample runs (fixed by the
-// lens, so kept across scenes).
+// rendered (its rgb stays in scratch, to compare), and the refined pixels' sample runs (fixed
+// by the lens, so kept across scenes).
+struct SynthCamera::Scratch {
+  std::vector<float> rgb;      // the scene + one black cell
+  std::vector<float> cellMax;  // per cell: max over channels
+  std::vector<float> lo, hi, rowLo, rowHi;
+  std::vector<std::uint8_t> refine;
+  std::vector<float> means;    // E per pixel and channel
+};
+
 struct SynthCamera::Cache {
   std::mutex mutex;
-  bool valid = false;
-  std::vector<float> scene;
+  Scratch scratch;  // per-render buffers, kept to spare the allocations
+  bool valid = false;         // signal holds the codes of the scene in scratch.rgb
   std::vector<float> signal;
   std::unordered_map<std::uint32_t, std::vector<std::uint32_t>> refined;
 };
@@ -376,12 +384,14 @@ Status SynthCamera::init(PolarMap fine, const SynthCameraOptions& options) {
   const std::size_t perPixel = static_cast<std::size_t>(s) * s;
   auto cells = std::make_shared<std::vector<std::uint32_t>>(pixels * perPixel);
   std::uint32_t* out = cells->data();
+  const auto black = static_cast<std::uint32_t>(o.fineWidth) * static_cast<std::uint32_t>(o.fineHeight);
   for (int y = 0; y < lens.height; ++y) {
     for (int x = 0; x < lens.width; ++x) {
       for (int b = 0; b < s; ++b) {
         for (int a = 0; a < s; ++a) {
-          *out++ = sampleCell(lens, x + (a + 0.5) / s, y + (b + 0.5) / s, o.fineWidth,
-                              o.fineHeight);
+          const std::uint32_t c = sampleCell(lens, x + (a + 0.5) / s, y + (b + 0.5) / s,
+                                             o.fineWidth, o.fineHeight);
+          *out++ = c == kOutside ? black : c;
         }
       }
     }
@@ -468,36 +478,58 @@ void SynthCamera::signalCodes(const PolarMap& scene, bool exactLog, Cache* cache
   const std::size_t pixels = static_cast<std::size_t>(w) * h;
   out.resize(pixels * static_cast<std::size_t>(channels));
   const double offset = o.lowCode + slope_ * std::log(exposure_);  // code of L = 1 at g = 1
-  const float bright = static_cast<float>(o.refineFraction * maxValue(scene));
   const int s = o.supersample;
   const std::size_t perPixel = static_cast<std::size_t>(s) * s;
-  const float* rgb = scene.rgb.data();
   const std::uint32_t* cells = sampleCells_->data();
   const float* logGain = logGain_ ? logGain_->data() : nullptr;
+  Scratch local;
+  Scratch& sc = cache ? cache->scratch : local;
+
+  // The scene's rgb with one black cell appended (index cellCount: the samples outside the
+  // image circle), and per cell the largest channel; their maximum is the scene's.
+  const std::size_t cellCount = scene.cellCount();
+  sc.rgb.resize(3 * (cellCount + 1));
+  std::copy(scene.rgb.begin(), scene.rgb.end(), sc.rgb.begin());
+  std::fill(sc.rgb.end() - 3, sc.rgb.end(), 0.0f);
+  sc.cellMax.resize(cellCount + 1);
+  float sceneMax = 0.0f;
+  {
+    const float* c = sc.rgb.data();
+    float* cellMax = sc.cellMax.data();
+    for (std::size_t i = 0; i <= cellCount; ++i) {
+      const float m = std::max(c[3 * i], std::max(c[3 * i + 1], c[3 * i + 2]));
+      cellMax[i] = m;
+      sceneMax = std::max(sceneMax, m);
+    }
+  }
+  const float* rgb = sc.rgb.data();
+  const float bright = static_cast<float>(o.refineFraction * sceneMax);
 
   // Pass 1: which pixels to refine: the 3 x 3 neighbourhood is bright and not uniform (a sun's
   // edge may pass between a pixel's own samples). lo, hi = smallest and largest sample radiance
   // (max over channels) per pixel, then their 3 x 3 min and max, rows first then columns.
-  std::vector<std::uint8_t> refine(pixels, 0);
+  sc.refine.assign(pixels, 0);
   if (o.refineSupersample > s) {
-    std::vector<float> lo(pixels), hi(pixels);
+    sc.lo.resize(pixels);
+    sc.hi.resize(pixels);
+    sc.rowLo.resize(pixels);
+    sc.rowHi.resize(pixels);
+    const float* cellMax = sc.cellMax.data();
+    float* lo = sc.lo.data();
+    float* hi = sc.hi.data();
     for (std::size_t p = 0; p < pixels; ++p) {
       const std::uint32_t* pc = cells + p * perPixel;
       float l = std::numeric_limits<float>::max(), hh = 0.0f;
       for (std::size_t k = 0; k < perPixel; ++k) {
-        if (pc[k] == kOutside) {
-          l = 0.0f;
-          continue;
-        }
-        const float* c = rgb + 3 * static_cast<std::size_t>(pc[k]);
-        const float m = std::max(c[0], std::max(c[1], c[2]));
+        const float m = cellMax[pc[k]];
         l = std::min(l, m);
         hh = std::max(hh, m);
       }
       lo[p] = l;
       hi[p] = hh;
     }
-    std::vector<float> rowLo(pixels), rowHi(pixels);
+    float* rowLo = sc.rowLo.data();
+    float* rowHi = sc.rowHi.data();
     for (int y = 0; y < h; ++y) {
       const std::size_t row = static_cast<std::size_t>(y) * w;
       for (int x = 0; x < w; ++x) {
@@ -517,20 +549,22 @@ void SynthCamera::signalCodes(const PolarMap& scene, bool exactLog, Cache* cache
           nl = std::min(nl, rowLo[row + w + x]);
           nh = std::max(nh, rowHi[row + w + x]);
         }
-        refine[row + x] = nh >= bright && nh > 0.0f && nl < 0.5f * nh ? 1 : 0;
+        sc.refine[row + x] = nh >= bright && nh > 0.0f && nl < 0.5f * nh ? 1 : 0;
       }
     }
   }
 
-  // Pass 2: pixel footprint means E, noise-free codes a ln E + offset (+ a ln V + pattern).
+  // Pass 2: pixel footprint means E per pixel and channel (Mono16: the luminance).
   const int r = o.refineSupersample;
   const double refineCount = static_cast<double>(r) * r;
+  const double inverseCount = 1.0 / static_cast<double>(perPixel);
   std::vector<std::uint32_t> scratch;
+  sc.means.resize(out.size());
+  float* means = sc.means.data();
   if (cache && cache->refined.size() > kMaxRefinedPixels) cache->refined.clear();
   for (std::size_t p = 0; p < pixels; ++p) {
-    double e[3] = {0.0, 0.0, 0.0};
-    double n = static_cast<double>(perPixel);
-    if (refine[p]) {
+    double v[3];
+    if (sc.refine[p]) {
       // refineSupersample^2 samples as (cell, count) runs; cached per pixel (lens only).
       const int x = static_cast<int>(p % static_cast<std::size_t>(w));
       const int y = static_cast<int>(p / static_cast<std::size_t>(w));
@@ -546,6 +580,7 @@ void SynthCamera::signalCodes(const PolarMap& scene, bool exactLog, Cache* cache
       } else {
         scratch = refinedCells(lens, x, y, r, o.fineWidth, o.fineHeight);
       }
+      double e[3] = {0.0, 0.0, 0.0};
       for (std::size_t k = 0; k + 1 < runs->size(); k += 2) {
         const float* c = rgb + 3 * static_cast<std::size_t>((*runs)[k]);
         const double count = (*runs)[k + 1];
@@ -553,27 +588,50 @@ void SynthCamera::signalCodes(const PolarMap& scene, bool exactLog, Cache* cache
         e[1] += count * c[1];
         e[2] += count * c[2];
       }
-      n = refineCount;
+      v[0] = e[0] / refineCount;
+      v[1] = e[1] / refineCount;
+      v[2] = e[2] / refineCount;
     } else {
-      // s x s samples from the table, nearest fine cell each (outside: black).
+      // s x s samples from the table, nearest fine cell each (outside: the black cell).
       const std::uint32_t* pc = cells + p * perPixel;
+      float e[3] = {0.0f, 0.0f, 0.0f};
       for (std::size_t k = 0; k < perPixel; ++k) {
-        if (pc[k] == kOutside) continue;
         const float* c = rgb + 3 * static_cast<std::size_t>(pc[k]);
         e[0] += c[0];
         e[1] += c[1];
         e[2] += c[2];
       }
+      v[0] = e[0] * inverseCount;
+      v[1] = e[1] * inverseCount;
+      v[2] = e[2] * inverseCount;
     }
-    double v[3] = {e[0] / n, e[1] / n, e[2] / n};
-    if (!o.color) v[0] = luminance(v[0], v[1], v[2]);
-    for (int c = 0; c < channels; ++c) {
-      const std::size_t k = p * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c);
-      double code = v[c] > 0.0 ? slope_ * (exactLog ? std::log(v[c]) : fastLn(v[c])) + offset
-                               : kBlackCode;
-      if (logGain) code += logGain[k];
-      out[k] = static_cast<float>(code);
+    if (o.color) {
+      means[3 * p] = static_cast<float>(v[0]);
+      means[3 * p + 1] = static_cast<float>(v[1]);
+      means[3 * p + 2] = static_cast<float>(v[2]);
+    } else {
+      means[p] = static_cast<float>(luminance(v[0], v[1], v[2]));
     }
+  }
+
+  // Pass 3: noise-free codes a ln E + offset (+ a ln V + pattern); black far below code 0.
+  const std::size_t n = out.size();
+  float* codes = out.data();
+  if (exactLog) {
+    for (std::size_t k = 0; k < n; ++k) {
+      codes[k] = means[k] > 0.0f
+                     ? static_cast<float>(slope_ * std::log(static_cast<double>(means[k])) + offset)
+                     : kBlackCode;
+    }
+  } else {
+    const float a = static_cast<float>(slope_), b = static_cast<float>(offset);
+    for (std::size_t k = 0; k < n; ++k) {
+      const float m = means[k];
+      codes[k] = m > 0.0f ? a * fastLn(m) + b : kBlackCode;
+    }
+  }
+  if (logGain) {
+    for (std::size_t k = 0; k < n; ++k) codes[k] += logGain[k];
   }
 }
 
@@ -616,10 +674,11 @@ RawFrame SynthCamera::renderWith(const PolarMap& scene, std::uint64_t t, bool re
     quantise(signal, noise, f.data.data());
     return f;
   }
-  if (!(cache_->valid && cache_->scene == scene.rgb)) {
+  const std::vector<float>& last = cache_->scratch.rgb;  // the last scene + its black cell
+  if (!(cache_->valid && last.size() == scene.rgb.size() + 3 &&
+        std::equal(scene.rgb.begin(), scene.rgb.end(), last.begin()))) {
     cache_->valid = false;
     signalCodes(scene, false, cache_.get(), cache_->signal);
-    cache_->scene = scene.rgb;
     cache_->valid = true;
   }
   quantise(cache_->signal, noise, f.data.data());

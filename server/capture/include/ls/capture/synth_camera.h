@@ -26,7 +26,15 @@
 //   X   = exposure * g(t) * V(rho) * E          sensor signal, window X in [1, 10^decades]
 //   c   = round(a ln X + lowCode + n + f)       a = (highCode - lowCode) / ln(10^decades)
 //         clamped to [0, 2^bits - 1]; n ~ N(0, noiseSigmaCodes^2) new per frame, pixel and
-//         channel (seeded by (seed, t)); f ~ N(0, fixedPatternSigmaCodes^2) fixed per pixel.
+//         channel (seeded by (seed, t); counter-based: a hash of (seed, t, value index) picks
+//         one of 4096 equiprobable normal quantiles, variance exactly 1, tails cut at 3.6
+//         sigma); f ~ N(0, fixedPatternSigmaCodes^2) fixed per pixel.
+// Speed: the noise-free codes (a ln(exposure V E) + lowCode + f) of the last scene rendered
+// are cached, so a static scene costs only noise and rounding per frame; ln is a fast
+// polynomial (error < 1e-5 code). Cost (one core, park.exr, CPU time, busy machine):
+// 1024 x 1024 static 5.5 ms RGB16 / 2.1 ms Mono16; rotate or seam-sun (Animator + render)
+// 35-43 ms RGB16 / 23 ms Mono16; 512 x 512 static 1.6 / 1.0 ms, animated 12 / 9.5 ms.
+// Building the camera (its sample table, 4 M unprojections) 0.58 s.
 // Clipping: X below exp(-lowCode / a) (0.79 with the defaults) gives code 0, X above
 // 10^decades exp((2^bits - 1 - highCode) / a) (1.8e8) gives the top code. Black (E = 0) is
 // code 0 (plus noise), which the log response reads as its floor exp(-lowCode / a) / exposure,
@@ -141,7 +149,9 @@ class SynthCamera {
   PolarMap scene(std::uint64_t t) const;
   /// The ground truth of frame t, truthWidth x truthHeight.
   PolarMap truth(std::uint64_t t) const;
-  /// Frame t, rendered from scene(t). Pure in (map, options, t).
+  /// Frame t, rendered from scene(t) (a static scene: from the base map, without a copy).
+  /// Pure in (map, options, t): any frame alone, in any order, equals the same frame in
+  /// sequence.
   RawFrame frame(std::uint64_t t) const;
   /// Frame t rendered from a given fine scene (fineWidth x fineHeight; another size gives a
   /// black frame), exposure g(t), noise of t. The noise-free codes of the last scene are
@@ -164,9 +174,11 @@ class SynthCamera {
   double exposure_ = 1.0;
   double slope_ = 0.0;       // a
   double mapMax_ = 0.0;      // largest channel value of the base map
-  // Per pixel: s^2 fine-cell indices of its samples (kOutside for black), row-major.
+  // Per pixel: s^2 fine-cell indices of its samples (index fineWidth fineHeight: outside,
+  // black), row-major.
   std::shared_ptr<const std::vector<std::uint32_t>> sampleCells_;
   std::shared_ptr<const std::vector<float>> logGain_;   // a ln V + fixed pattern, per pixel
+  struct Scratch;
   struct Cache;
   std::shared_ptr<Cache> cache_;  // the render cache (synth_camera.cpp)
 
