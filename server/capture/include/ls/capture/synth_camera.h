@@ -31,7 +31,7 @@
 //         sigma); f ~ N(0, fixedPatternSigmaCodes^2) fixed per pixel.
 // Speed: the noise-free codes (a ln(exposure V E) + lowCode + f) of the last scene rendered
 // are cached, so a static scene costs only noise and rounding per frame; ln is a fast
-// polynomial (error < 1e-5 code). Cost (one core, park.exr, CPU time, busy machine):
+// float polynomial (error < 1e-3 code, mostly float rounding). Cost (one core, park.exr, CPU time, busy machine):
 // 1024 x 1024 static 5.5 ms RGB16 / 2.1 ms Mono16; rotate or seam-sun (Animator + render)
 // 35-43 ms RGB16 / 23 ms Mono16; 512 x 512 static 1.6 / 1.0 ms, animated 12 / 9.5 ms.
 // Building the camera (its sample table, 4 M unprojections) 0.58 s.
@@ -158,9 +158,9 @@ class SynthCamera {
   /// cached (shared by copies, thread-safe): a frame of the same scene only adds noise and
   /// quantises; the refined pixels' sample cells are cached too.
   RawFrame render(const PolarMap& scene, std::uint64_t t) const;
-  /// The same frame the straightforward way: no caches, std::log instead of the fast
-  /// logarithm (error < 1e-9), the same noise. Within one code of render() (equal but where
-  /// a value lies within ~1e-6 code of a rounding edge). For tests.
+  /// The same frame the straightforward way: no caches, std::log in double instead of the
+  /// fast logarithm, the same noise. Within one code of render(), equal but where a value lies
+  /// within ~1e-3 code of a rounding edge (~2 in 1e5 values). For tests.
   RawFrame renderUncached(const PolarMap& scene, std::uint64_t t) const;
 
  private:
