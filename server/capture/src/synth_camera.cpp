@@ -209,9 +209,7 @@ std::vector<std::uint32_t> refinedCells(const FisheyeLens& lens, int x, int y, i
 // by the lens, so kept across scenes).
 struct SynthCamera::Scratch {
   std::vector<float> rgb;      // the scene + one black cell
-  std::vector<float> cellMax;  // per cell: max over channels
   std::vector<float> lo, hi, rowLo, rowHi;
-  std::vector<std::uint8_t> refine;
   std::vector<float> means;    // E per pixel and channel
 };
 
@@ -486,48 +484,63 @@ void SynthCamera::signalCodes(const PolarMap& scene, bool exactLog, Cache* cache
   Scratch& sc = cache ? cache->scratch : local;
 
   // The scene's rgb with one black cell appended (index cellCount: the samples outside the
-  // image circle), and per cell the largest channel; their maximum is the scene's.
+  // image circle); the largest channel value of the scene.
   const std::size_t cellCount = scene.cellCount();
   sc.rgb.resize(3 * (cellCount + 1));
   std::copy(scene.rgb.begin(), scene.rgb.end(), sc.rgb.begin());
   std::fill(sc.rgb.end() - 3, sc.rgb.end(), 0.0f);
-  sc.cellMax.resize(cellCount + 1);
   float sceneMax = 0.0f;
-  {
-    const float* c = sc.rgb.data();
-    float* cellMax = sc.cellMax.data();
-    for (std::size_t i = 0; i <= cellCount; ++i) {
-      const float m = std::max(c[3 * i], std::max(c[3 * i + 1], c[3 * i + 2]));
-      cellMax[i] = m;
-      sceneMax = std::max(sceneMax, m);
-    }
-  }
+  for (float v : sc.rgb) sceneMax = std::max(sceneMax, v);
   const float* rgb = sc.rgb.data();
   const float bright = static_cast<float>(o.refineFraction * sceneMax);
+  const bool refining = o.refineSupersample > s;
 
-  // Pass 1: which pixels to refine: the 3 x 3 neighbourhood is bright and not uniform (a sun's
-  // edge may pass between a pixel's own samples). lo, hi = smallest and largest sample radiance
-  // (max over channels) per pixel, then their 3 x 3 min and max, rows first then columns.
-  sc.refine.assign(pixels, 0);
-  if (o.refineSupersample > s) {
+  // Pass 1: pixel footprint means E per pixel and channel (Mono16: the luminance) from the s x s
+  // samples of the table, nearest fine cell each (outside: the black cell); with them lo, hi =
+  // the smallest and largest sample radiance (max over channels), for the refinement test.
+  sc.means.resize(out.size());
+  float* means = sc.means.data();
+  if (refining) {
     sc.lo.resize(pixels);
     sc.hi.resize(pixels);
-    sc.rowLo.resize(pixels);
-    sc.rowHi.resize(pixels);
-    const float* cellMax = sc.cellMax.data();
-    float* lo = sc.lo.data();
-    float* hi = sc.hi.data();
-    for (std::size_t p = 0; p < pixels; ++p) {
-      const std::uint32_t* pc = cells + p * perPixel;
-      float l = std::numeric_limits<float>::max(), hh = 0.0f;
-      for (std::size_t k = 0; k < perPixel; ++k) {
-        const float m = cellMax[pc[k]];
-        l = std::min(l, m);
-        hh = std::max(hh, m);
-      }
+  }
+  float* lo = sc.lo.data();
+  float* hi = sc.hi.data();
+  const double inverseCount = 1.0 / static_cast<double>(perPixel);
+  for (std::size_t p = 0; p < pixels; ++p) {
+    const std::uint32_t* pc = cells + p * perPixel;
+    float e[3] = {0.0f, 0.0f, 0.0f};
+    float l = std::numeric_limits<float>::max(), hh = 0.0f;
+    for (std::size_t k = 0; k < perPixel; ++k) {
+      const float* c = rgb + 3 * static_cast<std::size_t>(pc[k]);
+      e[0] += c[0];
+      e[1] += c[1];
+      e[2] += c[2];
+      const float m = std::max(c[0], std::max(c[1], c[2]));
+      l = std::min(l, m);
+      hh = std::max(hh, m);
+    }
+    if (refining) {
       lo[p] = l;
       hi[p] = hh;
     }
+    const double v[3] = {e[0] * inverseCount, e[1] * inverseCount, e[2] * inverseCount};
+    if (o.color) {
+      means[3 * p] = static_cast<float>(v[0]);
+      means[3 * p + 1] = static_cast<float>(v[1]);
+      means[3 * p + 2] = static_cast<float>(v[2]);
+    } else {
+      means[p] = static_cast<float>(luminance(v[0], v[1], v[2]));
+    }
+  }
+
+  // Pass 2: refine where the 3 x 3 neighbourhood is bright and not uniform (a sun's edge may
+  // pass between a pixel's own samples): its 3 x 3 min of lo and max of hi (rows first, then
+  // columns), and for those pixels E again from refineSupersample^2 samples, as (cell, count)
+  // runs cached per pixel (they depend on the lens only).
+  if (refining) {
+    sc.rowLo.resize(pixels);
+    sc.rowHi.resize(pixels);
     float* rowLo = sc.rowLo.data();
     float* rowHi = sc.rowHi.data();
     for (int y = 0; y < h; ++y) {
@@ -540,6 +553,10 @@ void SynthCamera::signalCodes(const PolarMap& scene, bool exactLog, Cache* cache
         rowHi[row + x] = hh;
       }
     }
+    const int r = o.refineSupersample;
+    const double refineCount = static_cast<double>(r) * r;
+    std::vector<std::uint32_t> scratch;
+    if (cache && cache->refined.size() > kMaxRefinedPixels) cache->refined.clear();
     for (int y = 0; y < h; ++y) {
       const std::size_t row = static_cast<std::size_t>(y) * w;
       for (int x = 0; x < w; ++x) {
@@ -549,68 +566,37 @@ void SynthCamera::signalCodes(const PolarMap& scene, bool exactLog, Cache* cache
           nl = std::min(nl, rowLo[row + w + x]);
           nh = std::max(nh, rowHi[row + w + x]);
         }
-        sc.refine[row + x] = nh >= bright && nh > 0.0f && nl < 0.5f * nh ? 1 : 0;
-      }
-    }
-  }
-
-  // Pass 2: pixel footprint means E per pixel and channel (Mono16: the luminance).
-  const int r = o.refineSupersample;
-  const double refineCount = static_cast<double>(r) * r;
-  const double inverseCount = 1.0 / static_cast<double>(perPixel);
-  std::vector<std::uint32_t> scratch;
-  sc.means.resize(out.size());
-  float* means = sc.means.data();
-  if (cache && cache->refined.size() > kMaxRefinedPixels) cache->refined.clear();
-  for (std::size_t p = 0; p < pixels; ++p) {
-    double v[3];
-    if (sc.refine[p]) {
-      // refineSupersample^2 samples as (cell, count) runs; cached per pixel (lens only).
-      const int x = static_cast<int>(p % static_cast<std::size_t>(w));
-      const int y = static_cast<int>(p / static_cast<std::size_t>(w));
-      const std::vector<std::uint32_t>* runs = &scratch;
-      if (cache) {
-        auto it = cache->refined.find(static_cast<std::uint32_t>(p));
-        if (it == cache->refined.end()) {
-          it = cache->refined.emplace(static_cast<std::uint32_t>(p),
-                                      refinedCells(lens, x, y, r, o.fineWidth, o.fineHeight))
-                   .first;
+        if (!(nh >= bright && nh > 0.0f && nl < 0.5f * nh)) continue;
+        const std::size_t p = row + x;
+        const std::vector<std::uint32_t>* runs = &scratch;
+        if (cache) {
+          auto it = cache->refined.find(static_cast<std::uint32_t>(p));
+          if (it == cache->refined.end()) {
+            it = cache->refined.emplace(static_cast<std::uint32_t>(p),
+                                        refinedCells(lens, x, y, r, o.fineWidth, o.fineHeight))
+                     .first;
+          }
+          runs = &it->second;
+        } else {
+          scratch = refinedCells(lens, x, y, r, o.fineWidth, o.fineHeight);
         }
-        runs = &it->second;
-      } else {
-        scratch = refinedCells(lens, x, y, r, o.fineWidth, o.fineHeight);
+        double e[3] = {0.0, 0.0, 0.0};
+        for (std::size_t k = 0; k + 1 < runs->size(); k += 2) {
+          const float* c = rgb + 3 * static_cast<std::size_t>((*runs)[k]);
+          const double count = (*runs)[k + 1];
+          e[0] += count * c[0];
+          e[1] += count * c[1];
+          e[2] += count * c[2];
+        }
+        const double v[3] = {e[0] / refineCount, e[1] / refineCount, e[2] / refineCount};
+        if (o.color) {
+          means[3 * p] = static_cast<float>(v[0]);
+          means[3 * p + 1] = static_cast<float>(v[1]);
+          means[3 * p + 2] = static_cast<float>(v[2]);
+        } else {
+          means[p] = static_cast<float>(luminance(v[0], v[1], v[2]));
+        }
       }
-      double e[3] = {0.0, 0.0, 0.0};
-      for (std::size_t k = 0; k + 1 < runs->size(); k += 2) {
-        const float* c = rgb + 3 * static_cast<std::size_t>((*runs)[k]);
-        const double count = (*runs)[k + 1];
-        e[0] += count * c[0];
-        e[1] += count * c[1];
-        e[2] += count * c[2];
-      }
-      v[0] = e[0] / refineCount;
-      v[1] = e[1] / refineCount;
-      v[2] = e[2] / refineCount;
-    } else {
-      // s x s samples from the table, nearest fine cell each (outside: the black cell).
-      const std::uint32_t* pc = cells + p * perPixel;
-      float e[3] = {0.0f, 0.0f, 0.0f};
-      for (std::size_t k = 0; k < perPixel; ++k) {
-        const float* c = rgb + 3 * static_cast<std::size_t>(pc[k]);
-        e[0] += c[0];
-        e[1] += c[1];
-        e[2] += c[2];
-      }
-      v[0] = e[0] * inverseCount;
-      v[1] = e[1] * inverseCount;
-      v[2] = e[2] * inverseCount;
-    }
-    if (o.color) {
-      means[3 * p] = static_cast<float>(v[0]);
-      means[3 * p + 1] = static_cast<float>(v[1]);
-      means[3 * p + 2] = static_cast<float>(v[2]);
-    } else {
-      means[p] = static_cast<float>(luminance(v[0], v[1], v[2]));
     }
   }
 
