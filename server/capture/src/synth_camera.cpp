@@ -105,7 +105,7 @@ float fastLn(float v) {
 }
 
 // N(0, 1) as 4096 equiprobable levels: level k = Phi^-1((k + 1/2) / 4096), scaled so that the
-// table's variance is exactly 1 (it ends at +-3.6 sigma). Codes are integers, so the levels'
+// table's variance is exactly 1 (it ends at +-3.67 sigma). Codes are integers, so the levels'
 // spacing (<= 0.02 sigma in the bulk) is invisible.
 constexpr int kGaussianBits = 12;
 const std::vector<float>& gaussianTable() {

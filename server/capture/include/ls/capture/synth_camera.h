@@ -27,14 +27,15 @@
 //   c   = round(a ln X + lowCode + n + f)       a = (highCode - lowCode) / ln(10^decades)
 //         clamped to [0, 2^bits - 1]; n ~ N(0, noiseSigmaCodes^2) new per frame, pixel and
 //         channel (seeded by (seed, t); counter-based: a hash of (seed, t, value index) picks
-//         one of 4096 equiprobable normal quantiles, variance exactly 1, tails cut at 3.6
+//         one of 4096 equiprobable normal quantiles, variance exactly 1, tails cut at 3.67
 //         sigma); f ~ N(0, fixedPatternSigmaCodes^2) fixed per pixel.
 // Speed: the noise-free codes (a ln(exposure V E) + lowCode + f) of the last scene rendered
 // are cached, so a static scene costs only noise and rounding per frame; ln is a fast
-// float polynomial (error < 1e-3 code, mostly float rounding). Cost (one core, park.exr, CPU time, busy machine):
-// 1024 x 1024 static 5.5 ms RGB16 / 2.1 ms Mono16; rotate or seam-sun (Animator + render)
-// 35-43 ms RGB16 / 23 ms Mono16; 512 x 512 static 1.6 / 1.0 ms, animated 12 / 9.5 ms.
-// Building the camera (its sample table, 4 M unprojections) 0.58 s.
+// float polynomial (error < 1e-3 code, mostly float rounding). Cost per frame (one core,
+// park.exr, Google Benchmark medians): 1024 x 1024 static 5.8 ms RGB16 / 2.2 ms Mono16,
+// rotate or seam-sun (Animator + render) 38 ms / 21 ms; 512 x 512 static 1.7 / 0.9 ms,
+// animated 11 / 8.5 ms (was 113-126 ms RGB16, 73-78 ms Mono16 at 1024). Building the camera
+// (its sample table, 4 M unprojections) 0.58 s; its render cache holds ~46 MB at 1024 x 1024.
 // Clipping: X below exp(-lowCode / a) (0.79 with the defaults) gives code 0, X above
 // 10^decades exp((2^bits - 1 - highCode) / a) (1.8e8) gives the top code. Black (E = 0) is
 // code 0 (plus noise), which the log response reads as its floor exp(-lowCode / a) / exposure,
