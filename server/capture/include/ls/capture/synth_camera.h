@@ -26,7 +26,16 @@
 //   X   = exposure * g(t) * V(rho) * E          sensor signal, window X in [1, 10^decades]
 //   c   = round(a ln X + lowCode + n + f)       a = (highCode - lowCode) / ln(10^decades)
 //         clamped to [0, 2^bits - 1]; n ~ N(0, noiseSigmaCodes^2) new per frame, pixel and
-//         channel (seeded by (seed, t)); f ~ N(0, fixedPatternSigmaCodes^2) fixed per pixel.
+//         channel (seeded by (seed, t); counter-based: a hash of (seed, t, value index) picks
+//         one of 4096 equiprobable normal quantiles, variance exactly 1, tails cut at 3.67
+//         sigma); f ~ N(0, fixedPatternSigmaCodes^2) fixed per pixel.
+// Speed: the noise-free codes (a ln(exposure V E) + lowCode + f) of the last scene rendered
+// are cached, so a static scene costs only noise and rounding per frame; ln is a fast
+// float polynomial (error < 1e-3 code, mostly float rounding). Cost per frame (one core,
+// park.exr, Google Benchmark medians): 1024 x 1024 static 5.8 ms RGB16 / 2.2 ms Mono16,
+// rotate or seam-sun (Animator + render) 38 ms / 21 ms; 512 x 512 static 1.7 / 0.9 ms,
+// animated 11 / 8.5 ms (was 113-126 ms RGB16, 73-78 ms Mono16 at 1024). Building the camera
+// (its sample table, 4 M unprojections) 0.58 s; its render cache holds ~46 MB at 1024 x 1024.
 // Clipping: X below exp(-lowCode / a) (0.79 with the defaults) gives code 0, X above
 // 10^decades exp((2^bits - 1 - highCode) / a) (1.8e8) gives the top code. Black (E = 0) is
 // code 0 (plus noise), which the log response reads as its floor exp(-lowCode / a) / exposure,
@@ -141,13 +150,19 @@ class SynthCamera {
   PolarMap scene(std::uint64_t t) const;
   /// The ground truth of frame t, truthWidth x truthHeight.
   PolarMap truth(std::uint64_t t) const;
-  /// Frame t, rendered from scene(t). Pure in (map, options, t).
+  /// Frame t, rendered from scene(t) (a static scene: from the base map, without a copy).
+  /// Pure in (map, options, t): any frame alone, in any order, equals the same frame in
+  /// sequence.
   RawFrame frame(std::uint64_t t) const;
   /// Frame t rendered from a given fine scene (fineWidth x fineHeight; another size gives a
-  /// black frame), exposure g(t), noise of t.
-  /// Cost (one core, 1024 x 1024, park.exr): 123 ms RGB16, 74 ms Mono16 (CPU time); building
-  /// the camera (its sample table, 4 M unprojections) 0.58 s.
+  /// black frame), exposure g(t), noise of t. The noise-free codes of the last scene are
+  /// cached (shared by copies, thread-safe): a frame of the same scene only adds noise and
+  /// quantises; the refined pixels' sample cells are cached too.
   RawFrame render(const PolarMap& scene, std::uint64_t t) const;
+  /// The same frame the straightforward way: no caches, std::log in double instead of the
+  /// fast logarithm, the same noise. Within one code of render(), equal but where a value lies
+  /// within ~1e-3 code of a rounding edge (~2 in 1e5 values). For tests.
+  RawFrame renderUncached(const PolarMap& scene, std::uint64_t t) const;
 
  private:
   SynthCamera() = default;
@@ -160,9 +175,19 @@ class SynthCamera {
   double exposure_ = 1.0;
   double slope_ = 0.0;       // a
   double mapMax_ = 0.0;      // largest channel value of the base map
-  // Per pixel: s^2 fine-cell indices of its samples (kOutside for black), row-major.
+  // Per pixel: s^2 fine-cell indices of its samples (index fineWidth fineHeight: outside,
+  // black), row-major.
   std::shared_ptr<const std::vector<std::uint32_t>> sampleCells_;
   std::shared_ptr<const std::vector<float>> logGain_;   // a ln V + fixed pattern, per pixel
+  struct Scratch;
+  struct Cache;
+  std::shared_ptr<Cache> cache_;  // the render cache (synth_camera.cpp)
+
+  // Noise-free codes a ln E + lowCode + a ln exposure (+ a ln V + pattern) of a scene, per pixel
+  // and channel; refined pixels' sample runs taken from / kept in cache when given.
+  void signalCodes(const PolarMap& scene, bool exactLog, Cache* cache,
+                   std::vector<float>& out) const;
+  RawFrame renderWith(const PolarMap& scene, std::uint64_t t, bool reference) const;
 };
 
 /// Writes frames [0, frames) of a camera into dir: frame_%05d.png (16-bit PNG, RGB or gray,
