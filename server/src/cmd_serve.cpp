@@ -221,7 +221,6 @@ void addServeCommand(CLI::App& app) {
   auto o = std::make_shared<ServeOptions>();
   CLI::App* cmd = app.add_subcommand(
       "serve", "Run the pipeline live and publish layered light frames over ZeroMQ");
-  cmd->set_config("--config", "", "Read options from this file (TOML/INI, CLI11 format)");
   cmd->add_option("--source", o->capture.source,
                   "files:GLOB, video:PATH|DEVICE, aravis:ID, libcamera:ID, synth:MAP")
       ->required();

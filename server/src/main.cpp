@@ -20,6 +20,9 @@ int main(int argc, char** argv) {
                "lightstream-server"};
   app.set_version_flag("--version", std::string("lightstream-server ") + LS_VERSION);
   app.require_subcommand(1);
+  app.fallthrough();  // `serve --config FILE` as well as `--config FILE serve`
+  // Options of any subcommand from a file, one [section] per subcommand, e.g. [serve].
+  app.set_config("--config", "", "Read options from this TOML/INI file: [serve] source = \"...\"");
   ls::cli::addSampleCommand(app);
   ls::cli::addBenchCommand(app);
   ls::cli::addSynthCommand(app);

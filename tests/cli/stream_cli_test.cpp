@@ -207,3 +207,30 @@ TEST(StreamCli, IndependentPythonSubscriberAgrees) {
 
 }  // namespace
 }  // namespace ls
+
+namespace ls {
+namespace {
+
+// serve reads its options from a CLI11 config file as well as from flags.
+TEST(StreamCli, ServeTakesAConfigFile) {
+  const fs::path& d = recording();
+  const int port = basePort() + 6;
+  const fs::path config = test::tempDir() / "serve.ini";
+  {
+    std::FILE* f = std::fopen(config.c_str(), "w");
+    std::fprintf(f, "[serve]\nsource = \"files:%s\"\nlens = \"%s\"\nresponse = \"%s\"\nloop = true\n"
+                    "bind = \"%s\"\nlights = 72\nstream = \"cfg\"\n",
+                 (d / "frame_*.png").c_str(), (d / "lens.yaml").c_str(),
+                 (d / "response.yaml").c_str(), endpoint(port).c_str());
+    std::fclose(f);
+  }
+  Background server("lightstream-server serve --config " + config.string(),
+                    test::tempDir() / "serve7.log");
+  const auto r = run("lightstream-server listen --connect " + endpoint(port) +
+                     " --stream cfg --frames 3 --timeout 20");
+  EXPECT_EQ(r.status, 0) << r.err << test::readFile(test::tempDir() / "serve7.log");
+  EXPECT_NE(r.out.find("lights 72/72"), std::string::npos) << r.out;
+}
+
+}  // namespace
+}  // namespace ls
