@@ -23,12 +23,6 @@
 namespace ls::cli {
 namespace {
 
-FilterKind kindOf(const std::string& name, double fps) {
-  if (name == "iir") return FilterKind::Iir;
-  if (name == "none") return FilterKind::None;
-  return kindFor(fps);
-}
-
 struct Row {
   std::string map, sequence, method, filter;
   std::size_t n = 0;
@@ -48,15 +42,13 @@ void runTemporalBench(const TemporalBenchOptions& o) {
   }
   std::vector<Method> methods;
   for (const std::string& m : o.methods) {
-    const auto method = parseMethod(m);
-    if (!method || *method == Method::MedianCut) {
+    const Method method = methodFromName(m);
+    if (method == Method::MedianCut) {
       throw UserError("temporal bench method must be havran or standard, not '" + m + "'");
     }
-    methods.push_back(*method);
+    methods.push_back(method);
   }
-  for (const std::string& f : o.filters) {
-    if (f != "fir" && f != "iir" && f != "none") throw UserError("unknown filter '" + f + "'");
-  }
+  for (const std::string& f : o.filters) filterFromName(f, o.fps);  // fail before the work
   const std::size_t maxN = *std::max_element(o.counts.begin(), o.counts.end());
   const ShadowScene scene;
   std::vector<Row> rows;
@@ -94,7 +86,7 @@ void runTemporalBench(const TemporalBenchOptions& o) {
           for (const std::string& filterName : o.filters) {
             TemporalFilterOptions fo;
             fo.fps = o.fps;
-            fo.kind = kindOf(filterName, o.fps);
+            fo.kind = filterFromName(filterName, o.fps);
             const bool clusterToo = o.clusterBudget > 0 && n == maxN;
             for (int clustered = 0; clustered <= (clusterToo ? 1 : 0); ++clustered) {
               TemporalFilter filter(fo);

@@ -8,6 +8,10 @@
 
 #include <CLI/CLI.hpp>
 
+#include "ls/core/pattern.h"
+#include "ls/core/temporal_filter.h"
+#include "ls/core/warp.h"
+
 namespace ls::cli {
 
 /// A user error: printed as one line "lightstream-server: <message>", exit status 1.
@@ -33,6 +37,12 @@ inline double median(std::vector<double> v) {
   std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
   return v[v.size() / 2];
 }
+
+/// Names of the command line -> values, or a UserError listing the valid names.
+Method methodFromName(const std::string& name);
+Pattern patternFromName(const std::string& name);
+/// fir (the paper's taps at 21 fps, a designed FIR otherwise), iir, none.
+FilterKind filterFromName(const std::string& name, double fps);
 
 /// Halton-friendly light counts 2^a 3^b in [lo, hi], ascending.
 std::vector<std::size_t> haltonFriendlyCounts(std::size_t lo, std::size_t hi);

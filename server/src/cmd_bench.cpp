@@ -69,17 +69,14 @@ std::vector<std::string> bundledMaps() {
 
 void runCoreBench(BenchOptions& o) {
   const Size2 polar = parseSize(o.polar);
-  const auto pattern = parsePattern(o.pattern);
-  if (!pattern) throw UserError("unknown --pattern '" + o.pattern + "'");
+  const Pattern pattern = patternFromName(o.pattern);
   std::vector<Method> methods;
   for (const std::string& m : o.methods) {
-    const auto method = parseMethod(m);
-    if (!method) throw UserError("unknown method '" + m + "' (havran, standard, median-cut)");
-    methods.push_back(*method);
+    methods.push_back(methodFromName(m));
   }
   if (o.maps.empty()) o.maps = bundledMaps();
   const std::size_t maxN = *std::max_element(o.counts.begin(), o.counts.end());
-  const std::vector<glm::dvec2> points = generatePattern(*pattern, maxN);
+  const std::vector<glm::dvec2> points = generatePattern(pattern, maxN);
 
   std::vector<Row> rows;
   const ShadowScene scene;

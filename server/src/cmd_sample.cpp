@@ -195,11 +195,6 @@ void sampleOne(const PolarMap& map, const std::string& name, bool wasPolar,
   }
 }
 
-FilterKind filterKind(const std::string& name, double fps) {
-  if (name == "iir") return FilterKind::Iir;
-  if (name == "none") return FilterKind::None;
-  return kindFor(fps);
-}
 
 // A sequence: sample every frame, filter in time, and write entry k aligned with input k. The
 // filter's output after frame t estimates frame t - D (D = its delay, rounded to frames), so
@@ -216,7 +211,7 @@ void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
                     const SampleCommandOptions& o) {
   TemporalFilterOptions fo;
   fo.fps = o.fps;
-  fo.kind = filterKind(o.filter, o.fps);
+  fo.kind = filterFromName(o.filter, o.fps);
   TemporalFilter filter(fo);
   const std::size_t delay = static_cast<std::size_t>(std::lround(filter.delayFrames()));
   const double periodNs = 1e9 / o.fps;
@@ -313,16 +308,8 @@ void sampleSource(const SampleCommandOptions& o, Size2 polar) {
 
 void runSample(SampleCommandOptions& o) {
   const Size2 polar = parseSize(o.polar);
-  if (auto m = parseMethod(o.method)) {
-    o.sample.method = *m;
-  } else {
-    throw UserError("unknown --method '" + o.method + "' (havran, standard, median-cut)");
-  }
-  if (auto p = parsePattern(o.pattern)) {
-    o.sample.pattern = *p;
-  } else {
-    throw UserError("unknown --pattern '" + o.pattern + "' (halton, halton-relaxed, sobol)");
-  }
+  o.sample.method = methodFromName(o.method);
+  o.sample.pattern = patternFromName(o.pattern);
   if (o.metric != "diffuse" && o.metric != "shadow") {
     throw UserError("unknown --metric '" + o.metric + "' (diffuse, shadow)");
   }
@@ -332,9 +319,7 @@ void runSample(SampleCommandOptions& o) {
   if (!(o.fps > 0.0) || !std::isfinite(o.fps) || o.fps > 1000.0) {
     throw UserError("--fps must be in (0, 1000]");
   }
-  if (o.filter != "fir" && o.filter != "iir" && o.filter != "none") {
-    throw UserError("unknown --filter '" + o.filter + "' (fir, iir, none)");
-  }
+  filterFromName(o.filter, o.fps);  // checked before any work
 
   if (!o.capture.source.empty()) {
     if (!o.inputs.empty()) throw UserError("give either maps or --source, not both");

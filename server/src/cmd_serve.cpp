@@ -78,20 +78,10 @@ std::optional<net::CurveServerOptions> curveOptions(const ServeOptions& o) {
 
 void runServe(ServeOptions& o) {
   const Size2 polar = parseSize(o.polar);
-  if (auto m = parseMethod(o.method)) {
-    o.sample.method = *m;
-  } else {
-    throw UserError("unknown --method '" + o.method + "' (havran, standard, median-cut)");
-  }
-  if (auto p = parsePattern(o.pattern)) {
-    o.sample.pattern = *p;
-  } else {
-    throw UserError("unknown --pattern '" + o.pattern + "' (halton, halton-relaxed, sobol)");
-  }
-  if (o.filter != "fir" && o.filter != "iir" && o.filter != "none") {
-    throw UserError("unknown --filter '" + o.filter + "' (fir, iir, none)");
-  }
   if (!(o.fps > 0.0 && o.fps <= 1000.0)) throw UserError("--fps must be in (0, 1000]");
+  o.sample.method = methodFromName(o.method);
+  o.sample.pattern = patternFromName(o.pattern);
+  const FilterKind filterKind = filterFromName(o.filter, o.fps);
   if (!wire::validStreamId(o.stream)) {
     throw UserError("--stream '" + o.stream + "': use letters, digits, '_', '.', '-'");
   }
@@ -106,9 +96,7 @@ void runServe(ServeOptions& o) {
 
   TemporalFilterOptions fo;
   fo.fps = o.fps;
-  fo.kind = o.filter == "iir" ? FilterKind::Iir
-            : o.filter == "none" ? FilterKind::None
-                                 : kindFor(o.fps);
+  fo.kind = filterKind;
   TemporalFilter filter(fo);
   LightSampler sampler(o.sample);
 
