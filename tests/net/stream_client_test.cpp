@@ -118,6 +118,40 @@ TEST(StreamClient, KeepsOnlyTheNewestCompleteFrameAndCountsTheRest) {
   EXPECT_EQ(restarted->meta.sequence, 0u);
 }
 
+// StreamInfo understates the frame rate (5 fps said, ~100 sent): the estimate lets in more
+// layers than the budget allows, and the measured rate takes them away again.
+TEST(StreamClient, ByteRateBudgetAdaptsToWhatArrives) {
+  Server server("inproc://ls-client-adapt", 648);
+  server.info.fps = 5.0f;
+  server.pub->publish(wire::topicForInfo("default"), wire::encodeStreamInfo(server.info));
+  StreamClientOptions o;
+  o.budget.bytesPerSecond = 1.05 * StreamClient::estimateBytesPerSecond(server.info, 4);
+  o.subscriber.rateWindowSeconds = 0.25;
+  auto client = StreamClient::connect("inproc://ls-client-adapt", o);
+  ASSERT_TRUE(client.ok());
+  const LightSet lights = lightsOf(648);
+  ASSERT_TRUE(waitFrame(*client.value(), server, 1, lights).has_value());
+  EXPECT_EQ(client.value()->layers(), 4);
+  std::uint64_t seq = 2;
+  const auto until = std::chrono::steady_clock::now() + 3s;
+  while (std::chrono::steady_clock::now() < until) {  // ~100 frames per second
+    server.frame(seq++, lights);
+    std::this_thread::sleep_for(10ms);
+    client.value()->poll(0ms);
+  }
+  // At ~100 Hz even layer 0 (~17 kB/s) exceeds the ~9 kB/s budget: the client is down to the
+  // one layer it always keeps, and takes exactly its 8 lights.
+  EXPECT_EQ(client.value()->layers(), 1);
+  server.frame(seq++, lights);
+  std::optional<ClientFrame> f;
+  for (int k = 0; k < 50 && !f; ++k) {
+    server.frame(seq++, lights);
+    f = client.value()->poll(10ms);
+  }
+  ASSERT_TRUE(f.has_value());
+  EXPECT_EQ(f->lights.size(), 8u);
+}
+
 TEST(StreamClient, SilenceIsDetected) {
   Server server("inproc://ls-client-silence", 8);
   StreamClientOptions o;

@@ -1,6 +1,7 @@
 #include "ls/net/stream_client.h"
 
 #include <algorithm>
+#include <chrono>
 
 namespace ls::net {
 
@@ -13,6 +14,36 @@ struct StreamClient::Impl {
   std::size_t keep = 0;  // lights returned per frame
   std::optional<std::uint64_t> lastReturned;
   std::uint64_t missed = 0;
+  std::chrono::steady_clock::time_point lastChange = std::chrono::steady_clock::now();
+
+  // A byte-rate budget is first met by StreamInfo's estimate, then by what actually arrives:
+  // above the budget for a whole rate window, the top layer goes; well below it (and the
+  // estimate of one more layer fits), one comes back. One change per rate window at most.
+  void adapt() {
+    const double budget = options.budget.bytesPerSecond;
+    if (!(budget > 0.0) || !info || options.budget.lights > 0 || options.budget.layers > 0) return;
+    const auto now = std::chrono::steady_clock::now();
+    const auto window = std::chrono::duration<double>(2.0 * options.subscriber.rateWindowSeconds);
+    if (now - lastChange < window) return;
+    const double measured = sub->bytesPerSecond();
+    const int count = static_cast<int>(info->layerBoundaries.size());
+    if (measured > budget && layers > 1) {
+      --layers;
+      (void)sub->unsubscribe(wire::topicForLayer(options.stream, layers));
+      lastChange = now;
+    } else if (measured < 0.5 * budget && layers < count &&
+               estimateBytesPerSecond(*info, layers + 1) <= budget &&
+               measured * estimateBytesPerSecond(*info, layers + 1) /
+                       std::max(1.0, estimateBytesPerSecond(*info, layers)) <= budget) {
+      (void)sub->subscribe(wire::topicForLayer(options.stream, layers));
+      ++layers;
+      lastChange = now;
+    } else {
+      return;
+    }
+    keep = info->layerBoundaries[static_cast<std::size_t>(layers - 1)];
+    assembler.reset();  // frames held so far were assembled for the other layer count
+  }
 
   Status choose() {
     const auto& b = info->layerBoundaries;
@@ -112,6 +143,7 @@ std::optional<ClientFrame> StreamClient::poll(std::chrono::milliseconds wait) {
                                                : std::move(frame->lights);
     newest = std::move(out);
   }
+  s.adapt();
   if (newest) {
     const std::uint64_t seq = newest->meta.sequence;
     if (s.lastReturned && seq > *s.lastReturned + 1) s.missed += seq - *s.lastReturned - 1;

@@ -24,7 +24,9 @@ namespace ls::net {
 struct StreamBudget {
   std::size_t lights = 0;        ///< exactly the first `lights` lights (rescaled)
   int layers = 0;                ///< layers 0 .. layers-1
-  double bytesPerSecond = 0.0;   ///< the most layers whose estimated rate fits
+  /// The most layers whose estimated rate fits; then adapted to the measured rate (a layer
+  /// dropped when more arrives than the budget, added back when there is room).
+  double bytesPerSecond = 0.0;
 };
 
 struct StreamClientOptions {
