@@ -99,17 +99,16 @@ void runListen(ListenOptions& o) {
     }
     lastFrameAt = Clock::now();
     ++frames;
-    std::size_t bytesNow = 0;
-    for (const auto& [topic, c] : client.subscriber().receivedPerTopic()) bytesNow += c.bytes;
+    const std::uint64_t bytesNow = client.subscriber().received("").bytes;
     const double latencyMs =
         (static_cast<double>(monoNs()) - static_cast<double>(frame->meta.publishTimeNs)) * 1e-6;
     const glm::dvec3 p = frame->lights.totalRgb();
     if (!o.quiet) {
       std::printf("seq %llu  latency %.2f ms  lights %zu/%zu  layers %d  power %.6g %.6g %.6g  "
-                  "est.error %.4f  bytes %zu  missed %llu\n",
+                  "est.error %.4f  bytes %llu  missed %llu\n",
                   static_cast<unsigned long long>(frame->meta.sequence), latencyMs,
                   frame->lights.size(), frame->lightCount, frame->layers, p.x, p.y, p.z,
-                  frame->estimatedError, bytesNow,
+                  frame->estimatedError, static_cast<unsigned long long>(bytesNow),
                   static_cast<unsigned long long>(client.missedFrames()));
       std::fflush(stdout);
     }

@@ -152,14 +152,19 @@ PublisherStats Publisher::stats() const {
   return s;
 }
 
-TopicCounters Publisher::sent(std::string_view prefix) const {
+TopicCounters sumWithPrefix(const std::map<std::string, TopicCounters, std::less<>>& perTopic,
+                            std::string_view prefix) {
   TopicCounters sum;
-  for (const auto& [topic, c] : impl_->perTopic) {
+  for (const auto& [topic, c] : perTopic) {
     if (!std::string_view(topic).starts_with(prefix)) continue;
     sum.messages += c.messages;
     sum.bytes += c.bytes;
   }
   return sum;
+}
+
+TopicCounters Publisher::sent(std::string_view prefix) const {
+  return sumWithPrefix(impl_->perTopic, prefix);
 }
 
 const std::map<std::string, TopicCounters, std::less<>>& Publisher::sentPerTopic() const {

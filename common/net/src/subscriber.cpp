@@ -114,13 +114,7 @@ std::optional<Message> Subscriber::receive(std::chrono::milliseconds timeout) {
 }
 
 TopicCounters Subscriber::received(std::string_view prefix) const {
-  TopicCounters sum;
-  for (const auto& [topic, c] : impl_->perTopic) {
-    if (!std::string_view(topic).starts_with(prefix)) continue;
-    sum.messages += c.messages;
-    sum.bytes += c.bytes;
-  }
-  return sum;
+  return sumWithPrefix(impl_->perTopic, prefix);
 }
 
 const std::map<std::string, TopicCounters, std::less<>>& Subscriber::receivedPerTopic() const {

@@ -42,6 +42,10 @@ struct TopicCounters {
   std::uint64_t bytes = 0;  ///< topic + payload bytes
 };
 
+/// Sum of the counters of every topic that starts with `prefix` ("" sums them all).
+TopicCounters sumWithPrefix(const std::map<std::string, TopicCounters, std::less<>>& perTopic,
+                            std::string_view prefix);
+
 struct PublisherStats {
   std::uint64_t messages = 0;       ///< publish() + heartbeat() calls that were queued
   std::uint64_t bytes = 0;          ///< their topic + payload bytes
