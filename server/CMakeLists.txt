@@ -4,7 +4,7 @@ find_package(spdlog REQUIRED)
 
 file(GLOB LS_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_executable(lightstream-server ${LS_SERVER_SOURCES})
-target_link_libraries(lightstream-server PRIVATE ls_core ls_io ls_capture ls_wire ls_net ls_warnings CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(lightstream-server PRIVATE ls_core ls_io ls_capture ls_stream ls_wire ls_net ls_warnings CLI11::CLI11 spdlog::spdlog)
 target_compile_definitions(lightstream-server PRIVATE
   LS_VERSION="${PROJECT_VERSION}" LS_DATA_DIR="${LS_DATA_DIR}")
 install(TARGETS lightstream-server RUNTIME DESTINATION bin)

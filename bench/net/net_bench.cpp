@@ -9,7 +9,7 @@
 
 #include "ls/net/publisher.h"
 #include "ls/net/subscriber.h"
-#include "ls/net/topic.h"
+#include "ls/wire/topic.h"
 
 namespace {
 
@@ -51,7 +51,7 @@ void BM_Latency(benchmark::State& state, const char* endpoint) {
   (void)sub.subscribe("");
   if (!waitSubscribed(*pub, 1)) return state.SkipWithError("no subscription");
   const std::vector<std::uint8_t> payload(static_cast<std::size_t>(state.range(0)), 0x5A);
-  const std::string topic = ls::net::layerTopic("bench", 0);
+  const std::string topic = ls::wire::topicForLayer("bench", 0);
   std::vector<double> us;
   for (auto _ : state) {
     const auto t0 = Clock::now();
@@ -92,7 +92,7 @@ void BM_PublishTime(benchmark::State& state) {
         }
   });
   const std::vector<std::uint8_t> payload(1500, 0x5A);
-  const std::string topic = ls::net::layerTopic("bench", 0);
+  const std::string topic = ls::wire::topicForLayer("bench", 0);
   std::vector<double> us;
   for (auto _ : state) {
     const auto t0 = Clock::now();

@@ -10,7 +10,7 @@
 #include "ls/net/context.h"
 #include "ls/net/publisher.h"
 #include "ls/net/subscriber.h"
-#include "ls/net/topic.h"
+#include "ls/wire/topic.h"
 #include "net/net_test_util.h"
 
 namespace ls::net {
@@ -132,7 +132,7 @@ TEST(Curve, OnlyAllowlistedKeysReceive) {
   const auto settle = Clock::now() + milliseconds(300);
   while (Clock::now() < settle) pub->pump(milliseconds(10));
   for (int i = 0; i < 1000; ++i)
-    ASSERT_TRUE(pub->publish(layerTopic("s", 0), makePayload(static_cast<std::uint64_t>(i), 200)));
+    ASSERT_TRUE(pub->publish(wire::topicForLayer("s", 0), makePayload(static_cast<std::uint64_t>(i), 200)));
 
   std::uint64_t goodCount = 0;
   const auto deadline = Clock::now() + milliseconds(5000);
@@ -175,7 +175,7 @@ TEST(Curve, TwoServersShareOneZapHandlerWithTheirOwnAllowlists) {
   ASSERT_TRUE(pumpUntil(*p1, [&] {
     return p1->stats().subscriptions >= 1 && p1->stats().authRefused >= 1;
   }));
-  ASSERT_TRUE(p1->publish(infoTopic("s"), makePayload(5, 50)));
+  ASSERT_TRUE(p1->publish(wire::topicForInfo("s"), makePayload(5, 50)));
   EXPECT_TRUE(own->receive(milliseconds(1000)).has_value());
   EXPECT_FALSE(cross->receive(milliseconds(200)).has_value());
   EXPECT_EQ(p2->stats().authRefused, 0u);

@@ -11,7 +11,7 @@
 #include "ls/net/context.h"
 #include "ls/net/publisher.h"
 #include "ls/net/subscriber.h"
-#include "ls/net/topic.h"
+#include "ls/wire/topic.h"
 #include "net/net_test_util.h"
 
 namespace ls::net {
@@ -45,19 +45,19 @@ TEST_P(Delivery, PayloadsArriveIntactAndInOrder) {
   ASSERT_TRUE(pub);
   auto sub = connectOrDie(pub->endpoint());
   ASSERT_TRUE(sub);
-  ASSERT_TRUE(sub->subscribe(streamPrefix("s")).ok());
+  ASSERT_TRUE(sub->subscribe(wire::topicForStream("s")).ok());
   ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= 1; }));
 
   // 500 messages of sizes 0..~4 KB, including the 8-byte minimum and an empty topic's layer.
   constexpr int kCount = 500;
   auto sizeOf = [](int i) { return static_cast<std::size_t>((i * 397) % 4100); };
   for (int i = 0; i < kCount; ++i)
-    ASSERT_TRUE(pub->publish(layerTopic("s", i % 3),
+    ASSERT_TRUE(pub->publish(wire::topicForLayer("s", i % 3),
                              makePayload(static_cast<std::uint64_t>(i), sizeOf(i))));
   for (int i = 0; i < kCount; ++i) {
     auto m = sub->receive(milliseconds(2000));
     ASSERT_TRUE(m.has_value()) << "message " << i << " missing";
-    EXPECT_EQ(m->topic, layerTopic("s", i % 3));
+    EXPECT_EQ(m->topic, wire::topicForLayer("s", i % 3));
     EXPECT_EQ(payloadSeq(m->payload), static_cast<std::uint64_t>(i));
     EXPECT_TRUE(payloadIntact(m->payload, sizeOf(i))) << "message " << i;
   }
@@ -91,14 +91,14 @@ TEST(PubSub, LayerFilteringSavesTheBytesOfUnsubscribedLayers) {
   auto low = connectOrDie(pub->endpoint());   // layers 0..1
   auto all = connectOrDie(pub->endpoint());   // the whole stream
   ASSERT_TRUE(low && all);
-  ASSERT_TRUE(low->subscribe(layerTopic("s", 0)).ok());
-  ASSERT_TRUE(low->subscribe(layerTopic("s", 1)).ok());
-  ASSERT_TRUE(all->subscribe(streamPrefix("s")).ok());
+  ASSERT_TRUE(low->subscribe(wire::topicForLayer("s", 0)).ok());
+  ASSERT_TRUE(low->subscribe(wire::topicForLayer("s", 1)).ok());
+  ASSERT_TRUE(all->subscribe(wire::topicForStream("s")).ok());
   zmq::socket_t tap(context(), zmq::socket_type::xsub);
   tap.set(zmq::sockopt::linger, 0);
   tap.connect(pub->endpoint());
   for (int k : {0, 1}) {
-    const std::string sub = "\x01" + layerTopic("s", k);
+    const std::string sub = "\x01" + wire::topicForLayer("s", k);
     tap.send(zmq::buffer(sub));
   }
   ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= 5; }));
@@ -111,11 +111,11 @@ TEST(PubSub, LayerFilteringSavesTheBytesOfUnsubscribedLayers) {
   for (int f = 0; f < kFrames; ++f)
     for (int k = 0; k < kLayers; ++k) {
       const std::size_t size = k < 6 ? 48u * static_cast<std::size_t>(std::pow(3, k)) : 100;
-      ASSERT_TRUE(pub->publish(layerTopic("s", k), makePayload(seq++, size)));
+      ASSERT_TRUE(pub->publish(wire::topicForLayer("s", k), makePayload(seq++, size)));
     }
-  const std::uint64_t wanted = pub->sent(layerTopic("s", 0)).bytes +
-                               pub->sent(layerTopic("s", 1)).bytes;
-  const std::uint64_t total = pub->sent(streamPrefix("s")).bytes;
+  const std::uint64_t wanted = pub->sent(wire::topicForLayer("s", 0)).bytes +
+                               pub->sent(wire::topicForLayer("s", 1)).bytes;
+  const std::uint64_t total = pub->sent(wire::topicForStream("s")).bytes;
 
   std::uint64_t tapBytes = 0;
   std::uint64_t tapMessages = 0;
@@ -137,10 +137,10 @@ TEST(PubSub, LayerFilteringSavesTheBytesOfUnsubscribedLayers) {
   while (tap.recv(part, zmq::recv_flags::dontwait)) tapBytes += part.size();
 
   EXPECT_EQ(low->received().bytes, wanted);
-  EXPECT_EQ(low->received(layerTopic("s", 0)).messages, static_cast<std::uint64_t>(kFrames));
-  EXPECT_EQ(low->received(layerTopic("s", 1)).messages, static_cast<std::uint64_t>(kFrames));
+  EXPECT_EQ(low->received(wire::topicForLayer("s", 0)).messages, static_cast<std::uint64_t>(kFrames));
+  EXPECT_EQ(low->received(wire::topicForLayer("s", 1)).messages, static_cast<std::uint64_t>(kFrames));
   for (int k = 2; k < kLayers; ++k)
-    EXPECT_EQ(low->received(layerTopic("s", k)).bytes, 0u) << "layer " << k;
+    EXPECT_EQ(low->received(wire::topicForLayer("s", k)).bytes, 0u) << "layer " << k;
   EXPECT_EQ(tapBytes, wanted) << "the publisher sent unsubscribed layers on the wire";
   EXPECT_EQ(tapMessages, static_cast<std::uint64_t>(2 * kFrames));
   EXPECT_EQ(all->received().bytes, total);
@@ -200,7 +200,7 @@ TEST(PubSub, StalledSubscriberSlowsNobody) {
     stall = now - start > kPhase1;
     const std::vector<std::uint8_t> payload = makePayload(seq, kSize);
     const auto t0 = Clock::now();
-    const bool ok = pub->publish(layerTopic("s", 0), payload);
+    const bool ok = pub->publish(wire::topicForLayer("s", 0), payload);
     const double us = duration<double, std::micro>(Clock::now() - t0).count();
     ASSERT_TRUE(ok);
     ++seq;
@@ -239,12 +239,12 @@ TEST(PubSub, LateJoinerGetsInfoWithinTwoFramePeriods) {
   std::atomic<std::uint64_t> framesOut{0};
   const std::string endpoint = pub->endpoint();
   std::thread server([&] {
-    ASSERT_TRUE(pub->publish(infoTopic("s"), makePayload(7, 300)));
-    ASSERT_TRUE(pub->publish(infoTopic("s"), makePayload(8, 300)));  // the newest one counts
+    ASSERT_TRUE(pub->publish(wire::topicForInfo("s"), makePayload(7, 300)));
+    ASSERT_TRUE(pub->publish(wire::topicForInfo("s"), makePayload(8, 300)));  // the newest one counts
     auto next = Clock::now();
     std::uint64_t frame = 100;
     while (!stop) {
-      for (int k = 0; k < 3; ++k) pub->publish(layerTopic("s", k), makePayload(frame, 500));
+      for (int k = 0; k < 3; ++k) pub->publish(wire::topicForLayer("s", k), makePayload(frame, 500));
       framesOut = ++frame;
       next += kPeriod;
       // Serve subscriptions while waiting for the next frame.
@@ -258,14 +258,14 @@ TEST(PubSub, LateJoinerGetsInfoWithinTwoFramePeriods) {
   const auto t0 = Clock::now();
   auto sub = connectOrDie(endpoint);
   ASSERT_TRUE(sub);
-  ASSERT_TRUE(sub->subscribe(streamPrefix("s")).ok());
+  ASSERT_TRUE(sub->subscribe(wire::topicForStream("s")).ok());
   std::optional<Message> info;
   std::optional<double> layer0Ms;
   while (Clock::now() - t0 < milliseconds(1000) && !(info && layer0Ms)) {
     auto m = sub->receive(milliseconds(5));
     if (!m) continue;
-    if (m->topic == infoTopic("s") && !info) info = m;
-    if (m->topic == layerTopic("s", 0) && !layer0Ms)
+    if (m->topic == wire::topicForInfo("s") && !info) info = m;
+    if (m->topic == wire::topicForLayer("s", 0) && !layer0Ms)
       layer0Ms = duration<double, std::milli>(Clock::now() - t0).count();
   }
   const double infoMs = duration<double, std::milli>(Clock::now() - t0).count();
@@ -285,24 +285,24 @@ TEST(PubSub, LateJoinerGetsInfoWithinTwoFramePeriods) {
 TEST(PubSub, CacheResendGoesOnlyToCoveringPrefixes) {
   auto pub = bindOrDie("inproc://ls-pubsub-cache");
   ASSERT_TRUE(pub);
-  ASSERT_TRUE(pub->publish(infoTopic("s"), makePayload(1, 64)));
-  ASSERT_TRUE(pub->publish(statsTopic("s"), makePayload(2, 64)));  // not sticky
+  ASSERT_TRUE(pub->publish(wire::topicForInfo("s"), makePayload(1, 64)));
+  ASSERT_TRUE(pub->publish(wire::topicForStats("s"), makePayload(2, 64)));  // not sticky
   auto sub = connectOrDie(pub->endpoint());
   ASSERT_TRUE(sub);
-  ASSERT_TRUE(sub->subscribe(heartbeatTopic("s")).ok());  // covers no sticky topic
+  ASSERT_TRUE(sub->subscribe(wire::topicForHeartbeat("s")).ok());  // covers no sticky topic
   ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= 1; }));
   EXPECT_FALSE(sub->receive(milliseconds(50)).has_value());
   EXPECT_EQ(pub->stats().cacheResends, 0u);
-  ASSERT_TRUE(sub->subscribe(streamPrefix("s")).ok());
+  ASSERT_TRUE(sub->subscribe(wire::topicForStream("s")).ok());
   ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= 2; }));
   auto m = sub->receive(milliseconds(500));
   ASSERT_TRUE(m.has_value());
-  EXPECT_EQ(m->topic, infoTopic("s"));
+  EXPECT_EQ(m->topic, wire::topicForInfo("s"));
   EXPECT_FALSE(sub->receive(milliseconds(50)).has_value());  // stats had no last value kept
   EXPECT_EQ(pub->stats().cacheResends, 1u);
   // Forgotten last values are not re-sent.
-  pub->forgetLastValues(streamPrefix("s"));
-  ASSERT_TRUE(sub->subscribe(infoTopic("s")).ok());
+  pub->forgetLastValues(wire::topicForStream("s"));
+  ASSERT_TRUE(sub->subscribe(wire::topicForInfo("s")).ok());
   ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= 3; }));
   EXPECT_FALSE(sub->receive(milliseconds(50)).has_value());
   EXPECT_EQ(pub->stats().cacheResends, 1u);
@@ -316,9 +316,9 @@ TEST(PubSub, ResumesAfterServerRestart) {
   const std::string endpoint = pub->endpoint();
   auto sub = connectOrDie(endpoint);
   ASSERT_TRUE(sub);
-  ASSERT_TRUE(sub->subscribe(streamPrefix("s")).ok());
+  ASSERT_TRUE(sub->subscribe(wire::topicForStream("s")).ok());
   ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= 1; }));
-  ASSERT_TRUE(pub->publish(layerTopic("s", 0), makePayload(1, 100)));
+  ASSERT_TRUE(pub->publish(wire::topicForLayer("s", 0), makePayload(1, 100)));
   auto first = sub->receive(milliseconds(2000));
   ASSERT_TRUE(first.has_value());
   EXPECT_EQ(payloadSeq(first->payload), 1u);
@@ -336,7 +336,7 @@ TEST(PubSub, ResumesAfterServerRestart) {
   std::uint64_t seq = 1000;
   while (!resumed && Clock::now() - t0 < milliseconds(5000)) {
     restarted->pump(milliseconds(5));
-    (void)restarted->publish(layerTopic("s", 0), makePayload(seq++, 100));
+    (void)restarted->publish(wire::topicForLayer("s", 0), makePayload(seq++, 100));
     resumed = sub->receive(milliseconds(20));
   }
   const double ms = duration<double, std::milli>(Clock::now() - t0).count();
@@ -351,20 +351,20 @@ TEST(PubSub, SilenceIsMeasuredFromTheLastHeartbeat) {
   ASSERT_TRUE(pub);
   auto sub = connectOrDie(pub->endpoint());
   ASSERT_TRUE(sub);
-  ASSERT_TRUE(sub->subscribe(heartbeatTopic("cam")).ok());
+  ASSERT_TRUE(sub->subscribe(wire::topicForHeartbeat("cam")).ok());
   ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= 1; }));
   for (int i = 0; i < 5; ++i) {
     ASSERT_TRUE(pub->heartbeat());
     auto m = sub->receive(milliseconds(500));
     ASSERT_TRUE(m.has_value());
-    EXPECT_EQ(m->topic, heartbeatTopic("cam"));
+    EXPECT_EQ(m->topic, wire::topicForHeartbeat("cam"));
     EXPECT_LT(sub->silentFor(), milliseconds(50));
     std::this_thread::sleep_for(milliseconds(10));
   }
   // The server falls silent: no message, and silentFor grows past the wait.
   EXPECT_FALSE(sub->receive(milliseconds(300)).has_value());
   EXPECT_GE(sub->silentFor(), milliseconds(300));
-  EXPECT_EQ(pub->sent(heartbeatTopic("cam")).messages, 5u);
+  EXPECT_EQ(pub->sent(wire::topicForHeartbeat("cam")).messages, 5u);
 }
 
 TEST(PubSub, BytesPerSecondTracksTheRate) {
@@ -378,7 +378,7 @@ TEST(PubSub, BytesPerSecondTracksTheRate) {
   ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= 1; }));
   EXPECT_EQ(sub->bytesPerSecond(), 0.0);
   // 2000-byte payloads every 10 ms for 0.8 s: ~200 kB/s.
-  const std::string topic = layerTopic("s", 0);
+  const std::string topic = wire::topicForLayer("s", 0);
   const auto start = Clock::now();
   auto next = start;
   while (Clock::now() - start < milliseconds(800)) {

@@ -8,7 +8,7 @@
 
 #include "ls/net/publisher.h"
 #include "ls/net/subscriber.h"
-#include "ls/net/topic.h"
+#include "ls/wire/topic.h"
 #include "net/net_test_util.h"
 
 namespace ls::net {
@@ -25,8 +25,8 @@ TEST(Relay, TwoHopsCarryOnlySubscribedLayers) {
   ASSERT_TRUE(hop2);
   auto sub = take(Subscriber::connect(hop2->endpoint()));
   ASSERT_TRUE(sub);
-  ASSERT_TRUE(sub->subscribe(layerTopic("s", 0)).ok());
-  ASSERT_TRUE(sub->subscribe(layerTopic("s", 1)).ok());
+  ASSERT_TRUE(sub->subscribe(wire::topicForLayer("s", 0)).ok());
+  ASSERT_TRUE(sub->subscribe(wire::topicForLayer("s", 1)).ok());
   // Both subscriptions must reach the publisher through the two relays.
   ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= 2; }));
 
@@ -35,15 +35,15 @@ TEST(Relay, TwoHopsCarryOnlySubscribedLayers) {
   std::uint64_t seq = 0;
   for (int f = 0; f < kFrames; ++f)
     for (int k = 0; k < kLayers; ++k)
-      ASSERT_TRUE(pub->publish(layerTopic("s", k), makePayload(seq++, 64u << (2 * k))));
+      ASSERT_TRUE(pub->publish(wire::topicForLayer("s", k), makePayload(seq++, 64u << (2 * k))));
   const std::uint64_t wanted =
-      pub->sent(layerTopic("s", 0)).bytes + pub->sent(layerTopic("s", 1)).bytes;
+      pub->sent(wire::topicForLayer("s", 0)).bytes + pub->sent(wire::topicForLayer("s", 1)).bytes;
 
   int got = 0;
   while (got < 2 * kFrames) {
     auto m = sub->receive(milliseconds(2000));
     ASSERT_TRUE(m.has_value()) << "only " << got << " messages arrived";
-    EXPECT_TRUE(m->topic == layerTopic("s", 0) || m->topic == layerTopic("s", 1)) << m->topic;
+    EXPECT_TRUE(m->topic == wire::topicForLayer("s", 0) || m->topic == wire::topicForLayer("s", 1)) << m->topic;
     ++got;
   }
   EXPECT_FALSE(sub->receive(milliseconds(100)).has_value());
@@ -52,7 +52,7 @@ TEST(Relay, TwoHopsCarryOnlySubscribedLayers) {
   EXPECT_EQ(hop1->stats().bytesDown, wanted);
   EXPECT_EQ(hop2->stats().bytesDown, wanted);
   EXPECT_EQ(hop1->stats().messagesDown, static_cast<std::uint64_t>(2 * kFrames));
-  EXPECT_LT(wanted * 50, pub->sent(streamPrefix("s")).bytes);
+  EXPECT_LT(wanted * 50, pub->sent(wire::topicForStream("s")).bytes);
   EXPECT_GE(hop2->stats().subscriptionsUp, 2u);
 }
 
@@ -63,16 +63,16 @@ TEST(Relay, LateJoinerBehindARelayGetsTheLastInfo) {
   ASSERT_TRUE(hop);
   auto first = take(Subscriber::connect(hop->endpoint()));
   ASSERT_TRUE(first);
-  ASSERT_TRUE(first->subscribe(infoTopic("s")).ok());
+  ASSERT_TRUE(first->subscribe(wire::topicForInfo("s")).ok());
   ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= 1; }));
-  ASSERT_TRUE(pub->publish(infoTopic("s"), makePayload(42, 200)));
+  ASSERT_TRUE(pub->publish(wire::topicForInfo("s"), makePayload(42, 200)));
   ASSERT_TRUE(first->receive(milliseconds(1000)).has_value());
 
   // A second node subscribes the same prefix: the relay is verbose, so the publisher sees it
   // and re-sends the info; the first node sees a duplicate (same sequence number).
   auto second = take(Subscriber::connect(hop->endpoint()));
   ASSERT_TRUE(second);
-  ASSERT_TRUE(second->subscribe(infoTopic("s")).ok());
+  ASSERT_TRUE(second->subscribe(wire::topicForInfo("s")).ok());
   ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= 2; }));
   auto m = second->receive(milliseconds(1000));
   ASSERT_TRUE(m.has_value());

@@ -20,7 +20,9 @@ ColourBalanceResult balanceColours(LightSet& lights, const glm::dvec3& targetRgb
   const std::size_t n = lights.size();
   if (n == 0 || !(lightLuminance > 0.0)) return result;
   // m_ic = Y_c rgb_ic: row sums are luminances, column sums the channels' luminance shares.
-  std::vector<std::array<double, 3>> m(n);
+  // The work rows are kept per thread: a stream's per-frame call allocates nothing once warm.
+  thread_local std::vector<std::array<double, 3>> m;
+  m.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     for (int c = 0; c < 3; ++c) m[i][c] = kY[c] * static_cast<double>(lights.rgb[i][c]);
   }

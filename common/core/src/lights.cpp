@@ -24,20 +24,19 @@ glm::dvec3 cleanRgb(const glm::dvec3& c) {
 double luminanceOf(const glm::dvec3& c) { return luminance(c.x, c.y, c.z); }
 
 template <class Warp>
-LightSet sampleWithWarp(const Warp& warp, std::span<const glm::dvec2> points,
-                        const glm::dvec3& totalRgb) {
-  LightSet out;
+void sampleWithWarp(const Warp& warp, std::span<const glm::dvec2> points,
+                    const glm::dvec3& totalRgb, LightSet& out) {
   const std::size_t n = points.size();
-  if (n == 0) return out;
   out.direction.resize(n);
   out.rgb.assign(n, glm::vec3(0.0f));
+  if (n == 0) return;
   const glm::dvec3 total = cleanRgb(totalRgb);
   const double phiY = luminanceOf(total);
   // Black map (or no power to share): zero lights at the warp's directions (uniform if black)
   if (!warp.valid() || !(phiY > 0.0 && phiY <= kMaxFinite)) {
     for (std::size_t i = 0; i < n; ++i)
       out.direction[i] = glm::vec3(warp.sample(points[i]).direction);
-    return out;
+    return;
   }
   // Light i: luminance Phi_Y / N with the chromaticity of the model's radiance at its direction
   const double perLight = phiY / static_cast<double>(n);
@@ -60,19 +59,32 @@ LightSet sampleWithWarp(const Warp& warp, std::span<const glm::dvec2> points,
   }
   // A white balance shared by all lights makes Sum rgb the map's integral (colour_balance.h)
   balanceColours(out, total, perLight);
-  return out;
 }
 
 }  // namespace
 
 LightSet sampleLights(const HavranWarp& warp, std::span<const glm::dvec2> points,
                       const glm::dvec3& totalRgb) {
-  return sampleWithWarp(warp, points, totalRgb);
+  LightSet out;
+  sampleWithWarp(warp, points, totalRgb, out);
+  return out;
 }
 
 LightSet sampleLights(const StandardWarp& warp, std::span<const glm::dvec2> points,
                       const glm::dvec3& totalRgb) {
-  return sampleWithWarp(warp, points, totalRgb);
+  LightSet out;
+  sampleWithWarp(warp, points, totalRgb, out);
+  return out;
+}
+
+void sampleLights(const HavranWarp& warp, std::span<const glm::dvec2> points,
+                  const glm::dvec3& totalRgb, LightSet& out) {
+  sampleWithWarp(warp, points, totalRgb, out);
+}
+
+void sampleLights(const StandardWarp& warp, std::span<const glm::dvec2> points,
+                  const glm::dvec3& totalRgb, LightSet& out) {
+  sampleWithWarp(warp, points, totalRgb, out);
 }
 
 }  // namespace ls

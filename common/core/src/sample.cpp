@@ -15,9 +15,17 @@ LightSampler::LightSampler(const SampleOptions& options) : options_(options) {
 
 SampleResult LightSampler::sample(const PolarMap& map) {
   SampleResult result;
+  sample(map, result);
+  return result;
+}
+
+void LightSampler::sample(const PolarMap& map, SampleResult& result) {
   result.totalRgb = totalPower(map);
   result.totalLuminance = luminance(result.totalRgb.x, result.totalRgb.y, result.totalRgb.z);
-  if (options_.count == 0) return result;
+  if (options_.count == 0) {
+    result.lights.clear();
+    return;
+  }
 
   switch (options_.method) {
     case Method::MedianCut:
@@ -29,7 +37,7 @@ SampleResult LightSampler::sample(const PolarMap& map) {
       } else {
         havran_.emplace(map);
       }
-      result.lights = sampleLights(*havran_, points_, result.totalRgb);
+      sampleLights(*havran_, points_, result.totalRgb, result.lights);
       break;
     case Method::Standard:
       if (standard_) {
@@ -37,10 +45,9 @@ SampleResult LightSampler::sample(const PolarMap& map) {
       } else {
         standard_.emplace(map);
       }
-      result.lights = sampleLights(*standard_, points_, result.totalRgb);
+      sampleLights(*standard_, points_, result.totalRgb, result.lights);
       break;
   }
-  return result;
 }
 
 SampleResult sampleLights(const PolarMap& map, const SampleOptions& options) {

@@ -3,7 +3,7 @@
 #include <zmq.hpp>
 
 #include "ls/net/context.h"
-#include "ls/net/topic.h"
+#include "ls/wire/topic.h"
 #include "zap.h"
 
 namespace ls::net {
@@ -91,7 +91,7 @@ Result<std::unique_ptr<Publisher>> Publisher::bind(const std::string& endpoint,
                                                    PublisherOptions options) {
   auto impl = std::make_unique<Impl>();
   impl->options = std::move(options);
-  impl->heartbeatTopic = heartbeatTopic(impl->options.stream);
+  impl->heartbeatTopic = wire::topicForHeartbeat(impl->options.stream);
   try {
     impl->socket = zmq::socket_t(context(), zmq::socket_type::xpub);
     impl->socket.set(zmq::sockopt::linger, 0);
@@ -116,13 +116,18 @@ Publisher::~Publisher() = default;
 const std::string& Publisher::endpoint() const { return impl_->endpoint; }
 
 bool Publisher::publish(std::string_view topic, std::span<const std::uint8_t> payload) {
-  if (isSticky(topic)) {
+  if (wire::isSticky(topic)) {
     auto it = impl_->lastValue.find(topic);
     if (it == impl_->lastValue.end())
       it = impl_->lastValue.emplace(std::string(topic), std::vector<std::uint8_t>{}).first;
     it->second.assign(payload.begin(), payload.end());
   }
   return impl_->sendCounted(topic, payload);
+}
+
+bool Publisher::write(std::string_view topic, std::span<const std::uint8_t> payload,
+                      std::uint64_t /*logTimeNs*/) {
+  return publish(topic, payload);
 }
 
 bool Publisher::publish(std::string_view topic, std::string_view payload) {

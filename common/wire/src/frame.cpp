@@ -95,22 +95,6 @@ int layersForLights(std::size_t n, std::size_t lights) {
   return static_cast<int>(ends.size());
 }
 
-std::string topicForStream(std::string_view id) { return "ls1/" + std::string(id) + "/"; }
-std::string topicForLayer(std::string_view id, int layer) {
-  return topicForStream(id) + "layer/" + std::to_string(layer) + "/";
-}
-std::string topicForInfo(std::string_view id) { return topicForStream(id) + "info/"; }
-std::string topicForHeartbeat(std::string_view id) { return topicForStream(id) + "hb/"; }
-std::string topicForStats(std::string_view id) { return topicForStream(id) + "stats/"; }
-
-bool validStreamId(std::string_view id) {
-  if (id.empty() || id.size() > kMaxStreamIdBytes) return false;
-  return std::all_of(id.begin(), id.end(), [](char c) {
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-           c == '_' || c == '.' || c == '-';
-  });
-}
-
 Status checkSchemaVersion(std::uint32_t major, std::string_view what) {
   if (major == 0)
     return Error{std::string(what) + ": no schema version (not a lightstream message)"};
@@ -473,6 +457,61 @@ Result<HeartbeatData> decodeHeartbeat(std::span<const std::uint8_t> bytes) {
   if (Status s = checkSchemaVersion(msg.schema_major(), "Heartbeat"); !s) return Error{s.error()};
   if (!validStreamId(msg.stream_id())) return Error{"Heartbeat: invalid stream id"};
   return HeartbeatData{msg.stream_id(), msg.sequence(), msg.publish_time_ns()};
+}
+
+std::string encodeStats(const StatsData& stats) {
+  pb::Stats msg;
+  msg.set_schema_major(kSchemaMajor);
+  msg.set_schema_minor(kSchemaMinor);
+  msg.set_stream_id(stats.streamId);
+  msg.set_sequence(stats.sequence);
+  msg.set_publish_time_ns(stats.publishTimeNs);
+  msg.set_frames_published(stats.framesPublished);
+  msg.set_frames_skipped(stats.framesSkipped);
+  msg.set_bytes_published(stats.bytesPublished);
+  msg.set_messages_dropped(stats.messagesDropped);
+  msg.set_window_frames(stats.windowFrames);
+  msg.set_fps(stats.fps);
+  msg.set_frame_time_us(stats.frameTimeUs);
+  for (const StageTimingData& st : stats.stages) {
+    pb::StageTiming* t = msg.add_stages();
+    t->set_name(st.name);
+    t->set_median_us(st.medianUs);
+    t->set_p99_us(st.p99Us);
+  }
+  return msg.SerializeAsString();
+}
+
+Result<StatsData> decodeStats(std::span<const std::uint8_t> bytes) {
+  if (bytes.size() > kMaxMessageBytes) return Error{"Stats: message too large"};
+  pb::Stats msg;
+  if (!msg.ParseFromArray(bytes.data(), static_cast<int>(bytes.size())))
+    return Error{"Stats: malformed protobuf"};
+  if (Status s = checkSchemaVersion(msg.schema_major(), "Stats"); !s) return Error{s.error()};
+  if (!validStreamId(msg.stream_id())) return Error{"Stats: invalid stream id"};
+  if (static_cast<std::size_t>(msg.stages_size()) > kMaxStages) return Error{"Stats: too many stages"};
+  const auto finiteNonNegative = [](double v) { return std::isfinite(v) && v >= 0.0; };
+  if (!finiteNonNegative(msg.fps()) || !finiteNonNegative(msg.frame_time_us()))
+    return Error{"Stats: fps or frame time not finite"};
+  StatsData out;
+  out.streamId = msg.stream_id();
+  out.sequence = msg.sequence();
+  out.publishTimeNs = msg.publish_time_ns();
+  out.framesPublished = msg.frames_published();
+  out.framesSkipped = msg.frames_skipped();
+  out.bytesPublished = msg.bytes_published();
+  out.messagesDropped = msg.messages_dropped();
+  out.windowFrames = msg.window_frames();
+  out.fps = msg.fps();
+  out.frameTimeUs = msg.frame_time_us();
+  for (const pb::StageTiming& t : msg.stages()) {
+    if (t.name().size() > kMaxNameBytes || !plainText(t.name()))
+      return Error{"Stats: stage name too long or with control characters"};
+    if (!finiteNonNegative(t.median_us()) || !finiteNonNegative(t.p99_us()))
+      return Error{"Stats: stage time not finite"};
+    out.stages.push_back({t.name(), t.median_us(), t.p99_us()});
+  }
+  return out;
 }
 
 }  // namespace ls::wire

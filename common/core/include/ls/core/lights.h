@@ -48,6 +48,9 @@ class LightSampler {
  public:
   explicit LightSampler(const SampleOptions& options);
   SampleResult sample(const PolarMap& map);
+  /// The same into `out`, reusing its storage: with Havran or Standard nothing is allocated
+  /// once the sampler has seen a frame (median cut builds its tables per frame).
+  void sample(const PolarMap& map, SampleResult& out);
   const SampleOptions& options() const { return options_; }
 
  private:
@@ -62,5 +65,10 @@ LightSet sampleLights(const HavranWarp& warp, std::span<const glm::dvec2> points
                       const glm::dvec3& totalRgb);
 LightSet sampleLights(const StandardWarp& warp, std::span<const glm::dvec2> points,
                       const glm::dvec3& totalRgb);
+/// In place: `out` is resized to points.size() and its storage reused.
+void sampleLights(const HavranWarp& warp, std::span<const glm::dvec2> points,
+                  const glm::dvec3& totalRgb, LightSet& out);
+void sampleLights(const StandardWarp& warp, std::span<const glm::dvec2> points,
+                  const glm::dvec3& totalRgb, LightSet& out);
 
 }  // namespace ls

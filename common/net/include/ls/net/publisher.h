@@ -27,6 +27,7 @@
 
 #include "ls/core/result.h"
 #include "ls/net/curve.h"
+#include "ls/wire/sink.h"
 
 namespace ls::net {
 
@@ -57,12 +58,12 @@ struct PublisherStats {
   std::uint64_t authAdmitted = 0;   ///< CURVE clients admitted
 };
 
-class Publisher {
+class Publisher final : public wire::MessageSink {
  public:
   /// Binds `endpoint` ("tcp://*:0" picks a free port: read endpoint()).
   static Result<std::unique_ptr<Publisher>> bind(const std::string& endpoint,
                                                  PublisherOptions options = {});
-  ~Publisher();
+  ~Publisher() override;
   Publisher(const Publisher&) = delete;
   Publisher& operator=(const Publisher&) = delete;
 
@@ -73,6 +74,9 @@ class Publisher {
   /// blocks. A sticky topic's payload becomes its last value.
   bool publish(std::string_view topic, std::span<const std::uint8_t> payload);
   bool publish(std::string_view topic, std::string_view payload);
+  /// MessageSink: publish(topic, payload); the log time is not sent (payloads carry theirs).
+  bool write(std::string_view topic, std::span<const std::uint8_t> payload,
+             std::uint64_t logTimeNs) override;
   /// Forgets the last values of the sticky topics starting with `prefix` (e.g. when a stream
   /// now has fewer layers, so a late joiner is not sent an older frame's extra layers).
   void forgetLastValues(std::string_view prefix);

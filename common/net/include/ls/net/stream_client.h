@@ -1,10 +1,10 @@
 #pragma once
-// StreamClient: what a render node needs from a light stream. It gets StreamInfo first (the
-// publisher's last-value cache answers at once), chooses its layers by a light budget, a
-// layer count or a byte rate, assembles each frame from its layers and keeps only the newest
-// complete frame (a mailbox: a slow node never works through a backlog). It detects gaps by
-// sequence number and a silent server by the absence of heartbeats, and a restarted server is
-// picked up by ZeroMQ's reconnection (the sequence going backwards resets the assembler).
+// StreamClient: what a render node needs from a light stream = a Subscriber (transport) + a
+// wire::FrameReceiver (everything else: StreamInfo, layer choice by a light budget, a layer
+// count or a byte rate, assembly, the newest-frame mailbox, segments, gaps, rejections). The
+// client subscribes to exactly the topics the receiver wants and follows its changes. A silent
+// server is detected by the absence of heartbeats; a restarted server is picked up by ZeroMQ's
+// reconnection and the receiver's segment logic (new StreamInfo, sequence going back).
 #include <chrono>
 #include <cstdint>
 #include <memory>
@@ -14,20 +14,13 @@
 #include "ls/core/light_set.h"
 #include "ls/core/result.h"
 #include "ls/net/subscriber.h"
-#include "ls/wire/assembler.h"
 #include "ls/wire/frame.h"
+#include "ls/wire/frame_receiver.h"
 
 namespace ls::net {
 
-/// How much of the stream to take. The first that is set wins: lights, layers, bytes/s; none
-/// set takes every layer.
-struct StreamBudget {
-  std::size_t lights = 0;        ///< exactly the first `lights` lights (rescaled)
-  int layers = 0;                ///< layers 0 .. layers-1
-  /// The most layers whose estimated rate fits; then adapted to the measured rate (a layer
-  /// dropped when more arrives than the budget, added back when there is room).
-  double bytesPerSecond = 0.0;
-};
+/// How much of the stream to take (wire::ReceiverBudget).
+using StreamBudget = wire::ReceiverBudget;
 
 struct StreamClientOptions {
   std::string stream = "default";
@@ -38,13 +31,7 @@ struct StreamClientOptions {
 };
 
 /// One frame as the node uses it.
-struct ClientFrame {
-  wire::FrameMeta meta;          ///< sequence, capture / publish times, filter, fps
-  std::size_t lightCount = 0;    ///< N of the whole frame
-  int layers = 0;                ///< layers used
-  float estimatedError = 0.0f;   ///< the server's estimate for this prefix (diffuse)
-  LightSet lights;               ///< the first n lights, rescaled by N / n
-};
+using ClientFrame = wire::ReceivedFrame;
 
 class StreamClient {
  public:
@@ -57,6 +44,10 @@ class StreamClient {
   std::optional<ClientFrame> poll(std::chrono::milliseconds wait);
 
   const std::optional<wire::StreamInfoData>& info() const;
+  /// The transport-free receiver this client feeds (segments, rejections, heartbeats, stats).
+  const wire::FrameReceiver& receiver() const;
+  /// One line per new segment of the stream (first StreamInfo, restart, new light count), once.
+  std::optional<std::string> takeEvent();
   /// Layers subscribed to (0 before StreamInfo).
   int layers() const;
   /// Frames the server published that this client never returned (sequence gaps, including
@@ -67,7 +58,9 @@ class StreamClient {
   const Subscriber& subscriber() const;
 
   /// Estimated bytes per second of layers 0..k-1 of a stream (payload + topics).
-  static double estimateBytesPerSecond(const wire::StreamInfoData& info, int layers);
+  static double estimateBytesPerSecond(const wire::StreamInfoData& info, int layers) {
+    return wire::FrameReceiver::estimateBytesPerSecond(info, layers);
+  }
 
  private:
   struct Impl;

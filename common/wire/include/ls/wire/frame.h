@@ -17,11 +17,12 @@
 
 #include "ls/core/light_set.h"
 #include "ls/core/result.h"
+#include "ls/wire/topic.h"
 
 namespace ls::wire {
 
 inline constexpr std::uint32_t kSchemaMajor = 1;
-inline constexpr std::uint32_t kSchemaMinor = 0;
+inline constexpr std::uint32_t kSchemaMinor = 1;  ///< 1.1: Stats fps, drops, window
 
 /// Limits a decoder enforces on untrusted messages.
 inline constexpr std::size_t kMaxLightCount = 1u << 20;      ///< N per frame
@@ -66,16 +67,6 @@ struct EncodedLayer {
 std::vector<std::size_t> layerBoundaries(std::size_t n);
 /// The fewest layers whose union holds at least `lights` lights (all layers if N < lights).
 int layersForLights(std::size_t n, std::size_t lights);
-
-/// Topics; the trailing slash keeps a prefix subscription to layer 1 from matching layer 10.
-std::string topicForLayer(std::string_view streamId, int layer);
-std::string topicForInfo(std::string_view streamId);
-std::string topicForHeartbeat(std::string_view streamId);
-std::string topicForStats(std::string_view streamId);
-/// The prefix every message of a stream starts with: "ls1/<id>/".
-std::string topicForStream(std::string_view streamId);
-/// True for a usable stream id ([A-Za-z0-9_.-], 1..kMaxStreamIdBytes).
-bool validStreamId(std::string_view streamId);
 
 /// Estimated diffuse error of every layer prefix against the whole list: for layer k, the
 /// relative RMSE (luminance) over referenceNormals(kErrorNormalCount) of E_k(n) =
@@ -135,6 +126,30 @@ struct HeartbeatData {
 };
 std::string encodeHeartbeat(const HeartbeatData& hb);
 Result<HeartbeatData> decodeHeartbeat(std::span<const std::uint8_t> bytes);
+
+/// The server's statistics (the schema's Stats message), about once a second.
+struct StageTimingData {
+  std::string name;  ///< "capture", "sample", "filter", "encode", "publish", "frame"
+  double medianUs = 0.0;
+  double p99Us = 0.0;
+};
+struct StatsData {
+  std::string streamId = "default";
+  std::uint64_t sequence = 0;
+  std::uint64_t publishTimeNs = 0;
+  std::uint64_t framesPublished = 0;
+  std::uint64_t framesSkipped = 0;
+  std::uint64_t bytesPublished = 0;
+  std::uint64_t messagesDropped = 0;
+  std::uint64_t windowFrames = 0;
+  float fps = 0.0f;
+  double frameTimeUs = 0.0;
+  std::vector<StageTimingData> stages;
+};
+/// At most this many stages in one Stats message (decoder limit).
+inline constexpr std::size_t kMaxStages = 64;
+std::string encodeStats(const StatsData& stats);
+Result<StatsData> decodeStats(std::span<const std::uint8_t> bytes);
 
 /// The check every decoder does first: "lightstream wire schema major version M (this build
 /// reads 1)" for another major version, an error for 0 (field missing: not a lightstream message).

@@ -1,19 +1,27 @@
-#include "ls/net/topic.h"
+#include "ls/wire/topic.h"
 
+#include <algorithm>
 #include <charconv>
 
 #include "ls/wire/frame.h"
 
-namespace ls::net {
+namespace ls::wire {
 
-// The names themselves are the wire format's (frame.h): one definition of the topic scheme.
-std::string streamPrefix(std::string_view stream) { return wire::topicForStream(stream); }
-std::string layerTopic(std::string_view stream, int layer) {
-  return wire::topicForLayer(stream, layer);
+std::string topicForStream(std::string_view id) { return "ls1/" + std::string(id) + "/"; }
+std::string topicForLayer(std::string_view id, int layer) {
+  return topicForStream(id) + "layer/" + std::to_string(layer) + "/";
 }
-std::string infoTopic(std::string_view stream) { return wire::topicForInfo(stream); }
-std::string heartbeatTopic(std::string_view stream) { return wire::topicForHeartbeat(stream); }
-std::string statsTopic(std::string_view stream) { return wire::topicForStats(stream); }
+std::string topicForInfo(std::string_view id) { return topicForStream(id) + "info/"; }
+std::string topicForHeartbeat(std::string_view id) { return topicForStream(id) + "hb/"; }
+std::string topicForStats(std::string_view id) { return topicForStream(id) + "stats/"; }
+
+bool validStreamId(std::string_view id) {
+  if (id.empty() || id.size() > kMaxStreamIdBytes) return false;
+  return std::all_of(id.begin(), id.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+           c == '_' || c == '.' || c == '-';
+  });
+}
 
 TopicParts parseTopic(std::string_view topic) {
   TopicParts parts;
@@ -23,6 +31,7 @@ TopicParts parseTopic(std::string_view topic) {
   const std::size_t slash = topic.find('/');
   if (slash == 0 || slash == std::string_view::npos) return parts;
   const std::string_view stream = topic.substr(0, slash);
+  if (!validStreamId(stream)) return parts;
   const std::string_view rest = topic.substr(slash + 1);
   TopicKind kind = TopicKind::kOther;
   if (rest == "info/") {
@@ -53,4 +62,4 @@ bool isSticky(std::string_view topic) {
   return kind == TopicKind::kInfo || kind == TopicKind::kLayer;
 }
 
-}  // namespace ls::net
+}  // namespace ls::wire

@@ -1,0 +1,95 @@
+#pragma once
+// FrameProcessor: the per-frame light computation every command shares. One PolarMap in, the
+// frame's lights out: sample (lights.h) -> filter in time (temporal_filter.h) -> the complete
+// lists of the requested light levels. `sample`, `serve`, `bench` and the stream server all run
+// this object, so the same map and options give the same lights whichever command computed them.
+//
+// Storage is kept between frames: with Havran or Standard sampling, process() allocates nothing
+// once it has seen one frame (tests/core/frame_processor_test.cpp counts allocations); median cut
+// builds its summed-area tables per frame.
+#include <cstddef>
+#include <cstdint>
+#include <string_view>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "ls/core/light_set.h"
+#include "ls/core/lights.h"
+#include "ls/core/polar_map.h"
+#include "ls/core/result.h"
+#include "ls/core/temporal_filter.h"
+
+namespace ls {
+
+/// How a level's lights get their power.
+enum class Weighting {
+  /// Every light of the progressive list carries Phi_Y / N; level n is the first n lights of the
+  /// filtered list with rgb scaled by N / n (the progressive prefix).
+  Equal,
+};
+std::string_view weightingName(Weighting w);
+/// "equal"; an error naming the choices otherwise.
+Result<Weighting> weightingFromName(std::string_view name);
+
+struct FrameProcessorOptions {
+  SampleOptions sample;          ///< N (the whole list), method, pattern
+  TemporalFilterOptions filter;  ///< frame rate and filter kind
+  Weighting weighting = Weighting::Equal;
+  /// Light counts of the complete lists to produce besides the whole list, each in [1, N]
+  /// (larger ones are clipped to N). Empty: none.
+  std::vector<std::size_t> levels;
+};
+
+/// One complete light list of `count` lights.
+struct LightLevel {
+  std::size_t count = 0;
+  LightSet lights;
+};
+
+/// What one frame gives.
+struct FrameLights {
+  std::uint64_t captureTimeNs = 0;
+  glm::dvec3 mapPower{0.0};      ///< the map's integral of L_rgb (before filtering)
+  double mapLuminance = 0.0;     ///< its luminance Phi_Y
+  LightSet lights;               ///< the whole filtered progressive list (N lights)
+  std::vector<LightLevel> levels;  ///< one per FrameProcessorOptions::levels, in that order
+  TemporalFilterFrame filter;    ///< what the temporal filter did with this frame
+  double sampleUs = 0.0;         ///< time spent sampling this frame (0 for hold())
+  double filterUs = 0.0;         ///< time spent filtering and cutting the levels
+};
+
+class FrameProcessor {
+ public:
+  explicit FrameProcessor(const FrameProcessorOptions& options);
+
+  /// Processes one captured map. The result stays valid until the next call.
+  const FrameLights& process(const PolarMap& map, std::uint64_t capture_time_ns);
+  /// Repeats the last frame's sampled lights at a later time (a camera holding its picture:
+  /// used to flush the filter's delay at the end of a sequence). Before any frame: an empty set.
+  const FrameLights& hold(std::uint64_t capture_time_ns);
+  /// The last result (empty before the first frame).
+  const FrameLights& last() const { return frame_; }
+  /// Forgets the filter's history: the next frame starts as the first.
+  void reset();
+
+  const FrameProcessorOptions& options() const { return options_; }
+  const TemporalFilter& filter() const { return filter_; }
+  /// The filter's group delay: output at frame t estimates the scene at t - delayFrames().
+  double delayFrames() const { return filter_.delayFrames(); }
+  double delayMs() const { return filter_.delayMs(); }
+  /// The frames processed (process() calls; hold() not counted).
+  std::uint64_t frames() const { return frames_; }
+
+ private:
+  void filterAndLevel(std::uint64_t capture_time_ns);
+
+  FrameProcessorOptions options_;
+  LightSampler sampler_;
+  TemporalFilter filter_;
+  SampleResult sampled_;
+  FrameLights frame_;
+  std::uint64_t frames_ = 0;
+};
+
+}  // namespace ls

@@ -1,0 +1,148 @@
+#pragma once
+// FrameReceiver: the receiving end of a stream, free of any transport. It is fed messages
+// (topic, payload) as they arrive — from a ZeroMQ Subscriber (net::StreamClient), a recording,
+// or a test — and
+// - follows StreamInfo at any time: the first one chooses the layers the budget allows; a later
+//   one that differs (light count, layers, method, filter, fps, a restarted server's clock
+//   offset) starts a new *segment*, chooses again and drops what was assembled for the old one;
+// - assembles each frame from its layers and keeps only the newest complete frame (a mailbox:
+//   a slow consumer never works through a backlog; frames replaced unseen are counted);
+// - takes the budget: exactly the first `lights` lights, `layers` layers, or the most layers
+//   whose byte rate fits (estimated from StreamInfo, then adapted to the measured rate);
+// - detects a restarted stream whose sequence goes back (a new segment) and sequence gaps;
+// - counts every rejected message by reason.
+// topics() is what the transport must subscribe to; it changes with the choice of layers.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "ls/core/light_set.h"
+#include "ls/wire/assembler.h"
+#include "ls/wire/frame.h"
+
+namespace ls::wire {
+
+/// How much of a stream to take. The first that is set wins: lights, layers, bytes/s; none set
+/// takes every layer.
+struct ReceiverBudget {
+  std::size_t lights = 0;        ///< exactly the first `lights` lights (rescaled)
+  int layers = 0;                ///< layers 0 .. layers-1
+  /// The most layers whose estimated rate fits; then adapted to the measured rate (a layer
+  /// dropped when more arrives than the budget, added back when there is room).
+  double bytesPerSecond = 0.0;
+};
+
+struct FrameReceiverOptions {
+  std::string stream = "default";
+  ReceiverBudget budget;
+  double rateWindowSeconds = 1.0;  ///< window of the measured byte rate
+};
+
+/// One frame as a consumer uses it.
+struct ReceivedFrame {
+  FrameMeta meta;                ///< sequence, capture / publish times, filter, fps
+  std::size_t lightCount = 0;    ///< N of the whole frame
+  int layers = 0;                ///< layers used
+  float estimatedError = 0.0f;   ///< the server's estimate for this prefix (diffuse)
+  std::uint64_t segment = 0;     ///< which segment of the stream (0 = the first StreamInfo)
+  LightSet lights;               ///< the first n lights, rescaled by N / n
+};
+
+/// Why a message was not used.
+enum class RejectReason : int {
+  kMalformed = 0,     ///< not a valid message of its kind (decoder error)
+  kSchemaMajor,       ///< another major schema version
+  kWrongStream,       ///< payload stream id differs from the receiver's / the topic's
+  kWrongLayer,        ///< payload layer differs from its topic's
+  kUnknownTopic,      ///< not a topic of this stream
+  kNoInfo,            ///< a layer before any StreamInfo
+  kStale,             ///< an older frame than the one held (or a re-send of a returned one)
+  kDuplicate,         ///< a layer already held
+  kInconsistent,      ///< a layer that does not fit the other layers of its frame
+  kCount
+};
+const char* rejectReasonName(RejectReason r);
+
+struct ReceiverStats {
+  std::uint64_t messages = 0;      ///< messages fed
+  std::uint64_t bytes = 0;         ///< their topic + payload bytes
+  std::uint64_t frames = 0;        ///< frames handed out by take()
+  std::uint64_t missedFrames = 0;  ///< sequence gaps between frames handed out, same segment
+  std::uint64_t replaced = 0;      ///< complete frames replaced in the mailbox before take()
+  std::uint64_t segments = 0;      ///< segments seen (the first StreamInfo starts segment 0)
+  std::uint64_t heartbeats = 0;
+  std::uint64_t stats = 0;         ///< Stats messages decoded
+  std::array<std::uint64_t, static_cast<std::size_t>(RejectReason::kCount)> rejected{};
+  std::uint64_t rejectedTotal() const;
+  /// "212 rejected: 200 malformed, 12 schema major" ("" when none).
+  std::string describeRejections() const;
+};
+
+class FrameReceiver {
+ public:
+  explicit FrameReceiver(FrameReceiverOptions options);
+
+  /// Feeds one message. `receiveNs`: local monotonic time of its arrival (byte-rate budget).
+  void feed(std::string_view topic, std::span<const std::uint8_t> payload,
+            std::uint64_t receiveNs);
+  /// The newest complete frame not handed out before, or nullopt.
+  std::optional<ReceivedFrame> take();
+  /// Re-evaluates a byte-rate budget at local time `nowNs` (call after feeding a batch).
+  void tick(std::uint64_t nowNs);
+
+  /// The topics to subscribe to now: info, heartbeat, stats, and the chosen layers.
+  const std::vector<std::string>& topics() const { return topics_; }
+  const std::optional<StreamInfoData>& info() const { return info_; }
+  /// Layers taken (0 before StreamInfo).
+  int layers() const { return layers_; }
+  /// Lights per frame handed out (0 before StreamInfo).
+  std::size_t lightsPerFrame() const { return keep_; }
+  /// The current segment (0 before and after the first StreamInfo).
+  std::uint64_t segment() const { return segment_; }
+  /// One line for every new segment, in order, each handed out once ("segment 1: ...").
+  std::optional<std::string> takeEvent();
+  const std::optional<HeartbeatData>& lastHeartbeat() const { return heartbeat_; }
+  const std::optional<StatsData>& lastStats() const { return stats_; }
+  const ReceiverStats& stats() const { return counters_; }
+  /// Layer bytes per second measured over the last full rate window.
+  double bytesPerSecond() const { return rate_; }
+
+  /// Estimated bytes per second of layers 0..k-1 of a stream (payload + topics).
+  static double estimateBytesPerSecond(const StreamInfoData& info, int layers);
+
+ private:
+  void reject(RejectReason r) { ++counters_.rejected[static_cast<std::size_t>(r)]; }
+  void onInfo(std::span<const std::uint8_t> payload);
+  void onLayer(int topicLayer, std::span<const std::uint8_t> payload);
+  void newSegment(std::string why);
+  void choose();
+  void setLayers(int layers);
+
+  FrameReceiverOptions options_;
+  std::string infoTopic_, heartbeatTopic_, statsTopic_;
+  std::optional<StreamInfoData> info_;
+  FrameAssembler assembler_;
+  int layers_ = 0;
+  std::size_t keep_ = 0;
+  std::optional<ReceivedFrame> pending_;
+  std::optional<std::uint64_t> lastTaken_;
+  std::uint64_t segment_ = 0;
+  std::vector<std::string> events_;
+  std::vector<std::string> topics_;
+  std::optional<HeartbeatData> heartbeat_;
+  std::optional<StatsData> stats_;
+  ReceiverStats counters_;
+  // Measured layer bytes: the current window and the rate of the last full one.
+  std::uint64_t windowStartNs_ = 0;
+  std::uint64_t windowBytes_ = 0;
+  double rate_ = 0.0;
+  std::uint64_t lastChangeNs_ = 0;
+  bool windowStarted_ = false;
+};
+
+}  // namespace ls::wire

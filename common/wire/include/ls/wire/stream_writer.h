@@ -1,0 +1,86 @@
+#pragma once
+// StreamWriter: turns a stream of frames into its messages on a MessageSink. It owns the
+// sequence numbers, encodes each frame once into its layer messages (frame.h), writes
+// StreamInfo when the stream starts, whenever its description changes and at its cadence
+// (late joiners also get it from the publisher's cache), a heartbeat after every frame and
+// whenever the caller is idle, and the Stats message. The server, the player and the tests all
+// write streams through it, so a recording holds exactly what a subscriber received.
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "ls/core/frame_processor.h"
+#include "ls/core/light_set.h"
+#include "ls/core/result.h"
+#include "ls/wire/frame.h"
+#include "ls/wire/sink.h"
+
+namespace ls::wire {
+
+/// The monotonic clock of the capture host, ns (the schema's clock for publish times).
+std::uint64_t monotonicNowNs();
+/// Wall clock minus monotonic clock, ns (StreamInfo's wall_clock_offset_ns).
+std::uint64_t wallClockOffsetNs();
+
+struct StreamWriterOptions {
+  /// The stream's description. streamId, lightCount and layerBoundaries are set by the writer
+  /// from `stream` and the frames; wallClockOffsetNs is measured when 0.
+  StreamInfoData info;
+  /// StreamInfo again after this long (0: only at start and on change).
+  std::uint64_t infoIntervalNs = 1'000'000'000;
+  LightEncoding encoding = LightEncoding::Auto;
+  /// Monotonic time source, ns; unset: monotonicNowNs (tests pass a fake clock).
+  std::function<std::uint64_t()> clock;
+};
+
+/// What the writer has written (messages the sink took, and those it refused).
+struct StreamWriterCounters {
+  std::uint64_t frames = 0;    ///< frames written (sequence of the next frame)
+  std::uint64_t messages = 0;  ///< messages the sink took
+  std::uint64_t bytes = 0;     ///< their topic + payload bytes
+  std::uint64_t dropped = 0;   ///< messages the sink refused
+};
+
+class StreamWriter {
+ public:
+  /// `sink` must outlive the writer. An invalid stream id is an error at the first write.
+  StreamWriter(MessageSink& sink, StreamWriterOptions options);
+
+  /// Writes one frame: its layers (sequence = counters().frames), then a heartbeat, and
+  /// StreamInfo first when the stream starts, its light count changed or the interval passed.
+  /// An error (too many lights, invalid stream id) writes nothing.
+  Status writeFrame(const LightSet& lights, std::uint64_t captureTimeNs);
+  /// The same from a FrameProcessor's result (its whole progressive list).
+  Status writeFrame(const FrameLights& frame) {
+    return writeFrame(frame.lights, frame.captureTimeNs);
+  }
+  /// A heartbeat with the last written sequence (call while idle, e.g. once per frame period).
+  bool heartbeat();
+  /// StreamInfo now (e.g. after setInfo).
+  bool writeInfo();
+  /// Writes a Stats message; streamId, sequence, publish time, framesPublished, bytesPublished
+  /// and messagesDropped are filled in from the writer's counters.
+  bool writeStats(StatsData stats);
+  /// A new description (filter, fps, source, ...): written with the next frame.
+  void setInfo(const StreamInfoData& info);
+
+  const StreamInfoData& info() const { return info_; }
+  const StreamWriterCounters& counters() const { return counters_; }
+  /// Filter name, fps and delay carried in every frame's layer 0 (set from info and options).
+  void setFilterDelayMs(float ms) { filterDelayMs_ = ms; }
+
+ private:
+  bool put(std::string_view topic, std::string_view payload, std::uint64_t now);
+  std::uint64_t now() const;
+
+  MessageSink& sink_;
+  StreamWriterOptions options_;
+  StreamInfoData info_;
+  std::string infoTopic_, heartbeatTopic_, statsTopic_;
+  bool infoDue_ = true;
+  std::uint64_t lastInfoNs_ = 0;
+  float filterDelayMs_ = 0.0f;
+  StreamWriterCounters counters_;
+};
+
+}  // namespace ls::wire

@@ -1,0 +1,40 @@
+#pragma once
+// The one topic scheme of the lightstream wire. Every message is [topic, payload]; topics end in
+// '/', so a prefix subscription to layer 1 ("ls1/s/layer/1/") never matches layer 10
+// ("ls1/s/layer/10/"), and "ls1/s/" covers the whole stream. The publisher, subscriber, relay,
+// recorder and receiver all name and parse topics through these functions.
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace ls::wire {
+
+/// "ls1/<id>/": every topic of one stream.
+std::string topicForStream(std::string_view streamId);
+/// "ls1/<id>/layer/<k>/": the k-th progressive layer of each frame.
+std::string topicForLayer(std::string_view streamId, int layer);
+/// "ls1/<id>/info/": StreamInfo.
+std::string topicForInfo(std::string_view streamId);
+/// "ls1/<id>/hb/": heartbeats.
+std::string topicForHeartbeat(std::string_view streamId);
+/// "ls1/<id>/stats/": the server's Stats messages.
+std::string topicForStats(std::string_view streamId);
+/// True for a usable stream id ([A-Za-z0-9_.-], 1..kMaxStreamIdBytes of frame.h: 128).
+bool validStreamId(std::string_view streamId);
+
+/// What a topic carries.
+enum class TopicKind { kLayer, kInfo, kHeartbeat, kStats, kOther };
+
+/// A parsed topic; kind kOther (and layer nullopt) for anything that is not "ls1/<s>/<kind>/"
+/// with a valid stream id.
+struct TopicParts {
+  TopicKind kind = TopicKind::kOther;
+  std::string stream;
+  std::optional<int> layer;  ///< set for kLayer
+};
+TopicParts parseTopic(std::string_view topic);
+
+/// Sticky topics keep a last value on the publisher (info and layers): a late joiner gets it.
+bool isSticky(std::string_view topic);
+
+}  // namespace ls::wire

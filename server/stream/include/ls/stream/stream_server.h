@@ -1,0 +1,74 @@
+#pragma once
+// StreamServer: the capture server's frame loop. source -> calibration/unwarp (CapturePipeline)
+// -> FrameProcessor -> StreamWriter -> MessageSink (a Publisher, a recorder, a tee of both, a
+// memory sink in tests). `serve` fills its options and runs it; nothing else loops over frames.
+//
+// Pacing: a camera paces itself (next() blocks until its newest frame; nothing else waits, so no
+// stale buffer queues up behind a sleep); a file or synthetic source is paced to options.fps.
+// While waiting, the idle callback runs (the Publisher serves subscriptions there). Statistics:
+// per-stage medians and p99 over about a second, as the schema's Stats message on the sink and
+// one log line.
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "ls/capture/pipeline.h"
+#include "ls/core/frame_processor.h"
+#include "ls/core/result.h"
+#include "ls/wire/sink.h"
+#include "ls/wire/stream_writer.h"
+
+namespace ls::stream {
+
+struct StreamServerOptions {
+  FrameProcessorOptions processing;  ///< N, method, pattern, filter (its fps is set from fps)
+  double fps = 21.0;                 ///< nominal frame rate, Hz (pacing of non-camera sources)
+  bool pace = true;                  ///< false for cameras: the source paces the loop
+  std::uint64_t frames = 0;          ///< stop after this many frames (0: until stop)
+  /// The stream's description (stream id, source, calibration, ...); light count, layers,
+  /// method, pattern, filter and fps are filled in by the server.
+  wire::StreamInfoData info;
+  std::chrono::milliseconds statsInterval{1000};
+  bool logStats = true;              ///< one spdlog line per stats interval
+};
+
+/// What the loop did.
+struct StreamServerSummary {
+  std::uint64_t frames = 0;  ///< frames written
+  bool stoppedBySignal = false;
+  std::string sourceError;   ///< the pipeline's final error (empty for a normal end)
+};
+
+class StreamServer {
+ public:
+  using Idle = std::function<void(std::chrono::milliseconds)>;
+  /// `pipeline` and `sink` must outlive the server. `idle(wait)` is called while pacing; unset:
+  /// the thread sleeps.
+  StreamServer(capture::CapturePipeline& pipeline, wire::MessageSink& sink,
+               StreamServerOptions options, Idle idle = {});
+
+  /// Runs until the source ends, options.frames are written, or `stop` becomes true.
+  Result<StreamServerSummary> run(const std::atomic<bool>& stop);
+  /// One frame: capture, process, write. False when the source ended (see run()).
+  Result<bool> step();
+
+  const FrameProcessor& processor() const { return processor_; }
+  const wire::StreamWriter& writer() const { return writer_; }
+
+ private:
+  void writeStats(std::chrono::steady_clock::time_point now);
+
+  capture::CapturePipeline& pipeline_;
+  StreamServerOptions options_;
+  Idle idle_;
+  FrameProcessor processor_;
+  wire::StreamWriter writer_;
+  // Per-frame stage times of the current stats window, µs.
+  std::vector<double> capture_, sample_, filter_, write_, frame_;
+  std::chrono::steady_clock::time_point windowStart_;
+  std::uint64_t windowFrames_ = 0;
+};
+
+}  // namespace ls::stream

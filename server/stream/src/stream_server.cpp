@@ -1,0 +1,140 @@
+#include "ls/stream/stream_server.h"
+
+#include <algorithm>
+#include <thread>
+#include <utility>
+
+#include <spdlog/spdlog.h>
+
+namespace ls::stream {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double usBetween(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::micro>(b - a).count();
+}
+
+// Median and 99th percentile of a window of times (reorders it).
+wire::StageTimingData stage(const char* name, std::vector<double>& v) {
+  wire::StageTimingData s;
+  s.name = name;
+  if (v.empty()) return s;
+  const auto at = [&](double q) {
+    const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())));
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+    return v[k];
+  };
+  s.medianUs = at(0.5);
+  s.p99Us = at(0.99);
+  return s;
+}
+
+wire::StreamWriterOptions writerOptions(const StreamServerOptions& o) {
+  wire::StreamWriterOptions w;
+  w.info = o.info;
+  w.info.method = std::string(methodName(o.processing.sample.method));
+  w.info.pattern = std::string(patternName(o.processing.sample.pattern));
+  w.info.lightCount = o.processing.sample.count;
+  w.info.layerBoundaries = wire::layerBoundaries(o.processing.sample.count);
+  w.info.fps = static_cast<float>(o.fps);
+  return w;
+}
+
+}  // namespace
+
+StreamServer::StreamServer(capture::CapturePipeline& pipeline, wire::MessageSink& sink,
+                           StreamServerOptions options, Idle idle)
+    : pipeline_(pipeline),
+      options_(std::move(options)),
+      idle_(std::move(idle)),
+      processor_([&] {
+        FrameProcessorOptions p = options_.processing;
+        p.filter.fps = options_.fps;
+        return p;
+      }()),
+      writer_(sink, writerOptions(options_)) {
+  writer_.setFilterDelayMs(static_cast<float>(processor_.delayMs()));
+  windowStart_ = Clock::now();
+}
+
+Result<bool> StreamServer::step() {
+  const auto t0 = Clock::now();
+  std::optional<capture::CapturedFrame> frame = pipeline_.next();
+  if (!frame) return false;
+  const auto t1 = Clock::now();
+  const FrameLights& lights = processor_.process(frame->map, frame->capture_time_ns);
+  const auto t2 = Clock::now();
+  if (Status st = writer_.writeFrame(lights); !st) return Error{st.error()};
+  const auto t3 = Clock::now();
+  capture_.push_back(usBetween(t0, t1));
+  sample_.push_back(lights.sampleUs);
+  filter_.push_back(lights.filterUs);
+  write_.push_back(usBetween(t2, t3));
+  frame_.push_back(usBetween(t1, t3));
+  ++windowFrames_;
+  if (t3 - windowStart_ >= options_.statsInterval) writeStats(t3);
+  return true;
+}
+
+void StreamServer::writeStats(Clock::time_point now) {
+  wire::StatsData s;
+  s.framesSkipped = pipeline_.stats().skipped();
+  s.windowFrames = windowFrames_;
+  const double seconds = std::chrono::duration<double>(now - windowStart_).count();
+  s.fps = seconds > 0.0 ? static_cast<float>(static_cast<double>(windowFrames_) / seconds) : 0.0f;
+  s.stages = {stage("capture", capture_), stage("sample", sample_), stage("filter", filter_),
+              stage("write", write_), stage("frame", frame_)};
+  s.frameTimeUs = s.stages.back().medianUs;
+  writer_.writeStats(s);
+  if (options_.logStats) {
+    const wire::StreamWriterCounters& c = writer_.counters();
+    spdlog::info("{} frames, {:.1f} fps; median/p99 us: capture {:.0f}/{:.0f}, sample {:.0f}/{:.0f}, "
+                 "filter {:.0f}/{:.0f}, write {:.0f}/{:.0f}; {} skipped, {} bytes, {} dropped",
+                 c.frames, s.fps, s.stages[0].medianUs, s.stages[0].p99Us, s.stages[1].medianUs,
+                 s.stages[1].p99Us, s.stages[2].medianUs, s.stages[2].p99Us, s.stages[3].medianUs,
+                 s.stages[3].p99Us, s.framesSkipped, c.bytes, c.dropped);
+  }
+  for (std::vector<double>* v : {&capture_, &sample_, &filter_, &write_, &frame_}) v->clear();
+  windowFrames_ = 0;
+  windowStart_ = now;
+}
+
+Result<StreamServerSummary> StreamServer::run(const std::atomic<bool>& stop) {
+  StreamServerSummary summary;
+  if (!writer_.writeInfo()) spdlog::warn("the sink refused the first StreamInfo");
+  const auto period = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(1.0 / options_.fps));
+  auto nextFrame = Clock::now();
+  while (!stop.load() && (options_.frames == 0 || writer_.counters().frames < options_.frames)) {
+    Result<bool> more = step();
+    if (!more) return Error{more.error()};
+    if (!more.value()) break;
+    if (!options_.pace) {
+      if (idle_) idle_(std::chrono::milliseconds(0));
+      continue;
+    }
+    // Pace to the frame rate; far behind, do not try to catch up with a burst.
+    nextFrame += period;
+    const auto now = Clock::now();
+    if (nextFrame > now) {
+      while (!stop.load() && Clock::now() < nextFrame) {
+        const auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(
+            std::min<Clock::duration>(nextFrame - Clock::now(), std::chrono::milliseconds(5)));
+        if (idle_) {
+          idle_(wait);
+        } else {
+          std::this_thread::sleep_for(wait);
+        }
+      }
+    } else if (now - nextFrame > 4 * period) {
+      nextFrame = now;
+    }
+  }
+  summary.frames = writer_.counters().frames;
+  summary.stoppedBySignal = stop.load();
+  summary.sourceError = pipeline_.finalError();
+  return summary;
+}
+
+}  // namespace ls::stream

@@ -1,0 +1,171 @@
+// FrameProcessor (common/core/src/frame_processor.cpp): the one per-frame path equals sampling
+// and filtering done by hand, levels are the rescaled prefixes, hold() repeats the last input,
+// and nothing is allocated per frame once warm.
+#include "ls/core/frame_processor.h"
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+
+#include <gtest/gtest.h>
+
+#include "core/warp_test_maps.h"
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+namespace {
+std::atomic<std::size_t> gAllocations{0};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  ++gAllocations;
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace ls {
+namespace {
+
+constexpr std::uint64_t kPeriod = 47'619'048;  // 21 fps
+
+FrameProcessorOptions optionsFor(Method m, std::size_t n, FilterKind k) {
+  FrameProcessorOptions o;
+  o.sample = {n, m, Pattern::Halton};
+  o.filter.fps = 21.0;
+  o.filter.kind = k;
+  return o;
+}
+
+// A sun that moves a little every frame.
+PolarMap frameAt(int t) {
+  return testmaps::sunSky(0.3 + 0.02 * t, 0.7, 0.05, 2e3, 90, 30);
+}
+
+void expectSame(const LightSet& a, const LightSet& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a.direction[i], b.direction[i]) << i;
+    ASSERT_EQ(a.rgb[i], b.rgb[i]) << i;
+  }
+}
+
+TEST(FrameProcessor, EqualsSamplingThenFilteringByHand) {
+  for (Method m : {Method::Havran, Method::Standard, Method::MedianCut}) {
+    for (FilterKind k : {FilterKind::PaperFir21Hz, FilterKind::Iir, FilterKind::None}) {
+      const FrameProcessorOptions o = optionsFor(m, 72, k);
+      FrameProcessor p(o);
+      TemporalFilter filter(o.filter);
+      for (int t = 0; t < 12; ++t) {
+        const PolarMap map = frameAt(t);
+        const std::uint64_t time = static_cast<std::uint64_t>(t) * kPeriod;
+        const FrameLights& got = p.process(map, time);
+        const SampleResult r = sampleLights(map, o.sample);
+        const LightSet want = filter.process(r.lights, r.lights.totalRgb(), time);
+        expectSame(got.lights, want);
+        EXPECT_EQ(got.captureTimeNs, time);
+        EXPECT_EQ(got.mapPower, r.totalRgb);
+      }
+      EXPECT_EQ(p.frames(), 12u);
+      EXPECT_DOUBLE_EQ(p.delayFrames(), filter.delayFrames());
+    }
+  }
+}
+
+TEST(FrameProcessor, LevelsAreRescaledPrefixesOfTheWholeList) {
+  FrameProcessorOptions o = optionsFor(Method::Havran, 216, FilterKind::PaperFir21Hz);
+  o.levels = {8, 24, 72, 216, 1000};
+  FrameProcessor p(o);
+  for (int t = 0; t < 5; ++t) {
+    const FrameLights& f = p.process(frameAt(t), static_cast<std::uint64_t>(t) * kPeriod);
+    ASSERT_EQ(f.levels.size(), 5u);
+    for (const LightLevel& level : f.levels) {
+      const LightSet want = f.lights.prefix(level.count);
+      EXPECT_LE(level.count, 216u);
+      expectSame(level.lights, want);
+      // Each level is a whole decomposition: sampled lights have equal luminance, so a prefix
+      // carries the frame's luminous power; the filter's per-channel power scaling leaves the
+      // luminances equal to about 1e-4 (lights differ in colour), hence the bound.
+      const glm::dvec3 a = level.lights.totalRgb(), b = f.lights.totalRgb();
+      const double ya = luminance(a.x, a.y, a.z), yb = luminance(b.x, b.y, b.z);
+      EXPECT_NEAR(ya, yb, 1e-3 * yb) << level.count;
+    }
+  }
+}
+
+TEST(FrameProcessor, HoldRepeatsTheLastInputLater) {
+  const FrameProcessorOptions o = optionsFor(Method::Havran, 24, FilterKind::PaperFir21Hz);
+  FrameProcessor p(o);
+  TemporalFilter filter(o.filter);
+  EXPECT_TRUE(p.hold(0).lights.empty());  // before any frame: nothing to hold
+  p.reset();
+  filter.reset();
+  const PolarMap a = frameAt(0), b = frameAt(5);
+  const SampleResult ra = sampleLights(a, o.sample), rb = sampleLights(b, o.sample);
+  p.process(a, 0);
+  filter.process(ra.lights, ra.lights.totalRgb(), 0);
+  p.process(b, kPeriod);
+  filter.process(rb.lights, rb.lights.totalRgb(), kPeriod);
+  for (std::uint64_t k = 2; k < 8; ++k) {
+    const LightSet want = filter.process(rb.lights, rb.lights.totalRgb(), k * kPeriod);
+    expectSame(p.hold(k * kPeriod).lights, want);
+  }
+  EXPECT_EQ(p.frames(), 2u);
+}
+
+TEST(FrameProcessor, NoAllocationPerFrameAfterWarmUp) {
+  for (Method m : {Method::Havran, Method::Standard}) {
+    for (FilterKind k : {FilterKind::PaperFir21Hz, FilterKind::Iir, FilterKind::None}) {
+      FrameProcessorOptions o = optionsFor(m, 1024, k);
+      o.levels = {8, 24, 72, 216, 648};
+      FrameProcessor p(o);
+      std::vector<PolarMap> maps;
+      for (int t = 0; t < 4; ++t) maps.push_back(frameAt(t));
+      maps.push_back(PolarMap(90, 30));  // a black frame too
+      p.process(maps[0], 0);
+      const std::size_t before = gAllocations.load();
+      for (int t = 1; t < 40; ++t) {
+        const FrameLights& f = p.process(maps[static_cast<std::size_t>(t) % maps.size()],
+                                         static_cast<std::uint64_t>(t) * kPeriod);
+        ASSERT_EQ(f.lights.size(), 1024u);
+      }
+      p.hold(41 * kPeriod);
+      EXPECT_EQ(gAllocations.load(), before) << methodName(m) << " kind " << int(k);
+    }
+  }
+}
+
+TEST(FrameProcessor, ExtremesGiveFiniteLists) {
+  const FrameProcessorOptions o = optionsFor(Method::Havran, 72, FilterKind::PaperFir21Hz);
+  FrameProcessor p(o);
+  std::vector<PolarMap> maps = {PolarMap(90, 30), testmaps::hotCell(3, 0, 1e8, 90, 30),
+                                testmaps::randomMap(5, -8, 8, 0.3, 90, 30)};
+  PolarMap nan(90, 30);
+  nan.cell(0, 0)[1] = std::nanf("");
+  nan.cell(4, 2)[0] = -1.0f;
+  maps.push_back(nan);
+  std::uint64_t t = 0;
+  for (const PolarMap& m : maps) {
+    const FrameLights& f = p.process(m, t += kPeriod);
+    ASSERT_EQ(f.lights.size(), 72u);
+    for (std::size_t i = 0; i < f.lights.size(); ++i) {
+      for (int c = 0; c < 3; ++c) {
+        ASSERT_TRUE(std::isfinite(f.lights.rgb[i][c]));
+        ASSERT_GE(f.lights.rgb[i][c], 0.0f);
+        ASSERT_TRUE(std::isfinite(f.lights.direction[i][c]));
+      }
+    }
+  }
+}
+
+TEST(FrameProcessor, WeightingNames) {
+  EXPECT_EQ(weightingName(Weighting::Equal), "equal");
+  ASSERT_TRUE(weightingFromName("equal").ok());
+  EXPECT_FALSE(weightingFromName("cells?").ok());
+}
+
+}  // namespace
+}  // namespace ls
