@@ -13,6 +13,7 @@
 #include "ls/net/curve.h"
 #include "ls/net/stream_client.h"
 #include "ls/wire/frame.h"
+#include "ls/wire/stream_writer.h"
 
 namespace ls::cli {
 namespace {
@@ -29,14 +30,6 @@ struct ListenOptions {
   std::string clientKey, serverKey;  // CURVE
   bool quiet = false;
 };
-
-// Publish times are the server's monotonic clock: the same clock as ours on one host. Across
-// hosts, StreamInfo's wall-clock offset converts them (and the hosts' clocks must agree).
-std::uint64_t monoNs() {
-  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                        std::chrono::steady_clock::now().time_since_epoch())
-                                        .count());
-}
 
 std::optional<net::CurveClientOptions> curveOptions(const ListenOptions& o) {
   if (o.clientKey.empty() && o.serverKey.empty()) return std::nullopt;
@@ -72,6 +65,10 @@ void runListen(ListenOptions& o) {
   std::vector<LightFrame> received;
   while (o.frames == 0 || frames < o.frames) {
     std::optional<net::ClientFrame> frame = client.poll(std::chrono::milliseconds(100));
+    // Every segment of the stream once: the first StreamInfo, a restarted or changed server.
+    while (std::optional<std::string> event = client.takeEvent()) {
+      if (announced) spdlog::info("{}: {}; taking {} layers", o.connect, *event, client.layers());
+    }
     if (!announced && client.info()) {
       const wire::StreamInfoData& info = *client.info();
       spdlog::info("{}: stream '{}' from {} ({} lights in {} layers, {:g} fps); taking {} layers "
@@ -100,8 +97,11 @@ void runListen(ListenOptions& o) {
     lastFrameAt = Clock::now();
     ++frames;
     const std::uint64_t bytesNow = client.subscriber().received("").bytes;
-    const double latencyMs =
-        (static_cast<double>(monoNs()) - static_cast<double>(frame->meta.publishTimeNs)) * 1e-6;
+    // Publish times are the server's monotonic clock: the same clock as ours on one host. Across
+    // hosts, StreamInfo's wall-clock offset converts them (and the hosts' clocks must agree).
+    const double latencyMs = (static_cast<double>(wire::monotonicNowNs()) -
+                              static_cast<double>(frame->meta.publishTimeNs)) *
+                             1e-6;
     const glm::dvec3 p = frame->lights.totalRgb();
     if (!o.quiet) {
       std::printf("seq %llu  latency %.2f ms  lights %zu/%zu  layers %d  power %.6g %.6g %.6g  "
@@ -122,8 +122,10 @@ void runListen(ListenOptions& o) {
       throw UserError(st.error());
     }
   }
-  spdlog::info("{} frames, {} missed, {:.0f} bytes/s at the end", frames, client.missedFrames(),
-               client.subscriber().bytesPerSecond());
+  const wire::ReceiverStats& rs = client.receiver().stats();
+  spdlog::info("{} frames, {} missed, {} segments, {:.0f} bytes/s at the end", frames,
+               client.missedFrames(), rs.segments, client.subscriber().bytesPerSecond());
+  if (rs.rejectedTotal() > 0) spdlog::warn("{}: {}", o.connect, rs.describeRejections());
 }
 
 }  // namespace

@@ -1,5 +1,5 @@
-// lightstream-server serve: the whole pipeline live. source -> calibration -> unwarp ->
-// sampling -> temporal filter -> layered light frames on a ZeroMQ PUB socket.
+// lightstream-server serve: fills the options of the capture pipeline, the publisher and the
+// StreamServer (server/stream), which runs the frame loop.
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -13,9 +13,9 @@
 #include "capture_cli.h"
 #include "cli_common.h"
 #include "ls/core/lights.h"
-#include "ls/core/temporal_filter.h"
 #include "ls/net/curve.h"
 #include "ls/net/publisher.h"
+#include "ls/stream/stream_server.h"
 #include "ls/wire/frame.h"
 
 namespace ls::cli {
@@ -39,23 +39,6 @@ struct ServeOptions {
   std::vector<std::string> allow;  // client .pub files admitted
 };
 
-std::uint64_t wallNs() {
-  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                        std::chrono::system_clock::now().time_since_epoch())
-                                        .count());
-}
-std::uint64_t monoNs() {
-  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                        std::chrono::steady_clock::now().time_since_epoch())
-                                        .count());
-}
-
-// Per-stage times of the last second, for the log and the stats topic.
-struct StageTimes {
-  double capture = 0, sample = 0, filter = 0, encode = 0, publish = 0, frame = 0;
-  std::uint64_t frames = 0;
-};
-
 std::optional<net::CurveServerOptions> curveOptions(const ServeOptions& o) {
   if (o.curveKey.empty()) {
     if (!o.allow.empty()) throw UserError("--allow needs --curve-key (the server's key file)");
@@ -76,15 +59,27 @@ std::optional<net::CurveServerOptions> curveOptions(const ServeOptions& o) {
   return c;
 }
 
+// Cameras pace the loop themselves (their next() waits for the newest frame); files, videos
+// and the synthetic camera are paced to --fps.
+bool isCamera(const std::string& source) {
+  return source.starts_with("aravis:") || source.starts_with("libcamera:") ||
+         source.starts_with("video:/dev/");
+}
+
 void runServe(ServeOptions& o) {
   const Size2 polar = parseSize(o.polar);
   if (!(o.fps > 0.0 && o.fps <= 1000.0)) throw UserError("--fps must be in (0, 1000]");
-  o.sample.method = methodFromName(o.method);
-  o.sample.pattern = patternFromName(o.pattern);
-  const FilterKind filterKind = filterFromName(o.filter, o.fps);
   if (!wire::validStreamId(o.stream)) {
     throw UserError("--stream '" + o.stream + "': use letters, digits, '_', '.', '-'");
   }
+  stream::StreamServerOptions so;
+  so.processing.sample = o.sample;
+  so.processing.sample.method = methodFromName(o.method);
+  so.processing.sample.pattern = patternFromName(o.pattern);
+  so.processing.filter.kind = filterFromName(o.filter, o.fps);
+  so.fps = o.fps;
+  so.pace = !isCamera(o.capture.source);
+  so.frames = o.frames;
 
   capture::CapturePipeline pipeline = openCapture(o.capture, o.fps, polar);
   net::PublisherOptions po;
@@ -94,13 +89,7 @@ void runServe(ServeOptions& o) {
   if (!bound) throw UserError(bound.error());
   net::Publisher& pub = *bound.value();
 
-  TemporalFilterOptions fo;
-  fo.fps = o.fps;
-  fo.kind = filterKind;
-  TemporalFilter filter(fo);
-  LightSampler sampler(o.sample);
-
-  wire::StreamInfoData info;
+  wire::StreamInfoData& info = so.info;
   info.streamId = o.stream;
   info.source = pipeline.source().describe();
   info.calibration = o.capture.lensPath.empty() ? "lens: from the source" : "lens: " + o.capture.lensPath;
@@ -108,99 +97,28 @@ void runServe(ServeOptions& o) {
                                                      : ", response: " + o.capture.responsePath;
   info.polarWidth = polar.width;
   info.polarHeight = polar.height;
-  info.pattern = std::string(patternName(o.sample.pattern));
-  info.method = std::string(methodName(o.sample.method));
-  info.lightCount = o.sample.count;
-  info.layerBoundaries = wire::layerBoundaries(o.sample.count);
   info.serverVersion = LS_VERSION;
-  info.fps = static_cast<float>(o.fps);
   info.filter = o.filter;
-  info.wallClockOffsetNs = wallNs() - monoNs();
-  const std::string infoBytes = wire::encodeStreamInfo(info);
-  pub.publish(wire::topicForInfo(o.stream), infoBytes);
+
+  stream::StreamServer server(pipeline, pub, so, [&pub](std::chrono::milliseconds wait) {
+    pub.pump(wait);
+  });
   spdlog::info("serving {} on {} ({} lights in {} layers, {} at {:g} fps, filter {} delay {:.1f} ms)",
-               info.source, pub.endpoint(), o.sample.count, info.layerBoundaries.size(),
-               info.method, o.fps, o.filter, filter.delayMs());
+               info.source, pub.endpoint(), so.processing.sample.count,
+               wire::layerBoundaries(so.processing.sample.count).size(),
+               methodName(so.processing.sample.method), o.fps, o.filter,
+               server.processor().delayMs());
 
   gStop.store(false);
   std::signal(SIGINT, onStopSignal);
   std::signal(SIGTERM, onStopSignal);
-
-  using Clock = std::chrono::steady_clock;
-  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / o.fps));
-  auto nextFrame = Clock::now();
-  auto lastReport = Clock::now();
-  StageTimes window;
-  std::uint64_t sequence = 0;
-  auto ms = [](Clock::time_point a, Clock::time_point b) {
-    return std::chrono::duration<double, std::milli>(b - a).count();
-  };
-  while (!gStop.load() && (o.frames == 0 || sequence < o.frames)) {
-    const auto t0 = Clock::now();
-    std::optional<capture::CapturedFrame> frame = pipeline.next();
-    if (!frame) break;
-    const auto t1 = Clock::now();
-    SampleResult r = sampler.sample(frame->map);
-    const auto t2 = Clock::now();
-    const LightSet lights = filter.process(r.lights, r.lights.totalRgb(), frame->capture_time_ns);
-    const auto t3 = Clock::now();
-    wire::FrameMeta meta;
-    meta.streamId = o.stream;
-    meta.sequence = sequence;
-    meta.captureTimeNs = frame->capture_time_ns;
-    meta.publishTimeNs = monoNs();  // the schema's clock: the capture host's monotonic one
-    meta.fps = static_cast<float>(o.fps);
-    meta.filter = o.filter;
-    meta.filterDelayMs = static_cast<float>(filter.delayMs());
-    Result<std::vector<wire::EncodedLayer>> layers = wire::encodeFrame(lights, meta);
-    if (!layers) throw UserError("frame " + std::to_string(sequence) + ": " + layers.error());
-    const auto t4 = Clock::now();
-    for (const wire::EncodedLayer& layer : layers.value()) pub.publish(layer.topic, layer.bytes);
-    const std::string hb = wire::encodeHeartbeat({o.stream, sequence, monoNs()});
-    pub.heartbeat({reinterpret_cast<const std::uint8_t*>(hb.data()), hb.size()});
-    const auto t5 = Clock::now();
-    window.capture += ms(t0, t1);
-    window.sample += ms(t1, t2);
-    window.filter += ms(t2, t3);
-    window.encode += ms(t3, t4);
-    window.publish += ms(t4, t5);
-    window.frame += ms(t1, t5);
-    ++window.frames;
-    ++sequence;
-
-    // Once a second: StreamInfo again (late joiners also get it from the cache), statistics.
-    if (t5 - lastReport >= std::chrono::seconds(1)) {
-      const double n = static_cast<double>(window.frames);
-      const std::string stats = fmt::format(
-          "{{\"frames\": {}, \"fps\": {:.2f}, \"capture_ms\": {:.3f}, \"sample_ms\": {:.3f}, "
-          "\"filter_ms\": {:.3f}, \"encode_ms\": {:.3f}, \"publish_ms\": {:.3f}, "
-          "\"frame_ms\": {:.3f}, \"skipped\": {}, \"bytes_sent\": {}, \"dropped\": {}}}",
-          sequence, n / std::chrono::duration<double>(t5 - lastReport).count(), window.capture / n,
-          window.sample / n, window.filter / n, window.encode / n, window.publish / n,
-          window.frame / n, pipeline.stats().skipped(), pub.stats().bytes, pub.stats().dropped);
-      pub.publish(wire::topicForStats(o.stream), stats);
-      pub.publish(wire::topicForInfo(o.stream), infoBytes);
-      spdlog::info("stats {}", stats);
-      window = StageTimes{};
-      lastReport = t5;
-    }
-    // Pace to the frame rate (a camera that delivers slower paces itself).
-    nextFrame += period;
-    const auto now = Clock::now();
-    if (nextFrame > now) {
-      while (!gStop.load() && Clock::now() < nextFrame) {
-        pub.pump(std::chrono::duration_cast<std::chrono::milliseconds>(
-            std::min<Clock::duration>(nextFrame - Clock::now(), std::chrono::milliseconds(5))));
-      }
-    } else if (now - nextFrame > 4 * period) {
-      nextFrame = now;  // far behind: do not try to catch up with a burst
-    }
-  }
+  Result<stream::StreamServerSummary> done = server.run(gStop);
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
-  spdlog::info("stopped after {} frames{}; {}", sequence, gStop.load() ? " (signal)" : "",
-               describeStats(pipeline.stats()));
-  if (!pipeline.finalError().empty()) spdlog::warn("source: {}", pipeline.finalError());
+  if (!done) throw UserError(done.error());
+  spdlog::info("stopped after {} frames{}; {}", done->frames,
+               done->stoppedBySignal ? " (signal)" : "", describeStats(pipeline.stats()));
+  if (!done->sourceError.empty()) spdlog::warn("source: {}", done->sourceError);
 }
 
 }  // namespace

@@ -28,7 +28,7 @@ std::string describeInfo(const StreamInfoData& i) {
 }
 
 RejectReason decodeFailure(const std::string& error) {
-  return error.find("major version") != std::string::npos ? RejectReason::kSchemaMajor
+  return error.find("major version") != std::string::npos ? RejectReason::kOtherMajor
                                                           : RejectReason::kMalformed;
 }
 
@@ -37,7 +37,7 @@ RejectReason decodeFailure(const std::string& error) {
 const char* rejectReasonName(RejectReason r) {
   switch (r) {
     case RejectReason::kMalformed: return "malformed";
-    case RejectReason::kSchemaMajor: return "schema major version differs";
+    case RejectReason::kOtherMajor: return "schema major version differs";
     case RejectReason::kWrongStream: return "wrong stream id";
     case RejectReason::kWrongLayer: return "layer differs from topic";
     case RejectReason::kUnknownTopic: return "unknown topic";
@@ -67,7 +67,7 @@ std::string ReceiverStats::describeRejections() const {
          rejectReasonName(static_cast<RejectReason>(k));
     first = false;
   }
-  if (rejected[static_cast<std::size_t>(RejectReason::kSchemaMajor)] > 0)
+  if (rejected[static_cast<std::size_t>(RejectReason::kOtherMajor)] > 0)
     s += " (upgrade the older side)";
   return s;
 }

@@ -56,7 +56,7 @@ struct ReceivedFrame {
 /// Why a message was not used.
 enum class RejectReason : int {
   kMalformed = 0,     ///< not a valid message of its kind (decoder error)
-  kSchemaMajor,       ///< another major schema version
+  kOtherMajor,        ///< another major schema version
   kWrongStream,       ///< payload stream id differs from the receiver's / the topic's
   kWrongLayer,        ///< payload layer differs from its topic's
   kUnknownTopic,      ///< not a topic of this stream
