@@ -15,6 +15,7 @@
 #include "ls/core/animation.h"
 #include "ls/core/cluster.h"
 #include "ls/core/flicker.h"
+#include "ls/core/frame_processor.h"
 #include "ls/core/lights.h"
 #include "ls/core/reference.h"
 #include "ls/core/temporal_filter.h"
@@ -75,32 +76,29 @@ void runTemporalBench(const TemporalBenchOptions& o) {
 
       for (Method method : methods) {
         for (std::size_t n : o.counts) {
-          // Sample every frame once; every filter runs on the same lights.
-          std::vector<SampleResult> samples;
-          SampleOptions so;
-          so.count = n;
-          so.method = method;
-          LightSampler sampler(so);
-          for (const PolarMap& m : maps) samples.push_back(sampler.sample(m));
-
           for (const std::string& filterName : o.filters) {
-            TemporalFilterOptions fo;
-            fo.fps = o.fps;
-            fo.kind = filterFromName(filterName, o.fps);
+            // The same per-frame path as sample and serve (FrameProcessor).
+            FrameProcessorOptions po;
+            po.sample.count = n;
+            po.sample.method = method;
+            po.filter.fps = o.fps;
+            po.filter.kind = filterFromName(filterName, o.fps);
             const bool clusterToo = o.clusterBudget > 0 && n == maxN;
             for (int clustered = 0; clustered <= (clusterToo ? 1 : 0); ++clustered) {
-              TemporalFilter filter(fo);
+              FrameProcessor processor(po);
+              const TemporalFilter& filter = processor.filter();
               std::vector<FrameValues> estimate;
-              for (std::size_t t = 0; t < samples.size(); ++t) {
-                LightSet out = filter.process(
-                    samples[t].lights, samples[t].lights.totalRgb(),
-                    static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * 1e9 / o.fps)));
+              for (std::size_t t = 0; t < maps.size(); ++t) {
+                const auto time =
+                    static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * 1e9 / o.fps));
+                const LightSet& filtered = processor.process(maps[t], time).lights;
                 if (clustered) {
                   ClusterOptions co;
                   co.budget = o.clusterBudget;
-                  out = clusterLights(out, co).lights;
+                  estimate.push_back(shadowEstimate(clusterLights(filtered, co).lights, scene));
+                } else {
+                  estimate.push_back(shadowEstimate(filtered, scene));
                 }
-                estimate.push_back(shadowEstimate(out, scene));
               }
               const auto delay = static_cast<std::size_t>(std::lround(filter.delayFrames()));
               Row r;

@@ -11,6 +11,7 @@
 
 #include "bench_temporal.h"
 #include "cli_common.h"
+#include "ls/core/frame_processor.h"
 #include "ls/core/lights.h"
 #include "ls/core/median_cut.h"
 #include "ls/core/reference.h"
@@ -36,7 +37,7 @@ struct BenchOptions {
 struct Row {
   std::string map, method;
   std::size_t n = 0, produced = 0;
-  double buildUs = 0, sampleUs = 0, diffuse = 0, shadow = 0;
+  double buildUs = 0, sampleUs = 0, frameUs = 0, diffuse = 0, shadow = 0;
 };
 
 // Median wall time of fn over `repeats` runs, in microseconds (at least one warm-up run).
@@ -75,8 +76,6 @@ void runCoreBench(BenchOptions& o) {
     methods.push_back(methodFromName(m));
   }
   if (o.maps.empty()) o.maps = bundledMaps();
-  const std::size_t maxN = *std::max_element(o.counts.begin(), o.counts.end());
-  const std::vector<glm::dvec2> points = generatePattern(pattern, maxN);
 
   std::vector<Row> rows;
   const ShadowScene scene;
@@ -116,21 +115,30 @@ void runCoreBench(BenchOptions& o) {
       const StandardWarp standard(map);
       const MedianCut medianCut(map);
       for (std::size_t n : o.counts) {
-        const std::span<const glm::dvec2> pts(points.data(), n);
-        LightSet lights;
+        // The pattern of exactly n points (a relaxed pattern depends on its count).
+        const std::vector<glm::dvec2> pts = generatePattern(pattern, n);
+        LightSet timed;
         auto run = [&] {
           switch (method) {
-            case Method::Havran: lights = sampleLights(havran, pts, total); break;
-            case Method::Standard: lights = sampleLights(standard, pts, total); break;
-            case Method::MedianCut: lights = medianCut.cut(n); break;
+            case Method::Havran: sampleLights(havran, pts, total, timed); break;
+            case Method::Standard: sampleLights(standard, pts, total, timed); break;
+            case Method::MedianCut: timed = medianCut.cut(n); break;
           }
         };
+        // The lights whose error is reported come from the per-frame path that sample and
+        // serve run (FrameProcessor, no temporal filter): one code path for all commands.
+        FrameProcessorOptions po;
+        po.sample = {n, method, pattern};
+        po.filter.kind = FilterKind::None;
+        FrameProcessor processor(po);
         Row row;
         row.map = name;
         row.method = std::string(methodName(method));
         row.n = n;
         row.buildUs = buildUs;
         row.sampleUs = medianMicros(o.repeats, run);
+        row.frameUs = medianMicros(o.repeats, [&] { processor.process(map, 0); });
+        const LightSet& lights = processor.last().lights;
         row.produced = lights.size();
         row.diffuse = diffuseError(lights, ref, normals);
         row.shadow = relativeRmse(shadowEstimate(lights, scene), shadowRef);
@@ -139,13 +147,13 @@ void runCoreBench(BenchOptions& o) {
     }
   }
 
-  std::printf("| map | method | N | CDF build (us) | sampling (us) | samples/ms | diffuse err | "
-              "shadow err |\n|---|---|---:|---:|---:|---:|---:|---:|\n");
+  std::printf("| map | method | N | CDF build (us) | sampling (us) | samples/ms | whole frame (us) "
+              "| diffuse err | shadow err |\n|---|---|---:|---:|---:|---:|---:|---:|---:|\n");
   for (const Row& r : rows) {
     const double perMs = r.sampleUs > 0 ? 1e3 * static_cast<double>(r.n) / r.sampleUs : 0.0;
-    std::printf("| %s | %s | %zu%s | %.1f | %.1f | %.0f | %.4f | %.4f |\n", r.map.c_str(),
+    std::printf("| %s | %s | %zu%s | %.1f | %.1f | %.0f | %.1f | %.4f | %.4f |\n", r.map.c_str(),
                 r.method.c_str(), r.n, r.produced == r.n ? "" : "*", r.buildUs, r.sampleUs, perMs,
-                r.diffuse, r.shadow);
+                r.frameUs, r.diffuse, r.shadow);
   }
   // The same trade in one line per method: median over maps at each N.
   std::printf("\nMedian over maps (diffuse / shadow error, samples/ms):\n\n| method |");

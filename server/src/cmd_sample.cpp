@@ -17,6 +17,7 @@
 #include "ls/capture/pipeline.h"
 #include "ls/core/lights.h"
 #include "ls/core/reference.h"
+#include "ls/core/frame_processor.h"
 #include "ls/core/temporal_filter.h"
 #include "ls/io/image_io.h"
 #include "ls/io/light_json.h"
@@ -173,8 +174,13 @@ void writePreviewOrThrow(const std::string& path, const PolarMap& map, const Lig
 // One map: a single-frame light list.
 void sampleOne(const PolarMap& map, const std::string& name, bool wasPolar,
                const SampleCommandOptions& o) {
+  // The per-frame path every command shares; a single map has no temporal filter.
+  FrameProcessorOptions po;
+  po.sample = o.sample;
+  po.filter.kind = FilterKind::None;
+  FrameProcessor processor(po);
   const double t0 = nowSeconds();
-  const SampleResult result = sampleLights(map, o.sample);
+  const FrameLights& result = processor.process(map, 0);
   const double ms = 1e3 * (nowSeconds() - t0);
 
   Result<std::string> json = lightsToJson(result.lights);
@@ -187,8 +193,8 @@ void sampleOne(const PolarMap& map, const std::string& name, bool wasPolar,
                "diffuse error {:.4g}, {:.3f} ms",
                name, result.lights.size(), methodName(o.sample.method),
                patternName(o.sample.pattern), map.width, map.height,
-               wasPolar ? ", read as polar map" : "", result.totalRgb.x, result.totalRgb.y,
-               result.totalRgb.z, result.totalLuminance, diffuse, ms);
+               wasPolar ? ", read as polar map" : "", result.mapPower.x, result.mapPower.y,
+               result.mapPower.z, result.mapLuminance, diffuse, ms);
   if (!o.previewPath.empty()) {
     writePreviewOrThrow(o.previewPath, map, result.lights);
     spdlog::info("preview written to {}", o.previewPath);
@@ -209,17 +215,19 @@ using FrameProvider = std::function<std::optional<InputFrame>()>;
 
 void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
                     const SampleCommandOptions& o) {
-  TemporalFilterOptions fo;
-  fo.fps = o.fps;
-  fo.kind = filterFromName(o.filter, o.fps);
-  TemporalFilter filter(fo);
+  FrameProcessorOptions po;
+  po.sample = o.sample;
+  po.filter.fps = o.fps;
+  po.filter.kind = filterFromName(o.filter, o.fps);
+  FrameProcessor processor(po);
+  const TemporalFilter& filter = processor.filter();
   const std::size_t delay = static_cast<std::size_t>(std::lround(filter.delayFrames()));
   const double periodNs = 1e9 / o.fps;
 
   std::vector<LightFrame> frames;
   std::deque<PolarMap> pendingMaps;  // maps whose aligned output is not out yet (for previews)
   const bool perFramePreview = o.previewPath.find('%') != std::string::npos;
-  auto emit = [&](LightSet lights) {
+  auto emit = [&](const LightSet& lights) {
     const std::size_t k = frames.size();
     if (!o.previewPath.empty() && !pendingMaps.empty()) {
       if (perFramePreview || k == 0) {
@@ -229,38 +237,33 @@ void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
       }
       pendingMaps.pop_front();
     }
-    frames.push_back({k, std::move(lights)});
+    frames.push_back({k, lights});
   };
 
   std::optional<InputFrame> input = std::move(first);
-  LightSampler sampler(o.sample);
   std::size_t t = 0;
   std::uint64_t lastTimeNs = 0;
-  LightSet lastInput;
-  glm::dvec3 lastPower(0.0);
   double sampleMs = 0.0;
   while (input && (o.maxFrames == 0 || t < o.maxFrames)) {
     const double t0 = nowSeconds();
-    SampleResult r = sampler.sample(input->map);
     // Capture times drive the filter's gap detection; files have none, so frames are regular.
     lastTimeNs = input->capture_time_ns.value_or(
         static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * periodNs)));
-    // The filter smooths the power the lights carry, so a steady scene keeps its colours.
-    LightSet out = filter.process(r.lights, r.lights.totalRgb(), lastTimeNs);
+    const FrameLights& out = processor.process(input->map, lastTimeNs);
     sampleMs += 1e3 * (nowSeconds() - t0);
     if (!o.previewPath.empty()) pendingMaps.push_back(std::move(input->map));
-    if (t >= delay) emit(std::move(out));
-    lastPower = r.lights.totalRgb();
-    lastInput = std::move(r.lights);
+    if (t >= delay) emit(out.lights);
     if ((t + 1) % 100 == 0) spdlog::info("{} frames", t + 1);
     ++t;
     input = (o.maxFrames != 0 && t >= o.maxFrames) ? std::nullopt : nextFrame();
   }
+  // Past the last frame the stream is held (the last lights are fed D more times, as a camera
+  // holding its picture would), so entry k exists for every input k.
   const std::size_t inputFrames = t;
   for (; frames.size() < inputFrames; ++t) {
     lastTimeNs += static_cast<std::uint64_t>(std::llround(periodNs));
-    LightSet out = filter.process(lastInput, lastPower, lastTimeNs);
-    if (t >= delay) emit(std::move(out));
+    const FrameLights& out = processor.hold(lastTimeNs);
+    if (t >= delay) emit(out.lights);
   }
 
   JsonMeta meta;
