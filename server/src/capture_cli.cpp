@@ -52,6 +52,7 @@ capture::CapturePipeline openCapture(const CaptureCliOptions& o, double fps, Siz
   if (!opened) throw UserError(opened.error());
   capture::CapturePipeline pipeline = std::move(opened.value());
   pipeline.setWarningHandler([](const std::string& line) { spdlog::warn("{}", line); });
+  pipeline.setNoteHandler([](const std::string& line) { spdlog::info("{}", line); });
   spdlog::info("{}: lens covers {} of {} polar cells", pipeline.source().describe(),
                pipeline.unwarper().cellMask().size() - pipeline.unwarper().maskedCells(),
                pipeline.unwarper().cellMask().size());

@@ -9,7 +9,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -21,6 +23,9 @@
 #include <gtest/gtest.h>
 
 #include "../../server/capture/aravis/aravis_source.h"
+#include "ls/capture/pipeline.h"
+#include "ls/capture/synth_camera.h"
+#include "ls/core/polar_map.h"
 #include "../../server/capture/src/sources.h"
 
 extern char** environ;
@@ -171,6 +176,63 @@ TEST(AravisFake, ExposureAndGainAreSetAndReported) {
   ASSERT_EQ(p.frames.size(), 1u);
   EXPECT_NEAR(p.frames[0].exposure_us, 5000.0, 1.0);
   EXPECT_NEAR(p.frames[0].gain_db, 2.0, 0.5);
+}
+
+// A linear sensor on the fake camera: code = round(exposure / 1000 us * 2000 * L(x, y) + n), a
+// static scene L in [0.5, 1.5] and noise n of +-1 code. The exposure goes from 1000 us to
+// 4000 us mid-stream (codes x4); through the pipeline the light power stays constant: within
+// 0.2% (the rounding and noise, averaged over the image circle), where the step alone is +300%.
+TEST(AravisFake, ExposureChangedMidStreamGivesConstantPower) {
+  SourceOptions options;
+  options.pixelFormat = "Mono16";
+  options.exposure_us = 1000.0;
+  auto source = makeAravisSource("Fake_1", options);
+  ASSERT_TRUE(source) << source.error();
+  FrameSource* camera = source.value().get();
+  ASSERT_TRUE(setAravisFakeExposedFill(*camera, FakeExposedFill([](std::span<std::uint8_t> px, int w, int h,
+                                                              PixelFormat format, std::uint64_t k,
+                                                              double exposureUs) {
+    if (format != PixelFormat::Mono16) return;
+    auto* v = reinterpret_cast<std::uint16_t*>(px.data());
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const double L = 1.0 + 0.5 * std::sin(0.05 * x) * std::cos(0.03 * y);
+        const std::uint64_t hash = (static_cast<std::uint64_t>(x) * 73856093u) ^
+                                   (static_cast<std::uint64_t>(y) * 19349663u) ^ (k * 83492791u);
+        const double noise = static_cast<double>(hash % 3) - 1.0;
+        v[y * w + x] = static_cast<std::uint16_t>(
+            std::clamp(std::lround(exposureUs / 1000.0 * 2000.0 * L + noise), 0L, 65535L));
+      }
+    }
+  })));
+  const FisheyeLens lens = defaultSynthLens(512, 512);
+  Result<CapturePipeline> p = CapturePipeline::open(
+      std::move(source.value()), lens, Response::linear(2000.0, 16).withReference(1000.0));
+  ASSERT_TRUE(p.ok()) << p.error();
+  CapturedFrame f;
+  std::vector<double> power;
+  std::vector<double> exposure;
+  const auto t0 = Clock::now();
+  bool changed = false;
+  std::size_t atNew = 0;
+  while (atNew < 4 && secondsSince(t0) < 20.0) {
+    ASSERT_TRUE(p->next(f)) << p->finalError();
+    const glm::dvec3 total = totalPower(f.map);
+    power.push_back(luminance(total.x, total.y, total.z));
+    exposure.push_back(f.exposure_us);
+    if (!changed && power.size() == 4) {
+      ASSERT_TRUE(setAravisExposure(*camera, 4000.0));
+      changed = true;
+    }
+    if (f.exposure_us > 3999.0) ++atNew;
+  }
+  ASSERT_EQ(atNew, 4u) << "the new exposure never arrived";
+  EXPECT_NEAR(exposure.front(), 1000.0, 1.0);
+  for (std::size_t k = 0; k < power.size(); ++k) {
+    EXPECT_NEAR(power[k] / power[0], 1.0, 0.002)
+        << "frame " << k << " at " << exposure[k] << " us";
+  }
+  EXPECT_NEAR(f.radianceScale, 0.25, 1e-6);
 }
 
 TEST(AravisFake, BadRequestsAreClearErrors) {

@@ -13,6 +13,14 @@
 // (kReconnectPause apart, each bounded by Aravis's discovery timeout, ~2.5 s on GigE); once the
 // camera has been lost for options.reconnectTimeout_s the source is fatal. One consumer thread:
 // next() and stats() are not meant to be called concurrently.
+// Exposure per frame (RawFrame::exposure_us, gain_db), most exact first: the buffer's chunk
+// data (ChunkExposureTime / ChunkGain, enabled when the camera offers chunks); on the in-library
+// fake camera, the exposure its fill hook was called with for that buffer; with the camera's
+// auto exposure (or auto gain) on, the ExposureTime (Gain) feature read at each frame (a
+// control-channel read, so it may lag the frame by the frames in flight); otherwise the value
+// set and read back at configuration (or by setAravisExposure), which nothing else changes
+// (the control channel is ours).
+// Copies: nextInto() copies each buffer once into the caller's frame, reusing its storage.
 #include "aravis_source.h"
 
 #include <arv.h>
@@ -23,6 +31,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -30,6 +39,7 @@
 #include <vector>
 
 #include "../src/sources.h"
+#include "ls/io/text_util.h"
 
 namespace ls::capture {
 
@@ -47,11 +57,7 @@ std::string takeError(GError*& error) {
   return message;
 }
 
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
+using text::num;
 
 bool isA(gpointer object, GType type) {
   return object != nullptr &&
@@ -109,12 +115,14 @@ const char* statusName(ArvBufferStatus s) {
 /// The fill hook shared between the source and Aravis's stream thread.
 struct FakeFillHook {
   std::mutex mutex;
-  FakeFrameFill fill;
+  FakeExposedFill fill;
   std::uint64_t frames = 0;
   std::size_t capacity = 0;  ///< bytes allocated per buffer
+  /// The exposure each buffer was last filled with (the fake camera's register then).
+  std::map<const ArvBuffer*, double> exposureUs;
 };
 
-void fakeFillTrampoline(ArvBuffer* buffer, void* data, guint32 /*exposure_us*/, guint32 /*gain*/,
+void fakeFillTrampoline(ArvBuffer* buffer, void* data, guint32 exposure_us, guint32 /*gain*/,
                         ArvPixelFormat pixelFormat) {
   auto* hook = static_cast<FakeFillHook*>(data);
   const auto info = mapFormat(pixelFormat);
@@ -129,7 +137,9 @@ void fakeFillTrampoline(ArvBuffer* buffer, void* data, guint32 /*exposure_us*/, 
                             static_cast<std::size_t>(bytesPerPixel(info->format));
   std::lock_guard lock(hook->mutex);
   if (!hook->fill || bytes > hook->capacity) return;
-  hook->fill(std::span<std::uint8_t>(pixels, bytes), width, height, info->format, hook->frames++);
+  hook->exposureUs[buffer] = static_cast<double>(exposure_us);
+  hook->fill(std::span<std::uint8_t>(pixels, bytes), width, height, info->format, hook->frames++,
+             static_cast<double>(exposure_us));
 }
 
 class AravisSource final : public FrameSource {
@@ -219,6 +229,14 @@ class AravisSource final : public FrameSource {
   }
 
   Result<std::optional<RawFrame>> next() override {
+    RawFrame frame;
+    Result<bool> got = nextInto(frame);
+    if (!got) return Error{got.error()};
+    if (!got.value()) return std::optional<RawFrame>{};
+    return std::optional<RawFrame>{std::move(frame)};
+  }
+
+  Result<bool> nextInto(RawFrame& out) override {
     if (fatal_) return Error{name() + ": source closed: " + fatalReason_};
     if (camera_ == nullptr) {
       if (auto st = reconnect(); !st) {
@@ -241,26 +259,29 @@ class AravisSource final : public FrameSource {
     }
     if (controlLost_.load()) {
       ++failures_;
-      return drop("control lost (camera gone, or another host took it)");
+      return Error{drop("control lost (camera gone, or another host took it)").error()};
     }
 
     ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream_, timeoutUs_);
     if (buffer == nullptr) {
       ++failures_;
-      if (controlLost_.load()) return drop("control lost (camera gone, or another host took it)");
+      if (controlLost_.load()) {
+        return Error{drop("control lost (camera gone, or another host took it)").error()};
+      }
       if (++timeoutsInRow_ >= kTimeoutsToDrop) {
-        return drop("no frame for " + std::to_string(kTimeoutsToDrop * timeoutUs_ / 1000) +
-                    " ms");
+        return Error{drop("no frame for " + std::to_string(kTimeoutsToDrop * timeoutUs_ / 1000) +
+                          " ms")
+                         .error()};
       }
       return Error{name() + ": no frame within " + std::to_string(timeoutUs_ / 1000) + " ms"};
     }
     timeoutsInRow_ = 0;
-    auto frame = take(buffer);
+    Status taken = take(buffer, out);
     arv_stream_push_buffer(stream_, buffer);
-    if (!frame) return Error{frame.error()};
+    if (!taken) return Error{taken.error()};
     ++completed_;
     ++delivered_;
-    return std::optional<RawFrame>{std::move(frame).value()};
+    return true;
   }
 
   bool fatal() const override { return fatal_; }
@@ -295,7 +316,27 @@ class AravisSource final : public FrameSource {
 
   double fps() const override { return frameRate_; }
 
-  Status setFakeFill(FakeFrameFill fill) {
+  /// Sets the exposure (auto exposure off), as configure() does with options.exposure_us.
+  Status setExposure(double exposureUs) {
+    if (camera_ == nullptr) return Error{name() + ": camera not connected"};
+    if (!(exposureUs > 0.0) || !std::isfinite(exposureUs)) {
+      return Error{name() + ": exposure " + num(exposureUs) + " us is not positive"};
+    }
+    GError* error = nullptr;
+    if (arv_camera_is_exposure_auto_available(camera_, nullptr) != 0) {
+      arv_camera_set_exposure_time_auto(camera_, ARV_AUTO_OFF, nullptr);
+    }
+    arv_camera_set_exposure_time(camera_, exposureUs, &error);
+    if (error != nullptr) {
+      return Error{name() + ": cannot set exposure " + num(exposureUs) + " us: " + takeError(error)};
+    }
+    options_.exposure_us = exposureUs;  // kept across reconnects
+    autoExposure_ = false;
+    exposureUs_ = arv_camera_get_exposure_time(camera_, nullptr);
+    return {};
+  }
+
+  Status setFakeFill(FakeExposedFill fill) {
     if (!isFake_) return Error{name() + ": not Aravis's in-library fake camera"};
     {
       std::lock_guard lock(fakeHook_->mutex);
@@ -387,12 +428,29 @@ class AravisSource final : public FrameSource {
     if (error != nullptr || payload_ == 0) {
       return Error{name() + ": cannot read the payload size: " + takeError(error)};
     }
-    exposureUs_ = arv_camera_is_exposure_time_available(camera_, nullptr) != 0
-                      ? arv_camera_get_exposure_time(camera_, nullptr)
-                      : 0.0;
-    gainDb_ = arv_camera_is_gain_available(camera_, nullptr) != 0
-                  ? arv_camera_get_gain(camera_, nullptr)
-                  : 0.0;
+    hasExposure_ = arv_camera_is_exposure_time_available(camera_, nullptr) != 0;
+    hasGain_ = arv_camera_is_gain_available(camera_, nullptr) != 0;
+    exposureUs_ = hasExposure_ ? arv_camera_get_exposure_time(camera_, nullptr) : 0.0;
+    gainDb_ = hasGain_ ? arv_camera_get_gain(camera_, nullptr) : 0.0;
+    autoExposure_ = hasExposure_ && arv_camera_is_exposure_auto_available(camera_, nullptr) != 0 &&
+                    arv_camera_get_exposure_time_auto(camera_, nullptr) != ARV_AUTO_OFF;
+    autoGain_ = hasGain_ && arv_camera_is_gain_auto_available(camera_, nullptr) != 0 &&
+                arv_camera_get_gain_auto(camera_, nullptr) != ARV_AUTO_OFF;
+    // Chunk data carries the exposure of each frame itself; not every camera offers it.
+    chunks_ = false;
+    if (chunkParser_ != nullptr) {
+      g_object_unref(chunkParser_);
+      chunkParser_ = nullptr;
+    }
+    if (hasExposure_ && arv_camera_are_chunks_available(camera_, nullptr) != 0) {
+      arv_camera_set_chunks(camera_, hasGain_ ? "ExposureTime,Gain" : "ExposureTime", &error);
+      if (error == nullptr) {
+        chunkParser_ = arv_camera_create_chunk_parser(camera_);
+        chunks_ = chunkParser_ != nullptr;
+      }
+      g_clear_error(&error);
+      if (chunks_) payload_ = arv_camera_get_payload(camera_, nullptr);  // chunks add bytes
+    }
     frameRate_ = arv_camera_is_frame_rate_available(camera_, nullptr) != 0
                      ? arv_camera_get_frame_rate(camera_, nullptr)
                      : 0.0;
@@ -411,8 +469,36 @@ class AravisSource final : public FrameSource {
     return s.empty() ? "none listed" : s;
   }
 
-  /// Checks a popped buffer and copies its pixels into a RawFrame.
-  Result<RawFrame> take(ArvBuffer* buffer) {
+  /// This buffer's exposure and gain (see the header comment for the order).
+  void exposureOf(ArvBuffer* buffer, RawFrame& frame) {
+    frame.exposure_us = exposureUs_;
+    frame.gain_db = gainDb_;
+    if (chunks_ && arv_buffer_has_chunks(buffer) != 0) {
+      GError* error = nullptr;
+      const double e = arv_chunk_parser_get_float_value(chunkParser_, buffer, "ChunkExposureTime", &error);
+      if (error == nullptr && e > 0.0 && std::isfinite(e)) frame.exposure_us = e;
+      g_clear_error(&error);
+      if (hasGain_) {
+        const double g = arv_chunk_parser_get_float_value(chunkParser_, buffer, "ChunkGain", &error);
+        if (error == nullptr && std::isfinite(g)) frame.gain_db = g;
+        g_clear_error(&error);
+      }
+      return;
+    }
+    if (isFake_) {
+      std::lock_guard lock(fakeHook_->mutex);
+      const auto it = fakeHook_->exposureUs.find(buffer);
+      if (it != fakeHook_->exposureUs.end()) {
+        frame.exposure_us = it->second;
+        return;
+      }
+    }
+    if (autoExposure_) frame.exposure_us = arv_camera_get_exposure_time(camera_, nullptr);
+    if (autoGain_) frame.gain_db = arv_camera_get_gain(camera_, nullptr);
+  }
+
+  /// Checks a popped buffer and copies its pixels into `frame` (its storage reused).
+  Status take(ArvBuffer* buffer, RawFrame& frame) {
     const ArvBufferStatus status = arv_buffer_get_status(buffer);
     const std::uint64_t id = arv_buffer_get_frame_id(buffer);
     if (status != ARV_BUFFER_STATUS_SUCCESS) {
@@ -430,7 +516,6 @@ class AravisSource final : public FrameSource {
       ++failures_;
       return Error{name() + ": frame " + std::to_string(id) + " has an unsupported pixel format"};
     }
-    RawFrame frame;
     frame.width = arv_buffer_get_image_width(buffer);
     frame.height = arv_buffer_get_image_height(buffer);
     frame.format = info->format;
@@ -439,8 +524,7 @@ class AravisSource final : public FrameSource {
     frame.capture_time_ns = static_cast<std::uint64_t>(
         std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
             .count());
-    frame.exposure_us = exposureUs_;
-    frame.gain_db = gainDb_;
+    exposureOf(buffer, frame);
     std::size_t size = 0;
     const void* data = arv_buffer_get_image_data(buffer, &size);
     // Aravis 0.8.26's fake camera leaves the received size at 0 when a fill pattern other than
@@ -459,9 +543,9 @@ class AravisSource final : public FrameSource {
                    std::to_string(frame.height) + " " + pixelFormatName(frame.format) +
                    " image, dropped"};
     }
-    frame.data.resize(bytes);
+    frame.data.resize(bytes);  // the same size every frame: no allocation
     std::memcpy(frame.data.data(), data, bytes);
-    return frame;
+    return {};
   }
 
   /// Closes the camera after a loss; the next call reconnects.
@@ -553,6 +637,13 @@ class AravisSource final : public FrameSource {
       if (stream_ != nullptr) g_object_unref(stream_);
       if (camera_ != nullptr) g_object_unref(camera_);
     }
+    if (chunkParser_ != nullptr) g_object_unref(chunkParser_);
+    chunkParser_ = nullptr;
+    chunks_ = false;
+    {
+      std::lock_guard lock(fakeHook_->mutex);
+      fakeHook_->exposureUs.clear();  // the buffers are gone
+    }
     stream_ = nullptr;
     camera_ = nullptr;
     started_ = false;
@@ -584,6 +675,12 @@ class AravisSource final : public FrameSource {
   std::size_t payload_ = 0;
   double exposureUs_ = 0.0;
   double gainDb_ = 0.0;
+  bool hasExposure_ = false;
+  bool hasGain_ = false;
+  bool autoExposure_ = false;
+  bool autoGain_ = false;
+  bool chunks_ = false;
+  ArvChunkParser* chunkParser_ = nullptr;
   double frameRate_ = 0.0;
   int packetSize_ = 0;
   guint64 timeoutUs_ = 1000000;
@@ -612,9 +709,24 @@ Result<std::unique_ptr<FrameSource>> makeAravisSource(const std::string& id,
 }
 
 Status setAravisFakeFill(FrameSource& source, FakeFrameFill fill) {
+  if (!fill) return setAravisFakeExposedFill(source, FakeExposedFill{});
+  return setAravisFakeExposedFill(source, FakeExposedFill([fill = std::move(fill)](
+                                       std::span<std::uint8_t> pixels, int width, int height,
+                                       PixelFormat format, std::uint64_t frameIndex, double) {
+    fill(pixels, width, height, format, frameIndex);
+  }));
+}
+
+Status setAravisFakeExposedFill(FrameSource& source, FakeExposedFill fill) {
   auto* aravis = dynamic_cast<AravisSource*>(&source);
   if (aravis == nullptr) return Error{"not an Aravis source"};
   return aravis->setFakeFill(std::move(fill));
+}
+
+Status setAravisExposure(FrameSource& source, double exposureUs) {
+  auto* aravis = dynamic_cast<AravisSource*>(&source);
+  if (aravis == nullptr) return Error{"not an Aravis source"};
+  return aravis->setExposure(exposureUs);
 }
 
 }  // namespace ls::capture

@@ -7,7 +7,9 @@
 // configure, allocate buffers, queue one request per buffer, start with exposure and gain
 // controls. Completed requests are copied into a small queue on libcamera's thread and
 // re-queued; next() waits for the queue with a timeout, so it never hangs. libcamera uses no
-// exceptions; none leave this file.
+// exceptions; none leave this file. Each frame's exposure and gain come from its request's
+// metadata (ExposureTime in us, AnalogueGain linear -> dB), else from the controls set, else
+// 0 (unknown).
 #include <sys/mman.h>
 
 #include <chrono>
@@ -216,12 +218,12 @@ class LibcameraSource final : public FrameSource {
   void onRequestCompleted(lc::Request* request) {
     if (request->status() == lc::Request::RequestCancelled) return;
     auto it = request->buffers().find(stream_);
-    if (it != request->buffers().end()) deliver(*it->second);
+    if (it != request->buffers().end()) deliver(*it->second, request->metadata());
     request->reuse(lc::Request::ReuseBuffers);
     camera_->queueRequest(request);
   }
 
-  void deliver(const lc::FrameBuffer& buffer) {
+  void deliver(const lc::FrameBuffer& buffer, const lc::ControlList& metadata) {
     const lc::FrameMetadata& meta = buffer.metadata();
     std::lock_guard lock(mutex_);
     if (meta.status != lc::FrameMetadata::FrameSuccess) {
@@ -247,6 +249,12 @@ class LibcameraSource final : public FrameSource {
         std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count());
     frame.exposure_us = options_.exposure_us > 0.0 ? options_.exposure_us : 0.0;
     frame.gain_db = options_.gain_db >= 0.0 ? options_.gain_db : 0.0;
+    if (const auto e = metadata.get(lc::controls::ExposureTime); e && *e > 0) {
+      frame.exposure_us = static_cast<double>(*e);
+    }
+    if (const auto g = metadata.get(lc::controls::AnalogueGain); g && *g > 0.0f && std::isfinite(*g)) {
+      frame.gain_db = 20.0 * std::log10(static_cast<double>(*g));
+    }
     frame.data.resize(row * static_cast<std::size_t>(height_));
     for (int y = 0; y < height_; ++y) {
       std::memcpy(frame.data.data() + row * static_cast<std::size_t>(y),

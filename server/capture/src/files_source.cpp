@@ -9,13 +9,22 @@
 // load (offline runs: sample --source sets pace = false).
 // Frames are not checked against each other's size: a wrong-size frame is delivered as it is
 // and the pipeline (which knows the lens) rejects it and counts it.
+// Exposure: a frames.csv beside the images (what `synth --out` writes) gives each frame's
+// exposure_us and gain_db: a header line naming the columns (frame, and any of exposure_us,
+// gain_db; other columns are ignored), then one line per frame. A file's frame number is the
+// last run of digits in its name (frame_00042.png -> 42). Files without a row, or without a
+// frames.csv, have exposure 0 (unknown: the pipeline does not rescale them).
 #include <algorithm>
+#include <cmath>
 #include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 #include <fstream>
+#include <map>
+#include <sstream>
 #include <thread>
 
 #include <opencv2/core.hpp>
@@ -24,6 +33,7 @@
 
 #include "ls/io/image_io.h"
 #include "ls/io/sequence.h"
+#include "ls/io/text_util.h"
 #include "sources.h"
 
 namespace ls::capture {
@@ -50,12 +60,83 @@ std::uint64_t nowNs() {
           .count());
 }
 
-std::string firstLine(const std::string& s) { return s.substr(0, s.find('\n')); }
+using text::firstLine;
+using text::num;
 
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
+/// One frame's row of frames.csv.
+struct FrameMeta {
+  double exposure_us = 0.0;
+  double gain_db = 0.0;
+};
+using FrameTable = std::map<std::uint64_t, FrameMeta>;
+
+std::vector<std::string> splitCsv(const std::string& line) {
+  std::vector<std::string> cells;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, ',')) {
+    while (!cell.empty() && (cell.back() == '\r' || cell.back() == ' ')) cell.pop_back();
+    while (!cell.empty() && cell.front() == ' ') cell.erase(cell.begin());
+    cells.push_back(cell);
+  }
+  return cells;
+}
+
+bool parseNumber(const std::string& text, double& out) {
+  if (text.empty()) return false;
+  char* end = nullptr;
+  out = std::strtod(text.c_str(), &end);
+  return end == text.c_str() + text.size() && std::isfinite(out);
+}
+
+/// frames.csv (see the header comment); errors name the file and line.
+Result<FrameTable> readFramesCsv(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) return Error{path.string() + ": cannot read"};
+  std::string line;
+  if (!std::getline(in, line)) return Error{path.string() + ": empty (need a header line)"};
+  const std::vector<std::string> head = splitCsv(line);
+  int frameCol = -1, exposureCol = -1, gainCol = -1;
+  for (std::size_t c = 0; c < head.size(); ++c) {
+    if (head[c] == "frame") frameCol = static_cast<int>(c);
+    if (head[c] == "exposure_us") exposureCol = static_cast<int>(c);
+    if (head[c] == "gain_db") gainCol = static_cast<int>(c);
+  }
+  if (frameCol < 0) return Error{path.string() + ": header has no 'frame' column"};
+  FrameTable table;
+  for (int number = 2; std::getline(in, line); ++number) {
+    if (line.empty() || line == "\r") continue;
+    const std::vector<std::string> cells = splitCsv(line);
+    const auto where = path.string() + ":" + std::to_string(number) + ": ";
+    auto cell = [&](int col, double& v, double lo) -> Status {
+      if (col < 0) return {};
+      if (static_cast<std::size_t>(col) >= cells.size() || !parseNumber(cells[static_cast<std::size_t>(col)], v) ||
+          v < lo) {
+        return Error{where + "column '" + head[static_cast<std::size_t>(col)] + "' is not a number" +
+                     (lo == 0.0 ? " >= 0" : "")};
+      }
+      return {};
+    };
+    double frame = 0.0;
+    FrameMeta meta;
+    if (Status st = cell(frameCol, frame, 0.0); !st) return Error{st.error()};
+    if (frame != std::floor(frame)) return Error{where + "frame " + cells[static_cast<std::size_t>(frameCol)] + " is not a whole number"};
+    if (Status st = cell(exposureCol, meta.exposure_us, 0.0); !st) return Error{st.error()};
+    if (Status st = cell(gainCol, meta.gain_db, -1e300); !st) return Error{st.error()};
+    table[static_cast<std::uint64_t>(frame)] = meta;
+  }
+  return table;
+}
+
+/// The frame number in a file name: its last run of digits; nullopt without digits.
+std::optional<std::uint64_t> frameNumber(const fs::path& path) {
+  const std::string stem = path.stem().string();
+  const auto last = stem.find_last_of("0123456789");
+  if (last == std::string::npos) return std::nullopt;
+  auto first = last;
+  while (first > 0 && std::isdigit(static_cast<unsigned char>(stem[first - 1])) != 0) --first;
+  if (last - first >= 18) return std::nullopt;
+  return std::stoull(stem.substr(first, last - first + 1));
 }
 
 /// Significant bits a PNG declares in its sBIT chunk (the largest over its colour channels), 0
@@ -163,8 +244,10 @@ Result<RawFrame> readCodeFrame(const fs::path& path) {
 
 class FilesSource final : public FrameSource {
  public:
-  FilesSource(std::string glob, std::vector<fs::path> files, const SourceOptions& options)
-      : glob_(std::move(glob)), files_(std::move(files)), options_(options) {}
+  FilesSource(std::string glob, std::vector<fs::path> files, std::vector<FrameMeta> meta,
+              std::size_t withExposure, const SourceOptions& options)
+      : glob_(std::move(glob)), files_(std::move(files)), meta_(std::move(meta)),
+        withExposure_(withExposure), options_(options) {}
 
   Result<std::optional<RawFrame>> next() override {
     if (index_ >= files_.size()) {
@@ -172,6 +255,7 @@ class FilesSource final : public FrameSource {
       index_ = 0;
     }
     waitForFrameTime();
+    const FrameMeta meta = meta_[index_];
     const fs::path& path = files_[index_++];
     const std::uint64_t sequence = sequence_++;
     auto frame = isFloatFile(path) ? readFloatFrame(path) : readCodeFrame(path);
@@ -185,6 +269,8 @@ class FilesSource final : public FrameSource {
       return Error{"files: frame " + std::to_string(sequence) + ": " + st.error()};
     }
     frame->capture_time_ns = nowNs();
+    frame->exposure_us = meta.exposure_us;
+    frame->gain_db = meta.gain_db;
     ++stats_.completed;
     ++stats_.delivered;
     return std::optional<RawFrame>{std::move(frame).value()};
@@ -194,6 +280,8 @@ class FilesSource final : public FrameSource {
     return "files:" + glob_ + " (" + std::to_string(files_.size()) + " files" +
            (options_.loop ? ", looped" : "") +
            (options_.pace ? ", paced at " + num(options_.fps) + " Hz" : ", unpaced") +
+           (withExposure_ > 0 ? ", exposure of " + std::to_string(withExposure_) + " from frames.csv"
+                              : "") +
            ")";
   }
   SourceStats stats() const override { return stats_; }
@@ -234,6 +322,8 @@ class FilesSource final : public FrameSource {
 
   std::string glob_;
   std::vector<fs::path> files_;
+  std::vector<FrameMeta> meta_;  // per file: its frames.csv row (exposure 0: none)
+  std::size_t withExposure_ = 0;
   SourceOptions options_;
   std::size_t index_ = 0;
   std::uint64_t sequence_ = 0;
@@ -255,8 +345,33 @@ Result<std::unique_ptr<FrameSource>> makeFilesSource(const std::string& glob,
   }
   auto files = expandInputs({glob});
   if (!files) return Error{"files:" + glob + ": " + files.error()};
-  return std::unique_ptr<FrameSource>(
-      std::make_unique<FilesSource>(glob, std::move(files).value(), options));
+  // Each folder's frames.csv, read once; a malformed one is an error now, not per frame.
+  std::map<fs::path, FrameTable> tables;
+  std::vector<FrameMeta> meta(files->size());
+  std::size_t withExposure = 0;
+  for (std::size_t k = 0; k < files->size(); ++k) {
+    const fs::path dir = files.value()[k].parent_path();
+    auto it = tables.find(dir);
+    if (it == tables.end()) {
+      FrameTable table;
+      const fs::path csv = dir / "frames.csv";
+      std::error_code ec;
+      if (fs::is_regular_file(csv, ec)) {
+        Result<FrameTable> read = readFramesCsv(csv);
+        if (!read) return Error{"files:" + glob + ": " + read.error()};
+        table = std::move(read).value();
+      }
+      it = tables.emplace(dir, std::move(table)).first;
+    }
+    const std::optional<std::uint64_t> number = frameNumber(files.value()[k]);
+    if (!number) continue;
+    const auto row = it->second.find(*number);
+    if (row == it->second.end()) continue;
+    meta[k] = row->second;
+    withExposure += meta[k].exposure_us > 0.0;
+  }
+  return std::unique_ptr<FrameSource>(std::make_unique<FilesSource>(
+      glob, std::move(files).value(), std::move(meta), withExposure, options));
 }
 
 }  // namespace ls::capture

@@ -55,7 +55,15 @@ int bytesPerPixel(PixelFormat f) {
   return 0;
 }
 
-Result<bool> RawFrame::validate() const {
+Result<bool> FrameSource::nextInto(RawFrame& out) {
+  Result<std::optional<RawFrame>> r = next();
+  if (!r) return Error{r.error()};
+  if (!r.value()) return false;
+  out = std::move(*r.value());
+  return true;
+}
+
+Status RawFrame::validate() const {
   if (width <= 0 || height <= 0) {
     return Error{"frame " + std::to_string(sequence) + ": empty (" + std::to_string(width) + "x" +
                  std::to_string(height) + ")"};
@@ -72,7 +80,7 @@ Result<bool> RawFrame::validate() const {
     return Error{"frame " + std::to_string(sequence) + ": bit depth " + std::to_string(bitDepth) +
                  " does not fit " + pixelFormatName(format)};
   }
-  return true;
+  return {};
 }
 
 }  // namespace ls::capture

@@ -143,7 +143,7 @@ Result<std::size_t> checkExposureStack(std::span<const RawFrame> frames, std::sp
   const RawFrame& f0 = frames.front();
   for (std::size_t j = 0; j < frames.size(); ++j) {
     const RawFrame& f = frames[j];
-    if (Result<bool> v = f.validate(); !v) return Error{"exposure " + std::to_string(j + 1) + ": " + v.error()};
+    if (Status v = f.validate(); !v) return Error{"exposure " + std::to_string(j + 1) + ": " + v.error()};
     if (!integerFormat(f.format)) {
       return Error{"exposure " + std::to_string(j + 1) + ": " + pixelFormatName(f.format) +
                    " frames are not supported (Mono8/16 or RGB8/16)"};

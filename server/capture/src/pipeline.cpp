@@ -1,18 +1,44 @@
 #include "ls/capture/pipeline.h"
 
 #include <chrono>
+#include <cmath>
 #include <cstring>
 
-#include "ls/capture/synth_camera.h"
+#include "ls/io/text_util.h"
 
 namespace ls::capture {
 namespace {
+
+using text::num;
 
 double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
 enum class Exposure { Ok, Black, Saturated };
+
+// Counts of non-zero codes and codes at or above `top`, over n values of type T. A plain loop
+// over aligned values of one type: the compiler vectorises it (one pass at memory speed).
+template <class T>
+void countCodes(const std::uint8_t* bytes, std::size_t n, std::uint32_t top, std::uint64_t& nonZero,
+                std::uint64_t& atTop) {
+  constexpr std::size_t kBlock = 1 << 15;  // per-block 32-bit counters cannot overflow
+  T buf[256];
+  for (std::size_t b = 0; b < n; b += kBlock) {
+    const std::size_t end = std::min(n, b + kBlock);
+    std::uint32_t nz = 0, hi = 0;
+    for (std::size_t i = b; i < end; i += 256) {
+      const std::size_t m = std::min<std::size_t>(256, end - i);
+      std::memcpy(buf, bytes + i * sizeof(T), m * sizeof(T));
+      for (std::size_t k = 0; k < m; ++k) {
+        nz += buf[k] != 0;
+        hi += buf[k] >= top;
+      }
+    }
+    nonZero += nz;
+    atTop += hi;
+  }
+}
 
 // One pass over the codes: all zero (black) or too many at the top of the range (saturated).
 Exposure classify(const RawFrame& f, double saturatedFraction) {
@@ -30,17 +56,10 @@ Exposure classify(const RawFrame& f, double saturatedFraction) {
   const std::uint32_t top = (1u << f.bitDepth) - 1u;
   std::uint64_t atTop = 0, nonZero = 0;
   const std::size_t n = wide ? f.data.size() / 2 : f.data.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    std::uint32_t c;
-    if (wide) {
-      std::uint16_t v;
-      std::memcpy(&v, f.data.data() + 2 * i, 2);
-      c = v;
-    } else {
-      c = f.data[i];
-    }
-    nonZero += c != 0;
-    atTop += c >= top;
+  if (wide) {
+    countCodes<std::uint16_t>(f.data.data(), n, top, nonZero, atTop);
+  } else {
+    countCodes<std::uint8_t>(f.data.data(), n, top, nonZero, atTop);
   }
   if (nonZero == 0) return Exposure::Black;
   if (static_cast<double>(atTop) > saturatedFraction * static_cast<double>(n)) {
@@ -49,22 +68,56 @@ Exposure classify(const RawFrame& f, double saturatedFraction) {
   return Exposure::Ok;
 }
 
+bool isFloat(const RawFrame& f) { return f.format == PixelFormat::RgbFloat; }
+
 }  // namespace
 
 struct CapturePipeline::Impl {
   std::unique_ptr<FrameSource> source;
   Response response;
+  bool responseGiven = false;        // a response file (or the source's own), not the identity
   std::unique_ptr<Unwarper> unwarper;
-  const SynthSource* synth = nullptr;  // the synthetic camera scales radiance per exposure
   PipelineOptions options;
   PipelineStats stats;
   std::string finalError;
   std::function<void(const std::string&)> warn;
+  std::function<void(const std::string&)> note;
   std::uint64_t consecutiveErrors = 0;
   bool ended = false;
+  RawFrame frame;                    // reused: the source fills it in place
+  // Exposure reference: the response's, else the first frame with a known exposure.
+  double referenceExposureUs = 0.0;
+  double referenceGainDb = 0.0;
+  bool notedUnknownExposure = false;
+  bool warnedFloatResponse = false;
 
   void warning(const std::string& line) {
     if (warn) warn(line);
+  }
+  void noting(const std::string& line) {
+    if (note) note(line);
+  }
+
+  // The factor that takes the response's radiance at the reference exposure and gain to this
+  // frame's: E_ref / exposure / gain ratio; 1 when the exposure is unknown.
+  double radianceScale(const RawFrame& f) {
+    if (!(f.exposure_us > 0.0) || !std::isfinite(f.exposure_us)) {
+      if (!notedUnknownExposure) {
+        notedUnknownExposure = true;
+        noting("frame " + std::to_string(f.sequence) + ": exposure unknown (" +
+               source->describe() + " does not report it): radiance is not rescaled by exposure");
+      }
+      return 1.0;
+    }
+    if (referenceExposureUs <= 0.0) {
+      referenceExposureUs = f.exposure_us;
+      referenceGainDb = std::isfinite(f.gain_db) ? f.gain_db : 0.0;
+      noting("radiance relative to frame " + std::to_string(f.sequence) + "'s exposure (" +
+             num(referenceExposureUs) + " us, gain " + num(referenceGainDb) +
+             " dB): the response states no reference_exposure_us");
+    }
+    const double gain = std::isfinite(f.gain_db) ? f.gain_db : referenceGainDb;
+    return referenceExposureUs / f.exposure_us * std::pow(10.0, -(gain - referenceGainDb) / 20.0);
   }
 };
 
@@ -79,21 +132,21 @@ Result<CapturePipeline> CapturePipeline::open(std::unique_ptr<FrameSource> sourc
                                               const PipelineOptions& options) {
   auto impl = std::make_unique<Impl>();
   impl->options = options;
-  impl->synth = dynamic_cast<const SynthSource*>(source.get());
   if (!lens) {
-    if (!impl->synth) {
+    if (source->ownLens() == nullptr) {
       return Error{source->describe() + ": a lens file is needed (--lens lens.yaml)"};
     }
-    lens = impl->synth->camera().lens();
+    lens = *source->ownLens();
   }
-  if (!response) {
-    if (impl->synth) {
-      response = impl->synth->camera().response();
-    } else {
-      response = Response();  // identity: float frames are radiance already
-    }
+  if (!response && source->ownResponse() != nullptr) response = *source->ownResponse();
+  if (response) {
+    impl->response = std::move(*response);
+  } else {
+    impl->response = Response();  // identity: float frames are radiance already
   }
-  impl->response = std::move(*response);
+  impl->responseGiven = impl->response.model() != Response::Model::Identity;
+  impl->referenceExposureUs = impl->response.referenceExposureUs();
+  impl->referenceGainDb = impl->response.referenceGainDb();
   impl->unwarper = std::make_unique<Unwarper>(*lens, options.unwarp);
   if (!impl->unwarper->lensStatus()) return Error{impl->unwarper->lensStatus().error()};
   impl->source = std::move(source);
@@ -101,35 +154,55 @@ Result<CapturePipeline> CapturePipeline::open(std::unique_ptr<FrameSource> sourc
 }
 
 std::optional<CapturedFrame> CapturePipeline::next() {
+  CapturedFrame out;
+  if (!next(out)) return std::nullopt;
+  return out;
+}
+
+bool CapturePipeline::next(CapturedFrame& out) {
   Impl& s = *impl_;
   while (!s.ended) {
     const auto t0 = std::chrono::steady_clock::now();
-    Result<std::optional<RawFrame>> raw = s.source->next();
+    Result<bool> got = s.source->nextInto(s.frame);
     s.stats.captureMs += msSince(t0);
-    if (!raw) {
+    if (!got) {
       ++s.stats.sourceErrors;
-      s.warning("frame skipped: " + raw.error());
+      s.warning("frame skipped: " + got.error());
       if (s.source->fatal() || ++s.consecutiveErrors >= s.options.maxConsecutiveErrors) {
         s.finalError = s.source->fatal()
-                           ? raw.error()
+                           ? got.error()
                            : std::to_string(s.consecutiveErrors) + " source errors in a row; last: " +
-                                 raw.error();
+                                 got.error();
         s.ended = true;
       }
       continue;
     }
     s.consecutiveErrors = 0;
-    if (!raw.value()) {
+    if (!got.value()) {
       s.ended = true;
       break;
     }
-    const RawFrame& frame = *raw.value();
+    const RawFrame& frame = s.frame;
     const auto t1 = std::chrono::steady_clock::now();
-    const std::string where = "frame " + std::to_string(frame.sequence);
-    if (Result<bool> v = frame.validate(); !v) {
+    if (Status v = frame.validate(); !v) {
       ++s.stats.invalid;
       s.warning("frame skipped: " + v.error());
       continue;
+    }
+    const std::string where = "frame " + std::to_string(frame.sequence);
+    if (!isFloat(frame) && !s.responseGiven) {
+      // Codes are not radiance: reading them as such gives lights hundreds of times too bright.
+      s.finalError = where + ": " + std::to_string(frame.bitDepth) + "-bit " +
+                     pixelFormatName(frame.format) +
+                     " sensor codes need a response: give --response FILE (the camera's code -> "
+                     "radiance curve; see docs/usage.md, Response files)";
+      s.ended = true;
+      break;
+    }
+    if (isFloat(frame) && s.responseGiven && !s.warnedFloatResponse) {
+      s.warnedFloatResponse = true;
+      s.warning(where + " is float radiance (EXR/HDR/PFM): the response (" +
+                modelName(s.response.model()) + ") is not applied to float frames");
     }
     switch (classify(frame, s.options.saturatedFraction)) {
       case Exposure::Black:
@@ -145,26 +218,27 @@ std::optional<CapturedFrame> CapturePipeline::next() {
       case Exposure::Ok:
         break;
     }
-    CapturedFrame out;
     if (Status st = s.unwarper->unwarpInto(frame, s.response, out.map); !st) {
       ++s.stats.invalid;
       s.warning(where + " skipped: " + st.error());
       continue;
     }
-    // The synthetic camera's response is for its reference exposure; other frames scale.
-    if (s.synth) {
-      const auto k = static_cast<float>(s.synth->camera().radianceScale(frame));
-      if (k != 1.0f) {
-        for (float& v : out.map.rgb) v *= k;
-      }
+    // Exposure and gain relative to the reference (pipeline.h); constant exposure: 1.
+    const double k = s.radianceScale(frame);
+    if (k != 1.0) {
+      const auto kf = static_cast<float>(k);
+      for (float& v : out.map.rgb) v *= kf;
     }
     s.stats.calibrateMs += msSince(t1);
     ++s.stats.frames;
     out.sequence = frame.sequence;
     out.capture_time_ns = frame.capture_time_ns;
-    return out;
+    out.exposure_us = frame.exposure_us;
+    out.gain_db = frame.gain_db;
+    out.radianceScale = k;
+    return true;
   }
-  return std::nullopt;
+  return false;
 }
 
 const PipelineStats& CapturePipeline::stats() const { return impl_->stats; }
@@ -173,6 +247,9 @@ const FrameSource& CapturePipeline::source() const { return *impl_->source; }
 const Unwarper& CapturePipeline::unwarper() const { return *impl_->unwarper; }
 void CapturePipeline::setWarningHandler(std::function<void(const std::string&)> handler) {
   impl_->warn = std::move(handler);
+}
+void CapturePipeline::setNoteHandler(std::function<void(const std::string&)> handler) {
+  impl_->note = std::move(handler);
 }
 
 }  // namespace ls::capture

@@ -127,6 +127,17 @@ Status checkTable(std::span<const float> t, int bits) {
   return {};
 }
 
+Response Response::withReference(double exposureUs, double gainDb) const {
+  Response r = *this;
+  r.referenceExposureUs_ = std::isfinite(exposureUs) && exposureUs > 0.0 ? exposureUs : 0.0;
+  r.referenceGainDb_ = std::isfinite(gainDb) ? gainDb : 0.0;
+  return r;
+}
+
+namespace {
+Result<Response> readResponseModel(const cv::FileStorage& fs, const std::string& name);
+}  // namespace
+
 Result<Response> readResponse(const std::filesystem::path& path) {
   const std::string name = path.string();
   std::error_code ec;
@@ -136,6 +147,29 @@ Result<Response> readResponse(const std::filesystem::path& path) {
     if (!fs.isOpened()) return Error{name + ": cannot read as YAML"};
     const cv::FileNode root = fs.root();
     if (!root.isMap()) return Error{name + ": not a YAML map of response fields"};
+    Result<Response> r = readResponseModel(fs, name);
+    if (!r) return r;
+    double reference[2] = {0.0, 0.0};
+    const char* keys[2] = {"reference_exposure_us", "reference_gain_db"};
+    for (int k = 0; k < 2; ++k) {
+      const cv::FileNode n = fs[keys[k]];
+      if (n.empty()) continue;
+      if (!n.isReal() && !n.isInt()) return Error{name + ": field '" + keys[k] + "' is not a number"};
+      reference[k] = n.real();
+      if (!std::isfinite(reference[k]) || (k == 0 && reference[k] < 0.0)) {
+        return Error{name + ": " + keys[k] + " = " + shortNumber(reference[k]) +
+                     (k == 0 ? " must be finite and >= 0 (0: not stated)" : " is not finite")};
+      }
+    }
+    return r->withReference(reference[0], reference[1]);
+  } catch (const cv::Exception& e) {
+    return Error{name + ": bad YAML: " + firstLine(e.what())};
+  }
+}
+
+namespace {
+Result<Response> readResponseModel(const cv::FileStorage& fs, const std::string& name) {
+  {
     const cv::FileNode modelNode = fs["model"];
     if (modelNode.empty() || !modelNode.isString()) return Error{name + ": missing field 'model'"};
     const std::string model = modelNode.string();
@@ -190,10 +224,9 @@ Result<Response> readResponse(const std::filesystem::path& path) {
       return Response::table(std::move(table), bits);
     }
     return Error{name + ": unknown model '" + model + "' (identity, logarithmic, linear or table)"};
-  } catch (const cv::Exception& e) {
-    return Error{name + ": bad YAML: " + firstLine(e.what())};
   }
 }
+}  // namespace
 
 Status writeResponse(const std::filesystem::path& path, const Response& response) {
   const std::string name = path.string();
@@ -205,6 +238,10 @@ Status writeResponse(const std::filesystem::path& path, const Response& response
     fs << "a" << response.a();
     fs << "b" << response.b();
     fs << "scale" << response.scale();
+    if (response.referenceExposureUs() > 0.0) {
+      fs << "reference_exposure_us" << response.referenceExposureUs();
+      fs << "reference_gain_db" << response.referenceGainDb();
+    }
     if (response.model() == Response::Model::Table) {
       const std::span<const float> lut = response.lut();
       fs << "table" << std::vector<float>(lut.begin(), lut.end());
@@ -336,7 +373,7 @@ void lookUpMono(const RawFrame& frame, const Response& response, std::size_t pix
 }  // namespace
 
 Status applyResponse(const RawFrame& frame, const Response& response, Image& out) {
-  if (Result<bool> v = frame.validate(); !v) return Error{v.error()};
+  if (Status v = frame.validate(); !v) return Error{v.error()};
   const std::size_t pixels = static_cast<std::size_t>(frame.width) * static_cast<std::size_t>(frame.height);
   // Float frames are radiance already: copy and sanitise.
   if (frame.format == PixelFormat::RgbFloat) {

@@ -374,7 +374,10 @@ Status SynthCamera::init(PolarMap fine, const SynthCameraOptions& options) {
   } else {
     exposure_ = 1.0;
   }
-  response_ = Response::logarithmic(slope_, o.lowCode + slope_ * std::log(exposure_), o.bits);
+  // The table is for the reference exposure: a frame's exposure_us (reference * g(t)) is
+  // divided out by the pipeline through the response's reference.
+  response_ = Response::logarithmic(slope_, o.lowCode + slope_ * std::log(exposure_), o.bits)
+                  .withReference(o.referenceExposureUs);
 
   // Sample table: the fine cell of every sub-sample of every pixel, built once.
   const int s = o.supersample;
@@ -685,7 +688,7 @@ Status writeSynthSequence(const SynthCamera& camera, std::uint64_t frames,
   std::FILE* csv = std::fopen((dir / "frames.csv").string().c_str(), "w");
   if (!csv) return Error{(dir / "frames.csv").string() + ": cannot write"};
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> csvCloser(csv, &std::fclose);
-  std::fprintf(csv, "frame,capture_time_ns,exposure_us,radiance_scale\n");
+  std::fprintf(csv, "frame,capture_time_ns,exposure_us,gain_db,radiance_scale\n");
   char name[64];
   for (std::uint64_t t = 0; t < frames; ++t) {
     const PolarMap scene = camera.scene(t);
@@ -701,8 +704,8 @@ Status writeSynthSequence(const SynthCamera& camera, std::uint64_t frames,
       return Error{(dir / name).string() + ": " + e.what()};
     }
     if (!written) return Error{(dir / name).string() + ": cannot write the PNG"};
-    std::fprintf(csv, "%llu,%llu,%.17g,%.17g\n", static_cast<unsigned long long>(t),
-                 static_cast<unsigned long long>(f.capture_time_ns), f.exposure_us,
+    std::fprintf(csv, "%llu,%llu,%.17g,%.17g,%.17g\n", static_cast<unsigned long long>(t),
+                 static_cast<unsigned long long>(f.capture_time_ns), f.exposure_us, f.gain_db,
                  camera.radianceScale(f));
 
     const PolarMap truth = std::move(

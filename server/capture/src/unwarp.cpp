@@ -628,7 +628,7 @@ Result<PolarMap> Unwarper::unwarp(const RawFrame& frame, const Response& respons
 }
 
 Status Unwarper::unwarpInto(const RawFrame& frame, const Response& response, PolarMap& out) const {
-  if (Result<bool> v = frame.validate(); !v) return Error{"unwarp: " + v.error()};
+  if (Status v = frame.validate(); !v) return Error{"unwarp: " + v.error()};
   if (frame.width != sensorWidth_ || frame.height != sensorHeight_) {
     return Error{"unwarp: frame " + std::to_string(frame.sequence) + " is " +
                  std::to_string(frame.width) + "x" + std::to_string(frame.height) +

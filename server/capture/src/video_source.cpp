@@ -5,7 +5,9 @@
 // Files end (std::nullopt) or start again with options.loop, and are paced at the container's
 // frame rate (options.fps when it declares none) when options.pace is set; devices are paced by
 // the device. A device that stops delivering gives errors, and is fatal after kMaxFailures in
-// a row.
+// a row. Exposure is not reported (exposure_us 0: the pipeline does not rescale): a video
+// file carries none, and OpenCV's CAP_PROP_EXPOSURE of a V4L2 device is in driver-specific
+// units.
 #include <chrono>
 #include <cstdio>
 #include <cstring>

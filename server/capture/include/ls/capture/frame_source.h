@@ -12,6 +12,9 @@
 
 namespace ls::capture {
 
+struct FisheyeLens;
+class Response;
+
 enum class PixelFormat {
   Mono8,
   Mono16,     ///< 16-bit container; the code range is RawFrame::bitDepth bits (e.g. 12)
@@ -41,11 +44,16 @@ struct RawFrame {
   std::vector<std::uint8_t> data;  ///< width * height * bytesPerPixel, row-major, tightly packed
   std::uint64_t sequence = 0;          ///< frame counter of the source
   std::uint64_t capture_time_ns = 0;   ///< monotonic clock of the capture host
-  double exposure_us = 0.0;            ///< 0 when unknown
+  /// Exposure time of this frame, microseconds; 0 when unknown. The pipeline divides radiance
+  /// by it (relative to the response's reference exposure, see pipeline.h), so a source must
+  /// report the exposure the frame was taken with, not the one last set.
+  double exposure_us = 0.0;
+  /// Sensor gain of this frame, dB of amplitude (linear factor 10^(gain_db / 20)); 0 = unity
+  /// (also when unknown).
   double gain_db = 0.0;
 
   /// Checks that data matches width, height and format: an error names the mismatch.
-  Result<bool> validate() const;
+  Status validate() const;
 };
 
 /// Counters every source keeps (what a user sees in the server's statistics).
@@ -67,12 +75,21 @@ class FrameSource {
   /// error: this frame failed; the caller may call next() again (the stream goes on) unless
   /// the error is fatal (fatal() then returns true).
   virtual Result<std::optional<RawFrame>> next() = 0;
+  /// The same into a caller's frame whose storage is reused when the size repeats (the
+  /// per-frame path of CapturePipeline: no allocation per frame). Returns false when the
+  /// stream ended; on error `out` is unspecified. The default moves next()'s frame in; sources
+  /// that copy out of a device buffer (Aravis) override it to copy into out.data instead.
+  virtual Result<bool> nextInto(RawFrame& out);
   virtual bool fatal() const { return false; }
   /// "KIND:ARG" plus what was found (camera model, file count, ...), one line.
   virtual std::string describe() const = 0;
   virtual SourceStats stats() const = 0;
   /// Nominal frame rate, Hz (0 when unknown).
   virtual double fps() const = 0;
+  /// A source that knows its own calibration (the synthetic camera) returns it here; the
+  /// pipeline uses it when no lens / response file is given. nullptr: none.
+  virtual const FisheyeLens* ownLens() const { return nullptr; }
+  virtual const Response* ownResponse() const { return nullptr; }
 };
 
 struct SourceOptions {

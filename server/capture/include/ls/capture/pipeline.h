@@ -3,6 +3,19 @@
 // -> calibrated PolarMap. `sample --source` runs it offline; the streaming server runs the
 // same object live. Bad frames never reach the light computation: each is skipped, counted
 // by reason, and reported once through the warning callback; the stream goes on.
+//
+// Exposure and gain. Every source reports each frame's exposure_us and gain_db (RawFrame); the
+// pipeline divides the calibrated radiance by them, whatever the source:
+//   L = response.radiance(code) * (E_ref / exposure_us) / 10^((gain_db - G_ref) / 20)
+// E_ref, G_ref: the response's reference_exposure_us / reference_gain_db when it states them
+// (the synthetic camera's response does: 1000 us, 0 dB), else the first frame with a known
+// exposure (said once through the note callback), so a constant-exposure source gives the
+// response's own values. Radiance keeps the response's unit (relative radiance at the
+// reference exposure). A frame with exposure_us = 0 (unknown) is not rescaled (said once).
+//
+// Codes need a response: integer frames with the identity response (no --response) end the
+// stream with an error naming --response (they are sensor codes, not radiance); a response
+// given for float frames (EXR/HDR: radiance already) is not applied, said once as a warning.
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -43,6 +56,9 @@ struct CapturedFrame {
   PolarMap map;                      ///< calibrated radiance, upper hemisphere
   std::uint64_t sequence = 0;        ///< the source's frame counter
   std::uint64_t capture_time_ns = 0;
+  double exposure_us = 0.0;          ///< the frame's exposure (0: unknown, not rescaled)
+  double gain_db = 0.0;
+  double radianceScale = 1.0;        ///< the factor the exposure and gain applied
 };
 
 class CapturePipeline {
@@ -60,12 +76,20 @@ class CapturePipeline {
   /// The next good frame, or std::nullopt when the stream ended or failed for good (then
   /// finalError() says why; empty for a normal end).
   std::optional<CapturedFrame> next();
+  /// The same into a caller's frame: its map's storage (and the pipeline's frame buffer) are
+  /// reused, so a stream allocates nothing per frame. False when the stream ended or failed for
+  /// good (finalError()); `out` is then unspecified.
+  bool next(CapturedFrame& out);
   const PipelineStats& stats() const;
   const std::string& finalError() const;
   const FrameSource& source() const;
   const Unwarper& unwarper() const;
-  /// Called with one line for every skipped frame.
+  /// Called with one line for every skipped frame, and once for a response that float frames
+  /// do not use.
   void setWarningHandler(std::function<void(const std::string&)> handler);
+  /// Called once each with a line on how radiance is scaled (the exposure reference taken,
+  /// exposure unknown).
+  void setNoteHandler(std::function<void(const std::string&)> handler);
 
  private:
   struct Impl;

@@ -42,10 +42,22 @@ class Response {
   /// The lookup table, 2^bits entries (empty for Identity).
   std::span<const float> lut() const { return lut_; }
 
+  /// The exposure (microseconds) and gain (dB) the table is for: a frame taken with
+  /// exposure_us and gain_db has radiance = radiance(code) * (referenceExposureUs /
+  /// exposure_us) / 10^((gain_db - referenceGainDb) / 20). 0: not stated (the pipeline then
+  /// takes the first frame's exposure as the reference). File keys reference_exposure_us and
+  /// reference_gain_db.
+  double referenceExposureUs() const { return referenceExposureUs_; }
+  double referenceGainDb() const { return referenceGainDb_; }
+  /// The same response with a stated reference (exposureUs finite and >= 0, gainDb finite).
+  Response withReference(double exposureUs, double gainDb = 0.0) const;
+
  private:
   Model model_ = Model::Identity;
   int bits_ = 16;
   double a_ = 0.0, b_ = 0.0, scale_ = 0.0;
+  double referenceExposureUs_ = 0.0;
+  double referenceGainDb_ = 0.0;
   std::vector<float> lut_;
 };
 
@@ -57,7 +69,8 @@ Status checkResponseParameters(Response::Model model, double a, double b, double
 Status checkTable(std::span<const float> radiancePerCode, int bits);
 
 /// FileStorage YAML: model, bits, a, b, scale, table (the table only for Model::Table; the
-/// other models rebuild their LUT from the parameters, so a round trip is exact).
+/// other models rebuild their LUT from the parameters, so a round trip is exact), and the
+/// optional reference_exposure_us, reference_gain_db (docs/usage.md, "Response files").
 Result<Response> readResponse(const std::filesystem::path& path);
 Status writeResponse(const std::filesystem::path& path, const Response& response);
 

@@ -52,10 +52,12 @@
 // is referenceExposureUs * g(t).
 //
 // Calibration. response() maps a code to radiance in the MAP's units at the reference exposure:
-// Response::logarithmic(a, lowCode + a ln(exposure), bits). A frame's radiance is
+// Response::logarithmic(a, lowCode + a ln(exposure), bits), with referenceExposureUs() =
+// referenceExposureUs. A frame's radiance is
 //   L = response().radiance(code) * referenceExposureUs / frame.exposure_us
-// (radianceScale(frame)). The pipeline, given "synth:MAP" without --lens / --response, takes
-// lens() and response() from SynthSource::camera().
+// (radianceScale(frame)); the pipeline applies this for every source from the frame's
+// exposure_us and the response's reference. Given "synth:MAP" without --lens / --response, it
+// takes lens() and response() through SynthSource::ownLens() / ownResponse().
 //
 // Vignetting V(rho) = 1 / (1 + v rho^2)^2 (cos^4 of the angle atan(sqrt(v) rho)), rho = radius /
 // image-circle radius, v = `vignetting` (default 0: off). Neither the response nor the unwarp
@@ -192,16 +194,17 @@ class SynthCamera {
 
 /// Writes frames [0, frames) of a camera into dir: frame_%05d.png (16-bit PNG, RGB or gray,
 /// codes as they are: 12-bit values in 16 bits), truth_%05d.exr (the ground truth PolarMap as a
-/// float EXR), lens.yaml, response.yaml and frames.csv (frame, capture_time_ns, exposure_us,
-/// radiance_scale: multiply response radiance by it). progress(k, frames) after every frame.
+/// float EXR), lens.yaml, response.yaml (with reference_exposure_us) and frames.csv (frame,
+/// capture_time_ns, exposure_us, gain_db, radiance_scale: multiply response radiance by it;
+/// a files: source reads exposure_us and gain_db back). progress(k, frames) after every frame.
 /// The folder is created if needed.
 Status writeSynthSequence(const SynthCamera& camera, std::uint64_t frames,
                           const std::filesystem::path& dir,
                           const std::function<void(std::uint64_t, std::uint64_t)>& progress = {});
 
 /// The "synth:MAP" source: frames 0, 1, 2, ... of a SynthCamera, endless, not paced (the
-/// capture clock is synthetic: t 1e9 / fps). The pipeline reaches the lens and the response
-/// through camera() (dynamic_cast the FrameSource to SynthSource).
+/// capture clock is synthetic: t 1e9 / fps). The pipeline takes the lens and the response
+/// (with its reference exposure) through ownLens() / ownResponse().
 class SynthSource : public FrameSource {
  public:
   explicit SynthSource(SynthCamera camera, std::string map);
@@ -210,6 +213,8 @@ class SynthSource : public FrameSource {
   SourceStats stats() const override { return stats_; }
   double fps() const override { return camera_.options().fps; }
   const SynthCamera& camera() const { return camera_; }
+  const FisheyeLens* ownLens() const override { return &camera_.lens(); }
+  const Response* ownResponse() const override { return &camera_.response(); }
   /// The ground truth of the last frame next() returned (frame 0 before the first).
   PolarMap truth() const { return camera_.truth(next_ == 0 ? 0 : next_ - 1); }
 
