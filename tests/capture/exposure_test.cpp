@@ -241,6 +241,18 @@ TEST(Exposure, ResponseFilesKeepTheirReference) {
   ASSERT_TRUE(plain.ok()) << plain.error();
   EXPECT_EQ(plain->referenceExposureUs(), 0.0);
   {
+    // The linear camera example of docs/usage.md, "Response files".
+    std::FILE* f = std::fopen((dir / "doc.yaml").c_str(), "w");
+    std::fputs("%YAML:1.0\n---\nmodel: linear\nbits: 12\nscale: 4095.\n"
+               "reference_exposure_us: 1000.\nreference_gain_db: 0.\n", f);
+    std::fclose(f);
+  }
+  Result<Response> doc = readResponse(dir / "doc.yaml");
+  ASSERT_TRUE(doc.ok()) << doc.error();
+  EXPECT_EQ(doc->model(), Response::Model::Linear);
+  EXPECT_FLOAT_EQ(doc->radiance(4095), 1.0f);
+  EXPECT_EQ(doc->referenceExposureUs(), 1000.0);
+  {
     std::FILE* f = std::fopen((dir / "bad.yaml").c_str(), "w");
     std::fputs("%YAML:1.0\n---\nmodel: linear\nbits: 12\nscale: 250\nreference_exposure_us: -5\n", f);
     std::fclose(f);

@@ -155,8 +155,9 @@ TEST(Preview, WritesPngThatReadsBackAtSize) {
   ASSERT_TRUE(back.ok()) << back.error();
   EXPECT_EQ(back->width, 300);
   EXPECT_EQ(back->height, 300);
-  // The file holds the rendered picture, RGB order kept.
-  const PreviewPicture pic = renderPreview(m, lights, opt);
+  // The file holds the rendered picture with its orientation labels, RGB order kept.
+  PreviewPicture pic = renderPreview(m, lights, opt);
+  drawOrientationLabels(pic, opt);
   for (int k = 0; k < 3 * 300 * 300; k += 97) {
     EXPECT_FLOAT_EQ(back->rgb[k], pic.rgb[k] / 255.0f) << k;
   }
@@ -164,6 +165,39 @@ TEST(Preview, WritesPngThatReadsBackAtSize) {
   opt.size = 2;
   EXPECT_FALSE(writePreview(dir / "small.png", m, lights, opt).ok());
   std::filesystem::remove_all(dir);
+}
+
+// The labels mark phi = 0 at the right and phi = 90 at the top (bottom when seen from below),
+// in yellow, where the picture was black; nothing else changes.
+TEST(Preview, OrientationLabelsMarkPhiZeroAndNinety) {
+  for (bool mirror : {false, true}) {
+    PreviewOptions opt;
+    opt.viewFromBelow = mirror;
+    const PreviewPicture plain = renderPreview(PolarMap(360, 90), LightSet{}, opt);
+    PreviewPicture pic = plain;
+    drawOrientationLabels(pic, opt);
+    // Yellow pixels (R, G high, B low) per region: right middle, top / bottom middle, corner.
+    auto yellowIn = [&](int x0, int y0, int x1, int y1) {
+      int n = 0;
+      for (int y = y0; y < y1; ++y) {
+        for (int x = x0; x < x1; ++x) {
+          const std::uint8_t* p = pic.pixel(x, y);
+          n += p[0] > 150 && p[1] > 150 && p[2] < 80;
+        }
+      }
+      return n;
+    };
+    EXPECT_GT(yellowIn(400, 226, 512, 262), 20) << "phi=0 at the right";
+    if (mirror) {
+      EXPECT_GT(yellowIn(236, 440, 340, 512), 20) << "phi=90 at the bottom";
+      EXPECT_EQ(yellowIn(236, 0, 340, 60), 0);
+    } else {
+      EXPECT_GT(yellowIn(236, 0, 340, 60), 20) << "phi=90 at the top";
+      EXPECT_EQ(yellowIn(236, 452, 340, 512), 0);
+    }
+    EXPECT_EQ(yellowIn(0, 226, 100, 286), 0) << "nothing at phi=180";
+    EXPECT_GT(yellowIn(0, 480, 200, 512), 20) << "the view's side, lower left";
+  }
 }
 
 TEST(Preview, BlackAndExtremeMapsGiveNoNaNGarbage) {

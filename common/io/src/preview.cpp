@@ -148,6 +148,49 @@ PreviewPicture renderPreview(const PolarMap& map, const LightSet& lights,
   return pic;
 }
 
+void drawOrientationLabels(PreviewPicture& pic, const PreviewOptions& options) {
+  if (pic.width < 64 || pic.height != pic.width ||
+      pic.rgb.size() != 3 * static_cast<std::size_t>(pic.width) * static_cast<std::size_t>(pic.height)) {
+    return;  // too small to carry text
+  }
+  const int size = pic.width;
+  cv::Mat canvas(size, size, CV_8UC3, pic.rgb.data());
+  const double fontScale = 0.45 * size / 512.0;
+  const int thin = std::max(1, static_cast<int>(std::lround(size / 512.0)));
+  const int thick = thin + 2;
+  const cv::Scalar yellow(255, 220, 0), dark(0, 0, 0);  // RGB order: the picture is RGB
+  const int font = cv::FONT_HERSHEY_SIMPLEX;
+  const auto text = [&](const std::string& s, cv::Point at) {
+    cv::putText(canvas, s, at, font, fontScale, dark, thick, cv::LINE_AA);
+    cv::putText(canvas, s, at, font, fontScale, yellow, thin, cv::LINE_AA);
+  };
+  const auto line = [&](cv::Point a, cv::Point b) {
+    cv::line(canvas, a, b, dark, thick, cv::LINE_AA);
+    cv::line(canvas, a, b, yellow, thin, cv::LINE_AA);
+  };
+  const auto at = [&](double phi) {
+    const glm::dvec2 xy = previewFromDirection(sphericalToDirection(phi, kHalfPi * 0.999), size,
+                                               options.viewFromBelow);
+    return cv::Point(static_cast<int>(std::lround(xy.x - 0.5)), static_cast<int>(std::lround(xy.y - 0.5)));
+  };
+  const int tick = std::max(6, size / 32);
+  int baseline = 0;
+  // phi = 0: the right end of the horizon; the tick points inwards, the text ends left of it.
+  const cv::Point p0 = at(0.0);
+  line(p0, {p0.x - tick, p0.y});
+  const cv::Size s0 = cv::getTextSize("phi=0", font, fontScale, thick, &baseline);
+  text("phi=0", {p0.x - tick - s0.width - 3, p0.y - 4});
+  // phi = 90 degrees: top (from above) or bottom (from below) of the horizon.
+  const cv::Point p90 = at(kHalfPi);
+  const int inward = options.viewFromBelow ? -1 : 1;
+  line(p90, {p90.x, p90.y + inward * tick});
+  const cv::Size s90 = cv::getTextSize("phi=90", font, fontScale, thick, &baseline);
+  text("phi=90", {p90.x + 5, options.viewFromBelow ? p90.y - tick / 2 : p90.y + s90.height + tick / 2});
+  // Which side the hemisphere is seen from.
+  text(options.viewFromBelow ? "seen from below" : "seen from above",
+       {4, size - 6 - baseline});
+}
+
 Status writePreview(const std::filesystem::path& path, const PolarMap& map,
                     const LightSet& lights, const PreviewOptions& options) {
   if (!validMap(map)) return Error{path.string() + ": cannot preview an empty or ragged map"};
@@ -156,6 +199,7 @@ Status writePreview(const std::filesystem::path& path, const PolarMap& map,
                  " outside [8, 16384]"};
   }
   PreviewPicture pic = renderPreview(map, lights, options);
+  if (options.labels) drawOrientationLabels(pic, options);
   try {
     const cv::Mat rgb(pic.height, pic.width, CV_8UC3, pic.rgb.data());
     cv::Mat bgr;

@@ -28,6 +28,8 @@ struct PreviewOptions {
   bool drawLights = true;      ///< green circles at the lights
   double lightRadius = 4.0;    ///< circle radius, pixels at size 512, for a light of mean power
   bool viewFromBelow = false;  ///< mirror top-bottom: phi clockwise, as seen looking up
+  /// writePreview: mark the orientation on the picture (drawOrientationLabels).
+  bool labels = true;
 };
 
 /// An 8-bit sRGB picture, interleaved RGB, row 0 at the top.
@@ -54,7 +56,15 @@ bool directionFromPreview(const glm::dvec2& xy, int size, bool viewFromBelow, gl
 PreviewPicture renderPreview(const PolarMap& map, const LightSet& lights,
                              const PreviewOptions& options = {});
 
-/// renderPreview() written as a PNG (the path's extension should be .png).
+/// Marks the orientation on a rendered preview, so that it can be told from the camera image
+/// (of which the default view is the vertical mirror): ticks at the horizon and the text
+/// "phi=0" where phi = 0 (+x) meets it, "phi=90" where phi = 90 degrees (+y) does, and in the
+/// lower left corner "seen from above" (or "from below" with viewFromBelow). Yellow on a dark
+/// outline, scaled with the picture.
+void drawOrientationLabels(PreviewPicture& picture, const PreviewOptions& options = {});
+
+/// renderPreview() (and drawOrientationLabels() when options.labels) written as a PNG (the
+/// path's extension should be .png).
 Status writePreview(const std::filesystem::path& path, const PolarMap& map,
                     const LightSet& lights, const PreviewOptions& options = {});
 
