@@ -3,6 +3,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <tuple>
+#include <utility>
 
 #include "ls/io/text_util.h"
 
@@ -15,54 +17,71 @@ double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-enum class Exposure { Ok, Black, Saturated };
 
-// Counts of non-zero codes and codes at or above `top`, over n values of type T. A plain loop
-// over aligned values of one type: the compiler vectorises it (one pass at memory speed).
+// The black / saturated check, cheap: "black" needs every code zero, so the scan stops at the
+// first non-zero one (the first value, in a lit frame); the saturated fraction is estimated from
+// every kStride-th value (odd and not a multiple of 3, so every Bayer phase and RGB channel is
+// sampled): ~21 000 values of a 1 Mpx Mono16 frame, ~64 000 of an RGB16 one, a fraction within
+// ~0.6% of the exact one (2 sigma at 25%), for a threshold meant as coarse ("a quarter of the
+// frame"). Frames under 64 kStride values are counted exactly.
+constexpr std::size_t kStride = 49;
+
 template <class T>
-void countCodes(const std::uint8_t* bytes, std::size_t n, std::uint32_t top, std::uint64_t& nonZero,
-                std::uint64_t& atTop) {
-  constexpr std::size_t kBlock = 1 << 15;  // per-block 32-bit counters cannot overflow
-  T buf[256];
-  for (std::size_t b = 0; b < n; b += kBlock) {
-    const std::size_t end = std::min(n, b + kBlock);
-    std::uint32_t nz = 0, hi = 0;
-    for (std::size_t i = b; i < end; i += 256) {
-      const std::size_t m = std::min<std::size_t>(256, end - i);
-      std::memcpy(buf, bytes + i * sizeof(T), m * sizeof(T));
-      for (std::size_t k = 0; k < m; ++k) {
-        nz += buf[k] != 0;
-        hi += buf[k] >= top;
-      }
-    }
-    nonZero += nz;
-    atTop += hi;
-  }
+T loadCode(const std::uint8_t* bytes, std::size_t i) {
+  T v;
+  std::memcpy(&v, bytes + i * sizeof(T), sizeof(T));
+  return v;
 }
 
-// One pass over the codes: all zero (black) or too many at the top of the range (saturated).
+template <class T>
+bool allZero(const std::uint8_t* bytes, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) {
+    if (loadCode<T>(bytes, i) != 0) return false;
+  }
+  return true;
+}
+
+/// Sampled values and those at or above top, every kStride-th value.
+template <class T>
+std::pair<std::size_t, std::size_t> sampleTop(const std::uint8_t* bytes, std::size_t n,
+                                              std::uint32_t top) {
+  std::size_t sampled = 0, atTop = 0;
+  for (std::size_t i = kStride / 2; i < n; i += kStride) {
+    ++sampled;
+    atTop += loadCode<T>(bytes, i) >= top ? 1u : 0u;
+  }
+  return {sampled, atTop};
+}
+
+enum class Exposure { Ok, Black, Saturated };
+
+// Black (every value zero) or saturated (too many codes at the top of the range).
 Exposure classify(const RawFrame& f, double saturatedFraction) {
   if (f.format == PixelFormat::RgbFloat) {
     const std::size_t n = f.data.size() / sizeof(float);
-    const auto* v = reinterpret_cast<const unsigned char*>(f.data.data());
     for (std::size_t i = 0; i < n; ++i) {
-      float x;
-      std::memcpy(&x, v + i * sizeof(float), sizeof x);
-      if (x > 0.0f) return Exposure::Ok;
+      if (loadCode<float>(f.data.data(), i) > 0.0f) return Exposure::Ok;
     }
     return Exposure::Black;
   }
   const bool wide = bytesPerPixel(f.format) / channelCount(f.format) == 2;
   const std::uint32_t top = (1u << f.bitDepth) - 1u;
-  std::uint64_t atTop = 0, nonZero = 0;
   const std::size_t n = wide ? f.data.size() / 2 : f.data.size();
-  if (wide) {
-    countCodes<std::uint16_t>(f.data.data(), n, top, nonZero, atTop);
-  } else {
-    countCodes<std::uint8_t>(f.data.data(), n, top, nonZero, atTop);
+  if (wide ? allZero<std::uint16_t>(f.data.data(), n) : allZero<std::uint8_t>(f.data.data(), n)) {
+    return Exposure::Black;
   }
-  if (nonZero == 0) return Exposure::Black;
-  if (static_cast<double>(atTop) > saturatedFraction * static_cast<double>(n)) {
+  // Small frames (tests, thumbnails) are counted exactly.
+  std::size_t sampled = 0, atTop = 0;
+  if (n < 64 * kStride) {
+    for (std::size_t i = 0; i < n; ++i) {
+      atTop += (wide ? loadCode<std::uint16_t>(f.data.data(), i) : f.data[i]) >= top ? 1u : 0u;
+    }
+    sampled = n;
+  } else {
+    std::tie(sampled, atTop) = wide ? sampleTop<std::uint16_t>(f.data.data(), n, top)
+                                    : sampleTop<std::uint8_t>(f.data.data(), n, top);
+  }
+  if (static_cast<double>(atTop) > saturatedFraction * static_cast<double>(sampled)) {
     return Exposure::Saturated;
   }
   return Exposure::Ok;
