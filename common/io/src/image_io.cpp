@@ -16,6 +16,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "ls/core/mapping.h"
+#include "ls/io/text_util.h"
 
 namespace ls {
 namespace {
@@ -24,13 +25,7 @@ Error pathError(const std::filesystem::path& path, const std::string& what) {
   return Error{path.string() + ": " + what};
 }
 
-/// First line of an exception message (OpenCV's run over several lines).
-std::string firstLine(const char* what) {
-  std::string s(what);
-  const std::size_t nl = s.find('\n');
-  if (nl != std::string::npos) s.resize(nl);
-  return s;
-}
+using text::firstLine;  // an exception message's first line (OpenCV's run over several)
 
 /// Channels a PNG file stores, from its IHDR colour type (0 grey, 2 RGB, 3 palette, 4 grey +
 /// alpha, 6 RGBA); 0 if the file is not a PNG. OpenCV expands grey + alpha to BGRA on reading,

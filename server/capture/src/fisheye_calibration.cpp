@@ -9,6 +9,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include "ls/io/text_util.h"
 
 namespace ls::capture {
 namespace {
@@ -16,10 +17,7 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kOpenCvOffset = 0.5;  // OpenCV pixel centres at integers, ours at + 0.5
 
-std::string firstLine(const std::string& text) {
-  const auto end = text.find('\n');
-  return end == std::string::npos ? text : text.substr(0, end);
-}
+using text::firstLine;
 
 // Corners in OpenCV's pixel convention, refined; empty if no board.
 std::vector<cv::Point2f> detect(const cv::Mat& gray, const CheckerboardSpec& board) {

@@ -11,6 +11,7 @@
 #include <glm/matrix.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/core/persistence.hpp>
+#include "ls/io/text_util.h"
 
 namespace ls::capture {
 namespace {
@@ -34,10 +35,7 @@ double distort(const std::array<double, 4>& k, double theta) {
   return theta * (1.0 + t2 * (k[0] + t2 * (k[1] + t2 * (k[2] + t2 * k[3]))));
 }
 
-std::string firstLine(const std::string& text) {
-  const auto end = text.find('\n');
-  return end == std::string::npos ? text : text.substr(0, end);
-}
+using text::firstLine;
 
 }  // namespace
 

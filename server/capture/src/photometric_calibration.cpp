@@ -16,15 +16,13 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include "image_frame.h"
+#include "ls/io/text_util.h"
 
 namespace ls::capture {
 namespace {
 
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
+using text::num;
 
 double maxCode(int bits) { return std::ldexp(1.0, bits) - 1.0; }
 
@@ -578,49 +576,36 @@ Result<Image> mergeExposures(std::span<const RawFrame> frames, std::span<const d
 
 Result<RawFrame> readExposureImage(const std::filesystem::path& path, int bits) {
   const std::string name = path.string();
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) return Error{name + ": no such file"};
-  cv::Mat m;
-  try {
-    m = cv::imread(name, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    return Error{name + ": cannot decode: " + std::string(e.what()).substr(0, std::string(e.what()).find('\n'))};
-  }
-  if (m.empty()) return Error{name + ": cannot decode as an image"};
-  if (m.depth() != CV_8U && m.depth() != CV_16U) {
+  Result<RawFrame> read = readImageFrame(path);  // the files: source's reader
+  if (!read) return read;
+  RawFrame& f = read.value();
+  if (f.format == PixelFormat::RgbFloat) {
     return Error{name + ": not an 8- or 16-bit integer image (float files are radiance already)"};
   }
-  const int container = m.depth() == CV_8U ? 8 : 16;
+  const int container = f.bitDepth;
   if (bits == 0) bits = container;
   if (bits < 1 || bits > container) {
     return Error{name + ": " + std::to_string(bits) + " bits do not fit its " + std::to_string(container) +
                  "-bit samples"};
   }
-  // Channels: 1 stays mono; BGR / BGRA -> RGB.
-  if (m.channels() == 3) {
-    cv::cvtColor(m, m, cv::COLOR_BGR2RGB);
-  } else if (m.channels() == 4) {
-    cv::cvtColor(m, m, cv::COLOR_BGRA2RGB);
-  } else if (m.channels() != 1) {
-    return Error{name + ": " + std::to_string(m.channels()) + " channels (1, 3 or 4 expected)"};
-  }
-  RawFrame f;
-  f.width = m.cols;
-  f.height = m.rows;
   f.bitDepth = bits;
-  f.format = m.channels() == 1 ? (container == 8 ? PixelFormat::Mono8 : PixelFormat::Mono16)
-                               : (container == 8 ? PixelFormat::Rgb8 : PixelFormat::Rgb16);
-  const std::size_t rowBytes = static_cast<std::size_t>(m.cols) * m.elemSize();
-  f.data.resize(rowBytes * static_cast<std::size_t>(m.rows));
-  for (int y = 0; y < m.rows; ++y) std::memcpy(f.data.data() + rowBytes * static_cast<std::size_t>(y), m.ptr(y), rowBytes);
   if (bits < container) {
-    double lo = 0.0, hi = 0.0;
-    cv::minMaxLoc(m.reshape(1), &lo, &hi);
-    if (hi > maxCode(bits)) {
-      return Error{name + ": code " + num(hi) + " above the " + std::to_string(bits) + "-bit range 0.." + num(maxCode(bits))};
+    std::uint32_t most = 0;
+    if (container == 8) {
+      for (std::uint8_t v : f.data) most = std::max<std::uint32_t>(most, v);
+    } else {
+      for (std::size_t k = 0; k + 1 < f.data.size(); k += 2) {
+        std::uint16_t v = 0;
+        std::memcpy(&v, f.data.data() + k, 2);
+        most = std::max<std::uint32_t>(most, v);
+      }
+    }
+    if (most > maxCode(bits)) {
+      return Error{name + ": code " + std::to_string(most) + " above the " + std::to_string(bits) +
+                   "-bit range 0.." + num(maxCode(bits))};
     }
   }
-  return f;
+  return read;
 }
 
 }  // namespace ls::capture

@@ -9,6 +9,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "ls/io/text_util.h"
+
 namespace ls::capture {
 namespace {
 
@@ -25,19 +27,8 @@ float toRadiance(double v) {
   return static_cast<float>(v);
 }
 
-std::string shortNumber(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
-
-// The first line of an OpenCV exception's message (they span several lines).
-std::string firstLine(const std::string& s) {
-  const std::size_t nl = s.find('\n');
-  std::string line = s.substr(0, nl);
-  while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
-  return line;
-}
+using text::firstLine;  // an OpenCV exception's message spans several lines
+using text::num;
 
 }  // namespace
 
@@ -96,12 +87,12 @@ Status checkResponseParameters(Response::Model model, double a, double b, double
   }
   if (model == Response::Model::Logarithmic) {
     if (!std::isfinite(a) || a <= 0.0) {
-      return Error{"logarithmic response: slope a = " + shortNumber(a) + " must be finite and > 0"};
+      return Error{"logarithmic response: slope a = " + num(a) + " must be finite and > 0"};
     }
-    if (!std::isfinite(b)) return Error{"logarithmic response: offset b = " + shortNumber(b) + " is not finite"};
+    if (!std::isfinite(b)) return Error{"logarithmic response: offset b = " + num(b) + " is not finite"};
   }
   if (model == Response::Model::Linear && (!std::isfinite(scale) || scale <= 0.0)) {
-    return Error{"linear response: scale = " + shortNumber(scale) + " must be finite and > 0"};
+    return Error{"linear response: scale = " + num(scale) + " must be finite and > 0"};
   }
   return {};
 }
@@ -114,13 +105,13 @@ Status checkTable(std::span<const float> t, int bits) {
   }
   for (std::size_t c = 0; c < t.size(); ++c) {
     if (!std::isfinite(t[c]) || t[c] < 0.0f) {
-      return Error{"table entry " + std::to_string(c) + " = " + shortNumber(static_cast<double>(t[c])) +
+      return Error{"table entry " + std::to_string(c) + " = " + num(static_cast<double>(t[c])) +
                    " is not a finite radiance >= 0"};
     }
     if (c > 0 && t[c] < t[c - 1]) {
       return Error{"table is not monotone: entry " + std::to_string(c) + " = " +
-                   shortNumber(static_cast<double>(t[c])) + " < entry " + std::to_string(c - 1) +
-                   " = " + shortNumber(static_cast<double>(t[c - 1]))};
+                   num(static_cast<double>(t[c])) + " < entry " + std::to_string(c - 1) +
+                   " = " + num(static_cast<double>(t[c - 1]))};
     }
   }
   if (!(t.back() > t.front())) return Error{"table is constant: every code has the same radiance"};
@@ -157,7 +148,7 @@ Result<Response> readResponse(const std::filesystem::path& path) {
       if (!n.isReal() && !n.isInt()) return Error{name + ": field '" + keys[k] + "' is not a number"};
       reference[k] = n.real();
       if (!std::isfinite(reference[k]) || (k == 0 && reference[k] < 0.0)) {
-        return Error{name + ": " + keys[k] + " = " + shortNumber(reference[k]) +
+        return Error{name + ": " + keys[k] + " = " + num(reference[k]) +
                      (k == 0 ? " must be finite and >= 0 (0: not stated)" : " is not finite")};
       }
     }
@@ -183,7 +174,7 @@ Result<Response> readResponseModel(const cv::FileStorage& fs, const std::string&
     double bitsValue = 0.0;
     if (Status s = number("bits", bitsValue); !s) return Error{s.error()};
     if (bitsValue != std::floor(bitsValue) || bitsValue < 1.0 || bitsValue > kMaxBits) {
-      return Error{name + ": bits " + shortNumber(bitsValue) + " out of range [1, 16]"};
+      return Error{name + ": bits " + num(bitsValue) + " out of range [1, 16]"};
     }
     const int bits = static_cast<int>(bitsValue);
     if (model == "identity") {

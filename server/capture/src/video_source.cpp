@@ -19,6 +19,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "sources.h"
+#include "ls/io/text_util.h"
 
 namespace ls::capture {
 
@@ -28,13 +29,8 @@ using Clock = std::chrono::steady_clock;
 
 constexpr int kMaxFailures = 10;
 
-std::string firstLine(const std::string& s) { return s.substr(0, s.find('\n')); }
-
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
+using text::firstLine;
+using text::num;
 
 bool isDeviceIndex(const std::string& s) {
   return !s.empty() && s.size() < 4 &&
