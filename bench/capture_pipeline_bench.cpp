@@ -30,7 +30,7 @@ class ReplaySource final : public FrameSource {
     stamp(f);
     return std::optional<RawFrame>(std::move(f));
   }
-  ls::Result<bool> nextInto(RawFrame& out) override {
+  ls::Result<Delivery> nextInto(RawFrame& out) override {
     out.width = frame_.width;
     out.height = frame_.height;
     out.format = frame_.format;
@@ -38,7 +38,7 @@ class ReplaySource final : public FrameSource {
     out.data.resize(frame_.data.size());  // same size each frame: storage reused
     std::memcpy(out.data.data(), frame_.data.data(), frame_.data.size());
     stamp(out);
-    return true;
+    return Delivery::Frame;
   }
   std::string describe() const override { return "replay"; }
   SourceStats stats() const override { return {}; }

@@ -4,12 +4,16 @@
 #include <array>
 #include <cctype>
 #include <cmath>
+#include <cstring>
+#include <exception>
 
 #include <glob.h>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+
+#include "ls/io/text_util.h"
 
 namespace ls {
 namespace fs = std::filesystem;
@@ -90,7 +94,20 @@ struct VideoReader::Impl {
   std::string source;
   cv::VideoCapture capture;
   double fps = 0.0;
+  int width = 0;
+  int height = 0;
+  bool device = false;
 };
+
+namespace {
+
+bool isDeviceIndex(const std::string& s) {
+  return !s.empty() && s.size() < 4 && s.find_first_not_of("0123456789") == std::string::npos;
+}
+
+std::string firstLineOf(const char* what) { return text::firstLine(what); }
+
+}  // namespace
 
 VideoReader::VideoReader(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 VideoReader::VideoReader(VideoReader&&) noexcept = default;
@@ -100,59 +117,101 @@ VideoReader::~VideoReader() = default;
 Result<VideoReader> VideoReader::open(const std::string& source) {
   auto impl = std::make_unique<Impl>();
   impl->source = source;
+  const bool index = isDeviceIndex(source);
+  impl->device = index || source.starts_with("/dev/");
   try {
-    if (!source.starts_with("/dev/video")) {
+    if (!impl->device) {
       std::error_code ec;
-      if (!fs::exists(source, ec)) return Error{source + ": no such file"};
+      if (!fs::is_regular_file(source, ec)) return Error{source + ": no such file"};
     }
-    if (!impl->capture.open(source) || !impl->capture.isOpened()) {
-      return Error{source + ": cannot open video (unsupported codec or not a video)"};
+    const bool opened = index ? impl->capture.open(std::stoi(source)) : impl->capture.open(source);
+    if (!opened || !impl->capture.isOpened()) {
+      return Error{source + (impl->device ? ": cannot open (no such device or busy)"
+                                          : ": cannot open video (unsupported codec or not a video)")};
     }
     impl->fps = impl->capture.get(cv::CAP_PROP_FPS);
-    if (!std::isfinite(impl->fps) || impl->fps < 0.0) impl->fps = 0.0;
-  } catch (const cv::Exception& e) {
-    return Error{source + ": cannot open video: " + e.what()};
+    if (!std::isfinite(impl->fps) || impl->fps < 0.0 || impl->fps >= 1000.0) impl->fps = 0.0;
+    impl->width = static_cast<int>(impl->capture.get(cv::CAP_PROP_FRAME_WIDTH));
+    impl->height = static_cast<int>(impl->capture.get(cv::CAP_PROP_FRAME_HEIGHT));
+  } catch (const std::exception& e) {
+    return Error{source + ": cannot open video: " + firstLineOf(e.what())};
   }
   return VideoReader(std::move(impl));
 }
 
-Result<std::optional<Image>> VideoReader::next() {
+Result<std::optional<VideoCodes>> VideoReader::nextCodes() {
   cv::Mat frame;
   try {
-    if (!impl_->capture.read(frame) || frame.empty()) return std::optional<Image>{};
-  } catch (const cv::Exception& e) {
-    return Error{impl_->source + ": video read failed: " + e.what()};
+    if (!impl_->capture.read(frame) || frame.empty()) return std::optional<VideoCodes>{};
+  } catch (const std::exception& e) {
+    return Error{impl_->source + ": video read failed: " + firstLineOf(e.what())};
   }
   const int channels = frame.channels();
-  if (channels != 1 && channels != 3 && channels != 4) {
-    return Error{impl_->source + ": video frames have " + std::to_string(channels) + " channels"};
+  cv::Mat px;
+  try {
+    switch (channels) {
+      case 1: px = frame; break;
+      case 3: cv::cvtColor(frame, px, cv::COLOR_BGR2RGB); break;
+      case 4: cv::cvtColor(frame, px, cv::COLOR_BGRA2RGB); break;
+      default:
+        return Error{impl_->source + ": video frames have " + std::to_string(channels) + " channels"};
+    }
+  } catch (const std::exception& e) {
+    return Error{impl_->source + ": cannot convert a frame: " + firstLineOf(e.what())};
   }
+  if (px.depth() != CV_8U && px.depth() != CV_16U) {
+    return Error{impl_->source + ": video frames are neither 8- nor 16-bit"};
+  }
+  if (!px.isContinuous()) px = px.clone();
+  VideoCodes codes;
+  codes.width = px.cols;
+  codes.height = px.rows;
+  codes.channels = px.channels();
+  codes.bytesPerSample = px.depth() == CV_8U ? 1 : 2;
+  codes.data.resize(px.total() * px.elemSize());
+  std::memcpy(codes.data.data(), px.data, codes.data.size());
+  return std::optional<VideoCodes>(std::move(codes));
+}
+
+Result<std::optional<Image>> VideoReader::next() {
+  Result<std::optional<VideoCodes>> read = nextCodes();
+  if (!read) return Error{read.error()};
+  if (!read.value()) return std::optional<Image>{};
+  const VideoCodes& c = *read.value();
   Image img;
-  img.width = frame.cols;
-  img.height = frame.rows;
-  img.rgb.resize(3 * static_cast<std::size_t>(img.width) * img.height);
-  const bool is8 = frame.depth() == CV_8U;
-  const bool is16 = frame.depth() == CV_16U;
-  if (!is8 && !is16) return Error{impl_->source + ": video frames are neither 8- nor 16-bit"};
+  img.width = c.width;
+  img.height = c.height;
+  img.rgb.resize(3 * static_cast<std::size_t>(img.width) * static_cast<std::size_t>(img.height));
   const auto& lut = srgbToLinear();
-  for (int y = 0; y < img.height; ++y) {
-    for (int x = 0; x < img.width; ++x) {
-      float* out = img.pixel(x, y);
-      for (int c = 0; c < 3; ++c) {
-        // OpenCV stores BGR(A); grey frames repeat their one channel.
-        const int src = channels == 1 ? 0 : 2 - c;
-        if (is8) {
-          out[c] = lut[frame.ptr<std::uint8_t>(y)[x * channels + src]];
-        } else {
-          out[c] = static_cast<float>(frame.ptr<std::uint16_t>(y)[x * channels + src] / 65535.0);
-        }
+  const std::size_t pixels = static_cast<std::size_t>(c.width) * static_cast<std::size_t>(c.height);
+  for (std::size_t p = 0; p < pixels; ++p) {
+    for (std::size_t ch = 0; ch < 3; ++ch) {
+      // Grey frames repeat their one channel.
+      const std::size_t i = c.channels == 1 ? p : 3 * p + ch;
+      if (c.bytesPerSample == 1) {
+        img.rgb[3 * p + ch] = lut[c.data[i]];
+      } else {
+        std::uint16_t v;
+        std::memcpy(&v, c.data.data() + 2 * i, 2);
+        img.rgb[3 * p + ch] = static_cast<float>(v / 65535.0);
       }
     }
   }
   return std::optional<Image>(std::move(img));
 }
 
+bool VideoReader::rewind() {
+  try {
+    return !impl_->device && impl_->capture.set(cv::CAP_PROP_POS_FRAMES, 0.0);
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
 double VideoReader::fps() const { return impl_->fps; }
+int VideoReader::width() const { return impl_->width; }
+int VideoReader::height() const { return impl_->height; }
+bool VideoReader::isDevice() const { return impl_->device; }
 const std::string& VideoReader::source() const { return impl_->source; }
 
 }  // namespace ls

@@ -230,13 +230,13 @@ class AravisSource final : public FrameSource {
 
   Result<std::optional<RawFrame>> next() override {
     RawFrame frame;
-    Result<bool> got = nextInto(frame);
+    Result<Delivery> got = nextInto(frame);
     if (!got) return Error{got.error()};
-    if (!got.value()) return std::optional<RawFrame>{};
+    if (got.value() == Delivery::Ended) return std::optional<RawFrame>{};
     return std::optional<RawFrame>{std::move(frame)};
   }
 
-  Result<bool> nextInto(RawFrame& out) override {
+  Result<Delivery> nextInto(RawFrame& out) override {
     if (fatal_) return Error{name() + ": source closed: " + fatalReason_};
     if (camera_ == nullptr) {
       if (auto st = reconnect(); !st) {
@@ -281,7 +281,7 @@ class AravisSource final : public FrameSource {
     if (!taken) return Error{taken.error()};
     ++completed_;
     ++delivered_;
-    return true;
+    return Delivery::Frame;
   }
 
   bool fatal() const override { return fatal_; }

@@ -55,12 +55,12 @@ int bytesPerPixel(PixelFormat f) {
   return 0;
 }
 
-Result<bool> FrameSource::nextInto(RawFrame& out) {
+Result<Delivery> FrameSource::nextInto(RawFrame& out) {
   Result<std::optional<RawFrame>> r = next();
   if (!r) return Error{r.error()};
-  if (!r.value()) return false;
+  if (!r.value()) return Delivery::Ended;
   out = std::move(*r.value());
-  return true;
+  return Delivery::Frame;
 }
 
 Status RawFrame::validate() const {

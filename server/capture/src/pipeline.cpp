@@ -182,7 +182,7 @@ bool CapturePipeline::next(CapturedFrame& out) {
   Impl& s = *impl_;
   while (!s.ended) {
     const auto t0 = std::chrono::steady_clock::now();
-    Result<bool> got = s.source->nextInto(s.frame);
+    Result<Delivery> got = s.source->nextInto(s.frame);
     s.stats.captureMs += msSince(t0);
     if (!got) {
       ++s.stats.sourceErrors;
@@ -197,7 +197,7 @@ bool CapturePipeline::next(CapturedFrame& out) {
       continue;
     }
     s.consecutiveErrors = 0;
-    if (!got.value()) {
+    if (got.value() == Delivery::Ended) {
       s.ended = true;
       break;
     }

@@ -1,5 +1,5 @@
-// video:PATH|DEVICE — cv::VideoCapture (video files, V4L2 devices by path /dev/videoN or by
-// index N). Frames keep their codes: 8-bit -> Rgb8 (BGR -> RGB), 16-bit -> Rgb16/Mono16.
+// video:PATH|DEVICE — ls::VideoReader (ls_io's one wrapper of cv::VideoCapture: video files,
+// V4L2 devices by path /dev/videoN or by index N). Frames keep their codes: 8-bit -> Rgb8 (BGR -> RGB), 16-bit -> Rgb16/Mono16.
 // Consumer video is sRGB-encoded, so the response to use with it is the sRGB decode (codes
 // -> linear), not the identity: radiance = srgbToLinear(code / 255) up to one scale factor.
 // Files end (std::nullopt) or start again with options.loop, and are paced at the container's
@@ -9,82 +9,57 @@
 // file carries none, and OpenCV's CAP_PROP_EXPOSURE of a V4L2 device is in driver-specific
 // units.
 #include <chrono>
-#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <thread>
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
-
-#include "sources.h"
+#include "ls/io/sequence.h"
 #include "ls/io/text_util.h"
+#include "sources.h"
 
 namespace ls::capture {
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
+using text::num;
 
 constexpr int kMaxFailures = 10;
 
-using text::firstLine;
-using text::num;
-
-bool isDeviceIndex(const std::string& s) {
-  return !s.empty() && s.size() < 4 &&
-         s.find_first_not_of("0123456789") == std::string::npos;
-}
-
 class VideoSource final : public FrameSource {
  public:
-  VideoSource(std::string target, cv::VideoCapture capture, bool device,
-              const SourceOptions& options)
-      : target_(std::move(target)), capture_(std::move(capture)), device_(device),
-        options_(options) {
-    const double declared = capture_.get(cv::CAP_PROP_FPS);
-    fps_ = declared > 0.0 && declared < 1000.0 ? declared : 0.0;
-    width_ = static_cast<int>(capture_.get(cv::CAP_PROP_FRAME_WIDTH));
-    height_ = static_cast<int>(capture_.get(cv::CAP_PROP_FRAME_HEIGHT));
-  }
+  VideoSource(std::string target, VideoReader reader, const SourceOptions& options)
+      : target_(std::move(target)), reader_(std::move(reader)), device_(reader_.isDevice()),
+        options_(options), fps_(reader_.fps()) {}
 
   Result<std::optional<RawFrame>> next() override {
     if (fatal_) return Error{"video:" + target_ + ": stream is closed after repeated failures"};
-    cv::Mat bgr;
-    bool got = false;
-    try {
-      got = capture_.read(bgr);
-      if (!got && !device_ && options_.loop && delivered_ > 0) {
-        // End of file: start again from the first frame.
-        capture_.set(cv::CAP_PROP_POS_FRAMES, 0.0);
-        got = capture_.read(bgr);
-      }
-    } catch (const std::exception& e) {
-      return fail("cannot read frame: " + firstLine(e.what()));
+    Result<std::optional<VideoCodes>> read = reader_.nextCodes();
+    if (read && !read.value() && !device_ && options_.loop && delivered_ > 0 && reader_.rewind()) {
+      read = reader_.nextCodes();  // end of file: start again from the first frame
     }
-    if (!got || bgr.empty()) {
+    if (!read) return fail(read.error());
+    if (!read.value()) {
       if (!device_) return std::optional<RawFrame>{};
       return fail("device gave no frame");
     }
     waitForFrameTime();
-    auto frame = toFrame(bgr);
-    if (!frame) return fail(frame.error());
+    RawFrame frame = toFrame(std::move(*read.value()));
     failuresInRow_ = 0;
-    frame->sequence = sequence_++;
-    frame->capture_time_ns = static_cast<std::uint64_t>(
+    frame.sequence = sequence_++;
+    frame.capture_time_ns = static_cast<std::uint64_t>(
         std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
             .count());
     ++delivered_;
     ++stats_.completed;
     ++stats_.delivered;
-    return std::optional<RawFrame>{std::move(frame).value()};
+    return std::optional<RawFrame>{std::move(frame)};
   }
 
   bool fatal() const override { return fatal_; }
   std::string describe() const override {
     return "video:" + target_ + " (" + (device_ ? "device" : "file") + ", " +
-           std::to_string(width_) + "x" + std::to_string(height_) +
+           std::to_string(reader_.width()) + "x" + std::to_string(reader_.height()) +
            (fps_ > 0.0 ? ", " + num(fps_) + " Hz" : "") + ", sRGB codes)";
   }
   SourceStats stats() const override { return stats_; }
@@ -99,30 +74,20 @@ class VideoSource final : public FrameSource {
                          : "")};
   }
 
-  static Result<RawFrame> toFrame(const cv::Mat& in) {
-    cv::Mat px;
-    switch (in.channels()) {
-      case 1: px = in; break;
-      case 3: cv::cvtColor(in, px, cv::COLOR_BGR2RGB); break;
-      case 4: cv::cvtColor(in, px, cv::COLOR_BGRA2RGB); break;
-      default: return Error{std::to_string(in.channels()) + "-channel frame"};
-    }
+  // Codes as the reader decoded them (grey or RGB, 8 or 16 bits); exposure unknown.
+  static RawFrame toFrame(VideoCodes codes) {
     RawFrame frame;
-    frame.width = px.cols;
-    frame.height = px.rows;
-    const bool mono = px.channels() == 1;
-    if (px.depth() == CV_8U) {
+    frame.width = codes.width;
+    frame.height = codes.height;
+    const bool mono = codes.channels == 1;
+    if (codes.bytesPerSample == 1) {
       frame.format = mono ? PixelFormat::Mono8 : PixelFormat::Rgb8;
       frame.bitDepth = 8;
-    } else if (px.depth() == CV_16U) {
+    } else {
       frame.format = mono ? PixelFormat::Mono16 : PixelFormat::Rgb16;
       frame.bitDepth = 16;
-    } else {
-      return Error{"unsupported sample type of the decoded frame"};
     }
-    if (!px.isContinuous()) px = px.clone();
-    frame.data.resize(px.total() * px.elemSize());
-    std::memcpy(frame.data.data(), px.data, frame.data.size());
+    frame.data = std::move(codes.data);
     return frame;
   }
 
@@ -139,12 +104,10 @@ class VideoSource final : public FrameSource {
   }
 
   std::string target_;
-  cv::VideoCapture capture_;
+  VideoReader reader_;
   bool device_ = false;
   SourceOptions options_;
   double fps_ = 0.0;
-  int width_ = 0;
-  int height_ = 0;
   std::uint64_t sequence_ = 0;
   std::uint64_t delivered_ = 0;
   std::uint64_t paced_ = 0;
@@ -158,28 +121,10 @@ class VideoSource final : public FrameSource {
 
 Result<std::unique_ptr<FrameSource>> makeVideoSource(const std::string& pathOrDevice,
                                                      const SourceOptions& options) {
-  const bool index = isDeviceIndex(pathOrDevice);
-  const bool device = index || pathOrDevice.rfind("/dev/", 0) == 0;
-  std::error_code ec;
-  if (!device && !std::filesystem::is_regular_file(pathOrDevice, ec)) {
-    return Error{"video:" + pathOrDevice + ": no such file"};
-  }
-  cv::VideoCapture capture;
-  try {
-    if (index) {
-      capture.open(std::stoi(pathOrDevice));
-    } else {
-      capture.open(pathOrDevice);
-    }
-  } catch (const std::exception& e) {
-    return Error{"video:" + pathOrDevice + ": cannot open: " + firstLine(e.what())};
-  }
-  if (!capture.isOpened()) {
-    return Error{"video:" + pathOrDevice + ": cannot open (" +
-                 (device ? "no such device or busy" : "missing file or unsupported codec") + ")"};
-  }
+  Result<VideoReader> reader = VideoReader::open(pathOrDevice);
+  if (!reader) return Error{"video:" + reader.error()};
   return std::unique_ptr<FrameSource>(
-      std::make_unique<VideoSource>(pathOrDevice, std::move(capture), device, options));
+      std::make_unique<VideoSource>(pathOrDevice, std::move(reader).value(), options));
 }
 
 }  // namespace ls::capture

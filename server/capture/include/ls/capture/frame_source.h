@@ -56,6 +56,9 @@ struct RawFrame {
   Status validate() const;
 };
 
+/// What FrameSource::nextInto() delivered: a frame, or the end of the stream.
+enum class Delivery { Frame, Ended };
+
 /// Counters every source keeps (what a user sees in the server's statistics).
 struct SourceStats {
   std::uint64_t delivered = 0;    ///< frames handed to the pipeline
@@ -76,10 +79,10 @@ class FrameSource {
   /// the error is fatal (fatal() then returns true).
   virtual Result<std::optional<RawFrame>> next() = 0;
   /// The same into a caller's frame whose storage is reused when the size repeats (the
-  /// per-frame path of CapturePipeline: no allocation per frame). Returns false when the
+  /// per-frame path of CapturePipeline: no allocation per frame). Delivery::Ended when the
   /// stream ended; on error `out` is unspecified. The default moves next()'s frame in; sources
   /// that copy out of a device buffer (Aravis) override it to copy into out.data instead.
-  virtual Result<bool> nextInto(RawFrame& out);
+  virtual Result<Delivery> nextInto(RawFrame& out);
   virtual bool fatal() const { return false; }
   /// "KIND:ARG" plus what was found (camera model, file count, ...), one line.
   virtual std::string describe() const = 0;
