@@ -51,7 +51,8 @@ constexpr double kPowerBound = 0.003;
 TEST(Exposure, FilesSequenceWithExposureStepsGivesConstantLightPower) {
   SynthCameraOptions o;
   o.lens = defaultSynthLens(256, 256);
-  // An exposure with room for x4 above it (the automatic one leaves x2 below the top code).
+  // An exposure with room for x4 above it (the automatic one puts park's sun at code 4045, a
+  // factor 1.26 below the top code 4095: a x4 step would clip it).
   Result<SynthCamera> probe = SynthCamera::open(std::string(LS_DATA_DIR) + "/hdri/park.exr", o);
   ASSERT_TRUE(probe.ok()) << probe.error();
   o.exposure = probe->exposure() / 4.0;
