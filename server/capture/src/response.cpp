@@ -9,6 +9,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "ls/io/text_util.h"
+
 namespace ls::capture {
 namespace {
 
@@ -25,19 +27,8 @@ float toRadiance(double v) {
   return static_cast<float>(v);
 }
 
-std::string shortNumber(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
-
-// The first line of an OpenCV exception's message (they span several lines).
-std::string firstLine(const std::string& s) {
-  const std::size_t nl = s.find('\n');
-  std::string line = s.substr(0, nl);
-  while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
-  return line;
-}
+using text::firstLine;  // an OpenCV exception's message spans several lines
+using text::num;
 
 }  // namespace
 
@@ -96,12 +87,12 @@ Status checkResponseParameters(Response::Model model, double a, double b, double
   }
   if (model == Response::Model::Logarithmic) {
     if (!std::isfinite(a) || a <= 0.0) {
-      return Error{"logarithmic response: slope a = " + shortNumber(a) + " must be finite and > 0"};
+      return Error{"logarithmic response: slope a = " + num(a) + " must be finite and > 0"};
     }
-    if (!std::isfinite(b)) return Error{"logarithmic response: offset b = " + shortNumber(b) + " is not finite"};
+    if (!std::isfinite(b)) return Error{"logarithmic response: offset b = " + num(b) + " is not finite"};
   }
   if (model == Response::Model::Linear && (!std::isfinite(scale) || scale <= 0.0)) {
-    return Error{"linear response: scale = " + shortNumber(scale) + " must be finite and > 0"};
+    return Error{"linear response: scale = " + num(scale) + " must be finite and > 0"};
   }
   return {};
 }
@@ -114,18 +105,29 @@ Status checkTable(std::span<const float> t, int bits) {
   }
   for (std::size_t c = 0; c < t.size(); ++c) {
     if (!std::isfinite(t[c]) || t[c] < 0.0f) {
-      return Error{"table entry " + std::to_string(c) + " = " + shortNumber(static_cast<double>(t[c])) +
+      return Error{"table entry " + std::to_string(c) + " = " + num(static_cast<double>(t[c])) +
                    " is not a finite radiance >= 0"};
     }
     if (c > 0 && t[c] < t[c - 1]) {
       return Error{"table is not monotone: entry " + std::to_string(c) + " = " +
-                   shortNumber(static_cast<double>(t[c])) + " < entry " + std::to_string(c - 1) +
-                   " = " + shortNumber(static_cast<double>(t[c - 1]))};
+                   num(static_cast<double>(t[c])) + " < entry " + std::to_string(c - 1) +
+                   " = " + num(static_cast<double>(t[c - 1]))};
     }
   }
   if (!(t.back() > t.front())) return Error{"table is constant: every code has the same radiance"};
   return {};
 }
+
+Response Response::withReference(double exposureUs, double gainDb) const {
+  Response r = *this;
+  r.referenceExposureUs_ = std::isfinite(exposureUs) && exposureUs > 0.0 ? exposureUs : 0.0;
+  r.referenceGainDb_ = std::isfinite(gainDb) ? gainDb : 0.0;
+  return r;
+}
+
+namespace {
+Result<Response> readResponseModel(const cv::FileStorage& fs, const std::string& name);
+}  // namespace
 
 Result<Response> readResponse(const std::filesystem::path& path) {
   const std::string name = path.string();
@@ -136,6 +138,29 @@ Result<Response> readResponse(const std::filesystem::path& path) {
     if (!fs.isOpened()) return Error{name + ": cannot read as YAML"};
     const cv::FileNode root = fs.root();
     if (!root.isMap()) return Error{name + ": not a YAML map of response fields"};
+    Result<Response> r = readResponseModel(fs, name);
+    if (!r) return r;
+    double reference[2] = {0.0, 0.0};
+    const char* keys[2] = {"reference_exposure_us", "reference_gain_db"};
+    for (int k = 0; k < 2; ++k) {
+      const cv::FileNode n = fs[keys[k]];
+      if (n.empty()) continue;
+      if (!n.isReal() && !n.isInt()) return Error{name + ": field '" + keys[k] + "' is not a number"};
+      reference[k] = n.real();
+      if (!std::isfinite(reference[k]) || (k == 0 && reference[k] < 0.0)) {
+        return Error{name + ": " + keys[k] + " = " + num(reference[k]) +
+                     (k == 0 ? " must be finite and >= 0 (0: not stated)" : " is not finite")};
+      }
+    }
+    return r->withReference(reference[0], reference[1]);
+  } catch (const cv::Exception& e) {
+    return Error{name + ": bad YAML: " + firstLine(e.what())};
+  }
+}
+
+namespace {
+Result<Response> readResponseModel(const cv::FileStorage& fs, const std::string& name) {
+  {
     const cv::FileNode modelNode = fs["model"];
     if (modelNode.empty() || !modelNode.isString()) return Error{name + ": missing field 'model'"};
     const std::string model = modelNode.string();
@@ -149,7 +174,7 @@ Result<Response> readResponse(const std::filesystem::path& path) {
     double bitsValue = 0.0;
     if (Status s = number("bits", bitsValue); !s) return Error{s.error()};
     if (bitsValue != std::floor(bitsValue) || bitsValue < 1.0 || bitsValue > kMaxBits) {
-      return Error{name + ": bits " + shortNumber(bitsValue) + " out of range [1, 16]"};
+      return Error{name + ": bits " + num(bitsValue) + " out of range [1, 16]"};
     }
     const int bits = static_cast<int>(bitsValue);
     if (model == "identity") {
@@ -190,10 +215,9 @@ Result<Response> readResponse(const std::filesystem::path& path) {
       return Response::table(std::move(table), bits);
     }
     return Error{name + ": unknown model '" + model + "' (identity, logarithmic, linear or table)"};
-  } catch (const cv::Exception& e) {
-    return Error{name + ": bad YAML: " + firstLine(e.what())};
   }
 }
+}  // namespace
 
 Status writeResponse(const std::filesystem::path& path, const Response& response) {
   const std::string name = path.string();
@@ -205,6 +229,10 @@ Status writeResponse(const std::filesystem::path& path, const Response& response
     fs << "a" << response.a();
     fs << "b" << response.b();
     fs << "scale" << response.scale();
+    if (response.referenceExposureUs() > 0.0) {
+      fs << "reference_exposure_us" << response.referenceExposureUs();
+      fs << "reference_gain_db" << response.referenceGainDb();
+    }
     if (response.model() == Response::Model::Table) {
       const std::span<const float> lut = response.lut();
       fs << "table" << std::vector<float>(lut.begin(), lut.end());
@@ -336,7 +364,7 @@ void lookUpMono(const RawFrame& frame, const Response& response, std::size_t pix
 }  // namespace
 
 Status applyResponse(const RawFrame& frame, const Response& response, Image& out) {
-  if (Result<bool> v = frame.validate(); !v) return Error{v.error()};
+  if (Status v = frame.validate(); !v) return Error{v.error()};
   const std::size_t pixels = static_cast<std::size_t>(frame.width) * static_cast<std::size_t>(frame.height);
   // Float frames are radiance already: copy and sanitise.
   if (frame.format == PixelFormat::RgbFloat) {
