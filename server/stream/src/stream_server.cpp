@@ -60,10 +60,10 @@ StreamServer::StreamServer(capture::CapturePipeline& pipeline, wire::MessageSink
 
 Result<bool> StreamServer::step() {
   const auto t0 = Clock::now();
-  std::optional<capture::CapturedFrame> frame = pipeline_.next();
-  if (!frame) return false;
+  // In place: the frame's map and buffers are reused from one frame to the next.
+  if (!pipeline_.next(captured_)) return false;
   const auto t1 = Clock::now();
-  const FrameLights& lights = processor_.process(frame->map, frame->capture_time_ns);
+  const FrameLights& lights = processor_.process(captured_.map, captured_.capture_time_ns);
   const auto t2 = Clock::now();
   if (Status st = writer_.writeFrame(lights); !st) return Error{st.error()};
   const auto t3 = Clock::now();

@@ -65,6 +65,7 @@ class StreamServer {
   Idle idle_;
   FrameProcessor processor_;
   wire::StreamWriter writer_;
+  capture::CapturedFrame captured_;
   // Per-frame stage times of the current stats window, µs.
   std::vector<double> capture_, sample_, filter_, write_, frame_;
   std::chrono::steady_clock::time_point windowStart_;
