@@ -11,3 +11,22 @@ target_include_directories(ls_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                    PRIVATE ${NANOFLANN_INCLUDE_DIR} ${LIQUID_INCLUDE_DIR})
 target_link_libraries(ls_core PUBLIC glm::glm PRIVATE ls_warnings ${LIQUID_LIBRARY})
 target_compile_definitions(ls_core PUBLIC GLM_FORCE_XYZW_ONLY)
+
+# Internal invariants (ls/core/check.h): LS_DCHECK is on in Debug and RelWithDebInfo builds (the
+# sanitizer configuration of deploy/test.sh is one) and off in Release, unless LS_DCHECKS says
+# otherwise. The definition is PUBLIC: the inline functions of the headers (LightSet) are
+# compiled the same way in ls_core and in everything that links it, tests included, so there is
+# one definition of each.
+set(LS_DCHECKS AUTO CACHE STRING "LS_DCHECK invariants: ON, OFF or AUTO (on unless Release/MinSizeRel)")
+set_property(CACHE LS_DCHECKS PROPERTY STRINGS AUTO ON OFF)
+if(LS_DCHECKS STREQUAL "AUTO")
+  if(CMAKE_BUILD_TYPE MATCHES "^(Release|MinSizeRel)$")
+    set(ls_dchecks OFF)
+  else()
+    set(ls_dchecks ON)
+  endif()
+else()
+  set(ls_dchecks ${LS_DCHECKS})
+endif()
+target_compile_definitions(ls_core PUBLIC LS_DCHECKS=$<BOOL:${ls_dchecks}>)
+message(STATUS "ls_core: LS_DCHECK ${ls_dchecks}")

@@ -2,7 +2,9 @@
 // The PolarMap + SampleOptions dispatch (patterns, median cut) is in its own source file.
 #include "ls/core/lights.h"
 
+#include "ls/core/check.h"
 #include "ls/core/colour_balance.h"
+#include "ls/core/sanitize.h"
 
 #include <algorithm>
 #include <limits>
@@ -15,12 +17,6 @@ namespace {
 
 constexpr double kMaxFinite = std::numeric_limits<double>::max();
 
-double cleanChannel(double v) { return (v >= 0.0 && v <= kMaxFinite) ? v : 0.0; }
-
-glm::dvec3 cleanRgb(const glm::dvec3& c) {
-  return {cleanChannel(c.x), cleanChannel(c.y), cleanChannel(c.z)};
-}
-
 double luminanceOf(const glm::dvec3& c) { return luminance(c.x, c.y, c.z); }
 
 template <class Warp>
@@ -31,7 +27,7 @@ LightSet sampleWithWarp(const Warp& warp, std::span<const glm::dvec2> points,
   if (n == 0) return out;
   out.direction.resize(n);
   out.rgb.assign(n, glm::vec3(0.0f));
-  const glm::dvec3 total = cleanRgb(totalRgb);
+  const glm::dvec3 total = sanitizeRadiance(totalRgb);
   const double phiY = luminanceOf(total);
   // Black map (or no power to share): zero lights at the warp's directions (uniform if black)
   if (!warp.valid() || !(phiY > 0.0 && phiY <= kMaxFinite)) {
@@ -53,13 +49,14 @@ LightSet sampleWithWarp(const Warp& warp, std::span<const glm::dvec2> points,
     for (std::size_t b = 0; b < m; ++b) {
       const std::size_t i = i0 + b;
       out.direction[i] = glm::vec3(ws[b].direction);
-      const glm::dvec3 c = cleanRgb(radiance[b]);
+      const glm::dvec3 c = sanitizeRadiance(radiance[b]);
       const double y = luminanceOf(c);
       out.rgb[i] = glm::vec3((y > 0.0 && y <= kMaxFinite ? c / y : meanChroma) * perLight);
     }
   }
   // A white balance shared by all lights makes Sum rgb the map's integral (colour_balance.h)
   balanceColours(out, total, perLight);
+  LS_DCHECK(out.size() == n);
   return out;
 }
 

@@ -9,6 +9,7 @@
 #include <glm/geometric.hpp>
 
 #include "ls/core/mapping.h"
+#include "ls/core/sanitize.h"
 #include "sphere_rect.h"
 
 namespace ls {
@@ -33,10 +34,7 @@ struct ByPower {
   }
 };
 
-double finiteOrZero(float v) {
-  const double d = static_cast<double>(v);
-  return std::isfinite(d) && d > 0.0 ? d : 0.0;
-}
+double finiteOrZero(float v) { return sanitizeRadiance(static_cast<double>(v)); }
 
 }  // namespace
 

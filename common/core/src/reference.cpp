@@ -7,6 +7,7 @@
 #include <glm/geometric.hpp>
 
 #include "ls/core/mapping.h"
+#include "ls/core/sanitize.h"
 #include "sphere_rect.h"
 
 namespace ls {
@@ -34,7 +35,7 @@ struct Grid {
     for (std::size_t c = 0; c < map.cellCount(); ++c) {
       for (int k = 0; k < 3; ++k) {
         const double v = static_cast<double>(map.rgb[3 * c + static_cast<std::size_t>(k)]);
-        radiance[c][k] = std::isfinite(v) && v > 0.0 ? v : 0.0;
+        radiance[c][k] = sanitizeRadiance(v);
       }
     }
   }

@@ -8,10 +8,13 @@
 
 #include <glm/geometric.hpp>
 
+#include "ls/core/check.h"
+#include "ls/core/sanitize.h"
+
 namespace ls {
 namespace {
 
-constexpr float kMaxRgb = std::numeric_limits<float>::max();
+constexpr float kMaxRgb = std::numeric_limits<float>::max();  // output clamp
 
 double sanitizeFps(double fps) {
   if (!std::isfinite(fps)) return kPaperFps;
@@ -19,7 +22,7 @@ double sanitizeFps(double fps) {
 }
 
 // A valid rgb component is finite and >= 0; anything else (NaN, Inf, < 0) becomes 0.
-inline float cleanRgb(float c) { return ((c > 0.0f) & (c <= kMaxRgb)) ? c : 0.0f; }
+inline float cleanRgb(float c) { return sanitizeRadiance(c); }
 
 // The vec3 arrays of a LightSet as flat x, y, z floats.
 static_assert(sizeof(glm::vec3) == 3 * sizeof(float));
@@ -233,13 +236,13 @@ void TemporalFilter::sanitizeInput(const LightSet& in, const glm::dvec3& power, 
   std::size_t badRgb = 0;
   for (std::size_t k = 0; k < n3; ++k) {
     const float c = rgb[k];
-    badRgb += !((c >= 0.0f) & (c <= kMaxRgb));  // NaN, Inf, < 0 (-0 is valid)
+    badRgb += !isValidRadiance(c);  // NaN, Inf, < 0 (-0 is valid)
   }
   bad += badRgb;
   rgbClean_ = badRgb == 0;
   const glm::dvec3 sum = rgbClean_ ? channelSums<false>(rgb, n3) : channelSums<true>(rgb, n3);
   for (int ch = 0; ch < 3; ++ch) {
-    if (std::isfinite(power[ch]) && power[ch] >= 0.0) {
+    if (isValidRadiance(power[ch])) {
       curPower_[ch] = power[ch];
     } else {
       curPower_[ch] = sum[ch];
@@ -312,7 +315,7 @@ void TemporalFilter::writeOutput(const LightSet& in, const float* filtered, cons
   // Power: clamp Pf >= 0, then rgb_i,c = in_i,c * Pf_c / Sum in_c (or Pf_c / n if Sum in_c = 0).
   glm::dvec3 p(0.0), scale(0.0), share(0.0);
   for (int ch = 0; ch < 3; ++ch) {
-    p[ch] = (std::isfinite(pf[ch]) && pf[ch] > 0.0) ? pf[ch] : 0.0;
+    p[ch] = sanitizeRadiance(pf[ch]);
     if (sumRgb_[ch] > 0.0)
       scale[ch] = p[ch] / sumRgb_[ch];
     else if (n > 0)

@@ -7,8 +7,10 @@
 #include <cstring>
 #include <limits>
 
+#include "ls/core/check.h"
 #include "ls/core/fast_trig.h"
 #include "ls/core/mapping.h"
+#include "ls/core/sanitize.h"
 
 namespace ls {
 namespace {
@@ -17,56 +19,62 @@ constexpr double kInvTwoPi = 1.0 / kTwoPi;
 constexpr double kUniformPdf = 1.0 / kTwoPi;
 constexpr double kMaxFinite = std::numeric_limits<double>::max();
 
-// Luminance of a cell in double; negative or non-finite values count as black.
+// Luminance of a cell in double; a luminance that is negative or not finite counts as black
+// (the sanitising rule applied to Y of the raw channels).
 inline double cellLuminance(const float* c) {
-  const double y = luminance(static_cast<double>(c[0]), static_cast<double>(c[1]),
-                             static_cast<double>(c[2]));
-  return (y >= 0.0 && y <= kMaxFinite) ? y : 0.0;
+  return sanitizeRadiance(luminance(static_cast<double>(c[0]), static_cast<double>(c[1]),
+                                    static_cast<double>(c[2])));
 }
 
-// A radiance channel as the models read it: negative or non-finite values are 0.
-inline double cleanChannel(float v) {
-  const double d = static_cast<double>(v);
-  return (d >= 0.0 && d <= kMaxFinite) ? d : 0.0;
-}
-
-// Luminance and per-row running sums of R consecutive rows starting at row i0: R independent
-// addition chains, so the prefix sums are not bound by the latency of one chain.
-// cdf[i stride + j] = sum_{j' < j} Y_{i j'} (stride >= W + 1; entries past W are left as set).
+// Luminance, the sanitised radiance copy and per-row running sums of R consecutive rows
+// starting at row i0: R independent addition chains, so the prefix sums are not bound by the
+// latency of one chain. cdf[i stride + j] = sum_{j' < j} Y_{i j'} (stride >= W + 1; entries
+// past W are left as set); rgb[3 (i W + j) + c] = sanitizeRadiance of the cell's channel c.
 template <int R>
-void cdfRows(const PolarMap& map, int i0, std::size_t stride, double* lum, double* cdf) {
+void cdfRows(const PolarMap& map, int i0, std::size_t stride, double* lum, double* cdf,
+             float* rgb) {
   const int w = map.width;
   double acc[R];
   const float* src[R];
   double* lumRow[R];
   double* cdfRow[R];
+  float* rgbRow[R];
   for (int r = 0; r < R; ++r) {
     acc[r] = 0.0;
     src[r] = map.cell(0, i0 + r);
     lumRow[r] = lum + static_cast<std::size_t>(i0 + r) * w;
     cdfRow[r] = cdf + static_cast<std::size_t>(i0 + r) * stride;
+    rgbRow[r] = rgb + 3 * static_cast<std::size_t>(i0 + r) * w;
     cdfRow[r][0] = 0.0;
   }
   for (int j = 0; j < w; ++j) {
     for (int r = 0; r < R; ++r) {
-      const double y = cellLuminance(src[r] + 3 * j);
+      const float* c = src[r] + 3 * j;
+      const double y = cellLuminance(c);
       lumRow[r][j] = y;
       acc[r] += y;
       cdfRow[r][j + 1] = acc[r];
+      float* out = rgbRow[r] + 3 * j;
+      out[0] = sanitizeRadiance(c[0]);
+      out[1] = sanitizeRadiance(c[1]);
+      out[2] = sanitizeRadiance(c[2]);
     }
   }
 }
 
-// Luminance of every cell and every row's unnormalised CDF over columns, rows stride apart;
-// the padding past each row's W + 1 values is +infinity (never <= a search threshold).
+// Luminance of every cell, the sanitised copy of its radiance (the warp keeps no pointer to
+// the map) and every row's unnormalised CDF over columns, rows stride apart; the padding past
+// each row's W + 1 values is +infinity (never <= a search threshold). The vectors only grow:
+// once warmed up to a map size, a rebuild allocates nothing.
 void buildRowCdfs(const PolarMap& map, std::size_t stride, std::vector<double>& lum,
-                  std::vector<double>& cdf) {
+                  std::vector<double>& cdf, std::vector<float>& rgb) {
   const int h = map.height;
   lum.resize(map.cellCount());
+  rgb.resize(3 * map.cellCount());
   cdf.resize(static_cast<std::size_t>(h) * stride);
   int i = 0;
-  for (; i + 4 <= h; i += 4) cdfRows<4>(map, i, stride, lum.data(), cdf.data());
-  for (; i < h; ++i) cdfRows<1>(map, i, stride, lum.data(), cdf.data());
+  for (; i + 4 <= h; i += 4) cdfRows<4>(map, i, stride, lum.data(), cdf.data(), rgb.data());
+  for (; i < h; ++i) cdfRows<1>(map, i, stride, lum.data(), cdf.data(), rgb.data());
   const std::size_t w = static_cast<std::size_t>(map.width);
   for (std::size_t r = 0; r < static_cast<std::size_t>(h); ++r)
     std::fill(cdf.begin() + r * stride + w + 1, cdf.begin() + (r + 1) * stride,
@@ -243,7 +251,6 @@ int columnOf(double phi, int w) {
 StandardWarp::StandardWarp(const PolarMap& map) { rebuild(map); }
 
 void StandardWarp::rebuild(const PolarMap& map) {
-  map_ = &map;
   total_ = 0.0;
   lastRow_ = 0;
   width_ = map.width;
@@ -252,7 +259,7 @@ void StandardWarp::rebuild(const PolarMap& map) {
     width_ = height_ = 0;
     return;
   }
-  buildRowCdfs(map, static_cast<std::size_t>(width_) + 1, lum_, cellCdf_);
+  buildRowCdfs(map, static_cast<std::size_t>(width_) + 1, lum_, cellCdf_, rgb_);
   columnStep_ = kTwoPi / width_;
   buildColumnTrig(width_, columnTrig_);
   if (ringS_.size() != static_cast<std::size_t>(height_) + 1) ringBoundaries(height_, ringS_);
@@ -349,8 +356,9 @@ glm::dvec3 StandardWarp::radiance(const glm::dvec3& w) const {
 }
 
 glm::dvec3 StandardWarp::cellRgb(int j, int i) const {
-  const float* c = map_->cell(j, i);
-  return {cleanChannel(c[0]), cleanChannel(c[1]), cleanChannel(c[2])};
+  LS_DCHECK(j >= 0 && j < width_ && i >= 0 && i < height_);
+  const float* c = rgb_.data() + 3 * (static_cast<std::size_t>(i) * width_ + j);
+  return {c[0], c[1], c[2]};  // sanitised when copied
 }
 
 // ============================================================================================
@@ -360,7 +368,6 @@ glm::dvec3 StandardWarp::cellRgb(int j, int i) const {
 HavranWarp::HavranWarp(const PolarMap& map) { rebuild(map); }
 
 void HavranWarp::rebuild(const PolarMap& map) {
-  map_ = &map;
   total_ = 0.0;
   lastSegment_ = 0;
   width_ = map.width;
@@ -373,7 +380,7 @@ void HavranWarp::rebuild(const PolarMap& map) {
   const int blocks = (width_ + kColumnBlock - 1) / kColumnBlock;
   stride_ = static_cast<std::size_t>(blocks) * kColumnBlock + 1;
   nCoarse_ = (blocks + 7) / 8 * 8;
-  buildRowCdfs(map, stride_, lum_, rowCdf_);
+  buildRowCdfs(map, stride_, lum_, rowCdf_, rgb_);
   buildColumnTrig(width_, columnTrig_);
   coarse_.assign(static_cast<std::size_t>(height_) * nCoarse_,
                  std::numeric_limits<double>::infinity());
@@ -568,12 +575,13 @@ glm::dvec3 HavranWarp::radiance(const glm::dvec3& w) const {
 }
 
 glm::dvec3 HavranWarp::blendRgb(const Located& at) const {
-  const float* a = map_->cell(at.j, knotRow(at.k));
-  const float* b = map_->cell(at.j, knotRow(at.k + 1));
+  LS_DCHECK(at.j >= 0 && at.j < width_ && at.k >= 0 && at.k <= height_);
+  const std::size_t w = static_cast<std::size_t>(width_);
+  const float* a = rgb_.data() + 3 * (static_cast<std::size_t>(knotRow(at.k)) * w + at.j);
+  const float* b = rgb_.data() + 3 * (static_cast<std::size_t>(knotRow(at.k + 1)) * w + at.j);
   const double wA = 1.0 - at.a, wB = at.a;
-  return {wA * cleanChannel(a[0]) + wB * cleanChannel(b[0]),
-          wA * cleanChannel(a[1]) + wB * cleanChannel(b[1]),
-          wA * cleanChannel(a[2]) + wB * cleanChannel(b[2])};
+  // The copy is sanitised: no channel is negative or not finite.
+  return {wA * a[0] + wB * b[0], wA * a[1] + wB * b[1], wA * a[2] + wB * b[2]};
 }
 
 // ============================================================================================

@@ -10,6 +10,8 @@
 
 #include <glm/vec3.hpp>
 
+#include "ls/core/check.h"
+
 namespace ls {
 
 /// One light, the array-of-structures view used at the API edge and in tests.
@@ -18,12 +20,19 @@ struct Light {
   glm::vec3 rgb{0.0f};                    ///< irradiance delivered at normal incidence
 };
 
+/// Invariant (LS_DCHECK in every method): direction.size() == rgb.size(). The arrays are public
+/// for the hot loops; whoever resizes one resizes the other.
 struct LightSet {
   std::vector<glm::vec3> direction;  ///< unit vectors
   std::vector<glm::vec3> rgb;        ///< irradiance per light, >= 0, finite
 
-  std::size_t size() const { return direction.size(); }
-  bool empty() const { return direction.empty(); }
+  /// The parallel arrays have one entry per light each.
+  bool consistent() const { return direction.size() == rgb.size(); }
+  std::size_t size() const {
+    LS_DCHECK(consistent());
+    return direction.size();
+  }
+  bool empty() const { return size() == 0; }
   void clear() {
     direction.clear();
     rgb.clear();
@@ -33,10 +42,14 @@ struct LightSet {
     rgb.reserve(n);
   }
   void push(const glm::vec3& d, const glm::vec3& c) {
+    LS_DCHECK(consistent());
     direction.push_back(d);
     rgb.push_back(c);
   }
-  Light operator[](std::size_t i) const { return {direction[i], rgb[i]}; }
+  Light operator[](std::size_t i) const {
+    LS_DCHECK(i < size());
+    return {direction[i], rgb[i]};
+  }
 
   /// Sum of rgb over all lights, in double.
   glm::dvec3 totalRgb() const;

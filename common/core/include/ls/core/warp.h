@@ -40,10 +40,12 @@ class StandardWarp {
  public:
   /// Builds the CDFs of the map's luminance. A map of zero total luminance gives a warp with
   /// valid() == false, whose sample() is the uniform hemisphere mapping with pdf 1/(2pi).
-  /// The map is borrowed: it must outlive the warp (radiance() reads it). Cells whose
-  /// luminance is negative or not finite count as black.
+  /// The warp copies what it needs (CDFs, luminance, the sanitised radiance): the map may be
+  /// destroyed or changed after the call. Cells whose luminance is negative or not finite count
+  /// as black; radiance channels follow the sanitising rule (sanitize.h).
   explicit StandardWarp(const PolarMap& map);
-  /// Rebuilds the warp for another map (the per-frame path), reusing the storage.
+  /// Rebuilds the warp for another map (the per-frame path), reusing the storage: no
+  /// allocation once it has seen a map of the same size.
   void rebuild(const PolarMap& map);
 
   bool valid() const { return total_ > 0.0; }
@@ -77,16 +79,18 @@ class StandardWarp {
   std::vector<int> guide_;       // guide table of rowCdf_ (2H + 1 entries)
   double columnStep_ = 0.0;      // 2pi / W
   std::vector<SinCos> columnTrig_;  // sin, cos of 2pi j / W (W >= 128, else empty)
-  const PolarMap* map_ = nullptr;
+  std::vector<float> rgb_;        // 3 W H radiance, a sanitised copy of the map's (radiance())
 };
 
 class HavranWarp {
  public:
-  /// The map is borrowed: it must outlive the warp (radiance() reads it). A map of zero total
-  /// luminance gives valid() == false and the plain concentric hemisphere mapping. Cells whose
-  /// luminance is negative or not finite count as black.
+  /// The warp copies what it needs (CDFs, luminance, the sanitised radiance): the map may be
+  /// destroyed or changed after the call. A map of zero total luminance gives valid() == false
+  /// and the plain concentric hemisphere mapping. Cells whose luminance is negative or not
+  /// finite count as black; radiance channels follow the sanitising rule (sanitize.h).
   explicit HavranWarp(const PolarMap& map);
-  /// Rebuilds the warp for another map (the per-frame path), reusing the storage.
+  /// Rebuilds the warp for another map (the per-frame path), reusing the storage: no
+  /// allocation once it has seen a map of the same size.
   void rebuild(const PolarMap& map);
 
   bool valid() const { return total_ > 0.0; }
@@ -147,7 +151,7 @@ class HavranWarp {
   std::vector<double> lum_;       // W * H luminance (sanitised)
   std::vector<int> guide_;        // guide table of marginal_ (4(H + 1) + 1 entries)
   std::vector<SinCos> columnTrig_;  // sin, cos of 2pi j / W (W >= 128, else empty)
-  const PolarMap* map_ = nullptr;
+  std::vector<float> rgb_;        // 3 W H radiance, a sanitised copy of the map's (radiance())
 };
 
 enum class Method {

@@ -1,3 +1,5 @@
+#include "ls/core/sanitize.h"
+
 #include "ls/core/image.h"
 
 #include <algorithm>
@@ -8,7 +10,7 @@ namespace ls {
 SanitizeReport sanitize(std::span<float> values) {
   SanitizeReport report;
   for (float& v : values) {
-    if (v >= 0.0f && v <= 3.4028235e38f) continue;  // finite, non-negative: the common case
+    if (isValidRadiance(v)) continue;  // finite, non-negative: the common case
     if (std::isnan(v)) {
       ++report.nan;
     } else if (std::isinf(v)) {
@@ -19,6 +21,12 @@ SanitizeReport sanitize(std::span<float> values) {
     v = 0.0f;
   }
   return report;
+}
+
+std::size_t countInvalidRadiance(std::span<const float> values) {
+  std::size_t bad = 0;
+  for (float v : values) bad += !isValidRadiance(v);
+  return bad;
 }
 
 SanitizeReport sanitizeConservingEnergy(Image& image, std::span<const double> rowSolidAngle) {

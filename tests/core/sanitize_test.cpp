@@ -1,4 +1,6 @@
-// The sanitising rules (common/core/src/image.cpp).
+// The sanitising rule (common/core/src/sanitize.cpp, ls/core/sanitize.h).
+#include "ls/core/sanitize.h"
+
 #include "ls/core/image.h"
 
 #include <cmath>
@@ -23,6 +25,27 @@ TEST(Sanitize, ReplacesOnlyBadValuesAndCountsThem) {
   EXPECT_EQ(r.total(), 4u);
   const std::vector<float> expected{1.5f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, -0.0f, 3e38f, 1e-40f};
   for (std::size_t i = 0; i < v.size(); ++i) EXPECT_EQ(v[i], expected[i]) << i;
+}
+
+// The scalar and vector forms are the same rule as the buffer form, value for value.
+TEST(Sanitize, ScalarVectorAndBufferFormsAgree) {
+  const std::vector<float> v{1.5f, kNan, -kInf, kInf, -2.0f, 0.0f, -0.0f, 3e38f, 1e-40f,
+                             -1e-40f, std::numeric_limits<float>::max()};
+  std::vector<float> buffer = v;
+  const SanitizeReport r = sanitize(buffer);
+  EXPECT_EQ(countInvalidRadiance(v), r.total());
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    EXPECT_EQ(isValidRadiance(v[i]), buffer[i] == v[i] && !std::isnan(v[i])) << i;
+    EXPECT_EQ(sanitizeRadiance(v[i]), buffer[i]) << i;
+    EXPECT_EQ(sanitizeRadiance(static_cast<double>(v[i])), static_cast<double>(buffer[i])) << i;
+  }
+  EXPECT_FALSE(isValidRadiance(std::numeric_limits<double>::infinity()));
+  EXPECT_TRUE(isValidRadiance(1e300));  // finite in double though not in float
+  const glm::vec3 c = sanitizeRadiance(glm::vec3(kNan, 2.0f, -1.0f));
+  EXPECT_EQ(c, glm::vec3(0.0f, 2.0f, 0.0f));
+  const float raw[3] = {-kInf, 0.25f, kNan};
+  EXPECT_EQ(sanitizedRadiance(raw), glm::dvec3(0.0, 0.25, 0.0));
+  static_assert(sanitizeRadiance(-1.0f) == 0.0f && sanitizeRadiance(2.0) == 2.0);
 }
 
 // Equirect-like row weights: the solid angle of a pixel in row y of H rows.
