@@ -26,55 +26,51 @@ inline double cellLuminance(const float* c) {
                                     static_cast<double>(c[2])));
 }
 
-// Luminance, the sanitised radiance copy and per-row running sums of R consecutive rows
-// starting at row i0: R independent addition chains, so the prefix sums are not bound by the
-// latency of one chain. cdf[i stride + j] = sum_{j' < j} Y_{i j'} (stride >= W + 1; entries
-// past W are left as set); rgb[3 (i W + j) + c] = sanitizeRadiance of the cell's channel c.
+// Luminance and per-row running sums of R consecutive rows starting at row i0: R independent
+// addition chains, so the prefix sums are not bound by the latency of one chain.
+// cdf[i stride + j] = sum_{j' < j} Y_{i j'} (stride >= W + 1; entries past W are left as set).
 template <int R>
-void cdfRows(const PolarMap& map, int i0, std::size_t stride, double* lum, double* cdf,
-             float* rgb) {
+void cdfRows(const PolarMap& map, int i0, std::size_t stride, double* lum, double* cdf) {
   const int w = map.width;
   double acc[R];
   const float* src[R];
   double* lumRow[R];
   double* cdfRow[R];
-  float* rgbRow[R];
   for (int r = 0; r < R; ++r) {
     acc[r] = 0.0;
     src[r] = map.cell(0, i0 + r);
     lumRow[r] = lum + static_cast<std::size_t>(i0 + r) * w;
     cdfRow[r] = cdf + static_cast<std::size_t>(i0 + r) * stride;
-    rgbRow[r] = rgb + 3 * static_cast<std::size_t>(i0 + r) * w;
     cdfRow[r][0] = 0.0;
   }
   for (int j = 0; j < w; ++j) {
     for (int r = 0; r < R; ++r) {
-      const float* c = src[r] + 3 * j;
-      const double y = cellLuminance(c);
+      const double y = cellLuminance(src[r] + 3 * j);
       lumRow[r][j] = y;
       acc[r] += y;
       cdfRow[r][j + 1] = acc[r];
-      float* out = rgbRow[r] + 3 * j;
-      out[0] = sanitizeRadiance(c[0]);
-      out[1] = sanitizeRadiance(c[1]);
-      out[2] = sanitizeRadiance(c[2]);
     }
   }
 }
 
 // Luminance of every cell, the sanitised copy of its radiance (the warp keeps no pointer to
-// the map) and every row's unnormalised CDF over columns, rows stride apart; the padding past
-// each row's W + 1 values is +infinity (never <= a search threshold). The vectors only grow:
-// once warmed up to a map size, a rebuild allocates nothing.
+// the map: radiance() reads the copy) and every row's unnormalised CDF over columns, rows
+// stride apart; the padding past each row's W + 1 values is +infinity (never <= a search
+// threshold). The vectors only grow: once warmed up to a map size, a rebuild allocates nothing.
 void buildRowCdfs(const PolarMap& map, std::size_t stride, std::vector<double>& lum,
                   std::vector<double>& cdf, std::vector<float>& rgb) {
   const int h = map.height;
   lum.resize(map.cellCount());
-  rgb.resize(3 * map.cellCount());
   cdf.resize(static_cast<std::size_t>(h) * stride);
+  // The copy in its own pass: contiguous and branch-free, it vectorises (about a memcpy).
+  const std::size_t n3 = 3 * map.cellCount();
+  rgb.resize(n3);
+  const float* src = map.rgb.data();
+  float* dst = rgb.data();
+  for (std::size_t k = 0; k < n3; ++k) dst[k] = sanitizeRadiance(src[k]);
   int i = 0;
-  for (; i + 4 <= h; i += 4) cdfRows<4>(map, i, stride, lum.data(), cdf.data(), rgb.data());
-  for (; i < h; ++i) cdfRows<1>(map, i, stride, lum.data(), cdf.data(), rgb.data());
+  for (; i + 4 <= h; i += 4) cdfRows<4>(map, i, stride, lum.data(), cdf.data());
+  for (; i < h; ++i) cdfRows<1>(map, i, stride, lum.data(), cdf.data());
   const std::size_t w = static_cast<std::size_t>(map.width);
   for (std::size_t r = 0; r < static_cast<std::size_t>(h); ++r)
     std::fill(cdf.begin() + r * stride + w + 1, cdf.begin() + (r + 1) * stride,
