@@ -36,6 +36,9 @@ endfunction()
 ls_add_tests(core ls_core)
 if(TARGET ls_wire)
   ls_add_tests(wire ls_wire)
+  # frame_test decodes with the generated messages directly (an independent path): it needs
+  # the protobuf code that ls_wire keeps private.
+  target_link_libraries(wire_frame_test PRIVATE ls_proto)
 endif()
 if(TARGET ls_net)
   ls_add_tests(net ls_net)

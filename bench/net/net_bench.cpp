@@ -1,5 +1,7 @@
-// ls_net on loopback: publish -> receive latency of a 1.5 KB payload (median, p99), and the
-// publisher's time per publish() with 1 and with 8 tcp subscribers being drained.
+// ls_net on loopback: publish -> receive latency of a 1.5 KB payload (median, p99), the
+// publisher's time per publish() with 1 and with 8 tcp subscribers being drained, and with one
+// of two subscribers stalled (its pipe at the high-water mark) against both reading; the time a
+// late joiner waits for the cached stream info (target: two frame periods, 95 ms at 21 Hz).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -109,6 +111,100 @@ void BM_PublishTime(benchmark::State& state) {
   state.counters["publish_p99_us"] = quantile(us, 0.99);
 }
 BENCHMARK(BM_PublishTime)->Arg(1)->Arg(8)->MinTime(1.0);
+
+// publish() call time of 32 KB frames every 2 ms to a reader and a second subscriber that reads
+// (arg 0) or has stopped reading (arg 1: its pipe fills to the high-water mark and PUB skips
+// it). A stalled subscriber should slow nobody: compare publish_p50_us of /1 with /0 (the
+// timing half of the property; tests/net/pubsub_test.cpp checks that the reader loses nothing).
+void BM_PublishWithStalledSubscriber(benchmark::State& state) {
+  const bool stalled = state.range(0) != 0;
+  ls::net::PublisherOptions po;
+  po.sendHighWaterMark = 200;
+  auto bound = ls::net::Publisher::bind("tcp://127.0.0.1:*", po);
+  if (!bound.ok()) return state.SkipWithError("bind failed");
+  auto& pub = *bound.value();
+  ls::net::SubscriberOptions so;
+  so.receiveHighWaterMark = 5000;
+  auto reader = ls::net::Subscriber::connect(pub.endpoint(), so);
+  so.receiveHighWaterMark = 100;
+  auto other = ls::net::Subscriber::connect(pub.endpoint(), so);
+  if (!reader.ok() || !other.ok()) return state.SkipWithError("connect failed");
+  (void)reader.value()->subscribe("");
+  (void)other.value()->subscribe("");
+  if (!waitSubscribed(pub, 2)) return state.SkipWithError("no subscription");
+  std::atomic<bool> stop{false};
+  std::thread drain([&] {
+    while (!stop) {
+      while (reader.value()->receive(milliseconds(1))) {
+      }
+      if (!stalled)
+        while (other.value()->receive(milliseconds(0))) {
+        }
+    }
+  });
+  const std::vector<std::uint8_t> payload(32 * 1024, 0x5A);
+  const std::string topic = ls::net::layerTopic("bench", 0);
+  // Warm-up: long enough for a stalled pipe to reach its high-water mark (300 messages plus
+  // what the kernel buffers), so the timed part measures the skipping publisher.
+  auto next = Clock::now();
+  for (int i = 0; i < 1000; ++i) {
+    pub.publish(topic, payload);
+    next += milliseconds(2);
+    std::this_thread::sleep_until(next);
+  }
+  std::vector<double> us;
+  for (auto _ : state) {
+    const auto t0 = Clock::now();
+    pub.publish(topic, payload);
+    us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+    next += milliseconds(2);
+    std::this_thread::sleep_until(next);
+  }
+  stop = true;
+  drain.join();
+  state.counters["publish_p50_us"] = quantile(us, 0.5);
+  state.counters["publish_p99_us"] = quantile(us, 0.99);
+}
+BENCHMARK(BM_PublishWithStalledSubscriber)->ArgName("stalled")->Arg(0)->Arg(1)->Iterations(1000);
+
+// Connect + subscribe to a stream whose info was published once, long ago, until that info
+// (from the publisher's last-value cache) arrives; the publisher serves subscriptions meanwhile.
+void BM_LateJoin(benchmark::State& state) {
+  auto pub = bindPublisher("tcp://127.0.0.1:*");
+  if (!pub) return state.SkipWithError("bind failed");
+  const std::string info = ls::net::infoTopic("bench");
+  pub->publish(info, std::vector<std::uint8_t>(300, 0x11));
+  const std::string endpoint = pub->endpoint();  // the thread below owns pub from here on
+  std::atomic<bool> stop{false};
+  std::thread server([&] {
+    while (!stop) pub->pump(milliseconds(1));
+  });
+  std::vector<double> ms;
+  for (auto _ : state) {
+    const auto t0 = Clock::now();
+    auto sub = ls::net::Subscriber::connect(endpoint);
+    if (!sub.ok()) {
+      state.SkipWithError("connect failed");
+      break;
+    }
+    (void)sub.value()->subscribe(ls::net::streamPrefix("bench"));
+    bool got = false;
+    while (!got && Clock::now() - t0 < milliseconds(2000))
+      if (auto m = sub.value()->receive(milliseconds(5))) got = m->topic == info;
+    const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    if (!got) {
+      state.SkipWithError("no cached info within 2 s");
+      break;
+    }
+    state.SetIterationTime(seconds);
+    ms.push_back(seconds * 1e3);
+  }
+  stop = true;
+  server.join();
+  state.counters["p50_ms"] = quantile(ms, 0.5);
+  state.counters["max_ms"] = ms.empty() ? 0.0 : *std::max_element(ms.begin(), ms.end());
+}
+BENCHMARK(BM_LateJoin)->UseManualTime()->Iterations(20)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

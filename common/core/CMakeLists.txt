@@ -1,15 +1,24 @@
-# ls_core: scene-free maths. Standard library, GLM and header-only nanoflann only:
-# no I/O, no GL, no network, no protobuf.
+# ls_core: scene-free maths. Standard library, GLM, header-only nanoflann and (privately, for the
+# filter design) liquid-dsp: no I/O, no GL, no network, no protobuf.
 find_package(glm REQUIRED)
 find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
+# liquid-dsp designs the FIR filters (Parks-McClellan). It is private to ls_core: only
+# src/remez_liquid.cpp includes it (behind src/remez.h), no public header does, and it is linked
+# PRIVATE, so it is not part of ls_core's usage requirements (a static ls_core still names it as
+# a link-only dependency, which CMake adds to the final link).
 find_path(LIQUID_INCLUDE_DIR liquid/liquid.h REQUIRED)
 find_library(LIQUID_LIBRARY liquid REQUIRED)
+if(NOT TARGET ls::liquid)
+  add_library(ls::liquid UNKNOWN IMPORTED GLOBAL)
+  set_target_properties(ls::liquid PROPERTIES IMPORTED_LOCATION ${LIQUID_LIBRARY}
+                                              INTERFACE_INCLUDE_DIRECTORIES ${LIQUID_INCLUDE_DIR})
+endif()
 
 file(GLOB LS_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(ls_core STATIC ${LS_CORE_SOURCES})
 target_include_directories(ls_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
-                                   PRIVATE ${NANOFLANN_INCLUDE_DIR} ${LIQUID_INCLUDE_DIR})
-target_link_libraries(ls_core PUBLIC glm::glm PRIVATE ls_warnings ${LIQUID_LIBRARY})
+                                   PRIVATE ${NANOFLANN_INCLUDE_DIR})
+target_link_libraries(ls_core PUBLIC glm::glm PRIVATE ls_warnings ls::liquid)
 target_compile_definitions(ls_core PUBLIC GLM_FORCE_XYZW_ONLY)
 
 # Internal invariants (ls/core/check.h): LS_DCHECK is on in Debug and RelWithDebInfo builds (the

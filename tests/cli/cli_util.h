@@ -1,13 +1,21 @@
 #pragma once
 // Runs the built executables as a user would and captures what they print.
 #include <array>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
+#include <regex>
 #include <sstream>
 #include <string>
+#include <thread>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 namespace ls::test {
 
@@ -57,6 +65,45 @@ inline int lineCount(const std::string& s) {
     if (s[i] == '\n' || i + 1 == s.size()) ++lines;
   }
   return lines;
+}
+
+/// A loopback TCP port that was free a moment ago: the kernel's pick for a socket bound to
+/// 127.0.0.1:0, closed again. For a test that needs a port nobody listens on (or a fixed port
+/// in a config); a server under test should rather bind tcp://127.0.0.1:* and report its
+/// endpoint (waitForEndpoint). 0 if no socket could be bound.
+inline int freeTcpPort() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) return 0;
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = 0;
+  socklen_t len = sizeof addr;
+  int port = 0;
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0 &&
+      ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) == 0) {
+    port = ntohs(addr.sin_port);
+  }
+  ::close(fd);
+  return port;
+}
+
+/// Waits until the log a background command writes has a line matching `pattern` (an ECMAScript
+/// regex whose first group is the endpoint, e.g. "serving .* on (tcp://[0-9.:]+)") and returns
+/// that endpoint; nullopt after `timeout`. Servers under test bind tcp://127.0.0.1:* and print
+/// the endpoint they got, so no two tests (or test runs) can collide on a port.
+inline std::optional<std::string> waitForEndpoint(
+    const std::filesystem::path& log, const std::string& pattern,
+    std::chrono::milliseconds timeout = std::chrono::milliseconds(20000)) {
+  const std::regex re(pattern);
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  for (;;) {
+    const std::string text = readFile(log);
+    std::smatch m;
+    if (std::regex_search(text, m, re) && m.size() > 1) return m[1].str();
+    if (std::chrono::steady_clock::now() > deadline) return std::nullopt;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
 }
 
 }  // namespace ls::test

@@ -166,52 +166,21 @@ TEST(SampleCli, PolarSizedFileIsReadAsPolarMap) {
   EXPECT_NEAR(sumR, 2.0 * M_PI * 2.0, 1e-4 * 4.0 * M_PI);
 }
 
-// Model only what the scene requires: --target-error picks the smallest Halton-friendly N whose
-// error is at most E, so every smaller such N misses E. Which maps need more lights is the
-// maps' business (an overcast sky needs more than a sun for smooth irradiance).
-double reportedError(const std::string& err) {
-  const auto at = err.find("diffuse error ");
-  EXPECT_NE(at, std::string::npos) << err;
-  return at == std::string::npos ? 1e9 : std::stod(err.substr(at + 14));
-}
-
-TEST(SampleCli, TargetErrorPicksTheSmallestSufficientCount) {
-  cv::Mat sky(128, 256, CV_32FC3);
-  for (int y = 0; y < sky.rows; ++y) {
-    const float v = 1.0f + 0.3f * static_cast<float>(std::cos(M_PI * (y + 0.5) / sky.rows));
-    for (int x = 0; x < sky.cols; ++x) sky.at<cv::Vec3f>(y, x) = {v, v, v};
-  }
-  const std::string overcast = writeExr("overcast.exr", sky);
+// --target-error as a user runs it: the count the search chose is the count written, and the
+// error it reports meets the target. That the choice is minimal (every smaller Halton-friendly
+// count misses the target, for both metrics and an unreachable target) is tested in the core:
+// tests/core/light_count_test.cpp (chooseLightCount), without spawning a process per count.
+TEST(SampleCli, TargetErrorWritesTheChosenCount) {
   const double target = 0.05;
-  std::vector<int> chosen;
-  for (const std::string& map : {overcast, kPark}) {
-    const auto r = run("lightstream-server sample " + map + " --target-error 0.05");
-    ASSERT_EQ(r.status, 0) << r.err;
-    const auto at = r.err.find("reached with N = ");
-    ASSERT_NE(at, std::string::npos) << r.err;
-    const int n = std::stoi(r.err.substr(at + 17));
-    EXPECT_LE(reportedError(r.err), target) << map;
-    EXPECT_EQ(checkedLights(r.out)["lights"].size(), static_cast<std::size_t>(n));
-    // Every smaller count of the form 2^a 3^b misses the target.
-    for (int m = 1; m < n; ++m) {
-      int k = m;
-      while (k % 2 == 0) k /= 2;
-      while (k % 3 == 0) k /= 3;
-      if (k != 1) continue;
-      const auto s = run("lightstream-server sample " + map + " --lights " + std::to_string(m));
-      EXPECT_GT(reportedError(s.err), target) << map << " N=" << m;
-    }
-    chosen.push_back(n);
-  }
-  EXPECT_NE(chosen[0], chosen[1]) << "the count follows the map";
-  // An unreachable target says so and uses the best count it tried.
-  const auto r = run("lightstream-server sample " + kPark + " --target-error 1e-9 --max-lights 16");
-  EXPECT_EQ(r.status, 0);
-  EXPECT_NE(r.err.find("not reached up to N = 16"), std::string::npos) << r.err;
-  // The shadow metric works the same way.
-  const auto sh = run("lightstream-server sample " + kPark + " --target-error 0.05 --metric shadow");
-  EXPECT_EQ(sh.status, 0) << sh.err;
-  EXPECT_NE(sh.err.find("target shadow error"), std::string::npos) << sh.err;
+  const auto r = run("lightstream-server sample " + kPark + " --target-error 0.05");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto at = r.err.find("reached with N = ");
+  ASSERT_NE(at, std::string::npos) << r.err;
+  const int n = std::stoi(r.err.substr(at + 17));
+  const auto e = r.err.find("(error ", at);  // "... reached with N = n (error x)"
+  ASSERT_NE(e, std::string::npos) << r.err;
+  EXPECT_LE(std::stod(r.err.substr(e + 7)), target) << r.err;
+  EXPECT_EQ(checkedLights(r.out)["lights"].size(), static_cast<std::size_t>(n));
 }
 
 }  // namespace

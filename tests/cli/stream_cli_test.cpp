@@ -48,7 +48,20 @@ class Background {
   pid_t pid_ = -1;
 };
 
-int basePort() { return 20000 + static_cast<int>(::getpid() % 20000); }
+// A command that binds tcp://127.0.0.1:* (a port the kernel picks, so tests never collide) and
+// the endpoint it reports in its log: `pattern`'s first group.
+struct Bound {
+  Background process;
+  std::string endpoint;
+  Bound(const std::string& args, const fs::path& log, const std::string& pattern)
+      : process(args, log) {
+    endpoint = test::waitForEndpoint(log, pattern).value_or("");
+    EXPECT_FALSE(endpoint.empty()) << "no endpoint reported:\n" << test::readFile(log);
+  }
+};
+constexpr const char* kServing = "serving .* on (tcp://[0-9.]+:[0-9]+)";
+constexpr const char* kRelaying = "relaying .* -> (tcp://[0-9.]+:[0-9]+)";
+constexpr const char* kAnyPort = "'tcp://127.0.0.1:*'";
 
 // A recorded 256 x 256 synthetic camera sequence: a fast, realistic source.
 const fs::path& recording() {
@@ -62,21 +75,19 @@ const fs::path& recording() {
   return dir;
 }
 
-std::string serveArgs(int port, const std::string& extra = "", int lights = 648) {
+std::string serveArgs(const std::string& extra = "", int lights = 648) {
   const fs::path& d = recording();
   return "lightstream-server serve --source 'files:" + (d / "frame_*.png").string() +
          "' --loop --lens " + (d / "lens.yaml").string() + " --response " +
-         (d / "response.yaml").string() + " --bind tcp://127.0.0.1:" + std::to_string(port) +
-         " --fps 30 --lights " + std::to_string(lights) + " " + extra;
+         (d / "response.yaml").string() + " --bind " + kAnyPort + " --fps 30 --lights " + std::to_string(lights) + " " + extra;
 }
 
-std::string endpoint(int port) { return "tcp://127.0.0.1:" + std::to_string(port); }
 
 TEST(StreamCli, ListenTakesExactlyTheLightsItAsksFor) {
-  const int port = basePort();
-  Background server(serveArgs(port), test::tempDir() / "serve1.log");
+  Bound server(serveArgs(), test::tempDir() / "serve1.log", kServing);
+  ASSERT_FALSE(server.endpoint.empty());
   const fs::path json = test::tempDir() / "listen1.json";
-  const auto r = run("lightstream-server listen --connect " + endpoint(port) +
+  const auto r = run("lightstream-server listen --connect " + server.endpoint +
                      " --lights 100 --frames 8 --timeout 20 --json " + json.string());
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("lights 100/648"), std::string::npos) << r.out;
@@ -93,14 +104,14 @@ TEST(StreamCli, ListenTakesExactlyTheLightsItAsksFor) {
     if (first < 0.0) first = y;
     EXPECT_NEAR(y, first, 0.02 * first);  // a steady scene: the prefix carries the power
   }
-  EXPECT_EQ(server.stop(), 0);
+  EXPECT_EQ(server.process.stop(), 0);
 }
 
 TEST(StreamCli, FewerLayersMeanFewerBytes) {
-  const int port = basePort() + 1;
-  Background server(serveArgs(port), test::tempDir() / "serve2.log");
+  Bound server(serveArgs(), test::tempDir() / "serve2.log", kServing);
+  ASSERT_FALSE(server.endpoint.empty());
   auto bytesFor = [&](const std::string& layers) {
-    const auto r = run("lightstream-server listen --connect " + endpoint(port) + " --layers " +
+    const auto r = run("lightstream-server listen --connect " + server.endpoint + " --layers " +
                        layers + " --frames 6 --timeout 20");
     EXPECT_EQ(r.status, 0) << r.err;
     const auto at = r.out.rfind("bytes ");
@@ -117,41 +128,44 @@ TEST(StreamCli, CurveAdmitsOnlyListedClients) {
   for (const char* k : {"server", "client", "stranger"}) {
     ASSERT_EQ(run("lightstream-server keygen " + (d / k).string()).status, 0);
   }
-  const int port = basePort() + 2;
-  Background server(serveArgs(port, "--curve-key " + (d / "server.key").string() + " --allow " +
-                                        (d / "client.pub").string()),
-                    d / "serve3.log");
-  const std::string base = "lightstream-server listen --connect " + endpoint(port) +
+  Bound server(serveArgs("--curve-key " + (d / "server.key").string() + " --allow " +
+                         (d / "client.pub").string()),
+               d / "serve3.log", kServing);
+  ASSERT_FALSE(server.endpoint.empty());
+  const std::string base = "lightstream-server listen --connect " + server.endpoint +
                            " --frames 3 --server-key " + (d / "server.pub").string();
   const auto ok = run(base + " --timeout 20 --client-key " + (d / "client.key").string());
   EXPECT_EQ(ok.status, 0) << ok.err;
   const auto refused = run(base + " --timeout 3 --client-key " + (d / "stranger.key").string());
   EXPECT_NE(refused.status, 0);
   EXPECT_NE(refused.err.find("no frame within"), std::string::npos) << refused.err;
-  const auto plain = run("lightstream-server listen --connect " + endpoint(port) +
+  const auto plain = run("lightstream-server listen --connect " + server.endpoint +
                          " --frames 1 --timeout 3");
   EXPECT_NE(plain.status, 0);
 }
 
 TEST(StreamCli, RelayForwards) {
-  const int port = basePort() + 3;
-  Background server(serveArgs(port), test::tempDir() / "serve4.log");
-  Background relay("lightstream-server relay --connect " + endpoint(port) + " --bind " +
-                       endpoint(port + 100),
-                   test::tempDir() / "relay.log");
-  const auto r = run("lightstream-server listen --connect " + endpoint(port + 100) +
+  Bound server(serveArgs(), test::tempDir() / "serve4.log", kServing);
+  ASSERT_FALSE(server.endpoint.empty());
+  Bound relay("lightstream-server relay --connect " + server.endpoint + " --bind " + kAnyPort,
+              test::tempDir() / "relay.log", kRelaying);
+  ASSERT_FALSE(relay.endpoint.empty());
+  const auto r = run("lightstream-server listen --connect " + relay.endpoint +
                      " --lights 24 --frames 4 --timeout 20");
   EXPECT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("lights 24/648"), std::string::npos) << r.out;
-  EXPECT_EQ(relay.stop(), 0);
+  EXPECT_EQ(relay.process.stop(), 0);
 }
 
 TEST(StreamCli, NoServerIsAClearError) {
-  const auto r = run("lightstream-server listen --connect " + endpoint(basePort() + 4) +
-                     " --timeout 1");
+  // A port nobody listens on (picked by the kernel, not from the pid).
+  const int port = test::freeTcpPort();
+  ASSERT_GT(port, 0);
+  const auto r = run("lightstream-server listen --connect tcp://127.0.0.1:" +
+                     std::to_string(port) + " --timeout 1");
   EXPECT_NE(r.status, 0);
   EXPECT_EQ(test::lineCount(r.err), 1) << r.err;
-  const auto bad = run("lightstream-server serve --source synth:/no/map.exr --bind tcp://127.0.0.1:1");
+  const auto bad = run(std::string("lightstream-server serve --source synth:/no/map.exr --bind ") + kAnyPort);
   EXPECT_NE(bad.status, 0);
   EXPECT_EQ(test::lineCount(bad.err), 1) << bad.err;
 }
@@ -166,15 +180,15 @@ namespace {
 // decoding) receives the same frames as `listen`: same sequence numbers, light counts, layer
 // boundaries, directions, and Sum rgb equal to the frames' total power.
 TEST(StreamCli, IndependentPythonSubscriberAgrees) {
-  const int port = basePort() + 5;
-  Background server(serveArgs(port, "", 216), test::tempDir() / "serve6.log");
+  Bound server(serveArgs("", 216), test::tempDir() / "serve6.log", kServing);
+  ASSERT_FALSE(server.endpoint.empty());
   const fs::path pyOut = test::tempDir() / "python.json";
   const fs::path cppOut = test::tempDir() / "cpp.json";
   const std::string py = std::string("/usr/bin/python3 ") + LS_SOURCE_DIR +
-                         "/tests/python/subscriber.py " + LS_PY_PROTO_DIR + " " + endpoint(port) +
+                         "/tests/python/subscriber.py " + LS_PY_PROTO_DIR + " " + server.endpoint +
                          " default 12 " + pyOut.string() + " 30";
   std::thread python([&] { EXPECT_EQ(std::system(py.c_str()), 0) << py; });
-  const auto r = run("lightstream-server listen --connect " + endpoint(port) +
+  const auto r = run("lightstream-server listen --connect " + server.endpoint +
                      " --frames 12 --timeout 30 --quiet --json " + cppOut.string());
   python.join();
   ASSERT_EQ(r.status, 0) << r.err;
@@ -214,19 +228,19 @@ namespace {
 // serve reads its options from a CLI11 config file as well as from flags.
 TEST(StreamCli, ServeTakesAConfigFile) {
   const fs::path& d = recording();
-  const int port = basePort() + 6;
   const fs::path config = test::tempDir() / "serve.ini";
   {
     std::FILE* f = std::fopen(config.c_str(), "w");
     std::fprintf(f, "[serve]\nsource = \"files:%s\"\nlens = \"%s\"\nresponse = \"%s\"\nloop = true\n"
                     "bind = \"%s\"\nlights = 72\nstream = \"cfg\"\n",
                  (d / "frame_*.png").c_str(), (d / "lens.yaml").c_str(),
-                 (d / "response.yaml").c_str(), endpoint(port).c_str());
+                 (d / "response.yaml").c_str(), "tcp://127.0.0.1:*");
     std::fclose(f);
   }
-  Background server("lightstream-server serve --config " + config.string(),
-                    test::tempDir() / "serve7.log");
-  const auto r = run("lightstream-server listen --connect " + endpoint(port) +
+  Bound server("lightstream-server serve --config " + config.string(),
+               test::tempDir() / "serve7.log", kServing);
+  ASSERT_FALSE(server.endpoint.empty());
+  const auto r = run("lightstream-server listen --connect " + server.endpoint +
                      " --stream cfg --frames 3 --timeout 20");
   EXPECT_EQ(r.status, 0) << r.err << test::readFile(test::tempDir() / "serve7.log");
   EXPECT_NE(r.out.find("lights 72/72"), std::string::npos) << r.out;

@@ -7,7 +7,7 @@
 #include <numbers>
 #include <utility>
 
-#include <liquid/liquid.h>
+#include "remez.h"
 
 namespace ls {
 namespace {
@@ -57,16 +57,12 @@ std::vector<double> designLowpassFirOfLength(std::size_t length, const FirSpec& 
   if (length == 0 || length > 4 * kMaxFirLength) return {};
   const double dp = passDeviation(spec.passRippleDb);
   const double ds = std::pow(10.0, -spec.stopAttenuationDb / 20.0);
-  std::array<float, 4> bands = {0.0f, static_cast<float>(spec.passHz / spec.fps),
-                                static_cast<float>(spec.stopHz / spec.fps), 0.5f};
-  std::array<float, 2> desired = {1.0f, 0.0f};
-  std::array<float, 2> weights = {1.0f, static_cast<float>(dp / ds)};
-  std::array<liquid_firdespm_wtype, 2> wtype = {LIQUID_FIRDESPM_FLATWEIGHT,
-                                                LIQUID_FIRDESPM_FLATWEIGHT};
   std::vector<float> h(length);
-  const int rc = firdespm_run(static_cast<unsigned int>(length), 2, bands.data(), desired.data(),
-                              weights.data(), wtype.data(), LIQUID_FIRDESPM_BANDPASS, h.data());
-  if (rc != LIQUID_OK) return {};
+  if (!detail::remezLowpass(h, static_cast<float>(spec.passHz / spec.fps),
+                            static_cast<float>(spec.stopHz / spec.fps),
+                            static_cast<float>(dp / ds))) {
+    return {};
+  }
   std::vector<double> taps(length);
   double sum = 0.0;
   for (std::size_t k = 0; k < length; ++k) {

@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "ls/core/mapping.h"
+#include "ls/core/sanitize.h"
 
 namespace ls {
 namespace {
@@ -47,8 +48,7 @@ double exposureScale(const PolarMap& map, const PreviewOptions& options) {
     const double dw = polarCellSolidAngle(i, map.width, map.height);
     for (int j = 0; j < map.width; ++j) {
       const float* c = map.cell(j, i);
-      double y = luminance(c[0], c[1], c[2]);
-      if (!std::isfinite(y) || y < 0.0) y = 0.0;
+      const double y = sanitizeRadiance(luminance(c[0], c[1], c[2]));
       sum += dw * std::log(delta + y);
       omega += dw;
     }
@@ -102,10 +102,8 @@ PreviewPicture renderPreview(const PolarMap& map, const LightSet& lights,
           if (!directionFromPreview(p, size, options.viewFromBelow, w)) continue;
           const Cell cell = directionToPolarCell(w, map.width, map.height);
           const float* c = map.cell(cell.j, cell.i);
-          for (int k = 0; k < 3; ++k) {
-            const double v = static_cast<double>(c[k]);
-            if (std::isfinite(v) && v > 0.0) rgb[k] += v;
-          }
+          const glm::dvec3 v = sanitizedRadiance(c);
+          for (int k = 0; k < 3; ++k) rgb[k] += v[k];
         }
       }
       // Reinhard on luminance: L = scale Y, Ld = L / (1 + L), colour scaled by Ld / L.

@@ -10,6 +10,7 @@
 #include "lightstream/v1/lightstream.pb.h"
 #include "ls/core/polar_map.h"
 #include "ls/core/reference.h"
+#include "ls/core/sanitize.h"
 #include "ls/wire/quantize.h"
 
 namespace ls::wire {
@@ -50,12 +51,8 @@ glm::dvec3 dequantColour(const std::uint8_t* p, std::size_t index, const Dequant
   return colourFromChromaticity(c, y);
 }
 
-glm::dvec3 sanitizedRgb(const glm::vec3& c) {
-  glm::dvec3 out(c);
-  for (int k = 0; k < 3; ++k)
-    if (!std::isfinite(out[k]) || out[k] < 0.0) out[k] = 0.0;
-  return out;
-}
+// The core's sanitising rule (sanitize.h), in the double precision the encoder works in.
+glm::dvec3 sanitizedRgb(const glm::vec3& c) { return sanitizeRadiance(glm::dvec3(c)); }
 
 // Names in frames: printable ASCII, at most kMaxNameBytes.
 bool printableName(std::string_view s) {
@@ -70,7 +67,8 @@ bool plainText(std::string_view s) {
          });
 }
 
-bool finiteNonNegative(double v) { return std::isfinite(v) && v >= 0.0; }
+// Untrusted values are refused (not repaired) where the sanitising rule calls them invalid.
+bool finiteNonNegative(double v) { return isValidRadiance(v); }
 
 Error fail(const std::string& what) { return Error{"LightFrame: " + what}; }
 

@@ -1,0 +1,71 @@
+#include "ls/core/light_count.h"
+
+#include <algorithm>
+#include <limits>
+#include <set>
+
+#include "ls/core/check.h"
+
+namespace ls {
+
+std::string_view errorMetricName(ErrorMetric m) {
+  switch (m) {
+    case ErrorMetric::Diffuse: return "diffuse";
+    case ErrorMetric::Shadow: return "shadow";
+  }
+  return "unknown";
+}
+
+std::optional<ErrorMetric> parseErrorMetric(std::string_view name) {
+  for (ErrorMetric m : {ErrorMetric::Diffuse, ErrorMetric::Shadow})
+    if (errorMetricName(m) == name) return m;
+  return std::nullopt;
+}
+
+std::vector<std::size_t> haltonFriendlyCounts(std::size_t lo, std::size_t hi) {
+  std::set<std::size_t> counts;
+  for (std::size_t a = 1; a <= hi; a *= 2) {
+    for (std::size_t n = a; n <= hi; n *= 3) {
+      if (n >= lo) counts.insert(n);
+      if (n > hi / 3) break;  // n * 3 would pass hi (or overflow)
+    }
+    if (a > hi / 2) break;
+  }
+  return {counts.begin(), counts.end()};
+}
+
+LightErrorMeter::LightErrorMeter(const PolarMap& map, ErrorMetric metric) : metric_(metric) {
+  if (metric_ == ErrorMetric::Diffuse) {
+    normals_ = referenceNormals();
+    irradiance_ = std::make_shared<const IrradianceReference>(map);
+  } else {
+    shadow_ = shadowReference(map, scene_);
+  }
+}
+
+double LightErrorMeter::operator()(const LightSet& lights) const {
+  if (metric_ == ErrorMetric::Diffuse) {
+    LS_DCHECK(irradiance_ != nullptr);
+    return diffuseError(lights, *irradiance_, normals_);
+  }
+  const std::vector<glm::dvec3> estimate = shadowEstimate(lights, scene_);
+  LS_DCHECK(estimate.size() == shadow_.size());
+  return relativeRmse(estimate, shadow_);
+}
+
+LightCountChoice chooseLightCount(const PolarMap& map, const SampleOptions& options,
+                                  ErrorMetric metric, double targetError,
+                                  std::size_t maxLights) {
+  const LightErrorMeter meter(map, metric);
+  LightCountChoice best{1, std::numeric_limits<double>::infinity(), false};
+  SampleOptions so = options;
+  for (std::size_t n : haltonFriendlyCounts(1, std::max<std::size_t>(maxLights, 1))) {
+    so.count = n;
+    const double err = meter(sampleLights(map, so).lights);
+    if (err <= targetError) return {n, err, true};
+    if (err < best.error) best = {n, err, false};
+  }
+  return best;
+}
+
+}  // namespace ls
