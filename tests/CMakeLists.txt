@@ -15,6 +15,29 @@ if(TARGET ls_proto)
   add_custom_target(ls_proto_python ALL DEPENDS ${py_out})
 endif()
 
+# Labels and timeouts. Every test carries one speed label, fast (a test case well under 10 s
+# on the CI box) or slow, plus network when it opens sockets (loopback only) and gl when it needs
+# a GL context; `ctest -L fast` is the quick loop, `ctest -LE slow` everything but the slow
+# tests. A label set applies to all the cases of one executable (gtest_discover_tests), and the
+# TIMEOUT to each case (each runs as its own process): the fast ones get 60 s, the slow ones
+# 300 s, about 10x their time on an idle 2-core box so that a loaded `ctest -j` run never hits
+# them while a hang still ends.
+# Default per folder; executables that differ from their folder are listed below.
+set(ls_labels_core fast)
+set(ls_labels_wire fast)
+set(ls_labels_io fast)
+set(ls_labels_capture fast)
+set(ls_labels_aravis fast network)
+set(ls_labels_net fast network)
+set(ls_labels_cli fast)
+# Measured (ctest --test-dir build -j2, 2 cores shared): executables with a case over ~10 s.
+set(ls_labels_aravis_aravis_source_test slow network)           # packet loss 21 s, stays away 12 s
+set(ls_labels_capture_fisheye_calibration_test slow)            # Kannala-Brandt recovery 11 s
+set(ls_labels_cli_sample_cli_test slow)                         # every method and pattern 11 s
+set(ls_labels_cli_stream_cli_test slow network)                 # CURVE admission 14 s
+set(ls_timeout_fast 60)
+set(ls_timeout_slow 300)
+
 function(ls_add_tests folder)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cpp)
   foreach(src ${sources})
@@ -28,12 +51,42 @@ function(ls_add_tests folder)
                                LS_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                                LS_PY_PROTO_DIR="${CMAKE_BINARY_DIR}/python")
     set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+    if(DEFINED ls_labels_${target})
+      set(labels ${ls_labels_${target}})
+    else()
+      set(labels ${ls_labels_${folder}})
+    endif()
+    if("slow" IN_LIST labels)
+      set(timeout ${ls_timeout_slow})
+    else()
+      set(timeout ${ls_timeout_fast})
+    endif()
+    # A list cannot pass through gtest_discover_tests' PROPERTIES (its ';' splits it), so the
+    # labels are set by a script that ctest runs after the discovered tests are added.
     gtest_discover_tests(${target} TEST_PREFIX "${folder}." DISCOVERY_TIMEOUT 60
-                         PROPERTIES TIMEOUT 300)
+                         TEST_LIST ${target}_TESTS PROPERTIES TIMEOUT ${timeout})
+    set(script ${CMAKE_CURRENT_BINARY_DIR}/${target}_labels.cmake)
+    file(WRITE ${script} "if(${target}_TESTS)\n  set_tests_properties(\${${target}_TESTS} "
+                         "PROPERTIES LABELS \"${labels}\")\nendif()\n")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${script})
   endforeach()
 endfunction()
 
 ls_add_tests(core ls_core)
+
+# Link hygiene: liquid-dsp is private to ls_core, the generated protobuf code to ls_wire, ZeroMQ
+# would be private to ls_net (not yet: ls/net/context.h exposes it), so their public headers
+# must not include them (tests/hygiene/public_headers.cmake).
+function(ls_add_header_check name dir forbidden)
+  add_test(NAME hygiene.${name}
+           COMMAND ${CMAKE_COMMAND} -DHEADERS_DIR=${dir} "-DFORBIDDEN=${forbidden}"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/hygiene/public_headers.cmake)
+  set_tests_properties(hygiene.${name} PROPERTIES LABELS fast TIMEOUT 60)
+endfunction()
+ls_add_header_check(core_headers_without_liquid ${CMAKE_SOURCE_DIR}/common/core/include
+                    "liquid")
+ls_add_header_check(wire_headers_without_protobuf ${CMAKE_SOURCE_DIR}/common/wire/include
+                    "\\.pb\\.h|google/protobuf")
 if(TARGET ls_wire)
   ls_add_tests(wire ls_wire)
   # frame_test decodes with the generated messages directly (an independent path): it needs

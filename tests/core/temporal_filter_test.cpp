@@ -16,22 +16,7 @@
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
 
-// Count heap allocations in this test binary (for the no-allocation-per-frame test). GCC 12
-// flags the malloc/free pair of a replaced operator new/delete as mismatched once inlined.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-namespace {
-std::atomic<std::size_t> gAllocations{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  ++gAllocations;
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "core/count_allocations.h"  // replaces operator new for this binary
 
 namespace ls {
 namespace {
@@ -662,13 +647,13 @@ TEST(TemporalFilter, NoAllocationPerFrameAfterWarmUp) {
     const std::uint64_t dt = periodNs(o.fps);
     std::uint64_t t = 0;
     for (int k = 0; k < 3; ++k, t += dt) f.process(frames[0], frames[0].totalRgb(), t, out);
-    const std::size_t before = gAllocations.load();
+    const std::size_t before = test::allocationCount.load();
     for (int k = 0; k < 60; ++k) {
       const LightSet& in = frames[static_cast<std::size_t>(k) % frames.size()];
       t += (k % 13 == 12) ? 4 * dt : dt;  // a gap now and then
       f.process(in, in.totalRgb(), t, out);
     }
-    EXPECT_EQ(gAllocations.load(), before) << int(o.kind);
+    EXPECT_EQ(test::allocationCount.load(), before) << int(o.kind);
   }
 }
 

@@ -16,22 +16,7 @@
 #include "core/warp_test_maps.h"
 #include "ls/core/sanitize.h"
 
-// Count allocations to check that rebuild() reuses its storage. GCC flags the malloc/free pair
-// of a replaced operator new/delete as mismatched once inlined.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-namespace {
-std::atomic<std::size_t> gAllocations{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  ++gAllocations;
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "core/count_allocations.h"  // replaces operator new for this binary
 
 namespace ls {
 namespace {
@@ -105,9 +90,9 @@ TYPED_TEST(WarpLifetime, RebuildAllocatesNothingOnceWarm) {
   const PolarMap b = testmaps::randomMap(3, -1.0, 1.0, 0.3, 72, 24);
   TypeParam warp(a);
   warp.rebuild(b);
-  const std::size_t before = gAllocations.load();
+  const std::size_t before = test::allocationCount.load();
   for (int k = 0; k < 4; ++k) warp.rebuild(k % 2 ? a : b);
-  EXPECT_EQ(gAllocations.load(), before);
+  EXPECT_EQ(test::allocationCount.load(), before);
   expectSameWarp(warp, TypeParam(a));
 }
 

@@ -1,0 +1,25 @@
+# Link hygiene, checked: no public header of a library includes what the library keeps private.
+#   cmake -DHEADERS_DIR=<include dir> -DFORBIDDEN=<regex> -P public_headers.cmake
+# Fails, naming the file and line, if a header under HEADERS_DIR has an #include matching
+# FORBIDDEN (e.g. liquid-dsp for ls_core, generated protobuf code for ls_wire).
+if(NOT HEADERS_DIR OR NOT FORBIDDEN)
+  message(FATAL_ERROR "HEADERS_DIR and FORBIDDEN are required")
+endif()
+file(GLOB_RECURSE headers "${HEADERS_DIR}/*.h" "${HEADERS_DIR}/*.hpp")
+if(NOT headers)
+  message(FATAL_ERROR "no headers under ${HEADERS_DIR}")
+endif()
+set(bad "")
+foreach(h ${headers})
+  file(STRINGS "${h}" lines REGEX "^[ \t]*#[ \t]*include")
+  foreach(line ${lines})
+    if(line MATCHES "${FORBIDDEN}")
+      string(APPEND bad "\n  ${h}: ${line}")
+    endif()
+  endforeach()
+endforeach()
+if(bad)
+  message(FATAL_ERROR "public headers include private dependencies:${bad}")
+endif()
+list(LENGTH headers n)
+message(STATUS "${n} headers under ${HEADERS_DIR}: none includes ${FORBIDDEN}")
