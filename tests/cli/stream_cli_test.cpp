@@ -186,10 +186,13 @@ TEST(StreamCli, IndependentPythonSubscriberAgrees) {
   const fs::path cppOut = test::tempDir() / "cpp.json";
   const std::string py = std::string("/usr/bin/python3 ") + LS_SOURCE_DIR +
                          "/tests/python/subscriber.py " + LS_PY_PROTO_DIR + " " + server.endpoint +
-                         " default 12 " + pyOut.string() + " 30";
+                         " default 60 " + pyOut.string() + " 30";
   std::thread python([&] { EXPECT_EQ(std::system(py.c_str()), 0) << py; });
+  // The server is already streaming (its endpoint is read from its log), so the two
+  // subscribers start at different frames, either first: each takes 60 frames (2 s at 30 fps),
+  // windows that overlap unless one starts 1.8 s after the other.
   const auto r = run("lightstream-server listen --connect " + server.endpoint +
-                     " --frames 12 --timeout 30 --quiet --json " + cppOut.string());
+                     " --frames 60 --timeout 30 --quiet --json " + cppOut.string());
   python.join();
   ASSERT_EQ(r.status, 0) << r.err;
   const nlohmann::json p = nlohmann::json::parse(test::readFile(pyOut));

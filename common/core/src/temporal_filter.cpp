@@ -364,8 +364,10 @@ void TemporalFilter::process(const LightSet& in, const glm::dvec3& power,
     count_ = 0;
   }
   ensureCapacity(n);
+  LS_DCHECK(capacity_ >= n && cur_.size() >= 3 * n && prev_.size() >= 3 * n);
   countNew_ = n;
   const bool fir = !taps_.empty();
+  LS_DCHECK(!fir || hist_.size() >= length_ * 3 * capacity_);
   sanitizeInput(in, power, fir ? slot(head_) : prev_.data());
   if (!restart_ && n > count_) frame_.newLights = n - count_;
 
@@ -414,6 +416,7 @@ void TemporalFilter::process(const LightSet& in, const glm::dvec3& power,
     pf = curPower_;
   }
   writeOutput(in, filtered, cur_.data(), pf, out);
+  LS_DCHECK(out.size() == n && count_ == n);
   started_ = true;
 }
 
