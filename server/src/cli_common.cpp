@@ -1,7 +1,6 @@
 #include "cli_common.h"
 
 #include <charconv>
-#include <set>
 
 namespace ls::cli {
 
@@ -35,16 +34,6 @@ FilterKind filterFromName(const std::string& name, double fps) {
   if (name == "iir") return FilterKind::Iir;
   if (name == "none") return FilterKind::None;
   throw UserError("unknown filter '" + name + "' (fir, iir, none)");
-}
-
-std::vector<std::size_t> haltonFriendlyCounts(std::size_t lo, std::size_t hi) {
-  std::set<std::size_t> counts;
-  for (std::size_t a = 1; a <= hi; a *= 2) {
-    for (std::size_t n = a; n <= hi; n *= 3) {
-      if (n >= lo) counts.insert(n);
-    }
-  }
-  return {counts.begin(), counts.end()};
 }
 
 }  // namespace ls::cli

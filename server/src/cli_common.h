@@ -44,8 +44,6 @@ Pattern patternFromName(const std::string& name);
 /// fir (the paper's taps at 21 fps, a designed FIR otherwise), iir, none.
 FilterKind filterFromName(const std::string& name, double fps);
 
-/// Halton-friendly light counts 2^a 3^b in [lo, hi], ascending.
-std::vector<std::size_t> haltonFriendlyCounts(std::size_t lo, std::size_t hi);
 
 /// Subcommand registration: each adds itself to the app and sets its callback.
 void addSampleCommand(CLI::App& app);

@@ -18,6 +18,7 @@
 #include "ls/core/lights.h"
 #include "ls/core/reference.h"
 #include "ls/core/frame_processor.h"
+#include "ls/core/light_count.h"
 #include "ls/core/temporal_filter.h"
 #include "ls/io/image_io.h"
 #include "ls/io/light_json.h"
@@ -26,8 +27,6 @@
 
 namespace ls::cli {
 namespace {
-
-enum class Metric { Diffuse, Shadow };
 
 struct SampleCommandOptions {
   std::vector<std::string> inputs;
@@ -102,32 +101,6 @@ class MapSequence {
   bool wasPolar_ = false;
 };
 
-// The error of a light list against the exact quadrature of its map, for one metric. The
-// references are computed once and reused for every candidate count.
-class ErrorMeter {
- public:
-  ErrorMeter(const PolarMap& map, Metric metric) : metric_(metric) {
-    if (metric_ == Metric::Diffuse) {
-      normals_ = referenceNormals();
-      ref_ = std::make_unique<IrradianceReference>(map);
-    } else {
-      shadowRef_ = shadowReference(map, scene_);
-    }
-  }
-  double operator()(const LightSet& lights) const {
-    if (metric_ == Metric::Diffuse) return diffuseError(lights, *ref_, normals_);
-    const std::vector<glm::dvec3> e = shadowEstimate(lights, scene_);
-    return relativeRmse(e, shadowRef_);
-  }
-
- private:
-  Metric metric_;
-  std::vector<glm::dvec3> normals_;
-  std::unique_ptr<IrradianceReference> ref_;
-  ShadowScene scene_;
-  std::vector<glm::dvec3> shadowRef_;
-};
-
 void writeText(const std::string& path, const std::string& text) {
   if (path.empty() || path == "-") {
     std::fwrite(text.data(), 1, text.size(), stdout);
@@ -141,30 +114,19 @@ void writeText(const std::string& path, const std::string& text) {
 }
 
 // Model only what the scene requires: the smallest Halton-friendly N whose error against the
-// exact quadrature of this map is at most the target.
+// exact quadrature of this map is at most the target (ls_core's chooseLightCount).
 std::size_t chooseCount(const PolarMap& map, const std::string& name,
                         const SampleCommandOptions& o) {
-  const Metric metric = o.metric == "shadow" ? Metric::Shadow : Metric::Diffuse;
-  const ErrorMeter meter(map, metric);
-  double best = INFINITY;
-  std::size_t bestN = 1;
-  for (std::size_t n : haltonFriendlyCounts(1, o.maxLights)) {
-    SampleOptions so = o.sample;
-    so.count = n;
-    const double err = meter(sampleLights(map, so).lights);
-    if (err <= o.targetError) {
-      spdlog::info("{}: target {} error {:.4g} reached with N = {} (error {:.4g})", name,
-                   o.metric, o.targetError, n, err);
-      return n;
-    }
-    if (err < best) {
-      best = err;
-      bestN = n;
-    }
+  const ErrorMetric metric = parseErrorMetric(o.metric).value_or(ErrorMetric::Diffuse);
+  const LightCountChoice c = chooseLightCount(map, o.sample, metric, o.targetError, o.maxLights);
+  if (c.reached) {
+    spdlog::info("{}: target {} error {:.4g} reached with N = {} (error {:.4g})", name, o.metric,
+                 o.targetError, c.count, c.error);
+  } else {
+    spdlog::warn("{}: target {} error {:.4g} not reached up to N = {}; using N = {} (error {:.4g})",
+                 name, o.metric, o.targetError, o.maxLights, c.count, c.error);
   }
-  spdlog::warn("{}: target {} error {:.4g} not reached up to N = {}; using N = {} (error {:.4g})",
-               name, o.metric, o.targetError, o.maxLights, bestN, best);
-  return bestN;
+  return c.count;
 }
 
 void writePreviewOrThrow(const std::string& path, const PolarMap& map, const LightSet& lights) {
@@ -313,7 +275,7 @@ void runSample(SampleCommandOptions& o) {
   const Size2 polar = parseSize(o.polar);
   o.sample.method = methodFromName(o.method);
   o.sample.pattern = patternFromName(o.pattern);
-  if (o.metric != "diffuse" && o.metric != "shadow") {
+  if (!parseErrorMetric(o.metric)) {
     throw UserError("unknown --metric '" + o.metric + "' (diffuse, shadow)");
   }
   if (o.targetError < 0.0 || !std::isfinite(o.targetError)) {

@@ -1,5 +1,7 @@
 #include "ls/capture/unwarp.h"
 
+#include "ls/core/sanitize.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -21,10 +23,9 @@ constexpr int kSlotBits = 22;
 constexpr int kAdvanceShift = kSlotBits;
 constexpr std::uint32_t kMaxAdvance = (std::uint32_t{1} << (32 - kSlotBits)) - 1u;
 constexpr std::size_t kMaxCells = std::size_t{1} << (kSlotBits - 2);
-constexpr float kFloatMax = 3.40282347e38f;
 
-/// The sanitising rule: NaN, +-Inf and negative radiance count as 0 (a select, no branch).
-inline float clean(float v) { return (v >= 0.0f && v <= kFloatMax) ? v : 0.0f; }
+/// The sanitising rule (ls/core/sanitize.h): NaN, +-Inf and negative radiance count as 0.
+inline float clean(float v) { return sanitizeRadiance(v); }
 
 /// Solid angle of a small geodesic triangle (Van Oosterom-Strackee):
 /// tan(Omega/2) = |a . (b x c)| / (1 + a.b + b.c + c.a), the triple product taken on edge
