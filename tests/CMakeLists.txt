@@ -30,11 +30,14 @@ set(ls_labels_capture fast)
 set(ls_labels_aravis fast network)
 set(ls_labels_net fast network)
 set(ls_labels_cli fast)
+set(ls_labels_stream fast network)
 # Measured (ctest --test-dir build -j2, 2 cores shared): executables with a case over ~10 s.
 set(ls_labels_aravis_aravis_source_test slow network)           # packet loss 21 s, stays away 12 s
 set(ls_labels_capture_fisheye_calibration_test slow)            # Kannala-Brandt recovery 11 s
 set(ls_labels_cli_sample_cli_test slow)                         # every method and pattern 11 s
 set(ls_labels_cli_stream_cli_test slow network)                 # CURVE admission 14 s
+set(ls_labels_cli_restart_cli_test fast network)                # two servers, a relay, 4 s
+set(ls_labels_cli_one_path_cli_test fast network)               # serve + listen, 3 s
 set(ls_timeout_fast 60)
 set(ls_timeout_slow 300)
 
