@@ -276,6 +276,18 @@ class AravisSource final : public FrameSource {
       return Error{name() + ": no frame within " + std::to_string(timeoutUs_ / 1000) + " ms"};
     }
     timeoutsInRow_ = 0;
+    // The newest frame only: a complete buffer that arrived while the last frame was processed
+    // replaces this one (which goes back to the camera), so no stale frame waits in the queue.
+    while (ArvBuffer* newer = arv_stream_try_pop_buffer(stream_)) {
+      if (arv_buffer_get_status(newer) != ARV_BUFFER_STATUS_SUCCESS) {
+        arv_stream_push_buffer(stream_, newer);  // a partial frame newer than ours: dropped
+        ++incomplete_;
+        break;
+      }
+      arv_stream_push_buffer(stream_, buffer);
+      buffer = newer;
+      ++stale_;
+    }
     Status taken = take(buffer, out);
     arv_stream_push_buffer(stream_, buffer);
     if (!taken) return Error{taken.error()};
@@ -306,6 +318,7 @@ class AravisSource final : public FrameSource {
     s.missingPackets = baseMissing_;
     s.underruns = baseUnderruns_;
     s.reconnects = reconnects_;
+    s.stale = stale_;
     if (stream_ != nullptr) {
       const Counters live = liveCounters();
       s.missingPackets += live.missing;
@@ -691,6 +704,7 @@ class AravisSource final : public FrameSource {
   bool fatal_ = false;
   std::string fatalReason_;
   std::uint64_t delivered_ = 0;
+  std::uint64_t stale_ = 0;  // complete buffers passed over for a newer one
   std::uint64_t completed_ = 0;
   std::uint64_t failures_ = 0;
   std::uint64_t incomplete_ = 0;

@@ -67,6 +67,7 @@ struct SourceStats {
   std::uint64_t incomplete = 0;   ///< partial buffers rejected (missing packets)
   std::uint64_t missingPackets = 0;
   std::uint64_t underruns = 0;    ///< no free buffer when a frame arrived
+  std::uint64_t stale = 0;        ///< complete frames passed over for a newer one (never queued)
   std::uint64_t skipped = 0;      ///< frames rejected by checks (size, format, black, ...)
   std::uint64_t reconnects = 0;
 };
