@@ -109,6 +109,27 @@ TEST(AravisFake, DefaultPatternFramesHaveTheCamerasSizeAndFormat) {
   EXPECT_GT(source.value()->fps(), 0.0);
 }
 
+// A consumer slower than the camera gets the newest frame each time, never a queue of stale ones:
+// the frames it takes are several camera frames apart and the skipped ones are counted.
+TEST(AravisFake, ASlowConsumerGetsTheNewestFrameNotAQueue) {
+  SourceOptions o;
+  o.cameraFps = 100.0;
+  auto source = makeAravisSource("Fake_1", o);
+  ASSERT_TRUE(source) << source.error();
+  const Pull warm = pull(*source.value(), 2, 5.0);
+  ASSERT_EQ(warm.frames.size(), 2u) << (warm.errors.empty() ? "" : warm.errors.front());
+  std::vector<std::uint64_t> sequences;
+  for (int k = 0; k < 4; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(150));  // ~15 camera frames
+    const Pull p = pull(*source.value(), 1, 5.0);
+    ASSERT_EQ(p.frames.size(), 1u) << (p.errors.empty() ? "" : p.errors.front());
+    sequences.push_back(p.frames.front().sequence);
+  }
+  for (std::size_t k = 1; k < sequences.size(); ++k)
+    EXPECT_GE(sequences[k] - sequences[k - 1], 3u) << "frame " << k << ": a queued stale frame";
+  EXPECT_GT(source.value()->stats().stale, 0u);
+}
+
 TEST(AravisFake, OurOwnPixelsArriveUnchangedInMono16) {
   SourceOptions options;
   options.pixelFormat = "Mono16";
