@@ -18,6 +18,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # wire format and network
   libprotobuf-dev protobuf-compiler libzmq3-dev cppzmq-dev
+  # recordings (MCAP chunks compressed with zstd)
+  libzstd-dev
   # the independent Python subscriber of the tests (Debian interpreter /usr/bin/python3)
   python3-zmq python3-protobuf
 )

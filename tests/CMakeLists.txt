@@ -40,6 +40,11 @@ endif()
 if(TARGET ls_net)
   ls_add_tests(net ls_net)
 endif()
+if(TARGET ls_record)
+  # MCAP writer/reader; the independent reader (tests/js, node) is compared in js_reader_test.
+  find_package(nlohmann_json 3 REQUIRED)
+  ls_add_tests(record ls_record nlohmann_json::nlohmann_json)
+endif()
 if(LS_BUILD_SERVER)
   ls_add_tests(io ls_io)
   # Command-line tests run the built executables; they write their inputs with OpenCV.
