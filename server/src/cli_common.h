@@ -56,6 +56,8 @@ void addSynthCommand(CLI::App& app);
 void addServeCommand(CLI::App& app);
 void addListenCommand(CLI::App& app);
 void addRelayCommand(CLI::App& app);
+/// Recordings (cmd_record.cpp): record, play, inspect, export, recover.
+void addRecordCommands(CLI::App& app);
 /// `calibrate fisheye` and `calibrate equidistant` (cmd_calibrate_fisheye.cpp).
 void addCalibrateFisheyeCommands(CLI::App& calibrate);
 

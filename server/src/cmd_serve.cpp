@@ -4,6 +4,7 @@
 #include <chrono>
 #include <csignal>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "ls/core/lights.h"
 #include "ls/net/curve.h"
 #include "ls/net/publisher.h"
+#include "ls/record/mcap.h"
 #include "ls/stream/stream_server.h"
 #include "ls/wire/frame.h"
 
@@ -37,6 +39,7 @@ struct ServeOptions {
   std::uint64_t frames = 0;  // 0: until SIGINT / SIGTERM
   std::string curveKey;      // server key file (keygen); empty: no security
   std::vector<std::string> allow;  // client .pub files admitted
+  std::string record;        // MCAP file recorded at the source (empty: none)
 };
 
 std::optional<net::CurveServerOptions> curveOptions(const ServeOptions& o) {
@@ -100,7 +103,23 @@ void runServe(ServeOptions& o) {
   info.serverVersion = LS_VERSION;
   info.filter = o.filter;
 
-  stream::StreamServer server(pipeline, pub, so, [&pub](std::chrono::milliseconds wait) {
+  // --record: the publisher and the recorder take the same messages; a failing disk stops the
+  // recording with one line, never the serving.
+  wire::TeeSink tee;
+  tee.add(pub);
+  std::unique_ptr<record::McapWriter> recorder;
+  std::optional<record::BestEffortRecorder> recorderSink;
+  if (!o.record.empty()) {
+    record::McapWriterOptions ro;
+    ro.library = std::string("lightstream-server ") + LS_VERSION;
+    ro.onError = [](const std::string& e) { spdlog::error("record: {}", e); };
+    Result<std::unique_ptr<record::McapWriter>> made = record::McapWriter::open(o.record, ro);
+    if (!made) throw UserError(made.error());
+    recorder = std::move(made.value());
+    recorderSink.emplace(*recorder);
+    tee.add(*recorderSink);
+  }
+  stream::StreamServer server(pipeline, tee, so, [&pub](std::chrono::milliseconds wait) {
     pub.pump(wait);
   });
   spdlog::info("serving {} on {} ({} lights in {} layers, {} at {:g} fps, filter {} delay {:.1f} ms)",
@@ -115,6 +134,15 @@ void runServe(ServeOptions& o) {
   Result<stream::StreamServerSummary> done = server.run(gStop);
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
+  if (recorder) {
+    const bool failedBefore = recorder->failed();
+    if (Status st = recorder->close(); st) {
+      spdlog::info("recorded {} messages ({} chunks) to {}", recorder->counters().messages,
+                   recorder->counters().chunks, o.record);
+    } else if (!failedBefore) {
+      spdlog::error("record: {}", st.error());
+    }
+  }
   if (!done) throw UserError(done.error());
   spdlog::info("stopped after {} frames{}; {}", done->frames,
                done->stoppedBySignal ? " (signal)" : "", describeStats(pipeline.stats()));
@@ -147,6 +175,8 @@ void addServeCommand(CLI::App& app) {
   cmd->add_option("--curve-key", o->curveKey,
                   "CURVE: the server's key file (keygen); clients must be in --allow");
   cmd->add_option("--allow", o->allow, "CURVE: client public key files (.pub) admitted");
+  cmd->add_option("--record", o->record,
+                  "Also record every published message to this MCAP file (at the source)");
   cmd->callback([o] { runServe(*o); });
 }
 

@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   ls::cli::addServeCommand(app);
   ls::cli::addListenCommand(app);
   ls::cli::addRelayCommand(app);
+  ls::cli::addRecordCommands(app);
   CLI::App* calibrate =
       app.add_subcommand("calibrate", "Calibrate the camera: lens geometry or sensor response");
   calibrate->require_subcommand(1);

@@ -162,6 +162,7 @@ void McapWriter::fail(std::string why) {
   failed_ = true;
   error_ = path_.string() + ": " + why + "; recording stopped (the file up to the last whole "
            "chunk stays readable: lightstream-server recover)";
+  if (options_.onError) options_.onError(error_);
 }
 
 bool McapWriter::put(const std::string& bytes) {
@@ -224,44 +225,60 @@ std::uint16_t McapWriter::channelFor(std::string_view topic) {
   return id;
 }
 
-void McapWriter::trackStream(std::string_view topic, std::span<const std::uint8_t> payload,
-                             std::uint64_t logTimeNs) {
+std::optional<std::string> StreamTracker::feed(std::string_view topic,
+                                               std::span<const std::uint8_t> payload) {
   const wire::TopicParts parts = wire::parseTopic(topic);
-  std::string reason;
   if (parts.kind == wire::TopicKind::kInfo) {
     const std::string_view bytes(reinterpret_cast<const char*>(payload.data()), payload.size());
     auto it = lastInfo_.find(parts.stream);
+    std::string reason;
     if (it == lastInfo_.end()) {
       reason = "first StreamInfo";
     } else if (it->second != bytes) {
       reason = "StreamInfo changed";
+    } else {
+      return std::nullopt;
     }
-    if (!reason.empty()) {
-      lastInfo_[parts.stream] = std::string(bytes);
-      lastSequence_.erase(parts.stream);
-    }
-  } else if (parts.kind == wire::TopicKind::kLayer && parts.layer == 0) {
-    const std::optional<std::uint64_t> seq = varintField(payload, 4);
-    if (!seq) return;
-    ++counters_.frames;
-    auto it = lastSequence_.find(parts.stream);
-    if (it == lastSequence_.end()) {
-      lastSequence_.emplace(parts.stream, *seq);
-    } else if (*seq > it->second) {
-      counters_.framesLost += *seq - it->second - 1;
-      it->second = *seq;
-    } else if (*seq < it->second) {
-      reason = "sequence went back from " + std::to_string(it->second) + " to " +
-               std::to_string(*seq);
-      it->second = *seq;
-    }
+    lastInfo_[parts.stream] = std::string(bytes);
+    lastSequence_.erase(parts.stream);
+    ++segments_;
+    return reason;
   }
-  if (reason.empty()) return;
-  std::map<std::string, std::string> m{{"segment", std::to_string(counters_.segments)},
+  if (parts.kind != wire::TopicKind::kLayer || parts.layer != 0) return std::nullopt;
+  const std::optional<std::uint64_t> seq = varintField(payload, 4);
+  if (!seq) return std::nullopt;
+  ++frames_;
+  auto it = lastSequence_.find(parts.stream);
+  if (it == lastSequence_.end()) {
+    lastSequence_.emplace(parts.stream, *seq);
+  } else if (*seq > it->second) {
+    if (*seq > it->second + 1) {
+      lost_ += *seq - it->second - 1;
+      ++gaps_;
+    }
+    it->second = *seq;
+  } else if (*seq < it->second) {
+    std::string reason = "sequence went back from " + std::to_string(it->second) + " to " +
+                         std::to_string(*seq);
+    it->second = *seq;
+    ++segments_;
+    return reason;
+  }
+  return std::nullopt;
+}
+
+void McapWriter::trackStream(std::string_view topic, std::span<const std::uint8_t> payload,
+                             std::uint64_t logTimeNs) {
+  const std::optional<std::string> reason = tracker_.feed(topic, payload);
+  counters_.frames = tracker_.frames();
+  counters_.framesLost = tracker_.framesLost();
+  counters_.segments = tracker_.segments();
+  if (!reason || !options_.trackSegments) return;
+  const wire::TopicParts parts = wire::parseTopic(topic);
+  std::map<std::string, std::string> m{{"segment", std::to_string(tracker_.segments() - 1)},
                                        {"stream", parts.stream},
-                                       {"reason", reason},
+                                       {"reason", *reason},
                                        {"log_time_ns", std::to_string(logTimeNs)}};
-  ++counters_.segments;
   if (parts.kind == wire::TopicKind::kInfo) {
     if (Result<wire::StreamInfoData> info = wire::decodeStreamInfo(payload)) {
       m["light_count"] = std::to_string(info->lightCount);
@@ -271,7 +288,7 @@ void McapWriter::trackStream(std::string_view topic, std::span<const std::uint8_
       m["fps"] = std::to_string(info->fps);
     }
   }
-  if (options_.trackSegments) writeMetadata("lightstream.segment", m);
+  writeMetadata("lightstream.segment", m);
 }
 
 bool McapWriter::write(std::string_view topic, std::span<const std::uint8_t> payload,

@@ -76,6 +76,25 @@ std::string schemaNameForTopic(std::string_view topic);
 std::optional<std::uint64_t> payloadTimeNs(std::string_view topic,
                                            std::span<const std::uint8_t> payload);
 
+/// Follows the streams in a sequence of messages as the recorder and `inspect` see them: a new
+/// segment at a stream's first StreamInfo, a changed StreamInfo, or a layer-0 sequence going
+/// back; frames lost = the gaps of layer-0 sequence numbers within a segment (a repeated
+/// sequence, e.g. a publisher's last-value re-send, is neither).
+class StreamTracker {
+ public:
+  /// One message; the reason when it starts a segment ("first StreamInfo", ...).
+  std::optional<std::string> feed(std::string_view topic, std::span<const std::uint8_t> payload);
+  std::uint64_t frames() const { return frames_; }        ///< layer-0 messages
+  std::uint64_t framesLost() const { return lost_; }
+  std::uint64_t gaps() const { return gaps_; }            ///< places where frames were lost
+  std::uint64_t segments() const { return segments_; }
+
+ private:
+  std::map<std::string, std::string, std::less<>> lastInfo_;
+  std::map<std::string, std::uint64_t, std::less<>> lastSequence_;
+  std::uint64_t frames_ = 0, lost_ = 0, gaps_ = 0, segments_ = 0;
+};
+
 struct McapWriterOptions {
   bool zstd = true;
   int zstdLevel = 3;
@@ -83,6 +102,8 @@ struct McapWriterOptions {
   std::uint64_t chunkIntervalNs = 1'000'000'000;     ///< ... or when it is this old
   std::string library = "lightstream";               ///< Header.library
   bool trackSegments = true;                         ///< write lightstream.segment metadata
+  /// Called once, with error(), when writing fails (serve logs it; recording stops).
+  std::function<void(const std::string&)> onError;
 };
 
 struct McapWriterCounters {
@@ -166,12 +187,26 @@ class McapWriter final : public wire::MessageSink {
   std::vector<std::string> metadataIndexRecords_;
   std::uint64_t messageStart_ = 0, messageEnd_ = 0;
   std::uint32_t metadataCount_ = 0;
-  // Stream tracking (segments, gaps).
-  std::map<std::string, std::string, std::less<>> lastInfo_;      // stream -> info payload
-  std::map<std::string, std::uint64_t, std::less<>> lastSequence_;  // stream -> layer-0 seq
+  StreamTracker tracker_;
   std::map<std::string, std::uint64_t, std::less<>> topicBytes_;
   std::map<std::string, std::string> extra_;
   McapWriterCounters counters_;
+};
+
+/// The recorder of `serve --record`: writes to an McapWriter until it fails, then takes every
+/// message without writing it (true), so a failing disk never looks like a loss of the served
+/// stream; the writer's onError says once what happened.
+class BestEffortRecorder final : public wire::MessageSink {
+ public:
+  explicit BestEffortRecorder(McapWriter& writer) : writer_(writer) {}
+  bool write(std::string_view topic, std::span<const std::uint8_t> payload,
+             std::uint64_t logTimeNs) override {
+    if (!writer_.failed()) writer_.write(topic, payload, logTimeNs);
+    return true;
+  }
+
+ private:
+  McapWriter& writer_;
 };
 
 // ---- Reading ----
