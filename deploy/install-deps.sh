@@ -34,11 +34,28 @@ missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
+# The independent MCAP reader of the tests (tests/js) runs on node: Debian's nodejs and npm,
+# unless a node is already installed (e.g. from NodeSource).
+if ! command -v node >/dev/null; then missing+=(nodejs npm); fi
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps.sh: all ${#packages[@]} packages present"
-  exit 0
+else
+  echo "install-deps.sh: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
-echo "install-deps.sh: installing ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-apt-get update -qq
-apt-get install -y -qq --no-install-recommends "${missing[@]}"
+
+# The official TypeScript MCAP reader (@mcap/core, @mcap/nodejs, @mcap/support) at the versions
+# of tests/js/package-lock.json. Without it the comparison test skips with a message; with node
+# present a failing install is an error here, never a silent skip.
+js_dir="$(cd "$(dirname "$0")/.." && pwd)/tests/js"
+if command -v node >/dev/null && command -v npm >/dev/null; then
+  echo "install-deps.sh: npm ci in $js_dir"
+  (cd "$js_dir" && npm ci --no-audit --no-fund) || {
+    echo "install-deps.sh: npm ci failed in $js_dir (offline? the MCAP reader test will skip)" >&2
+    exit 1
+  }
+else
+  echo "install-deps.sh: node/npm not available; tests/js not installed (its test will skip)" >&2
+fi
