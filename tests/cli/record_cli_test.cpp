@@ -1,0 +1,295 @@
+// Recording commands end to end: serve --record -> play -> record gives the same payloads in
+// the same order; listen takes a replay like a live stream; inspect/export/recover; kill -9 of
+// record leaves a file that recover makes whole with at most ~1 s lost; a full disk under
+// serve --record stops the recording with one line while serving goes on.
+#include <chrono>
+#include <csignal>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <thread>
+
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include "cli/cli_util.h"
+#include "ls/record/mcap.h"
+
+namespace ls {
+namespace {
+
+namespace fs = std::filesystem;
+
+int freePort() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  socklen_t len = sizeof a;
+  int port = 0;
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
+      ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0)
+    port = ntohs(a.sin_port);
+  ::close(fd);
+  return port;
+}
+
+std::string endpoint(int port) { return "tcp://127.0.0.1:" + std::to_string(port); }
+
+std::uint64_t monotonicNs() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::uint64_t>(ts.tv_sec) * 1'000'000'000ull +
+         static_cast<std::uint64_t>(ts.tv_nsec);
+}
+
+class Background {
+ public:
+  Background(const std::string& args, fs::path log, const std::string& prefix = "")
+      : log_(std::move(log)) {
+    const std::string cmd = prefix + "exec " + std::string(LS_BIN_DIR) + "/" + args + " > " +
+                            log_.string() + " 2>&1";
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+  }
+  int stop(int sig = SIGTERM) {
+    if (pid_ <= 0) return -1;
+    ::kill(pid_, sig);
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+    pid_ = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  // Waits for the process to end by itself (up to `seconds`); its exit status, -1 if killed.
+  int wait(double seconds) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (std::chrono::steady_clock::now() < until) {
+      int status = 0;
+      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return stop();
+  }
+  ~Background() { stop(); }
+  std::string log() const { return test::readFile(log_); }
+
+ private:
+  fs::path log_;
+  pid_t pid_ = -1;
+};
+
+const fs::path& recording() {
+  static const fs::path dir = [] {
+    const fs::path d = test::tempDir() / "record-rec";
+    const auto r = test::run("lightstream-server synth " + std::string(LS_DATA_DIR) +
+                             "/hdri/park.exr --frames 4 --size 256x256 --out " + d.string());
+    EXPECT_EQ(r.status, 0) << r.err;
+    return d;
+  }();
+  return dir;
+}
+
+std::string serveArgs(int port, const std::string& extra) {
+  const fs::path& d = recording();
+  return "lightstream-server serve --source 'files:" + (d / "frame_*.png").string() +
+         "' --loop --lens " + (d / "lens.yaml").string() + " --response " +
+         (d / "response.yaml").string() + " --bind " + endpoint(port) +
+         " --fps 30 --lights 256 " + extra;
+}
+
+struct Msg {
+  std::string topic, payload;
+  std::uint64_t logTimeNs = 0;
+};
+std::vector<Msg> readTake(const fs::path& p, record::McapReadResult* result = nullptr) {
+  std::vector<Msg> out;
+  Result<std::unique_ptr<record::McapReader>> r = record::McapReader::open(p);
+  EXPECT_TRUE(r.ok()) << (r.ok() ? "" : r.error());
+  if (!r) return out;
+  const record::McapReadResult res = r.value()->read([&](const record::McapMessageView& m) {
+    out.push_back({m.channel->topic,
+                   std::string(reinterpret_cast<const char*>(m.data.data()), m.data.size()),
+                   m.logTimeNs});
+    return true;
+  });
+  if (result) *result = res;
+  return out;
+}
+
+// A take recorded at the source: 60 frames of 256 lights at 30 Hz.
+const fs::path& sourceTake() {
+  static const fs::path take = [] {
+    const fs::path p = test::tempDir() / "source.mcap";
+    const auto r = test::run(serveArgs(freePort(), "--frames 60 --record " + p.string()));
+    EXPECT_EQ(r.status, 0) << r.err;
+    return p;
+  }();
+  return take;
+}
+
+TEST(RecordCli, PlayThenRecordGivesTheSamePayloadsInOrder) {
+  const std::vector<Msg> source = readTake(sourceTake());
+  ASSERT_GT(source.size(), 300u);
+  const int port = freePort();
+  const fs::path copy = test::tempDir() / "copy.mcap";
+  Background rec("lightstream-server record --connect " + endpoint(port) + " -o " + copy.string(),
+                 test::tempDir() / "rec.log");
+  const auto play = test::run("lightstream-server play " + sourceTake().string() + " --bind " +
+                              endpoint(port) + " --wait-subscriber 10");
+  ASSERT_EQ(play.status, 0) << play.err;
+  EXPECT_NE(play.err.find("lateness p50"), std::string::npos) << play.err;
+  EXPECT_EQ(rec.stop(), 0) << rec.log();
+  const std::vector<Msg> copied = readTake(copy);
+  ASSERT_EQ(copied.size(), source.size()) << rec.log();
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    ASSERT_EQ(copied[i].topic, source[i].topic) << i;
+    ASSERT_EQ(copied[i].payload, source[i].payload) << i;
+  }
+  // The original timing at rate 1: the copy's message times follow the source's within 50 ms.
+  const std::uint64_t s0 = source.front().logTimeNs, c0 = copied.front().logTimeNs;
+  double worst = 0.0;
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    const double ds = static_cast<double>(source[i].logTimeNs - s0);
+    const double dc = static_cast<double>(copied[i].logTimeNs - c0);
+    worst = std::max(worst, std::abs(dc - ds) * 1e-6);
+  }
+  EXPECT_LT(worst, 50.0) << "ms";
+  EXPECT_NE(rec.log().find("0 lost, 1 segments"), std::string::npos) << rec.log();
+}
+
+TEST(RecordCli, ListenTakesAReplayLikeALiveStream) {
+  const int port = freePort();
+  Background listen("lightstream-server listen --connect " + endpoint(port) +
+                        " --frames 40 --timeout 20",
+                    test::tempDir() / "listen.log");
+  const auto play = test::run("lightstream-server play " + sourceTake().string() + " --bind " +
+                              endpoint(port) + " --wait-subscriber 10 --rate 2");
+  ASSERT_EQ(play.status, 0) << play.err;
+  EXPECT_EQ(listen.wait(20), 0) << listen.log();
+  EXPECT_NE(listen.log().find("256 lights in 5 layers"), std::string::npos) << listen.log();
+  EXPECT_NE(listen.log().find("40 frames"), std::string::npos) << listen.log();
+}
+
+TEST(RecordCli, InspectExportAndBadInput) {
+  const auto ins = test::run("lightstream-server inspect " + sourceTake().string() + " --json");
+  ASSERT_EQ(ins.status, 0) << ins.err;
+  EXPECT_NE(ins.out.find("\"frames\": 60"), std::string::npos) << ins.out;
+  EXPECT_NE(ins.out.find("\"bad_chunks\": 0"), std::string::npos) << ins.out;
+  EXPECT_NE(ins.out.find("\"frames_lost\": 0"), std::string::npos) << ins.out;
+  const auto quick = test::run("lightstream-server inspect --quick " + sourceTake().string());
+  ASSERT_EQ(quick.status, 0) << quick.err;
+  EXPECT_NE(quick.out.find("60 frames"), std::string::npos) << quick.out;
+
+  const fs::path json = test::tempDir() / "export.json";
+  const auto ex = test::run("lightstream-server export " + sourceTake().string() + " --json " +
+                            json.string());
+  ASSERT_EQ(ex.status, 0) << ex.err;
+  const std::string text = test::readFile(json);
+  EXPECT_NE(text.find("\"frames\""), std::string::npos);
+  EXPECT_NE(text.find("\"index\": 59"), std::string::npos);
+
+  const fs::path notMcap = test::tempDir() / "not.mcap";
+  test::run("lightstream-server inspect /dev/null");  // not a regular file: an error, no hang
+  std::FILE* f = std::fopen(notMcap.c_str(), "w");
+  std::fputs("hello\n", f);
+  std::fclose(f);
+  for (const std::string cmd : {"inspect", "play", "export"}) {
+    const auto bad = test::run("lightstream-server " + cmd + " " + notMcap.string() +
+                               (cmd == "export" ? " --json /dev/null" : "") +
+                               (cmd == "play" ? " --bind tcp://127.0.0.1:1" : ""));
+    EXPECT_EQ(bad.status, 1) << cmd;
+    EXPECT_EQ(test::lineCount(bad.err), 1) << bad.err;
+    EXPECT_NE(bad.err.find("not an MCAP file"), std::string::npos) << bad.err;
+  }
+  // A flipped byte in a chunk: inspect names the chunk and fails.
+  std::string bytes = test::readFile(sourceTake());
+  Result<std::unique_ptr<record::McapReader>> r = record::McapReader::open(sourceTake());
+  ASSERT_TRUE(r.ok());
+  const record::McapChunkIndex ci = r.value()->chunkIndexes().at(0);
+  const std::size_t at = static_cast<std::size_t>(ci.chunkStartOffset + ci.chunkLength / 2);
+  bytes[at] = static_cast<char>(bytes[at] ^ 0x40);
+  const fs::path flipped = test::tempDir() / "flipped.mcap";
+  std::FILE* g = std::fopen(flipped.c_str(), "wb");
+  std::fwrite(bytes.data(), 1, bytes.size(), g);
+  std::fclose(g);
+  const auto bad = test::run("lightstream-server inspect " + flipped.string());
+  EXPECT_EQ(bad.status, 1);
+  EXPECT_NE(bad.out.find("chunk 0 at byte"), std::string::npos) << bad.out;
+  EXPECT_NE(bad.err.find("1 damaged chunk"), std::string::npos) << bad.err;
+}
+
+// kill -9 of `record` at random moments of a looping replay: recover makes every file whole,
+// and the recovered take ends less than ~1 s before the kill.
+TEST(RecordCli, KilledRecorderIsRecoveredWithAtMostASecondLost) {
+  const char* env = std::getenv("LS_KILL_RUNS");
+  const int runs = env ? std::atoi(env) : 4;
+  const int port = freePort();
+  Background player("lightstream-server play " + sourceTake().string() + " --bind " +
+                        endpoint(port) + " --loop",
+                    test::tempDir() / "loop.log");
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // the player is up
+  std::mt19937 rng(12);
+  std::uniform_int_distribution<int> ms(1500, 3500);
+  double worstLostS = 0.0;
+  for (int i = 0; i < runs; ++i) {
+    const fs::path take = test::tempDir() / ("killed-" + std::to_string(i) + ".mcap");
+    const fs::path fixed = test::tempDir() / ("killed-" + std::to_string(i) + "-fixed.mcap");
+    Background rec("lightstream-server record --connect " + endpoint(port) + " -o " + take.string(),
+                   test::tempDir() / ("killed-" + std::to_string(i) + ".log"));
+    std::this_thread::sleep_for(std::chrono::milliseconds(ms(rng)));
+    const std::uint64_t killedAt = monotonicNs();
+    rec.stop(SIGKILL);
+    const auto r = test::run("lightstream-server recover " + take.string() + " -o " + fixed.string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    record::McapReadResult res;
+    const std::vector<Msg> msgs = readTake(fixed, &res);
+    EXPECT_TRUE(res.summaryUsed);
+    EXPECT_EQ(res.badChunks, 0u);
+    ASSERT_FALSE(msgs.empty()) << "run " << i;
+    const double lost = static_cast<double>(killedAt - msgs.back().logTimeNs) * 1e-9;
+    worstLostS = std::max(worstLostS, lost);
+    EXPECT_LT(lost, 1.15) << "run " << i;
+  }
+  std::printf("kill -9 x%d: worst %.3f s lost\n", runs, worstLostS);
+}
+
+// serve --record with a file-size limit (ulimit -f, SIGXFSZ ignored): one error line, the
+// server keeps serving (a listen client still gets frames), the file so far is readable.
+TEST(RecordCli, DiskFullStopsRecordingNotServing) {
+  const int port = freePort();
+  const fs::path take = test::tempDir() / "full.mcap";
+  Background server(serveArgs(port, "--record " + take.string()), test::tempDir() / "full.log",
+                    "trap '' XFSZ; ulimit -f 64; ");  // 64 blocks of 512 bytes: 32 KiB
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  const auto listen = test::run("lightstream-server listen --connect " + endpoint(port) +
+                                " --frames 10 --timeout 10 -q");
+  EXPECT_EQ(listen.status, 0) << listen.err;
+  EXPECT_EQ(server.stop(), 0) << server.log();
+  const std::string log = server.log();
+  EXPECT_NE(log.find("record: " + take.string() + ": write failed (File too large)"),
+            std::string::npos) << log;
+  std::size_t lines = 0;
+  for (std::size_t at = log.find("record: "); at != std::string::npos; at = log.find("record: ", at + 1)) ++lines;
+  EXPECT_EQ(lines, 1u) << log;
+  EXPECT_LE(fs::file_size(take), 32u << 10);
+  record::McapReadResult res;
+  const std::vector<Msg> msgs = readTake(take, &res);
+  EXPECT_GT(msgs.size(), 0u);
+  EXPECT_EQ(res.badChunks, 0u);
+}
+
+}  // namespace
+}  // namespace ls
