@@ -1,6 +1,7 @@
 // Recording cost: McapWriter throughput (messages/s, with and without zstd) on a real stream's
 // messages (StreamWriter at 30 Hz: StreamInfo, layers, heartbeat, Stats), and the file size per
 // hour at 30 Hz for 72 / 256 / 1944 lights (counter "MB_per_hour"), and the reader's scan rate.
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -37,7 +38,7 @@ const std::vector<ls::wire::MemorySink::Message>& minuteOf(std::size_t n) {
       const double u = (static_cast<double>(i) + 0.5) / static_cast<double>(n);
       const double drift = 0.002 * f;
       s.push(glm::vec3(ls::squareToUniformHemisphere({u, std::fmod(u * 7.31 + drift, 1.0)})),
-             glm::vec3(0.5f + 0.1f * static_cast<float>(std::sin(0.1 * f + i)), 1.0f, 0.25f));
+             glm::vec3(0.5f + 0.1f * static_cast<float>(std::sin(0.1 * f + static_cast<double>(i))), 1.0f, 0.25f));
     }
     (void)w.writeFrame(s, clock);
     if (f % 30 == 29) (void)w.writeStats({});
@@ -55,7 +56,8 @@ void BM_Record(benchmark::State& state) {
   const bool zstd = state.range(1) != 0;
   const auto& messages = minuteOf(n);
   const fs::path p = benchPath();
-  std::uint64_t fileBytes = 0, count = 0;
+  std::uint64_t fileBytes = 0, count = 0, iterations = 0;
+  const auto t0 = std::chrono::steady_clock::now();
   for (auto _ : state) {
     ls::record::McapWriterOptions o;
     o.zstd = zstd;
@@ -70,7 +72,12 @@ void BM_Record(benchmark::State& state) {
     (void)w.value()->close();
     fileBytes = w.value()->counters().fileBytes;
     count += messages.size();
+    ++iterations;
   }
+  const double wallS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // Recording cost on the server's frame time: wall time per frame (30 * 60 frames a minute).
+  state.counters["us_per_frame"] =
+      iterations > 0 ? wallS * 1e6 / (static_cast<double>(iterations) * 1800.0) : 0.0;
   fs::remove(p);
   state.counters["msgs_per_s"] = benchmark::Counter(static_cast<double>(count), benchmark::Counter::kIsRate);
   state.counters["MB_per_hour"] = static_cast<double>(fileBytes) * 60.0 / 1e6;
@@ -82,6 +89,7 @@ void BM_Record(benchmark::State& state) {
 BENCHMARK(BM_Record)
     ->ArgsProduct({{72, 256, 1944}, {0, 1}})
     ->ArgNames({"lights", "zstd"})
+    ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
 void BM_ReadScan(benchmark::State& state) {
@@ -104,7 +112,7 @@ void BM_ReadScan(benchmark::State& state) {
   fs::remove(p);
   state.counters["msgs_per_s"] = benchmark::Counter(static_cast<double>(count), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_ReadScan)->Arg(0)->Arg(1)->ArgNames({"zstd"})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ReadScan)->Arg(0)->Arg(1)->ArgNames({"zstd"})->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
