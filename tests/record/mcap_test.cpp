@@ -3,6 +3,7 @@
 #include "ls/record/mcap.h"
 
 #include <csignal>
+#include <random>
 #include <set>
 #include <cstdlib>
 
@@ -196,6 +197,37 @@ TEST(McapReader, FlippedByteIsACrcErrorNamingTheChunk) {
     for (const auto& m : rb.messages) EXPECT_TRUE(originals.contains(m.topic + '\0' + m.payload));
     chunkMessages = take.sent.messages.size() - rb.messages.size();
     EXPECT_GT(chunkMessages, 0u);
+  }
+}
+
+// Random damage anywhere in the file (summary, indexes, chunk headers, payloads): the reader
+// never crashes and hands out only messages that were written.
+TEST(McapReader, RandomFlipsNeverFabricateMessages) {
+  McapWriterOptions o;
+  o.chunkBytes = 4 << 10;
+  const fs::path p = test::tempDir() / "rand.mcap";
+  const test::Take take = makeTake(p, o, 60, 72);
+  const std::string bytes = test::readFile(p);
+  std::set<std::string> originals;
+  for (const auto& m : take.sent.messages) originals.insert(m.topic + '\0' + m.payload);
+  std::mt19937 rng(7);
+  const fs::path bad = test::tempDir() / "rand-bad.mcap";
+  for (int k = 0; k < 400; ++k) {
+    std::string b = bytes;
+    const int flips = 1 + k % 4;
+    for (int f = 0; f < flips; ++f) {
+      const std::size_t at = std::uniform_int_distribution<std::size_t>(8, b.size() - 1)(rng);
+      b[at] = static_cast<char>(b[at] ^ (1 + rng() % 255));
+    }
+    test::writeFile(bad, b);
+    for (const bool summary : {true, false}) {
+      McapReadOptions ro;
+      ro.useSummary = summary;
+      test::ReadBack rb = readAll(bad, ro);
+      for (const auto& m : rb.messages) {
+        ASSERT_TRUE(originals.contains(m.topic + '\0' + m.payload)) << "iteration " << k;
+      }
+    }
   }
 }
 

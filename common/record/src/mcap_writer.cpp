@@ -219,9 +219,9 @@ std::uint16_t McapWriter::channelFor(std::string_view topic) {
   channelIds_.emplace(std::string(topic), id);
   channelCounts_.push_back(0);
   channelSeq_.push_back(0);
-  // Straight to the file, before the chunk that will hold the channel's first message: a
-  // damaged chunk never hides a channel from the chunks after it.
-  put(out);
+  // Into the chunk that holds the channel's first message, ahead of it: covered by the chunk's
+  // CRC, so damage can hide a channel (its messages are then skipped) but never rename one.
+  chunk_ += out;
   return id;
 }
 
@@ -305,19 +305,19 @@ bool McapWriter::writeMessage(std::string_view topic, std::span<const std::uint8
     return false;
   }
   trackStream(topic, payload, logTimeNs);
-  const std::uint16_t ch = channelFor(topic);
-  if (failed_) {
-    ++counters_.dropped;
-    return false;
-  }
   if (chunkOpen_ && logTimeNs >= chunkStart_ &&
       logTimeNs - chunkStart_ >= options_.chunkIntervalNs) {
     closeChunk();
+  }
+  if (failed_) {
+    ++counters_.dropped;
+    return false;
   }
   if (!chunkOpen_) {
     chunkOpen_ = true;
     chunkStart_ = chunkEnd_ = logTimeNs;
   }
+  const std::uint16_t ch = channelFor(topic);
   chunkStart_ = std::min(chunkStart_, logTimeNs);
   chunkEnd_ = std::max(chunkEnd_, logTimeNs);
   chunkIndex_[ch].emplace_back(logTimeNs, chunk_.size());
