@@ -114,6 +114,52 @@ void BM_ReadScan(benchmark::State& state) {
 }
 BENCHMARK(BM_ReadScan)->Arg(0)->Arg(1)->ArgNames({"zstd"})->UseRealTime()->Unit(benchmark::kMillisecond);
 
+// `inspect --quick` on a 1-hour take (72 lights, zstd, ~76 MB): opening the file reads the
+// footer and the summary only, so its time does not grow with the take; the full scan (what
+// `inspect` does for its CRC check) for comparison.
+const fs::path& hourTake() {
+  static const fs::path p = [] {
+    const fs::path path = fs::temp_directory_path() /
+                          ("ls-record-bench-hour-" + std::to_string(::getpid()) + ".mcap");
+    const auto& minute = minuteOf(72);
+    auto w = ls::record::McapWriter::open(path, {});
+    const std::uint64_t span = minute.back().logTimeNs - minute.front().logTimeNs + 33'333'333;
+    for (std::uint64_t k = 0; k < 60; ++k) {
+      for (const auto& m : minute) {
+        w.value()->write(m.topic, ls::wire::bytesOf(m.payload), m.logTimeNs + k * span);
+      }
+    }
+    (void)w.value()->close();
+    return path;
+  }();
+  return p;
+}
+
+void BM_InspectHourSummary(benchmark::State& state) {
+  const fs::path& p = hourTake();
+  std::uint64_t messages = 0;
+  for (auto _ : state) {
+    auto r = ls::record::McapReader::open(p);
+    messages = r.value()->statistics() ? r.value()->statistics()->messageCount : 0;
+    benchmark::DoNotOptimize(messages);
+  }
+  state.counters["messages"] = static_cast<double>(messages);
+  state.counters["file_MB"] = static_cast<double>(fs::file_size(p)) / 1e6;
+}
+BENCHMARK(BM_InspectHourSummary)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void BM_InspectHourScan(benchmark::State& state) {
+  const fs::path& p = hourTake();
+  std::uint64_t messages = 0;
+  for (auto _ : state) {
+    auto r = ls::record::McapReader::open(p);
+    messages = r.value()->read([](const ls::record::McapMessageView&) { return true; }).messages;
+  }
+  state.counters["messages"] = static_cast<double>(messages);
+  fs::remove(p);
+}
+BENCHMARK(BM_InspectHourScan)->UseRealTime()->Unit(benchmark::kMillisecond)->Iterations(2);
+
 }  // namespace
 
 BENCHMARK_MAIN();

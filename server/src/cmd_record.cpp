@@ -6,6 +6,7 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <set>
@@ -67,7 +68,16 @@ struct RecordOptions {
   double durationS = 0.0;
   bool noZstd = false;
   int highWaterMark = 1'000'000;
+  double splitMb = 0.0;  // 0: one file
 };
+
+// take.mcap -> take-000.mcap, take-001.mcap, ... (--split-mb).
+std::string splitName(const std::string& out, int part) {
+  const std::filesystem::path p(out);
+  std::filesystem::path stem = p;
+  stem.replace_extension();
+  return fmt::format("{}-{:03d}{}", stem.string(), part, p.has_extension() ? p.extension().string() : "");
+}
 
 void runRecord(RecordOptions& o) {
   if (!wire::validStreamId(o.stream)) throw UserError("--stream '" + o.stream + "': invalid id");
@@ -87,37 +97,70 @@ void runRecord(RecordOptions& o) {
   for (const std::string& t : topics) {
     if (Status st = s.subscribe(t); !st) throw UserError(st.error());
   }
+  if (o.splitMb < 0.0) throw UserError("--split-mb must be >= 0");
   record::McapWriterOptions wo;
   wo.zstd = !o.noZstd;
   wo.library = std::string("lightstream-server ") + LS_VERSION;
-  Result<std::unique_ptr<record::McapWriter>> made = record::McapWriter::open(o.out, wo);
-  if (!made) throw UserError(made.error());
-  record::McapWriter& w = *made.value();
-  w.setRecorderInfo("source", o.connect);
+  int part = 0;
+  std::string path = o.splitMb > 0.0 ? splitName(o.out, part) : o.out;
+  auto openPart = [&](const std::string& p) {
+    Result<std::unique_ptr<record::McapWriter>> made = record::McapWriter::open(p, wo);
+    if (!made) throw UserError(made.error());
+    made.value()->setRecorderInfo("source", o.connect);
+    made.value()->setRecorderInfo("part", std::to_string(part));
+    return std::move(made.value());
+  };
+  std::unique_ptr<record::McapWriter> w = openPart(path);
   spdlog::info("recording {} (stream '{}', {}) to {}", o.connect, o.stream,
                o.layers < 0 ? std::string("every topic") : fmt::format("layers 0..{}", o.layers),
-               o.out);
+               path);
+  const auto splitBytes = static_cast<std::uint64_t>(o.splitMb * 1e6);
+  std::string lastInfoTopic, lastInfo;  // each part starts with the stream's StreamInfo
   StopSignals signals;
   const std::uint64_t start = wire::monotonicNowNs();
   const auto durationNs = static_cast<std::uint64_t>(o.durationS * 1e9);
-  std::uint64_t lastLost = 0;
-  while (!gStop.load() && !w.failed()) {
+  std::uint64_t lastLost = 0, messages = 0, frames = 0, lost = 0, segments = 0;
+  auto finish = [&]() {
+    const record::McapWriterCounters c = w->counters();
+    Status st = w->close();
+    if (!st) throw UserError(st.error());
+    messages += c.messages;
+    frames += c.frames;
+    lost += c.framesLost;
+    segments += c.segments;
+    spdlog::info("recorded {} messages ({} frames, {} lost, {} segments) in {} chunks, {} to {}",
+                 c.messages, c.frames, c.framesLost, c.segments, w->counters().chunks,
+                 fmtBytes(w->counters().fileBytes), path);
+  };
+  while (!gStop.load() && !w->failed()) {
     const std::uint64_t now = wire::monotonicNowNs();
     if (durationNs > 0 && now - start >= durationNs) break;
     std::optional<net::Message> m = s.receive(std::chrono::milliseconds(50));
-    if (m) w.write(m->topic, m->payload, wire::monotonicNowNs());
-    w.tick(wire::monotonicNowNs());
-    if (w.counters().framesLost != lastLost) {
-      spdlog::warn("{}: {} frames lost so far (sequence gaps)", o.out, w.counters().framesLost);
-      lastLost = w.counters().framesLost;
+    if (m) {
+      if (wire::parseTopic(m->topic).kind == wire::TopicKind::kInfo) {
+        lastInfoTopic = m->topic;
+        lastInfo.assign(m->payload.begin(), m->payload.end());
+      }
+      w->write(m->topic, m->payload, wire::monotonicNowNs());
+    }
+    w->tick(wire::monotonicNowNs());
+    if (w->counters().framesLost != lastLost) {
+      spdlog::warn("{}: {} frames lost so far (sequence gaps)", path, w->counters().framesLost);
+      lastLost = w->counters().framesLost;
+    }
+    if (splitBytes > 0 && w->counters().fileBytes >= splitBytes) {
+      finish();
+      path = splitName(o.out, ++part);
+      w = openPart(path);
+      lastLost = 0;
+      if (!lastInfoTopic.empty()) w->write(lastInfoTopic, wire::bytesOf(lastInfo), wire::monotonicNowNs());
     }
   }
-  const record::McapWriterCounters c = w.counters();
-  Status st = w.close();
-  if (!st) throw UserError(st.error());
-  spdlog::info("recorded {} messages ({} frames, {} lost, {} segments) in {} chunks, {} to {}",
-               c.messages, c.frames, c.framesLost, c.segments, w.counters().chunks,
-               fmtBytes(w.counters().fileBytes), o.out);
+  finish();
+  if (part > 0) {
+    spdlog::info("{} parts: {} messages, {} frames, {} lost, {} segments", part + 1, messages,
+                 frames, lost, segments);
+  }
 }
 
 // ---- play ----
@@ -500,6 +543,9 @@ void addRecordCommands(CLI::App& app) {
     cmd->add_flag("--no-zstd", o->noZstd, "Store chunks uncompressed");
     cmd->add_option("--hwm", o->highWaterMark, "Receive queue, messages (0: unlimited)")
         ->capture_default_str();
+    cmd->add_option("--split-mb", o->splitMb,
+                    "Start a new file (OUT-000.mcap, OUT-001.mcap, ...) every M megabytes; each "
+                    "part begins with the stream's StreamInfo");
     cmd->callback([o] { runRecord(*o); });
   }
   {

@@ -242,13 +242,19 @@ TEST(RecordCli, KilledRecorderIsRecoveredWithAtMostASecondLost) {
                     test::tempDir() / "loop.log");
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // the player is up
   std::mt19937 rng(12);
-  std::uniform_int_distribution<int> ms(1500, 3500);
+  std::uniform_int_distribution<int> ms(0, 2500);
   double worstLostS = 0.0;
   for (int i = 0; i < runs; ++i) {
     const fs::path take = test::tempDir() / ("killed-" + std::to_string(i) + ".mcap");
     const fs::path fixed = test::tempDir() / ("killed-" + std::to_string(i) + "-fixed.mcap");
     Background rec("lightstream-server record --connect " + endpoint(port) + " -o " + take.string(),
                    test::tempDir() / ("killed-" + std::to_string(i) + ".log"));
+    // Recording for real (its first chunk is on disk), then a random moment 0..2.5 s later.
+    for (int k = 0; k < 500; ++k) {
+      std::error_code ec;
+      if (fs::exists(take, ec) && fs::file_size(take, ec) > 1000) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(ms(rng)));
     const std::uint64_t killedAt = monotonicNs();
     rec.stop(SIGKILL);
