@@ -231,6 +231,50 @@ TEST(McapReader, RandomFlipsNeverFabricateMessages) {
   }
 }
 
+// A damaged record length in the middle of an unclosed file: the scan (and recover) search
+// for the next whole chunk and read everything after the damage.
+TEST(McapReader, ScanResynchronisesAfterADamagedLength) {
+  McapWriterOptions o;
+  o.zstd = false;
+  o.chunkBytes = 4 << 10;
+  const fs::path p = test::tempDir() / "resync.mcap";
+  const test::Take take = makeTake(p, o, 60, 72);
+  McapChunkIndex ci;
+  {
+    Result<std::unique_ptr<McapReader>> r = McapReader::open(p);
+    ASSERT_TRUE(r.ok());
+    ASSERT_GT(r.value()->chunkIndexes().size(), 5u);
+    ci = r.value()->chunkIndexes()[2];
+  }
+  std::string bytes = test::readFile(p);
+  bytes[ci.chunkStartOffset + 8] = static_cast<char>(0x7F);  // the length's top byte: huge
+  const fs::path bad = test::tempDir() / "resync-bad.mcap";
+  test::writeFile(bad, bytes.substr(0, bytes.size() - 100));  // and no summary
+  test::ReadBack rb = readAll(bad);
+  EXPECT_FALSE(rb.result.summaryUsed);
+  ASSERT_FALSE(rb.result.issues.empty());
+  EXPECT_NE(rb.result.issues[0].message.find("searching the rest"), std::string::npos);
+  // Every message but chunk 2's, in order.
+  const test::ReadBack whole = readAll(p);
+  std::size_t inChunk2 = 0;
+  for (std::size_t i = 0; i < whole.messages.size(); ++i) {
+    if (whole.messages[i].logTimeNs >= ci.messageStartTime &&
+        whole.messages[i].logTimeNs <= ci.messageEndTime) {
+      ++inChunk2;
+    }
+  }
+  EXPECT_GT(inChunk2, 0u);
+  EXPECT_GE(rb.messages.size() + inChunk2 + 20, take.sent.messages.size());
+  EXPECT_LT(rb.messages.size(), take.sent.messages.size());
+  std::set<std::string> originals;
+  for (const auto& m : take.sent.messages) originals.insert(m.topic + '\0' + m.payload);
+  for (const auto& m : rb.messages) EXPECT_TRUE(originals.contains(m.topic + '\0' + m.payload));
+  const fs::path fixed = test::tempDir() / "resync-fixed.mcap";
+  Result<RecoverReport> rep = recover(bad, fixed);
+  ASSERT_TRUE(rep.ok()) << rep.error();
+  EXPECT_EQ(readAll(fixed).messages.size(), rb.messages.size());
+}
+
 // A recorder killed before close: the file has no summary; a scan reads every written chunk.
 TEST(McapReader, UnclosedFileIsScanned) {
   const fs::path p = test::tempDir() / "open.mcap";

@@ -260,8 +260,9 @@ void McapReader::scanMetadataFromSummary(std::uint64_t offset, std::uint64_t len
 
 bool McapReader::chunkMessages(std::uint64_t offset, std::uint64_t index, McapReadResult& result,
                                const std::function<bool(const McapMessageView&)>& onMessage,
-                               bool& stop) {
+                               bool& stop, bool resync) {
   auto issue = [&](std::string m) {
+    if (resync) return false;
     if (result.issues.size() < kMaxIssues) {
       result.issues.push_back({offset, "chunk " + std::to_string(index) + " at byte " +
                                            std::to_string(offset) + ": " + std::move(m)});
@@ -302,6 +303,7 @@ bool McapReader::chunkMessages(std::uint64_t offset, std::uint64_t index, McapRe
   } else {
     return issue("unsupported compression '" + compression + "'");
   }
+  if (resync && crc == 0) return issue("no CRC");
   if (crc != 0) {
     const std::uint32_t got = crc32Update(0, records.data(), records.size());
     if (got != crc) {
@@ -355,6 +357,42 @@ bool McapReader::chunkMessages(std::uint64_t offset, std::uint64_t index, McapRe
   return true;
 }
 
+std::optional<std::uint64_t> McapReader::nextChunkCandidate(std::uint64_t from) {
+  // A chunk record: opcode 6, a length that fits, a header whose compression is "" or "zstd"
+  // and whose records length closes the record exactly. Searched in 1 MiB windows.
+  constexpr std::size_t kWindow = 1u << 20;
+  constexpr std::uint64_t kHead = 9 + 8 + 8 + 8 + 4 + 4;
+  std::string window;
+  for (std::uint64_t base = from; base + kHead <= size_; base += kWindow) {
+    const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(kWindow + kHead + 12, size_ - base));
+    window.resize(n);
+    if (!readAt(base, window.data(), n)) return std::nullopt;
+    for (std::size_t i = 0; i < std::min(kWindow, n) && i + kHead <= n; ++i) {
+      if (static_cast<std::uint8_t>(window[i]) != static_cast<std::uint8_t>(Op::kChunk)) continue;
+      Cursor c(reinterpret_cast<const std::uint8_t*>(window.data()) + i + 1, n - i - 1);
+      const auto len = c.get<std::uint64_t>();
+      const std::uint64_t at = base + i;
+      if (len > kMaxChunkBytes || len > size_ - at - 9 || len < kHead - 9 + 8) continue;
+      c.get<std::uint64_t>();
+      c.get<std::uint64_t>();
+      const auto uncompressed = c.get<std::uint64_t>();
+      c.get<std::uint32_t>();
+      const auto compLen = c.get<std::uint32_t>();
+      if (!c.ok() || uncompressed > kMaxChunkBytes || (compLen != 0 && compLen != 4)) continue;
+      const std::uint64_t fixed = 8 + 8 + 8 + 4 + 4 + compLen + 8;
+      if (len < fixed) continue;
+      if (compLen == 4) {
+        const std::string_view name = c.bytes(4);
+        if (!c.ok() || name != "zstd") continue;
+      }
+      const auto recordsLen = c.get<std::uint64_t>();
+      if (!c.ok() || recordsLen != len - fixed) continue;
+      return at;
+    }
+  }
+  return std::nullopt;
+}
+
 McapReadResult McapReader::read(const std::function<bool(const McapMessageView&)>& onMessage,
                                 McapReadOptions options) {
   McapReadResult result;
@@ -390,10 +428,32 @@ McapReadResult McapReader::read(const std::function<bool(const McapMessageView&)
     Cursor h(head, 9);
     const auto op = h.get<std::uint8_t>();
     const auto len = h.get<std::uint64_t>();
-    if (len > size_ - pos - 9) {
-      issue(pos, "truncated record (opcode " + std::to_string(op) + ") at byte " +
-                     std::to_string(pos) + ": the file ends inside it");
-      break;
+    if (len > size_ - pos - 9 || op == 0 || op > static_cast<std::uint8_t>(Op::kDataEnd)) {
+      issue(pos, (op == 0 || op > static_cast<std::uint8_t>(Op::kDataEnd)
+                      ? "unknown record (opcode " + std::to_string(op) + ") at byte "
+                      : "truncated record (opcode " + std::to_string(op) + ") at byte ") +
+                     std::to_string(pos) + ": searching the rest of the file for whole chunks");
+      // Damage or truncation: search for the next whole chunk whose CRC holds; the scan goes
+      // on record by record after it. Every candidate moves the search forward.
+      bool found = false;
+      std::uint64_t from = pos + 1;
+      while (!stop) {
+        const std::optional<std::uint64_t> at = nextChunkCandidate(from);
+        if (!at) break;
+        if (chunkMessages(*at, chunkNo, result, onMessage, stop, true)) {
+          ++chunkNo;
+          std::uint8_t h2[9];
+          (void)readAt(*at, h2, 9);
+          Cursor hc(h2 + 1, 8);
+          pos = *at + 9 + hc.get<std::uint64_t>();
+          result.validBytes = pos;
+          found = true;
+          break;
+        }
+        from = *at + 1;
+      }
+      if (!found) break;
+      continue;
     }
     const std::uint64_t next = pos + 9 + len;
     switch (static_cast<Op>(op)) {

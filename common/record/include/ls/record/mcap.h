@@ -307,8 +307,13 @@ class McapReader {
   McapReader() = default;
   bool readAt(std::uint64_t offset, void* out, std::size_t size);
   void readSummary();
+  // `resync`: a candidate found by searching damaged bytes: it must carry a CRC that holds,
+  // and a candidate that fails is not reported.
   bool chunkMessages(std::uint64_t offset, std::uint64_t index, McapReadResult& result,
-                     const std::function<bool(const McapMessageView&)>& onMessage, bool& stop);
+                     const std::function<bool(const McapMessageView&)>& onMessage, bool& stop,
+                     bool resync = false);
+  // The next offset >= from that starts a plausible chunk record, or nullopt.
+  std::optional<std::uint64_t> nextChunkCandidate(std::uint64_t from);
   void scanMetadataFromSummary(std::uint64_t offset, std::uint64_t length);
 
   int fd_ = -1;
