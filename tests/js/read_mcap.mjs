@@ -1,7 +1,9 @@
 // The independent judge of lightstream's recordings: reads an MCAP file with the official
 // TypeScript reader (@mcap/core, @mcap/nodejs; zstd through @mcap/support) and prints what it
 // found as JSON: schemas, channels, message counts, and every message's log/publish time and
-// payload hash (FNV-1a, 32 bit), so a test can compare it with lightstream's own reader.
+// payload hash (FNV-1a, 32 bit), so a test can compare it with lightstream's own reader. Every
+// payload is also decoded with protobufjs from the schema the file embeds (its
+// FileDescriptorSet): decode errors are counted and the `sequence` field is printed.
 //
 //   node read_mcap.mjs FILE [--stream]
 // Indexed reading (the summary) when the file has one, else (or with --stream) the streaming
@@ -11,6 +13,8 @@ import { open, readFile } from "node:fs/promises";
 import { McapIndexedReader, McapStreamReader } from "@mcap/core";
 import { FileHandleReadable } from "@mcap/nodejs";
 import { loadDecompressHandlers } from "@mcap/support";
+import protobuf from "protobufjs";
+import descriptor from "protobufjs/ext/descriptor/index.js";
 
 function fnv1a(bytes) {
   let h = 0x811c9dc5;
@@ -41,6 +45,7 @@ async function main() {
       publish_time: m.publishTime.toString(),
       bytes: m.data.byteLength,
       hash: fnv1a(m.data),
+      data: m.data,
     });
   };
 
@@ -77,11 +82,37 @@ async function main() {
     }
   }
 
+  // Decoders from the embedded schemas (one protobufjs Root per schema record).
+  const types = new Map();
+  let decodeErrors = 0;
+  for (const [id, s] of schemas) {
+    try {
+      const root = protobuf.Root.fromDescriptor(descriptor.FileDescriptorSet.decode(s.data));
+      types.set(id, root.lookupType(s.name));
+    } catch (e) {
+      console.error(`schema ${s.name}: ${e}`);
+      decodeErrors++;
+    }
+  }
   const counts = {};
   for (const m of messages) {
-    const topic = channels.get(m.channel)?.topic ?? `#${m.channel}`;
+    const ch = channels.get(m.channel);
+    const topic = ch?.topic ?? `#${m.channel}`;
     counts[topic] = (counts[topic] ?? 0) + 1;
     m.topic = topic;
+    const type = ch ? types.get(ch.schemaId) : undefined;
+    m.decoded_sequence = null;
+    if (!type) {
+      decodeErrors++;
+    } else {
+      try {
+        const msg = type.decode(m.data);
+        if (type.fields.sequence) m.decoded_sequence = String(msg.sequence ?? 0);
+      } catch (e) {
+        decodeErrors++;
+      }
+    }
+    delete m.data;
   }
   const out = {
     mode,
@@ -92,6 +123,7 @@ async function main() {
       id: c.id, topic: c.topic, schema_id: c.schemaId, message_encoding: c.messageEncoding,
     })),
     message_count: messages.length,
+    decode_errors: decodeErrors,
     counts,
     statistics: indexed?.statistics
       ? { message_count: indexed.statistics.messageCount.toString(),

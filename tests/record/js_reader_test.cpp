@@ -1,7 +1,8 @@
 // The official MCAP TypeScript reader (tests/js: @mcap/core + @mcap/nodejs, run with node)
 // against our writer: it must open our files with and without zstd, and a file whose summary is
 // missing, and agree with our reader on schemas, channels, message counts, log and publish
-// times and payload bytes (FNV-1a of every payload).
+// times and payload bytes (FNV-1a of every payload); protobufjs decodes every payload with the
+// schema the file embeds and finds the same sequence numbers as our decoders.
 #include <algorithm>
 #include <cstdio>
 #include <tuple>
@@ -9,6 +10,8 @@
 #include <nlohmann/json.hpp>
 #include <gtest/gtest.h>
 
+#include "ls/wire/frame.h"
+#include "ls/wire/topic.h"
 #include "record/record_test_util.h"
 
 namespace ls::record {
@@ -31,13 +34,30 @@ struct Msg {
   std::uint32_t sequence = 0;
   std::size_t bytes = 0;
   std::uint32_t hash = 0;
+  std::string sequenceField;  ///< the payload's `sequence`, decoded ("" for StreamInfo)
   auto key() const { return std::tie(log, topic, sequence); }
   bool operator<(const Msg& o) const { return key() < o.key(); }
   bool operator==(const Msg& o) const {
     return topic == o.topic && log == o.log && publish == o.publish && sequence == o.sequence &&
-           bytes == o.bytes && hash == o.hash;
+           bytes == o.bytes && hash == o.hash && sequenceField == o.sequenceField;
   }
 };
+
+// The `sequence` field through our own decoders ("" for StreamInfo, which has none).
+std::string sequenceOf(std::string_view topic, std::span<const std::uint8_t> data) {
+  switch (wire::parseTopic(topic).kind) {
+    case wire::TopicKind::kLayer:
+      if (Result<wire::DecodedLayer> d = wire::decodeLayer(data)) return std::to_string(d->meta.sequence);
+      return "?";
+    case wire::TopicKind::kHeartbeat:
+      if (Result<wire::HeartbeatData> d = wire::decodeHeartbeat(data)) return std::to_string(d->sequence);
+      return "?";
+    case wire::TopicKind::kStats:
+      if (Result<wire::StatsData> d = wire::decodeStats(data)) return std::to_string(d->sequence);
+      return "?";
+    default: return "";
+  }
+}
 
 std::string run(const std::string& cmd, int& status) {
   std::string out;
@@ -79,7 +99,7 @@ class JsReader : public ::testing::Test {
     std::vector<Msg> ours;
     const McapReadResult res = r.value()->read([&](const McapMessageView& m) {
       ours.push_back({m.channel->topic, m.logTimeNs, m.publishTimeNs, m.sequence, m.data.size(),
-                      fnv1a(m.data)});
+                      fnv1a(m.data), sequenceOf(m.channel->topic, m.data)});
       return true;
     });
     EXPECT_EQ(res.badChunks, 0u);
@@ -112,9 +132,13 @@ class JsReader : public ::testing::Test {
                         std::stoull(m["log_time"].get<std::string>()),
                         std::stoull(m["publish_time"].get<std::string>()),
                         m["sequence"].get<std::uint32_t>(), m["bytes"].get<std::size_t>(),
-                        m["hash"].get<std::uint32_t>()});
+                        m["hash"].get<std::uint32_t>(),
+                        m["decoded_sequence"].is_null()
+                            ? std::string()
+                            : m["decoded_sequence"].get<std::string>()});
     }
     ASSERT_EQ(j["message_count"].get<std::size_t>(), ours.size());
+    EXPECT_EQ(j["decode_errors"].get<int>(), 0) << "protobufjs could not decode with the schema";
     std::sort(ours.begin(), ours.end());
     std::sort(theirs.begin(), theirs.end());
     ASSERT_EQ(theirs.size(), ours.size());
