@@ -134,7 +134,7 @@ TEST(McapReader, TruncationAtManyPointsNeverCrashesNorShrinks) {
   const test::Take take = makeTake(p, o, 90, 72);
   const std::string bytes = test::readFile(p);
   const char* env = std::getenv("LS_TRUNCATE_POINTS");
-  const std::size_t points = env ? static_cast<std::size_t>(std::atol(env)) : 2000;
+  const std::size_t points = env ? static_cast<std::size_t>(std::atol(env)) : 10000;
   const fs::path cut = test::tempDir() / "cut.mcap";
   const fs::path fixed = test::tempDir() / "cut-fixed.mcap";
   std::size_t last = 0, recovered = 0;
@@ -151,7 +151,7 @@ TEST(McapReader, TruncationAtManyPointsNeverCrashesNorShrinks) {
     expectPrefix(rb.messages, take.sent.messages);
     ASSERT_GE(rb.messages.size(), last) << "prefix " << len;
     last = rb.messages.size();
-    if (k % 50 == 0) {
+    if (k % (points / 50 + 1) == 0) {
       Result<RecoverReport> rep = recover(cut, fixed);
       ASSERT_TRUE(rep.ok()) << rep.error();
       test::ReadBack again = readAll(fixed);
