@@ -100,6 +100,8 @@ void runRecord(RecordOptions& o) {
   if (o.splitMb < 0.0) throw UserError("--split-mb must be >= 0");
   record::McapWriterOptions wo;
   wo.zstd = !o.noZstd;
+  // 0.9 s: with the 50 ms receive poll and the write, a kill -9 loses at most about 1 s.
+  wo.chunkIntervalNs = 900'000'000;
   wo.library = std::string("lightstream-server ") + LS_VERSION;
   int part = 0;
   std::string path = o.splitMb > 0.0 ? splitName(o.out, part) : o.out;
@@ -173,7 +175,7 @@ struct PlayOptions {
   double startS = 0.0;
   double endS = 0.0;  // 0: to the end
   double waitSubscriberS = 0.0;
-  bool quiet = false;
+  double maxGapS = 10.0;  // a longer pause in the take is shortened to this
 };
 
 void runPlay(PlayOptions& o) {
@@ -240,6 +242,10 @@ void runPlay(PlayOptions& o) {
   do {
     const Clock::time_point t0 = Clock::now();
     bool infoSent = false;
+    // Pauses longer than --max-gap (or a damaged time far ahead) are cut short: skippedNs is
+    // taken off the schedule, so play never waits on a time from the file for long.
+    const auto maxGapNs = static_cast<std::uint64_t>(o.maxGapS * 1e9);
+    std::uint64_t prevLog = startNs, skippedNs = 0;
     std::string pendingTopic = infoTopic, pendingInfo = infoPayload;
     record::McapReadResult res = reader->read([&](const record::McapMessageView& m) {
       if (gStop.load()) return false;
@@ -252,9 +258,17 @@ void runPlay(PlayOptions& o) {
         return true;
       }
       if (m.logTimeNs > endNs) return false;
+      if (m.logTimeNs > prevLog && m.logTimeNs - prevLog > maxGapNs) {
+        const std::uint64_t cut = m.logTimeNs - prevLog - maxGapNs;
+        spdlog::warn("{}: a {:.1f} s pause in the take, played as {:g} s", o.path,
+                     static_cast<double>(m.logTimeNs - prevLog) * 1e-9, o.maxGapS);
+        skippedNs += cut;
+      }
+      prevLog = std::max(prevLog, m.logTimeNs);
       if (rate > 0.0) {
+        const std::uint64_t at = m.logTimeNs - startNs >= skippedNs ? m.logTimeNs - startNs - skippedNs : 0;
         const auto due = t0 + std::chrono::nanoseconds(static_cast<std::int64_t>(
-                                  static_cast<double>(m.logTimeNs - startNs) / rate));
+                                  static_cast<double>(at) / rate));
         for (Clock::time_point now = Clock::now(); now < due && !gStop.load(); now = Clock::now()) {
           const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(due - now);
           if (left.count() >= 2) {
@@ -560,6 +574,9 @@ void addRecordCommands(CLI::App& app) {
     cmd->add_option("--end", o->endS, "Stop this many seconds into the take");
     cmd->add_option("--wait-subscriber", o->waitSubscriberS,
                     "Wait up to this many seconds for a first subscriber before playing");
+    cmd->add_option("--max-gap", o->maxGapS, "Play a longer pause of the take as this many seconds")
+        ->capture_default_str()
+        ->check(CLI::Range(0.0, 3600.0));
     cmd->callback([o] { runPlay(*o); });
   }
   {
