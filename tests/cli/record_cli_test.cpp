@@ -232,6 +232,31 @@ TEST(RecordCli, InspectExportAndBadInput) {
   EXPECT_NE(bad.err.find("1 damaged chunk"), std::string::npos) << bad.err;
 }
 
+// A take with a 30 s pause (or a damaged time far ahead): --max-gap plays it as 0.2 s.
+TEST(RecordCli, PlayShortensLongPauses) {
+  const fs::path p = test::tempDir() / "gap.mcap";
+  const std::vector<Msg> source = readTake(sourceTake());
+  {
+    Result<std::unique_ptr<record::McapWriter>> w = record::McapWriter::open(p, {});
+    ASSERT_TRUE(w.ok());
+    for (std::size_t i = 0; i < source.size(); ++i) {
+      const std::uint64_t shift = i >= source.size() / 2 ? 30'000'000'000ull : 0;
+      w.value()->write(source[i].topic,
+                       {reinterpret_cast<const std::uint8_t*>(source[i].payload.data()),
+                        source[i].payload.size()},
+                       source[i].logTimeNs + shift);
+    }
+    ASSERT_TRUE(w.value()->close().ok());
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto play = test::run("lightstream-server play " + p.string() + " --bind " +
+                              endpoint(freePort()) + " --max-gap 0.2");
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(play.status, 0) << play.err;
+  EXPECT_NE(play.err.find("pause in the take"), std::string::npos) << play.err;
+  EXPECT_LT(s, 10.0);
+}
+
 // kill -9 of `record` at random moments of a looping replay: recover makes every file whole,
 // and the recovered take ends less than ~1 s before the kill.
 TEST(RecordCli, KilledRecorderIsRecoveredWithAtMostASecondLost) {
