@@ -295,7 +295,7 @@ TEST(RecordCli, KilledRecorderIsRecoveredWithAtMostASecondLost) {
     const double lost = static_cast<double>(killedAt - msgs.back().logTimeNs) * 1e-9;
     worstLostS = std::max(worstLostS, lost);
     lostS.push_back(lost);
-    EXPECT_LT(lost, 1.2) << "run " << i;  // the 1 s chunk interval + the 50 ms receive poll
+    EXPECT_LT(lost, 1.1) << "run " << i;  // record's 0.9 s chunks + poll + write, CI slack
   }
   std::sort(lostS.begin(), lostS.end());
   std::printf("kill -9 x%d: every file recovered; lost median %.3f s, worst %.3f s\n", runs,
