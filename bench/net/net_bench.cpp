@@ -7,6 +7,7 @@
 #include <thread>
 #include <vector>
 
+#include "ls/net/context.h"
 #include "ls/net/publisher.h"
 #include "ls/net/subscriber.h"
 #include "ls/wire/topic.h"
@@ -16,8 +17,15 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
 
+// The benchmarks' one context (inproc endpoints connect only within a context); never
+// destroyed, so the order of static destruction does not matter.
+ls::net::Context& benchContext() {
+  static auto* context = new ls::net::Context();
+  return *context;
+}
+
 std::unique_ptr<ls::net::Publisher> bindPublisher(const std::string& endpoint) {
-  auto pub = ls::net::Publisher::bind(endpoint);
+  auto pub = ls::net::Publisher::bind(benchContext(), endpoint);
   if (!pub.ok()) return nullptr;
   return std::move(pub.value());
 }
@@ -45,7 +53,7 @@ void BM_Latency(benchmark::State& state, const char* endpoint) {
   if (bindTo.starts_with("inproc://")) bindTo += std::to_string(run++);
   auto pub = bindPublisher(bindTo);
   if (!pub) return state.SkipWithError("bind failed");
-  auto subResult = ls::net::Subscriber::connect(pub->endpoint());
+  auto subResult = ls::net::Subscriber::connect(benchContext(), pub->endpoint());
   if (!subResult.ok()) return state.SkipWithError("connect failed");
   auto& sub = *subResult.value();
   (void)sub.subscribe("");
@@ -78,7 +86,7 @@ void BM_PublishTime(benchmark::State& state) {
   const auto n = static_cast<std::size_t>(state.range(0));
   std::vector<std::unique_ptr<ls::net::Subscriber>> subs;
   for (std::size_t i = 0; i < n; ++i) {
-    auto s = ls::net::Subscriber::connect(pub->endpoint());
+    auto s = ls::net::Subscriber::connect(benchContext(), pub->endpoint());
     if (!s.ok()) return state.SkipWithError("connect failed");
     (void)s.value()->subscribe("");
     subs.push_back(std::move(s.value()));

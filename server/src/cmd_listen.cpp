@@ -51,7 +51,9 @@ void runListen(ListenOptions& o) {
   co.budget.layers = o.layers >= 0 ? o.layers + 1 : 0;
   co.budget.bytesPerSecond = o.rate;
   co.subscriber.curve = curveOptions(o);
-  Result<std::unique_ptr<net::StreamClient>> connected = net::StreamClient::connect(o.connect, co);
+  net::Context context;  // outlives the client (declared before it)
+  Result<std::unique_ptr<net::StreamClient>> connected =
+      net::StreamClient::connect(context, o.connect, co);
   if (!connected) throw UserError(connected.error());
   net::StreamClient& client = *connected.value();
 

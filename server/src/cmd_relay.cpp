@@ -24,7 +24,8 @@ struct RelayCliOptions {
 };
 
 void runRelay(const RelayCliOptions& o) {
-  Result<std::unique_ptr<net::Relay>> relay = net::Relay::start(o.connect, o.bind, {});
+  net::Context context;  // outlives the relay (declared before it)
+  Result<std::unique_ptr<net::Relay>> relay = net::Relay::start(context, o.connect, o.bind, {});
   if (!relay) throw UserError(relay.error());
   spdlog::info("relaying {} -> {}", o.connect, relay.value()->endpoint());
   gRelayStop.store(false);

@@ -85,7 +85,8 @@ void runServe(ServeOptions& o) {
   net::PublisherOptions po;
   po.stream = o.stream;
   po.curve = curveOptions(o);
-  Result<std::unique_ptr<net::Publisher>> bound = net::Publisher::bind(o.bind, po);
+  net::Context context;  // outlives the publisher (declared before it)
+  Result<std::unique_ptr<net::Publisher>> bound = net::Publisher::bind(context, o.bind, po);
   if (!bound) throw UserError(bound.error());
   net::Publisher& pub = *bound.value();
 

@@ -7,7 +7,7 @@
 #include <fstream>
 #include <zmq.hpp>
 
-#include "ls/net/context.h"
+#include "ls/net/internal/zmq_context.h"
 #include "ls/net/publisher.h"
 #include "ls/net/subscriber.h"
 #include "ls/wire/topic.h"
@@ -78,12 +78,12 @@ TEST(Curve, KeygenWritesSecretAndPublicFiles) {
 TEST(Curve, InvalidOptionsAreErrors) {
   PublisherOptions po;
   po.curve = CurveServerOptions{"not a key", {}};
-  EXPECT_FALSE(Publisher::bind("tcp://127.0.0.1:*", po).ok());
+  EXPECT_FALSE(Publisher::bind(testContext(), "tcp://127.0.0.1:*", po).ok());
   po.curve = CurveServerOptions{pair().secretKey, {"bad client key"}};
-  EXPECT_FALSE(Publisher::bind("tcp://127.0.0.1:*", po).ok());
+  EXPECT_FALSE(Publisher::bind(testContext(), "tcp://127.0.0.1:*", po).ok());
   SubscriberOptions so;
   so.curve = CurveClientOptions{pair(), "bad server key"};
-  EXPECT_FALSE(Subscriber::connect("tcp://127.0.0.1:1", so).ok());
+  EXPECT_FALSE(Subscriber::connect(testContext(), "tcp://127.0.0.1:1", so).ok());
 }
 
 // Counts every message that arrives within `quiet` of the previous one.
@@ -99,7 +99,7 @@ TEST(Curve, OnlyAllowlistedKeysReceive) {
   PublisherOptions po;
   po.sendHighWaterMark = 2000;  // none of the 1000 may be dropped
   po.curve = CurveServerOptions{server.secretKey, {listed.publicKey}};
-  auto pub = take(Publisher::bind("tcp://127.0.0.1:*", po));
+  auto pub = take(Publisher::bind(testContext(), "tcp://127.0.0.1:*", po));
   ASSERT_TRUE(pub);
   const std::string endpoint = pub->endpoint();
 
@@ -107,7 +107,7 @@ TEST(Curve, OnlyAllowlistedKeysReceive) {
     SubscriberOptions so;
     so.receiveHighWaterMark = 2000;
     so.curve = std::move(curve);
-    auto sub = take(Subscriber::connect(endpoint, so));
+    auto sub = take(Subscriber::connect(testContext(), endpoint, so));
     if (sub) {
       EXPECT_TRUE(sub->subscribe("").ok());
     }
@@ -117,7 +117,7 @@ TEST(Curve, OnlyAllowlistedKeysReceive) {
   auto stranger = client(CurveClientOptions{unlisted, server.publicKey});
   auto wrongServer = client(CurveClientOptions{listed, unlisted.publicKey});  // pins another
   auto plainNull = client(std::nullopt);
-  zmq::socket_t plain(context(), zmq::socket_type::sub);
+  zmq::socket_t plain(internal::zmqContext(testContext()), zmq::socket_type::sub);
   plain.set(zmq::sockopt::linger, 0);
   plain.set(zmq::sockopt::plain_username, "user");
   plain.set(zmq::sockopt::plain_password, "pass");
@@ -161,14 +161,14 @@ TEST(Curve, TwoServersShareOneZapHandlerWithTheirOwnAllowlists) {
   PublisherOptions o1, o2;
   o1.curve = CurveServerOptions{s1.secretKey, {c1.publicKey}};
   o2.curve = CurveServerOptions{s2.secretKey, {c2.publicKey}};
-  auto p1 = take(Publisher::bind("tcp://127.0.0.1:*", o1));
-  auto p2 = take(Publisher::bind("tcp://127.0.0.1:*", o2));
+  auto p1 = take(Publisher::bind(testContext(), "tcp://127.0.0.1:*", o1));
+  auto p2 = take(Publisher::bind(testContext(), "tcp://127.0.0.1:*", o2));
   ASSERT_TRUE(p1 && p2);
   SubscriberOptions so;
   so.curve = CurveClientOptions{c2, s1.publicKey};  // c2 is listed on server 2, not server 1
-  auto cross = take(Subscriber::connect(p1->endpoint(), so));
+  auto cross = take(Subscriber::connect(testContext(), p1->endpoint(), so));
   so.curve = CurveClientOptions{c1, s1.publicKey};
-  auto own = take(Subscriber::connect(p1->endpoint(), so));
+  auto own = take(Subscriber::connect(testContext(), p1->endpoint(), so));
   ASSERT_TRUE(cross && own);
   ASSERT_TRUE(cross->subscribe("").ok());
   ASSERT_TRUE(own->subscribe("").ok());

@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include "ls/net/context.h"
 #include "ls/net/publisher.h"
 
 namespace ls::net::test {
@@ -34,6 +35,13 @@ inline std::uint64_t payloadSeq(const std::vector<std::uint8_t>& p) {
 
 inline bool payloadIntact(const std::vector<std::uint8_t>& p, std::size_t size) {
   return p.size() == std::max<std::size_t>(size, 8) && p == makePayload(payloadSeq(p), size);
+}
+
+/// The Context of this test executable's sockets (inproc:// endpoints need one shared context).
+/// Never destroyed, so a test that fails with sockets still open cannot hang the exit.
+inline Context& testContext() {
+  static auto* context = new Context();
+  return *context;
 }
 
 /// The object of a successful Result, or null after recording the error as a test failure.

@@ -8,7 +8,7 @@
 #include <thread>
 #include <zmq.hpp>
 
-#include "ls/net/context.h"
+#include "ls/net/internal/zmq_context.h"
 #include "ls/net/publisher.h"
 #include "ls/net/subscriber.h"
 #include "ls/wire/topic.h"
@@ -22,13 +22,13 @@ using std::chrono::duration;
 using std::chrono::microseconds;
 
 std::unique_ptr<Publisher> bindOrDie(const std::string& endpoint, PublisherOptions o = {}) {
-  auto pub = Publisher::bind(endpoint, std::move(o));
+  auto pub = Publisher::bind(testContext(), endpoint, std::move(o));
   EXPECT_TRUE(pub.ok()) << (pub.ok() ? "" : pub.error());
   return pub.ok() ? std::move(pub.value()) : nullptr;
 }
 
 std::unique_ptr<Subscriber> connectOrDie(const std::string& endpoint, SubscriberOptions o = {}) {
-  auto sub = Subscriber::connect(endpoint, std::move(o));
+  auto sub = Subscriber::connect(testContext(), endpoint, std::move(o));
   EXPECT_TRUE(sub.ok()) << (sub.ok() ? "" : sub.error());
   return sub.ok() ? std::move(sub.value()) : nullptr;
 }
@@ -73,13 +73,13 @@ INSTANTIATE_TEST_SUITE_P(Transports, Delivery,
                          ::testing::Values("inproc://ls-pubsub-delivery", "tcp://127.0.0.1:*"));
 
 TEST(PubSub, BindErrorsAreValues) {
-  auto bad = Publisher::bind("nonsense://x");
+  auto bad = Publisher::bind(testContext(), "nonsense://x");
   EXPECT_FALSE(bad.ok());
   EXPECT_FALSE(bad.error().empty());
   auto first = bindOrDie("inproc://ls-pubsub-twice");
-  auto second = Publisher::bind("inproc://ls-pubsub-twice");
+  auto second = Publisher::bind(testContext(), "inproc://ls-pubsub-twice");
   EXPECT_FALSE(second.ok());
-  auto sub = Subscriber::connect("nonsense://x");
+  auto sub = Subscriber::connect(testContext(), "nonsense://x");
   EXPECT_FALSE(sub.ok());
 }
 
@@ -94,7 +94,7 @@ TEST(PubSub, LayerFilteringSavesTheBytesOfUnsubscribedLayers) {
   ASSERT_TRUE(low->subscribe(wire::topicForLayer("s", 0)).ok());
   ASSERT_TRUE(low->subscribe(wire::topicForLayer("s", 1)).ok());
   ASSERT_TRUE(all->subscribe(wire::topicForStream("s")).ok());
-  zmq::socket_t tap(context(), zmq::socket_type::xsub);
+  zmq::socket_t tap(internal::zmqContext(testContext()), zmq::socket_type::xsub);
   tap.set(zmq::sockopt::linger, 0);
   tap.connect(pub->endpoint());
   for (int k : {0, 1}) {
@@ -327,7 +327,7 @@ TEST(PubSub, ResumesAfterServerRestart) {
   auto t0 = Clock::now();
   std::unique_ptr<Publisher> restarted;
   while (!restarted && Clock::now() - t0 < milliseconds(5000)) {
-    auto r = Publisher::bind(endpoint);
+    auto r = Publisher::bind(testContext(), endpoint);
     if (r.ok()) restarted = std::move(r.value());
     else std::this_thread::sleep_for(milliseconds(20));
   }

@@ -17,13 +17,13 @@ namespace {
 using namespace ls::net::test;
 
 TEST(Relay, TwoHopsCarryOnlySubscribedLayers) {
-  auto pub = take(Publisher::bind("tcp://127.0.0.1:*"));
+  auto pub = take(Publisher::bind(testContext(), "tcp://127.0.0.1:*"));
   ASSERT_TRUE(pub);
-  auto hop1 = take(Relay::start(pub->endpoint(), "tcp://127.0.0.1:*"));
+  auto hop1 = take(Relay::start(testContext(), pub->endpoint(), "tcp://127.0.0.1:*"));
   ASSERT_TRUE(hop1);
-  auto hop2 = take(Relay::start(hop1->endpoint(), "tcp://127.0.0.1:*"));
+  auto hop2 = take(Relay::start(testContext(), hop1->endpoint(), "tcp://127.0.0.1:*"));
   ASSERT_TRUE(hop2);
-  auto sub = take(Subscriber::connect(hop2->endpoint()));
+  auto sub = take(Subscriber::connect(testContext(), hop2->endpoint()));
   ASSERT_TRUE(sub);
   ASSERT_TRUE(sub->subscribe(wire::topicForLayer("s", 0)).ok());
   ASSERT_TRUE(sub->subscribe(wire::topicForLayer("s", 1)).ok());
@@ -57,11 +57,11 @@ TEST(Relay, TwoHopsCarryOnlySubscribedLayers) {
 }
 
 TEST(Relay, LateJoinerBehindARelayGetsTheLastInfo) {
-  auto pub = take(Publisher::bind("inproc://ls-relay-late-up"));
+  auto pub = take(Publisher::bind(testContext(), "inproc://ls-relay-late-up"));
   ASSERT_TRUE(pub);
-  auto hop = take(Relay::start(pub->endpoint(), "inproc://ls-relay-late-down"));
+  auto hop = take(Relay::start(testContext(), pub->endpoint(), "inproc://ls-relay-late-down"));
   ASSERT_TRUE(hop);
-  auto first = take(Subscriber::connect(hop->endpoint()));
+  auto first = take(Subscriber::connect(testContext(), hop->endpoint()));
   ASSERT_TRUE(first);
   ASSERT_TRUE(first->subscribe(wire::topicForInfo("s")).ok());
   ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= 1; }));
@@ -70,7 +70,7 @@ TEST(Relay, LateJoinerBehindARelayGetsTheLastInfo) {
 
   // A second node subscribes the same prefix: the relay is verbose, so the publisher sees it
   // and re-sends the info; the first node sees a duplicate (same sequence number).
-  auto second = take(Subscriber::connect(hop->endpoint()));
+  auto second = take(Subscriber::connect(testContext(), hop->endpoint()));
   ASSERT_TRUE(second);
   ASSERT_TRUE(second->subscribe(wire::topicForInfo("s")).ok());
   ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= 2; }));
@@ -83,9 +83,9 @@ TEST(Relay, LateJoinerBehindARelayGetsTheLastInfo) {
 }
 
 TEST(Relay, StopsPromptlyAndIdempotently) {
-  auto pub = take(Publisher::bind("inproc://ls-relay-stop"));
+  auto pub = take(Publisher::bind(testContext(), "inproc://ls-relay-stop"));
   ASSERT_TRUE(pub);
-  auto hop = take(Relay::start(pub->endpoint(), "tcp://127.0.0.1:*"));
+  auto hop = take(Relay::start(testContext(), pub->endpoint(), "tcp://127.0.0.1:*"));
   ASSERT_TRUE(hop);
   const std::string down = hop->endpoint();
   const auto t0 = Clock::now();
@@ -94,17 +94,17 @@ TEST(Relay, StopsPromptlyAndIdempotently) {
   EXPECT_LT(Clock::now() - t0, milliseconds(500));
   // The downstream endpoint is free again (libzmq closes listeners asynchronously, so allow
   // it a moment, as a restarted server would).
-  auto again = Relay::start(pub->endpoint(), down);
+  auto again = Relay::start(testContext(), pub->endpoint(), down);
   for (int i = 0; i < 50 && !again.ok(); ++i) {
     std::this_thread::sleep_for(milliseconds(20));
-    again = Relay::start(pub->endpoint(), down);
+    again = Relay::start(testContext(), pub->endpoint(), down);
   }
   EXPECT_TRUE(again.ok()) << (again.ok() ? "" : again.error());
 }
 
 TEST(Relay, BadEndpointsAreErrors) {
-  EXPECT_FALSE(Relay::start("nonsense://x", "inproc://ls-relay-bad").ok());
-  EXPECT_FALSE(Relay::start("inproc://ls-relay-none", "nonsense://y").ok());
+  EXPECT_FALSE(Relay::start(testContext(), "nonsense://x", "inproc://ls-relay-bad").ok());
+  EXPECT_FALSE(Relay::start(testContext(), "inproc://ls-relay-none", "nonsense://y").ok());
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include "ls/core/mapping.h"
 #include "ls/net/publisher.h"
 #include "ls/wire/frame.h"
+#include "net/net_test_util.h"
 
 namespace ls::net {
 namespace {
@@ -31,7 +32,7 @@ struct Server {
   std::unique_ptr<Publisher> pub;
   wire::StreamInfoData info;
   explicit Server(const std::string& endpoint, std::size_t n) {
-    auto bound = Publisher::bind(endpoint);
+    auto bound = Publisher::bind(test::testContext(), endpoint);
     EXPECT_TRUE(bound.ok()) << bound.error();
     pub = std::move(bound.value());
     info.lightCount = n;
@@ -63,7 +64,7 @@ TEST(StreamClient, LightBudgetGivesExactlyThoseLightsRescaled) {
   Server server("inproc://ls-client-budget", 648);
   StreamClientOptions o;
   o.budget.lights = 100;
-  auto client = StreamClient::connect("inproc://ls-client-budget", o);
+  auto client = StreamClient::connect(test::testContext(), "inproc://ls-client-budget", o);
   ASSERT_TRUE(client.ok()) << client.error();
   const LightSet lights = lightsOf(648);
   std::optional<ClientFrame> f = waitFrame(*client.value(), server, 1, lights);
@@ -89,7 +90,7 @@ TEST(StreamClient, ByteRateBudgetChoosesTheLayersThatFit) {
   server.pub->publish(wire::topicForInfo("default"), wire::encodeStreamInfo(info));
   StreamClientOptions o;
   o.budget.bytesPerSecond = 0.5 * (two + three);
-  auto client = StreamClient::connect("inproc://ls-client-rate", o);
+  auto client = StreamClient::connect(test::testContext(), "inproc://ls-client-rate", o);
   ASSERT_TRUE(client.ok());
   ASSERT_TRUE(waitFrame(*client.value(), server, 1, lightsOf(1944)).has_value());
   EXPECT_EQ(client.value()->layers(), 2);
@@ -98,7 +99,7 @@ TEST(StreamClient, ByteRateBudgetChoosesTheLayersThatFit) {
 // The mailbox: frames that arrived while the node was busy are replaced by the newest one.
 TEST(StreamClient, KeepsOnlyTheNewestCompleteFrameAndCountsTheRest) {
   Server server("inproc://ls-client-mailbox", 72);
-  auto client = StreamClient::connect("inproc://ls-client-mailbox", {});
+  auto client = StreamClient::connect(test::testContext(), "inproc://ls-client-mailbox", {});
   ASSERT_TRUE(client.ok());
   const LightSet lights = lightsOf(72);
   std::optional<ClientFrame> first = waitFrame(*client.value(), server, 10, lights);
@@ -127,7 +128,7 @@ TEST(StreamClient, ByteRateBudgetAdaptsToWhatArrives) {
   StreamClientOptions o;
   o.budget.bytesPerSecond = 1.05 * StreamClient::estimateBytesPerSecond(server.info, 4);
   o.subscriber.rateWindowSeconds = 0.25;
-  auto client = StreamClient::connect("inproc://ls-client-adapt", o);
+  auto client = StreamClient::connect(test::testContext(), "inproc://ls-client-adapt", o);
   ASSERT_TRUE(client.ok());
   const LightSet lights = lightsOf(648);
   ASSERT_TRUE(waitFrame(*client.value(), server, 1, lights).has_value());
@@ -156,7 +157,7 @@ TEST(StreamClient, SilenceIsDetected) {
   Server server("inproc://ls-client-silence", 8);
   StreamClientOptions o;
   o.silence = 150ms;
-  auto client = StreamClient::connect("inproc://ls-client-silence", o);
+  auto client = StreamClient::connect(test::testContext(), "inproc://ls-client-silence", o);
   ASSERT_TRUE(client.ok());
   ASSERT_TRUE(waitFrame(*client.value(), server, 1, lightsOf(8)).has_value());
   EXPECT_FALSE(client.value()->serverSilent());
@@ -168,7 +169,7 @@ TEST(StreamClient, SilenceIsDetected) {
 TEST(StreamClient, BadStreamIdIsAnError) {
   StreamClientOptions o;
   o.stream = "no spaces/please";
-  EXPECT_FALSE(StreamClient::connect("inproc://ls-client-bad", o).ok());
+  EXPECT_FALSE(StreamClient::connect(test::testContext(), "inproc://ls-client-bad", o).ok());
 }
 
 }  // namespace

@@ -95,10 +95,11 @@ TEST(StreamServer, WritesTheLightsOfTheSharedFrameProcessor) {
 }
 
 TEST(StreamServer, PublisherSendsExactlyWhatAMemorySinkRecords) {
-  auto bound = net::Publisher::bind("inproc://stream-server-test");
+  net::Context context;  // outlives the publisher and subscriber below
+  auto bound = net::Publisher::bind(context, "inproc://stream-server-test");
   ASSERT_TRUE(bound.ok()) << bound.error();
   net::Publisher& pub = *bound.value();
-  auto connected = net::Subscriber::connect(pub.endpoint());
+  auto connected = net::Subscriber::connect(context, pub.endpoint());
   ASSERT_TRUE(connected.ok()) << connected.error();
   net::Subscriber& sub = *connected.value();
   ASSERT_TRUE(sub.subscribe("").ok());

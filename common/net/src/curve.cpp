@@ -5,7 +5,7 @@
 #include <sstream>
 #include <zmq.h>
 
-#include "ls/net/context.h"
+#include "context_impl.h"
 #include "zap.h"
 
 namespace ls::net {
@@ -117,17 +117,13 @@ Result<KeyPair> keygen(const std::filesystem::path& base) {
 namespace detail {
 
 namespace {
-std::mutex gHandlerMutex;
-std::weak_ptr<ZapHandler> gHandler;
 constexpr const char* kZapEndpoint = "inproc://zeromq.zap.01";
 }  // namespace
 
-Result<std::shared_ptr<ZapHandler>> ZapHandler::acquire() {
-  std::lock_guard lock(gHandlerMutex);
-  if (std::shared_ptr<ZapHandler> existing = gHandler.lock()) return existing;
+Result<std::shared_ptr<ZapHandler>> ZapHandler::start(zmq::context_t& context) {
   std::shared_ptr<ZapHandler> handler(new ZapHandler());
   try {
-    handler->socket_ = zmq::socket_t(context(), zmq::socket_type::rep);
+    handler->socket_ = zmq::socket_t(context, zmq::socket_type::rep);
     handler->socket_.set(zmq::sockopt::linger, 0);
     handler->socket_.bind(kZapEndpoint);
   } catch (const zmq::error_t& e) {
@@ -135,13 +131,10 @@ Result<std::shared_ptr<ZapHandler>> ZapHandler::acquire() {
   }
   // The socket moves to the handler thread (thread creation is a full memory barrier).
   handler->thread_ = std::thread([raw = handler.get()] { raw->run(); });
-  gHandler = handler;
   return handler;
 }
 
 ZapHandler::~ZapHandler() {
-  // Under the lock, so a concurrent acquire() binds only after this socket is closed.
-  std::lock_guard lock(gHandlerMutex);
   stop_ = true;
   if (thread_.joinable()) thread_.join();
 }
@@ -223,11 +216,12 @@ void ZapHandler::answer(std::vector<zmq::message_t>& request) {
   zmq::send_multipart(socket_, frames);
 }
 
-Result<std::unique_ptr<CurveServerBinding>> configureCurveServer(zmq::socket_t& socket,
+Result<std::unique_ptr<CurveServerBinding>> configureCurveServer(ContextImpl& context,
+                                                                 zmq::socket_t& socket,
                                                                  const CurveServerOptions& o) {
   if (!curveAvailable()) return Error{"CURVE: this libzmq was built without CURVE"};
   if (!isValidKey(o.secretKey)) return Error{"CURVE server: invalid secret key"};
-  Result<std::shared_ptr<ZapHandler>> handler = ZapHandler::acquire();
+  Result<std::shared_ptr<ZapHandler>> handler = context.zapHandler();
   if (!handler) return Error{handler.error()};
   Result<std::shared_ptr<ZapDomain>> domain = handler.value()->addDomain(o.allowedClientKeys);
   if (!domain) return Error{domain.error()};

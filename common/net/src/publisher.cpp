@@ -2,7 +2,7 @@
 
 #include <zmq.hpp>
 
-#include "ls/net/context.h"
+#include "context_impl.h"
 #include "ls/wire/topic.h"
 #include "zap.h"
 
@@ -87,18 +87,18 @@ struct Publisher::Impl {
   }
 };
 
-Result<std::unique_ptr<Publisher>> Publisher::bind(const std::string& endpoint,
+Result<std::unique_ptr<Publisher>> Publisher::bind(Context& context, const std::string& endpoint,
                                                    PublisherOptions options) {
   auto impl = std::make_unique<Impl>();
   impl->options = std::move(options);
   impl->heartbeatTopic = wire::topicForHeartbeat(impl->options.stream);
   try {
-    impl->socket = zmq::socket_t(context(), zmq::socket_type::xpub);
+    impl->socket = zmq::socket_t(context.impl().zmq, zmq::socket_type::xpub);
     impl->socket.set(zmq::sockopt::linger, 0);
     impl->socket.set(zmq::sockopt::sndhwm, impl->options.sendHighWaterMark);
     impl->socket.set(zmq::sockopt::xpub_verbose, 1);
     if (impl->options.curve) {
-      auto binding = detail::configureCurveServer(impl->socket, *impl->options.curve);
+      auto binding = detail::configureCurveServer(context.impl(), impl->socket, *impl->options.curve);
       if (!binding) return Error{endpoint + ": " + binding.error()};
       impl->curve = std::move(binding.value());
     }

@@ -2,7 +2,7 @@
 
 #include <zmq.hpp>
 
-#include "ls/net/context.h"
+#include "context_impl.h"
 #include "zap.h"
 
 namespace ls::net {
@@ -59,14 +59,15 @@ struct Relay::Impl {
   }
 };
 
-Result<std::unique_ptr<Relay>> Relay::start(const std::string& upstreamEndpoint,
+Result<std::unique_ptr<Relay>> Relay::start(Context& context,
+                                            const std::string& upstreamEndpoint,
                                             const std::string& downstreamBind,
                                             RelayOptions options) {
   static std::atomic<std::uint64_t> relayCount{0};
   auto impl = std::make_unique<Impl>();
   const std::string controlEndpoint = "inproc://ls-relay-control-" + std::to_string(relayCount++);
   try {
-    impl->upstream = zmq::socket_t(context(), zmq::socket_type::xsub);
+    impl->upstream = zmq::socket_t(context.impl().zmq, zmq::socket_type::xsub);
     impl->upstream.set(zmq::sockopt::linger, 0);
     impl->upstream.set(zmq::sockopt::rcvhwm, options.highWaterMark);
     impl->upstream.set(zmq::sockopt::sndhwm, options.highWaterMark);
@@ -78,22 +79,23 @@ Result<std::unique_ptr<Relay>> Relay::start(const std::string& upstreamEndpoint,
     }
     impl->upstream.connect(upstreamEndpoint);
 
-    impl->downstream = zmq::socket_t(context(), zmq::socket_type::xpub);
+    impl->downstream = zmq::socket_t(context.impl().zmq, zmq::socket_type::xpub);
     impl->downstream.set(zmq::sockopt::linger, 0);
     impl->downstream.set(zmq::sockopt::sndhwm, options.highWaterMark);
     impl->downstream.set(zmq::sockopt::rcvhwm, options.highWaterMark);
     impl->downstream.set(zmq::sockopt::xpub_verbose, 1);
     if (options.downstreamCurve) {
-      auto binding = detail::configureCurveServer(impl->downstream, *options.downstreamCurve);
+      auto binding =
+          detail::configureCurveServer(context.impl(), impl->downstream, *options.downstreamCurve);
       if (!binding) return Error{downstreamBind + ": " + binding.error()};
       impl->curve = std::move(binding.value());
     }
     impl->downstream.bind(downstreamBind);
     impl->endpoint = impl->downstream.get(zmq::sockopt::last_endpoint);
 
-    impl->control = zmq::socket_t(context(), zmq::socket_type::pair);
+    impl->control = zmq::socket_t(context.impl().zmq, zmq::socket_type::pair);
     impl->control.bind(controlEndpoint);
-    impl->stopper = zmq::socket_t(context(), zmq::socket_type::pair);
+    impl->stopper = zmq::socket_t(context.impl().zmq, zmq::socket_type::pair);
     impl->stopper.set(zmq::sockopt::linger, 0);
     impl->stopper.connect(controlEndpoint);
   } catch (const zmq::error_t& e) {

@@ -41,13 +41,14 @@ struct StreamClient::Impl {
 StreamClient::StreamClient(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 StreamClient::~StreamClient() = default;
 
-Result<std::unique_ptr<StreamClient>> StreamClient::connect(const std::string& endpoint,
+Result<std::unique_ptr<StreamClient>> StreamClient::connect(Context& context,
+                                                            const std::string& endpoint,
                                                             const StreamClientOptions& options) {
   if (!wire::validStreamId(options.stream)) {
     return Error{"stream id '" + options.stream + "' is not valid"};
   }
   auto impl = std::make_unique<Impl>(options);
-  Result<std::unique_ptr<Subscriber>> sub = Subscriber::connect(endpoint, options.subscriber);
+  Result<std::unique_ptr<Subscriber>> sub = Subscriber::connect(context, endpoint, options.subscriber);
   if (!sub) return Error{sub.error()};
   impl->sub = std::move(sub.value());
   if (Status st = impl->follow(); !st) return Error{st.error()};

@@ -3,7 +3,7 @@
 #include <zmq.hpp>
 #include <zmq_addon.hpp>
 
-#include "ls/net/context.h"
+#include "context_impl.h"
 #include "zap.h"
 
 namespace ls::net {
@@ -28,13 +28,14 @@ struct Subscriber::Impl {
   }
 };
 
-Result<std::unique_ptr<Subscriber>> Subscriber::connect(const std::string& endpoint,
+Result<std::unique_ptr<Subscriber>> Subscriber::connect(Context& context,
+                                                        const std::string& endpoint,
                                                         SubscriberOptions options) {
   if (!(options.rateWindowSeconds > 0.0)) return Error{"subscriber: rate window must be > 0"};
   auto impl = std::make_unique<Impl>();
   impl->options = std::move(options);
   try {
-    impl->socket = zmq::socket_t(context(), zmq::socket_type::sub);
+    impl->socket = zmq::socket_t(context.impl().zmq, zmq::socket_type::sub);
     impl->socket.set(zmq::sockopt::linger, 0);
     impl->socket.set(zmq::sockopt::rcvhwm, impl->options.receiveHighWaterMark);
     impl->socket.set(zmq::sockopt::reconnect_ivl, impl->options.reconnectIntervalMs);

@@ -30,8 +30,9 @@ struct ZapDomain {
 
 class ZapHandler {
  public:
-  /// The running handler (started on first use; stops when the last holder lets go).
-  static Result<std::shared_ptr<ZapHandler>> acquire();
+  /// A running handler bound to inproc://zeromq.zap.01 of `context` (one per context: its
+  /// ContextImpl starts it on first use and owns it).
+  static Result<std::shared_ptr<ZapHandler>> start(zmq::context_t& context);
   ~ZapHandler();
 
   /// A new domain admitting `allowedZ85`; error on an invalid key.
@@ -60,8 +61,11 @@ struct CurveServerBinding {
   }
 };
 
-/// Sets CURVE server options on `socket` and registers its allowlist (before bind).
-Result<std::unique_ptr<CurveServerBinding>> configureCurveServer(zmq::socket_t& socket,
+struct ContextImpl;
+/// Sets CURVE server options on `socket` (made from `context`) and registers its allowlist
+/// with that context's ZAP handler (before bind).
+Result<std::unique_ptr<CurveServerBinding>> configureCurveServer(ContextImpl& context,
+                                                                 zmq::socket_t& socket,
                                                                  const CurveServerOptions& o);
 /// Sets CURVE client options on `socket` (before connect).
 Status configureCurveClient(zmq::socket_t& socket, const CurveClientOptions& o);

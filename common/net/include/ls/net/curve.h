@@ -2,8 +2,8 @@
 // CURVE security (RFC 26) with ZAP authentication (RFC 27) against an allowlist.
 //
 // CURVE alone encrypts but admits ANY client key; the allowlist is enforced by a ZAP handler
-// (a REP socket on inproc://zeromq.zap.01 in ls::net::context(), one thread for the
-// process, shared by every CURVE server socket: each server socket gets its own ZAP domain
+// (a REP socket on inproc://zeromq.zap.01 of the ls::net::Context, one thread per context,
+// shared by every CURVE server socket made from it: each server socket gets its own ZAP domain
 // and allowlist). Unlisted keys are refused (status 400) and counted; NULL and PLAIN clients
 // fail the mechanism handshake against a CURVE server and receive nothing either.
 // Security is off by default: options hold std::optional<Curve*Options>.

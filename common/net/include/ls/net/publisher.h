@@ -26,6 +26,7 @@
 #include <string_view>
 
 #include "ls/core/result.h"
+#include "ls/net/context.h"
 #include "ls/net/curve.h"
 #include "ls/wire/sink.h"
 
@@ -60,8 +61,9 @@ struct PublisherStats {
 
 class Publisher final : public wire::MessageSink {
  public:
-  /// Binds `endpoint` ("tcp://*:0" picks a free port: read endpoint()).
-  static Result<std::unique_ptr<Publisher>> bind(const std::string& endpoint,
+  /// Binds `endpoint` ("tcp://127.0.0.1:*" picks a free port: read endpoint()). `context`
+  /// must outlive the Publisher.
+  static Result<std::unique_ptr<Publisher>> bind(Context& context, const std::string& endpoint,
                                                  PublisherOptions options = {});
   ~Publisher() override;
   Publisher(const Publisher&) = delete;

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "ls/core/result.h"
+#include "ls/net/context.h"
 #include "ls/net/curve.h"
 
 namespace ls::net {
@@ -33,7 +34,9 @@ struct RelayStats {
 
 class Relay {
  public:
-  static Result<std::unique_ptr<Relay>> start(const std::string& upstream,
+  /// Connects `upstream`, binds `downstreamBind` and starts forwarding. `context` must outlive
+  /// the Relay (both sockets and the stop signal are made from it).
+  static Result<std::unique_ptr<Relay>> start(Context& context, const std::string& upstream,
                                               const std::string& downstreamBind,
                                               RelayOptions options = {});
   ~Relay();

@@ -35,7 +35,9 @@ using ClientFrame = wire::ReceivedFrame;
 
 class StreamClient {
  public:
-  static Result<std::unique_ptr<StreamClient>> connect(const std::string& endpoint,
+  /// `context` must outlive the client.
+  static Result<std::unique_ptr<StreamClient>> connect(Context& context,
+                                                       const std::string& endpoint,
                                                        const StreamClientOptions& options);
   ~StreamClient();
 

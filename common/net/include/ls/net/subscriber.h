@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "ls/core/result.h"
+#include "ls/net/context.h"
 #include "ls/net/curve.h"
 #include "ls/net/publisher.h"
 
@@ -40,8 +41,10 @@ class Subscriber {
  public:
   using Clock = std::chrono::steady_clock;
 
-  /// Connects to `endpoint` (the connection itself is made in the background).
-  static Result<std::unique_ptr<Subscriber>> connect(const std::string& endpoint,
+  /// Connects to `endpoint` (the connection itself is made in the background). `context` must
+  /// outlive the Subscriber.
+  static Result<std::unique_ptr<Subscriber>> connect(Context& context,
+                                                     const std::string& endpoint,
                                                      SubscriberOptions options = {});
   ~Subscriber();
   Subscriber(const Subscriber&) = delete;
