@@ -1,14 +1,24 @@
 #include "ls/net/publisher.h"
 
+#include <algorithm>
+
 #include <zmq.hpp>
 
 #include "context_impl.h"
+#include "prefix_counts.h"
 #include "ls/wire/topic.h"
 #include "zap.h"
 
 namespace ls::net {
 
 struct Publisher::Impl {
+  using Clock = std::chrono::steady_clock;
+  struct Cached {
+    std::vector<std::uint8_t> payload;
+    Clock::time_point lastResend{};  // epoch: never re-sent
+    bool pending = false;            // a subscription waits for the next allowed re-send
+  };
+
   PublisherOptions options;
   std::unique_ptr<detail::CurveServerBinding> curve;  // outlives the socket (declared first)
   zmq::socket_t socket;
@@ -16,7 +26,9 @@ struct Publisher::Impl {
   std::string heartbeatTopic;
   PublisherStats stats;
   std::map<std::string, TopicCounters, std::less<>> perTopic;
-  std::map<std::string, std::vector<std::uint8_t>, std::less<>> lastValue;  // sticky topics
+  std::map<std::string, Cached, std::less<>> lastValue;  // sticky topics
+  std::size_t pendingResends = 0;
+  detail::PrefixCounts others;  // admitted prefixes of other streams
 
   // Sends both frames without blocking; false if the message could not be queued.
   bool send(std::string_view topic, std::span<const std::uint8_t> payload) {
@@ -34,7 +46,7 @@ struct Publisher::Impl {
   }
 
   bool sendCounted(std::string_view topic, std::span<const std::uint8_t> payload) {
-    serve();
+    serve(std::chrono::duration_cast<Clock::duration>(options.subscriptionBudget), false);
     if (!send(topic, payload)) {
       ++stats.dropped;
       return false;
@@ -49,37 +61,90 @@ struct Publisher::Impl {
     return true;
   }
 
-  // One subscription message: byte 1 = subscribe, 0 = unsubscribe, then the prefix.
-  void handleSubscription(const zmq::message_t& msg) {
-    if (msg.size() == 0) return;
-    const auto* data = static_cast<const char*>(msg.data());
-    if (data[0] == 0) {
-      ++stats.unsubscriptions;
-      return;
-    }
-    if (data[0] != 1) return;
-    ++stats.subscriptions;
-    const std::string_view prefix(data + 1, msg.size() - 1);
-    // Last-value cache: re-send every sticky topic this prefix covers.
-    for (const auto& [topic, payload] : lastValue) {
-      if (!std::string_view(topic).starts_with(prefix)) continue;
-      if (send(topic, payload)) ++stats.cacheResends;
+  // A last-value re-send of `topic`, now if its interval has passed, else when it has.
+  void resend(const std::string& topic, Cached& c, Clock::time_point now) {
+    if (now - c.lastResend >= options.cacheResendInterval) {
+      c.lastResend = now;
+      if (c.pending) {
+        c.pending = false;
+        --pendingResends;
+      }
+      if (send(topic, c.payload)) ++stats.cacheResends;
+    } else if (!c.pending) {
+      c.pending = true;
+      ++pendingResends;
+      ++stats.cacheResendsDeferred;
+    } else {
+      ++stats.cacheResendsDeferred;
     }
   }
 
-  // Reads every pending subscription message, waiting up to `wait` for the first.
-  int serve(std::chrono::milliseconds wait = std::chrono::milliseconds(0)) {
+  void flushDeferred(Clock::time_point now) {
+    if (pendingResends == 0) return;
+    for (auto& [topic, c] : lastValue)
+      if (c.pending && now - c.lastResend >= options.cacheResendInterval) {
+        c.lastResend = now;
+        c.pending = false;
+        --pendingResends;
+        if (send(topic, c.payload)) ++stats.cacheResends;
+      }
+  }
+
+  // One subscription message: byte 1 = subscribe, 0 = unsubscribe, then the prefix. In
+  // ZMQ_XPUB_MANUAL mode a subscription takes effect only when we set it (for the peer whose
+  // message was read last); an unsubscription too (one made by libzmq for a peer that left
+  // has no peer any more, and the setsockopt does nothing).
+  void handleSubscription(const zmq::message_t& msg, Clock::time_point now) {
+    if (msg.size() == 0) return;
+    const auto* data = static_cast<const char*>(msg.data());
+    const std::string_view prefix(data + 1, msg.size() - 1);
+    if (data[0] == 0) {
+      ++stats.unsubscriptions;
+      socket.set(zmq::sockopt::unsubscribe, prefix);
+      others.release(prefix);
+      return;
+    }
+    if (data[0] != 1) return;
+    // This stream's prefixes always (a bounded set); other streams' (a player, a test) up to
+    // maxOtherSubscriptions distinct prefixes.
+    if (!wire::subscriptionCanMatch(prefix, options.stream) &&
+        !(wire::subscriptionCanMatchAny(prefix) &&
+          others.admit(prefix, options.maxOtherSubscriptions))) {
+      ++stats.subscriptionsRefused;
+      return;
+    }
+    ++stats.subscriptions;
+    socket.set(zmq::sockopt::subscribe, prefix);
+    // Last-value cache: re-send every sticky topic this prefix covers (rate-limited).
+    for (auto& [topic, c] : lastValue)
+      if (std::string_view(topic).starts_with(prefix)) resend(topic, c, now);
+  }
+
+  // Reads pending subscription messages for up to `budget`; with `wait`, waits for them within
+  // the budget when none are pending.
+  int serve(Clock::duration budget, bool wait) {
     int handled = 0;
+    const Clock::time_point start = Clock::now();
+    const Clock::time_point deadline = start + budget;
     try {
-      if (wait.count() > 0) {
-        zmq::pollitem_t item{socket.handle(), 0, ZMQ_POLLIN, 0};
-        if (zmq::poll(&item, 1, wait) <= 0) return 0;
-      }
+      flushDeferred(start);
       zmq::message_t msg;
-      while (socket.recv(msg, zmq::recv_flags::dontwait)) {
-        handleSubscription(msg);
+      for (;;) {
+        if (!socket.recv(msg, zmq::recv_flags::dontwait)) {
+          if (!wait || handled > 0) break;
+          const auto left =
+              std::chrono::ceil<std::chrono::milliseconds>(deadline - Clock::now());
+          if (left.count() <= 0) break;
+          zmq::pollitem_t item{socket.handle(), 0, ZMQ_POLLIN, 0};
+          if (zmq::poll(&item, 1, left) <= 0) break;
+          continue;
+        }
+        const Clock::time_point now = Clock::now();
+        handleSubscription(msg, now);
         ++handled;
+        if (now >= deadline) break;
       }
+      if (pendingResends > 0) flushDeferred(Clock::now());
     } catch (const zmq::error_t&) {
       // EINTR or a closing context: nothing more to serve now.
     }
@@ -97,6 +162,12 @@ Result<std::unique_ptr<Publisher>> Publisher::bind(Context& context, const std::
     impl->socket.set(zmq::sockopt::linger, 0);
     impl->socket.set(zmq::sockopt::sndhwm, impl->options.sendHighWaterMark);
     impl->socket.set(zmq::sockopt::xpub_verbose, 1);
+    // Subscriptions take effect only when handleSubscription() admits them.
+    impl->socket.set(zmq::sockopt::xpub_manual, 1);
+    // Nothing longer than a subscription to the longest topic is read from a peer: a longer
+    // message disconnects it before libzmq buffers it.
+    impl->socket.set(zmq::sockopt::maxmsgsize, kMaxInboundSubscriptionBytes);
+    impl->socket.set(zmq::sockopt::handshake_ivl, impl->options.handshakeTimeoutMs);
     if (impl->options.curve) {
       auto binding = detail::configureCurveServer(context.impl(), impl->socket, *impl->options.curve);
       if (!binding) return Error{endpoint + ": " + binding.error()};
@@ -119,8 +190,13 @@ bool Publisher::publish(std::string_view topic, std::span<const std::uint8_t> pa
   if (wire::isSticky(topic)) {
     auto it = impl_->lastValue.find(topic);
     if (it == impl_->lastValue.end())
-      it = impl_->lastValue.emplace(std::string(topic), std::vector<std::uint8_t>{}).first;
-    it->second.assign(payload.begin(), payload.end());
+      it = impl_->lastValue.emplace(std::string(topic), Impl::Cached{}).first;
+    it->second.payload.assign(payload.begin(), payload.end());
+    // The fresh value reaches every subscriber, the waiting late joiner too.
+    if (it->second.pending) {
+      it->second.pending = false;
+      --impl_->pendingResends;
+    }
   }
   return impl_->sendCounted(topic, payload);
 }
@@ -138,7 +214,9 @@ bool Publisher::publish(std::string_view topic, std::string_view payload) {
 
 void Publisher::forgetLastValues(std::string_view prefix) {
   std::erase_if(impl_->lastValue, [&](const auto& entry) {
-    return std::string_view(entry.first).starts_with(prefix);
+    if (!std::string_view(entry.first).starts_with(prefix)) return false;
+    if (entry.second.pending) --impl_->pendingResends;
+    return true;
   });
 }
 
@@ -146,7 +224,12 @@ bool Publisher::heartbeat(std::span<const std::uint8_t> payload) {
   return impl_->sendCounted(impl_->heartbeatTopic, payload);
 }
 
-int Publisher::pump(std::chrono::milliseconds wait) { return impl_->serve(wait); }
+int Publisher::pump(std::chrono::milliseconds wait) {
+  return impl_->serve(std::max<Impl::Clock::duration>(
+                          wait, std::chrono::duration_cast<Impl::Clock::duration>(
+                                    impl_->options.subscriptionBudget)),
+                      wait.count() > 0);
+}
 
 PublisherStats Publisher::stats() const {
   PublisherStats s = impl_->stats;

@@ -1,8 +1,15 @@
 #include "ls/net/relay.h"
 
+#include <string_view>
+
 #include <zmq.hpp>
 
+#include "ls/net/publisher.h"
+#include "ls/net/subscriber.h"
+#include "ls/wire/topic.h"
+
 #include "context_impl.h"
+#include "prefix_counts.h"
 #include "zap.h"
 
 namespace ls::net {
@@ -18,7 +25,42 @@ struct Relay::Impl {
   std::atomic<std::uint64_t> messagesDown{0};
   std::atomic<std::uint64_t> bytesDown{0};
   std::atomic<std::uint64_t> subscriptionsUp{0};
+  std::atomic<std::uint64_t> subscriptionsRefused{0};
+  std::size_t maxSubscriptions = 0;
+  detail::PrefixCounts admitted;  // distinct prefixes subscribed downstream
   bool stopped = false;
+
+  // One message from downstream: a subscription (1 + prefix) or an unsubscription (0 + prefix).
+  // Admitted ones take effect downstream (manual mode: for the peer that sent it) and travel
+  // upstream; anything else is dropped and counted.
+  void fromDownstream() {
+    zmq::message_t msg;
+    if (!downstream.recv(msg, zmq::recv_flags::dontwait)) return;
+    if (msg.more()) {  // not a subscription: discard the rest of it
+      while (msg.more() && downstream.recv(msg, zmq::recv_flags::dontwait)) {
+      }
+      ++subscriptionsRefused;
+      return;
+    }
+    const auto* data = static_cast<const char*>(msg.data());
+    if (msg.size() == 0 || (data[0] != 0 && data[0] != 1)) {
+      ++subscriptionsRefused;
+      return;
+    }
+    const std::string_view prefix(data + 1, msg.size() - 1);
+    if (data[0] == 0) {
+      downstream.set(zmq::sockopt::unsubscribe, prefix);
+      admitted.release(prefix);
+    } else {
+      if (!wire::subscriptionCanMatchAny(prefix) || !admitted.admit(prefix, maxSubscriptions)) {
+        ++subscriptionsRefused;
+        return;
+      }
+      downstream.set(zmq::sockopt::subscribe, prefix);
+    }
+    (void)upstream.send(msg, zmq::send_flags::dontwait);
+    ++subscriptionsUp;
+  }
 
   // Moves one whole multipart message from `from` to `to`; returns its bytes.
   static std::uint64_t forward(zmq::socket_t& from, zmq::socket_t& to) {
@@ -45,10 +87,7 @@ struct Relay::Impl {
           bytesDown += forward(upstream, downstream);
           ++messagesDown;
         }
-        if (items[1].revents & ZMQ_POLLIN) {
-          forward(downstream, upstream);
-          ++subscriptionsUp;
-        }
+        if (items[1].revents & ZMQ_POLLIN) fromDownstream();
       }
     } catch (const zmq::error_t&) {
       // The context is closing: leave the loop.
@@ -73,6 +112,8 @@ Result<std::unique_ptr<Relay>> Relay::start(Context& context,
     impl->upstream.set(zmq::sockopt::sndhwm, options.highWaterMark);
     impl->upstream.set(zmq::sockopt::reconnect_ivl, options.reconnectIntervalMs);
     impl->upstream.set(zmq::sockopt::reconnect_ivl_max, options.reconnectIntervalMaxMs);
+    impl->upstream.set(zmq::sockopt::maxmsgsize, kMaxInboundMessageBytes);
+    impl->upstream.set(zmq::sockopt::handshake_ivl, options.handshakeTimeoutMs);
     if (options.upstreamCurve) {
       if (Status s = detail::configureCurveClient(impl->upstream, *options.upstreamCurve); !s)
         return Error{upstreamEndpoint + ": " + s.error()};
@@ -84,6 +125,9 @@ Result<std::unique_ptr<Relay>> Relay::start(Context& context,
     impl->downstream.set(zmq::sockopt::sndhwm, options.highWaterMark);
     impl->downstream.set(zmq::sockopt::rcvhwm, options.highWaterMark);
     impl->downstream.set(zmq::sockopt::xpub_verbose, 1);
+    impl->downstream.set(zmq::sockopt::xpub_manual, 1);
+    impl->downstream.set(zmq::sockopt::maxmsgsize, kMaxInboundSubscriptionBytes);
+    impl->downstream.set(zmq::sockopt::handshake_ivl, options.handshakeTimeoutMs);
     if (options.downstreamCurve) {
       auto binding =
           detail::configureCurveServer(context.impl(), impl->downstream, *options.downstreamCurve);
@@ -102,6 +146,7 @@ Result<std::unique_ptr<Relay>> Relay::start(Context& context,
     return Error{"relay " + upstreamEndpoint + " -> " + downstreamBind + ": " + e.what()};
   }
   // The three loop sockets move to the thread (thread creation is a full memory barrier).
+  impl->maxSubscriptions = options.maxSubscriptions;
   impl->thread = std::thread([raw = impl.get()] { raw->run(); });
   return std::unique_ptr<Relay>(new Relay(std::move(impl)));
 }
@@ -128,7 +173,11 @@ RelayStats Relay::stats() const {
   s.messagesDown = impl_->messagesDown.load();
   s.bytesDown = impl_->bytesDown.load();
   s.subscriptionsUp = impl_->subscriptionsUp.load();
-  if (impl_->curve) s.authRefused = impl_->curve->domain->refused.load();
+  s.subscriptionsRefused = impl_->subscriptionsRefused.load();
+  if (impl_->curve) {
+    s.authRefused = impl_->curve->domain->refused.load();
+    s.authAdmitted = impl_->curve->domain->admitted.load();
+  }
   return s;
 }
 

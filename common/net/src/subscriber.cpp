@@ -40,6 +40,9 @@ Result<std::unique_ptr<Subscriber>> Subscriber::connect(Context& context,
     impl->socket.set(zmq::sockopt::rcvhwm, impl->options.receiveHighWaterMark);
     impl->socket.set(zmq::sockopt::reconnect_ivl, impl->options.reconnectIntervalMs);
     impl->socket.set(zmq::sockopt::reconnect_ivl_max, impl->options.reconnectIntervalMaxMs);
+    // A frame longer than the decoder accepts disconnects the sender before it is buffered.
+    impl->socket.set(zmq::sockopt::maxmsgsize, kMaxInboundMessageBytes);
+    impl->socket.set(zmq::sockopt::handshake_ivl, impl->options.handshakeTimeoutMs);
     if (impl->options.curve) {
       if (Status s = detail::configureCurveClient(impl->socket, *impl->options.curve); !s)
         return Error{endpoint + ": " + s.error()};

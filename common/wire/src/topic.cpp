@@ -57,6 +57,51 @@ TopicParts parseTopic(std::string_view topic) {
   return parts;
 }
 
+namespace {
+
+bool streamChar(char c) {
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+         c == '_' || c == '.' || c == '-';
+}
+
+// `rest` (after "ls1/<id>/") is a prefix of "info/", "hb/", "stats/" or "layer/<k>/", k < 100.
+bool kindPrefix(std::string_view rest) {
+  for (std::string_view kind : {"info/", "hb/", "stats/", "layer/"})
+    if (kind.starts_with(rest)) return true;
+  if (!rest.starts_with("layer/")) return false;
+  rest.remove_prefix(6);
+  std::size_t digits = 0;
+  while (digits < rest.size() && rest[digits] >= '0' && rest[digits] <= '9') ++digits;
+  if (digits == 0 || digits > 2) return false;
+  rest.remove_prefix(digits);
+  return rest.empty() || rest == "/";
+}
+
+}  // namespace
+
+static_assert(kMaxTopicBytes == 4 + kMaxStreamIdBytes + 7 + 10 + 1);
+
+bool subscriptionCanMatch(std::string_view prefix, std::string_view streamId) {
+  const std::string stream = topicForStream(streamId);
+  if (std::string_view(stream).starts_with(prefix)) return true;
+  if (!prefix.starts_with(stream)) return false;
+  return kindPrefix(prefix.substr(stream.size()));
+}
+
+bool subscriptionCanMatchAny(std::string_view prefix) {
+  constexpr std::string_view kVersion = "ls1/";
+  if (kVersion.starts_with(prefix)) return true;
+  if (!prefix.starts_with(kVersion)) return false;
+  prefix.remove_prefix(kVersion.size());
+  const std::size_t slash = prefix.find('/');
+  const std::string_view id = prefix.substr(0, slash);
+  if (id.size() > kMaxStreamIdBytes || !std::all_of(id.begin(), id.end(), streamChar))
+    return false;
+  if (slash == std::string_view::npos) return true;
+  if (id.empty()) return false;
+  return kindPrefix(prefix.substr(slash + 1));
+}
+
 bool isSticky(std::string_view topic) {
   const TopicKind kind = parseTopic(topic).kind;
   return kind == TopicKind::kInfo || kind == TopicKind::kLayer;

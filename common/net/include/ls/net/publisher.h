@@ -9,12 +9,24 @@
 //   `dropped` counts only messages that could not be queued at all.
 // - Last-value cache: the newest payload of each sticky topic (info and layers, see
 //   isSticky) is kept; when a subscription arrives whose prefix covers a sticky topic, that
-//   topic's last value is sent again. ZMQ_XPUB_VERBOSE makes every subscription visible,
-//   also a repeated prefix. The re-send goes to ALL subscribers of that topic (PUB cannot
-//   address one), so subscribers de-duplicate by the sequence number inside the payload.
-// - Subscriptions are read in the caller's thread, in publish(), heartbeat() and pump(): a
-//   caller that publishes once per frame serves a late joiner within one frame period; an
-//   idle caller calls pump(wait) or heartbeat() to stay prompt.
+//   topic's last value is sent again. The re-send goes to ALL subscribers of that topic
+//   (stable libzmq cannot address one peer: ZMQ_XPUB_MANUAL_LAST_VALUE is a draft option of
+//   4.3.4), so it is rate-limited per topic: at most one re-send per cacheResendInterval;
+//   subscriptions inside the interval are served by one re-send at its end (or by the next
+//   publish of the topic, which reaches the new peer anyway). A late joiner waits at most the
+//   interval; a subscription flood costs each subscriber at most one extra copy per topic per
+//   interval. Subscribers de-duplicate by the sequence number inside the payload.
+// - Bounded by construction (hostile or broken peers): ZMQ_MAXMSGSIZE refuses any inbound
+//   message longer than a subscription to the longest topic (libzmq drops that peer before
+//   buffering it); in ZMQ_XPUB_MANUAL mode only subscriptions that can match a topic are
+//   admitted: every one for this stream (wire::subscriptionCanMatch: a few hundred distinct
+//   prefixes), at most maxOtherSubscriptions distinct ones for other streams, so the
+//   subscription set is bounded in total and per peer, and a flood of junk cannot lock out
+//   this stream's subscribers; the ZMTP handshake must finish within handshakeTimeoutMs.
+// - Subscriptions are read in the caller's thread, in publish(), heartbeat() and pump(), for
+//   at most subscriptionBudget per publish()/heartbeat() call (a flood never delays a frame by
+//   more than that) and for the whole wait in pump(wait): a caller that publishes once per
+//   frame serves a late joiner within one frame period; an idle caller calls pump(wait).
 // Not thread-safe: one thread uses a Publisher.
 #include <chrono>
 #include <cstdint>
@@ -29,6 +41,7 @@
 #include "ls/net/context.h"
 #include "ls/net/curve.h"
 #include "ls/wire/sink.h"
+#include "ls/wire/topic.h"
 
 namespace ls::net {
 
@@ -36,7 +49,23 @@ struct PublisherOptions {
   std::string stream = "default";  ///< stream id: heartbeat() sends on heartbeatTopic(stream)
   int sendHighWaterMark = 1000;    ///< messages queued per subscriber before it drops
   std::optional<CurveServerOptions> curve;  ///< unset: no security (NULL mechanism)
+  int handshakeTimeoutMs = 3000;   ///< ZMQ_HANDSHAKE_IVL: a peer silent this long is dropped
+  /// Time spent on pending subscriptions per publish() / heartbeat() call.
+  std::chrono::microseconds subscriptionBudget{1000};
+  /// At most one last-value re-send per sticky topic per interval.
+  std::chrono::milliseconds cacheResendInterval{200};
+  /// Distinct subscription prefixes admitted for streams other than `stream` (this stream's
+  /// own, a few hundred possible ones, are always admitted).
+  std::size_t maxOtherSubscriptions = 1024;
 };
+
+/// The largest frame a Publisher (or a Relay's downstream side) accepts from a peer. Peers
+/// send only subscriptions (at most 1 + wire::kMaxTopicBytes that can match anything) and the
+/// handshake, whose largest command is CURVE's INITIATE (about 300 bytes with its metadata); a
+/// kibibyte holds both with room for CURVE's per-message overhead. A longer frame disconnects
+/// the peer before libzmq buffers it; a subscription that fits but cannot match is refused.
+inline constexpr std::int64_t kMaxInboundSubscriptionBytes = 1024;
+static_assert(kMaxInboundSubscriptionBytes > 1 + static_cast<std::int64_t>(wire::kMaxTopicBytes));
 
 /// Counters of one topic (or the sum over a prefix).
 struct TopicCounters {
@@ -52,9 +81,11 @@ struct PublisherStats {
   std::uint64_t messages = 0;       ///< publish() + heartbeat() calls that were queued
   std::uint64_t bytes = 0;          ///< their topic + payload bytes
   std::uint64_t dropped = 0;        ///< messages that could not be queued at all
-  std::uint64_t subscriptions = 0;  ///< subscribe messages seen (verbose: every one)
+  std::uint64_t subscriptions = 0;  ///< subscribe messages admitted (every one, also repeats)
+  std::uint64_t subscriptionsRefused = 0;  ///< that could never match a topic of the stream
   std::uint64_t unsubscriptions = 0;
   std::uint64_t cacheResends = 0;   ///< last values re-sent to late joiners
+  std::uint64_t cacheResendsDeferred = 0;  ///< subscriptions served by a later, shared re-send
   std::uint64_t authRefused = 0;    ///< CURVE clients refused by the ZAP allowlist
   std::uint64_t authAdmitted = 0;   ///< CURVE clients admitted
 };
@@ -86,8 +117,8 @@ class Publisher final : public wire::MessageSink {
   /// per frame period while no frame is sent, so subscribers can tell a silent server.
   bool heartbeat(std::span<const std::uint8_t> payload = {});
 
-  /// Serves pending subscriptions, waiting up to `wait` for the first; returns how many
-  /// subscription messages were handled.
+  /// Serves pending subscriptions for up to `wait` (waiting for them when there are none);
+  /// returns how many subscription messages were handled.
   int pump(std::chrono::milliseconds wait = std::chrono::milliseconds(0));
 
   PublisherStats stats() const;

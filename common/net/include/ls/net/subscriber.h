@@ -21,14 +21,21 @@
 #include "ls/net/context.h"
 #include "ls/net/curve.h"
 #include "ls/net/publisher.h"
+#include "ls/wire/frame.h"
 
 namespace ls::net {
+
+/// The largest message frame a Subscriber (or a Relay's upstream side) accepts: the decoder's
+/// own limit (wire::kMaxMessageBytes). A longer frame disconnects the sender (it reconnects).
+inline constexpr std::int64_t kMaxInboundMessageBytes =
+    static_cast<std::int64_t>(wire::kMaxMessageBytes);
 
 struct SubscriberOptions {
   int receiveHighWaterMark = 1000;  ///< messages queued here before the sender drops
   int reconnectIntervalMs = 100;
   int reconnectIntervalMaxMs = 1000;
   double rateWindowSeconds = 1.0;   ///< window of the moving bytes/s estimate
+  int handshakeTimeoutMs = 3000;    ///< ZMQ_HANDSHAKE_IVL
   std::optional<CurveClientOptions> curve;  ///< unset: no security (NULL mechanism)
 };
 

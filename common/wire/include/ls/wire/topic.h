@@ -3,11 +3,15 @@
 // '/', so a prefix subscription to layer 1 ("ls1/s/layer/1/") never matches layer 10
 // ("ls1/s/layer/10/"), and "ls1/s/" covers the whole stream. The publisher, subscriber, relay,
 // recorder and receiver all name and parse topics through these functions.
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <string_view>
 
 namespace ls::wire {
+
+/// The longest topic of the scheme: "ls1/" + a 128-byte stream id + "/layer/" + 10 digits + "/".
+inline constexpr std::size_t kMaxTopicBytes = 4 + 128 + 7 + 10 + 1;
 
 /// "ls1/<id>/": every topic of one stream.
 std::string topicForStream(std::string_view streamId);
@@ -33,6 +37,15 @@ struct TopicParts {
   std::optional<int> layer;  ///< set for kLayer
 };
 TopicParts parseTopic(std::string_view topic);
+
+/// True if `prefix` can match a topic of stream `streamId`: a prefix of "ls1/<id>/" (the
+/// empty prefix included), or "ls1/<id>/" followed by a prefix of "info/", "hb/", "stats/" or
+/// "layer/<k>/" with k of at most two digits. There are a few hundred such prefixes per stream,
+/// so a publisher that admits only these holds a bounded set of subscriptions whatever its
+/// peers send; anything else could never match a message of the stream.
+bool subscriptionCanMatch(std::string_view prefix, std::string_view streamId);
+/// The same for any valid stream id (a relay, which does not know its streams).
+bool subscriptionCanMatchAny(std::string_view prefix);
 
 /// Sticky topics keep a last value on the publisher (info and layers): a late joiner gets it.
 bool isSticky(std::string_view topic);
