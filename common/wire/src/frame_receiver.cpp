@@ -1,7 +1,8 @@
 #include "ls/wire/frame_receiver.h"
 
-#include <cstdio>
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <utility>
 
 #include "ls/wire/topic.h"
@@ -45,6 +46,9 @@ const char* rejectReasonName(RejectReason r) {
     case RejectReason::kStale: return "stale";
     case RejectReason::kDuplicate: return "duplicate";
     case RejectReason::kInconsistent: return "inconsistent";
+    case RejectReason::kSequenceJump: return "sequence out of range";
+    case RejectReason::kPowerMismatch: return "lights exceed total_rgb";
+    case RejectReason::kNotFinite: return "not finite after rescaling";
     case RejectReason::kCount: break;
   }
   return "?";
@@ -109,7 +113,7 @@ void FrameReceiver::feed(std::string_view topic, std::span<const std::uint8_t> p
       onInfo(payload);
       return;
     case TopicKind::kLayer:
-      onLayer(*parts.layer, payload);
+      onLayer(*parts.layer, payload, receiveNs);
       return;
     case TopicKind::kHeartbeat: {
       Result<HeartbeatData> hb = decodeHeartbeat(payload);
@@ -149,7 +153,26 @@ void FrameReceiver::onInfo(std::span<const std::uint8_t> payload) {
   choose();
 }
 
-void FrameReceiver::onLayer(int topicLayer, std::span<const std::uint8_t> payload) {
+namespace {
+
+// Sequence numbers a stream may advance by in `elapsedNs` at `fps`: twice the nominal rate
+// plus 64 frames (reordering, a burst after a stall, a server slightly faster than nominal).
+std::uint64_t allowedAdvance(float fps, std::uint64_t elapsedNs) {
+  const double rate = fps > 0.0f ? static_cast<double>(fps) : 1000.0;
+  const double frames = 2.0 * rate * static_cast<double>(elapsedNs) * 1e-9;
+  return 64u + static_cast<std::uint64_t>(std::min(frames, 1e15));
+}
+
+double luminance(const glm::dvec3& c) { return 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z; }
+
+// Relative bound on the luminance of decoded lights against total_rgb: the wire quantises each
+// light's luminance (16-bit log code, or Phi_Y / N) far more finely than this.
+constexpr double kPowerTolerance = 0.01;
+
+}  // namespace
+
+void FrameReceiver::onLayer(int topicLayer, std::span<const std::uint8_t> payload,
+                            std::uint64_t receiveNs) {
   Result<DecodedLayer> layer = decodeLayer(payload);
   if (!layer) return reject(decodeFailure(layer.error()));
   if (layer->meta.streamId != options_.stream) return reject(RejectReason::kWrongStream);
@@ -159,6 +182,18 @@ void FrameReceiver::onLayer(int topicLayer, std::span<const std::uint8_t> payloa
   // has not arrived yet (it comes from the cache on reconnection, and every second).
   if (layer->lightCount != info_->lightCount) return reject(RejectReason::kInconsistent);
   const std::uint64_t seq = layer->meta.sequence;
+  if (lastSequence_ && seq > *lastSequence_ &&
+      seq - *lastSequence_ >
+          allowedAdvance(info_->fps, receiveNs - std::min(receiveNs, lastSequenceNs_)))
+    return reject(RejectReason::kSequenceJump);
+  // An incomplete frame held under a sequence far ahead of this one (the first layer of a
+  // segment carried an absurd number): drop it, so it cannot hold back the stream behind it.
+  if (const std::optional<std::uint64_t> held = assembler_.sequence();
+      held && *held > seq && *held - seq > 64 && !(lastTaken_ && *lastTaken_ == *held)) {
+    assembler_.reset();
+    reject(RejectReason::kSequenceJump);
+    lastSequence_.reset();
+  }
   if (lastTaken_ && seq <= *lastTaken_) {
     // A cache re-send of a frame handed out already, or a restarted server counting from 0.
     if (*lastTaken_ - seq < 2) return reject(RejectReason::kStale);
@@ -167,6 +202,10 @@ void FrameReceiver::onLayer(int topicLayer, std::span<const std::uint8_t> payloa
   }
   switch (assembler_.add(std::move(layer.value()))) {
     case FrameAssembler::AddResult::Accepted:
+      if (!lastSequence_ || seq >= *lastSequence_) {
+        lastSequence_ = seq;
+        lastSequenceNs_ = receiveNs;
+      }
       break;
     case FrameAssembler::AddResult::Duplicate:
       return reject(RejectReason::kDuplicate);
@@ -180,6 +219,19 @@ void FrameReceiver::onLayer(int topicLayer, std::span<const std::uint8_t> payloa
   const int frameLayers = static_cast<int>(layerBoundaries(frame->lightCount).size());
   if (frame->layers < std::min(layers_, frameLayers)) return;
   if (pending_ && pending_->meta.sequence >= frame->meta.sequence) return;
+  for (const glm::vec3& c : frame->lights.rgb)
+    if (!std::isfinite(c.x) || !std::isfinite(c.y) || !std::isfinite(c.z))
+      return reject(RejectReason::kNotFinite);
+  // The decoded luminance against the frame's own total: a prefix of non-negative lights
+  // cannot carry more than the whole frame (the assembler's lights are rescaled by N / n_k).
+  const double totalY = luminance(frame->totalRgb);
+  const double n = static_cast<double>(frame->lights.size());
+  const double prefixY =
+      frame->lightCount > 0 ? luminance(frame->lights.totalRgb()) * n /
+                                  static_cast<double>(frame->lightCount)
+                            : 0.0;
+  if (!std::isfinite(prefixY) || prefixY > totalY * (1.0 + kPowerTolerance) + 1e-30)
+    return reject(RejectReason::kPowerMismatch);
   if (pending_) ++counters_.replaced;
   ReceivedFrame out;
   out.meta = std::move(frame->meta);
@@ -189,6 +241,9 @@ void FrameReceiver::onLayer(int topicLayer, std::span<const std::uint8_t> payloa
   out.segment = segment_;
   out.lights = keep_ < frame->lights.size() ? frame->lights.prefix(keep_)
                                             : std::move(frame->lights);
+  for (const glm::vec3& c : out.lights.rgb)
+    if (!std::isfinite(c.x) || !std::isfinite(c.y) || !std::isfinite(c.z))
+      return reject(RejectReason::kNotFinite);
   pending_ = std::move(out);
 }
 
@@ -216,6 +271,7 @@ void FrameReceiver::newSegment(std::string why) {
   assembler_.reset();
   pending_.reset();
   lastTaken_.reset();
+  lastSequence_.reset();
   events_.push_back("segment " + std::to_string(segment_) + ": " + std::move(why));
 }
 

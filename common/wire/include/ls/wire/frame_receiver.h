@@ -10,6 +10,11 @@
 // - takes the budget: exactly the first `lights` lights, `layers` layers, or the most layers
 //   whose byte rate fits (estimated from StreamInfo, then adapted to the measured rate);
 // - detects a restarted stream whose sequence goes back (a new segment) and sequence gaps;
+// - checks what it is sent: the payload's stream id and layer against its topic, a sequence
+//   number against the stream's recent ones (a number far ahead of what the elapsed time allows
+//   is refused, and an incomplete frame held under an absurd number gives way to the valid
+//   stream behind it), the decoded lights' luminance against the frame's total_rgb (within the
+//   wire's quantisation), and lights that rescaling would make non-finite;
 // - counts every rejected message by reason.
 // topics() is what the transport must subscribe to; it changes with the choice of layers.
 #include <array>
@@ -64,6 +69,10 @@ enum class RejectReason : int {
   kStale,             ///< an older frame than the one held (or a re-send of a returned one)
   kDuplicate,         ///< a layer already held
   kInconsistent,      ///< a layer that does not fit the other layers of its frame
+  kSequenceJump,      ///< a sequence number far ahead of the stream's (more than the elapsed
+                      ///< time at the stream's rate allows): a lone absurd number is ignored
+  kPowerMismatch,     ///< decoded lights whose luminance exceeds the frame's total_rgb
+  kNotFinite,         ///< rescaling (N / n) would overflow: the frame is refused
   kCount
 };
 const char* rejectReasonName(RejectReason r);
@@ -118,7 +127,7 @@ class FrameReceiver {
  private:
   void reject(RejectReason r) { ++counters_.rejected[static_cast<std::size_t>(r)]; }
   void onInfo(std::span<const std::uint8_t> payload);
-  void onLayer(int topicLayer, std::span<const std::uint8_t> payload);
+  void onLayer(int topicLayer, std::span<const std::uint8_t> payload, std::uint64_t receiveNs);
   void newSegment(std::string why);
   void choose();
   void setLayers(int layers);
@@ -131,6 +140,8 @@ class FrameReceiver {
   std::size_t keep_ = 0;
   std::optional<ReceivedFrame> pending_;
   std::optional<std::uint64_t> lastTaken_;
+  std::optional<std::uint64_t> lastSequence_;  // newest sequence accepted into the assembler
+  std::uint64_t lastSequenceNs_ = 0;           // and when
   std::uint64_t segment_ = 0;
   std::vector<std::string> events_;
   std::vector<std::string> topics_;
