@@ -5,6 +5,11 @@
 
 namespace ls::cli {
 
+std::atomic<bool>& stopRequested() {
+  static std::atomic<bool> flag{false};
+  return flag;
+}
+
 Size2 parseSize(const std::string& text) {
   const auto x = text.find_first_of("xX");
   Size2 s;

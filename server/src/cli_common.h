@@ -1,6 +1,7 @@
 #pragma once
 // Shared pieces of the server's subcommands: user errors, option parsing helpers, timing.
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <stdexcept>
 #include <string>
@@ -13,6 +14,11 @@
 #include "ls/core/warp.h"
 
 namespace ls::cli {
+
+/// Set by SIGINT / SIGTERM. main.cpp installs the handler before main() runs, so a signal during
+/// start-up is not lost; serve, relay and listen poll it and end cleanly (exit 0). For every
+/// other command main restores the default action before running it.
+std::atomic<bool>& stopRequested();
 
 /// A user error: printed as one line "lightstream-server: <message>", exit status 1.
 struct UserError : std::runtime_error {

@@ -1,6 +1,8 @@
 // lightstream-server listen: the smallest render-node client. Subscribes to the layers that a
 // light budget needs, assembles each frame, prints it, and can write the received lights.
+#include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -9,6 +11,7 @@
 #include <spdlog/spdlog.h>
 
 #include "cli_common.h"
+#include "net_cli.h"
 #include "ls/io/light_json.h"
 #include "ls/net/curve.h"
 #include "ls/net/stream_client.h"
@@ -17,6 +20,7 @@
 
 namespace ls::cli {
 namespace {
+
 
 struct ListenOptions {
   std::string connect;
@@ -31,26 +35,29 @@ struct ListenOptions {
   bool quiet = false;
 };
 
-std::optional<net::CurveClientOptions> curveOptions(const ListenOptions& o) {
-  if (o.clientKey.empty() && o.serverKey.empty()) return std::nullopt;
-  if (o.clientKey.empty() || o.serverKey.empty()) {
-    throw UserError("CURVE needs both --client-key (keygen .key) and --server-key (.pub)");
-  }
-  Result<net::KeyPair> client = net::readKeyFile(o.clientKey);
-  if (!client) throw UserError(client.error());
-  Result<net::KeyPair> server = net::readKeyFile(o.serverKey);
-  if (!server) throw UserError(server.error());
-  return net::CurveClientOptions{client.value(), server->publicKey};
+// Why no frame came, from what the receiver saw: its rejections, or nothing at all.
+std::string noFrameReason(const net::StreamClient& client, const std::string& stream) {
+  const wire::ReceiverStats& rs = client.receiver().stats();
+  if (rs.rejectedTotal() > 0) return "every message was refused: " + rs.describeRejections();
+  if (client.subscriber().malformed() > 0)
+    return std::to_string(client.subscriber().malformed()) + " malformed ZeroMQ messages";
+  if (rs.messages == 0)
+    return "nothing arrived (is the server running, its CURVE key and allowlist right, the "
+           "stream id '" + stream + "'?)";
+  return std::to_string(rs.messages) + " messages but no complete frame";
 }
 
 void runListen(ListenOptions& o) {
+  // SIGINT / SIGTERM at any moment end the loop, write what was received and exit 0 (main
+  // installs the handler before start-up; the flag is checked before the first frame).
+  std::atomic<bool>& gListenStop = stopRequested();
   if (o.lights > 0 && o.layers >= 0) throw UserError("give --lights or --layers, not both");
   net::StreamClientOptions co;
   co.stream = o.stream;
   co.budget.lights = o.lights;
   co.budget.layers = o.layers >= 0 ? o.layers + 1 : 0;
   co.budget.bytesPerSecond = o.rate;
-  co.subscriber.curve = curveOptions(o);
+  co.subscriber.curve = clientCurve(o.clientKey, o.serverKey);
   net::Context context;  // outlives the client (declared before it)
   Result<std::unique_ptr<net::StreamClient>> connected =
       net::StreamClient::connect(context, o.connect, co);
@@ -64,8 +71,20 @@ void runListen(ListenOptions& o) {
   auto lastFrameAt = start;
   bool announced = false, silent = false;
   std::uint64_t frames = 0;
-  std::vector<LightFrame> received;
+  // --json is written as frames arrive (memory stays flat; a signal loses nothing).
+  std::unique_ptr<SequenceJsonWriter> json;
+  if (!o.jsonPath.empty()) {
+    Result<std::unique_ptr<SequenceJsonWriter>> opened = SequenceJsonWriter::open(o.jsonPath);
+    if (!opened) throw UserError(opened.error());
+    json = std::move(opened.value());
+  }
+  std::uint64_t jsonRefused = 0;
+  bool signalled = false;
   while (o.frames == 0 || frames < o.frames) {
+    if (gListenStop.load()) {
+      signalled = true;
+      break;
+    }
     std::optional<net::ClientFrame> frame = client.poll(std::chrono::milliseconds(100));
     // Every segment of the stream once: the first StreamInfo, a restarted or changed server.
     while (std::optional<std::string> event = client.takeEvent()) {
@@ -83,8 +102,9 @@ void runListen(ListenOptions& o) {
     if (!frame) {
       if (Clock::now() - lastFrameAt > timeout) {
         if (frames == 0) {
+          if (json) (void)json->close();
           throw UserError(o.connect + ": no frame within " + fmt::format("{:g}", o.timeoutS) +
-                          " s (is the server running, and the stream id '" + o.stream + "'?)");
+                          " s: " + noFrameReason(client, o.stream));
         }
         spdlog::warn("{}: no frame for {:g} s, stopping", o.connect, o.timeoutS);
         break;
@@ -114,15 +134,22 @@ void runListen(ListenOptions& o) {
                   static_cast<unsigned long long>(client.missedFrames()));
       std::fflush(stdout);
     }
-    if (!o.jsonPath.empty()) received.push_back({frame->meta.sequence, std::move(frame->lights)});
+    if (json) {
+      if (Status st = json->append({frame->meta.sequence, std::move(frame->lights)}); !st) {
+        // The receiver refuses non-finite frames; anything else the writer refuses is
+        // counted and left out, so the file stays valid.
+        if (jsonRefused++ == 0) spdlog::warn("{}: not written to --json: {}", o.connect, st.error());
+      }
+    }
   }
+  if (signalled) spdlog::info("{}: stopped by signal", o.connect);
 
-  if (!o.jsonPath.empty()) {
+  if (json) {
     JsonMeta meta;
     meta.set("stream", o.stream).set("missed", static_cast<std::int64_t>(client.missedFrames()));
-    if (Status st = writeSequenceJson(o.jsonPath, received, &meta); !st) {
-      throw UserError(st.error());
-    }
+    meta.set("rejected", static_cast<std::int64_t>(client.receiver().stats().rejectedTotal()));
+    if (Status st = json->close(&meta); !st) throw UserError(st.error());
+    spdlog::info("wrote {} frames to {}", json->frames(), o.jsonPath);
   }
   const wire::ReceiverStats& rs = client.receiver().stats();
   spdlog::info("{} frames, {} missed, {} segments, {:.0f} bytes/s at the end", frames,
@@ -148,7 +175,9 @@ void addListenCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--timeout", o->timeoutS, "Give up after this many seconds without a frame")
       ->capture_default_str();
-  cmd->add_option("--json", o->jsonPath, "Write the received lights as a sequence JSON");
+  cmd->add_option("--json", o->jsonPath,
+                  "Write the received lights as a sequence JSON, frame by frame as they arrive "
+                  "(closed on exit, SIGINT and SIGTERM included)");
   cmd->add_option("--client-key", o->clientKey, "CURVE: this client's key file (keygen .key)");
   cmd->add_option("--server-key", o->serverKey, "CURVE: the server's public key file (.pub)");
   cmd->add_flag("-q,--quiet", o->quiet, "Do not print a line per frame");

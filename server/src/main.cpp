@@ -1,6 +1,8 @@
 // lightstream-server: the capture server's command line. main only fills option structs and
 // hands them to the libraries; every subcommand lives in its own file.
+#include <csignal>
 #include <cstdio>
+#include <string_view>
 #include <exception>
 
 #include <CLI/CLI.hpp>
@@ -10,7 +12,36 @@
 #include "cli_common.h"
 #include "cmd_calibrate_photometric.h"
 
+namespace {
+
+extern "C" void onStopSignal(int) { ls::cli::stopRequested().store(true); }
+
+// Installed during static initialisation, before main(): serve, relay and listen end cleanly on
+// SIGINT / SIGTERM at any moment of their start-up.
+const bool kSignalsInstalled = [] {
+  (void)ls::cli::stopRequested();
+  std::signal(SIGINT, onStopSignal);
+  std::signal(SIGTERM, onStopSignal);
+  return true;
+}();
+
+// The commands that poll stopRequested(); every other one gets the default actions back.
+bool handlesSignals(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view a = argv[i];
+    if (a == "serve" || a == "relay" || a == "listen") return true;
+  }
+  return false;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
+  if (!kSignalsInstalled || !handlesSignals(argc, argv)) {
+    std::signal(SIGINT, SIG_DFL);
+    std::signal(SIGTERM, SIG_DFL);
+    if (ls::cli::stopRequested().load()) std::raise(SIGTERM);
+  }
   // Logs go to stderr so that stdout can carry a light list.
   spdlog::set_default_logger(spdlog::stderr_color_mt("lightstream"));
   spdlog::set_pattern("%v");

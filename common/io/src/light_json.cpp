@@ -280,6 +280,54 @@ Status writeSequenceJson(const std::filesystem::path& path, std::span<const Ligh
   return writeText(path, sequenceToJson(frames, meta));
 }
 
+Result<std::unique_ptr<SequenceJsonWriter>> SequenceJsonWriter::open(
+    const std::filesystem::path& path) {
+  std::unique_ptr<SequenceJsonWriter> w(new SequenceJsonWriter());
+  w->path_ = path;
+  w->file_ = std::fopen(path.c_str(), "wb");
+  if (w->file_ == nullptr) return Error{path.string() + ": cannot open for writing"};
+  if (std::fputs("{\n  \"frames\": [", w->file_) < 0 || std::fflush(w->file_) != 0)
+    return Error{path.string() + ": write failed"};
+  return w;
+}
+
+SequenceJsonWriter::~SequenceJsonWriter() { (void)close(); }
+
+Status SequenceJsonWriter::append(const LightFrame& frame) {
+  if (file_ == nullptr) return Error{path_.string() + ": closed"};
+  std::string out = frames_ == 0 ? "\n" : ",\n";
+  out += "    {\"index\": " + std::to_string(frame.index) + ", \"lights\": ";
+  const std::string where = "frames[" + std::to_string(frames_) + "].lights";
+  if (Status s = appendLights(out, frame.lights, where, 6); !s) return s;
+  out += '}';
+  if (std::fwrite(out.data(), 1, out.size(), file_) != out.size() || std::fflush(file_) != 0)
+    return Error{path_.string() + ": write failed"};
+  ++frames_;
+  return {};
+}
+
+Status SequenceJsonWriter::close(const JsonMeta* meta) {
+  if (file_ == nullptr) return {};
+  std::string out = frames_ == 0 ? "]" : "\n  ]";
+  Status metaStatus;
+  if (meta != nullptr && !meta->empty()) {
+    std::string m;
+    metaStatus = appendMeta(m, *meta);
+    if (metaStatus) {
+      // appendMeta writes `  "meta": {...},\n` for a place before "frames".
+      while (!m.empty() && (m.back() == '\n' || m.back() == ',')) m.pop_back();
+      out += ",\n" + m;
+    }
+  }
+  out += "\n}\n";
+  const bool ok = std::fwrite(out.data(), 1, out.size(), file_) == out.size();
+  const bool closed = std::fclose(file_) == 0;
+  file_ = nullptr;
+  if (!ok || !closed) return Error{path_.string() + ": write failed"};
+  if (!metaStatus) return Error{path_.string() + ": " + metaStatus.error()};
+  return {};
+}
+
 Result<std::vector<LightFrame>> readSequenceJson(const std::filesystem::path& path) {
   Result<std::string> text = readText(path);
   if (!text) return Error{text.error()};

@@ -10,6 +10,8 @@
 // writer and reader hold lights to the same rules: finite unit directions (|d| within 1e-3 of
 // 1), finite non-negative rgb.
 #include <cstdint>
+#include <cstdio>
+#include <memory>
 #include <filesystem>
 #include <span>
 #include <string>
@@ -68,5 +70,27 @@ Result<LightSet> readLightsJson(const std::filesystem::path& path);
 Status writeSequenceJson(const std::filesystem::path& path, std::span<const LightFrame> frames,
                          const JsonMeta* meta = nullptr);
 Result<std::vector<LightFrame>> readSequenceJson(const std::filesystem::path& path);
+
+/// Writes a sequence document as it goes, so memory stays flat and a stopped writer loses
+/// nothing it was given: open() writes the head, append() one frame (checked by the rules
+/// above, written and flushed at once; a refused frame writes nothing), close() the end and an
+/// optional "meta" (after the frames). Only a killed process leaves the document unclosed.
+class SequenceJsonWriter {
+ public:
+  static Result<std::unique_ptr<SequenceJsonWriter>> open(const std::filesystem::path& path);
+  ~SequenceJsonWriter();  ///< closes (without meta) if close() was not called
+  SequenceJsonWriter(const SequenceJsonWriter&) = delete;
+  SequenceJsonWriter& operator=(const SequenceJsonWriter&) = delete;
+
+  Status append(const LightFrame& frame);
+  Status close(const JsonMeta* meta = nullptr);
+  std::uint64_t frames() const { return frames_; }
+
+ private:
+  SequenceJsonWriter() = default;
+  std::filesystem::path path_;
+  std::FILE* file_ = nullptr;
+  std::uint64_t frames_ = 0;
+};
 
 }  // namespace ls

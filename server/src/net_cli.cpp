@@ -1,0 +1,119 @@
+#include "net_cli.h"
+
+#include <sys/resource.h>
+
+#include <filesystem>
+#include <system_error>
+
+#include <spdlog/spdlog.h>
+
+#include "cli_common.h"
+
+namespace ls::cli {
+
+std::optional<net::CurveServerOptions> serverCurve(const std::string& keyFile,
+                                                   const std::vector<std::string>& allow) {
+  if (keyFile.empty()) {
+    if (!allow.empty()) throw UserError("--allow needs --curve-key (the server's key file)");
+    return std::nullopt;
+  }
+  Result<net::KeyPair> key = net::readKeyFile(keyFile);
+  if (!key) throw UserError(key.error());
+  if (key->secretKey.empty()) throw UserError(keyFile + ": no secret key (give the .key file)");
+  net::CurveServerOptions c;
+  c.secretKey = key->secretKey;
+  for (const std::string& path : allow) {
+    Result<net::KeyPair> client = net::readKeyFile(path);
+    if (!client) throw UserError(client.error());
+    c.allowedClientKeys.push_back(client->publicKey);
+  }
+  if (c.allowedClientKeys.empty()) {
+    spdlog::warn("--curve-key without --allow: no client will be admitted");
+  }
+  return c;
+}
+
+std::optional<net::CurveClientOptions> clientCurve(const std::string& clientKey,
+                                                   const std::string& serverKey) {
+  if (clientKey.empty() && serverKey.empty()) return std::nullopt;
+  if (clientKey.empty() || serverKey.empty()) {
+    throw UserError("CURVE needs both --client-key (keygen .key) and --server-key (.pub)");
+  }
+  Result<net::KeyPair> client = net::readKeyFile(clientKey);
+  if (!client) throw UserError(client.error());
+  Result<net::KeyPair> server = net::readKeyFile(serverKey);
+  if (!server) throw UserError(server.error());
+  return net::CurveClientOptions{client.value(), server->publicKey};
+}
+
+bool isLocalEndpoint(const std::string& endpoint) {
+  if (endpoint.starts_with("ipc://") || endpoint.starts_with("inproc://")) return true;
+  if (!endpoint.starts_with("tcp://")) return false;
+  std::string host = endpoint.substr(6);
+  if (host.starts_with("[")) {
+    const std::size_t close = host.find(']');
+    return close != std::string::npos && host.substr(1, close - 1) == "::1";
+  }
+  host = host.substr(0, host.rfind(':'));
+  return host.starts_with("127.") || host == "localhost";
+}
+
+void requireSecureBind(const std::string& option, const std::string& endpoint, bool curve,
+                       bool insecure) {
+  if (curve || isLocalEndpoint(endpoint)) return;
+  if (!insecure) {
+    throw UserError(option + " " + endpoint +
+                    " is reachable from other hosts and has no CURVE security: give "
+                    "--curve-key and --allow, or --insecure to publish in the clear");
+  }
+  spdlog::warn("{} {}: reachable from other hosts without CURVE (--insecure)", option, endpoint);
+}
+
+void logFdLimit(const char* who) {
+  rlimit lim{};
+  if (getrlimit(RLIMIT_NOFILE, &lim) != 0) return;
+  if (lim.rlim_cur < lim.rlim_max) {
+    rlimit raised = lim;
+    raised.rlim_cur = lim.rlim_max;
+    if (setrlimit(RLIMIT_NOFILE, &raised) == 0) lim = raised;
+  }
+  const FdUse use = fdUse();
+  if (lim.rlim_cur < 4096) {
+    spdlog::warn("{}: open-file limit {} ({} in use): at most about {} peers; raise it "
+                 "(ulimit -n, LimitNOFILE=) for more", who, lim.rlim_cur, use.open,
+                 lim.rlim_cur > use.open ? lim.rlim_cur - use.open : 0);
+  } else {
+    spdlog::info("{}: open-file limit {} ({} in use)", who, lim.rlim_cur, use.open);
+  }
+}
+
+FdUse fdUse() {
+  FdUse u;
+  rlimit lim{};
+  if (getrlimit(RLIMIT_NOFILE, &lim) == 0) u.limit = lim.rlim_cur;
+  std::error_code ec;
+  for (auto it = std::filesystem::directory_iterator("/proc/self/fd", ec);
+       !ec && it != std::filesystem::directory_iterator(); it.increment(ec))
+    ++u.open;
+  return u;
+}
+
+void NetWatch::check(std::uint64_t authRefused) {
+  const auto now = std::chrono::steady_clock::now();
+  if (now - last_ < interval_) return;
+  last_ = now;
+  if (authRefused > reportedRefused_) {
+    spdlog::warn("{}: {} CURVE clients refused (not in the allowlist), {} in all", who_,
+                 authRefused - reportedRefused_, authRefused);
+    reportedRefused_ = authRefused;
+  }
+  const FdUse u = fdUse();
+  const bool high = u.limit > 0 && u.open * 10 > u.limit * 8;
+  if (high && !fdWarned_) {
+    spdlog::warn("{}: {} of {} file descriptors in use: new peers will soon be refused", who_,
+                 u.open, u.limit);
+  }
+  fdWarned_ = high;
+}
+
+}  // namespace ls::cli
