@@ -5,45 +5,60 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <spdlog/spdlog.h>
 
 #include "cli_common.h"
+#include "net_cli.h"
 #include "ls/net/curve.h"
 #include "ls/net/relay.h"
 
 namespace ls::cli {
 namespace {
 
-std::atomic<bool> gRelayStop{false};
-extern "C" void onRelaySignal(int) { gRelayStop.store(true); }
 
 struct RelayCliOptions {
-  std::string connect, bind;
+  std::string connect;
+  std::string bind = "tcp://127.0.0.1:5556";  // loopback unless told otherwise
   double seconds = 0.0;  // 0: until SIGINT / SIGTERM
+  std::string curveKey;            // downstream: this relay's server key (keygen .key)
+  std::vector<std::string> allow;  // downstream: client .pub files admitted
+  std::string clientKey, serverKey;  // upstream: this relay's client key, the server's .pub
+  bool insecure = false;
 };
 
 void runRelay(const RelayCliOptions& o) {
+  // SIGINT / SIGTERM at any moment end the relay with a log line and exit 0 (main installs the
+  // handler before start-up).
+  std::atomic<bool>& gRelayStop = stopRequested();
+  net::RelayOptions ro;
+  ro.downstreamCurve = serverCurve(o.curveKey, o.allow);
+  ro.upstreamCurve = clientCurve(o.clientKey, o.serverKey);
+  requireSecureBind("--bind", o.bind, ro.downstreamCurve.has_value(), o.insecure);
+  logFdLimit("relay");
   net::Context context;  // outlives the relay (declared before it)
-  Result<std::unique_ptr<net::Relay>> relay = net::Relay::start(context, o.connect, o.bind, {});
+  Result<std::unique_ptr<net::Relay>> relay = net::Relay::start(context, o.connect, o.bind, ro);
   if (!relay) throw UserError(relay.error());
-  spdlog::info("relaying {} -> {}", o.connect, relay.value()->endpoint());
-  gRelayStop.store(false);
-  std::signal(SIGINT, onRelaySignal);
-  std::signal(SIGTERM, onRelaySignal);
+  spdlog::info("relaying {} -> {} (upstream {}, downstream {})", o.connect,
+               relay.value()->endpoint(), ro.upstreamCurve ? "CURVE" : "no security",
+               ro.downstreamCurve ? "CURVE" : "no security");
+  NetWatch watch("relay");
   const auto start = std::chrono::steady_clock::now();
   while (!gRelayStop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    watch.check(relay.value()->stats().authRefused);
     if (o.seconds > 0.0 &&
         std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.seconds)) {
       break;
     }
   }
   relay.value()->stop();
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
   const net::RelayStats s = relay.value()->stats();
-  spdlog::info("relay stopped: {} messages, {} bytes forwarded", s.messagesDown, s.bytesDown);
+  spdlog::info("relay stopped{}: {} messages, {} bytes forwarded, {} subscriptions up ({} "
+               "refused), {} CURVE clients admitted, {} refused",
+               gRelayStop.load() ? " by signal" : "", s.messagesDown, s.bytesDown,
+               s.subscriptionsUp, s.subscriptionsRefused, s.authAdmitted, s.authRefused);
 }
 
 }  // namespace
@@ -53,7 +68,19 @@ void addRelayCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "relay", "Forward a light stream (XSUB/XPUB): subscriptions travel upstream");
   cmd->add_option("--connect", o->connect, "Upstream server or relay")->required();
-  cmd->add_option("--bind", o->bind, "Endpoint for downstream nodes")->required();
+  cmd->add_option("--bind", o->bind,
+                  "Endpoint for downstream nodes (loopback by default; another interface needs "
+                  "CURVE or --insecure)")
+      ->capture_default_str();
+  cmd->add_option("--curve-key", o->curveKey,
+                  "CURVE downstream: this relay's key file (keygen); nodes must be in --allow");
+  cmd->add_option("--allow", o->allow, "CURVE downstream: node public key files (.pub) admitted");
+  cmd->add_option("--client-key", o->clientKey,
+                  "CURVE upstream: this relay's client key file (keygen .key)");
+  cmd->add_option("--server-key", o->serverKey,
+                  "CURVE upstream: the upstream server's public key file (.pub)");
+  cmd->add_flag("--insecure", o->insecure,
+                "Allow --bind on an address other hosts can reach without CURVE");
   cmd->add_option("--seconds", o->seconds, "Stop after this long (0: until SIGINT)")
       ->capture_default_str();
   cmd->callback([o] { runRelay(*o); });

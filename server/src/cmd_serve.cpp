@@ -12,6 +12,7 @@
 
 #include "capture_cli.h"
 #include "cli_common.h"
+#include "net_cli.h"
 #include "ls/core/lights.h"
 #include "ls/net/curve.h"
 #include "ls/net/publisher.h"
@@ -21,12 +22,10 @@
 namespace ls::cli {
 namespace {
 
-std::atomic<bool> gStop{false};
-extern "C" void onStopSignal(int) { gStop.store(true); }
 
 struct ServeOptions {
   CaptureCliOptions capture;
-  std::string bind = "tcp://*:5555";
+  std::string bind = "tcp://127.0.0.1:5555";  // loopback unless told otherwise
   double fps = 21.0;
   SampleOptions sample{648, Method::Havran, Pattern::HaltonRelaxed};
   std::string method = "havran";
@@ -37,27 +36,8 @@ struct ServeOptions {
   std::uint64_t frames = 0;  // 0: until SIGINT / SIGTERM
   std::string curveKey;      // server key file (keygen); empty: no security
   std::vector<std::string> allow;  // client .pub files admitted
+  bool insecure = false;           // allow a non-loopback bind without CURVE
 };
-
-std::optional<net::CurveServerOptions> curveOptions(const ServeOptions& o) {
-  if (o.curveKey.empty()) {
-    if (!o.allow.empty()) throw UserError("--allow needs --curve-key (the server's key file)");
-    return std::nullopt;
-  }
-  Result<net::KeyPair> key = net::readKeyFile(o.curveKey);
-  if (!key) throw UserError(key.error());
-  net::CurveServerOptions c;
-  c.secretKey = key->secretKey;
-  for (const std::string& path : o.allow) {
-    Result<net::KeyPair> client = net::readKeyFile(path);
-    if (!client) throw UserError(client.error());
-    c.allowedClientKeys.push_back(client->publicKey);
-  }
-  if (c.allowedClientKeys.empty()) {
-    spdlog::warn("--curve-key without --allow: no client will be admitted");
-  }
-  return c;
-}
 
 // Cameras pace the loop themselves (their next() waits for the newest frame); files, videos
 // and the synthetic camera are paced to --fps.
@@ -67,6 +47,13 @@ bool isCamera(const std::string& source) {
 }
 
 void runServe(ServeOptions& o) {
+  // SIGINT / SIGTERM at any moment (main installs the handler before start-up; opening a
+  // camera can take seconds) stop the server with a log line and exit 0.
+  std::atomic<bool>& gStop = stopRequested();
+  if (gStop.load()) {
+    spdlog::info("stopped by signal during start-up");
+    return;
+  }
   const Size2 polar = parseSize(o.polar);
   if (!(o.fps > 0.0 && o.fps <= 1000.0)) throw UserError("--fps must be in (0, 1000]");
   if (!wire::validStreamId(o.stream)) {
@@ -81,10 +68,16 @@ void runServe(ServeOptions& o) {
   so.pace = !isCamera(o.capture.source);
   so.frames = o.frames;
 
-  capture::CapturePipeline pipeline = openCapture(o.capture, o.fps, polar);
   net::PublisherOptions po;
   po.stream = o.stream;
-  po.curve = curveOptions(o);
+  po.curve = serverCurve(o.curveKey, o.allow);
+  requireSecureBind("--bind", o.bind, po.curve.has_value(), o.insecure);
+  capture::CapturePipeline pipeline = openCapture(o.capture, o.fps, polar);
+  if (gStop.load()) {
+    spdlog::info("stopped by signal during start-up");
+    return;
+  }
+  logFdLimit("serve");
   net::Context context;  // outlives the publisher (declared before it)
   Result<std::unique_ptr<net::Publisher>> bound = net::Publisher::bind(context, o.bind, po);
   if (!bound) throw UserError(bound.error());
@@ -101,8 +94,10 @@ void runServe(ServeOptions& o) {
   info.serverVersion = LS_VERSION;
   info.filter = o.filter;
 
-  stream::StreamServer server(pipeline, pub, so, [&pub](std::chrono::milliseconds wait) {
+  NetWatch watch("serve");
+  stream::StreamServer server(pipeline, pub, so, [&pub, &watch](std::chrono::milliseconds wait) {
     pub.pump(wait);
+    watch.check(pub.stats().authRefused);
   });
   spdlog::info("serving {} on {} ({} lights in {} layers, {} at {:g} fps, filter {} delay {:.1f} ms)",
                info.source, pub.endpoint(), so.processing.sample.count,
@@ -110,13 +105,13 @@ void runServe(ServeOptions& o) {
                methodName(so.processing.sample.method), o.fps, o.filter,
                server.processor().delayMs());
 
-  gStop.store(false);
-  std::signal(SIGINT, onStopSignal);
-  std::signal(SIGTERM, onStopSignal);
   Result<stream::StreamServerSummary> done = server.run(gStop);
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
   if (!done) throw UserError(done.error());
+  const net::PublisherStats ps = pub.stats();
+  spdlog::info("publisher: {} subscriptions ({} refused), {} cache re-sends ({} deferred), "
+               "{} CURVE clients admitted, {} refused",
+               ps.subscriptions, ps.subscriptionsRefused, ps.cacheResends,
+               ps.cacheResendsDeferred, ps.authAdmitted, ps.authRefused);
   spdlog::info("stopped after {} frames{}; {}", done->frames,
                done->stoppedBySignal ? " (signal)" : "", describeStats(pipeline.stats()));
   if (!done->sourceError.empty()) spdlog::warn("source: {}", done->sourceError);
@@ -132,7 +127,12 @@ void addServeCommand(CLI::App& app) {
                   "files:GLOB, video:PATH|DEVICE, aravis:ID, libcamera:ID, synth:MAP")
       ->required();
   addCaptureOptions(*cmd, o->capture);
-  cmd->add_option("--bind", o->bind, "ZeroMQ endpoint to publish on")->capture_default_str();
+  cmd->add_option("--bind", o->bind,
+                  "ZeroMQ endpoint to publish on (loopback by default; another interface needs "
+                  "CURVE or --insecure)")
+      ->capture_default_str();
+  cmd->add_flag("--insecure", o->insecure,
+                "Allow --bind on an address other hosts can reach without CURVE");
   cmd->add_option("--fps", o->fps, "Frame rate, Hz")->capture_default_str();
   cmd->add_option("-n,--lights", o->sample.count, "Lights per frame N (all layers)")
       ->capture_default_str()
