@@ -214,6 +214,9 @@ void FrameReceiver::onLayer(int topicLayer, std::span<const std::uint8_t> payloa
     case FrameAssembler::AddResult::Inconsistent:
       return reject(RejectReason::kInconsistent);
   }
+  // A layer beyond those taken changes nothing of the frame handed out (and must not count
+  // the same refused frame again).
+  if (topicLayer >= layers_) return;
   std::optional<AssembledFrame> frame = assembler_.frame(layers_);
   if (!frame) return;
   const int frameLayers = static_cast<int>(layerBoundaries(frame->lightCount).size());
