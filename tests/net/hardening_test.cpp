@@ -348,6 +348,70 @@ TEST(Hardening, SubscriptionFloodNeitherDelaysFramesNorMultipliesCacheCopies) {
   EXPECT_LE(static_cast<double>(resends), elapsedS / 0.2 + 2.0);
 }
 
+// Rows 6 and 9: 20 000 repeated subscriptions to a layer prefix re-sent every cached layer to
+// every subscriber (11.6 MB extra at one listen), and 50 subscribers joining at once cost the
+// others 5-8 frames. Stable libzmq cannot send to one peer (ZMQ_XPUB_MANUAL_LAST_VALUE is a
+// draft), so the trade is: every subscriber may get one extra copy of each cached topic per
+// 200 ms interval, and a late joiner waits at most that long for it.
+TEST(Hardening, RepeatedAndMassSubscriptionsCostBoundedCopies) {
+  auto pub = take(Publisher::bind(testContext(), "tcp://127.0.0.1:*", streamOptions()));
+  ASSERT_TRUE(pub);
+  constexpr int kLayers = 4;
+  for (int k = 0; k < kLayers; ++k)
+    ASSERT_TRUE(pub->publish(wire::topicForLayer("s", k), makePayload(1, 6000)));
+  auto passive = take(Subscriber::connect(testContext(), pub->endpoint()));
+  ASSERT_TRUE(passive);
+  ASSERT_TRUE(passive->subscribe(wire::topicForStream("s")).ok());
+  ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= 1; }));
+  while (passive->receive(milliseconds(100))) pub->pump(milliseconds(0));
+  const std::uint64_t bytes0 = passive->received().bytes;
+
+  zmq::socket_t attacker(internal::zmqContext(testContext()), zmq::socket_type::xsub);
+  attacker.set(zmq::sockopt::linger, 0);
+  attacker.set(zmq::sockopt::sndhwm, 30000);
+  attacker.connect(pub->endpoint());
+  const std::string prefix = "\x01ls1/s/layer/";
+  const std::uint64_t subs0 = pub->stats().subscriptions;
+  for (int i = 0; i < 20000; ++i) attacker.send(zmq::buffer(prefix));
+  // 50 nodes join at once.
+  std::vector<std::unique_ptr<Subscriber>> joiners;
+  for (int i = 0; i < 50; ++i) {
+    joiners.push_back(take(Subscriber::connect(testContext(), pub->endpoint())));
+    ASSERT_TRUE(joiners.back());
+    ASSERT_TRUE(joiners.back()->subscribe(wire::topicForStream("s")).ok());
+  }
+  const auto t0 = Clock::now();
+  ASSERT_TRUE(pumpUntil(*pub, [&] { return pub->stats().subscriptions >= subs0 + 20050; },
+                        milliseconds(10000)));
+  // Every joiner gets the cached layers (the deferred re-send comes within 200 ms).
+  const auto deadline = Clock::now() + milliseconds(3000);
+  std::size_t served = 0;
+  while (served < joiners.size() && Clock::now() < deadline) {
+    pub->pump(milliseconds(5));
+    served = 0;
+    for (auto& j : joiners) {
+      while (j->receive(milliseconds(0))) {
+      }
+      if (j->received().messages >= kLayers) ++served;
+    }
+  }
+  const double elapsedS = std::chrono::duration<double>(Clock::now() - t0).count();
+  while (passive->receive(milliseconds(50))) pub->pump(milliseconds(0));
+  const std::uint64_t extra = passive->received().bytes - bytes0;
+  const std::uint64_t oneCopy = kLayers * (wire::topicForLayer("s", 0).size() + 6000);
+  std::printf("20000 repeated + 50 joining subscriptions in %.2f s: %llu extra bytes at an "
+              "existing subscriber (%.1f copies of the cache; before: 20050), %llu re-sends, "
+              "%zu of 50 joiners served\n",
+              elapsedS, static_cast<unsigned long long>(extra),
+              static_cast<double>(extra) / static_cast<double>(oneCopy),
+              static_cast<unsigned long long>(pub->stats().cacheResends), served);
+  EXPECT_EQ(served, joiners.size());
+  // At most one copy per 200 ms interval (plus the first), far below one copy per subscription.
+  EXPECT_LE(static_cast<double>(extra),
+            static_cast<double>(oneCopy) * (elapsedS / 0.2 + 2.0));
+  EXPECT_LT(extra, 100 * oneCopy);
+}
+
 // Row 16: a relay in front of a CURVE server delivered nothing. Now: server -> relay 1 ->
 // relay 2 -> node, CURVE on every link, each hop admitting only its listed key; a node whose
 // key is not listed at relay 2 gets nothing and is counted.
