@@ -168,6 +168,10 @@ Result<std::unique_ptr<Publisher>> Publisher::bind(Context& context, const std::
     // message disconnects it before libzmq buffers it.
     impl->socket.set(zmq::sockopt::maxmsgsize, kMaxInboundSubscriptionBytes);
     impl->socket.set(zmq::sockopt::handshake_ivl, impl->options.handshakeTimeoutMs);
+    // Inbound (subscriptions) per peer: libzmq moves a peer's queued subscriptions into one
+    // shared FIFO whenever it serves that peer, so a short per-peer queue keeps a flood from
+    // piling up there (and from queueing ahead of other peers' subscriptions).
+    impl->socket.set(zmq::sockopt::rcvhwm, kSubscriptionQueuePerPeer);
     if (impl->options.curve) {
       auto binding = detail::configureCurveServer(context.impl(), impl->socket, *impl->options.curve);
       if (!binding) return Error{endpoint + ": " + binding.error()};

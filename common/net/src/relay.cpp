@@ -123,7 +123,7 @@ Result<std::unique_ptr<Relay>> Relay::start(Context& context,
     impl->downstream = zmq::socket_t(context.impl().zmq, zmq::socket_type::xpub);
     impl->downstream.set(zmq::sockopt::linger, 0);
     impl->downstream.set(zmq::sockopt::sndhwm, options.highWaterMark);
-    impl->downstream.set(zmq::sockopt::rcvhwm, options.highWaterMark);
+    impl->downstream.set(zmq::sockopt::rcvhwm, kSubscriptionQueuePerPeer);  // see publisher.cpp
     impl->downstream.set(zmq::sockopt::xpub_verbose, 1);
     impl->downstream.set(zmq::sockopt::xpub_manual, 1);
     impl->downstream.set(zmq::sockopt::maxmsgsize, kMaxInboundSubscriptionBytes);

@@ -67,6 +67,10 @@ struct PublisherOptions {
 inline constexpr std::int64_t kMaxInboundSubscriptionBytes = 1024;
 static_assert(kMaxInboundSubscriptionBytes > 1 + static_cast<std::int64_t>(wire::kMaxTopicBytes));
 
+/// Subscriptions queued per peer in libzmq before it stops reading that peer (ZMQ_RCVHWM of the
+/// XPUB sides): ample for real clients, which send a few dozen.
+inline constexpr int kSubscriptionQueuePerPeer = 100;
+
 /// Counters of one topic (or the sum over a prefix).
 struct TopicCounters {
   std::uint64_t messages = 0;
