@@ -97,7 +97,7 @@ if(TARGET ls_wire)
   target_link_libraries(wire_frame_test PRIVATE ls_proto)
 endif()
 if(TARGET ls_net)
-  ls_add_tests(net ls_net)
+  ls_add_tests(net ls_net ls_net_internal)
 endif()
 if(TARGET ls_record)
   # MCAP writer/reader; the independent reader (tests/js, node) is compared in js_reader_test.

@@ -9,6 +9,7 @@
 #include <thread>
 #include <vector>
 
+#include "ls/net/context.h"
 #include "ls/net/publisher.h"
 #include "ls/net/subscriber.h"
 #include "ls/wire/topic.h"
@@ -18,8 +19,15 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
 
+// The benchmarks' one context (inproc endpoints connect only within a context); never
+// destroyed, so the order of static destruction does not matter.
+ls::net::Context& benchContext() {
+  static auto* context = new ls::net::Context();
+  return *context;
+}
+
 std::unique_ptr<ls::net::Publisher> bindPublisher(const std::string& endpoint) {
-  auto pub = ls::net::Publisher::bind(endpoint);
+  auto pub = ls::net::Publisher::bind(benchContext(), endpoint);
   if (!pub.ok()) return nullptr;
   return std::move(pub.value());
 }
@@ -47,7 +55,7 @@ void BM_Latency(benchmark::State& state, const char* endpoint) {
   if (bindTo.starts_with("inproc://")) bindTo += std::to_string(run++);
   auto pub = bindPublisher(bindTo);
   if (!pub) return state.SkipWithError("bind failed");
-  auto subResult = ls::net::Subscriber::connect(pub->endpoint());
+  auto subResult = ls::net::Subscriber::connect(benchContext(), pub->endpoint());
   if (!subResult.ok()) return state.SkipWithError("connect failed");
   auto& sub = *subResult.value();
   (void)sub.subscribe("");
@@ -80,7 +88,7 @@ void BM_PublishTime(benchmark::State& state) {
   const auto n = static_cast<std::size_t>(state.range(0));
   std::vector<std::unique_ptr<ls::net::Subscriber>> subs;
   for (std::size_t i = 0; i < n; ++i) {
-    auto s = ls::net::Subscriber::connect(pub->endpoint());
+    auto s = ls::net::Subscriber::connect(benchContext(), pub->endpoint());
     if (!s.ok()) return state.SkipWithError("connect failed");
     (void)s.value()->subscribe("");
     subs.push_back(std::move(s.value()));
@@ -120,14 +128,14 @@ void BM_PublishWithStalledSubscriber(benchmark::State& state) {
   const bool stalled = state.range(0) != 0;
   ls::net::PublisherOptions po;
   po.sendHighWaterMark = 200;
-  auto bound = ls::net::Publisher::bind("tcp://127.0.0.1:*", po);
+  auto bound = ls::net::Publisher::bind(benchContext(), "tcp://127.0.0.1:*", po);
   if (!bound.ok()) return state.SkipWithError("bind failed");
   auto& pub = *bound.value();
   ls::net::SubscriberOptions so;
   so.receiveHighWaterMark = 5000;
-  auto reader = ls::net::Subscriber::connect(pub.endpoint(), so);
+  auto reader = ls::net::Subscriber::connect(benchContext(), pub.endpoint(), so);
   so.receiveHighWaterMark = 100;
-  auto other = ls::net::Subscriber::connect(pub.endpoint(), so);
+  auto other = ls::net::Subscriber::connect(benchContext(), pub.endpoint(), so);
   if (!reader.ok() || !other.ok()) return state.SkipWithError("connect failed");
   (void)reader.value()->subscribe("");
   (void)other.value()->subscribe("");
@@ -182,7 +190,7 @@ void BM_LateJoin(benchmark::State& state) {
   std::vector<double> ms;
   for (auto _ : state) {
     const auto t0 = Clock::now();
-    auto sub = ls::net::Subscriber::connect(endpoint);
+    auto sub = ls::net::Subscriber::connect(benchContext(), endpoint);
     if (!sub.ok()) {
       state.SkipWithError("connect failed");
       break;

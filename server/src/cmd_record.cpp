@@ -19,6 +19,7 @@
 
 #include "cli_common.h"
 #include "ls/io/light_json.h"
+#include "ls/net/context.h"
 #include "ls/net/publisher.h"
 #include "ls/net/subscriber.h"
 #include "ls/record/mcap.h"
@@ -30,21 +31,9 @@
 namespace ls::cli {
 namespace {
 
-std::atomic<bool> gStop{false};
-extern "C" void onRecordSignal(int) { gStop.store(true); }
-
-// SIGINT / SIGTERM set gStop while alive.
-struct StopSignals {
-  StopSignals() {
-    gStop.store(false);
-    std::signal(SIGINT, onRecordSignal);
-    std::signal(SIGTERM, onRecordSignal);
-  }
-  ~StopSignals() {
-    std::signal(SIGINT, SIG_DFL);
-    std::signal(SIGTERM, SIG_DFL);
-  }
-};
+// SIGINT / SIGTERM: main installs the handler before start-up (cli_common.h); record and play
+// poll it and close their files / sockets cleanly.
+std::atomic<bool>& gStop = stopRequested();
 
 std::string fmtBytes(std::uint64_t b) {
   if (b >= 10'000'000) return fmt::format("{:.1f} MB", static_cast<double>(b) / 1e6);
@@ -83,7 +72,8 @@ void runRecord(RecordOptions& o) {
   if (!wire::validStreamId(o.stream)) throw UserError("--stream '" + o.stream + "': invalid id");
   net::SubscriberOptions so;
   so.receiveHighWaterMark = o.highWaterMark;  // the recorder's link does not drop
-  Result<std::unique_ptr<net::Subscriber>> sub = net::Subscriber::connect(o.connect, so);
+  net::Context context;  // outlives the subscriber (declared before it)
+  Result<std::unique_ptr<net::Subscriber>> sub = net::Subscriber::connect(context, o.connect, so);
   if (!sub) throw UserError(sub.error());
   net::Subscriber& s = *sub.value();
   std::vector<std::string> topics;
@@ -118,7 +108,6 @@ void runRecord(RecordOptions& o) {
                path);
   const auto splitBytes = static_cast<std::uint64_t>(o.splitMb * 1e6);
   std::string lastInfoTopic, lastInfo;  // each part starts with the stream's StreamInfo
-  StopSignals signals;
   const std::uint64_t start = wire::monotonicNowNs();
   const auto durationNs = static_cast<std::uint64_t>(o.durationS * 1e9);
   std::uint64_t lastLost = 0, messages = 0, frames = 0, lost = 0, segments = 0;
@@ -218,12 +207,12 @@ void runPlay(PlayOptions& o) {
   net::PublisherOptions po;
   po.stream = stream;
   po.sendHighWaterMark = 1'000'000;  // a replay at full speed does not drop at a recorder
-  Result<std::unique_ptr<net::Publisher>> bound = net::Publisher::bind(o.bind, po);
+  net::Context context;  // outlives the publisher (declared before it)
+  Result<std::unique_ptr<net::Publisher>> bound = net::Publisher::bind(context, o.bind, po);
   if (!bound) throw UserError(bound.error());
   net::Publisher& pub = *bound.value();
   spdlog::info("playing {} (stream '{}') on {} at rate {}{}", o.path, stream, pub.endpoint(),
                o.rate, o.loop ? ", looping" : "");
-  StopSignals signals;
   using Clock = std::chrono::steady_clock;
   if (o.waitSubscriberS > 0.0) {
     const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(

@@ -3,7 +3,7 @@
 #include <zmq.hpp>
 #include <zmq_addon.hpp>
 
-#include "ls/net/context.h"
+#include "context_impl.h"
 #include "zap.h"
 
 namespace ls::net {
@@ -28,17 +28,21 @@ struct Subscriber::Impl {
   }
 };
 
-Result<std::unique_ptr<Subscriber>> Subscriber::connect(const std::string& endpoint,
+Result<std::unique_ptr<Subscriber>> Subscriber::connect(Context& context,
+                                                        const std::string& endpoint,
                                                         SubscriberOptions options) {
   if (!(options.rateWindowSeconds > 0.0)) return Error{"subscriber: rate window must be > 0"};
   auto impl = std::make_unique<Impl>();
   impl->options = std::move(options);
   try {
-    impl->socket = zmq::socket_t(context(), zmq::socket_type::sub);
+    impl->socket = zmq::socket_t(context.impl().zmq, zmq::socket_type::sub);
     impl->socket.set(zmq::sockopt::linger, 0);
     impl->socket.set(zmq::sockopt::rcvhwm, impl->options.receiveHighWaterMark);
     impl->socket.set(zmq::sockopt::reconnect_ivl, impl->options.reconnectIntervalMs);
     impl->socket.set(zmq::sockopt::reconnect_ivl_max, impl->options.reconnectIntervalMaxMs);
+    // A frame longer than the decoder accepts disconnects the sender before it is buffered.
+    impl->socket.set(zmq::sockopt::maxmsgsize, kMaxInboundMessageBytes);
+    impl->socket.set(zmq::sockopt::handshake_ivl, impl->options.handshakeTimeoutMs);
     if (impl->options.curve) {
       if (Status s = detail::configureCurveClient(impl->socket, *impl->options.curve); !s)
         return Error{endpoint + ": " + s.error()};
