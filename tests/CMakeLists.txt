@@ -92,9 +92,11 @@ ls_add_header_check(wire_headers_without_protobuf ${CMAKE_SOURCE_DIR}/common/wir
                     "\\.pb\\.h|google/protobuf")
 if(TARGET ls_wire)
   ls_add_tests(wire ls_wire)
-  # frame_test decodes with the generated messages directly (an independent path): it needs
-  # the protobuf code that ls_wire keeps private.
+  # frame_test decodes with the generated messages directly (an independent path) and
+  # receiver_hardening_test crafts hostile messages with them: they need the protobuf code that
+  # ls_wire keeps private.
   target_link_libraries(wire_frame_test PRIVATE ls_proto)
+  target_link_libraries(wire_receiver_hardening_test PRIVATE ls_proto)
 endif()
 if(TARGET ls_net)
   ls_add_tests(net ls_net ls_net_internal)
