@@ -2,6 +2,7 @@
 // Runs the built executables as a user would and captures what they print.
 #include <array>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -14,6 +15,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
+#include <sys/types.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -105,5 +107,68 @@ inline std::optional<std::string> waitForEndpoint(
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
 }
+
+/// A command of LS_BIN_DIR running in the background, its stdout and stderr in `log`; `prefix`
+/// runs before it in the same shell (e.g. "ulimit -f 64; "). Killed (SIGKILL) on destruction.
+class Background {
+ public:
+  Background(const std::string& args, std::filesystem::path log, const std::string& prefix = "")
+      : log_(std::move(log)) {
+    const std::string cmd = prefix + "exec " + std::string(LS_BIN_DIR) + "/" + args + " > " +
+                            log_.string() + " 2>&1";
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+  }
+  Background(const Background&) = delete;
+  Background& operator=(const Background&) = delete;
+  ~Background() { stop(SIGKILL); }
+
+  void signal(int sig) {
+    if (pid_ > 0) ::kill(pid_, sig);
+  }
+  /// Sends `sig` and waits: the exit status, -1 if it was killed by a signal (or already gone).
+  int stop(int sig = SIGTERM) {
+    signal(sig);
+    return wait();
+  }
+  /// Waits for the end: the exit status, -1 if killed by a signal.
+  int wait() {
+    if (pid_ <= 0) return -1;
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+    pid_ = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  /// Waits up to `seconds` for the process to end by itself, then stops it with SIGTERM.
+  int wait(double seconds) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (pid_ > 0 && std::chrono::steady_clock::now() < until) {
+      int status = 0;
+      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return stop();
+  }
+  std::string log() const { return readFile(log_); }
+  /// True once the log matches `pattern` (within `seconds`).
+  bool waitFor(const std::regex& pattern, double seconds) const {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (std::chrono::steady_clock::now() < until) {
+      if (std::regex_search(log(), pattern)) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return false;
+  }
+
+ private:
+  std::filesystem::path log_;
+  pid_t pid_ = -1;
+};
 
 }  // namespace ls::test

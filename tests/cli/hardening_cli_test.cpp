@@ -24,60 +24,8 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-int freePort() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = 0;
-  socklen_t len = sizeof a;
-  int port = 0;
-  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
-      ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0)
-    port = ntohs(a.sin_port);
-  ::close(fd);
-  return port;
-}
 
-// A child process; signal() sends a signal, wait() its exit status (-1: killed by a signal).
-class Background {
- public:
-  Background(const std::string& args, fs::path log) : log_(std::move(log)) {
-    const std::string cmd = std::string(LS_BIN_DIR) + "/" + args + " > " + log_.string() + " 2>&1";
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-  }
-  void signal(int sig) {
-    if (pid_ > 0) ::kill(pid_, sig);
-  }
-  int wait() {
-    if (pid_ <= 0) return -1;
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  ~Background() {
-    signal(SIGKILL);
-    wait();
-  }
-  std::string log() const { return test::readFile(log_); }
-  bool waitFor(const std::regex& pattern, double seconds) const {
-    const auto start = Clock::now();
-    while (std::chrono::duration<double>(Clock::now() - start).count() < seconds) {
-      if (std::regex_search(log(), pattern)) return true;
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    return false;
-  }
-
- private:
-  fs::path log_;
-  pid_t pid_ = -1;
-};
+using test::Background;
 
 std::string synthSource() { return "'synth:" + std::string(LS_DATA_DIR) + "/hdri/park.exr'"; }
 
@@ -112,7 +60,7 @@ TEST(HardeningCli, AnOpenBindWithoutCurveNeedsInsecure) {
 // Row 13: SIGINT to listen --json left no file at all. Now the file is written as frames arrive
 // and closed on the signal: a valid sequence JSON with every frame received.
 TEST(HardeningCli, SigintLeavesAValidJsonWithEverythingSoFar) {
-  const int port = freePort();
+  const int port = test::freeTcpPort();
   ASSERT_GT(port, 0);
   const fs::path dir = test::tempDir();
   const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(port);
@@ -143,7 +91,7 @@ TEST(HardeningCli, SigintLeavesAValidJsonWithEverythingSoFar) {
 TEST(HardeningCli, SigtermDuringStartUpOrRunningExitsZero) {
   const fs::path dir = test::tempDir();
   for (int delayMs : {400, 2000}) {
-    const int port = freePort();
+    const int port = test::freeTcpPort();
     Background server(serveArgs("tcp://127.0.0.1:" + std::to_string(port)),
                       dir / ("hard-sig-" + std::to_string(delayMs) + ".log"));
     std::this_thread::sleep_for(std::chrono::milliseconds(delayMs));
@@ -152,7 +100,7 @@ TEST(HardeningCli, SigtermDuringStartUpOrRunningExitsZero) {
     EXPECT_TRUE(std::regex_search(server.log(), std::regex("stopped")))
         << "after " << delayMs << " ms:\n" << server.log();
   }
-  const int up = freePort(), down = freePort();
+  const int up = test::freeTcpPort(), down = test::freeTcpPort();
   Background relay("lightstream-server relay --connect tcp://127.0.0.1:" + std::to_string(up) +
                        " --bind tcp://127.0.0.1:" + std::to_string(down),
                    dir / "hard-sig-relay.log");

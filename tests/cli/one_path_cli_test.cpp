@@ -25,19 +25,6 @@ namespace {
 namespace fs = std::filesystem;
 using test::run;
 
-int freePort() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t len = sizeof a;
-  int port = 0;
-  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
-      ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0)
-    port = ntohs(a.sin_port);
-  ::close(fd);
-  return port;
-}
 
 const fs::path& recording() {
   static const fs::path dir = [] {
@@ -63,7 +50,7 @@ TEST(OnePathCli, ServeSendsTheLightsSampleComputes) {
                            (dir / "sample.json").string());
   ASSERT_EQ(sampled.status, 0) << sampled.err;
 
-  const int port = freePort();
+  const int port = test::freeTcpPort();
   const std::string ep = "tcp://127.0.0.1:" + std::to_string(port);
   const pid_t server = ::fork();
   if (server == 0) {

@@ -27,20 +27,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-int freePort() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = 0;
-  socklen_t len = sizeof a;
-  int port = 0;
-  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
-      ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0)
-    port = ntohs(a.sin_port);
-  ::close(fd);
-  return port;
-}
 
 std::string endpoint(int port) { return "tcp://127.0.0.1:" + std::to_string(port); }
 
@@ -51,46 +37,7 @@ std::uint64_t monotonicNs() {
          static_cast<std::uint64_t>(ts.tv_nsec);
 }
 
-class Background {
- public:
-  Background(const std::string& args, fs::path log, const std::string& prefix = "")
-      : log_(std::move(log)) {
-    const std::string cmd = prefix + "exec " + std::string(LS_BIN_DIR) + "/" + args + " > " +
-                            log_.string() + " 2>&1";
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-  }
-  int stop(int sig = SIGTERM) {
-    if (pid_ <= 0) return -1;
-    ::kill(pid_, sig);
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  // Waits for the process to end by itself (up to `seconds`); its exit status, -1 if killed.
-  int wait(double seconds) {
-    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-    while (std::chrono::steady_clock::now() < until) {
-      int status = 0;
-      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    return stop();
-  }
-  ~Background() { stop(); }
-  std::string log() const { return test::readFile(log_); }
-
- private:
-  fs::path log_;
-  pid_t pid_ = -1;
-};
+using test::Background;
 
 const fs::path& recording() {
   static const fs::path dir = [] {
@@ -134,7 +81,7 @@ std::vector<Msg> readTake(const fs::path& p, record::McapReadResult* result = nu
 const fs::path& sourceTake() {
   static const fs::path take = [] {
     const fs::path p = test::tempDir() / "source.mcap";
-    const auto r = test::run(serveArgs(freePort(), "--frames 60 --record " + p.string()));
+    const auto r = test::run(serveArgs(test::freeTcpPort(), "--frames 60 --record " + p.string()));
     EXPECT_EQ(r.status, 0) << r.err;
     return p;
   }();
@@ -144,7 +91,7 @@ const fs::path& sourceTake() {
 TEST(RecordCli, PlayThenRecordGivesTheSamePayloadsInOrder) {
   const std::vector<Msg> source = readTake(sourceTake());
   ASSERT_GT(source.size(), 300u);
-  const int port = freePort();
+  const int port = test::freeTcpPort();
   const fs::path copy = test::tempDir() / "copy.mcap";
   Background rec("lightstream-server record --connect " + endpoint(port) + " -o " + copy.string(),
                  test::tempDir() / "rec.log");
@@ -172,7 +119,7 @@ TEST(RecordCli, PlayThenRecordGivesTheSamePayloadsInOrder) {
 }
 
 TEST(RecordCli, ListenTakesAReplayLikeALiveStream) {
-  const int port = freePort();
+  const int port = test::freeTcpPort();
   Background listen("lightstream-server listen --connect " + endpoint(port) +
                         " --frames 40 --timeout 20",
                     test::tempDir() / "listen.log");
@@ -250,7 +197,7 @@ TEST(RecordCli, PlayShortensLongPauses) {
   }
   const auto t0 = std::chrono::steady_clock::now();
   const auto play = test::run("lightstream-server play " + p.string() + " --bind " +
-                              endpoint(freePort()) + " --max-gap 0.2");
+                              endpoint(test::freeTcpPort()) + " --max-gap 0.2");
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(play.status, 0) << play.err;
   EXPECT_NE(play.err.find("pause in the take"), std::string::npos) << play.err;
@@ -262,7 +209,7 @@ TEST(RecordCli, PlayShortensLongPauses) {
 TEST(RecordCli, KilledRecorderIsRecoveredWithAtMostASecondLost) {
   const char* env = std::getenv("LS_KILL_RUNS");
   const int runs = env ? std::atoi(env) : 4;
-  const int port = freePort();
+  const int port = test::freeTcpPort();
   Background player("lightstream-server play " + sourceTake().string() + " --bind " +
                         endpoint(port) + " --loop",
                     test::tempDir() / "loop.log");
@@ -305,7 +252,7 @@ TEST(RecordCli, KilledRecorderIsRecoveredWithAtMostASecondLost) {
 // serve --record with a file-size limit (ulimit -f, SIGXFSZ ignored): one error line, the
 // server keeps serving (a listen client still gets frames), the file so far is readable.
 TEST(RecordCli, DiskFullStopsRecordingNotServing) {
-  const int port = freePort();
+  const int port = test::freeTcpPort();
   const fs::path take = test::tempDir() / "full.mcap";
   Background server(serveArgs(port, "--record " + take.string()), test::tempDir() / "full.log",
                     "trap '' XFSZ; ulimit -f 64; ");  // 64 blocks of 512 bytes: 32 KiB

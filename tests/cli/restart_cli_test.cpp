@@ -24,47 +24,8 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-// A loopback port the kernel just handed out (bound to port 0, then closed).
-int freePort() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = 0;
-  socklen_t len = sizeof a;
-  int port = 0;
-  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
-      ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0)
-    port = ntohs(a.sin_port);
-  ::close(fd);
-  return port;
-}
 
-class Background {
- public:
-  Background(const std::string& args, fs::path log) : log_(std::move(log)) {
-    const std::string cmd = std::string(LS_BIN_DIR) + "/" + args + " > " + log_.string() + " 2>&1";
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-  }
-  int stop() {
-    if (pid_ <= 0) return -1;
-    ::kill(pid_, SIGTERM);
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  ~Background() { stop(); }
-  std::string log() const { return test::readFile(log_); }
-
- private:
-  fs::path log_;
-  pid_t pid_ = -1;
-};
+using test::Background;
 
 // A recorded 256 x 256 synthetic camera sequence: a fast, realistic source.
 const fs::path& recording() {
@@ -105,7 +66,7 @@ int count(const std::string& s, const std::regex& r) {
 }
 
 TEST(RestartCli, ClientsFollowAServerRestartedWithAnotherStream) {
-  const int port = freePort(), relayPort = freePort();
+  const int port = test::freeTcpPort(), relayPort = test::freeTcpPort();
   ASSERT_GT(port, 0);
   const fs::path dir = test::tempDir();
   auto server = std::make_unique<Background>(serveArgs(port, 216, "havran"), dir / "serve-a.log");

@@ -22,31 +22,7 @@ namespace {
 namespace fs = std::filesystem;
 using test::run;
 
-// A command running in the background; killed with SIGTERM on destruction.
-class Background {
- public:
-  explicit Background(const std::string& args, const fs::path& log) {
-    const std::string cmd = std::string(LS_BIN_DIR) + "/" + args + " > " + log.string() + " 2>&1";
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-  }
-  // SIGTERM, then the exit status (or -1).
-  int stop() {
-    if (pid_ <= 0) return -1;
-    ::kill(pid_, SIGTERM);
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  ~Background() { stop(); }
-
- private:
-  pid_t pid_ = -1;
-};
+using test::Background;
 
 // A command that binds tcp://127.0.0.1:* (a port the kernel picks, so tests never collide) and
 // the endpoint it reports in its log: `pattern`'s first group.
