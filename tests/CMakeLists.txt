@@ -68,9 +68,15 @@ function(ls_add_tests folder)
     # labels are set by a script that ctest runs after the discovered tests are added.
     gtest_discover_tests(${target} TEST_PREFIX "${folder}." DISCOVERY_TIMEOUT 60
                          TEST_LIST ${target}_TESTS PROPERTIES TIMEOUT ${timeout})
+    # The GigE Vision tests run fake cameras on 127.0.0.1's GVCP port and discovery finds every
+    # camera there: the aravis tests take one lock, so they never see each other's cameras.
+    set(lock "")
+    if(folder STREQUAL "aravis")
+      set(lock " RESOURCE_LOCK aravis-cameras")
+    endif()
     set(script ${CMAKE_CURRENT_BINARY_DIR}/${target}_labels.cmake)
     file(WRITE ${script} "if(${target}_TESTS)\n  set_tests_properties(\${${target}_TESTS} "
-                         "PROPERTIES LABELS \"${labels}\")\nendif()\n")
+                         "PROPERTIES LABELS \"${labels}\"${lock})\nendif()\n")
     set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${script})
   endforeach()
 endfunction()

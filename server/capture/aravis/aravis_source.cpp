@@ -35,6 +35,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <utility>
 #include <thread>
 #include <vector>
 
@@ -262,7 +263,9 @@ class AravisSource final : public FrameSource {
       return Error{drop("control lost (camera gone, or another host took it)").error()};
     }
 
-    ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream_, timeoutUs_);
+    // A partial buffer found while looking for a newer frame last time is handled first.
+    ArvBuffer* buffer = held_ != nullptr ? std::exchange(held_, nullptr)
+                                         : arv_stream_timeout_pop_buffer(stream_, timeoutUs_);
     if (buffer == nullptr) {
       ++failures_;
       if (controlLost_.load()) {
@@ -278,10 +281,11 @@ class AravisSource final : public FrameSource {
     timeoutsInRow_ = 0;
     // The newest frame only: a complete buffer that arrived while the last frame was processed
     // replaces this one (which goes back to the camera), so no stale frame waits in the queue.
-    while (ArvBuffer* newer = arv_stream_try_pop_buffer(stream_)) {
+    while (arv_buffer_get_status(buffer) == ARV_BUFFER_STATUS_SUCCESS) {
+      ArvBuffer* newer = arv_stream_try_pop_buffer(stream_);
+      if (newer == nullptr) break;
       if (arv_buffer_get_status(newer) != ARV_BUFFER_STATUS_SUCCESS) {
-        arv_stream_push_buffer(stream_, newer);  // a partial frame newer than ours: dropped
-        ++incomplete_;
+        held_ = newer;  // a partial frame: rejected (and counted) by the next call, as always
         break;
       }
       arv_stream_push_buffer(stream_, buffer);
@@ -624,6 +628,8 @@ class AravisSource final : public FrameSource {
   /// Frees stream and camera. lost: the camera is gone, so acquisition is not stopped (that
   /// would wait on register timeouts).
   void disconnect(bool lost = false) {
+    if (held_ != nullptr && stream_ != nullptr) arv_stream_push_buffer(stream_, held_);
+    held_ = nullptr;
     if (stream_ != nullptr) {
       const Counters c = liveCounters();
       baseMissing_ += c.missing;
@@ -705,6 +711,7 @@ class AravisSource final : public FrameSource {
   std::string fatalReason_;
   std::uint64_t delivered_ = 0;
   std::uint64_t stale_ = 0;  // complete buffers passed over for a newer one
+  ArvBuffer* held_ = nullptr;  // a partial buffer popped after a complete one, handled next
   std::uint64_t completed_ = 0;
   std::uint64_t failures_ = 0;
   std::uint64_t incomplete_ = 0;
