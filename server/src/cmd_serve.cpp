@@ -114,6 +114,12 @@ void runServe(ServeOptions& o) {
     tee.add(*recorderSink);
   }
   NetWatch watch("serve");
+  // The publisher's refusals travel in the stats topic, so an operator sees them remotely.
+  so.statsExtra = [&pub](wire::StatsData& s) {
+    const net::PublisherStats ps = pub.stats();
+    s.authRefused = ps.authRefused;
+    s.subscriptionsRefused = ps.subscriptionsRefused;
+  };
   stream::StreamServer server(pipeline, tee, so, [&pub, &watch](std::chrono::milliseconds wait) {
     pub.pump(wait);
     watch.check(pub.stats().authRefused);

@@ -113,6 +113,7 @@ TEST(StreamServer, PublisherSendsExactlyWhatAMemorySinkRecords) {
   tee.add(pub);
   StreamServerOptions o = serverOptions(6);
   o.statsInterval = 0ms;  // a Stats message after every frame, so they are compared too
+  o.statsExtra = [](wire::StatsData& st) { st.subscriptionsRefused = 12345; };
   StreamServer server(pipeline, tee, o, [&pub](std::chrono::milliseconds w) { pub.pump(w); });
   std::atomic<bool> stop{false};
   ASSERT_TRUE(server.run(stop).ok());
@@ -130,6 +131,7 @@ TEST(StreamServer, PublisherSendsExactlyWhatAMemorySinkRecords) {
       Result<wire::StatsData> s = wire::decodeStats(wire::bytesOf(memory.messages[i].payload));
       ASSERT_TRUE(s.ok()) << s.error();
       EXPECT_EQ(s->stages.size(), 5u);
+      EXPECT_EQ(s->subscriptionsRefused, 12345u);  // what the caller adds travels too
       EXPECT_GT(s->frameTimeUs, 0.0);
     }
   }

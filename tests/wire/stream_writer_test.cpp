@@ -105,6 +105,8 @@ TEST(StreamWriter, StatsCarryTheWritersCountersAndRoundTrip) {
   s.windowFrames = 20;
   s.stages = {{"sample", 40.0, 55.5}, {"write", 12.0, 20.0}};
   s.frameTimeUs = 60.0;
+  s.authRefused = 4;
+  s.subscriptionsRefused = 98976;
   ASSERT_TRUE(w.writeStats(s));
   const MemorySink::Message& m = sink.messages.back();
   EXPECT_EQ(m.topic, topicForStats("cam"));
@@ -115,6 +117,8 @@ TEST(StreamWriter, StatsCarryTheWritersCountersAndRoundTrip) {
   EXPECT_EQ(d->framesSkipped, 3u);
   EXPECT_EQ(d->bytesPublished, w.counters().bytes - m.topic.size() - m.payload.size());
   EXPECT_FLOAT_EQ(d->fps, 19.5f);
+  EXPECT_EQ(d->authRefused, 4u);
+  EXPECT_EQ(d->subscriptionsRefused, 98976u);
   ASSERT_EQ(d->stages.size(), 2u);
   EXPECT_EQ(d->stages[0].name, "sample");
   EXPECT_DOUBLE_EQ(d->stages[0].p99Us, 55.5);

@@ -469,6 +469,8 @@ std::string encodeStats(const StatsData& stats) {
   msg.set_bytes_published(stats.bytesPublished);
   msg.set_messages_dropped(stats.messagesDropped);
   msg.set_window_frames(stats.windowFrames);
+  msg.set_auth_refused(stats.authRefused);
+  msg.set_subscriptions_refused(stats.subscriptionsRefused);
   msg.set_fps(stats.fps);
   msg.set_frame_time_us(stats.frameTimeUs);
   for (const StageTimingData& st : stats.stages) {
@@ -500,6 +502,8 @@ Result<StatsData> decodeStats(std::span<const std::uint8_t> bytes) {
   out.bytesPublished = msg.bytes_published();
   out.messagesDropped = msg.messages_dropped();
   out.windowFrames = msg.window_frames();
+  out.authRefused = msg.auth_refused();
+  out.subscriptionsRefused = msg.subscriptions_refused();
   out.fps = msg.fps();
   out.frameTimeUs = msg.frame_time_us();
   for (const pb::StageTiming& t : msg.stages()) {

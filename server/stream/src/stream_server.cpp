@@ -86,6 +86,7 @@ void StreamServer::writeStats(Clock::time_point now) {
   s.stages = {stage("capture", capture_), stage("sample", sample_), stage("filter", filter_),
               stage("write", write_), stage("frame", frame_)};
   s.frameTimeUs = s.stages.back().medianUs;
+  if (options_.statsExtra) options_.statsExtra(s);
   writer_.writeStats(s);
   if (options_.logStats) {
     const wire::StreamWriterCounters& c = writer_.counters();

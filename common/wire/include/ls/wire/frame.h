@@ -142,6 +142,8 @@ struct StatsData {
   std::uint64_t bytesPublished = 0;
   std::uint64_t messagesDropped = 0;
   std::uint64_t windowFrames = 0;
+  std::uint64_t authRefused = 0;           ///< CURVE clients refused, since start
+  std::uint64_t subscriptionsRefused = 0;  ///< subscriptions refused, since start
   float fps = 0.0f;
   double frameTimeUs = 0.0;
   std::vector<StageTimingData> stages;

@@ -32,6 +32,9 @@ struct StreamServerOptions {
   wire::StreamInfoData info;
   std::chrono::milliseconds statsInterval{1000};
   bool logStats = true;              ///< one spdlog line per stats interval
+  /// Adds what the server does not know itself to each Stats message (e.g. the publisher's
+  /// refused CURVE clients and subscriptions); unset: nothing.
+  std::function<void(wire::StatsData&)> statsExtra;
 };
 
 /// What the loop did.
