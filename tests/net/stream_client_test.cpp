@@ -11,22 +11,13 @@
 #include "ls/net/publisher.h"
 #include "ls/wire/frame.h"
 #include "net/net_test_util.h"
+#include "wire/test_lights.h"
 
 namespace ls::net {
 namespace {
 
 using namespace std::chrono_literals;
 
-// N lights of equal luminance spread over the hemisphere.
-LightSet lightsOf(std::size_t n) {
-  LightSet s;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double u = (static_cast<double>(i) + 0.5) / static_cast<double>(n);
-    s.push(glm::vec3(squareToUniformHemisphere({u, std::fmod(u * 7.31, 1.0)})),
-           glm::vec3(0.5f, 1.0f, 0.25f));
-  }
-  return s;
-}
 
 struct Server {
   std::unique_ptr<Publisher> pub;
@@ -66,7 +57,7 @@ TEST(StreamClient, LightBudgetGivesExactlyThoseLightsRescaled) {
   o.budget.lights = 100;
   auto client = StreamClient::connect(test::testContext(), "inproc://ls-client-budget", o);
   ASSERT_TRUE(client.ok()) << client.error();
-  const LightSet lights = lightsOf(648);
+  const LightSet lights = ls::test::spreadLights(648);
   std::optional<ClientFrame> f = waitFrame(*client.value(), server, 1, lights);
   ASSERT_TRUE(f.has_value());
   EXPECT_EQ(client.value()->layers(), 4);  // 8, 24, 72, 216 cover 100
@@ -92,7 +83,7 @@ TEST(StreamClient, ByteRateBudgetChoosesTheLayersThatFit) {
   o.budget.bytesPerSecond = 0.5 * (two + three);
   auto client = StreamClient::connect(test::testContext(), "inproc://ls-client-rate", o);
   ASSERT_TRUE(client.ok());
-  ASSERT_TRUE(waitFrame(*client.value(), server, 1, lightsOf(1944)).has_value());
+  ASSERT_TRUE(waitFrame(*client.value(), server, 1, ls::test::spreadLights(1944)).has_value());
   EXPECT_EQ(client.value()->layers(), 2);
 }
 
@@ -101,7 +92,7 @@ TEST(StreamClient, KeepsOnlyTheNewestCompleteFrameAndCountsTheRest) {
   Server server("inproc://ls-client-mailbox", 72);
   auto client = StreamClient::connect(test::testContext(), "inproc://ls-client-mailbox", {});
   ASSERT_TRUE(client.ok());
-  const LightSet lights = lightsOf(72);
+  const LightSet lights = ls::test::spreadLights(72);
   std::optional<ClientFrame> first = waitFrame(*client.value(), server, 10, lights);
   ASSERT_TRUE(first.has_value());
   const std::uint64_t base = first->meta.sequence;
@@ -130,7 +121,7 @@ TEST(StreamClient, ByteRateBudgetAdaptsToWhatArrives) {
   o.subscriber.rateWindowSeconds = 0.25;
   auto client = StreamClient::connect(test::testContext(), "inproc://ls-client-adapt", o);
   ASSERT_TRUE(client.ok());
-  const LightSet lights = lightsOf(648);
+  const LightSet lights = ls::test::spreadLights(648);
   ASSERT_TRUE(waitFrame(*client.value(), server, 1, lights).has_value());
   EXPECT_EQ(client.value()->layers(), 4);
   std::uint64_t seq = 2;
@@ -159,7 +150,7 @@ TEST(StreamClient, SilenceIsDetected) {
   o.silence = 150ms;
   auto client = StreamClient::connect(test::testContext(), "inproc://ls-client-silence", o);
   ASSERT_TRUE(client.ok());
-  ASSERT_TRUE(waitFrame(*client.value(), server, 1, lightsOf(8)).has_value());
+  ASSERT_TRUE(waitFrame(*client.value(), server, 1, ls::test::spreadLights(8)).has_value());
   EXPECT_FALSE(client.value()->serverSilent());
   std::this_thread::sleep_for(300ms);
   client.value()->poll(0ms);

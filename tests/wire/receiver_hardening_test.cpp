@@ -15,21 +15,13 @@
 #include "ls/core/mapping.h"
 #include "ls/wire/frame.h"
 #include "ls/wire/frame_receiver.h"
+#include "wire/test_lights.h"
 
 namespace ls::wire {
 namespace {
 
 constexpr std::size_t kN = 24;  // two layers: 8 + 16 lights
 
-LightSet lightsOf(std::size_t n, float scale = 1.0f) {
-  LightSet s;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double u = (static_cast<double>(i) + 0.5) / static_cast<double>(n);
-    s.push(glm::vec3(squareToUniformHemisphere({u, std::fmod(u * 7.31, 1.0)})),
-           scale * glm::vec3(0.5f, 1.0f, 0.25f));
-  }
-  return s;
-}
 
 std::span<const std::uint8_t> bytesOf(const std::string& s) {
   return {reinterpret_cast<const std::uint8_t*>(s.data()), s.size()};
@@ -82,10 +74,10 @@ std::string tamper(const std::string& bytes, const std::function<void(lightstrea
 // frame again. Now the incomplete absurd frame gives way to the valid stream.
 TEST(ReceiverHardening, ALoneAbsurdSequenceDoesNotBlockTheValidStream) {
   Stream s;
-  s.feed(s.encode(std::numeric_limits<std::uint64_t>::max(), lightsOf(kN)), 0);
+  s.feed(s.encode(std::numeric_limits<std::uint64_t>::max(), test::spreadLights(kN)), 0);
   int taken = 0;
   for (std::uint64_t seq = 1; seq <= 20; ++seq) {
-    s.feed(s.encode(seq, lightsOf(kN)));
+    s.feed(s.encode(seq, test::spreadLights(kN)));
     if (auto f = s.rx.take()) {
       EXPECT_EQ(f->meta.sequence, seq);
       ++taken;
@@ -100,27 +92,27 @@ TEST(ReceiverHardening, ALoneAbsurdSequenceDoesNotBlockTheValidStream) {
 TEST(ReceiverHardening, AnAbsurdSequenceInARunningStreamIsRefused) {
   Stream s;
   for (std::uint64_t seq = 1; seq <= 5; ++seq) {
-    s.feed(s.encode(seq, lightsOf(kN)));
+    s.feed(s.encode(seq, test::spreadLights(kN)));
     ASSERT_TRUE(s.rx.take());
   }
-  s.feed(s.encode(std::numeric_limits<std::uint64_t>::max(), lightsOf(kN)));
+  s.feed(s.encode(std::numeric_limits<std::uint64_t>::max(), test::spreadLights(kN)));
   EXPECT_FALSE(s.rx.take());
   EXPECT_EQ(s.rejected(RejectReason::kSequenceJump), 2u);  // both layers
-  s.feed(s.encode(6, lightsOf(kN)));
+  s.feed(s.encode(6, test::spreadLights(kN)));
   auto f = s.rx.take();
   ASSERT_TRUE(f);
   EXPECT_EQ(f->meta.sequence, 6u);
   EXPECT_EQ(s.rx.stats().segments, 1u);
   // A real outage: 10 s later the sequence has moved on by 200 frames, which is allowed.
   s.nowNs += 10'000'000'000ull;
-  s.feed(s.encode(206, lightsOf(kN)));
+  s.feed(s.encode(206, test::spreadLights(kN)));
   ASSERT_TRUE(s.rx.take());
 }
 
 // Row 14: decoded lights summing to 886x the frame's total_rgb were accepted.
 TEST(ReceiverHardening, LightsExceedingTotalRgbAreRefused) {
   Stream s;
-  std::vector<EncodedLayer> layers = s.encode(1, lightsOf(kN), LightEncoding::Unequal);
+  std::vector<EncodedLayer> layers = s.encode(1, test::spreadLights(kN), LightEncoding::Unequal);
   for (EncodedLayer& l : layers)
     l.bytes = tamper(l.bytes, [](lightstream::v1::LightFrame& m) {
       for (int c = 0; c < m.total_rgb_size(); ++c) m.set_total_rgb(c, m.total_rgb(c) / 886.0f);
@@ -128,19 +120,19 @@ TEST(ReceiverHardening, LightsExceedingTotalRgbAreRefused) {
   s.feed(layers);
   EXPECT_FALSE(s.rx.take());
   EXPECT_GE(s.rejected(RejectReason::kPowerMismatch), 1u);
-  s.feed(s.encode(2, lightsOf(kN), LightEncoding::Unequal));
+  s.feed(s.encode(2, test::spreadLights(kN), LightEncoding::Unequal));
   EXPECT_TRUE(s.rx.take()) << "an honest frame after it is taken";
 }
 
 // Row 14: a payload stream id or layer that differs from its topic.
 TEST(ReceiverHardening, PayloadStreamAndLayerMustMatchTheTopic) {
   Stream s;
-  std::vector<EncodedLayer> layers = s.encode(1, lightsOf(kN));
+  std::vector<EncodedLayer> layers = s.encode(1, test::spreadLights(kN));
   s.rx.feed(topicForLayer("s", 1), bytesOf(layers[0].bytes), s.nowNs);  // layer 0 on topic 1
   EXPECT_EQ(s.rejected(RejectReason::kWrongLayer), 1u);
   FrameMeta other;
   other.streamId = "t";
-  Result<std::vector<EncodedLayer>> t = encodeFrame(lightsOf(kN), other);
+  Result<std::vector<EncodedLayer>> t = encodeFrame(test::spreadLights(kN), other);
   ASSERT_TRUE(t.ok());
   s.rx.feed(topicForLayer("s", 0), bytesOf(t.value()[0].bytes), s.nowNs);
   EXPECT_EQ(s.rejected(RejectReason::kWrongStream), 1u);
@@ -158,7 +150,7 @@ TEST(ReceiverHardening, RescalingThatWouldOverflowRefusesTheFrame) {
   one.lights = 1;
   Stream s(one, kBig);
   const float total = std::numeric_limits<float>::max() / 130.0f;
-  LightSet lights = lightsOf(kBig, 0.0f);
+  LightSet lights = test::spreadLights(kBig, 0.0f);
   for (glm::vec3& c : lights.rgb) c = glm::vec3(0.0f, 0.0f, total * 0.05f / kBig);
   lights.rgb[0] = glm::vec3(0.0f, 0.0f, total * 0.9f);
   std::vector<EncodedLayer> layers = s.encode(1, lights, LightEncoding::Unequal);
@@ -172,7 +164,7 @@ TEST(ReceiverHardening, RescalingThatWouldOverflowRefusesTheFrame) {
   EXPECT_FALSE(f) << "0.9 x FLT_MAX / 130 x 216 overflows: the frame must be refused";
   EXPECT_EQ(s.rejected(RejectReason::kNotFinite), 1u) << s.rx.stats().describeRejections();
   EXPECT_NE(s.rx.stats().describeRejections().find("not finite"), std::string::npos);
-  s.feed(s.encode(2, lightsOf(kBig)));
+  s.feed(s.encode(2, test::spreadLights(kBig)));
   EXPECT_TRUE(s.rx.take());
 }
 

@@ -9,20 +9,11 @@
 
 #include "ls/core/mapping.h"
 #include "ls/wire/frame_receiver.h"
+#include "wire/test_lights.h"
 
 namespace ls::wire {
 namespace {
 
-// N lights of equal luminance spread over the hemisphere, scaled by `power`.
-LightSet lightsOf(std::size_t n, float power = 1.0f) {
-  LightSet s;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double u = (static_cast<double>(i) + 0.5) / static_cast<double>(n);
-    s.push(glm::vec3(squareToUniformHemisphere({u, std::fmod(u * 7.31, 1.0)})),
-           power * glm::vec3(0.5f, 1.0f, 0.25f));
-  }
-  return s;
-}
 
 struct FakeClock {
   std::uint64_t t = 1'000'000'000;
@@ -46,7 +37,7 @@ TEST(StreamWriter, WritesInfoThenLayersThenHeartbeatInOrder) {
   MemorySink sink;
   FakeClock clock;
   StreamWriter w(sink, optionsWith(clock));
-  ASSERT_TRUE(w.writeFrame(lightsOf(100), 7).ok());
+  ASSERT_TRUE(w.writeFrame(test::spreadLights(100), 7).ok());
   // StreamInfo, layers 0..2 (8, 24, 72, 100 -> 4 layers), heartbeat.
   ASSERT_EQ(sink.messages.size(), 6u);
   EXPECT_EQ(sink.messages[0].topic, topicForInfo("cam"));
@@ -67,7 +58,7 @@ TEST(StreamWriter, WritesInfoThenLayersThenHeartbeatInOrder) {
   }
   // The next frame: no StreamInfo (same stream, interval not passed), sequence 1.
   clock.t += 50'000'000;
-  ASSERT_TRUE(w.writeFrame(lightsOf(100), 8).ok());
+  ASSERT_TRUE(w.writeFrame(test::spreadLights(100), 8).ok());
   ASSERT_EQ(sink.messages.size(), 11u);
   EXPECT_EQ(sink.messages[6].topic, topicForLayer("cam", 0));
   EXPECT_EQ(decodeLayer(sink.messages[6].payload)->meta.sequence, 1u);
@@ -87,9 +78,9 @@ TEST(StreamWriter, RepeatsInfoAtItsCadenceAndOnChange) {
     for (const auto& m : sink.messages) n += m.topic == topicForInfo("cam");
     return n;
   };
-  for (int f = 0; f < 45; ++f, clock.t += 50'000'000) ASSERT_TRUE(w.writeFrame(lightsOf(24), 0).ok());
+  for (int f = 0; f < 45; ++f, clock.t += 50'000'000) ASSERT_TRUE(w.writeFrame(test::spreadLights(24), 0).ok());
   EXPECT_EQ(infos(), 3);  // at 0 s, 1 s and 2 s of 2.2 s
-  ASSERT_TRUE(w.writeFrame(lightsOf(30), 0).ok());  // the light count changed: at once
+  ASSERT_TRUE(w.writeFrame(test::spreadLights(30), 0).ok());  // the light count changed: at once
   EXPECT_EQ(infos(), 4);
   EXPECT_EQ(decodeStreamInfo(bytesOf(sink.messages.back().payload)).ok(), false);  // a heartbeat
 }
@@ -98,7 +89,7 @@ TEST(StreamWriter, StatsCarryTheWritersCountersAndRoundTrip) {
   MemorySink sink;
   FakeClock clock;
   StreamWriter w(sink, optionsWith(clock));
-  ASSERT_TRUE(w.writeFrame(lightsOf(24), 0).ok());
+  ASSERT_TRUE(w.writeFrame(test::spreadLights(24), 0).ok());
   StatsData s;
   s.framesSkipped = 3;
   s.fps = 19.5f;
@@ -135,7 +126,7 @@ TEST(StreamWriter, BadStreamIdAndTooManyLightsWriteNothing) {
   MemorySink sink;
   FakeClock clock;
   StreamWriter bad(sink, optionsWith(clock, "no spaces"));
-  EXPECT_FALSE(bad.writeFrame(lightsOf(8), 0).ok());
+  EXPECT_FALSE(bad.writeFrame(test::spreadLights(8), 0).ok());
   EXPECT_TRUE(sink.messages.empty());
   StreamWriter w(sink, optionsWith(clock));
   LightSet huge;
@@ -153,7 +144,7 @@ TEST(TeeSink, EveryMessageReachesEverySinkInOrder) {
   tee.add(b);
   FakeClock clock;
   StreamWriter w(tee, optionsWith(clock));
-  for (int f = 0; f < 3; ++f) ASSERT_TRUE(w.writeFrame(lightsOf(72), 0).ok());
+  for (int f = 0; f < 3; ++f) ASSERT_TRUE(w.writeFrame(test::spreadLights(72), 0).ok());
   ASSERT_EQ(a.messages.size(), b.messages.size());
   for (std::size_t i = 0; i < a.messages.size(); ++i) {
     EXPECT_EQ(a.messages[i].topic, b.messages[i].topic);
@@ -179,7 +170,7 @@ TEST(FrameReceiver, TakesExactlyTheBudgetAndTheWholeListMatchesTheWriter) {
   MemorySink sink;
   FakeClock clock;
   StreamWriter w(sink, optionsWith(clock));
-  const LightSet lights = lightsOf(216, 2.0f);
+  const LightSet lights = test::spreadLights(216, 2.0f);
   ASSERT_TRUE(w.writeFrame(lights, 5).ok());
   FrameReceiver all(receiverFor()), some(receiverFor(50));
   feedAll(all, sink);
@@ -207,7 +198,7 @@ TEST(FrameReceiver, MailboxKeepsTheNewestAndCountsReplacedAndMissed) {
   FakeClock clock;
   StreamWriter w(sink, optionsWith(clock));
   FrameReceiver r(receiverFor());
-  for (int f = 0; f < 5; ++f) ASSERT_TRUE(w.writeFrame(lightsOf(24), static_cast<std::uint64_t>(f)).ok());
+  for (int f = 0; f < 5; ++f) ASSERT_TRUE(w.writeFrame(test::spreadLights(24), static_cast<std::uint64_t>(f)).ok());
   feedAll(r, sink);
   std::optional<ReceivedFrame> f = r.take();
   ASSERT_TRUE(f);
@@ -215,7 +206,7 @@ TEST(FrameReceiver, MailboxKeepsTheNewestAndCountsReplacedAndMissed) {
   EXPECT_EQ(r.stats().replaced, 4u);
   EXPECT_EQ(r.stats().heartbeats, 5u);
   const std::size_t from = sink.messages.size();
-  for (int k = 0; k < 3; ++k) ASSERT_TRUE(w.writeFrame(lightsOf(24), 0).ok());
+  for (int k = 0; k < 3; ++k) ASSERT_TRUE(w.writeFrame(test::spreadLights(24), 0).ok());
   feedAll(r, sink, from);
   f = r.take();
   ASSERT_TRUE(f);
@@ -227,8 +218,8 @@ TEST(FrameReceiver, FollowsANewStreamInfoAsANewSegment) {
   FakeClock clock;
   MemorySink a;
   StreamWriter first(a, optionsWith(clock));
-  ASSERT_TRUE(first.writeFrame(lightsOf(216), 0).ok());
-  ASSERT_TRUE(first.writeFrame(lightsOf(216), 0).ok());
+  ASSERT_TRUE(first.writeFrame(test::spreadLights(216), 0).ok());
+  ASSERT_TRUE(first.writeFrame(test::spreadLights(216), 0).ok());
   FrameReceiver r(receiverFor(72));
   feedAll(r, a);
   ASSERT_EQ(r.take()->lights.size(), 72u);
@@ -239,7 +230,7 @@ TEST(FrameReceiver, FollowsANewStreamInfoAsANewSegment) {
   o.info.method = "standard";
   o.info.wallClockOffsetNs = 43;
   StreamWriter second(b, o);
-  for (int f = 0; f < 3; ++f) ASSERT_TRUE(second.writeFrame(lightsOf(24), 0).ok());
+  for (int f = 0; f < 3; ++f) ASSERT_TRUE(second.writeFrame(test::spreadLights(24), 0).ok());
   feedAll(r, b);
   std::optional<ReceivedFrame> f = r.take();
   ASSERT_TRUE(f);
@@ -262,13 +253,13 @@ TEST(FrameReceiver, ASequenceGoingBackStartsASegmentEvenWithTheSameInfo) {
   FakeClock clock;
   MemorySink a;
   StreamWriter w(a, optionsWith(clock));
-  for (int f = 0; f < 10; ++f) ASSERT_TRUE(w.writeFrame(lightsOf(24), 0).ok());
+  for (int f = 0; f < 10; ++f) ASSERT_TRUE(w.writeFrame(test::spreadLights(24), 0).ok());
   FrameReceiver r(receiverFor());
   feedAll(r, a);
   ASSERT_EQ(r.take()->meta.sequence, 9u);
   MemorySink b;
   StreamWriter again(b, optionsWith(clock));  // same StreamInfo, sequence from 0
-  ASSERT_TRUE(again.writeFrame(lightsOf(24), 0).ok());
+  ASSERT_TRUE(again.writeFrame(test::spreadLights(24), 0).ok());
   feedAll(r, b);
   std::optional<ReceivedFrame> f = r.take();
   ASSERT_TRUE(f);
@@ -284,7 +275,7 @@ TEST(FrameReceiver, CountsEveryRejectionByReason) {
   FakeClock clock;
   MemorySink sink;
   StreamWriter w(sink, optionsWith(clock));
-  ASSERT_TRUE(w.writeFrame(lightsOf(24), 0).ok());
+  ASSERT_TRUE(w.writeFrame(test::spreadLights(24), 0).ok());
   FrameReceiver r(receiverFor());
   // A layer before any StreamInfo.
   r.feed(sink.messages[1].topic, bytesOf(sink.messages[1].payload), 0);

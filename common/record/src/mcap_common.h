@@ -78,6 +78,19 @@ class Cursor {
     if (!c.ok()) ok_ = false;
     return m;
   }
+  /// An MCAP Map<uint16, uint64> (channel id -> count or offset): a body of whole 10-byte
+  /// entries, else ok() turns false.
+  std::map<std::uint16_t, std::uint64_t> u16u64Map() {
+    std::map<std::uint16_t, std::uint64_t> m;
+    const std::string_view body = bytes(get<std::uint32_t>());
+    Cursor c(reinterpret_cast<const std::uint8_t*>(body.data()), body.size());
+    while (c.ok() && c.left() >= 10) {
+      const auto key = c.get<std::uint16_t>();
+      m[key] = c.get<std::uint64_t>();
+    }
+    if (!c.ok() || c.left() != 0) ok_ = false;
+    return m;
+  }
   const std::uint8_t* here() const { return p_ + pos_; }
 
  private:

@@ -181,13 +181,8 @@ void McapReader::readSummary() {
         s.chunkCount = r.get<std::uint32_t>();
         s.messageStartTime = r.get<std::uint64_t>();
         s.messageEndTime = r.get<std::uint64_t>();
-        const std::string_view counts = r.bytes(r.get<std::uint32_t>());
-        Cursor cc(reinterpret_cast<const std::uint8_t*>(counts.data()), counts.size());
-        while (cc.ok() && cc.left() >= 10) {
-          const auto ch = cc.get<std::uint16_t>();
-          s.channelMessageCounts[ch] = cc.get<std::uint64_t>();
-        }
-        if (!r.ok() || cc.left() != 0) bad = true;
+        s.channelMessageCounts = r.u16u64Map();
+        if (!r.ok()) bad = true;
         else stats = std::move(s);
         break;
       }
@@ -197,17 +192,12 @@ void McapReader::readSummary() {
         ci.messageEndTime = r.get<std::uint64_t>();
         ci.chunkStartOffset = r.get<std::uint64_t>();
         ci.chunkLength = r.get<std::uint64_t>();
-        const std::string_view offs = r.bytes(r.get<std::uint32_t>());
-        Cursor oc(reinterpret_cast<const std::uint8_t*>(offs.data()), offs.size());
-        while (oc.ok() && oc.left() >= 10) {
-          const auto ch = oc.get<std::uint16_t>();
-          ci.messageIndexOffsets[ch] = oc.get<std::uint64_t>();
-        }
+        ci.messageIndexOffsets = r.u16u64Map();
         ci.messageIndexLength = r.get<std::uint64_t>();
         ci.compression = r.str();
         ci.compressedSize = r.get<std::uint64_t>();
         ci.uncompressedSize = r.get<std::uint64_t>();
-        if (!r.ok() || oc.left() != 0 || ci.chunkStartOffset < 8 ||
+        if (!r.ok() || ci.chunkStartOffset < 8 ||
             ci.chunkStartOffset > summaryStart || ci.chunkLength > summaryStart - ci.chunkStartOffset) {
           bad = true;
         } else {
