@@ -22,6 +22,12 @@ packages=(
   libzstd-dev
   # the independent Python subscriber of the tests (Debian interpreter /usr/bin/python3)
   python3-zmq python3-protobuf
+  # the render client: GL through libepoxy, a GLFW window or headless EGL (Mesa llvmpipe without
+  # a GPU), scenes through assimp, PNG and OpenEXR output; xvfb for the window test
+  libepoxy-dev libglfw3-dev libegl-dev libgl-dev libgl1-mesa-dri libegl-mesa0 libassimp-dev
+  libpng-dev libopenexr-dev xvfb xauth
+  # deployment: sd_notify for the systemd units, .deb packages (CPack), the report's plots, videos
+  libsystemd-dev dpkg-dev fakeroot python3-matplotlib python3-numpy ffmpeg
 )
 
 if [ "$(id -u)" -ne 0 ]; then
