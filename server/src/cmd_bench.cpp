@@ -9,6 +9,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "bench_report.h"
 #include "bench_temporal.h"
 #include "cli_common.h"
 #include "ls/core/frame_processor.h"
@@ -32,6 +33,7 @@ struct BenchOptions {
   std::string csvPath;
   std::string suite = "core";
   TemporalBenchOptions temporal;
+  ReportOptions report;  // --report DIR (bench_report.h)
 };
 
 struct Row {
@@ -191,6 +193,24 @@ void runCoreBench(BenchOptions& o) {
 }
 
 void runBench(BenchOptions& o) {
+  if (!o.report.dir.empty()) {
+    ReportSuites suites;
+    suites.core = [&o](const CoreRun& r) {
+      BenchOptions c = o;
+      c.pattern = r.pattern;
+      c.csvPath = r.csv.string();
+      if (!r.maps.empty()) c.maps = r.maps;
+      if (!r.counts.empty()) c.counts = r.counts;
+      if (r.repeats > 0) c.repeats = r.repeats;
+      runCoreBench(c);
+    };
+    suites.temporal = o.temporal;
+    suites.maps = o.maps;
+    suites.polar = o.polar;
+    runReport(o.report, std::move(suites));
+    return;
+  }
+  if (o.report.quick) throw UserError("--quick is a preset of --report DIR");
   if (o.suite != "core" && o.suite != "temporal" && o.suite != "all") {
     throw UserError("unknown --suite '" + o.suite + "' (core, temporal, all)");
   }
@@ -238,6 +258,14 @@ void addBenchCommand(CLI::App& app) {
   cmd->add_option("--cluster", o->temporal.clusterBudget,
                   "Temporal: also cluster the largest N to this budget Q (0: off)")
       ->capture_default_str();
+  cmd->add_option("--report", o->report.dir,
+                  "Run every suite (core per pattern, temporal, wire, extremes, render) and write "
+                  "CSV, PNG plots, DIR/report.html and DIR/report.md into DIR");
+  cmd->add_flag("--quick", o->report.quick,
+                "Report: a small preset (2 maps, N 8/72/256, 3 repeats, short temporal run)");
+  cmd->add_option("--render-csv", o->report.renderCsv,
+                  "Report: render_bench's --benchmark_format=csv output (default: run "
+                  "render_bench when it is built beside this executable)");
   cmd->callback([o] { runBench(*o); });
 }
 
