@@ -137,10 +137,12 @@ endif()
 
 # bench --report (issue 13): the quick preset writes report.html and report.md, every plot they
 # reference is a non-empty PNG, and the numerical extremes never let a non-finite value out
-# (tests/report/check_report.py; Debian's python3-matplotlib under /usr/bin/python3).
+# (tests/report/check_report.py; Debian's python3-matplotlib under /usr/bin/python3). The render
+# plot is drawn from render_bench_sample.csv, a real render_bench run in its CSV format.
 if(LS_BUILD_SERVER)
   add_test(NAME report.quick
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report/check_report.py
-                   $<TARGET_FILE:lightstream-server> ${CMAKE_CURRENT_BINARY_DIR}/report-quick)
+                   $<TARGET_FILE:lightstream-server> ${CMAKE_CURRENT_BINARY_DIR}/report-quick
+                   ${CMAKE_CURRENT_SOURCE_DIR}/report/render_bench_sample.csv)
   set_tests_properties(report.quick PROPERTIES LABELS slow TIMEOUT 300)  # ~12 s CPU
 endif()

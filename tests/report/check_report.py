@@ -4,7 +4,10 @@ and DIR/report.md, every image either page references exists and is a non-empty 
 8-byte signature and an IHDR chunk with a non-zero size), the plots the issue asks for are
 among them, and the numerical-extremes rows never carry a non-finite value out.
 
-Usage: check_report.py SERVER DIR
+With RENDER_CSV (a Google Benchmark CSV of render_bench) the render plot must be there too;
+without one the page must say why it is left out.
+
+Usage: check_report.py SERVER DIR [RENDER_CSV]
 """
 
 import csv
@@ -51,9 +54,12 @@ def check_png(path):
 
 def main():
     server, out = sys.argv[1], sys.argv[2]
+    render_csv = sys.argv[3] if len(sys.argv) > 3 else None
     shutil.rmtree(out, ignore_errors=True)
-    run = subprocess.run([server, "bench", "--report", out, "--quick"], capture_output=True,
-                         text=True, timeout=300)
+    cmd = [server, "bench", "--report", out, "--quick"]
+    if render_csv:
+        cmd += ["--render-csv", render_csv]
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     if run.returncode != 0:
         sys.stderr.write(run.stdout + run.stderr)
         sys.exit("bench --report --quick failed with exit %d" % run.returncode)
@@ -73,7 +79,7 @@ def main():
     if sorted(parser.src) != sorted(md_images):
         errors.append("report.html and report.md reference different images: %s / %s"
                       % (parser.src, md_images))
-    for name in REQUIRED:
+    for name in REQUIRED + (["render-frame-time.png"] if render_csv else []):
         if name not in parser.src:
             errors.append("report.html does not show " + name)
     for src in set(parser.src) | set(md_images):

@@ -22,6 +22,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
+from matplotlib import ticker  # noqa: E402
 
 DPI = 110
 # Method colours stay the same in every plot; filters and rates get their own.
@@ -71,10 +72,19 @@ def positive(values):
 
 
 def set_log_if_positive(ax, axis, values):
-    """Log scale where every value is positive (errors, times, bytes); linear otherwise."""
+    """Log scale where every value is positive (errors, times, bytes); linear otherwise. Where
+    the values span less than two decades the minor ticks get plain labels too, so that a
+    short log axis still reads."""
     vals = [v for v in values if math.isfinite(v)]
-    if vals and all(v > 0 for v in vals):
-        (ax.set_xscale if axis == "x" else ax.set_yscale)("log")
+    if not vals or not all(v > 0 for v in vals):
+        return
+    (ax.set_xscale if axis == "x" else ax.set_yscale)("log")
+    if max(vals) / min(vals) < 100:
+        target = ax.xaxis if axis == "x" else ax.yaxis
+        plain = ticker.FuncFormatter(lambda v, _: "%g" % v)
+        target.set_major_formatter(plain)
+        target.set_minor_formatter(ticker.FuncFormatter(
+            lambda v, _: "%g" % v if str("%.1e" % v)[0] in "1235" else ""))
 
 
 def fmt(v, digits=4):
@@ -246,7 +256,7 @@ def plot_error_vs_time(page, out_dir, keys, m):
         set_log_if_positive(ax, "x", xs_all)
         set_log_if_positive(ax, "y", ys_all)
         ax.grid(True, which="both", alpha=0.3)
-        ax.set_xlabel("time per frame (us): CDF build + sampling N lights, whole FrameProcessor")
+        ax.set_xlabel("time per frame (us): the whole per-frame path (CDF build + N lights)")
         ax.set_ylabel(label + " (relative RMSE)")
         ax.set_title(label + " against time per frame")
         ax.legend(fontsize=8, title="method (points: N)", title_fontsize=8)
@@ -456,26 +466,35 @@ def benchmark_args(name):
 
 
 def pick(r, named, candidates):
+    """A named argument of the benchmark (lights:72), else a user counter column (lights)."""
+    for c in candidates:
+        if c in named:
+            return named[c]
     for c in candidates:
         for k, v in r.items():
-            if k and k.lower() == c and math.isfinite(num(v)):
+            if k and k.strip('"').lower() == c and math.isfinite(num(v)):
                 return num(v)
-    for k, v in named.items():
-        if any(c in k for c in candidates):
-            return v
     return None
 
 
+LIGHT_KEYS = ["lights", "light", "n"]
+SHADOW_KEYS = ["shadow_maps", "shadows", "shadow", "maps"]
+
+
 def render_points(rows):
-    """(family, lights, shadow maps or None) -> median frame time in ms."""
+    """(curve, lights, shadow maps or None) -> median frame time in ms. The curve is the family
+    and its other named arguments (BM_Frame/lights:72/maps:16/cull:1 -> "BM_Frame cull:1")."""
     groups = {}
     for r in rows:
         name = r.get("name", "")
         if name.endswith(AGGREGATES) or (r.get("error_occurred") or "").lower() == "true":
             continue
         family, named, positional = benchmark_args(name.strip('"'))
-        lights = pick(r, named, ["lights", "light"])
-        shadows = pick(r, named, ["shadow_maps", "shadows", "shadow"])
+        lights = pick(r, named, LIGHT_KEYS)
+        shadows = pick(r, named, SHADOW_KEYS)
+        others = ["%s:%g" % (k, v) for k, v in named.items()
+                  if not any(c == k or (len(c) > 1 and c in k) for c in LIGHT_KEYS + SHADOW_KEYS)]
+        family = " ".join([family] + others)
         if lights is None and positional:
             lights = positional[0]
         if shadows is None and len(positional) > 1:
@@ -502,43 +521,48 @@ def render_section(page, out_dir, rows, note):
                   % (note or ""))
         return
     has_shadow = any(k[2] is not None for k in pts)
-    fig, axes = plt.subplots(1, 2 if has_shadow else 1, figsize=(12.0 if has_shadow else 7.0,
-                                                                 5.0), squeeze=False)
-    ax = axes[0][0]
-    curves = sorted({(k[0], k[2]) for k in pts}, key=lambda c: (c[0], -1 if c[1] is None
-                                                                 else c[1]))
-    values, xs = [], []
-    for ci, (family, shadows) in enumerate(curves):
-        line = sorted((k[1], v) for k, v in pts.items() if k[0] == family and k[2] == shadows)
-        label = family + ("" if shadows is None else ", %d shadow maps" % shadows)
-        ax.plot([p[0] for p in line], [p[1] for p in line], color=colour(ci), marker="o",
-                markersize=4, label=label)
-        values += [p[1] for p in line]
-        xs += [p[0] for p in line]
-    set_log_if_positive(ax, "x", xs)
-    set_log_if_positive(ax, "y", values)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.set_xlabel("lights")
-    ax.set_ylabel("frame time (ms)")
-    ax.set_title("frame time against lights")
-    ax.legend(fontsize=7)
+    variants = sorted({k[0] for k in pts})
+    fig, axes = plt.subplots(1, 2 if has_shadow else 1, figsize=(13.0 if has_shadow else 7.0,
+                                                                 5.6), squeeze=False)
+    # Colour: the other axis' value (shadow maps on the left, lights on the right); line style
+    # and marker: the benchmark variant (its other arguments). Two legends say which is which.
+    panels = [(0, 1, 2, "lights", "shadow maps")]
     if has_shadow:
-        ax = axes[0][1]
-        curves = sorted({(k[0], k[1]) for k in pts if k[2] is not None})
+        panels.append((1, 2, 1, "shadow maps", "lights"))
+    for col, xi, ci, xlabel, clabel in panels:
+        ax = axes[0][col]
+        levels = sorted({k[ci] for k in pts if k[ci] is not None or ci == 2},
+                        key=lambda v: -1 if v is None else v)
         values, xs = [], []
-        for ci, (family, lights) in enumerate(curves):
-            line = sorted((k[2], v) for k, v in pts.items()
-                          if k[0] == family and k[1] == lights and k[2] is not None)
-            ax.plot([p[0] for p in line], [p[1] for p in line], color=colour(ci), marker="o",
-                    markersize=4, label="%s, %d lights" % (family, lights))
-            values += [p[1] for p in line]
-            xs += [p[0] for p in line]
+        for li, level in enumerate(levels):
+            for vi, variant in enumerate(variants):
+                line = sorted((k[xi], v) for k, v in pts.items()
+                              if k[0] == variant and k[ci] == level and k[xi] is not None)
+                if not line:
+                    continue
+                ax.plot([p[0] for p in line], [p[1] for p in line], color=colour(li),
+                        linestyle=STYLES[vi % len(STYLES)], marker=MARKERS[vi % len(MARKERS)],
+                        markersize=4)
+                values += [p[1] for p in line]
+                xs += [p[0] for p in line]
+        if xi == 1:
+            set_log_if_positive(ax, "x", xs)
         set_log_if_positive(ax, "y", values)
         ax.grid(True, which="both", alpha=0.3)
-        ax.set_xlabel("shadow maps")
+        ax.set_xlabel(xlabel)
         ax.set_ylabel("frame time (ms)")
-        ax.set_title("frame time against shadow maps")
-        ax.legend(fontsize=7)
+        ax.set_title("frame time against " + xlabel)
+        colours = [plt.Line2D([], [], color=colour(li), marker="o", linestyle="-",
+                              label="%s %s" % ("-" if lv is None else "%d" % lv, clabel))
+                   for li, lv in enumerate(levels)]
+        first = ax.legend(handles=colours, fontsize=7, loc="upper left", title="colour",
+                          title_fontsize=7)
+        ax.add_artist(first)
+        styles = [plt.Line2D([], [], color="black", linestyle=STYLES[vi % len(STYLES)],
+                             marker=MARKERS[vi % len(MARKERS)], label=v)
+                  for vi, v in enumerate(variants)]
+        ax.legend(handles=styles, fontsize=7, loc="lower right", title="variant",
+                  title_fontsize=7)
     fig.suptitle("Render client frame time (%s)" % (note or "render.csv"))
     fig.tight_layout()
     name = save(fig, out_dir, "render-frame-time.png")
@@ -565,7 +589,9 @@ def extremes_outcome(r):
         parts.append("%d lights of %d asked" % (lights, n))
     else:
         parts.append("%d lights" % lights)
-    if r["conserve_expected"] == "1" and lights > 0:
+    if lights > 0 and num(r["map_power"]) == 0:
+        parts.append("all of power 0 (the map has none)")
+    elif r["conserve_expected"] == "1" and lights > 0:
         parts.append("power conserved" if r["conserved"] == "1"
                      else "power ratio %s" % fmt(num(r["power_ratio"]), 6))
     if int(num(r["replaced"], 0)):
