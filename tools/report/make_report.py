@@ -83,8 +83,9 @@ def set_log_if_positive(ax, axis, values):
         target = ax.xaxis if axis == "x" else ax.yaxis
         plain = ticker.FuncFormatter(lambda v, _: "%g" % v)
         target.set_major_formatter(plain)
+        every = max(vals) / min(vals) < 10
         target.set_minor_formatter(ticker.FuncFormatter(
-            lambda v, _: "%g" % v if str("%.1e" % v)[0] in "1235" else ""))
+            lambda v, _: "%g" % v if every or ("%.1e" % v)[0] in "1235" else ""))
 
 
 def fmt(v, digits=4):
