@@ -83,7 +83,7 @@ def set_log_if_positive(ax, axis, values):
         target = ax.xaxis if axis == "x" else ax.yaxis
         plain = ticker.FuncFormatter(lambda v, _: "%g" % v)
         target.set_major_formatter(plain)
-        every = max(vals) / min(vals) < 10
+        every = max(vals) / min(vals) < 4
         target.set_minor_formatter(ticker.FuncFormatter(
             lambda v, _: "%g" % v if every or ("%.1e" % v)[0] in "1235" else ""))
 
@@ -139,6 +139,22 @@ class Page:
         for r in rows:
             m.append("| " + " | ".join(str(c).replace("|", "\\|") for c in r) + " |")
         self.md.append("\n".join(m) + "\n")
+
+
+def n_axis(ax, ns):
+    """Log2 x axis with a tick at every measured N, labelled plainly."""
+    ax.set_xscale("log", base=2)
+    ns = sorted(set(ns))
+    if ns:
+        # A label closer than a factor 1.3 to the previous one would overlap it: tick only.
+        labels, last = [], None
+        for n in ns:
+            show = last is None or n > 0 and last > 0 and n / last >= 1.3
+            labels.append(str(n) if show else "")
+            last = n if show else last
+        ax.set_xticks(ns)
+        ax.set_xticklabels(labels, fontsize=8)
+        ax.xaxis.set_minor_locator(ticker.NullLocator())
 
 
 def save(fig, out_dir, name):
@@ -210,7 +226,7 @@ def plot_error_vs_n(page, out_dir, rows):
                             color=method_colour(method, mi), linestyle=STYLES[wi % len(STYLES)],
                             marker=MARKERS[wi % len(MARKERS)], markersize=4, label=name)
                     values += [p[1] for p in pts]
-            ax.set_xscale("log", base=2)
+            n_axis(ax, [k[-1] for k in m])
             set_log_if_positive(ax, "y", values)
             ax.grid(True, which="both", alpha=0.3)
             ax.set_xlabel("N (lights)")
@@ -220,7 +236,7 @@ def plot_error_vs_n(page, out_dir, rows):
                 ax.legend(fontsize=8, title="method" + (" / weighting" if len(weightings) > 1
                                                         else ""), title_fontsize=8)
     fig.suptitle("Error against N, median over %d maps (%s)" % (len(maps), ", ".join(maps)))
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
     name = save(fig, out_dir, "error-vs-n.png")
     page.image(name, "Diffuse and shadow error against N for every method and pattern"
                + (" and weighting" if len(weightings) > 1 else ""))
@@ -263,7 +279,7 @@ def plot_error_vs_time(page, out_dir, keys, m):
         ax.legend(fontsize=8, title="method (points: N)", title_fontsize=8)
     fig.suptitle("Speed/accuracy trade, median over maps (pattern %s; lower left is better)"
                  % pattern)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
     name = save(fig, out_dir, "error-vs-time.png")
     page.image(name, "Error against time per frame, one curve per method (points labelled "
                "with N)")
@@ -331,7 +347,7 @@ def temporal_section(page, out_dir, rows):
                     ax.axhline(ref, color="black", linestyle="--", linewidth=1,
                                label="F of the exact reference")
                     values.append(ref)
-            ax.set_xscale("log", base=2)
+            n_axis(ax, [int(num(r["n"], 0)) for r in plain])
             set_log_if_positive(ax, "y", values)
             ax.grid(True, which="both", alpha=0.3)
             ax.set_xlabel("N (lights)")
@@ -346,7 +362,7 @@ def temporal_section(page, out_dir, rows):
         axes[2 * band + 1][c].axis("off")
     fig.suptitle("Temporal filters: flicker (top of each pair) and delay-aligned error "
                  "(bottom) against N, median over maps")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
     name = save(fig, out_dir, "flicker-vs-n.png")
     page.para("F is the frame-to-frame change of the shadow estimate; a filter that only froze "
               "the lights would win on F, so the error against the reference (aligned by the "
@@ -408,7 +424,7 @@ def wire_section(page, out_dir, rows):
     ax.set_title("Stream bytes/s per layer vs sending the map itself (%s, StreamWriter's "
                  "messages, heartbeat and StreamInfo included)" % maps[0], fontsize=10)
     ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
     name = save(fig, out_dir, "wire-bytes.png")
     page.image(name, "Bytes per second against layer at each frame rate, next to sending the "
                "360x90 map (half, float) and the raw camera frame")
@@ -565,7 +581,7 @@ def render_section(page, out_dir, rows, note):
         ax.legend(handles=styles, fontsize=7, loc="lower right", title="variant",
                   title_fontsize=7)
     fig.suptitle("Render client frame time (%s)" % (note or "render.csv"))
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
     name = save(fig, out_dir, "render-frame-time.png")
     page.image(name, "Render frame time against lights and shadow maps")
     page.table(["benchmark", "lights", "shadow maps", "frame (ms)"],
