@@ -2,7 +2,8 @@
 """ctest report.quick: `lightstream-server bench --report DIR --quick` writes DIR/report.html
 and DIR/report.md, every image either page references exists and is a non-empty PNG (the
 8-byte signature and an IHDR chunk with a non-zero size), the plots the issue asks for are
-among them, and the numerical-extremes rows never carry a non-finite value out.
+among them, and the numerical-extremes rows never carry a non-finite value out and, where the
+map has power and lights were asked for, the lights carry it.
 
 With RENDER_CSV (a Google Benchmark CSV of render_bench) the render plot must be there too;
 without one the page must say why it is left out.
@@ -101,6 +102,13 @@ def main():
     for r in rows:
         if int(r["non_finite"]) or int(r["raw_non_finite"]):
             errors.append("extremes %s %s: non-finite output" % (r["case"], r["method"]))
+        # Whatever the input, lights of a map with power carry all of it (N >= 1).
+        if (r["conserve_expected"] == "1" and int(r["lights"]) > 0
+                and float(r["map_power"]) > 0 and r["conserved"] != "1"):
+            errors.append("extremes %s %s: light power %s, map power %s" % (
+                r["case"], r["method"], r["light_power"], r["map_power"]))
+        if r["case"] == "N=0" and int(r["lights"]) != 0:
+            errors.append("extremes N=0 %s: %s lights" % (r["method"], r["lights"]))
     if errors:
         sys.exit("\n".join(errors))
     print("report ok: %d images: %s" % (len(parser.src), ", ".join(parser.src)))
