@@ -323,6 +323,16 @@ void runReport(const ReportOptions& o, ReportSuites s) {
     throw UserError(o.dir.string() + ": cannot create the report folder" +
                     (ec ? ": " + ec.message() : std::string()));
   }
+  // What the last step needs is checked before the suites run (minutes, without --quick).
+  if (!o.renderCsv.empty() && !fs::is_regular_file(o.renderCsv)) {
+    throw UserError(o.renderCsv.string() + ": no such file (--render-csv)");
+  }
+  const fs::path script = reportScript(o);
+  if (!fs::exists(script)) throw UserError(script.string() + ": report generator not found");
+  if (::access(o.python.c_str(), X_OK) != 0) {
+    throw UserError(o.python + " not found: the report needs Debian's python3 and "
+                    "python3-matplotlib");
+  }
   const fs::path bundled = fs::path(LS_DATA_DIR) / "hdri";
   const Timer total;
   nlohmann::json info;
@@ -437,9 +447,6 @@ void runReport(const ReportOptions& o, ReportSuites s) {
     std::string note;
     fs::remove(csv, ec);
     if (!o.renderCsv.empty()) {
-      if (!fs::is_regular_file(o.renderCsv)) {
-        throw UserError(o.renderCsv.string() + ": no such file (--render-csv)");
-      }
       fs::copy_file(o.renderCsv, csv, fs::copy_options::overwrite_existing, ec);
       if (ec) throw UserError(o.renderCsv.string() + ": cannot copy: " + ec.message());
       note = "from " + o.renderCsv.string();
@@ -479,12 +486,6 @@ void runReport(const ReportOptions& o, ReportSuites s) {
   {
     std::ofstream out(o.dir / "report.json");
     out << info.dump(2) << '\n';
-  }
-  const fs::path script = reportScript(o);
-  if (!fs::exists(script)) throw UserError(script.string() + ": report generator not found");
-  if (::access(o.python.c_str(), X_OK) != 0) {
-    throw UserError(o.python + " not found: the report needs Debian's python3 and "
-                    "python3-matplotlib (the CSV files are in " + o.dir.string() + ")");
   }
   ::setenv("MPLBACKEND", "Agg", 1);
   const int rc = runProcess({o.python, script.string(), o.dir.string()}, o.dir / "report.log",
