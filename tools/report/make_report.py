@@ -168,9 +168,26 @@ def save(fig, out_dir, name):
 def core_key_columns(rows):
     """The grouping columns besides method: pattern, and weighting when the core has one."""
     cols = ["pattern"]
-    if rows and "weighting" in rows[0] and any(r.get("weighting") for r in rows):
-        cols.append("weighting")
+    for name in ("weighting", "weights"):  # the cells branch calls it "weights"
+        if rows and name in rows[0] and any(r.get(name) for r in rows):
+            cols.append(name)
+            break
     return cols
+
+
+def weighting_of(key, keys):
+    return key[2] if len(keys) > 1 else ""
+
+
+def core_patterns(m):
+    """The patterns of the panels; a method without one (median cut: "-" or empty) is drawn in
+    every panel."""
+    patterns = sorted({k[1] for k in m if k[1] not in ("", "-")})
+    return patterns or sorted({k[1] for k in m})
+
+
+def in_pattern(key, pattern):
+    return key[1] == pattern or key[1] in ("", "-")
 
 
 def frame_time(r):
@@ -202,8 +219,8 @@ def core_medians(rows):
 
 def plot_error_vs_n(page, out_dir, rows):
     keys, m = core_medians(rows)
-    patterns = sorted({k[1] for k in m})
-    weightings = sorted({k[2] for k in m}) if "weighting" in keys else [""]
+    patterns = core_patterns(m)
+    weightings = sorted({k[2] for k in m}) if len(keys) > 1 else [""]
     methods = sorted({k[0] for k in m})
     maps = sorted({r["map"] for r in rows})
     fig, axes = plt.subplots(2, len(patterns), figsize=(4.6 * len(patterns), 8.0),
@@ -216,7 +233,7 @@ def plot_error_vs_n(page, out_dir, rows):
             for mi, method in enumerate(methods):
                 for wi, weighting in enumerate(weightings):
                     pts = sorted((k[-1], v[metric]) for k, v in m.items()
-                                 if k[0] == method and k[1] == pattern
+                                 if k[0] == method and in_pattern(k, pattern)
                                  and (not weighting or k[2] == weighting))
                     pts = [(n, e) for n, e in pts if math.isfinite(e)]
                     if not pts:
@@ -244,10 +261,10 @@ def plot_error_vs_n(page, out_dir, rows):
 
 
 def plot_error_vs_time(page, out_dir, keys, m):
-    patterns = sorted({k[1] for k in m})
+    patterns = core_patterns(m)
     pattern = DEFAULT_PATTERN if DEFAULT_PATTERN in patterns else patterns[0]
     methods = sorted({k[0] for k in m})
-    weightings = sorted({k[2] for k in m}) if "weighting" in keys else [""]
+    weightings = sorted({k[2] for k in m}) if len(keys) > 1 else [""]
     fig, axes = plt.subplots(1, 2, figsize=(12.0, 5.2), squeeze=False)
     for col, (metric, label) in enumerate((("diffuse", "diffuse error"),
                                            ("shadow", "shadow error"))):
@@ -256,7 +273,7 @@ def plot_error_vs_time(page, out_dir, keys, m):
         for mi, method in enumerate(methods):
             for wi, weighting in enumerate(weightings):
                 pts = sorted((k[-1], v["frame_us"], v[metric]) for k, v in m.items()
-                             if k[0] == method and k[1] == pattern
+                             if k[0] == method and in_pattern(k, pattern)
                              and (not weighting or k[2] == weighting))
                 pts = [p for p in pts if math.isfinite(p[1]) and math.isfinite(p[2])]
                 if not pts:
@@ -314,6 +331,9 @@ def temporal_section(page, out_dir, rows):
     if not rows:
         page.para("temporal.csv is missing or empty: no temporal plot.")
         return
+    if rows and "weights" in rows[0] and len({r["weights"] for r in rows}) > 1:
+        # The cells branch's temporal suite runs each weighting: a variant like the method.
+        rows = [dict(r, method=r["method"] + " / " + r["weights"]) for r in rows]
     plain = [r for r in rows if "->" not in r["n"]]
     clustered = [r for r in rows if "->" in r["n"]]
     sequences = sorted({r["sequence"] for r in plain})
