@@ -15,6 +15,7 @@ import html
 import json
 import math
 import os
+import re
 import statistics
 import sys
 
@@ -118,7 +119,8 @@ class Page:
         self.md.append("#" * level + " " + text + "\n")
 
     def para(self, text):
-        self.html.append("<p>%s</p>" % html.escape(text))
+        self.html.append("<p>%s</p>" % re.sub(r"`([^`]+)`", r"<code>\1</code>",
+                                               html.escape(text)))
         self.md.append(text + "\n")
 
     def image(self, name, alt):
