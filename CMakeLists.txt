@@ -15,6 +15,7 @@ option(LS_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(LS_BUILD_BENCH "Build the Google Benchmark targets" ON)
 option(LS_BUILD_SERVER "Build the capture server (needs OpenCV)" ON)
 option(LS_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+option(LS_BUILD_CLIENT "Build the GL render client (needs GL, EGL, libepoxy, GLFW, assimp, libpng, OpenEXR; no OpenCV)" ON)
 
 include(cmake/Warnings.cmake)
 if(LS_SANITIZE)
@@ -42,6 +43,10 @@ if(LS_BUILD_SERVER)
   add_subdirectory(server)
 endif()
 
+if(LS_BUILD_CLIENT)
+  add_subdirectory(client)
+endif()
+
 if(LS_FUZZ)  # libFuzzer targets, clang only: see fuzz/CMakeLists.txt
   add_subdirectory(fuzz)
 endif()
@@ -54,4 +59,4 @@ if(LS_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 
-message(STATUS "lightstream ${PROJECT_VERSION}: server=${LS_BUILD_SERVER} tests=${LS_BUILD_TESTS} bench=${LS_BUILD_BENCH} werror=${LS_WERROR}")
+message(STATUS "lightstream ${PROJECT_VERSION}: server=${LS_BUILD_SERVER} client=${LS_BUILD_CLIENT} tests=${LS_BUILD_TESTS} bench=${LS_BUILD_BENCH} werror=${LS_WERROR}")

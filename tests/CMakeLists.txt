@@ -38,6 +38,10 @@ set(ls_labels_cli_sample_cli_test slow)                         # every method a
 set(ls_labels_cli_stream_cli_test slow network)                 # CURVE admission 14 s
 set(ls_labels_cli_restart_cli_test fast network)                # two servers, a relay, 4 s
 set(ls_labels_cli_one_path_cli_test fast network)               # serve + listen, 3 s
+# GL tests (headless EGL, llvmpipe on the CI box): gl plus a speed label; the reference and
+# linearity tests render many frames of 1024 lights.
+set(ls_labels_render fast gl)
+set(ls_labels_render_tonemap_test fast)
 set(ls_timeout_fast 60)
 set(ls_timeout_slow 300)
 
@@ -74,6 +78,10 @@ function(ls_add_tests folder)
     if(folder STREQUAL "aravis")
       set(lock " RESOURCE_LOCK aravis-cameras")
     endif()
+    # Mesa leaks at exit: LeakSanitizer would fail every GL test under ASan.
+    if("gl" IN_LIST labels)
+      string(APPEND lock " ENVIRONMENT ASAN_OPTIONS=detect_leaks=0")
+    endif()
     set(script ${CMAKE_CURRENT_BINARY_DIR}/${target}_labels.cmake)
     file(WRITE ${script} "if(${target}_TESTS)\n  set_tests_properties(\${${target}_TESTS} "
                          "PROPERTIES LABELS \"${labels}\"${lock})\nendif()\n")
@@ -82,6 +90,9 @@ function(ls_add_tests folder)
 endfunction()
 
 ls_add_tests(core ls_core)
+if(TARGET ls_render)
+  ls_add_tests(render ls_render)
+endif()
 
 # Link hygiene: liquid-dsp is private to ls_core, the generated protobuf code to ls_wire, ZeroMQ
 # would be private to ls_net (not yet: ls/net/context.h exposes it), so their public headers

@@ -1,0 +1,102 @@
+#pragma once
+// Renderer: draws a Scene lit by directional lights (DESIGN.md: a light's rgb is the irradiance
+// it delivers at normal incidence, E(n) = Sum rgb_i max(0, n.d_i); Lambert radiance is
+// albedo / pi * E) into a linear float HDR target, then tone-maps it into an 8-bit sRGB target
+// and, for a window, onto the screen.
+//
+// Per frame: (1) shadow maps for S lights in one depth texture array, all layers in one
+// instanced draw per mesh (gl_Layer from the vertex shader with ARB_shader_viewport_layer_array,
+// else from a pass-through geometry shader), each an orthographic projection fitted to the
+// scene bounds seen from the light; (2) the lighting pass, every light from one SSBO (no cap on
+// the count), 3x3 hardware-PCF shadow lookups; (3) the log-average luminance by a compute
+// reduction read back to the CPU; (4) tone mapping (Reinhard or none) and the light backdrop.
+//
+// The accelerations (each has a switch in RenderSettings):
+//  - regionCulling (paper 4.1): ls_core's AngularRegions (K = 200) and per-region light lists
+//    (buildRegionLights); a fragment loops only over the lights of its normal's region. Exact
+//    for the diffuse term up to the table's texel rounding (see angular_regions.h).
+//  - glossySets (paper 4.2): the diffuse term uses every light (L = all N), the glossy lobe only
+//    H = the first n_H lights rescaled by N/n_H (ls_core makeLightSets).
+//  - clusterUnshadowed (paper 4.3): with S < N shadow maps, either lights beyond S are lit
+//    without shadow (false), or the N lights are clustered to S clusters (ls_core clusterLights)
+//    whose directions get the shadow maps and every light takes its cluster's map (true). Each
+//    light keeps its own direction and rgb for shading in both cases.
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "ls/core/light_set.h"
+#include "ls/core/result.h"
+#include "ls/render/context.h"
+#include "ls/render/scene.h"
+
+namespace ls::render {
+
+enum class ToneMap { Reinhard, None };
+
+struct RenderSettings {
+  std::size_t shadowMaps = 16;     ///< S: shadow maps for the first S lights (clamped to lights)
+  int shadowMapSize = 512;         ///< texels per side of each shadow map
+  bool clusterUnshadowed = true;   ///< lights beyond S share clustered shadow maps (measured default, see README)
+  bool regionCulling = true;       ///< paper 4.1
+  std::size_t regionCount = 200;   ///< K regions for the culling
+  bool glossySets = true;          ///< paper 4.2 L/H sets
+  std::size_t glossyHigh = 0;      ///< n_H (0: automatic, min(N, max(8, N / 4)) capped at 64)
+  ToneMap toneMap = ToneMap::Reinhard;
+  std::optional<double> exposureEv;  ///< fixed exposure (scale 2^EV) instead of the log-average
+  double adaptedLogAverage = 0;    ///< natural-log average from ToneAdaptation (Reinhard, no EV)
+  bool lightsInset = false;        ///< backdrop: light dots on an angular fisheye inset
+  bool lightsView = false;         ///< --view lights: only the backdrop
+  bool present = true;             ///< window: blit the display image to the screen
+};
+
+struct FrameTiming {
+  double cpuMs = 0;    ///< wall time of render() on the CPU, including the log-average read back
+  double gpuMs = -1;   ///< GL_TIME_ELAPSED of the previous frame's GPU work; -1: not available
+};
+
+/// What the last render() used.
+struct FrameInfo {
+  std::size_t lights = 0;       ///< lights shaded
+  std::size_t shadowMaps = 0;   ///< shadow-map layers drawn
+  std::size_t glossyLights = 0; ///< lights of the glossy lobe (n_H, or all)
+  std::size_t meanRegionLights = 0;  ///< with culling: mean list length over regions
+};
+
+class Renderer {
+ public:
+  /// Compiles the shaders and uploads the scene. Errors (shader compile, missing GL 4.5
+  /// features) are one line.
+  static Result<std::unique_ptr<Renderer>> create(GlContext& context, const Scene& scene);
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  /// Any count (no cap: the lights live in an SSBO). Directions are normalised here; a light
+  /// with a non-finite or negative rgb component, or a zero/non-finite direction, is dropped
+  /// (counted in droppedLights()), so no NaN reaches a pixel.
+  void setLights(const LightSet& lights);
+  std::size_t droppedLights() const;
+  /// Draws one frame at the context's current size. Headless: offscreen only.
+  FrameTiming render(const RenderSettings& settings);
+  const FrameInfo& lastFrame() const;
+  /// Natural-log average exp-argument: mean over pixels of ln(kLogAverageDelta + Y), Y the
+  /// Rec. 709 luminance of the linear frame (feed ToneAdaptation with it).
+  double logAverageLuminance() const;
+  /// The last frame's linear radiance, width * height * 3 floats, rows top-down.
+  void readLinear(std::vector<float>& rgb) const;
+  /// The last frame tone-mapped and sRGB-encoded, width * height * 4 bytes, rows top-down.
+  void readDisplay(std::vector<std::uint8_t>& rgba) const;
+  int width() const;
+  int height() const;
+
+  struct Impl;
+
+ private:
+  explicit Renderer(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ls::render
