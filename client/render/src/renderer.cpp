@@ -231,7 +231,7 @@ struct Renderer::Impl {
     return proj * view;
   }
 
-  // Largest world size of a shadow texel over the S matrices (for the normal offset).
+  // Largest world size of a shadow texel over the S matrices (for the depth offset).
   float shadowTexelWorld(int size) const {
     const float r = std::max(bounds.radius(), 1e-3f);
     return 2.0f * r / static_cast<float>(size);
@@ -469,7 +469,10 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
     glViewport(0, 0, mapSize, mapSize);
     glClear(GL_DEPTH_BUFFER_BIT);
     glEnable(GL_POLYGON_OFFSET_FILL);
-    glPolygonOffset(1.5f, 2.0f);
+    // Slope-scaled: the PCF taps reach 1.5 texels (diagonally 2.1) from the lookup point, so the
+    // caster's depth is pushed back by 3 times its slope per texel (no acne on curved surfaces
+    // lit at grazing angles, tests/render/reference_test.cpp); edges stay where they are.
+    glPolygonOffset(3.0f, 2.0f);
     glUseProgram(m.shadowProgram);
     for (const Impl::GpuMesh& g : m.meshes) {
       glBindVertexArray(g.vao);

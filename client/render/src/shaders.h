@@ -76,7 +76,7 @@ layout(location = 5) uniform int lightCount;
 layout(location = 6) uniform int glossyCount;
 layout(location = 7) uniform int useRegions;
 layout(location = 8) uniform int cubeSize;
-layout(location = 9) uniform float normalOffset;
+layout(location = 9) uniform float depthOffset;
 layout(location = 10) uniform float texelSize;
 in vec3 wPosition;
 in vec3 wNormal;
@@ -100,11 +100,14 @@ uint texelOf(vec3 n) {
   return uint((face * cubeSize + row) * cubeSize + col);
 }
 
-// Visibility of light `layer` at p: 4 bilinear depth comparisons (hardware PCF) at +-0.5 texel,
-// a 3x3-texel tent; the lookup point is pushed off the surface along n by normalOffset.
-float visibility(float layerF, vec3 p, vec3 n) {
+// Visibility of light `layer` at p from direction d: 4 bilinear depth comparisons (hardware PCF)
+// at +-0.5 texel, a 3x3-texel tent. The lookup point is moved towards the light by depthOffset
+// (a depth bias in world units: it leaves the point's place in the map, so shadow edges stay
+// where they are, unlike an offset along the normal); the slope-scaled polygon offset of the
+// shadow pass covers surfaces at grazing angles.
+float visibility(float layerF, vec3 p, vec3 d) {
   if (layerF < 0.0) return 1.0;
-  vec4 s = shadowMatrix[int(layerF)] * vec4(p + n * normalOffset, 1.0);
+  vec4 s = shadowMatrix[int(layerF)] * vec4(p + d * depthOffset, 1.0);
   vec3 uvz = s.xyz * 0.5 + 0.5;
   float v = 0.0;
   v += texture(shadowMaps, vec4(uvz.xy + vec2(-0.5, -0.5) * texelSize, layerF, uvz.z));
@@ -123,13 +126,13 @@ void main() {
     for (uint k = regionOffsets[r]; k < end; ++k) {
       Light l = lights[regionIndices[k]];
       float c = dot(n, l.direction.xyz);
-      if (c > 0.0) e += l.rgb.rgb * (c * visibility(l.direction.w, wPosition, n));
+      if (c > 0.0) e += l.rgb.rgb * (c * visibility(l.direction.w, wPosition, l.direction.xyz));
     }
   } else {
     for (int i = 0; i < lightCount; ++i) {
       Light l = lights[i];
       float c = dot(n, l.direction.xyz);
-      if (c > 0.0) e += l.rgb.rgb * (c * visibility(l.direction.w, wPosition, n));
+      if (c > 0.0) e += l.rgb.rgb * (c * visibility(l.direction.w, wPosition, l.direction.xyz));
     }
   }
   vec3 radiance = albedo * (1.0 / kPi) * e;
@@ -143,7 +146,7 @@ void main() {
       if (c > 0.0) {
         vec3 h = normalize(l.direction.xyz + v);
         float lobe = pow(max(dot(n, h), 0.0), exponent);
-        g += l.rgb.rgb * (lobe * c * visibility(l.direction.w, wPosition, n));
+        g += l.rgb.rgb * (lobe * c * visibility(l.direction.w, wPosition, l.direction.xyz));
       }
     }
     radiance += norm * g;
