@@ -42,6 +42,10 @@ set(ls_labels_cli_one_path_cli_test fast network)               # serve + listen
 # linearity tests render many frames of 1024 lights.
 set(ls_labels_render fast gl)
 set(ls_labels_render_tonemap_test fast)
+# Measured under load (2 cores, load 15): cases of 10-13 s, each renders frames of 2048 lights
+# or 144 shadow maps; about 2-3 s on an idle box.
+set(ls_labels_render_linearity_test slow gl)
+set(ls_labels_render_acceleration_test slow gl)
 set(ls_timeout_fast 60)
 set(ls_timeout_slow 300)
 

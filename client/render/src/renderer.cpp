@@ -369,6 +369,7 @@ const FrameInfo& Renderer::lastFrame() const { return impl_->info; }
 double Renderer::logAverageLuminance() const { return impl_->logAverage; }
 int Renderer::width() const { return impl_->fbWidth; }
 int Renderer::height() const { return impl_->fbHeight; }
+void Renderer::finish() const { glFinish(); }
 
 FrameTiming Renderer::render(const RenderSettings& settings) {
   const auto start = std::chrono::steady_clock::now();

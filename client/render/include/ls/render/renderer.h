@@ -91,6 +91,9 @@ class Renderer {
   void readDisplay(std::vector<std::uint8_t>& rgba) const;
   int width() const;
   int height() const;
+  /// Waits until the GPU has finished every command so far (glFinish): for wall-clock frame
+  /// timing in benchmarks and tools.
+  void finish() const;
 
   struct Impl;
 
