@@ -131,7 +131,7 @@ BENCHMARK(BM_Frame)
     ->ArgNames({"lights", "maps", "cull", "cluster"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
-    ->Iterations(3);
+;
 
 }  // namespace
 

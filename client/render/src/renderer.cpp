@@ -133,6 +133,8 @@ struct Renderer::Impl {
   std::size_t dropped = 0;
   std::vector<GpuLight> gpuLights, gpuGlossy;
   std::vector<int> layerOf;
+  std::vector<std::uint32_t> order;  // GPU position -> input light
+  LightSet ordered;                  // the lights in GPU order
   std::vector<glm::mat4> shadowMats;
   std::unique_ptr<AngularRegions> regions;
   std::size_t regionsK = 0;
@@ -417,9 +419,23 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
       m.layerOf[i] = static_cast<int>(i);
     }
   }
+  // The GPU list in runs of one layer, layers ascending, unshadowed last (stable: in a run the
+  // lights keep their stream order), so the lighting pass looks each map up once per fragment.
+  m.order.resize(n);
+  for (std::size_t i = 0; i < n; ++i) m.order[i] = static_cast<std::uint32_t>(i);
+  const auto layerKey = [&m](std::uint32_t i) {
+    return m.layerOf[i] < 0 ? std::numeric_limits<int>::max() : m.layerOf[i];
+  };
+  std::stable_sort(m.order.begin(), m.order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return layerKey(a) < layerKey(b);
+  });
+  m.ordered.clear();
+  m.ordered.reserve(n);
   m.gpuLights.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    m.gpuLights[i] = {glm::vec4(L.direction[i], static_cast<float>(m.layerOf[i])),
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint32_t i = m.order[k];
+    m.ordered.push(L.direction[i], L.rgb[i]);
+    m.gpuLights[k] = {glm::vec4(L.direction[i], static_cast<float>(m.layerOf[i])),
                       glm::vec4(L.rgb[i], 0.0f)};
   }
   upload(m.buffers[Impl::kLights], m.capacity[Impl::kLights], m.gpuLights.data(),
@@ -440,6 +456,10 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
       m.gpuGlossy[i] = {glm::vec4(sets.high.direction[i], static_cast<float>(m.layerOf[i])),
                         glm::vec4(sets.high.rgb[i], 0.0f)};
     }
+    std::stable_sort(m.gpuGlossy.begin(), m.gpuGlossy.end(), [](const GpuLight& a, const GpuLight& b) {
+      const auto key = [](float layer) { return layer < 0.0f ? std::numeric_limits<float>::max() : layer; };
+      return key(a.direction.w) < key(b.direction.w);
+    });
   }
   upload(m.buffers[Impl::kGlossy], m.capacity[Impl::kGlossy], m.gpuGlossy.data(),
          m.gpuGlossy.size() * sizeof(GpuLight));
@@ -448,7 +468,7 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
   std::size_t meanRegion = 0;
   if (settings.regionCulling) {
     if (!m.regions || m.regionsK != settings.regionCount) m.buildRegionTable(settings.regionCount);
-    buildRegionLights(*m.regions, L, m.regionLights);
+    buildRegionLights(*m.regions, m.ordered, m.regionLights);  // indices into the GPU order
     const std::size_t used = m.regionLights.offsets.back();
     upload(m.buffers[Impl::kRegionOffsets], m.capacity[Impl::kRegionOffsets],
            m.regionLights.offsets.data(), m.regionLights.offsets.size() * sizeof(std::uint32_t));

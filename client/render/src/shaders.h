@@ -2,6 +2,7 @@
 // GLSL 4.50 sources of ls_render, embedded as raw strings (private to the library).
 //
 // Buffer bindings (std430): 0 lights {vec4 direction + shadow layer in w (-1: none), vec4 rgb},
+// ordered by layer with the unshadowed last (the lighting pass looks a map up once per run),
 // 1 shadow matrices (mat4 per layer, world -> light clip), 2 region table (uint per cube texel),
 // 3 region offsets, 4 region light indices, 5 glossy lights (as 0), 6 log-average partial sums.
 
@@ -100,14 +101,17 @@ uint texelOf(vec3 n) {
   return uint((face * cubeSize + row) * cubeSize + col);
 }
 
-// Visibility of light `layer` at p from direction d: 4 bilinear depth comparisons (hardware PCF)
-// at +-0.5 texel, a 3x3-texel tent. The lookup point is moved towards the light by depthOffset
-// (a depth bias in world units: it leaves the point's place in the map, so shadow edges stay
-// where they are, unlike an offset along the normal); the slope-scaled polygon offset of the
-// shadow pass covers surfaces at grazing angles.
-float visibility(float layerF, vec3 p, vec3 d) {
+// Visibility at p in shadow map `layer` (< 0: unshadowed, 1): 4 bilinear depth comparisons
+// (hardware PCF) at +-0.5 texel, a 3x3-texel tent. The lookup point is moved towards the light
+// by depthOffset world units, in the map's own depth (the depth row's gradient): a depth bias
+// that leaves the point's place in the map, so shadow edges stay where they are (an offset
+// along the normal moves them); the slope-scaled polygon offset of the shadow pass covers
+// surfaces at grazing angles.
+float visibility(float layerF, vec3 p) {
   if (layerF < 0.0) return 1.0;
-  vec4 s = shadowMatrix[int(layerF)] * vec4(p + d * depthOffset, 1.0);
+  mat4 m = shadowMatrix[int(layerF)];
+  vec4 s = m * vec4(p, 1.0);
+  s.z -= depthOffset * length(vec3(m[0][2], m[1][2], m[2][2]));
   vec3 uvz = s.xyz * 0.5 + 0.5;
   float v = 0.0;
   v += texture(shadowMaps, vec4(uvz.xy + vec2(-0.5, -0.5) * texelSize, layerF, uvz.z));
@@ -117,39 +121,66 @@ float visibility(float layerF, vec3 p, vec3 d) {
   return 0.25 * v;
 }
 
-void main() {
-  vec3 n = normalize(wNormal);
+uint lightIndex(uint k, bool indexed) { return indexed ? regionIndices[k] : k; }
+
+// Sum rgb_i max(0, n.d_i) V_i over lights [first, end) (through the region list when indexed).
+// The CPU orders the lights by shadow layer, unshadowed last, so a list is runs of one layer:
+// a run's cosine-weighted rgb is summed, then its map is looked up once. SIMD execution (the
+// lanes of llvmpipe and of a GPU) runs a branch's body for all lanes whenever one takes it, so
+// a lookup per light costs N lookups per fragment, even for lights without a map; per run it
+// costs S (+1).
+vec3 diffuse(vec3 n, uint first, uint end, bool indexed) {
   vec3 e = vec3(0.0);
-  if (useRegions != 0) {
-    uint r = regionTable[texelOf(n)];
-    uint end = regionOffsets[r + 1u];
-    for (uint k = regionOffsets[r]; k < end; ++k) {
-      Light l = lights[regionIndices[k]];
+  uint k = first;
+  while (k < end) {
+    float layer = lights[lightIndex(k, indexed)].direction.w;
+    vec3 sum = vec3(0.0);
+    for (; k < end; ++k) {
+      Light l = lights[lightIndex(k, indexed)];
+      if (l.direction.w != layer) break;
       float c = dot(n, l.direction.xyz);
-      if (c > 0.0) e += l.rgb.rgb * (c * visibility(l.direction.w, wPosition, l.direction.xyz));
+      if (c > 0.0) sum += l.rgb.rgb * c;
     }
-  } else {
-    for (int i = 0; i < lightCount; ++i) {
-      Light l = lights[i];
-      float c = dot(n, l.direction.xyz);
-      if (c > 0.0) e += l.rgb.rgb * (c * visibility(l.direction.w, wPosition, l.direction.xyz));
-    }
+    e += sum * visibility(layer, wPosition);
   }
-  vec3 radiance = albedo * (1.0 / kPi) * e;
-  if (specular > 0.0) {
-    vec3 v = normalize(eye - wPosition);
-    float norm = specular * (exponent + 8.0) / (8.0 * kPi);
-    vec3 g = vec3(0.0);
-    for (int i = 0; i < glossyCount; ++i) {
-      Light l = glossy[i];
+  return e;
+}
+
+// The glossy lobe's Sum rgb_i (n.h_i)^exponent max(0, n.d_i) V_i over the glossy set, in runs of
+// one layer as above (the CPU orders the set the same way).
+vec3 glossyLobe(vec3 n, vec3 v) {
+  vec3 g = vec3(0.0);
+  int k = 0;
+  while (k < glossyCount) {
+    float layer = glossy[k].direction.w;
+    vec3 sum = vec3(0.0);
+    for (; k < glossyCount; ++k) {
+      Light l = glossy[k];
+      if (l.direction.w != layer) break;
       float c = dot(n, l.direction.xyz);
       if (c > 0.0) {
         vec3 h = normalize(l.direction.xyz + v);
-        float lobe = pow(max(dot(n, h), 0.0), exponent);
-        g += l.rgb.rgb * (lobe * c * visibility(l.direction.w, wPosition, l.direction.xyz));
+        sum += l.rgb.rgb * (pow(max(dot(n, h), 0.0), exponent) * c);
       }
     }
-    radiance += norm * g;
+    g += sum * visibility(layer, wPosition);
+  }
+  return g;
+}
+
+void main() {
+  vec3 n = normalize(wNormal);
+  vec3 e;
+  if (useRegions != 0) {
+    uint r = regionTable[texelOf(n)];
+    e = diffuse(n, regionOffsets[r], regionOffsets[r + 1u], true);
+  } else {
+    e = diffuse(n, 0u, uint(lightCount), false);
+  }
+  vec3 radiance = albedo * (1.0 / kPi) * e;
+  if (specular > 0.0) {
+    float norm = specular * (exponent + 8.0) / (8.0 * kPi);
+    radiance += norm * glossyLobe(n, normalize(eye - wPosition));
   }
   colour = vec4(radiance, 1.0);
 }
