@@ -5,8 +5,10 @@
 // sphere, ground), L/H glossy sets on, Reinhard tone mapping; a frame is render() plus
 // glFinish (shadow pass, lighting, log-average read back, tone mapping).
 //
-// Run (medians; llvmpipe is slow, keep the repetitions few):
-//   build/bench/render_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+// Run (medians of repetitions on a GPU):
+//   build/bench/render_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+// On llvmpipe a frame takes seconds: --benchmark_min_time=0.01 times one frame per case (after
+// one warm frame), about 5 minutes for the grid on 2 cores.
 // Arguments: lights, shadow maps, culling (0/1), cluster (0/1). Counters: gpu_ms (the GL
 // timer query of an earlier frame; llvmpipe's is the CPU time of its threads), maps (layers
 // drawn), region_lights (mean lights per region list), fps.

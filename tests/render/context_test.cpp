@@ -131,6 +131,40 @@ TEST(Renderer, FollowsAResizeAndDrawsTheBackdrop) {
   EXPECT_EQ(ctx->glErrors(), 0u);
 }
 
+TEST(Renderer, AResizedFrameEqualsOneRenderedAtThatSize) {
+  const LightSet l = test::bandLights(24, 20, 3.0);
+  RenderSettings s;
+  s.shadowMaps = 8;
+  std::vector<float> resized, fresh;
+  {
+    auto ctx = test::headless(64, 64);
+    ASSERT_TRUE(ctx);
+    auto r = Renderer::create(*ctx, Scene::builtIn({}));
+    ASSERT_TRUE(r.ok()) << r.error();
+    test::renderLinear(*ctx, *r.value(), l, s);
+    ctx->setHeadlessSize(120, 90);
+    resized = test::renderLinear(*ctx, *r.value(), l, s);
+    EXPECT_EQ(r.value()->width(), 120);
+    EXPECT_EQ(r.value()->height(), 90);
+    EXPECT_EQ(ctx->glErrors(), 0u);
+  }
+  {
+    auto ctx = test::headless(120, 90);
+    ASSERT_TRUE(ctx);
+    auto r = Renderer::create(*ctx, Scene::builtIn({}));
+    ASSERT_TRUE(r.ok()) << r.error();
+    fresh = test::renderLinear(*ctx, *r.value(), l, s);
+  }
+  ASSERT_EQ(resized.size(), 120u * 90u * 3u);
+  ASSERT_EQ(fresh.size(), resized.size());
+  double sum = 0;
+  for (std::size_t i = 0; i < fresh.size(); ++i) {
+    ASSERT_EQ(resized[i], fresh[i]) << "channel " << i;
+    sum += fresh[i];
+  }
+  EXPECT_GT(sum, 0.0);
+}
+
 TEST(Renderer, LogAverageMatchesTheCpuOverCoveredPixels) {
   auto ctx = test::headless(96, 72);
   ASSERT_TRUE(ctx);
