@@ -82,6 +82,7 @@ TEST_F(Accelerations, GlossySetsErrorIsBounded) {
 
 struct ShadowModes {
   test::ImageError clustered, unshadowed;
+  std::size_t clusterMaps = 0;  // maps the clustering used (<= S)
 };
 
 ShadowModes shadowModes(GlContext& ctx, Renderer& r, const LightSet& l, std::size_t maps) {
@@ -94,11 +95,13 @@ ShadowModes shadowModes(GlContext& ctx, Renderer& r, const LightSet& l, std::siz
   s.shadowMaps = maps;
   s.clusterUnshadowed = true;
   const std::vector<float> clustered = test::renderLinear(ctx, r, l, s);
-  EXPECT_LE(r.lastFrame().shadowMaps, maps);
+  const std::size_t clusterMaps = r.lastFrame().shadowMaps;
+  EXPECT_LE(clusterMaps, maps);
+  EXPECT_GE(2 * clusterMaps, maps);  // most of the budget in use
   s.clusterUnshadowed = false;
   const std::vector<float> unshadowed = test::renderLinear(ctx, r, l, s);
   EXPECT_EQ(r.lastFrame().shadowMaps, maps);
-  return {test::imageError(clustered, all), test::imageError(unshadowed, all)};
+  return {test::imageError(clustered, all), test::imageError(unshadowed, all), clusterMaps};
 }
 
 // The default must be the mode with the lower error, on both light fields.
@@ -106,9 +109,9 @@ void checkDefault(GlContext& ctx, Renderer& r, const LightSet& lights, const cha
   const bool defaultClusters = RenderSettings{}.clusterUnshadowed;
   for (std::size_t maps : {16u, 48u}) {
     const ShadowModes m = shadowModes(ctx, r, lights, maps);
-    std::printf("%s, %zu lights, %zu maps, vs all shadowed: clustered mean %.4f rmse %.4f "
-                "max %.4f; unshadowed beyond S mean %.4f rmse %.4f max %.4f\n",
-                name, lights.size(), maps, m.clustered.meanRel, m.clustered.rmseRel,
+    std::printf("%s, %zu lights, %zu maps, vs all shadowed: clustered (%zu maps) mean %.4f "
+                "rmse %.4f max %.4f; unshadowed beyond S mean %.4f rmse %.4f max %.4f\n",
+                name, lights.size(), maps, m.clusterMaps, m.clustered.meanRel, m.clustered.rmseRel,
                 m.clustered.maxRel, m.unshadowed.meanRel, m.unshadowed.rmseRel,
                 m.unshadowed.maxRel);
     const test::ImageError& chosen = defaultClusters ? m.clustered : m.unshadowed;

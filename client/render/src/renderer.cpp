@@ -407,7 +407,15 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
   if (s > 0 && s < n && settings.clusterUnshadowed) {
     ClusterOptions co;
     co.budget = s;
-    const ClusterResult cr = clusterLights(L, co);
+    ClusterResult cr = clusterLights(L, co);
+    // The radius eps(Q) is sized for lights over the whole sphere; a stream's hemisphere gives
+    // about half of Q clusters (216 lights, Q = 72: 31). One retry with Q scaled by the
+    // shortfall uses more of the S maps, kept only when it stays within S.
+    if (cr.size() < s) {
+      co.budget = s * s / std::max<std::size_t>(cr.size(), 1);
+      ClusterResult wider = clusterLights(L, co);
+      if (wider.size() <= s && wider.size() > cr.size()) cr = std::move(wider);
+    }
     s = cr.size();
     for (std::size_t c = 0; c < cr.size(); ++c) {
       m.shadowMats.push_back(m.shadowMatrix(cr.lights.direction[c]));

@@ -18,9 +18,11 @@
 //  - glossySets (paper 4.2): the diffuse term uses every light (L = all N), the glossy lobe only
 //    H = the first n_H lights rescaled by N/n_H (ls_core makeLightSets).
 //  - clusterUnshadowed (paper 4.3): with S < N shadow maps, either lights beyond S are lit
-//    without shadow (false), or the N lights are clustered to S clusters (ls_core clusterLights)
-//    whose directions get the shadow maps and every light takes its cluster's map (true). Each
-//    light keeps its own direction and rgb for shading in both cases.
+//    without shadow (false), or the N lights are clustered to at most S clusters (ls_core
+//    clusterLights) whose directions get the shadow maps and every light takes its cluster's
+//    map (true). Each light keeps its own direction and rgb for shading in both cases.
+// The GPU light list is ordered in runs of one shadow layer (unshadowed last) and the lighting
+// pass looks a map up once per run, so a fragment costs N cosines plus S (not N) map lookups.
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -39,7 +41,11 @@ enum class ToneMap { Reinhard, None };
 struct RenderSettings {
   std::size_t shadowMaps = 16;     ///< S: shadow maps for the first S lights (clamped to lights)
   int shadowMapSize = 512;         ///< texels per side of each shadow map
-  bool clusterUnshadowed = true;   ///< lights beyond S share clustered shadow maps (measured default, see README)
+  /// With S < N: the N lights clustered onto <= S maps (true), or lights beyond S unshadowed.
+  /// Measured against every light shadowed (tests/render/acceleration_test.cpp, 144 lights,
+  /// S = 16 / 48): mean image error 1.5 / 0.6 % clustered vs 7.5 / 5.6 % unshadowed under a
+  /// sun, 2.0 / 0.7 % vs 5.6 / 3.9 % without; hence the default.
+  bool clusterUnshadowed = true;
   bool regionCulling = true;       ///< paper 4.1
   std::size_t regionCount = 200;   ///< K regions for the culling
   bool glossySets = true;          ///< paper 4.2 L/H sets
