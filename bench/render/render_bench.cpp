@@ -9,7 +9,7 @@
 //   build/bench/render_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 // On llvmpipe a frame takes seconds: --benchmark_min_time=0.01 times one frame per case (after
 // one warm frame), about 5 minutes for the grid on 2 cores.
-// Arguments: lights, shadow maps, culling (0/1), cluster (0/1). Counters: gpu_ms (the GL
+// Arguments: lights, shadow maps, culling (0/1), cluster (0/1), L/H sets (0/1). Counters: gpu_ms (the GL
 // timer query of an earlier frame; llvmpipe's is the CPU time of its threads), maps (layers
 // drawn), region_lights (mean lights per region list), fps.
 #include <cmath>
@@ -98,6 +98,7 @@ void BM_Frame(benchmark::State& state) {
   s.shadowMaps = static_cast<std::size_t>(state.range(1));
   s.regionCulling = state.range(2) != 0;
   s.clusterUnshadowed = state.range(3) != 0;
+  s.glossySets = state.range(4) != 0;
   r.render(s);  // warm: buffers, shadow layers, region table
   r.finish();
   double gpu = -1;
@@ -121,8 +122,8 @@ void frameArgs(benchmark::internal::Benchmark* b) {
     for (int s : {0, 16, 72, 216}) {
       if (s > n) continue;
       for (int cull : {0, 1}) {
-        b->Args({n, s, cull, 0});
-        if (s > 0 && s < n) b->Args({n, s, cull, 1});
+        b->Args({n, s, cull, 0, 1});
+        if (s > 0 && s < n) b->Args({n, s, cull, 1, 1});
       }
     }
   }
@@ -130,10 +131,17 @@ void frameArgs(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_Frame)
     ->Apply(frameArgs)
-    ->ArgNames({"lights", "maps", "cull", "cluster"})
+    ->ArgNames({"lights", "maps", "cull", "cluster", "lh"})
     ->Unit(benchmark::kMillisecond)
-    ->UseRealTime()
-;
+    ->UseRealTime();
+
+// The glossy L/H sets' gain (paper 4.2): the lobe over all N lights instead of n_H, no maps.
+BENCHMARK(BM_Frame)
+    ->Args({216, 0, 0, 0, 0})
+    ->Args({1024, 0, 0, 0, 0})
+    ->ArgNames({"lights", "maps", "cull", "cluster", "lh"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 
