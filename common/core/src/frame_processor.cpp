@@ -17,13 +17,16 @@ std::string_view weightingName(Weighting w) {
   switch (w) {
     case Weighting::Equal:
       return "equal";
+    case Weighting::Cells:
+      return "cells";
   }
   return "equal";
 }
 
 Result<Weighting> weightingFromName(std::string_view name) {
   if (name == "equal") return Weighting::Equal;
-  return Error{"unknown weighting '" + std::string(name) + "' (equal)"};
+  if (name == "cells") return Weighting::Cells;
+  return Error{"unknown weighting '" + std::string(name) + "' (equal, cells)"};
 }
 
 FrameProcessor::FrameProcessor(const FrameProcessorOptions& options)

@@ -7,6 +7,7 @@
 // Storage is kept between frames: with Havran or Standard sampling, process() allocates nothing
 // once it has seen one frame (tests/core/frame_processor_test.cpp counts allocations); median cut
 // builds its summed-area tables per frame.
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <string_view>
@@ -27,9 +28,15 @@ enum class Weighting {
   /// Every light of the progressive list carries Phi_Y / N; level n is the first n lights of the
   /// filtered list with rgb scaled by N / n (the progressive prefix).
   Equal,
+  /// Cell-integrated ("cells"): level n takes the first n positions of the sampled list and
+  /// gives each light the integral of the PolarMap over its spherical Voronoi cell (the map
+  /// cells nearer to it than to any other of the n lights), so every level carries the map's
+  /// power exactly; see cell_weights.h. Levels are not prefixes of each other; each level is
+  /// filtered in time on its own (index k of a level is the same light from frame to frame).
+  Cells,
 };
 std::string_view weightingName(Weighting w);
-/// "equal"; an error naming the choices otherwise.
+/// "equal" or "cells"; an error naming the choices otherwise.
 Result<Weighting> weightingFromName(std::string_view name);
 
 struct FrameProcessorOptions {
@@ -54,6 +61,12 @@ struct FrameLights {
   double mapLuminance = 0.0;     ///< its luminance Phi_Y
   LightSet lights;               ///< the whole filtered progressive list (N lights)
   std::vector<LightLevel> levels;  ///< one per FrameProcessorOptions::levels, in that order
+  /// SH L2 of the frame's upper-hemisphere radiance (lower hemisphere taken as black), real
+  /// basis, DESIGN.md order (0,0),(1,-1),(1,0),(1,1),(2,-2),(2,-1),(2,0),(2,1),(2,2):
+  /// L_lm = integral over the hemisphere of L(w) Y_lm(w) dw, per channel. Irradiance-ready by
+  /// the Ramamoorthi-Hanrahan convolution: E(n) = Sum_lm A_l L_lm Y_lm(n) with A_0 = pi,
+  /// A_1 = 2pi/3, A_2 = pi/4 (sh.h: shIrradiance). Computed from the unfiltered map.
+  std::array<glm::dvec3, 9> sh{};
   TemporalFilterFrame filter;    ///< what the temporal filter did with this frame
   double sampleUs = 0.0;         ///< time spent sampling this frame (0 for hold())
   double filterUs = 0.0;         ///< time spent filtering and cutting the levels
