@@ -117,10 +117,12 @@ TEST(FrameProcessor, HoldRepeatsTheLastInputLater) {
 }
 
 TEST(FrameProcessor, NoAllocationPerFrameAfterWarmUp) {
+  for (Weighting weighting : {Weighting::Equal, Weighting::Cells})
   for (Method m : {Method::Havran, Method::Standard}) {
     for (FilterKind k : {FilterKind::PaperFir21Hz, FilterKind::Iir, FilterKind::None}) {
       FrameProcessorOptions o = optionsFor(m, 1024, k);
       o.levels = {8, 24, 72, 216, 648};
+      o.weighting = weighting;
       FrameProcessor p(o);
       std::vector<PolarMap> maps;
       for (int t = 0; t < 4; ++t) maps.push_back(frameAt(t));
@@ -163,8 +165,42 @@ TEST(FrameProcessor, ExtremesGiveFiniteLists) {
 
 TEST(FrameProcessor, WeightingNames) {
   EXPECT_EQ(weightingName(Weighting::Equal), "equal");
+  EXPECT_EQ(weightingName(Weighting::Cells), "cells");
   ASSERT_TRUE(weightingFromName("equal").ok());
+  ASSERT_TRUE(weightingFromName("cells").ok());
+  EXPECT_EQ(weightingFromName("cells").value(), Weighting::Cells);
   EXPECT_FALSE(weightingFromName("cells?").ok());
+}
+
+TEST(FrameProcessor, CellLevelsAreCellWeightedPositionsFilteredPerLevel) {
+  FrameProcessorOptions o = optionsFor(Method::Havran, 216, FilterKind::PaperFir21Hz);
+  o.levels = {8, 72, 216};
+  o.weighting = Weighting::Cells;
+  FrameProcessor p(o);
+  std::vector<TemporalFilter> filters(3, TemporalFilter(o.filter));
+  TemporalFilter whole(o.filter);
+  CellWeighter cells(90, 30);
+  for (int t = 0; t < 8; ++t) {
+    const PolarMap map = frameAt(t);
+    const std::uint64_t time = static_cast<std::uint64_t>(t) * kPeriod;
+    const FrameLights& f = p.process(map, time);
+    const SampleResult r = sampleLights(map, o.sample);
+    // The whole list stays the equal-power progressive one.
+    expectSame(f.lights, whole.process(r.lights, r.lights.totalRgb(), time));
+    ASSERT_EQ(f.levels.size(), 3u);
+    for (std::size_t k = 0; k < 3; ++k) {
+      const std::size_t n = o.levels[k];
+      const LightSet raw = cells.weight(map, std::span(r.lights.direction).first(n));
+      expectSame(f.levels[k].lights, filters[k].process(raw, r.totalRgb, time));
+      EXPECT_EQ(f.levels[k].count, n);
+      // Every level carries the same filtered power as the whole list.
+      const glm::dvec3 sum = f.levels[k].lights.totalRgb(), all = f.lights.totalRgb();
+      for (int c = 0; c < 3; ++c) EXPECT_NEAR(sum[c], all[c], 1e-4 * all[c]);
+    }
+    // The SH of the frame is the map's.
+    const ShCoefficients sh = projectSh(map);
+    for (std::size_t k = 0; k < 9; ++k) EXPECT_EQ(f.sh[k], sh[k]);
+  }
 }
 
 }  // namespace

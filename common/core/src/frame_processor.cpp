@@ -33,6 +33,11 @@ FrameProcessor::FrameProcessor(const FrameProcessorOptions& options)
     : options_(options), sampler_(options.sample), filter_(options.filter) {
   for (std::size_t& n : options_.levels) n = std::min(n, options_.sample.count);
   frame_.levels.resize(options_.levels.size());
+  if (options_.weighting == Weighting::Cells) {
+    levelFilters_.assign(options_.levels.size(), TemporalFilter(options_.filter));
+    levelRaw_.resize(options_.levels.size());
+    for (std::size_t k = 0; k < options_.levels.size(); ++k) levelRaw_[k].reserve(options_.levels[k]);
+  }
   for (std::size_t k = 0; k < options_.levels.size(); ++k) {
     frame_.levels[k].count = options_.levels[k];
     frame_.levels[k].lights.reserve(options_.levels[k]);
@@ -45,6 +50,7 @@ const FrameLights& FrameProcessor::process(const PolarMap& map, std::uint64_t ca
   frame_.sampleUs = usSince(t0);
   frame_.mapPower = sampled_.totalRgb;
   frame_.mapLuminance = sampled_.totalLuminance;
+  weightCells(map);
   ++frames_;
   filterAndLevel(capture_time_ns);
   return frame_;
@@ -56,7 +62,27 @@ const FrameLights& FrameProcessor::hold(std::uint64_t capture_time_ns) {
   return frame_;
 }
 
-void FrameProcessor::reset() { filter_.reset(); }
+void FrameProcessor::reset() {
+  filter_.reset();
+  for (TemporalFilter& f : levelFilters_) f.reset();
+}
+
+void FrameProcessor::weightCells(const PolarMap& map) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!sh_ || sh_->width() != map.width || sh_->height() != map.height) sh_.emplace(map.width, map.height);
+  sh_->project(map, frame_.sh);
+  if (options_.weighting == Weighting::Cells) {
+    if (!cells_ || cells_->width() != map.width || cells_->height() != map.height) {
+      cells_.emplace(map.width, map.height, options_.cells);
+    }
+    const std::vector<glm::vec3>& positions = sampled_.lights.direction;
+    for (std::size_t k = 0; k < levelRaw_.size(); ++k) {
+      const std::size_t m = std::min(options_.levels[k], positions.size());
+      cells_->weight(map, std::span(positions).first(m), levelRaw_[k]);
+    }
+  }
+  frame_.cellsUs = usSince(t0);
+}
 
 void FrameProcessor::filterAndLevel(std::uint64_t capture_time_ns) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -65,6 +91,15 @@ void FrameProcessor::filterAndLevel(std::uint64_t capture_time_ns) {
   filter_.process(sampled_.lights, sampled_.lights.totalRgb(), capture_time_ns, frame_.lights);
   frame_.filter = filter_.lastFrame();
   const std::size_t n = frame_.lights.size();
+  if (options_.weighting == Weighting::Cells) {
+    for (std::size_t k = 0; k < frame_.levels.size(); ++k) {
+      // The map's exact power is what each level carries and what its filter smooths.
+      levelFilters_[k].process(levelRaw_[k], sampled_.totalRgb, capture_time_ns,
+                               frame_.levels[k].lights);
+    }
+    frame_.filterUs = usSince(t0);
+    return;
+  }
   for (LightLevel& level : frame_.levels) {
     const std::size_t m = std::min(level.count, n);
     LightSet& out = level.lights;

@@ -4,21 +4,27 @@
 // lists of the requested light levels. `sample`, `serve`, `bench` and the stream server all run
 // this object, so the same map and options give the same lights whichever command computed them.
 //
+// Every frame also gets the SH L2 of its map (FrameLights::sh). With Weighting::Cells each level
+// is cell-integrated (cell_weights.h) and filtered on its own.
+//
 // Storage is kept between frames: with Havran or Standard sampling, process() allocates nothing
-// once it has seen one frame (tests/core/frame_processor_test.cpp counts allocations); median cut
+// once it has seen one frame (of that map size) (tests/core/frame_processor_test.cpp counts allocations); median cut
 // builds its summed-area tables per frame.
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string_view>
 #include <vector>
 
 #include <glm/vec3.hpp>
 
+#include "ls/core/cell_weights.h"
 #include "ls/core/light_set.h"
 #include "ls/core/lights.h"
 #include "ls/core/polar_map.h"
 #include "ls/core/result.h"
+#include "ls/core/sh.h"
 #include "ls/core/temporal_filter.h"
 
 namespace ls {
@@ -43,6 +49,8 @@ struct FrameProcessorOptions {
   SampleOptions sample;          ///< N (the whole list), method, pattern
   TemporalFilterOptions filter;  ///< frame rate and filter kind
   Weighting weighting = Weighting::Equal;
+  /// With Weighting::Cells: how cells are assigned and where a light points (cell_weights.h).
+  CellWeightOptions cells;
   /// Light counts of the complete lists to produce besides the whole list, each in [1, N]
   /// (larger ones are clipped to N). Empty: none.
   std::vector<std::size_t> levels;
@@ -59,8 +67,14 @@ struct FrameLights {
   std::uint64_t captureTimeNs = 0;
   glm::dvec3 mapPower{0.0};      ///< the map's integral of L_rgb (before filtering)
   double mapLuminance = 0.0;     ///< its luminance Phi_Y
-  LightSet lights;               ///< the whole filtered progressive list (N lights)
-  std::vector<LightLevel> levels;  ///< one per FrameProcessorOptions::levels, in that order
+  /// The whole filtered progressive list (N equal-power lights), whatever the weighting: the
+  /// progressive layers are cut from it.
+  LightSet lights;
+  /// One per FrameProcessorOptions::levels, in that order. Equal: the rescaled prefixes of
+  /// `lights`. Cells: the cell-integrated lights of the first count sampled positions, each
+  /// level filtered in time by its own TemporalFilter (same options), so index k of a level is
+  /// one light from frame to frame.
+  std::vector<LightLevel> levels;
   /// SH L2 of the frame's upper-hemisphere radiance (lower hemisphere taken as black), real
   /// basis, DESIGN.md order (0,0),(1,-1),(1,0),(1,1),(2,-2),(2,-1),(2,0),(2,1),(2,2):
   /// L_lm = integral over the hemisphere of L(w) Y_lm(w) dw, per channel. Irradiance-ready by
@@ -70,6 +84,7 @@ struct FrameLights {
   TemporalFilterFrame filter;    ///< what the temporal filter did with this frame
   double sampleUs = 0.0;         ///< time spent sampling this frame (0 for hold())
   double filterUs = 0.0;         ///< time spent filtering and cutting the levels
+  double cellsUs = 0.0;          ///< time spent on cell weights of all levels and the SH
 };
 
 class FrameProcessor {
@@ -96,10 +111,15 @@ class FrameProcessor {
 
  private:
   void filterAndLevel(std::uint64_t capture_time_ns);
+  void weightCells(const PolarMap& map);
 
   FrameProcessorOptions options_;
   LightSampler sampler_;
   TemporalFilter filter_;
+  std::optional<CellWeighter> cells_;       // for the last map size (rebuilt if it changes)
+  std::optional<ShProjector> sh_;           // likewise
+  std::vector<TemporalFilter> levelFilters_;  // Cells: one per level
+  std::vector<LightSet> levelRaw_;          // Cells: each level's unfiltered lights
   SampleResult sampled_;
   FrameLights frame_;
   std::uint64_t frames_ = 0;

@@ -1,0 +1,82 @@
+// Cell-integrated light weights (common/core/src/cell_weights.cpp) and the SH projection
+// (sh.cpp) per frame. Budget: 1944 lights on 360 x 90 <= 1 ms on one core; every level of the
+// layer boundaries (8, 24, 72, 216, 648, 1944) together <= 2 ms. Next to the time: the dot
+// products the hierarchical search evaluates (the brute force would take n x 32400) and the
+// diffuse error of the weighted lights against the exact quadrature (the error the time buys).
+#include <cstddef>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "ls/core/cell_weights.h"
+#include "ls/core/lights.h"
+#include "ls/core/reference.h"
+#include "ls/core/sh.h"
+#include "ls/io/image_io.h"
+
+namespace {
+
+const ls::PolarMap& parkMap() {
+  static const ls::PolarMap map = [] {
+    const auto m = ls::loadEnvironmentMap(std::string(LS_DATA_DIR) + "/hdri/park.exr");
+    return m.ok() ? m.value().map : ls::PolarMap(360, 90);
+  }();
+  return map;
+}
+
+std::vector<glm::vec3> positions(std::size_t n) {
+  ls::SampleOptions o;
+  o.count = n;
+  o.method = ls::Method::Havran;
+  o.pattern = ls::Pattern::Halton;
+  return ls::sampleLights(parkMap(), o).lights.direction;
+}
+
+void BM_CellWeights(benchmark::State& state, int subdivision) {
+  const std::size_t n = static_cast<std::size_t>(state.range(0));
+  const std::vector<glm::vec3> dirs = positions(n);
+  ls::CellWeighter w(360, 90, {ls::CellDirection::Centroid, subdivision});
+  ls::LightSet out;
+  w.weight(parkMap(), dirs, out);
+  for (auto _ : state) {
+    w.weight(parkMap(), dirs, out);
+    benchmark::DoNotOptimize(out.rgb.data());
+  }
+  const ls::IrradianceReference ref(parkMap());
+  state.counters["dots"] = static_cast<double>(w.lastDotProducts());
+  state.counters["diffuse"] = ls::diffuseError(out, ref, ls::referenceNormals());
+}
+BENCHMARK_CAPTURE(BM_CellWeights, whole, 1)
+    ->Arg(8)->Arg(24)->Arg(72)->Arg(216)->Arg(648)->Arg(1944)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_CellWeights, split3, 3)->Arg(72)->Arg(1944)->Unit(benchmark::kMicrosecond);
+
+// Every level of one frame: what FrameProcessor does with Weighting::Cells.
+void BM_CellWeightsAllLevels(benchmark::State& state) {
+  const std::vector<glm::vec3> dirs = positions(1944);
+  const std::vector<std::size_t> levels = {8, 24, 72, 216, 648, 1944};
+  ls::CellWeighter w(360, 90);
+  std::vector<ls::LightSet> out(levels.size());
+  for (std::size_t k = 0; k < levels.size(); ++k)
+    w.weight(parkMap(), std::span(dirs).first(levels[k]), out[k]);
+  for (auto _ : state) {
+    for (std::size_t k = 0; k < levels.size(); ++k) {
+      w.weight(parkMap(), std::span(dirs).first(levels[k]), out[k]);
+      benchmark::DoNotOptimize(out[k].rgb.data());
+    }
+  }
+}
+BENCHMARK(BM_CellWeightsAllLevels)->Unit(benchmark::kMicrosecond);
+
+void BM_ShProject(benchmark::State& state) {
+  const ls::ShProjector p(360, 90);
+  ls::ShCoefficients sh{};
+  for (auto _ : state) {
+    p.project(parkMap(), sh);
+    benchmark::DoNotOptimize(sh.data());
+  }
+}
+BENCHMARK(BM_ShProject)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
