@@ -260,3 +260,54 @@ TEST(LightJson, FilesRoundTripAndErrorsNamePath) {
 
 }  // namespace
 }  // namespace ls
+
+namespace ls {
+namespace {
+
+ShCoefficients someSh() {
+  ShCoefficients sh{};
+  for (std::size_t k = 0; k < 9; ++k)
+    sh[k] = glm::dvec3(static_cast<float>(k) - 4.25f, 1e-20f * static_cast<float>(k), 3e5f);
+  return sh;
+}
+
+TEST(LightJson, ShBesideTheLightsRoundTripsAndIsOptional) {
+  const LightSet set = awkwardLights(5, 10);
+  const ShCoefficients sh = someSh();
+  const Result<std::string> text = lightsToJson(set, nullptr, &sh);
+  ASSERT_TRUE(text.ok()) << text.error();
+  const nlohmann::json j = nlohmann::json::parse(text.value());
+  ASSERT_TRUE(j.contains("sh"));
+  ASSERT_EQ(j["sh"].size(), 9u);
+  ASSERT_EQ(j["sh"][0].size(), 3u);
+  const Result<LightDocument> doc = parseLightDocument(text.value());
+  ASSERT_TRUE(doc.ok()) << doc.error();
+  ASSERT_TRUE(doc->sh.has_value());
+  for (std::size_t k = 0; k < 9; ++k) EXPECT_EQ((*doc->sh)[k], sh[k]) << k;
+  expectSameSet(set, doc->lights);
+  // The plain reader ignores it; a document without it has none.
+  ASSERT_TRUE(parseLightsJson(text.value()).ok());
+  const Result<LightDocument> plain = parseLightDocument(lightsToJson(set).value());
+  ASSERT_TRUE(plain.ok());
+  EXPECT_FALSE(plain->sh.has_value());
+  // Bad "sh": one clear error; a non-finite coefficient is refused by the writer.
+  const Result<LightDocument> bad = parseLightDocument(R"({"lights": [], "sh": [[1, 2]]})");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().find("sh"), std::string::npos);
+  ShCoefficients nan = sh;
+  nan[4].y = std::nan("");
+  EXPECT_FALSE(lightsToJson(set, nullptr, &nan).ok());
+  // Sequences carry it per frame, and still read as before.
+  const std::vector<LightFrame> frames = {{0, set}, {1, set}};
+  const std::vector<ShCoefficients> shs = {sh, someSh()};
+  const Result<std::string> seq = sequenceToJson(frames, nullptr, shs);
+  ASSERT_TRUE(seq.ok()) << seq.error();
+  const nlohmann::json js = nlohmann::json::parse(seq.value());
+  ASSERT_EQ(js["frames"][1]["sh"].size(), 9u);
+  EXPECT_EQ(js["frames"][0]["sh"][8][2].get<double>(), 3e5);
+  ASSERT_TRUE(parseSequenceJson(seq.value()).ok());
+  EXPECT_FALSE(sequenceToJson(frames, nullptr, std::span(shs).first(1)).ok());
+}
+
+}  // namespace
+}  // namespace ls

@@ -88,6 +88,19 @@ Status appendLights(std::string& out, const LightSet& set, const std::string& wh
   return {};
 }
 
+/// ", \"sh\": [[r, g, b], ...]" (nine float triples); error if one is not finite.
+Status appendSh(std::string& out, const ShCoefficients& sh, const std::string& where) {
+  out += "\"sh\": [";
+  for (std::size_t k = 0; k < sh.size(); ++k) {
+    const glm::vec3 v(sh[k]);
+    if (!allFinite(v)) return Error{where + ".sh[" + std::to_string(k) + "]: not finite"};
+    if (k > 0) out += ", ";
+    appendVec3(out, v);
+  }
+  out += ']';
+  return {};
+}
+
 /// "meta": {...} as one line; strings escaped by nlohmann, numbers in shortest form.
 Status appendMeta(std::string& out, const JsonMeta& meta) {
   out += "  \"meta\": {";
@@ -194,12 +207,31 @@ Result<LightSet> readLights(const FloatJson& j, const std::string& where) {
   return set;
 }
 
+Result<std::optional<ShCoefficients>> readSh(const FloatJson& parent, const std::string& where) {
+  const auto j = parent.find("sh");
+  if (j == parent.end()) return std::optional<ShCoefficients>{};
+  if (!j->is_array() || j->size() != 9) return Error{where + "sh: expected 9 arrays of 3 numbers"};
+  ShCoefficients sh{};
+  for (std::size_t k = 0; k < 9; ++k) {
+    Result<glm::vec3> v = readVec3((*j)[k], where + "sh[" + std::to_string(k) + "]");
+    if (!v) return Error{v.error()};
+    sh[k] = glm::dvec3(v.value());
+  }
+  return std::optional<ShCoefficients>(sh);
+}
+
 }  // namespace
 
-Result<std::string> lightsToJson(const LightSet& lights, const JsonMeta* meta) {
+Result<std::string> lightsToJson(const LightSet& lights, const JsonMeta* meta,
+                                 const ShCoefficients* sh) {
   std::string out = "{\n";
   if (meta != nullptr && !meta->empty()) {
     if (Status s = appendMeta(out, *meta); !s) return Error{s.error()};
+  }
+  if (sh != nullptr) {
+    out += "  ";
+    if (Status s = appendSh(out, *sh, "frame"); !s) return Error{s.error()};
+    out += ",\n";
   }
   out += "  \"lights\": ";
   if (Status s = appendLights(out, lights, "lights", 4); !s) return Error{s.error()};
@@ -207,7 +239,12 @@ Result<std::string> lightsToJson(const LightSet& lights, const JsonMeta* meta) {
   return out;
 }
 
-Result<std::string> sequenceToJson(std::span<const LightFrame> frames, const JsonMeta* meta) {
+Result<std::string> sequenceToJson(std::span<const LightFrame> frames, const JsonMeta* meta,
+                                   std::span<const ShCoefficients> sh) {
+  if (!sh.empty() && sh.size() != frames.size()) {
+    return Error{"sh: " + std::to_string(sh.size()) + " entries for " +
+                 std::to_string(frames.size()) + " frames"};
+  }
   std::string out = "{\n";
   if (meta != nullptr && !meta->empty()) {
     if (Status s = appendMeta(out, *meta); !s) return Error{s.error()};
@@ -215,7 +252,13 @@ Result<std::string> sequenceToJson(std::span<const LightFrame> frames, const Jso
   out += "  \"frames\": [";
   for (std::size_t f = 0; f < frames.size(); ++f) {
     out += f == 0 ? "\n" : ",\n";
-    out += "    {\"index\": " + std::to_string(frames[f].index) + ", \"lights\": ";
+    out += "    {\"index\": " + std::to_string(frames[f].index) + ", ";
+    if (!sh.empty()) {
+      if (Status s = appendSh(out, sh[f], "frames[" + std::to_string(f) + "]"); !s)
+        return Error{s.error()};
+      out += ", ";
+    }
+    out += "\"lights\": ";
     const std::string where = "frames[" + std::to_string(f) + "].lights";
     if (Status s = appendLights(out, frames[f].lights, where, 6); !s) return Error{s.error()};
     out += '}';
@@ -231,6 +274,19 @@ Result<LightSet> parseLightsJson(std::string_view json) {
   const auto lights = doc->find("lights");
   if (lights == doc->end()) return Error{"missing \"lights\""};
   return readLights(*lights, "lights");
+}
+
+Result<LightDocument> parseLightDocument(std::string_view json) {
+  Result<FloatJson> doc = parseDocument(json);
+  if (!doc) return Error{doc.error()};
+  if (!doc->is_object()) return Error{"expected a JSON object with \"lights\""};
+  const auto lights = doc->find("lights");
+  if (lights == doc->end()) return Error{"missing \"lights\""};
+  Result<LightSet> set = readLights(*lights, "lights");
+  if (!set) return Error{set.error()};
+  Result<std::optional<ShCoefficients>> sh = readSh(doc.value(), "");
+  if (!sh) return Error{sh.error()};
+  return LightDocument{std::move(set.value()), sh.value()};
 }
 
 Result<std::vector<LightFrame>> parseSequenceJson(std::string_view json) {
@@ -296,7 +352,8 @@ SequenceJsonWriter::~SequenceJsonWriter() { (void)close(); }
 Status SequenceJsonWriter::append(const LightFrame& frame) {
   if (file_ == nullptr) return Error{path_.string() + ": closed"};
   std::string out = frames_ == 0 ? "\n" : ",\n";
-  out += "    {\"index\": " + std::to_string(frame.index) + ", \"lights\": ";
+  out += "    {\"index\": " + std::to_string(frame.index) + ", ";
+  out += "\"lights\": ";
   const std::string where = "frames[" + std::to_string(frames_) + "].lights";
   if (Status s = appendLights(out, frame.lights, where, 6); !s) return s;
   out += '}';

@@ -2,7 +2,10 @@
 // Light lists as JSON (DESIGN.md "Contracts"):
 //   one frame:  {"lights": [{"direction": [x, y, z], "rgb": [r, g, b]}, ...]}
 //   a sequence: {"frames": [{"index": k, "lights": [...]}, ...]}
-// with an optional "meta" object of named strings, numbers and booleans beside them. Readers
+// with an optional "sh": [[r, g, b] x 9] beside "lights" (the SH L2 of the frame's radiance,
+// sh.h: real basis, DESIGN.md order, irradiance E(n) = Sum A_l L_lm Y_lm(n) with A = pi, 2pi/3,
+// pi/4; written as float32, finite, any sign; readers that do not want it ignore it, and a
+// document without it is read as before) and an optional "meta" object of named strings, numbers and booleans beside them. Readers
 // ignore members they do not know.
 //
 // Numbers are the shortest decimal that reads back as the same float32 (std::to_chars), so a
@@ -13,6 +16,7 @@
 #include <cstdio>
 #include <memory>
 #include <filesystem>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -22,6 +26,7 @@
 
 #include "ls/core/light_set.h"
 #include "ls/core/result.h"
+#include "ls/core/sh.h"
 
 namespace ls {
 
@@ -50,16 +55,27 @@ struct LightFrame {
   LightSet lights;
 };
 
+/// A one-frame document: its lights and, if it has one, its "sh".
+struct LightDocument {
+  LightSet lights;
+  std::optional<ShCoefficients> sh;
+};
+
 /// {"lights": [...]} for one frame (plus "meta" when given and non-empty). Error if a value is
 /// NaN or Inf, a direction is not unit, an rgb is negative, or the arrays differ in length.
-Result<std::string> lightsToJson(const LightSet& lights, const JsonMeta* meta = nullptr);
+Result<std::string> lightsToJson(const LightSet& lights, const JsonMeta* meta = nullptr,
+                                 const ShCoefficients* sh = nullptr);
 /// {"frames": [{"index": k, "lights": [...]}, ...]} (plus "meta"), same rules.
+/// With `sh` non-empty (one per frame, else an error), each frame also gets its "sh".
 Result<std::string> sequenceToJson(std::span<const LightFrame> frames,
-                                   const JsonMeta* meta = nullptr);
+                                   const JsonMeta* meta = nullptr,
+                                   std::span<const ShCoefficients> sh = {});
 
 /// Parses and validates a one-frame document; errors name the offending element
 /// ("lights[3].rgb[1]: negative").
 Result<LightSet> parseLightsJson(std::string_view json);
+/// The same with the optional "sh" (nine arrays of three finite numbers when present).
+Result<LightDocument> parseLightDocument(std::string_view json);
 /// Parses and validates a sequence document.
 Result<std::vector<LightFrame>> parseSequenceJson(std::string_view json);
 
