@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "core/warp_test_maps.h"
+#include "ls/core/cell_weights.h"
 #include "ls/core/reference.h"
 
 namespace ls {
@@ -130,6 +131,33 @@ TEST(ChooseLightCount, UnreachableTargetGivesTheBestCountTried) {
   EXPECT_GT(c.error, 1e-12);
   // maxLights 0 counts as 1: one light.
   EXPECT_EQ(chooseLightCount(map, o, ErrorMetric::Diffuse, 1e-12, 0).count, 1u);
+}
+
+// With cell weights the candidates are the cell-integrated lists of the first N positions: the
+// choice is minimal among them, and it needs fewer lights than equal power for the same target.
+TEST(ChooseLightCount, CellWeightsSearchTheCellListsAndNeedFewerLights) {
+  const PolarMap map = testmaps::sunSky(1.0, 0.6, 0.1, 200.0, 72, 24);
+  const LightErrorMeter meter(map, ErrorMetric::Diffuse);
+  CellWeighter weighter(map.width, map.height);
+  const auto cellError = [&](std::size_t n) {
+    SampleOptions o;
+    o.count = n;
+    return meter(weighter.weight(map, sampleLights(map, o).lights.direction));
+  };
+  FrameProcessorOptions po;
+  po.weighting = Weighting::Cells;
+  const double target = 0.02;
+  const LightCountChoice cells = chooseLightCount(map, po, ErrorMetric::Diffuse, target, 1944);
+  ASSERT_TRUE(cells.reached);
+  EXPECT_EQ(cells.error, cellError(cells.count));
+  for (std::size_t n : haltonFriendlyCounts(1, cells.count - 1)) EXPECT_GT(cellError(n), target) << n;
+  po.weighting = Weighting::Equal;
+  const LightCountChoice equal = chooseLightCount(map, po, ErrorMetric::Diffuse, target, 1944);
+  const LightCountChoice plain = chooseLightCount(map, SampleOptions{}, ErrorMetric::Diffuse, target, 1944);
+  EXPECT_EQ(equal.count, plain.count);  // Equal through FrameProcessor is sampleLights
+  EXPECT_EQ(equal.error, plain.error);
+  ASSERT_TRUE(equal.reached);
+  EXPECT_LT(cells.count, equal.count);
 }
 
 }  // namespace

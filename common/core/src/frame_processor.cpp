@@ -29,6 +29,17 @@ Result<Weighting> weightingFromName(std::string_view name) {
   return Error{"unknown weighting '" + std::string(name) + "' (equal, cells)"};
 }
 
+FrameProcessorOptions singleListOptions(FrameProcessorOptions options) {
+  options.levels.clear();
+  if (options.weighting == Weighting::Cells) options.levels.push_back(options.sample.count);
+  return options;
+}
+
+const LightSet& singleList(const FrameLights& frame, Weighting weighting) {
+  if (weighting == Weighting::Cells && !frame.levels.empty()) return frame.levels.front().lights;
+  return frame.lights;
+}
+
 FrameProcessor::FrameProcessor(const FrameProcessorOptions& options)
     : options_(options), sampler_(options.sample), filter_(options.filter) {
   for (std::size_t& n : options_.levels) n = std::min(n, options_.sample.count);

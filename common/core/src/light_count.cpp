@@ -68,4 +68,21 @@ LightCountChoice chooseLightCount(const PolarMap& map, const SampleOptions& opti
   return best;
 }
 
+LightCountChoice chooseLightCount(const PolarMap& map, const FrameProcessorOptions& options,
+                                  ErrorMetric metric, double targetError,
+                                  std::size_t maxLights) {
+  const LightErrorMeter meter(map, metric);
+  LightCountChoice best{1, std::numeric_limits<double>::infinity(), false};
+  FrameProcessorOptions po = options;
+  po.filter.kind = FilterKind::None;
+  for (std::size_t n : haltonFriendlyCounts(1, std::max<std::size_t>(maxLights, 1))) {
+    po.sample.count = n;
+    FrameProcessor processor(singleListOptions(po));
+    const double err = meter(singleList(processor.process(map, 0), po.weighting));
+    if (err <= targetError) return {n, err, true};
+    if (err < best.error) best = {n, err, false};
+  }
+  return best;
+}
+
 }  // namespace ls

@@ -87,6 +87,14 @@ struct FrameLights {
   double cellsUs = 0.0;          ///< time spent on cell weights of all levels and the SH
 };
 
+/// Options for one complete list of options.sample.count lights in options.weighting, as
+/// `sample` writes it for one map: with Cells, levels = {N} (the cell-integrated list of all N
+/// positions); with Equal, no levels (the list is FrameLights::lights).
+FrameProcessorOptions singleListOptions(FrameProcessorOptions options);
+/// That list from a frame processed with singleListOptions: levels[0] with Cells (lights when
+/// there is no level), else lights.
+const LightSet& singleList(const FrameLights& frame, Weighting weighting);
+
 class FrameProcessor {
  public:
   explicit FrameProcessor(const FrameProcessorOptions& options);

@@ -10,6 +10,7 @@
 
 #include <glm/vec3.hpp>
 
+#include "ls/core/frame_processor.h"
 #include "ls/core/light_set.h"
 #include "ls/core/lights.h"
 #include "ls/core/polar_map.h"
@@ -59,6 +60,13 @@ struct LightCountChoice {
 /// candidates are tried in ascending order, so every friendly count below the chosen one
 /// misses the target when reached is true.
 LightCountChoice chooseLightCount(const PolarMap& map, const SampleOptions& options,
+                                  ErrorMetric metric, double targetError, std::size_t maxLights);
+
+/// The same search over the lists `sample` writes with options.weighting (singleListOptions,
+/// no temporal filter): with Weighting::Cells, candidate N is the cell-integrated list of the
+/// first N sampled positions, so the same error needs fewer lights. With Equal it gives what the
+/// overload above gives.
+LightCountChoice chooseLightCount(const PolarMap& map, const FrameProcessorOptions& options,
                                   ErrorMetric metric, double targetError, std::size_t maxLights);
 
 }  // namespace ls
