@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "ls/core/cell_weights.h"
+
 namespace ls::cli {
 
 struct TemporalBenchOptions {
@@ -14,6 +16,8 @@ struct TemporalBenchOptions {
   std::vector<std::size_t> counts{16, 72, 256};
   std::vector<std::string> methods{"havran", "standard"};
   std::vector<std::string> filters{"fir", "iir", "none"};
+  std::vector<std::string> weights{"equal", "cells"};  ///< weightings (frame_processor.h)
+  CellWeightOptions cells;                             ///< with cells: direction, sub-cells
   std::size_t frames = 48;
   double fps = 21.0;
   std::size_t clusterBudget = 32;  ///< cluster the largest N to this Q as well (0: off)

@@ -31,8 +31,12 @@ namespace {
 struct SampleCommandOptions {
   std::vector<std::string> inputs;
   SampleOptions sample;  // count, method, pattern
-  std::string method = "havran";
-  std::string pattern = "halton-relaxed";
+  // Defaults chosen on the bench's tuning half (issue 11; docs/results.md "Defaults").
+  std::string method = "standard";
+  std::string pattern = "sobol";
+  std::string weights = "cells";
+  std::string cellDirection = "centroid";
+  FrameProcessorOptions processing;  // weighting and cell options, from weights / cellDirection
   std::string polar = "360x90";
   std::string jsonPath;     // empty: stdout
   std::string previewPath;  // empty: none
@@ -115,13 +119,24 @@ void writeText(const std::string& path, const std::string& text) {
 
 // Model only what the scene requires: the smallest Halton-friendly N whose error against the
 // exact quadrature of this map is at most the target (ls_core's chooseLightCount).
+// With --weights cells the candidates are the cell-integrated lists (what sample then writes).
 std::size_t chooseCount(const PolarMap& map, const std::string& name,
                         const SampleCommandOptions& o) {
   const ErrorMetric metric = parseErrorMetric(o.metric).value_or(ErrorMetric::Diffuse);
-  const LightCountChoice c = chooseLightCount(map, o.sample, metric, o.targetError, o.maxLights);
-  if (c.reached) {
-    spdlog::info("{}: target {} error {:.4g} reached with N = {} (error {:.4g})", name, o.metric,
-                 o.targetError, c.count, c.error);
+  FrameProcessorOptions po = o.processing;
+  po.sample = o.sample;
+  const LightCountChoice c = chooseLightCount(map, po, metric, o.targetError, o.maxLights);
+  const std::string weights(weightingName(po.weighting));
+  if (c.reached && c.previous > 0) {
+    spdlog::info("{}: target {} error {:.4g} (against the exact quadrature) reached with N = {} "
+                 "{} lights (error {:.4g}); N = {}, the next smaller Halton-friendly count, "
+                 "misses it (error {:.4g})",
+                 name, o.metric, o.targetError, c.count, weights, c.error, c.previous,
+                 c.previousError);
+  } else if (c.reached) {
+    spdlog::info("{}: target {} error {:.4g} (against the exact quadrature) reached with N = {} "
+                 "{} lights (error {:.4g}), the smallest count", name, o.metric, o.targetError,
+                 c.count, weights, c.error);
   } else {
     spdlog::warn("{}: target {} error {:.4g} not reached up to N = {}; using N = {} (error {:.4g})",
                  name, o.metric, o.targetError, o.maxLights, c.count, c.error);
@@ -137,28 +152,29 @@ void writePreviewOrThrow(const std::string& path, const PolarMap& map, const Lig
 void sampleOne(const PolarMap& map, const std::string& name, bool wasPolar,
                const SampleCommandOptions& o) {
   // The per-frame path every command shares; a single map has no temporal filter.
-  FrameProcessorOptions po;
+  FrameProcessorOptions po = o.processing;
   po.sample = o.sample;
   po.filter.kind = FilterKind::None;
-  FrameProcessor processor(po);
+  FrameProcessor processor(singleListOptions(po));
   const double t0 = nowSeconds();
   const FrameLights& result = processor.process(map, 0);
   const double ms = 1e3 * (nowSeconds() - t0);
+  const LightSet& lights = singleList(result, po.weighting);
 
-  Result<std::string> json = lightsToJson(result.lights);
+  Result<std::string> json = lightsToJson(lights, nullptr, &result.sh);
   if (!json) throw UserError(json.error());
   writeText(o.jsonPath, json.value());
 
   const IrradianceReference ref(map);
-  const double diffuse = diffuseError(result.lights, ref, referenceNormals());
-  spdlog::info("{}: {} lights ({}, {}, {}x{}{}), power rgb ({:.6g}, {:.6g}, {:.6g}) Y {:.6g}, "
-               "diffuse error {:.4g}, {:.3f} ms",
-               name, result.lights.size(), methodName(o.sample.method),
-               patternName(o.sample.pattern), map.width, map.height,
+  const double diffuse = diffuseError(lights, ref, referenceNormals());
+  spdlog::info("{}: {} lights ({}, {}, {} weights, {}x{}{}), power rgb ({:.6g}, {:.6g}, {:.6g}) "
+               "Y {:.6g}, diffuse error {:.4g}, {:.3f} ms",
+               name, lights.size(), methodName(o.sample.method), patternName(o.sample.pattern),
+               weightingName(po.weighting), map.width, map.height,
                wasPolar ? ", read as polar map" : "", result.mapPower.x, result.mapPower.y,
                result.mapPower.z, result.mapLuminance, diffuse, ms);
   if (!o.previewPath.empty()) {
-    writePreviewOrThrow(o.previewPath, map, result.lights);
+    writePreviewOrThrow(o.previewPath, map, lights);
     spdlog::info("preview written to {}", o.previewPath);
   }
 }
@@ -177,16 +193,18 @@ using FrameProvider = std::function<std::optional<InputFrame>()>;
 
 void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
                     const SampleCommandOptions& o) {
-  FrameProcessorOptions po;
+  FrameProcessorOptions po = o.processing;
   po.sample = o.sample;
   po.filter.fps = o.fps;
   po.filter.kind = filterFromName(o.filter, o.fps);
+  po = singleListOptions(po);  // Cells: each frame's cell list of N, filtered as one level
   FrameProcessor processor(po);
   const TemporalFilter& filter = processor.filter();
   const std::size_t delay = static_cast<std::size_t>(std::lround(filter.delayFrames()));
   const double periodNs = 1e9 / o.fps;
 
   std::vector<LightFrame> frames;
+  std::vector<ShCoefficients> sh;  // per input frame (entry k is aligned with input k)
   std::deque<PolarMap> pendingMaps;  // maps whose aligned output is not out yet (for previews)
   const bool perFramePreview = o.previewPath.find('%') != std::string::npos;
   auto emit = [&](const LightSet& lights) {
@@ -213,8 +231,9 @@ void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
         static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * periodNs)));
     const FrameLights& out = processor.process(input->map, lastTimeNs);
     sampleMs += 1e3 * (nowSeconds() - t0);
+    sh.push_back(out.sh);
     if (!o.previewPath.empty()) pendingMaps.push_back(std::move(input->map));
-    if (t >= delay) emit(out.lights);
+    if (t >= delay) emit(singleList(out, po.weighting));
     if ((t + 1) % 100 == 0) spdlog::info("{} frames", t + 1);
     ++t;
     input = (o.maxFrames != 0 && t >= o.maxFrames) ? std::nullopt : nextFrame();
@@ -225,7 +244,7 @@ void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
   for (; frames.size() < inputFrames; ++t) {
     lastTimeNs += static_cast<std::uint64_t>(std::llround(periodNs));
     const FrameLights& out = processor.hold(lastTimeNs);
-    if (t >= delay) emit(out.lights);
+    if (t >= delay) emit(singleList(out, po.weighting));
   }
 
   JsonMeta meta;
@@ -236,9 +255,11 @@ void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
       .set("aligned_by_frames", static_cast<std::int64_t>(delay))
       .set("method", std::string(methodName(o.sample.method)))
       .set("pattern", std::string(patternName(o.sample.pattern)))
+      .set("weights", std::string(weightingName(po.weighting)))
       .set("lights", static_cast<std::int64_t>(o.sample.count))
       .set("polar", o.polar);
-  Result<std::string> json = sequenceToJson(frames, &meta);
+  sh.resize(frames.size());
+  Result<std::string> json = sequenceToJson(frames, &meta, sh);
   if (!json) throw UserError(json.error());
   writeText(o.jsonPath, json.value());
   spdlog::info("{} frames, {} lights each ({}, {}), filter {} (delay {:.3g} frames = {:.4g} ms at "
@@ -275,6 +296,14 @@ void runSample(SampleCommandOptions& o) {
   const Size2 polar = parseSize(o.polar);
   o.sample.method = methodFromName(o.method);
   o.sample.pattern = patternFromName(o.pattern);
+  const Result<Weighting> weighting = weightingFromName(o.weights);
+  if (!weighting) throw UserError("--weights: " + weighting.error());
+  o.processing.weighting = weighting.value();
+  const std::optional<CellDirection> direction = parseCellDirection(o.cellDirection);
+  if (!direction) {
+    throw UserError("unknown --cell-direction '" + o.cellDirection + "' (centroid, sampled)");
+  }
+  o.processing.cells.direction = *direction;
   if (!parseErrorMetric(o.metric)) {
     throw UserError("unknown --metric '" + o.metric + "' (diffuse, shadow)");
   }
@@ -330,13 +359,23 @@ void addSampleCommand(CLI::App& app) {
   cmd->add_option("--method", o->method, "havran | standard | median-cut")->capture_default_str();
   cmd->add_option("--pattern", o->pattern, "halton | halton-relaxed | sobol")
       ->capture_default_str();
+  cmd->add_option("--weights", o->weights,
+                  "equal: every light carries 1/N of the power (the progressive list); cells: "
+                  "the first N positions, each light given the power of its spherical Voronoi "
+                  "cell (power conserved exactly; the list of N is not a prefix of 2N's)")
+      ->capture_default_str();
+  cmd->add_option("--cell-direction", o->cellDirection,
+                  "With --weights cells: centroid (the cell's power-weighted mean direction) | "
+                  "sampled (keep the sampled position)")
+      ->capture_default_str();
   cmd->add_option("--polar", o->polar, "PolarMap size WxH (phi x theta)")->capture_default_str();
   cmd->add_option("--json", o->jsonPath, "Write the light list JSON here (default: stdout)");
   cmd->add_option("--preview", o->previewPath,
                   "Write a PNG: the map in angular fisheye projection with the lights");
   cmd->add_option("--target-error", o->targetError,
-                  "Pick the smallest Halton-friendly N whose relative error against the exact "
-                  "quadrature is at most E (overrides --lights)");
+                  "Pick the smallest Halton-friendly N whose relative error (--metric) against "
+                  "the exact quadrature is at most E, for the chosen --weights (overrides "
+                  "--lights); says which N and why");
   cmd->add_option("--metric", o->metric, "Error for --target-error: diffuse | shadow")
       ->capture_default_str();
   cmd->add_option("--max-lights", o->maxLights, "Largest N --target-error may pick")

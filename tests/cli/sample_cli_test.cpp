@@ -48,13 +48,42 @@ TEST(SampleCli, HelpListsTheOptions) {
   const auto r = run("lightstream-server sample --help");
   EXPECT_EQ(r.status, 0);
   for (const char* opt : {"--lights", "--method", "--pattern", "--polar", "--json", "--preview",
-                          "--target-error", "--metric"}) {
+                          "--target-error", "--metric", "--weights", "--cell-direction"}) {
     EXPECT_NE(r.out.find(opt), std::string::npos) << opt;
   }
 }
 
-TEST(SampleCli, ParkGivesSeventyTwoLightsWhoseSumIsThePower) {
+// The default is cell weights (issue 11): 72 lights whose powers differ and sum to the map's
+// power, and the frame's SH L2 beside them; the "Y" the summary states is that sum.
+TEST(SampleCli, ParkGivesSeventyTwoCellLightsWhoseSumIsThePowerAndTheSh) {
   const auto r = run("lightstream-server sample " + kPark);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const nlohmann::json j = checkedLights(r.out);
+  ASSERT_EQ(j["lights"].size(), 72u);
+  double sumY = 0.0, minY = INFINITY, maxY = 0.0;
+  for (const auto& l : j["lights"]) {
+    const double y = 0.2126 * l["rgb"][0].get<double>() + 0.7152 * l["rgb"][1].get<double>() +
+                     0.0722 * l["rgb"][2].get<double>();
+    sumY += y;
+    minY = std::min(minY, y);
+    maxY = std::max(maxY, y);
+  }
+  EXPECT_GT(maxY, 10.0 * minY);  // a cell over the sun carries far more than one in the shade
+  const auto at = r.err.find(") Y ");
+  ASSERT_NE(at, std::string::npos) << r.err;
+  EXPECT_NEAR(sumY, std::stod(r.err.substr(at + 4)), 1e-5 * sumY) << r.err;
+  EXPECT_NE(r.err.find("cells weights"), std::string::npos) << r.err;
+  ASSERT_TRUE(j.contains("sh"));
+  ASSERT_EQ(j["sh"].size(), 9u);
+  for (const auto& c : j["sh"]) ASSERT_EQ(c.size(), 3u);
+  // L00 = integral of L Y00 over the hemisphere = Phi / (2 sqrt(pi)) per channel.
+  const double l00 = 0.2126 * j["sh"][0][0].get<double>() + 0.7152 * j["sh"][0][1].get<double>() +
+                     0.0722 * j["sh"][0][2].get<double>();
+  EXPECT_NEAR(l00, sumY * 0.5 / std::sqrt(M_PI), 1e-4 * l00);
+}
+
+TEST(SampleCli, ParkGivesSeventyTwoEqualLightsWhoseSumIsThePower) {
+  const auto r = run("lightstream-server sample " + kPark + " --weights equal");
   ASSERT_EQ(r.status, 0) << r.err;
   const nlohmann::json j = checkedLights(r.out);
   ASSERT_EQ(j["lights"].size(), 72u);
@@ -106,6 +135,8 @@ TEST(SampleCli, BadInputGivesOneLineAndNonZeroExit) {
       "sample " + grey,
       "sample " + kPark + " --method nope",
       "sample " + kPark + " --pattern nope",
+      "sample " + kPark + " --weights nope",
+      "sample " + kPark + " --cell-direction nope",
       "sample " + kPark + " --polar 0x90",
       "sample " + kPark + " --polar abc",
       "sample " + kPark + " --lights -3",
@@ -181,6 +212,14 @@ TEST(SampleCli, TargetErrorWritesTheChosenCount) {
   ASSERT_NE(e, std::string::npos) << r.err;
   EXPECT_LE(std::stod(r.err.substr(e + 7)), target) << r.err;
   EXPECT_EQ(checkedLights(r.out)["lights"].size(), static_cast<std::size_t>(n));
+  // Equal power needs more lights for the same target (says which N misses it, and why).
+  const auto e2 =
+      run("lightstream-server sample " + kPark + " --target-error 0.05 --weights equal");
+  ASSERT_EQ(e2.status, 0) << e2.err;
+  const auto at2 = e2.err.find("reached with N = ");
+  ASSERT_NE(at2, std::string::npos) << e2.err;
+  EXPECT_GT(std::stoi(e2.err.substr(at2 + 17)), n) << r.err << e2.err;
+  EXPECT_NE(e2.err.find("misses it"), std::string::npos) << e2.err;
 }
 
 }  // namespace

@@ -77,6 +77,7 @@ TEST(FrameProcessor, EqualsSamplingThenFilteringByHand) {
 
 TEST(FrameProcessor, LevelsAreRescaledPrefixesOfTheWholeList) {
   FrameProcessorOptions o = optionsFor(Method::Havran, 216, FilterKind::PaperFir21Hz);
+  o.weighting = Weighting::Equal;
   o.levels = {8, 24, 72, 216, 1000};
   FrameProcessor p(o);
   for (int t = 0; t < 5; ++t) {
@@ -141,7 +142,8 @@ TEST(FrameProcessor, NoAllocationPerFrameAfterWarmUp) {
 }
 
 TEST(FrameProcessor, ExtremesGiveFiniteLists) {
-  const FrameProcessorOptions o = optionsFor(Method::Havran, 72, FilterKind::PaperFir21Hz);
+  FrameProcessorOptions o = optionsFor(Method::Havran, 72, FilterKind::PaperFir21Hz);
+  o.levels = {1, 8, 72};  // cell-weighted (the default weighting)
   FrameProcessor p(o);
   std::vector<PolarMap> maps = {PolarMap(90, 30), testmaps::hotCell(3, 0, 1e8, 90, 30),
                                 testmaps::randomMap(5, -8, 8, 0.3, 90, 30)};
@@ -158,6 +160,16 @@ TEST(FrameProcessor, ExtremesGiveFiniteLists) {
         ASSERT_TRUE(std::isfinite(f.lights.rgb[i][c]));
         ASSERT_GE(f.lights.rgb[i][c], 0.0f);
         ASSERT_TRUE(std::isfinite(f.lights.direction[i][c]));
+      }
+    }
+    for (const LightLevel& level : f.levels) {
+      ASSERT_EQ(level.lights.size(), level.count);
+      for (std::size_t i = 0; i < level.lights.size(); ++i) {
+        for (int c = 0; c < 3; ++c) {
+          ASSERT_TRUE(std::isfinite(level.lights.rgb[i][c]));
+          ASSERT_GE(level.lights.rgb[i][c], 0.0f);
+          ASSERT_TRUE(std::isfinite(level.lights.direction[i][c]));
+        }
       }
     }
   }

@@ -83,7 +83,9 @@ int CellWeighter::build(int i0, int i1, int j0, int j1, std::size_t depth) {
   // Any point (theta, phi) of the block is reached from the centre along the meridian and then
   // the parallel: at most (tb - ta) / 2 + sin(theta) (pb - pa) / 2, and a parallel's arc is never
   // shorter than the great circle.
-  if (pb - pa <= kPi) node.rho = 0.5 * (tb - ta) + std::sin(std::min(tb, 0.5 * kPi)) * 0.5 * (pb - pa);
+  if (pb - pa <= kPi) {
+    node.rho = 0.5 * (tb - ta) + std::sin(std::min(tb, 0.5 * kPi)) * 0.5 * (pb - pa);
+  }
   nodes_.push_back(node);
   const int rows = i1 - i0, cols = j1 - j0;
   if (rows * cols <= kLeafCells) return index;

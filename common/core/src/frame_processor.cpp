@@ -47,7 +47,9 @@ FrameProcessor::FrameProcessor(const FrameProcessorOptions& options)
   if (options_.weighting == Weighting::Cells) {
     levelFilters_.assign(options_.levels.size(), TemporalFilter(options_.filter));
     levelRaw_.resize(options_.levels.size());
-    for (std::size_t k = 0; k < options_.levels.size(); ++k) levelRaw_[k].reserve(options_.levels[k]);
+    for (std::size_t k = 0; k < options_.levels.size(); ++k) {
+      levelRaw_[k].reserve(options_.levels[k]);
+    }
   }
   for (std::size_t k = 0; k < options_.levels.size(); ++k) {
     frame_.levels[k].count = options_.levels[k];
@@ -80,7 +82,9 @@ void FrameProcessor::reset() {
 
 void FrameProcessor::weightCells(const PolarMap& map) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (!sh_ || sh_->width() != map.width || sh_->height() != map.height) sh_.emplace(map.width, map.height);
+  if (!sh_ || sh_->width() != map.width || sh_->height() != map.height) {
+    sh_.emplace(map.width, map.height);
+  }
   sh_->project(map, frame_.sh);
   if (options_.weighting == Weighting::Cells) {
     if (!cells_ || cells_->width() != map.width || cells_->height() != map.height) {

@@ -58,12 +58,16 @@ LightCountChoice chooseLightCount(const PolarMap& map, const SampleOptions& opti
                                   std::size_t maxLights) {
   const LightErrorMeter meter(map, metric);
   LightCountChoice best{1, std::numeric_limits<double>::infinity(), false};
+  std::size_t previous = 0;
+  double previousError = 0.0;
   SampleOptions so = options;
   for (std::size_t n : haltonFriendlyCounts(1, std::max<std::size_t>(maxLights, 1))) {
     so.count = n;
     const double err = meter(sampleLights(map, so).lights);
-    if (err <= targetError) return {n, err, true};
+    if (err <= targetError) return {n, err, true, previous, previousError};
     if (err < best.error) best = {n, err, false};
+    previous = n;
+    previousError = err;
   }
   return best;
 }
@@ -73,14 +77,18 @@ LightCountChoice chooseLightCount(const PolarMap& map, const FrameProcessorOptio
                                   std::size_t maxLights) {
   const LightErrorMeter meter(map, metric);
   LightCountChoice best{1, std::numeric_limits<double>::infinity(), false};
+  std::size_t previous = 0;
+  double previousError = 0.0;
   FrameProcessorOptions po = options;
   po.filter.kind = FilterKind::None;
   for (std::size_t n : haltonFriendlyCounts(1, std::max<std::size_t>(maxLights, 1))) {
     po.sample.count = n;
     FrameProcessor processor(singleListOptions(po));
     const double err = meter(singleList(processor.process(map, 0), po.weighting));
-    if (err <= targetError) return {n, err, true};
+    if (err <= targetError) return {n, err, true, previous, previousError};
     if (err < best.error) best = {n, err, false};
+    previous = n;
+    previousError = err;
   }
   return best;
 }

@@ -131,7 +131,8 @@ PolarMap lamps(int w, int h) {
     const double phi = 17.0 + 29.0 * k + 7.0 * std::sin(1.7 * k);
     const double elevation = 4.0 + 21.0 * std::fmod(0.618034 * (k + 1), 1.0);
     const double p = 0.02 * (1.0 + 3.0 * std::fmod(0.414214 * (k + 3), 1.0));
-    const glm::dvec3 colour = (k % 3 == 0) ? glm::dvec3(0.9, 0.95, 1.0) : glm::dvec3(1.0, 0.55, 0.15);
+    const glm::dvec3 colour =
+        (k % 3 == 0) ? glm::dvec3(0.9, 0.95, 1.0) : glm::dvec3(1.0, 0.55, 0.15);
     addSource(m, phi, elevation, 0.4 + 0.3 * (k % 2), colour * p);
   }
   return m;

@@ -48,7 +48,9 @@ Result<Weighting> weightingFromName(std::string_view name);
 struct FrameProcessorOptions {
   SampleOptions sample;          ///< N (the whole list), method, pattern
   TemporalFilterOptions filter;  ///< frame rate and filter kind
-  Weighting weighting = Weighting::Equal;
+  /// Cells by default (chosen on the bench's tuning half, issue 11); FrameLights::lights is the
+  /// equal-power progressive list whatever the weighting, so only `levels` depend on it.
+  Weighting weighting = Weighting::Cells;
   /// With Weighting::Cells: how cells are assigned and where a light points (cell_weights.h).
   CellWeightOptions cells;
   /// Light counts of the complete lists to produce besides the whole list, each in [1, N]

@@ -52,6 +52,10 @@ struct LightCountChoice {
   std::size_t count = 1;  ///< the chosen N
   double error = 0.0;     ///< the metric's error of sampleLights(map, options with count = N)
   bool reached = false;   ///< error <= the target
+  /// With reached: the friendly count tried just before N (0 if N is the first) and its error,
+  /// which missed the target (why N and not less).
+  std::size_t previous = 0;
+  double previousError = 0.0;
 };
 
 /// The smallest N of haltonFriendlyCounts(1, maxLights) whose lights, sampleLights(map, options

@@ -15,10 +15,13 @@
 
 namespace ls {
 
+/// The defaults (standard, sobol) were chosen on the tuning half of the bench's maps and
+/// confirmed on the checking half (issue 11, docs/results.md "Defaults"): with cell weights
+/// (frame_processor.h) and with equal power alike, the least geometric-mean error.
 struct SampleOptions {
   std::size_t count = 72;                  ///< N, the number of lights
-  Method method = Method::Havran;          ///< inverse transform (or median cut)
-  Pattern pattern = Pattern::HaltonRelaxed;  ///< sample pattern for the inverse transforms
+  Method method = Method::Standard;        ///< inverse transform (or median cut)
+  Pattern pattern = Pattern::Sobol;        ///< sample pattern for the inverse transforms
 };
 
 struct SampleResult {
