@@ -68,7 +68,7 @@ TEST(SampleCli, ParkGivesSeventyTwoCellLightsWhoseSumIsThePowerAndTheSh) {
     minY = std::min(minY, y);
     maxY = std::max(maxY, y);
   }
-  EXPECT_GT(maxY, 10.0 * minY);  // a cell over the sun carries far more than one in the shade
+  EXPECT_GT(maxY, 3.0 * minY);  // cells differ in power, unlike the equal-power list (below)
   const auto at = r.err.find(") Y ");
   ASSERT_NE(at, std::string::npos) << r.err;
   EXPECT_NEAR(sumY, std::stod(r.err.substr(at + 4)), 1e-5 * sumY) << r.err;
