@@ -77,6 +77,7 @@ TEST(FrameProcessor, EqualsSamplingThenFilteringByHand) {
 
 TEST(FrameProcessor, LevelsAreRescaledPrefixesOfTheWholeList) {
   FrameProcessorOptions o = optionsFor(Method::Havran, 216, FilterKind::PaperFir21Hz);
+  o.weighting = Weighting::Equal;
   o.levels = {8, 24, 72, 216, 1000};
   FrameProcessor p(o);
   for (int t = 0; t < 5; ++t) {
@@ -117,10 +118,12 @@ TEST(FrameProcessor, HoldRepeatsTheLastInputLater) {
 }
 
 TEST(FrameProcessor, NoAllocationPerFrameAfterWarmUp) {
+  for (Weighting weighting : {Weighting::Equal, Weighting::Cells})
   for (Method m : {Method::Havran, Method::Standard}) {
     for (FilterKind k : {FilterKind::PaperFir21Hz, FilterKind::Iir, FilterKind::None}) {
       FrameProcessorOptions o = optionsFor(m, 1024, k);
       o.levels = {8, 24, 72, 216, 648};
+      o.weighting = weighting;
       FrameProcessor p(o);
       std::vector<PolarMap> maps;
       for (int t = 0; t < 4; ++t) maps.push_back(frameAt(t));
@@ -139,7 +142,8 @@ TEST(FrameProcessor, NoAllocationPerFrameAfterWarmUp) {
 }
 
 TEST(FrameProcessor, ExtremesGiveFiniteLists) {
-  const FrameProcessorOptions o = optionsFor(Method::Havran, 72, FilterKind::PaperFir21Hz);
+  FrameProcessorOptions o = optionsFor(Method::Havran, 72, FilterKind::PaperFir21Hz);
+  o.levels = {1, 8, 72};  // cell-weighted (the default weighting)
   FrameProcessor p(o);
   std::vector<PolarMap> maps = {PolarMap(90, 30), testmaps::hotCell(3, 0, 1e8, 90, 30),
                                 testmaps::randomMap(5, -8, 8, 0.3, 90, 30)};
@@ -158,13 +162,57 @@ TEST(FrameProcessor, ExtremesGiveFiniteLists) {
         ASSERT_TRUE(std::isfinite(f.lights.direction[i][c]));
       }
     }
+    for (const LightLevel& level : f.levels) {
+      ASSERT_EQ(level.lights.size(), level.count);
+      for (std::size_t i = 0; i < level.lights.size(); ++i) {
+        for (int c = 0; c < 3; ++c) {
+          ASSERT_TRUE(std::isfinite(level.lights.rgb[i][c]));
+          ASSERT_GE(level.lights.rgb[i][c], 0.0f);
+          ASSERT_TRUE(std::isfinite(level.lights.direction[i][c]));
+        }
+      }
+    }
   }
 }
 
 TEST(FrameProcessor, WeightingNames) {
   EXPECT_EQ(weightingName(Weighting::Equal), "equal");
+  EXPECT_EQ(weightingName(Weighting::Cells), "cells");
   ASSERT_TRUE(weightingFromName("equal").ok());
+  ASSERT_TRUE(weightingFromName("cells").ok());
+  EXPECT_EQ(weightingFromName("cells").value(), Weighting::Cells);
   EXPECT_FALSE(weightingFromName("cells?").ok());
+}
+
+TEST(FrameProcessor, CellLevelsAreCellWeightedPositionsFilteredPerLevel) {
+  FrameProcessorOptions o = optionsFor(Method::Havran, 216, FilterKind::PaperFir21Hz);
+  o.levels = {8, 72, 216};
+  o.weighting = Weighting::Cells;
+  FrameProcessor p(o);
+  std::vector<TemporalFilter> filters(3, TemporalFilter(o.filter));
+  TemporalFilter whole(o.filter);
+  CellWeighter cells(90, 30);
+  for (int t = 0; t < 8; ++t) {
+    const PolarMap map = frameAt(t);
+    const std::uint64_t time = static_cast<std::uint64_t>(t) * kPeriod;
+    const FrameLights& f = p.process(map, time);
+    const SampleResult r = sampleLights(map, o.sample);
+    // The whole list stays the equal-power progressive one.
+    expectSame(f.lights, whole.process(r.lights, r.lights.totalRgb(), time));
+    ASSERT_EQ(f.levels.size(), 3u);
+    for (std::size_t k = 0; k < 3; ++k) {
+      const std::size_t n = o.levels[k];
+      const LightSet raw = cells.weight(map, std::span(r.lights.direction).first(n));
+      expectSame(f.levels[k].lights, filters[k].process(raw, r.totalRgb, time));
+      EXPECT_EQ(f.levels[k].count, n);
+      // Every level carries the same filtered power as the whole list.
+      const glm::dvec3 sum = f.levels[k].lights.totalRgb(), all = f.lights.totalRgb();
+      for (int c = 0; c < 3; ++c) EXPECT_NEAR(sum[c], all[c], 1e-4 * all[c]);
+    }
+    // The SH of the frame is the map's.
+    const ShCoefficients sh = projectSh(map);
+    for (std::size_t k = 0; k < 9; ++k) EXPECT_EQ(f.sh[k], sh[k]);
+  }
 }
 
 }  // namespace

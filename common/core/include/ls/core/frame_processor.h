@@ -4,20 +4,27 @@
 // lists of the requested light levels. `sample`, `serve`, `bench` and the stream server all run
 // this object, so the same map and options give the same lights whichever command computed them.
 //
+// Every frame also gets the SH L2 of its map (FrameLights::sh). With Weighting::Cells each level
+// is cell-integrated (cell_weights.h) and filtered on its own.
+//
 // Storage is kept between frames: with Havran or Standard sampling, process() allocates nothing
-// once it has seen one frame (tests/core/frame_processor_test.cpp counts allocations); median cut
+// once it has seen one frame (of that map size) (tests/core/frame_processor_test.cpp counts allocations); median cut
 // builds its summed-area tables per frame.
+#include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string_view>
 #include <vector>
 
 #include <glm/vec3.hpp>
 
+#include "ls/core/cell_weights.h"
 #include "ls/core/light_set.h"
 #include "ls/core/lights.h"
 #include "ls/core/polar_map.h"
 #include "ls/core/result.h"
+#include "ls/core/sh.h"
 #include "ls/core/temporal_filter.h"
 
 namespace ls {
@@ -27,15 +34,25 @@ enum class Weighting {
   /// Every light of the progressive list carries Phi_Y / N; level n is the first n lights of the
   /// filtered list with rgb scaled by N / n (the progressive prefix).
   Equal,
+  /// Cell-integrated ("cells"): level n takes the first n positions of the sampled list and
+  /// gives each light the integral of the PolarMap over its spherical Voronoi cell (the map
+  /// cells nearer to it than to any other of the n lights), so every level carries the map's
+  /// power exactly; see cell_weights.h. Levels are not prefixes of each other; each level is
+  /// filtered in time on its own (index k of a level is the same light from frame to frame).
+  Cells,
 };
 std::string_view weightingName(Weighting w);
-/// "equal"; an error naming the choices otherwise.
+/// "equal" or "cells"; an error naming the choices otherwise.
 Result<Weighting> weightingFromName(std::string_view name);
 
 struct FrameProcessorOptions {
   SampleOptions sample;          ///< N (the whole list), method, pattern
   TemporalFilterOptions filter;  ///< frame rate and filter kind
-  Weighting weighting = Weighting::Equal;
+  /// Cells by default (chosen on the bench's tuning half, issue 11); FrameLights::lights is the
+  /// equal-power progressive list whatever the weighting, so only `levels` depend on it.
+  Weighting weighting = Weighting::Cells;
+  /// With Weighting::Cells: how cells are assigned and where a light points (cell_weights.h).
+  CellWeightOptions cells;
   /// Light counts of the complete lists to produce besides the whole list, each in [1, N]
   /// (larger ones are clipped to N). Empty: none.
   std::vector<std::size_t> levels;
@@ -52,12 +69,33 @@ struct FrameLights {
   std::uint64_t captureTimeNs = 0;
   glm::dvec3 mapPower{0.0};      ///< the map's integral of L_rgb (before filtering)
   double mapLuminance = 0.0;     ///< its luminance Phi_Y
-  LightSet lights;               ///< the whole filtered progressive list (N lights)
-  std::vector<LightLevel> levels;  ///< one per FrameProcessorOptions::levels, in that order
+  /// The whole filtered progressive list (N equal-power lights), whatever the weighting: the
+  /// progressive layers are cut from it.
+  LightSet lights;
+  /// One per FrameProcessorOptions::levels, in that order. Equal: the rescaled prefixes of
+  /// `lights`. Cells: the cell-integrated lights of the first count sampled positions, each
+  /// level filtered in time by its own TemporalFilter (same options), so index k of a level is
+  /// one light from frame to frame.
+  std::vector<LightLevel> levels;
+  /// SH L2 of the frame's upper-hemisphere radiance (lower hemisphere taken as black), real
+  /// basis, DESIGN.md order (0,0),(1,-1),(1,0),(1,1),(2,-2),(2,-1),(2,0),(2,1),(2,2):
+  /// L_lm = integral over the hemisphere of L(w) Y_lm(w) dw, per channel. Irradiance-ready by
+  /// the Ramamoorthi-Hanrahan convolution: E(n) = Sum_lm A_l L_lm Y_lm(n) with A_0 = pi,
+  /// A_1 = 2pi/3, A_2 = pi/4 (sh.h: shIrradiance). Computed from the unfiltered map.
+  std::array<glm::dvec3, 9> sh{};
   TemporalFilterFrame filter;    ///< what the temporal filter did with this frame
   double sampleUs = 0.0;         ///< time spent sampling this frame (0 for hold())
   double filterUs = 0.0;         ///< time spent filtering and cutting the levels
+  double cellsUs = 0.0;          ///< time spent on cell weights of all levels and the SH
 };
+
+/// Options for one complete list of options.sample.count lights in options.weighting, as
+/// `sample` writes it for one map: with Cells, levels = {N} (the cell-integrated list of all N
+/// positions); with Equal, no levels (the list is FrameLights::lights).
+FrameProcessorOptions singleListOptions(FrameProcessorOptions options);
+/// That list from a frame processed with singleListOptions: levels[0] with Cells (lights when
+/// there is no level), else lights.
+const LightSet& singleList(const FrameLights& frame, Weighting weighting);
 
 class FrameProcessor {
  public:
@@ -83,10 +121,15 @@ class FrameProcessor {
 
  private:
   void filterAndLevel(std::uint64_t capture_time_ns);
+  void weightCells(const PolarMap& map);
 
   FrameProcessorOptions options_;
   LightSampler sampler_;
   TemporalFilter filter_;
+  std::optional<CellWeighter> cells_;       // for the last map size (rebuilt if it changes)
+  std::optional<ShProjector> sh_;           // likewise
+  std::vector<TemporalFilter> levelFilters_;  // Cells: one per level
+  std::vector<LightSet> levelRaw_;          // Cells: each level's unfiltered lights
   SampleResult sampled_;
   FrameLights frame_;
   std::uint64_t frames_ = 0;
