@@ -405,7 +405,7 @@ void runBench(BenchOptions& o) {
     ReportSuites suites;
     suites.core = [&o](const CoreRun& r) {
       BenchOptions c = o;
-      c.pattern = r.pattern;
+      c.patterns = {r.pattern};
       c.csvPath = r.csv.string();
       if (!r.maps.empty()) c.maps = r.maps;
       if (!r.counts.empty()) c.counts = r.counts;
