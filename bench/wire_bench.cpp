@@ -9,10 +9,12 @@
 #if __has_include("ls/wire/frame.h")
 
 #include "../tests/core/warp_test_maps.h"
+#include "ls/core/frame_processor.h"
 #include "ls/core/lights.h"
 #include "ls/core/reference.h"
 #include "ls/wire/assembler.h"
 #include "ls/wire/frame.h"
+#include "ls/wire/stream_writer.h"
 
 namespace {
 
@@ -136,6 +138,90 @@ void BM_LayerBandwidth(benchmark::State& state) {
 BENCHMARK(BM_LayerBandwidth)
     ->ArgsProduct({{1, 2, 3, 4, 5, 6}, {21, 30, 60}})
     ->Unit(benchmark::kMicrosecond);
+
+// Light levels (schema 1.2, `serve --weights cells`): level k of a 1944-light frame is one
+// complete message of n_k cell-weighted lights on its own topic. Bytes per frame of level k
+// (payload + topic) next to the equal-power layers 0..k a prefix client takes for the same
+// lights; the time measured is encoding that level.
+struct LevelFrame {
+  ls::FrameLights frame;
+  std::vector<wire::EncodedLayer> levels;
+  std::vector<float> errors;
+  std::vector<wire::EncodedLayer> layers;
+};
+
+const LevelFrame& levelFrame() {
+  static const LevelFrame lf = [] {
+    LevelFrame out;
+    FrameProcessorOptions po;
+    po.sample.count = 1944;
+    po.filter.kind = FilterKind::None;
+    po.weighting = Weighting::Cells;
+    po.levels = wire::layerBoundaries(1944);
+    FrameProcessor proc(po);
+    out.frame = proc.process(benchMap(), 0);
+    std::vector<const LightSet*> lists;
+    for (const LightLevel& l : out.frame.levels) lists.push_back(&l.lights);
+    out.errors = wire::levelErrors(lists);
+    wire::FrameMeta meta = benchMeta();
+    meta.sh = out.frame.sh;
+    for (std::size_t k = 0; k < out.frame.levels.size(); ++k)
+      out.levels.push_back(wire::encodeLevel(out.frame.levels[k].lights, static_cast<int>(k), 1944,
+                                             out.errors[k], meta)
+                               .value());
+    out.layers = wire::encodeFrame(out.frame.lights, meta).value();
+    return out;
+  }();
+  return lf;
+}
+
+void BM_LevelBandwidth(benchmark::State& state) {
+  const auto k = static_cast<std::size_t>(state.range(0));
+  const double fps = static_cast<double>(state.range(1));
+  const LevelFrame& lf = levelFrame();
+  const wire::EncodedLayer& level = lf.levels[k];
+  const double bytes = static_cast<double>(level.bytes.size() + level.topic.size());
+  double layerBytes = 0.0;
+  for (std::size_t l = 0; l <= k; ++l)
+    layerBytes += static_cast<double>(lf.layers[l].bytes.size() + lf.layers[l].topic.size());
+  wire::FrameMeta meta = benchMeta();
+  meta.sh = lf.frame.sh;
+  for (auto _ : state)
+    benchmark::DoNotOptimize(wire::encodeLevel(lf.frame.levels[k].lights, static_cast<int>(k),
+                                               1944, lf.errors[k], meta));
+  state.counters["lights"] = static_cast<double>(lf.frame.levels[k].lights.size());
+  state.counters["level_bytes"] = bytes;
+  state.counters["layers_0_to_k_bytes"] = layerBytes;
+  state.counters["KB_per_s"] = bytes * fps / 1000.0;
+  state.counters["est_error"] = static_cast<double>(lf.errors[k]);
+  state.counters["x_smaller_than_map"] = kMapHalfBytes / bytes;
+}
+BENCHMARK(BM_LevelBandwidth)
+    ->ArgsProduct({{0, 1, 2, 3, 4, 5}, {21, 30, 60}})
+    ->Unit(benchmark::kMicrosecond);
+
+// All levels of a 1944-light frame through the StreamWriter (levelErrors + six encodes), as
+// `serve --weights cells` does per frame.
+void BM_WriteAllLevels(benchmark::State& state) {
+  const LevelFrame& lf = levelFrame();
+  wire::MemorySink sink;
+  wire::StreamWriterOptions o;
+  o.info.streamId = "cam0";
+  o.info.fps = 30.0f;
+  o.layers = state.range(0) != 0;
+  o.levels = true;
+  o.infoIntervalNs = 0;
+  wire::StreamWriter w(sink, o);
+  for (auto _ : state) {
+    sink.messages.clear();
+    benchmark::DoNotOptimize(w.writeFrame(lf.frame));
+  }
+  std::size_t bytes = 0;
+  for (const wire::MemorySink::Message& m : sink.messages) bytes += m.topic.size() + m.payload.size();
+  state.counters["frame_bytes"] = static_cast<double>(bytes);
+  state.SetLabel(o.layers ? "layers + levels (--weights both)" : "levels (--weights cells)");
+}
+BENCHMARK(BM_WriteAllLevels)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

@@ -103,6 +103,7 @@ if(TARGET ls_wire)
   # ls_wire keeps private.
   target_link_libraries(wire_frame_test PRIVATE ls_proto)
   target_link_libraries(wire_receiver_hardening_test PRIVATE ls_proto)
+  target_link_libraries(wire_level_test PRIVATE ls_proto)
 endif()
 if(TARGET ls_net)
   ls_add_tests(net ls_net ls_net_internal)

@@ -2,6 +2,7 @@
 // light budget needs, assembles each frame, prints it, and can write the received lights.
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <memory>
@@ -31,6 +32,10 @@ struct ListenOptions {
   double timeoutS = 10.0;    // give up after this long without a frame
   std::string jsonPath;
   double rate = 0.0;         // bytes/s budget (0: off)
+  std::string weights = "equal";  // equal: layers; cells: one level
+  int level = -1;            // -1: not set
+  double targetError = 0.0;  // 0: off
+  bool stats = false;        // print every Stats message
   std::string clientKey, serverKey;  // CURVE
   bool quiet = false;
 };
@@ -52,11 +57,22 @@ void runListen(ListenOptions& o) {
   // installs the handler before start-up; the flag is checked before the first frame).
   std::atomic<bool>& gListenStop = stopRequested();
   if (o.lights > 0 && o.layers >= 0) throw UserError("give --lights or --layers, not both");
+  if (o.level >= 0 && (o.lights > 0 || o.layers >= 0))
+    throw UserError("give --level, --lights or --layers, not two of them");
+  if (o.weights != "equal" && o.weights != "cells")
+    throw UserError("--weights '" + o.weights + "': equal or cells");
+  if (!(o.targetError >= 0.0) || !std::isfinite(o.targetError))
+    throw UserError("--target-error must be a finite number >= 0");
+  if (!(o.rate >= 0.0) || !std::isfinite(o.rate))
+    throw UserError("--rate must be a finite number >= 0");
   net::StreamClientOptions co;
   co.stream = o.stream;
   co.budget.lights = o.lights;
-  co.budget.layers = o.layers >= 0 ? o.layers + 1 : 0;
+  co.budget.layers = o.level >= 0 ? o.level + 1 : (o.layers >= 0 ? o.layers + 1 : 0);
   co.budget.bytesPerSecond = o.rate;
+  co.budget.targetError = o.targetError;
+  co.budget.weights = o.weights == "cells" || o.level >= 0 ? wire::StreamWeights::Cells
+                                                           : wire::StreamWeights::Equal;
   co.subscriber.curve = clientCurve(o.clientKey, o.serverKey);
   net::Context context;  // outlives the client (declared before it)
   Result<std::unique_ptr<net::StreamClient>> connected =
@@ -80,6 +96,7 @@ void runListen(ListenOptions& o) {
   }
   std::uint64_t jsonRefused = 0;
   bool signalled = false;
+  std::string reason;
   while (o.frames == 0 || frames < o.frames) {
     if (gListenStop.load()) {
       signalled = true;
@@ -88,16 +105,30 @@ void runListen(ListenOptions& o) {
     std::optional<net::ClientFrame> frame = client.poll(std::chrono::milliseconds(100));
     // Every segment of the stream once: the first StreamInfo, a restarted or changed server.
     while (std::optional<std::string> event = client.takeEvent()) {
-      if (announced) spdlog::info("{}: {}; taking {} layers", o.connect, *event, client.layers());
+      if (announced) spdlog::info("{}: {}; taking {}", o.connect, *event, client.choiceReason());
     }
     if (!announced && client.info()) {
       const wire::StreamInfoData& info = *client.info();
-      spdlog::info("{}: stream '{}' from {} ({} lights in {} layers, {:g} fps); taking {} layers "
-                   "(info after {:.1f} ms)",
+      spdlog::info("{}: stream '{}' from {} ({} lights in {} layers and {} levels, {:g} fps); "
+                   "taking {} (info after {:.1f} ms)",
                    o.connect, info.streamId, info.source, info.lightCount,
-                   info.layerBoundaries.size(), info.fps, client.layers(),
+                   info.layerBoundaries.size(), info.levels.size(), info.fps,
+                   client.choiceReason(),
                    std::chrono::duration<double, std::milli>(Clock::now() - start).count());
+      reason = client.choiceReason();
       announced = true;
+    }
+    // A changed choice (byte rate, target error), once per change
+    if (announced && client.choiceReason() != reason) {
+      reason = client.choiceReason();
+      spdlog::info("{}: now taking {}", o.connect, reason);
+    }
+    // --stats: every Stats message of the server, one line each
+    if (o.stats) {
+      if (const std::optional<wire::StatsData> st = client.takeStats()) {
+        std::printf("stats %s\n", wire::describeStats(*st).c_str());
+        std::fflush(stdout);
+      }
     }
     if (!frame) {
       if (Clock::now() - lastFrameAt > timeout) {
@@ -126,12 +157,18 @@ void runListen(ListenOptions& o) {
                              1e-6;
     const glm::dvec3 p = frame->lights.totalRgb();
     if (!o.quiet) {
-      std::printf("seq %llu  latency %.2f ms  lights %zu/%zu  layers %d  power %.6g %.6g %.6g  "
-                  "est.error %.4f  bytes %llu  missed %llu\n",
+      const std::string taken = frame->level >= 0 ? "level " + std::to_string(frame->level)
+                                                  : "layers " + std::to_string(frame->layers);
+      std::printf("seq %llu  latency %.2f ms  lights %zu/%zu  %s  power %.6g %.6g %.6g  "
+                  "est.error %.4f  bytes %llu  missed %llu%s\n",
                   static_cast<unsigned long long>(frame->meta.sequence), latencyMs,
-                  frame->lights.size(), frame->lightCount, frame->layers, p.x, p.y, p.z,
+                  frame->lights.size(), frame->lightCount, taken.c_str(), p.x, p.y, p.z,
                   frame->estimatedError, static_cast<unsigned long long>(bytesNow),
-                  static_cast<unsigned long long>(client.missedFrames()));
+                  static_cast<unsigned long long>(client.missedFrames()),
+                  frame->sh() ? fmt::format("  sh0 {:.6g} {:.6g} {:.6g}", (*frame->sh())[0].x,
+                                            (*frame->sh())[0].y, (*frame->sh())[0].z)
+                                    .c_str()
+                              : "");
       std::fflush(stdout);
     }
     if (json) {
@@ -170,7 +207,20 @@ void addListenCommand(CLI::App& app) {
                                  "fewest layers that cover N)");
   cmd->add_option("--layers", o->layers, "Take layers 0..K (default: all)")->excludes(lights);
   cmd->add_option("--rate", o->rate,
-                  "Take the most layers whose estimated bytes/s fit this budget");
+                  "Take the most layers (the largest level) whose estimated bytes/s fit this "
+                  "budget");
+  cmd->add_option("--weights", o->weights,
+                  "equal: a prefix of the progressive layers; cells: one complete cell-weighted "
+                  "level (a stream of `serve --weights cells` or `both`)")
+      ->capture_default_str();
+  cmd->add_option("--level", o->level, "Take light level K (implies --weights cells)")
+      ->excludes(lights);
+  cmd->add_option("--target-error", o->targetError,
+                  "Take the fewest layers (the smallest level) whose estimated diffuse error is "
+                  "at most E (the server's estimate; says which it picked and why)");
+  cmd->add_flag("--stats", o->stats,
+                "Print every Stats message of the server (fps, per-stage median/p99, drops, "
+                "refusals), one line each");
   cmd->add_option("--frames", o->frames, "Stop after M frames (0: until silence)")
       ->capture_default_str();
   cmd->add_option("--timeout", o->timeoutS, "Give up after this many seconds without a frame")

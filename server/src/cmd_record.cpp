@@ -54,6 +54,7 @@ struct RecordOptions {
   std::string out;
   std::string stream = "default";
   int layers = -1;  // -1: every topic of the stream
+  int level = -1;   // >= 0: light level K only (a `serve --weights cells` stream)
   double durationS = 0.0;
   bool noZstd = false;
   int highWaterMark = 1'000'000;
@@ -77,12 +78,13 @@ void runRecord(RecordOptions& o) {
   if (!sub) throw UserError(sub.error());
   net::Subscriber& s = *sub.value();
   std::vector<std::string> topics;
-  if (o.layers < 0) {
-    topics.push_back(wire::topicForStream(o.stream));
+  if (o.layers < 0 && o.level < 0) {
+    topics.push_back(wire::topicForStream(o.stream));  // every layer and every level
   } else {
     topics = {wire::topicForInfo(o.stream), wire::topicForHeartbeat(o.stream),
               wire::topicForStats(o.stream)};
     for (int k = 0; k <= o.layers; ++k) topics.push_back(wire::topicForLayer(o.stream, k));
+    if (o.level >= 0) topics.push_back(wire::topicForLevel(o.stream, o.level));
   }
   for (const std::string& t : topics) {
     if (Status st = s.subscribe(t); !st) throw UserError(st.error());
@@ -104,7 +106,9 @@ void runRecord(RecordOptions& o) {
   };
   std::unique_ptr<record::McapWriter> w = openPart(path);
   spdlog::info("recording {} (stream '{}', {}) to {}", o.connect, o.stream,
-               o.layers < 0 ? std::string("every topic") : fmt::format("layers 0..{}", o.layers),
+               o.level >= 0    ? fmt::format("level {}", o.level)
+               : o.layers < 0 ? std::string("every topic")
+                              : fmt::format("layers 0..{}", o.layers),
                path);
   const auto splitBytes = static_cast<std::uint64_t>(o.splitMb * 1e6);
   std::string lastInfoTopic, lastInfo;  // each part starts with the stream's StreamInfo
@@ -315,7 +319,7 @@ void runInspect(InspectOptions& o) {
   j["summary"] = reader->hasSummary();
   std::map<std::string, TopicTotals> topics;
   std::uint64_t first = 0, last = 0, messages = 0;
-  std::set<int> layers;
+  std::set<int> layers, levels;
   std::vector<nlohmann::ordered_json> infos;
   record::StreamTracker tracker;
   record::McapReadResult res;
@@ -331,6 +335,7 @@ void runInspect(InspectOptions& o) {
       t.bytes += m.data.size();
       const wire::TopicParts parts = wire::parseTopic(m.channel->topic);
       if (parts.layer) layers.insert(*parts.layer);
+      if (parts.level) levels.insert(*parts.level);
       if (tracker.feed(m.channel->topic, m.data) && parts.kind == wire::TopicKind::kInfo &&
           infos.size() < 1000) {
         if (Result<wire::StreamInfoData> info = wire::decodeStreamInfo(m.data)) {
@@ -338,6 +343,8 @@ void runInspect(InspectOptions& o) {
                            {"source", info->source},
                            {"light_count", info->lightCount},
                            {"layers", info->layerBoundaries.size()},
+                           {"levels", info->levels.size()},
+                           {"level_weighting", info->levelWeighting},
                            {"method", info->method},
                            {"fps", info->fps}});
         }
@@ -355,6 +362,7 @@ void runInspect(InspectOptions& o) {
       topics[it->second.topic].messages = n;
       const wire::TopicParts parts = wire::parseTopic(it->second.topic);
       if (parts.layer) layers.insert(*parts.layer);
+      if (parts.level) levels.insert(*parts.level);
     }
   }
   // The recorder's own counts (absent when it was killed before closing).
@@ -370,10 +378,14 @@ void runInspect(InspectOptions& o) {
       if (it != recorder->end()) t.bytes = std::strtoull(it->second.c_str(), nullptr, 10);
     }
   }
+  // Frames: layer 0 messages; a take of levels only (or of one level) counts its lowest level
   std::uint64_t frames = 0;
+  const std::optional<int> frameLevel =
+      layers.count(0) || levels.empty() ? std::nullopt : std::optional<int>(*levels.begin());
   for (const auto& [topic, t] : topics) {
     const wire::TopicParts parts = wire::parseTopic(topic);
-    if (parts.layer == 0) frames += t.messages;
+    if ((!frameLevel && parts.layer == 0) || (frameLevel && parts.level == frameLevel))
+      frames += t.messages;
   }
   const double duration = messages > 0 ? static_cast<double>(last - first) * 1e-9 : 0.0;
   j["duration_s"] = duration;
@@ -381,6 +393,7 @@ void runInspect(InspectOptions& o) {
   j["frames"] = frames;
   j["rate_hz"] = duration > 0.0 && frames > 1 ? static_cast<double>(frames - 1) / duration : 0.0;
   j["layers"] = layers.size();
+  j["levels"] = levels.size();
   if (scan) {
     j["sequence_gaps"] = tracker.gaps();
     j["frames_missing"] = tracker.framesLost();
@@ -423,9 +436,10 @@ void runInspect(InspectOptions& o) {
   } else {
     std::printf("%s: %s, %s\n", o.path.c_str(), fmtBytes(reader->fileSize()).c_str(),
                 reader->hasSummary() ? "closed (summary)" : "no summary (unclosed or truncated)");
-    std::printf("duration %.3f s, %llu messages, %llu frames at %.2f Hz, %zu layers\n", duration,
+    std::printf("duration %.3f s, %llu messages, %llu frames at %.2f Hz, %zu layers, %zu levels\n",
+                duration,
                 static_cast<unsigned long long>(messages), static_cast<unsigned long long>(frames),
-                j["rate_hz"].get<double>(), layers.size());
+                j["rate_hz"].get<double>(), layers.size(), levels.size());
     if (scan) {
       std::printf("sequence gaps: %llu (%llu frames missing)\n",
                   static_cast<unsigned long long>(tracker.gaps()),
@@ -472,6 +486,7 @@ struct ExportOptions {
   std::string json;
   std::string stream;  // empty: the take's first stream
   int layers = -1;
+  int level = -1;      // >= 0: light level K of a take with levels
 };
 
 void runExport(ExportOptions& o) {
@@ -488,7 +503,9 @@ void runExport(ExportOptions& o) {
   }
   wire::FrameReceiverOptions ro;
   ro.stream = stream;
-  ro.budget.layers = o.layers >= 0 ? o.layers + 1 : 0;
+  if (o.layers >= 0 && o.level >= 0) throw UserError("give --layers or --level, not both");
+  ro.budget.layers = o.level >= 0 ? o.level + 1 : (o.layers >= 0 ? o.layers + 1 : 0);
+  if (o.level >= 0) ro.budget.weights = wire::StreamWeights::Cells;
   wire::FrameReceiver receiver(ro);
   std::vector<LightFrame> frames;
   const record::McapReadResult res = reader->read([&](const record::McapMessageView& m) {
@@ -540,7 +557,12 @@ void addRecordCommands(CLI::App& app) {
     cmd->add_option("--connect", o->connect, "ZeroMQ endpoint of a server or relay")->required();
     cmd->add_option("-o,--out", o->out, "MCAP file to write")->required();
     cmd->add_option("--stream", o->stream, "Stream id")->capture_default_str();
-    cmd->add_option("--layers", o->layers, "Record layers 0..K only (default: every topic)");
+    CLI::Option* layers =
+        cmd->add_option("--layers", o->layers, "Record layers 0..K only (default: every topic)");
+    cmd->add_option("--level", o->level,
+                    "Record light level K only (a `serve --weights cells` stream; default: every "
+                    "topic)")
+        ->excludes(layers);
     cmd->add_option("--duration", o->durationS, "Stop after this many seconds (0: until SIGINT)")
         ->capture_default_str();
     cmd->add_flag("--no-zstd", o->noZstd, "Store chunks uncompressed");
@@ -585,6 +607,7 @@ void addRecordCommands(CLI::App& app) {
     cmd->add_option("--json", o->json, "Output JSON file ({\"frames\": [...]})")->required();
     cmd->add_option("--stream", o->stream, "Stream id (default: the take's first)");
     cmd->add_option("--layers", o->layers, "Take layers 0..K (default: all)");
+    cmd->add_option("--level", o->level, "Take light level K (a take with levels)");
     cmd->callback([o] { runExport(*o); });
   }
   {

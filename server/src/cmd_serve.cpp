@@ -33,6 +33,7 @@ struct ServeOptions {
   std::string method = "havran";
   std::string pattern = "halton-relaxed";
   std::string filter = "fir";
+  std::string weights = "equal";  // equal: layers; cells: levels; both
   std::string polar = "360x90";
   std::string stream = "default";
   std::uint64_t frames = 0;  // 0: until SIGINT / SIGTERM
@@ -67,6 +68,17 @@ void runServe(ServeOptions& o) {
   so.processing.sample.method = methodFromName(o.method);
   so.processing.sample.pattern = patternFromName(o.pattern);
   so.processing.filter.kind = filterFromName(o.filter, o.fps);
+  // --weights: the equal-power progressive layers, the cell-weighted levels, or both
+  if (o.weights == "both") {
+    so.processing.weighting = Weighting::Cells;
+    so.publishLayers = so.publishLevels = true;
+  } else {
+    Result<Weighting> w = weightingFromName(o.weights);
+    if (!w) throw UserError("--weights: " + w.error() + " or both");
+    so.processing.weighting = w.value();
+    so.publishLayers = w.value() == Weighting::Equal;
+    so.publishLevels = w.value() != Weighting::Equal;
+  }
   so.fps = o.fps;
   so.pace = !isCamera(o.capture.source);
   so.frames = o.frames;
@@ -124,9 +136,12 @@ void runServe(ServeOptions& o) {
     pub.pump(wait);
     watch.check(pub.stats().authRefused);
   });
-  spdlog::info("serving {} on {} ({} lights in {} layers, {} at {:g} fps, filter {} delay {:.1f} ms)",
+  spdlog::info("serving {} on {} ({} lights in {} {}, {} at {:g} fps, filter {} delay {:.1f} ms)",
                info.source, pub.endpoint(), so.processing.sample.count,
                wire::layerBoundaries(so.processing.sample.count).size(),
+               so.publishLayers && so.publishLevels ? "layers and as many cell levels"
+               : so.publishLevels                  ? "cell levels"
+                                                   : "layers",
                methodName(so.processing.sample.method), o.fps, o.filter,
                server.processor().delayMs());
 
@@ -175,6 +190,11 @@ void addServeCommand(CLI::App& app) {
   cmd->add_option("--pattern", o->pattern, "halton | halton-relaxed | sobol")
       ->capture_default_str();
   cmd->add_option("--filter", o->filter, "fir | iir | none")->capture_default_str();
+  cmd->add_option("--weights", o->weights,
+                  "equal: progressive layers of equal-power lights; cells: every level n_k "
+                  "(8, 24, 72, ...) as its own complete cell-weighted list on its own topic; "
+                  "both (studios mixing clients)")
+      ->capture_default_str();
   cmd->add_option("--polar", o->polar, "PolarMap size WxH")->capture_default_str();
   cmd->add_option("--stream", o->stream, "Stream id (topic prefix)")->capture_default_str();
   cmd->add_option("--frames", o->frames, "Stop after this many frames (0: run until SIGINT)")

@@ -140,5 +140,77 @@ TEST(StreamServer, PublisherSendsExactlyWhatAMemorySinkRecords) {
   EXPECT_EQ(pub.stats().dropped, 0u);
 }
 
+// `serve --weights cells`: every level of the shared FrameProcessor's cell-weighted, per-level
+// filtered lists, on its own topic, and a "cells" stage in Stats; `both` adds the layers.
+TEST(StreamServer, WritesTheCellLevelsOfTheSharedFrameProcessor) {
+  constexpr std::uint64_t kFrames = 6;
+  for (const bool both : {false, true}) {
+    capture::CapturePipeline served = openSynth("rotate");
+    wire::MemorySink sink;
+    StreamServerOptions o = serverOptions(kFrames);
+    o.processing.weighting = Weighting::Cells;
+    o.publishLayers = both;
+    o.publishLevels = true;
+    o.statsInterval = 0ms;
+    StreamServer server(served, sink, o);
+    std::atomic<bool> stop{false};
+    ASSERT_TRUE(server.run(stop).ok());
+
+    capture::CapturePipeline direct = openSynth("rotate");
+    FrameProcessorOptions po = o.processing;
+    po.filter.fps = 21.0;
+    po.levels = wire::layerBoundaries(216);
+    FrameProcessor processor(po);
+    const std::vector<std::size_t> ends = wire::layerBoundaries(216);
+    int layerMessages = 0, statsMessages = 0;
+    for (const auto& m : sink.messages) {
+      const wire::TopicParts parts = wire::parseTopic(m.topic);
+      if (parts.kind == wire::TopicKind::kLayer) ++layerMessages;
+      if (parts.kind == wire::TopicKind::kStats) {
+        ++statsMessages;
+        Result<wire::StatsData> st = wire::decodeStats(wire::bytesOf(m.payload));
+        ASSERT_TRUE(st.ok()) << st.error();
+        ASSERT_EQ(st->stages.size(), 6u);
+        EXPECT_EQ(st->stages[3].name, "cells");
+        EXPECT_GT(st->stages[3].medianUs, 0.0);
+        EXPECT_GE(st->stages[3].p99Us, st->stages[3].medianUs);
+        EXPECT_EQ(st->stages.back().name, "frame");
+      }
+    }
+    EXPECT_EQ(layerMessages, both ? static_cast<int>(kFrames * ends.size()) : 0);
+    EXPECT_EQ(statsMessages, static_cast<int>(kFrames));
+    for (std::uint64_t k = 0; k < kFrames; ++k) {
+      std::optional<capture::CapturedFrame> f = direct.next();
+      ASSERT_TRUE(f);
+      const FrameLights& want = processor.process(f->map, f->capture_time_ns);
+      ASSERT_EQ(want.levels.size(), ends.size());
+      for (std::size_t level = 0; level < ends.size(); ++level) {
+        wire::FrameMeta meta;
+        meta.streamId = "cam";
+        meta.sequence = k;
+        Result<wire::EncodedLayer> enc =
+            wire::encodeLevel(want.levels[level].lights, static_cast<int>(level), 216, 0.0f, meta);
+        ASSERT_TRUE(enc.ok()) << enc.error();
+        Result<wire::DecodedLayer> ref = wire::decodeLayer(enc->bytes);
+        ASSERT_TRUE(ref.ok());
+        const std::string topic = wire::topicForLevel("cam", static_cast<int>(level));
+        bool found = false;
+        for (const auto& m : sink.messages) {
+          if (m.topic != topic) continue;
+          Result<wire::DecodedLayer> got = wire::decodeLayer(m.payload);
+          ASSERT_TRUE(got.ok()) << got.error();
+          if (got->meta.sequence != k) continue;
+          found = true;
+          ASSERT_EQ(got->lights.size(), ends[level]);
+          EXPECT_EQ(got->lights.direction, ref->lights.direction) << "frame " << k;
+          EXPECT_EQ(got->lights.rgb, ref->lights.rgb) << "frame " << k;
+          ASSERT_TRUE(got->meta.sh.has_value());
+        }
+        EXPECT_TRUE(found) << "frame " << k << " level " << level;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace ls::stream

@@ -46,9 +46,39 @@ TEST(Topic, MalformedIsOther) {
   }
 }
 
-TEST(Topic, StickyAreInfoAndLayers) {
+TEST(Topic, LevelTopicsCoverExactlyTheirLevel) {
+  EXPECT_EQ(topicForLevel("cam0", 2), "ls1/cam0/level/2/");
+  const std::string one = topicForLevel("s", 1);
+  for (const std::string& t : {topicForLevel("s", 10), topicForLevel("s", 11), topicForLevel("s", 0),
+                               topicForLayer("s", 1), topicForLayer("s", 10), topicForInfo("s")})
+    EXPECT_FALSE(t.starts_with(one)) << t;
+  EXPECT_FALSE(topicForLevel("s", 1).starts_with(topicForLayer("s", 1)));
+  for (int k : {0, 1, 9, 10, 1944}) {
+    const TopicParts p = parseTopic(topicForLevel("studio-a", k));
+    EXPECT_EQ(p.kind, TopicKind::kLevel);
+    EXPECT_EQ(p.stream, "studio-a");
+    EXPECT_FALSE(p.layer.has_value());
+    ASSERT_TRUE(p.level.has_value());
+    EXPECT_EQ(*p.level, k);
+  }
+  for (const char* t : {"ls1/x/level//", "ls1/x/level/-1/", "ls1/x/level/1a/", "ls1/x/levels/1/",
+                        "ls1/x/level/1/2/", "ls1/x/level/99999999999/"}) {
+    const TopicParts p = parseTopic(t);
+    EXPECT_EQ(p.kind, TopicKind::kOther) << t;
+    EXPECT_FALSE(p.level.has_value()) << t;
+  }
+  // A publisher admits level subscriptions as it does layer ones, and nothing else
+  EXPECT_TRUE(subscriptionCanMatch(topicForLevel("s", 12), "s"));
+  EXPECT_TRUE(subscriptionCanMatch("ls1/s/lev", "s"));
+  EXPECT_FALSE(subscriptionCanMatch("ls1/s/level/1x", "s"));
+  EXPECT_FALSE(subscriptionCanMatch("ls1/s/level/123/", "s"));
+  EXPECT_TRUE(subscriptionCanMatchAny(topicForLevel("any.stream", 3)));
+}
+
+TEST(Topic, StickyAreInfoLayersAndLevels) {
   EXPECT_TRUE(isSticky(topicForInfo("s")));
   EXPECT_TRUE(isSticky(topicForLayer("s", 0)));
+  EXPECT_TRUE(isSticky(topicForLevel("s", 3)));
   EXPECT_FALSE(isSticky(topicForHeartbeat("s")));
   EXPECT_FALSE(isSticky(topicForStats("s")));
   EXPECT_FALSE(isSticky("other"));

@@ -76,6 +76,12 @@ const std::optional<wire::StreamInfoData>& StreamClient::info() const {
 const wire::FrameReceiver& StreamClient::receiver() const { return impl_->receiver; }
 std::optional<std::string> StreamClient::takeEvent() { return impl_->receiver.takeEvent(); }
 int StreamClient::layers() const { return impl_->receiver.layers(); }
+int StreamClient::level() const { return impl_->receiver.level(); }
+const std::string& StreamClient::choiceReason() const { return impl_->receiver.choiceReason(); }
+std::optional<wire::StatsData> StreamClient::takeStats() { return impl_->receiver.takeStats(); }
+const std::optional<wire::StatsData>& StreamClient::latestStats() const {
+  return impl_->receiver.lastStats();
+}
 std::uint64_t StreamClient::missedFrames() const {
   return impl_->receiver.stats().missedFrames;  // gaps include frames replaced in the mailbox
 }

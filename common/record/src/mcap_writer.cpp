@@ -62,7 +62,8 @@ const std::string& lightstreamDescriptorSet() {
 
 std::string schemaNameForTopic(std::string_view topic) {
   switch (wire::parseTopic(topic).kind) {
-    case wire::TopicKind::kLayer: return "lightstream.v1.LightFrame";
+    case wire::TopicKind::kLayer:
+    case wire::TopicKind::kLevel: return "lightstream.v1.LightFrame";
     case wire::TopicKind::kInfo: return "lightstream.v1.StreamInfo";
     case wire::TopicKind::kHeartbeat: return "lightstream.v1.Heartbeat";
     case wire::TopicKind::kStats: return "lightstream.v1.Stats";
@@ -125,6 +126,7 @@ std::optional<std::uint64_t> payloadTimeNs(std::string_view topic,
   // field 5 of their message.
   switch (wire::parseTopic(topic).kind) {
     case wire::TopicKind::kLayer:
+    case wire::TopicKind::kLevel:
     case wire::TopicKind::kHeartbeat:
     case wire::TopicKind::kStats: {
       std::optional<std::uint64_t> t = varintField(payload, 5);
@@ -229,7 +231,17 @@ std::optional<std::string> StreamTracker::feed(std::string_view topic,
                                                std::span<const std::uint8_t> payload) {
   const wire::TopicParts parts = wire::parseTopic(topic);
   if (parts.kind == wire::TopicKind::kInfo) {
-    const std::string_view bytes(reinterpret_cast<const char*>(payload.data()), payload.size());
+    // The levels' error estimates change from one repeat of StreamInfo to the next (1.2): they
+    // describe recent frames, not the stream, and are left out of the comparison
+    std::string canonical;
+    if (Result<wire::StreamInfoData> info = wire::decodeStreamInfo(payload);
+        info && !info->levels.empty()) {
+      info->levelError.clear();
+      canonical = wire::encodeStreamInfo(info.value());
+    } else {
+      canonical.assign(reinterpret_cast<const char*>(payload.data()), payload.size());
+    }
+    const std::string_view bytes = canonical;
     auto it = lastInfo_.find(parts.stream);
     std::string reason;
     if (it == lastInfo_.end()) {
@@ -244,11 +256,17 @@ std::optional<std::string> StreamTracker::feed(std::string_view topic,
     ++segments_;
     return reason;
   }
-  if (parts.kind != wire::TopicKind::kLayer || parts.layer != 0) return std::nullopt;
+  // Frames are counted on layer 0, or on the first level message of a frame that no layer 0
+  // announced (a stream of levels only, or a take of one level; a stream of both writes layer 0
+  // before the levels, and every level of a frame carries the frame's sequence)
+  const bool layer0 = parts.kind == wire::TopicKind::kLayer && parts.layer == 0;
+  const bool level = parts.kind == wire::TopicKind::kLevel;
+  if (!layer0 && !level) return std::nullopt;
   const std::optional<std::uint64_t> seq = varintField(payload, 4);
   if (!seq) return std::nullopt;
-  ++frames_;
   auto it = lastSequence_.find(parts.stream);
+  if (level && it != lastSequence_.end() && *seq == it->second) return std::nullopt;
+  ++frames_;
   if (it == lastSequence_.end()) {
     lastSequence_.emplace(parts.stream, *seq);
   } else if (*seq > it->second) {
@@ -283,6 +301,7 @@ void McapWriter::trackStream(std::string_view topic, std::span<const std::uint8_
     if (Result<wire::StreamInfoData> info = wire::decodeStreamInfo(payload)) {
       m["light_count"] = std::to_string(info->lightCount);
       m["layers"] = std::to_string(info->layerBoundaries.size());
+      m["levels"] = std::to_string(info->levels.size());
       m["method"] = info->method;
       m["source"] = info->source;
       m["fps"] = std::to_string(info->fps);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include <glm/geometric.hpp>
@@ -145,14 +146,35 @@ std::vector<float> layerErrors(const LightSet& lights) {
   return errors;
 }
 
-Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const FrameMeta& meta) {
+namespace {
+
+// A list packed once: the per-light codes and the message fields every layer (or the level)
+// of it shares.
+struct Packed {
+  bool equal = true;
+  std::size_t bpl = kBytesPerLightEqual;
+  std::string bytes;
+  pb::LightFrame msg;  // every shared field set; layer, counts, lights, errors not yet
+};
+
+void setSh(pb::LightFrame& msg, const std::optional<ShCoefficients>& sh) {
+  if (!sh) return;
+  const ShHalves h = shEncode(*sh);
+  std::string bytes;
+  bytes.reserve(kShBytes);
+  for (const std::uint16_t v : h.half) writeU16(bytes, v);
+  msg.set_sh_half(std::move(bytes));
+  msg.set_sh_scale(h.scale);
+}
+
+Result<Packed> pack(const LightSet& lights, const FrameMeta& meta, const char* what) {
   if (!validStreamId(meta.streamId))
-    return Error{"encodeFrame: invalid stream id '" + meta.streamId + "'"};
+    return Error{std::string(what) + ": invalid stream id '" + meta.streamId + "'"};
   if (lights.size() > kMaxLightCount)
-    return Error{"encodeFrame: " + std::to_string(lights.size()) + " lights (at most " +
+    return Error{std::string(what) + ": " + std::to_string(lights.size()) + " lights (at most " +
                  std::to_string(kMaxLightCount) + ")"};
   if (!printableName(meta.filter))
-    return Error{"encodeFrame: filter name too long or not printable ASCII"};
+    return Error{std::string(what) + ": filter name too long or not printable ASCII"};
   const std::size_t n = lights.size();
 
   // Totals and luminance spread decide the encoding
@@ -168,7 +190,7 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
     yMax = std::max(yMax, y);
   }
   for (int k = 0; k < 3; ++k)
-    if (total[k] > kMaxTotal) return Error{"encodeFrame: total power too large"};
+    if (total[k] > kMaxTotal) return Error{std::string(what) + ": total power too large"};
   // The total travels as float: everything the decoder derives from it uses the float value
   total = glm::dvec3(glm::vec3(total));
   const double yTotal = luminance(total.x, total.y, total.z);
@@ -197,9 +219,11 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
   q.g = {std::max(0.0f, floatDown(lo.y)), std::min(1.0f, floatUp(hi.y))};
 
   // Pack every light
-  const std::size_t bpl = bytesPerLight(equal);
-  std::string packed;
-  packed.reserve(n * bpl);
+  Packed out;
+  out.equal = equal;
+  out.bpl = bytesPerLight(equal);
+  std::string& packed = out.bytes;
+  packed.reserve(n * out.bpl);
   for (std::size_t i = 0; i < n; ++i) {
     const OctCode oc = octEncode(lights.direction[i]);
     writeU16(packed, oc.u);
@@ -213,18 +237,14 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
   // Channel scale: the decoded whole list sums to the transmitted total
   glm::dvec3 decodedSum(0.0);
   const auto* bytes = reinterpret_cast<const std::uint8_t*>(packed.data());
-  for (std::size_t i = 0; i < n; ++i) decodedSum += dequantColour(bytes + i * bpl, i, q);
+  for (std::size_t i = 0; i < n; ++i) decodedSum += dequantColour(bytes + i * out.bpl, i, q);
   glm::vec3 scale(1.0f);
   for (int k = 0; k < 3; ++k)
     if (decodedSum[k] > 0.0 && total[k] > 0.0)
       scale[k] = static_cast<float>(
           std::clamp(total[k] / decodedSum[k], kMinChannelScale, kMaxChannelScale));
 
-  const std::vector<std::size_t> ends = layerBoundaries(n);
-  const std::vector<float> errors = layerErrors(lights);
-  std::vector<EncodedLayer> out;
-  out.reserve(ends.size());
-  pb::LightFrame msg;
+  pb::LightFrame& msg = out.msg;
   msg.set_schema_major(kSchemaMajor);
   msg.set_schema_minor(kSchemaMinor);
   msg.set_stream_id(meta.streamId);
@@ -233,30 +253,47 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
   msg.set_publish_time_ns(meta.publishTimeNs);
   for (int k = 0; k < 3; ++k) msg.add_total_rgb(static_cast<float>(total[k]));
   msg.set_light_count(static_cast<std::uint32_t>(n));
-  msg.set_layer_count(static_cast<std::uint32_t>(ends.size()));
   msg.set_encoding(equal ? pb::LIGHT_ENCODING_OCT16_CHROMA8
                          : pb::LIGHT_ENCODING_OCT16_CHROMA8_LOGLUM16);
   for (const float v : {q.r.lo, q.r.hi, q.g.lo, q.g.hi}) msg.add_chroma_bounds(v);
   for (int k = 0; k < 3; ++k) msg.add_channel_scale(scale[k]);
   msg.set_max_luminance(equal ? 0.0f : static_cast<float>(q.yMax));
+  return out;
+}
+
+}  // namespace
+
+Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const FrameMeta& meta) {
+  Result<Packed> packedOr = pack(lights, meta, "encodeFrame");
+  if (!packedOr) return Error{packedOr.error()};
+  Packed& p = packedOr.value();
+  const std::vector<std::size_t> ends = layerBoundaries(lights.size());
+  const std::vector<float> errors = layerErrors(lights);
+  std::vector<EncodedLayer> out;
+  out.reserve(ends.size());
+  pb::LightFrame& msg = p.msg;
+  msg.set_layer_count(static_cast<std::uint32_t>(ends.size()));
   std::size_t first = 0;
   for (std::size_t l = 0; l < ends.size(); ++l) {
     msg.set_layer(static_cast<std::uint32_t>(l));
     msg.set_first_light(static_cast<std::uint32_t>(first));
     msg.set_layer_light_count(static_cast<std::uint32_t>(ends[l] - first));
-    msg.set_lights(packed.substr(first * bpl, (ends[l] - first) * bpl));
+    msg.set_lights(p.bytes.substr(first * p.bpl, (ends[l] - first) * p.bpl));
     // Frame-wide fields a subscriber needs once, in layer 0 only (without layer 0 no later
-    // layer is usable): the frame rate, the filter and the layer errors
+    // layer is usable): the frame rate, the filter, the layer errors and the SH ambient
     if (l == 0) {
       msg.set_fps(meta.fps);
       msg.set_filter(meta.filter);
       msg.set_filter_delay_ms(meta.filterDelayMs);
       for (const float e : errors) msg.add_layer_error(e);
+      setSh(msg, meta.sh);
     } else if (l == 1) {
       msg.clear_fps();
       msg.clear_filter();
       msg.clear_filter_delay_ms();
       msg.clear_layer_error();
+      msg.clear_sh_half();
+      msg.clear_sh_scale();
     }
     EncodedLayer layer;
     layer.layer = static_cast<int>(l);
@@ -266,6 +303,65 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
     first = ends[l];
   }
   return out;
+}
+
+Result<EncodedLayer> encodeLevel(const LightSet& lights, int level, std::size_t streamLightCount,
+                                 float error, const FrameMeta& meta) {
+  if (streamLightCount > kMaxLightCount)
+    return Error{"encodeLevel: stream of " + std::to_string(streamLightCount) +
+                 " lights (at most " + std::to_string(kMaxLightCount) + ")"};
+  const std::vector<std::size_t> ends = layerBoundaries(streamLightCount);
+  if (level < 0 || static_cast<std::size_t>(level) >= ends.size() ||
+      ends[static_cast<std::size_t>(level)] != lights.size())
+    return Error{"encodeLevel: level " + std::to_string(level) + " of " +
+                 std::to_string(lights.size()) + " lights does not fit a stream of " +
+                 std::to_string(streamLightCount) + " lights"};
+  Result<Packed> packedOr = pack(lights, meta, "encodeLevel");
+  if (!packedOr) return Error{packedOr.error()};
+  pb::LightFrame& msg = packedOr->msg;
+  msg.set_list(pb::LIGHT_LIST_LEVEL);
+  msg.set_stream_light_count(static_cast<std::uint32_t>(streamLightCount));
+  msg.set_layer(static_cast<std::uint32_t>(level));
+  msg.set_layer_count(static_cast<std::uint32_t>(ends.size()));
+  msg.set_first_light(0);
+  msg.set_layer_light_count(static_cast<std::uint32_t>(lights.size()));
+  msg.set_lights(std::move(packedOr->bytes));
+  msg.set_fps(meta.fps);
+  msg.set_filter(meta.filter);
+  msg.set_filter_delay_ms(meta.filterDelayMs);
+  msg.add_layer_error(std::isfinite(error) && error >= 0.0f ? error : 0.0f);
+  setSh(msg, meta.sh);
+  EncodedLayer out;
+  out.layer = level;
+  out.level = true;
+  out.topic = topicForLevel(meta.streamId, level);
+  out.bytes = msg.SerializeAsString();
+  return out;
+}
+
+std::vector<float> levelErrors(const std::vector<const LightSet*>& levels) {
+  std::vector<float> errors;
+  if (levels.empty()) return errors;
+  const std::vector<glm::dvec3>& normals = errorNormals();
+  // E(n) = Sum rgb_i max(0, n.d_i), on luminance
+  const auto irradiance = [&](const LightSet& l) {
+    std::vector<glm::dvec3> e(normals.size(), glm::dvec3(0.0));
+    for (std::size_t i = 0; i < l.size(); ++i) {
+      const glm::dvec3 d(l.direction[i]);
+      const glm::dvec3 c = sanitizedRgb(l.rgb[i]);
+      const double y = luminance(c.x, c.y, c.z);
+      for (std::size_t k = 0; k < normals.size(); ++k)
+        e[k].x += y * std::max(0.0, glm::dot(normals[k], d));
+    }
+    for (glm::dvec3& v : e) v = glm::dvec3(v.x);
+    return e;
+  };
+  const std::vector<glm::dvec3> full = irradiance(*levels.back());
+  for (std::size_t l = 0; l < levels.size(); ++l) {
+    const double err = l + 1 == levels.size() ? 0.0 : relativeRmse(irradiance(*levels[l]), full);
+    errors.push_back(std::isfinite(err) ? static_cast<float>(err) : 0.0f);
+  }
+  return errors;
 }
 
 Result<DecodedLayer> decodeLayer(std::string_view bytes) {
@@ -287,22 +383,37 @@ Result<DecodedLayer> decodeLayer(std::span<const std::uint8_t> bytes) {
   if (!equal && msg.encoding() != pb::LIGHT_ENCODING_OCT16_CHROMA8_LOGLUM16)
     return fail("unknown light encoding " + std::to_string(msg.encoding()));
 
-  // Counts and indices against the layer boundaries of N
+  if (msg.list() != pb::LIGHT_LIST_LAYER && msg.list() != pb::LIGHT_LIST_LEVEL)
+    return fail("unknown list kind " + std::to_string(msg.list()));
+  const bool isLevel = msg.list() == pb::LIGHT_LIST_LEVEL;
+
+  // Counts and indices against the layer boundaries of N (a level: of the stream's N)
   const std::size_t n = msg.light_count();
   if (n > kMaxLightCount)
     return fail("light count " + std::to_string(n) + " above the limit of " +
                 std::to_string(kMaxLightCount));
-  const std::vector<std::size_t> ends = layerBoundaries(n);
+  const std::size_t streamN = isLevel ? msg.stream_light_count() : n;
+  if (!isLevel && msg.stream_light_count() != 0) return fail("stream light count in a layer");
+  if (streamN > kMaxLightCount)
+    return fail("stream light count " + std::to_string(streamN) + " above the limit of " +
+                std::to_string(kMaxLightCount));
+  const std::vector<std::size_t> ends = layerBoundaries(streamN);
+  const char* unit = isLevel ? "level" : "layer";
   if (msg.layer_count() != ends.size())
-    return fail("layer count " + std::to_string(msg.layer_count()) + ", expected " +
-                std::to_string(ends.size()) + " for " + std::to_string(n) + " lights");
+    return fail(std::string(unit) + " count " + std::to_string(msg.layer_count()) +
+                ", expected " + std::to_string(ends.size()) + " for " + std::to_string(streamN) +
+                " lights");
   if (msg.layer() >= ends.size())
-    return fail("layer " + std::to_string(msg.layer()) + " of " + std::to_string(ends.size()));
+    return fail(std::string(unit) + " " + std::to_string(msg.layer()) + " of " +
+                std::to_string(ends.size()));
   const std::size_t layer = msg.layer();
-  const std::size_t first = layer == 0 ? 0 : ends[layer - 1];
+  const std::size_t first = layer == 0 || isLevel ? 0 : ends[layer - 1];
   const std::size_t count = ends[layer] - first;
+  if (isLevel && n != count)
+    return fail("level " + std::to_string(layer) + " of " + std::to_string(n) +
+                " lights, expected " + std::to_string(count));
   if (msg.first_light() != first || msg.layer_light_count() != count)
-    return fail("layer " + std::to_string(layer) + " holds lights [" +
+    return fail(std::string(unit) + " " + std::to_string(layer) + " holds lights [" +
                 std::to_string(msg.first_light()) + ", +" +
                 std::to_string(msg.layer_light_count()) + "), expected [" +
                 std::to_string(first) + ", +" + std::to_string(count) + ")");
@@ -340,10 +451,25 @@ Result<DecodedLayer> decodeLayer(std::span<const std::uint8_t> bytes) {
   if (!equal && !(finiteNonNegative(yMax) && yMax <= kMaxTotal))
     return fail("max luminance not finite and >= 0");
   const auto errorCount = static_cast<std::size_t>(msg.layer_error_size());
-  if (errorCount != ends.size() && !(layer > 0 && errorCount == 0))
+  if (isLevel && errorCount > 1) return fail("layer_error of a level holds one value");
+  if (!isLevel && errorCount != ends.size() && !(layer > 0 && errorCount == 0))
     return fail("layer_error needs one value per layer (optional after layer 0)");
   for (const float e : msg.layer_error())
     if (!finiteNonNegative(e)) return fail("layer error not finite and >= 0");
+  // SH ambient: absent, or 27 finite halves and a power-of-two scale, in layer 0 or a level
+  std::optional<ShCoefficients> sh;
+  if (!msg.sh_half().empty() || msg.sh_scale() != 0.0f) {
+    if (!isLevel && layer != 0) return fail("SH ambient outside layer 0");
+    if (msg.sh_half().size() != kShBytes)
+      return fail("sh_half of " + std::to_string(msg.sh_half().size()) + " bytes, expected " +
+                  std::to_string(kShBytes));
+    ShHalves h;
+    const auto* sp = reinterpret_cast<const std::uint8_t*>(msg.sh_half().data());
+    for (std::size_t k = 0; k < kShValues; ++k) h.half[k] = readU16(sp + 2 * k);
+    h.scale = msg.sh_scale();
+    sh = shDecode(h);
+    if (!sh) return fail("SH ambient not finite (or its scale not a power of two)");
+  }
 
   q.equal = equal;
   q.r = {msg.chroma_bounds(0), msg.chroma_bounds(1)};
@@ -367,6 +493,9 @@ Result<DecodedLayer> decodeLayer(std::span<const std::uint8_t> bytes) {
   out.firstLight = first;
   out.totalRgb = total;
   out.layerError.assign(msg.layer_error().begin(), msg.layer_error().end());
+  out.isLevel = isLevel;
+  out.streamLightCount = isLevel ? streamN : 0;
+  out.meta.sh = sh;
 
   // Lights: direction codes in range, values finite
   const auto* p = reinterpret_cast<const std::uint8_t*>(msg.lights().data());
@@ -401,6 +530,9 @@ std::string encodeStreamInfo(const StreamInfoData& info) {
   msg.set_fps(info.fps);
   msg.set_filter(info.filter);
   msg.set_wall_clock_offset_ns(info.wallClockOffsetNs);
+  for (const std::size_t c : info.levels) msg.add_level_counts(static_cast<std::uint32_t>(c));
+  for (const float e : info.levelError) msg.add_level_error(e);
+  msg.set_level_weighting(info.levelWeighting);
   return msg.SerializeAsString();
 }
 
@@ -416,7 +548,7 @@ Result<StreamInfoData> decodeStreamInfo(std::span<const std::uint8_t> bytes) {
     return Error{"StreamInfo: polar size above 65536"};
   if (!std::isfinite(msg.fps()) || msg.fps() < 0.0f) return Error{"StreamInfo: fps not finite"};
   for (const std::string* text : {&msg.source(), &msg.calibration(), &msg.pattern(), &msg.method(),
-                                  &msg.server_version(), &msg.filter()})
+                                  &msg.server_version(), &msg.filter(), &msg.level_weighting()})
     if (!plainText(*text)) return Error{"StreamInfo: text field too long or with control characters"};
   StreamInfoData info;
   info.streamId = msg.stream_id();
@@ -428,8 +560,22 @@ Result<StreamInfoData> decodeStreamInfo(std::span<const std::uint8_t> bytes) {
   info.method = msg.method();
   info.lightCount = msg.light_count();
   info.layerBoundaries.assign(msg.layer_boundaries().begin(), msg.layer_boundaries().end());
-  if (info.layerBoundaries != layerBoundaries(info.lightCount))
+  // Layers, levels or both (1.1 streams: layers only), each cut at layerBoundaries(N)
+  const std::vector<std::size_t> ends = layerBoundaries(info.lightCount);
+  info.levels.assign(msg.level_counts().begin(), msg.level_counts().end());
+  if (!info.layerBoundaries.empty() && info.layerBoundaries != ends)
     return Error{"StreamInfo: layer boundaries do not match the light count"};
+  if (!info.levels.empty() && info.levels != ends)
+    return Error{"StreamInfo: level light counts do not match the light count"};
+  if (info.layerBoundaries.empty() && info.levels.empty())
+    return Error{"StreamInfo: neither layers nor levels"};
+  if (msg.level_error_size() != 0 &&
+      static_cast<std::size_t>(msg.level_error_size()) != info.levels.size())
+    return Error{"StreamInfo: level_error needs one value per level"};
+  for (const float e : msg.level_error())
+    if (!finiteNonNegative(e)) return Error{"StreamInfo: level error not finite and >= 0"};
+  info.levelError.assign(msg.level_error().begin(), msg.level_error().end());
+  info.levelWeighting = msg.level_weighting();
   info.serverVersion = msg.server_version();
   info.fps = msg.fps();
   info.filter = msg.filter();
@@ -480,6 +626,29 @@ std::string encodeStats(const StatsData& stats) {
     t->set_p99_us(st.p99Us);
   }
   return msg.SerializeAsString();
+}
+
+std::string describeStats(const StatsData& s) {
+  char head[256];
+  std::snprintf(head, sizeof head,
+                "seq %llu fps %.1f (%llu frames), published %llu, skipped %llu, dropped %llu, "
+                "%llu bytes, refused: %llu CURVE %llu subscriptions; frame %.0f us",
+                static_cast<unsigned long long>(s.sequence), static_cast<double>(s.fps),
+                static_cast<unsigned long long>(s.windowFrames),
+                static_cast<unsigned long long>(s.framesPublished),
+                static_cast<unsigned long long>(s.framesSkipped),
+                static_cast<unsigned long long>(s.messagesDropped),
+                static_cast<unsigned long long>(s.bytesPublished),
+                static_cast<unsigned long long>(s.authRefused),
+                static_cast<unsigned long long>(s.subscriptionsRefused), s.frameTimeUs);
+  std::string out = head;
+  if (!s.stages.empty()) out += "; median/p99 us:";
+  for (std::size_t k = 0; k < s.stages.size(); ++k) {
+    char stage[64];
+    std::snprintf(stage, sizeof stage, " %.0f/%.0f", s.stages[k].medianUs, s.stages[k].p99Us);
+    out += (k > 0 ? ", " : " ") + s.stages[k].name + stage;
+  }
+  return out;
 }
 
 Result<StatsData> decodeStats(std::span<const std::uint8_t> bytes) {

@@ -10,8 +10,11 @@
 namespace ls::wire {
 namespace {
 
+// The same stream and description; the levels' error estimates change from frame to frame and
+// do not count.
 bool sameStream(const StreamInfoData& a, const StreamInfoData& b) {
   return a.lightCount == b.lightCount && a.layerBoundaries == b.layerBoundaries &&
+         a.levels == b.levels && a.levelWeighting == b.levelWeighting &&
          a.method == b.method && a.pattern == b.pattern && a.filter == b.filter &&
          a.fps == b.fps && a.polarWidth == b.polarWidth && a.polarHeight == b.polarHeight &&
          a.source == b.source && a.calibration == b.calibration &&
@@ -19,8 +22,13 @@ bool sameStream(const StreamInfoData& a, const StreamInfoData& b) {
 }
 
 std::string describeInfo(const StreamInfoData& i) {
-  std::string s = std::to_string(i.lightCount) + " lights in " +
-                  std::to_string(i.layerBoundaries.size()) + " layers, " + i.method;
+  std::string s = std::to_string(i.lightCount) + " lights in ";
+  if (!i.layerBoundaries.empty()) s += std::to_string(i.layerBoundaries.size()) + " layers";
+  if (!i.layerBoundaries.empty() && !i.levels.empty()) s += " and ";
+  if (!i.levels.empty())
+    s += std::to_string(i.levels.size()) + " " +
+         (i.levelWeighting.empty() ? std::string() : i.levelWeighting + " ") + "levels";
+  s += ", " + i.method;
   if (!i.pattern.empty()) s += "/" + i.pattern;
   char fps[32];
   std::snprintf(fps, sizeof fps, "%g", static_cast<double>(i.fps));
@@ -34,6 +42,10 @@ RejectReason decodeFailure(const std::string& error) {
 }
 
 }  // namespace
+
+const char* streamWeightsName(StreamWeights w) {
+  return w == StreamWeights::Cells ? "cells" : "equal";
+}
 
 const char* rejectReasonName(RejectReason r) {
   switch (r) {
@@ -92,6 +104,16 @@ double FrameReceiver::estimateBytesPerSecond(const StreamInfoData& info, int lay
   return perFrame * static_cast<double>(info.fps);
 }
 
+double FrameReceiver::estimateLevelBytesPerSecond(const StreamInfoData& info, int level) {
+  // One message: the level's packed lights (8 bytes each when cell-weighted, 6 when equal)
+  // plus a header, SH and topic of ~200 bytes.
+  if (level < 0 || static_cast<std::size_t>(level) >= info.levels.size()) return 0.0;
+  const double bpl = static_cast<double>(info.levelWeighting == "equal" ? kBytesPerLightEqual
+                                                                        : kBytesPerLightUnequal);
+  const double lights = static_cast<double>(info.levels[static_cast<std::size_t>(level)]);
+  return (lights * bpl + 200.0) * static_cast<double>(info.fps);
+}
+
 void FrameReceiver::feed(std::string_view topic, std::span<const std::uint8_t> payload,
                          std::uint64_t receiveNs) {
   ++counters_.messages;
@@ -115,6 +137,9 @@ void FrameReceiver::feed(std::string_view topic, std::span<const std::uint8_t> p
     case TopicKind::kLayer:
       onLayer(*parts.layer, payload, receiveNs);
       return;
+    case TopicKind::kLevel:
+      onLevel(*parts.level, payload, receiveNs);
+      return;
     case TopicKind::kHeartbeat: {
       Result<HeartbeatData> hb = decodeHeartbeat(payload);
       if (!hb) return reject(decodeFailure(hb.error()));
@@ -128,6 +153,7 @@ void FrameReceiver::feed(std::string_view topic, std::span<const std::uint8_t> p
       if (!st) return reject(decodeFailure(st.error()));
       if (st->streamId != options_.stream) return reject(RejectReason::kWrongStream);
       stats_ = std::move(st.value());
+      statsFresh_ = true;
       ++counters_.stats;
       return;
     }
@@ -147,7 +173,16 @@ void FrameReceiver::onInfo(std::span<const std::uint8_t> payload) {
     choose();
     return;
   }
-  if (sameStream(*info_, decoded.value())) return;  // the periodic repeat
+  if (sameStream(*info_, decoded.value())) {
+    // The periodic repeat, with the levels' latest error estimates: a target error re-chooses
+    const bool errorsChanged = info_->levelError != decoded->levelError;
+    info_->levelError = std::move(decoded->levelError);
+    if (errorsChanged && level_ >= 0 && options_.budget.targetError > 0.0 &&
+        options_.budget.lights == 0 && options_.budget.layers == 0 &&
+        !(options_.budget.bytesPerSecond > 0.0))
+      chooseLevel();
+    return;
+  }
   info_ = std::move(decoded.value());
   newSegment("new stream info: " + describeInfo(*info_));
   choose();
@@ -171,21 +206,80 @@ constexpr double kPowerTolerance = 0.01;
 
 }  // namespace
 
+bool FrameReceiver::admitSequence(std::uint64_t seq, std::uint64_t receiveNs) {
+  if (lastSequence_ && seq > *lastSequence_ &&
+      seq - *lastSequence_ >
+          allowedAdvance(info_->fps, receiveNs - std::min(receiveNs, lastSequenceNs_))) {
+    reject(RejectReason::kSequenceJump);
+    return false;
+  }
+  return true;
+}
+
+void FrameReceiver::onLevel(int topicLevel, std::span<const std::uint8_t> payload,
+                            std::uint64_t receiveNs) {
+  Result<DecodedLayer> level = decodeLayer(payload);
+  if (!level) return reject(decodeFailure(level.error()));
+  if (level->meta.streamId != options_.stream) return reject(RejectReason::kWrongStream);
+  if (!level->isLevel || level->layer != topicLevel) return reject(RejectReason::kWrongLayer);
+  if (!info_) return reject(RejectReason::kNoInfo);
+  // A level of another stream light count than StreamInfo's (a restarted server), or of a
+  // stream that announced no levels
+  if (info_->levels.empty() || level->streamLightCount != info_->lightCount)
+    return reject(RejectReason::kInconsistent);
+  // A level not taken (a subscription being changed): nothing to do with it
+  if (topicLevel != level_) return;
+  const std::uint64_t seq = level->meta.sequence;
+  if (!admitSequence(seq, receiveNs)) return;
+  if (lastTaken_ && seq <= *lastTaken_) {
+    if (*lastTaken_ - seq < 2) return reject(RejectReason::kStale);
+    newSegment("sequence went back from " + std::to_string(*lastTaken_) + " to " +
+               std::to_string(seq) + " (restarted stream)");
+  }
+  if (pending_ && pending_->meta.sequence >= seq)
+    return reject(pending_->meta.sequence == seq ? RejectReason::kDuplicate
+                                                 : RejectReason::kStale);
+  if (!lastSequence_ || seq >= *lastSequence_) {
+    lastSequence_ = seq;
+    lastSequenceNs_ = receiveNs;
+  }
+  for (const glm::vec3& c : level->lights.rgb)
+    if (!std::isfinite(c.x) || !std::isfinite(c.y) || !std::isfinite(c.z))
+      return reject(RejectReason::kNotFinite);
+  // A level carries its own total: its decoded lights cannot carry more
+  const double totalY = luminance(level->totalRgb);
+  const double levelY = luminance(level->lights.totalRgb());
+  if (!std::isfinite(levelY) || levelY > totalY * (1.0 + kPowerTolerance) + 1e-30)
+    return reject(RejectReason::kPowerMismatch);
+  if (pending_) ++counters_.replaced;
+  ReceivedFrame out;
+  out.meta = std::move(level->meta);
+  out.lightCount = level->lightCount;
+  out.layers = 0;
+  out.level = topicLevel;
+  out.estimatedError = level->layerError.empty() ? 0.0f : level->layerError.front();
+  out.segment = segment_;
+  out.lights = std::move(level->lights);
+  pending_ = std::move(out);
+}
+
 void FrameReceiver::onLayer(int topicLayer, std::span<const std::uint8_t> payload,
                             std::uint64_t receiveNs) {
   Result<DecodedLayer> layer = decodeLayer(payload);
   if (!layer) return reject(decodeFailure(layer.error()));
   if (layer->meta.streamId != options_.stream) return reject(RejectReason::kWrongStream);
-  if (layer->layer != topicLayer) return reject(RejectReason::kWrongLayer);
+  if (layer->isLevel || layer->layer != topicLayer) return reject(RejectReason::kWrongLayer);
   if (!info_) return reject(RejectReason::kNoInfo);
   // A frame of another light count than StreamInfo's: a restarted server whose new StreamInfo
   // has not arrived yet (it comes from the cache on reconnection, and every second).
-  if (layer->lightCount != info_->lightCount) return reject(RejectReason::kInconsistent);
+  if (layer->lightCount != info_->lightCount || info_->layerBoundaries.empty())
+    return reject(RejectReason::kInconsistent);
   const std::uint64_t seq = layer->meta.sequence;
-  if (lastSequence_ && seq > *lastSequence_ &&
-      seq - *lastSequence_ >
-          allowedAdvance(info_->fps, receiveNs - std::min(receiveNs, lastSequenceNs_)))
-    return reject(RejectReason::kSequenceJump);
+  if (!admitSequence(seq, receiveNs)) return;
+  if (topicLayer == 0 && level_ < 0 && options_.budget.targetError > 0.0 &&
+      options_.budget.lights == 0 && options_.budget.layers == 0 &&
+      !(options_.budget.bytesPerSecond > 0.0))
+    retargetLayers(layer->layerError, receiveNs);
   // An incomplete frame held under a sequence far ahead of this one (the first layer of a
   // segment carried an absurd number): drop it, so it cannot hold back the stream behind it.
   if (const std::optional<std::uint64_t> held = assembler_.sequence();
@@ -280,27 +374,149 @@ void FrameReceiver::newSegment(std::string why) {
 
 void FrameReceiver::setLayers(int layers) {
   layers_ = layers;
+  level_ = -1;
   topics_ = {infoTopic_, heartbeatTopic_, statsTopic_};
   for (int k = 0; k < layers_; ++k) topics_.push_back(topicForLayer(options_.stream, k));
 }
 
+void FrameReceiver::setLevel(int level) {
+  if (level != level_) pending_.reset();  // a frame of the other level is not handed out
+  layers_ = 0;
+  level_ = level;
+  topics_ = {infoTopic_, heartbeatTopic_, statsTopic_, topicForLevel(options_.stream, level)};
+  keep_ = info_->levels[static_cast<std::size_t>(level)];
+}
+
+namespace {
+
+std::string formatError(double e) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", e);
+  return buf;
+}
+
+}  // namespace
+
+void FrameReceiver::chooseLevel() {
+  const std::vector<std::size_t>& n = info_->levels;
+  const int count = static_cast<int>(n.size());
+  const ReceiverBudget& want = options_.budget;
+  int level = count - 1;
+  std::string why = "every light the stream has";
+  if (want.lights > 0) {
+    level = 0;
+    while (level + 1 < count && n[static_cast<std::size_t>(level + 1)] <= want.lights) ++level;
+    why = n[static_cast<std::size_t>(level)] <= want.lights
+              ? "the largest level within " + std::to_string(want.lights) + " lights"
+              : "the smallest level (more than " + std::to_string(want.lights) + " lights)";
+  } else if (want.layers > 0) {
+    level = std::min(want.layers, count) - 1;
+    why = "level " + std::to_string(want.layers - 1) + " asked for";
+  } else if (want.bytesPerSecond > 0.0) {
+    level = 0;  // at least the smallest level, whatever the budget
+    while (level + 1 < count &&
+           estimateLevelBytesPerSecond(*info_, level + 1) <= want.bytesPerSecond)
+      ++level;
+    why = "estimated " + formatError(estimateLevelBytesPerSecond(*info_, level)) +
+          " bytes/s within " + formatError(want.bytesPerSecond);
+  } else if (want.targetError > 0.0) {
+    const std::vector<float>& e = info_->levelError;
+    if (e.size() != n.size()) {
+      why = "the largest level until the server's error estimates arrive";
+    } else {
+      level = 0;
+      while (level + 1 < count && e[static_cast<std::size_t>(level)] > want.targetError) ++level;
+      const double got = e[static_cast<std::size_t>(level)];
+      why = "estimated error " + formatError(got) + (got <= want.targetError ? " <= " : " > ") +
+            "target " + formatError(want.targetError) +
+            (got <= want.targetError ? ", the smallest level that reaches it"
+                                     : " (no level reaches it: the largest)");
+    }
+  }
+  setLevel(level);
+  reason_ = "level " + std::to_string(level) + " (" +
+            std::to_string(n[static_cast<std::size_t>(level)]) + " " +
+            (info_->levelWeighting.empty() ? std::string() : info_->levelWeighting + " ") +
+            "lights): " + why;
+}
+
 void FrameReceiver::choose() {
+  const ReceiverBudget& want = options_.budget;
+  const bool haveLayers = !info_->layerBoundaries.empty();
+  const bool haveLevels = !info_->levels.empty();
+  std::string note;
+  if (haveLevels && (want.weights == StreamWeights::Cells || !haveLayers)) {
+    chooseLevel();
+    if (want.weights != StreamWeights::Cells)
+      reason_ += " (the stream has levels only)";
+    return;
+  }
+  if (want.weights == StreamWeights::Cells) note = " (the stream has no levels)";
   const auto& b = info_->layerBoundaries;
   const int count = static_cast<int>(b.size());
-  const ReceiverBudget& want = options_.budget;
   int layers = count;
+  std::string why = "every layer";
+  retargeted_ = false;
   if (want.lights > 0) {
     layers = layersForLights(info_->lightCount, want.lights);
+    why = "the fewest layers that cover " + std::to_string(want.lights) + " lights";
   } else if (want.layers > 0) {
     layers = std::min(want.layers, count);
+    why = std::to_string(want.layers) + " layers asked for";
   } else if (want.bytesPerSecond > 0.0) {
     layers = std::min(1, count);  // at least the first layer, whatever the budget
     while (layers < count && estimateBytesPerSecond(*info_, layers + 1) <= want.bytesPerSecond)
       ++layers;
+    why = "estimated " + formatError(estimateBytesPerSecond(*info_, layers)) +
+          " bytes/s within " + formatError(want.bytesPerSecond);
+  } else if (want.targetError > 0.0) {
+    layers = std::min(1, count);  // layer 0 carries every prefix's error: chosen on it
+    why = "layer 0 until a frame's error estimates arrive";
   }
   setLayers(layers);
   keep_ = want.lights > 0 ? std::min(want.lights, info_->lightCount)
                           : (layers > 0 ? b[static_cast<std::size_t>(layers - 1)] : 0);
+  reason_ = std::to_string(layers) + " layers (" + std::to_string(keep_) + " lights): " + why +
+            note;
+}
+
+void FrameReceiver::retargetLayers(const std::vector<float>& layerError,
+                                   std::uint64_t receiveNs) {
+  const auto& b = info_->layerBoundaries;
+  const int count = static_cast<int>(b.size());
+  if (layerError.size() != b.size() || count == 0) return;
+  const double target = options_.budget.targetError;
+  int layers = 1;
+  while (layers < count && layerError[static_cast<std::size_t>(layers - 1)] > target) ++layers;
+  const double got = layerError[static_cast<std::size_t>(layers - 1)];
+  const auto why = [&] {
+    return std::to_string(layers) + " layers (" +
+           std::to_string(b[static_cast<std::size_t>(layers - 1)]) + " lights): estimated error " +
+           formatError(got) + (got <= target ? " <= " : " > ") + "target " + formatError(target) +
+           (got <= target ? ", the fewest layers that reach it" : " (no prefix reaches it)");
+  };
+  if (layers == layers_) {
+    if (!retargeted_) reason_ = why();
+    retargeted_ = true;
+    return;
+  }
+  // The first frame's errors decide at once; later changes at most once per two rate windows
+  const double windowNs = 1e9 * options_.rateWindowSeconds;
+  if (retargeted_ && static_cast<double>(receiveNs - lastChangeNs_) < 2.0 * windowNs) return;
+  retargeted_ = true;
+  lastChangeNs_ = receiveNs;
+  setLayers(layers);
+  keep_ = b[static_cast<std::size_t>(layers - 1)];
+  reason_ = why();
+  // The frame held so far was assembled for the other layer count
+  assembler_.reset();
+  pending_.reset();
+}
+
+std::optional<StatsData> FrameReceiver::takeStats() {
+  if (!statsFresh_) return std::nullopt;
+  statsFresh_ = false;
+  return stats_;
 }
 
 void FrameReceiver::tick(std::uint64_t nowNs) {
@@ -319,6 +535,25 @@ void FrameReceiver::tick(std::uint64_t nowNs) {
   if (!(budget > 0.0) || !info_ || options_.budget.lights > 0 || options_.budget.layers > 0)
     return;
   if (static_cast<double>(nowNs - lastChangeNs_) < 2.0 * windowNs) return;
+  if (level_ >= 0) {
+    // The same rule for one level: the next smaller or larger one
+    const int count = static_cast<int>(info_->levels.size());
+    const double more = estimateLevelBytesPerSecond(*info_, level_ + 1);
+    const double now = std::max(1.0, estimateLevelBytesPerSecond(*info_, level_));
+    if (rate_ > budget && level_ > 0) {
+      setLevel(level_ - 1);
+    } else if (rate_ < 0.5 * budget && level_ + 1 < count && more <= budget &&
+               rate_ * more / now <= budget) {
+      setLevel(level_ + 1);
+    } else {
+      return;
+    }
+    lastChangeNs_ = nowNs;
+    reason_ = "level " + std::to_string(level_) + " (" + std::to_string(keep_) +
+              " lights): measured " + formatError(rate_) + " bytes/s against " +
+              formatError(budget);
+    return;
+  }
   const int count = static_cast<int>(info_->layerBoundaries.size());
   const double more = estimateBytesPerSecond(*info_, layers_ + 1);
   const double now = std::max(1.0, estimateBytesPerSecond(*info_, layers_));

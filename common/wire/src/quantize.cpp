@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include <glm/geometric.hpp>
+#include <glm/gtc/packing.hpp>
 
 #include "ls/core/polar_map.h"
 
@@ -118,6 +119,45 @@ std::uint16_t logLumEncode(double y, double yMax, double dither) {
 double logLumDecode(std::uint16_t q, double yMax, double dither) {
   if (q == kLogLumZero) return 0.0;
   return yMax * std::exp2(-std::max(0.0, q - dither) / kLogLumStepsPerOctave);
+}
+
+ShHalves shEncode(const std::array<glm::dvec3, 9>& sh) {
+  ShHalves out;
+  std::array<double, kShValues> v{};
+  double m = 0.0;
+  for (std::size_t k = 0; k < kShValues; ++k) {
+    const double c = sh[k / 3][static_cast<int>(k % 3)];
+    v[k] = std::isfinite(c) ? c : 0.0;
+    m = std::max(m, std::abs(v[k]));
+  }
+  // scale = 2^(e - 14) with m = f 2^e, f in [0.5, 1): m / scale in [2^13, 2^14)
+  int e = 0;
+  if (m > 0.0) (void)std::frexp(m, &e);
+  e = std::clamp(e - 14, -149, 100);
+  if (m == 0.0) e = 0;
+  const double scale = std::ldexp(1.0, e);
+  out.scale = static_cast<float>(scale);
+  for (std::size_t k = 0; k < kShValues; ++k) {
+    const double q = std::clamp(v[k] / scale, -65504.0, 65504.0);
+    out.half[k] = static_cast<std::uint16_t>(glm::packHalf1x16(static_cast<float>(q)));
+  }
+  return out;
+}
+
+std::optional<std::array<glm::dvec3, 9>> shDecode(const ShHalves& halves) {
+  const double scale = halves.scale;
+  int e = 0;
+  if (!(std::isfinite(scale) && scale >= 0x1p-149 && scale <= kMaxShScale) ||
+      std::frexp(scale, &e) != 0.5)
+    return std::nullopt;
+  std::array<glm::dvec3, 9> out{};
+  for (std::size_t k = 0; k < kShValues; ++k) {
+    // exponent bits all ones: Inf or NaN
+    if ((halves.half[k] & 0x7c00u) == 0x7c00u) return std::nullopt;
+    out[k / 3][static_cast<int>(k % 3)] =
+        static_cast<double>(glm::unpackHalf1x16(halves.half[k])) * scale;
+  }
+  return out;
 }
 
 }  // namespace ls::wire

@@ -21,6 +21,7 @@ std::uint64_t wallClockOffsetNs() {
 StreamWriter::StreamWriter(MessageSink& sink, StreamWriterOptions options)
     : sink_(sink), options_(std::move(options)), info_(options_.info) {
   if (info_.wallClockOffsetNs == 0) info_.wallClockOffsetNs = wallClockOffsetNs();
+  if (info_.lightCount > 0) describeLists(info_.lightCount);
   infoTopic_ = topicForInfo(info_.streamId);
   heartbeatTopic_ = topicForHeartbeat(info_.streamId);
   statsTopic_ = topicForStats(info_.streamId);
@@ -40,13 +41,23 @@ bool StreamWriter::put(std::string_view topic, std::string_view payload, std::ui
   return true;
 }
 
+// Which lists the stream has, for a frame of n lights (StreamInfo's layers and levels).
+void StreamWriter::describeLists(std::size_t n) {
+  info_.lightCount = n;
+  info_.layerBoundaries = options_.layers ? layerBoundaries(n) : std::vector<std::size_t>{};
+  info_.levels = options_.levels ? layerBoundaries(n) : std::vector<std::size_t>{};
+  info_.levelWeighting = options_.levels ? options_.levelWeighting : std::string();
+  if (info_.levelError.size() != info_.levels.size()) info_.levelError.clear();
+}
+
 void StreamWriter::setInfo(const StreamInfoData& info) {
   const std::uint64_t offset = info_.wallClockOffsetNs;
   const std::size_t n = info_.lightCount;
+  const std::vector<float> errors = info_.levelError;
   info_ = info;
   info_.wallClockOffsetNs = info.wallClockOffsetNs != 0 ? info.wallClockOffsetNs : offset;
-  info_.lightCount = n;
-  info_.layerBoundaries = layerBoundaries(n);
+  info_.levelError = errors;
+  describeLists(n);
   infoTopic_ = topicForInfo(info_.streamId);
   heartbeatTopic_ = topicForHeartbeat(info_.streamId);
   statsTopic_ = topicForStats(info_.streamId);
@@ -61,11 +72,38 @@ bool StreamWriter::writeInfo() {
 }
 
 Status StreamWriter::writeFrame(const LightSet& lights, std::uint64_t captureTimeNs) {
+  return write(lights, nullptr, nullptr, captureTimeNs);
+}
+
+Status StreamWriter::writeFrame(const FrameLights& frame) {
+  return write(frame.lights, options_.levels ? &frame.levels : nullptr, &frame.sh,
+               frame.captureTimeNs);
+}
+
+Status StreamWriter::write(const LightSet& lights, const std::vector<LightLevel>* levels,
+                           const ShCoefficients* sh, std::uint64_t captureTimeNs) {
   if (!validStreamId(info_.streamId))
     return Error{"stream id '" + info_.streamId + "': use letters, digits, '_', '.', '-'"};
-  if (lights.size() != info_.lightCount || info_.layerBoundaries.empty()) {
-    info_.lightCount = lights.size();
-    info_.layerBoundaries = layerBoundaries(lights.size());
+  const std::vector<std::size_t> ends = layerBoundaries(lights.size());
+  if (levels) {
+    bool match = levels->size() == ends.size();
+    for (std::size_t k = 0; match && k < ends.size(); ++k)
+      match = (*levels)[k].count == ends[k] && (*levels)[k].lights.size() == ends[k];
+    if (!match)
+      return Error{"frame " + std::to_string(counters_.frames) + ": " +
+                   std::to_string(levels->size()) + " levels do not match the " +
+                   std::to_string(ends.size()) + " level counts of " +
+                   std::to_string(lights.size()) + " lights"};
+  }
+  const bool layers = options_.layers || !levels;
+  if (lights.size() != info_.lightCount || (info_.layerBoundaries.empty() && layers) ||
+      (info_.levels.empty() && levels)) {
+    describeLists(lights.size());
+    if (!levels) {
+      info_.layerBoundaries = ends;
+      info_.levels.clear();
+      info_.levelWeighting.clear();
+    }
     infoDue_ = true;
   }
   FrameMeta meta;
@@ -77,12 +115,34 @@ Status StreamWriter::writeFrame(const LightSet& lights, std::uint64_t captureTim
   meta.filter = info_.filter;
   meta.filterDelayMs = filterDelayMs_;
   meta.encoding = options_.encoding;
-  Result<std::vector<EncodedLayer>> layers = encodeFrame(lights, meta);
-  if (!layers) return Error{"frame " + std::to_string(meta.sequence) + ": " + layers.error()};
+  if (sh) meta.sh = *sh;
+  std::vector<EncodedLayer> messages;
+  if (layers) {
+    Result<std::vector<EncodedLayer>> encoded = encodeFrame(lights, meta);
+    if (!encoded) return Error{"frame " + std::to_string(meta.sequence) + ": " + encoded.error()};
+    messages = std::move(encoded.value());
+  }
+  if (levels) {
+    std::vector<const LightSet*> lists;
+    for (const LightLevel& l : *levels) lists.push_back(&l.lights);
+    const std::vector<float> errors = levelErrors(lists);
+    // Levels carry their own power: the Equal / Unequal choice is made per level
+    for (std::size_t k = 0; k < levels->size(); ++k) {
+      Result<EncodedLayer> encoded = encodeLevel((*levels)[k].lights, static_cast<int>(k),
+                                                 lights.size(), errors[k], meta);
+      if (!encoded)
+        return Error{"frame " + std::to_string(meta.sequence) + ": " + encoded.error()};
+      messages.push_back(std::move(encoded.value()));
+    }
+    // The first errors known go out at once (a target-error client chooses on them); later
+    // ones with the periodic StreamInfo
+    if (info_.levelError.empty()) infoDue_ = true;
+    info_.levelError = errors;
+  }
   const std::uint64_t t = meta.publishTimeNs;
   if (infoDue_ || (options_.infoIntervalNs > 0 && t - lastInfoNs_ >= options_.infoIntervalNs))
     writeInfo();
-  for (const EncodedLayer& layer : layers.value()) put(layer.topic, layer.bytes, t);
+  for (const EncodedLayer& m : messages) put(m.topic, m.bytes, t);
   ++counters_.frames;
   heartbeat();
   return {};

@@ -11,6 +11,9 @@ std::string topicForStream(std::string_view id) { return "ls1/" + std::string(id
 std::string topicForLayer(std::string_view id, int layer) {
   return topicForStream(id) + "layer/" + std::to_string(layer) + "/";
 }
+std::string topicForLevel(std::string_view id, int level) {
+  return topicForStream(id) + "level/" + std::to_string(level) + "/";
+}
 std::string topicForInfo(std::string_view id) { return topicForStream(id) + "info/"; }
 std::string topicForHeartbeat(std::string_view id) { return topicForStream(id) + "hb/"; }
 std::string topicForStats(std::string_view id) { return topicForStream(id) + "stats/"; }
@@ -40,15 +43,20 @@ TopicParts parseTopic(std::string_view topic) {
     kind = TopicKind::kHeartbeat;
   } else if (rest == "stats/") {
     kind = TopicKind::kStats;
-  } else if (rest.starts_with("layer/")) {
-    // "layer/<k>/": k decimal, nothing else.
+  } else if (rest.starts_with("layer/") || rest.starts_with("level/")) {
+    // "layer/<k>/" or "level/<k>/": k decimal, nothing else.
     const std::string_view digits = rest.substr(6, rest.size() - 7);
-    int layer = -1;
-    const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), layer);
-    if (digits.empty() || ec != std::errc() || end != digits.data() + digits.size() || layer < 0)
+    int index = -1;
+    const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), index);
+    if (digits.empty() || ec != std::errc() || end != digits.data() + digits.size() || index < 0)
       return parts;
-    parts.layer = layer;
-    kind = TopicKind::kLayer;
+    if (rest.starts_with("layer/")) {
+      parts.layer = index;
+      kind = TopicKind::kLayer;
+    } else {
+      parts.level = index;
+      kind = TopicKind::kLevel;
+    }
   } else {
     return parts;
   }
@@ -64,11 +72,12 @@ bool streamChar(char c) {
          c == '_' || c == '.' || c == '-';
 }
 
-// `rest` (after "ls1/<id>/") is a prefix of "info/", "hb/", "stats/" or "layer/<k>/", k < 100.
+// `rest` (after "ls1/<id>/") is a prefix of "info/", "hb/", "stats/", "layer/<k>/" or
+// "level/<k>/", k < 100.
 bool kindPrefix(std::string_view rest) {
-  for (std::string_view kind : {"info/", "hb/", "stats/", "layer/"})
+  for (std::string_view kind : {"info/", "hb/", "stats/", "layer/", "level/"})
     if (kind.starts_with(rest)) return true;
-  if (!rest.starts_with("layer/")) return false;
+  if (!rest.starts_with("layer/") && !rest.starts_with("level/")) return false;
   rest.remove_prefix(6);
   std::size_t digits = 0;
   while (digits < rest.size() && rest[digits] >= '0' && rest[digits] <= '9') ++digits;
@@ -104,7 +113,7 @@ bool subscriptionCanMatchAny(std::string_view prefix) {
 
 bool isSticky(std::string_view topic) {
   const TopicKind kind = parseTopic(topic).kind;
-  return kind == TopicKind::kInfo || kind == TopicKind::kLayer;
+  return kind == TopicKind::kInfo || kind == TopicKind::kLayer || kind == TopicKind::kLevel;
 }
 
 }  // namespace ls::wire

@@ -38,6 +38,9 @@ wire::StreamWriterOptions writerOptions(const StreamServerOptions& o) {
   w.info.lightCount = o.processing.sample.count;
   w.info.layerBoundaries = wire::layerBoundaries(o.processing.sample.count);
   w.info.fps = static_cast<float>(o.fps);
+  w.layers = o.publishLayers;
+  w.levels = o.publishLevels;
+  w.levelWeighting = std::string(weightingName(o.processing.weighting));
   return w;
 }
 
@@ -51,6 +54,9 @@ StreamServer::StreamServer(capture::CapturePipeline& pipeline, wire::MessageSink
       processor_([&] {
         FrameProcessorOptions p = options_.processing;
         p.filter.fps = options_.fps;
+        // The levels on the wire are the cuts of the layers: n_k = layerBoundaries(N)[k]
+        p.levels = options_.publishLevels ? wire::layerBoundaries(p.sample.count)
+                                          : std::vector<std::size_t>{};
         return p;
       }()),
       writer_(sink, writerOptions(options_)) {
@@ -70,6 +76,7 @@ Result<bool> StreamServer::step() {
   capture_.push_back(usBetween(t0, t1));
   sample_.push_back(lights.sampleUs);
   filter_.push_back(lights.filterUs);
+  cells_.push_back(lights.cellsUs);
   write_.push_back(usBetween(t2, t3));
   frame_.push_back(usBetween(t1, t3));
   ++windowFrames_;
@@ -83,20 +90,26 @@ void StreamServer::writeStats(Clock::time_point now) {
   s.windowFrames = windowFrames_;
   const double seconds = std::chrono::duration<double>(now - windowStart_).count();
   s.fps = seconds > 0.0 ? static_cast<float>(static_cast<double>(windowFrames_) / seconds) : 0.0f;
-  s.stages = {stage("capture", capture_), stage("sample", sample_), stage("filter", filter_),
-              stage("write", write_), stage("frame", frame_)};
+  // Per stage: median and p99 of the window's frames ("cells": the cell weights of every level
+  // and the SH, only when levels are published)
+  s.stages = {stage("capture", capture_), stage("sample", sample_), stage("filter", filter_)};
+  if (options_.publishLevels) s.stages.push_back(stage("cells", cells_));
+  s.stages.push_back(stage("write", write_));
+  s.stages.push_back(stage("frame", frame_));
   s.frameTimeUs = s.stages.back().medianUs;
   if (options_.statsExtra) options_.statsExtra(s);
   writer_.writeStats(s);
   if (options_.logStats) {
     const wire::StreamWriterCounters& c = writer_.counters();
-    spdlog::info("{} frames, {:.1f} fps; median/p99 us: capture {:.0f}/{:.0f}, sample {:.0f}/{:.0f}, "
-                 "filter {:.0f}/{:.0f}, write {:.0f}/{:.0f}; {} skipped, {} bytes, {} dropped",
-                 c.frames, s.fps, s.stages[0].medianUs, s.stages[0].p99Us, s.stages[1].medianUs,
-                 s.stages[1].p99Us, s.stages[2].medianUs, s.stages[2].p99Us, s.stages[3].medianUs,
-                 s.stages[3].p99Us, s.framesSkipped, c.bytes, c.dropped);
+    std::string stages;
+    for (const wire::StageTimingData& t : s.stages)
+      if (t.name != "frame")
+        stages += fmt::format("{}{} {:.0f}/{:.0f}", stages.empty() ? "" : ", ", t.name,
+                              t.medianUs, t.p99Us);
+    spdlog::info("{} frames, {:.1f} fps; median/p99 us: {}; {} skipped, {} bytes, {} dropped",
+                 c.frames, s.fps, stages, s.framesSkipped, c.bytes, c.dropped);
   }
-  for (std::vector<double>* v : {&capture_, &sample_, &filter_, &write_, &frame_}) v->clear();
+  for (std::vector<double>* v : {&capture_, &sample_, &filter_, &cells_, &write_, &frame_}) v->clear();
   windowFrames_ = 0;
   windowStart_ = now;
 }

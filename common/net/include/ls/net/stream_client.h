@@ -1,7 +1,7 @@
 #pragma once
 // StreamClient: what a render node needs from a light stream = a Subscriber (transport) + a
-// wire::FrameReceiver (everything else: StreamInfo, layer choice by a light budget, a layer
-// count or a byte rate, assembly, the newest-frame mailbox, segments, gaps, rejections). The
+// wire::FrameReceiver (everything else: StreamInfo, the choice of layers or of one light level
+// by a light budget, a layer count, a byte rate or a target error, assembly, the newest-frame mailbox, segments, gaps, rejections). The
 // client subscribes to exactly the topics the receiver wants and follows its changes. A silent
 // server is detected by the absence of heartbeats; a restarted server is picked up by ZeroMQ's
 // reconnection and the receiver's segment logic (new StreamInfo, sequence going back).
@@ -50,8 +50,19 @@ class StreamClient {
   const wire::FrameReceiver& receiver() const;
   /// One line per new segment of the stream (first StreamInfo, restart, new light count), once.
   std::optional<std::string> takeEvent();
-  /// Layers subscribed to (0 before StreamInfo).
+  /// Layers subscribed to (0 before StreamInfo and while taking a level).
   int layers() const;
+  /// The light level subscribed to (-1: layers, or before StreamInfo).
+  int level() const;
+  /// What the budget chose and why, one line ("level 2 (72 cells lights): estimated error
+  /// 0.0031 <= target 0.005, the smallest level that reaches it"); empty before StreamInfo.
+  const std::string& choiceReason() const;
+  /// The server's statistics (the schema's Stats message, about once a second: fps, per-stage
+  /// median and p99, drops, refusals): the newest one not handed out before, or nullopt.
+  /// wire::describeStats() makes it one line. Read after poll(), which feeds it.
+  std::optional<wire::StatsData> takeStats();
+  /// The newest Stats message received (nullopt before the first).
+  const std::optional<wire::StatsData>& latestStats() const;
   /// Frames the server published that this client never returned (sequence gaps, including
   /// frames replaced in the mailbox before poll() saw them).
   std::uint64_t missedFrames() const;
@@ -62,6 +73,10 @@ class StreamClient {
   /// Estimated bytes per second of layers 0..k-1 of a stream (payload + topics).
   static double estimateBytesPerSecond(const wire::StreamInfoData& info, int layers) {
     return wire::FrameReceiver::estimateBytesPerSecond(info, layers);
+  }
+  /// Estimated bytes per second of level k of a stream (payload + topic).
+  static double estimateLevelBytesPerSecond(const wire::StreamInfoData& info, int level) {
+    return wire::FrameReceiver::estimateLevelBytesPerSecond(info, level);
   }
 
  private:

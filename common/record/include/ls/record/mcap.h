@@ -79,12 +79,13 @@ std::optional<std::uint64_t> payloadTimeNs(std::string_view topic,
 /// Follows the streams in a sequence of messages as the recorder and `inspect` see them: a new
 /// segment at a stream's first StreamInfo, a changed StreamInfo, or a layer-0 sequence going
 /// back; frames lost = the gaps of layer-0 sequence numbers within a segment (a repeated
-/// sequence, e.g. a publisher's last-value re-send, is neither).
+/// sequence, e.g. a publisher's last-value re-send, is neither). A frame without layer 0 (a
+/// stream of light levels only, or a take of one level) is counted on its first level message.
 class StreamTracker {
  public:
   /// One message; the reason when it starts a segment ("first StreamInfo", ...).
   std::optional<std::string> feed(std::string_view topic, std::span<const std::uint8_t> payload);
-  std::uint64_t frames() const { return frames_; }        ///< layer-0 messages
+  std::uint64_t frames() const { return frames_; }        ///< layer-0 (or level) frames
   std::uint64_t framesLost() const { return lost_; }
   std::uint64_t gaps() const { return gaps_; }            ///< places where frames were lost
   std::uint64_t segments() const { return segments_; }

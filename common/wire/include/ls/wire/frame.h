@@ -6,8 +6,16 @@
 // "ls1/<stream>/layer/<k>/", so a subscriber that does not subscribe to a layer never receives
 // its bytes. Layers 0..k hold exactly the first n_k lights; scaled by N / n_k they are
 // LightSet::prefix(n_k) of the decoded list.
+//
+// Light levels (schema 1.2): a level k is the complete list of n_k lights (the same cuts), e.g.
+// the first n_k sampled positions each carrying the power of its own cell. Each level is one
+// self-contained LightFrame message on "ls1/<stream>/level/<k>/" (encodeLevel); levels are not
+// prefixes of each other, so a subscriber takes exactly one. Layer 0 and every level message
+// also carry the frame's SH L2 ambient as 27 half floats.
+#include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -22,7 +30,9 @@
 namespace ls::wire {
 
 inline constexpr std::uint32_t kSchemaMajor = 1;
-inline constexpr std::uint32_t kSchemaMinor = 1;  ///< 1.1: Stats fps, drops, window
+/// 1.1: Stats fps, drops, window. 1.2: light levels (LightFrame list, stream_light_count;
+/// StreamInfo level_counts, level_error, level_weighting) and the SH ambient (sh_half, sh_scale).
+inline constexpr std::uint32_t kSchemaMinor = 2;
 
 /// Limits a decoder enforces on untrusted messages.
 inline constexpr std::size_t kMaxLightCount = 1u << 20;      ///< N per frame
@@ -44,6 +54,12 @@ enum class LightEncoding {
 /// Relative luminance spread below which Auto picks Equal.
 inline constexpr double kEqualLuminanceTolerance = 1e-3;
 
+/// SH L2 of a frame's upper-hemisphere radiance: nine rgb coefficients, real basis, DESIGN.md
+/// order (0,0),(1,-1),(1,0),(1,1),(2,-2),(2,-1),(2,0),(2,1),(2,2); L_lm = integral over the
+/// hemisphere of L(w) Y_lm(w) dw. Irradiance: E(n) = Sum A_l L_lm Y_lm(n), A = (pi, 2pi/3, pi/4)
+/// (Ramamoorthi-Hanrahan). On the wire as half floats (quantize.h: shEncode, error bound there).
+using ShCoefficients = std::array<glm::dvec3, 9>;
+
 /// Everything about a frame but its lights.
 struct FrameMeta {
   std::string streamId = "default";  ///< topic-safe: [A-Za-z0-9_.-], 1..kMaxStreamIdBytes
@@ -54,12 +70,16 @@ struct FrameMeta {
   std::string filter = "none";       ///< temporal filter name
   float filterDelayMs = 0.0f;        ///< group delay of the filter
   LightEncoding encoding = LightEncoding::Auto;
+  /// SH ambient: encoded into layer 0 and every level message when set; decoded from them
+  /// (nullopt for a message without SH: schema 1.1, or layers after 0).
+  std::optional<ShCoefficients> sh = std::nullopt;
 };
 
 struct EncodedLayer {
-  int layer = 0;
-  std::string topic;  ///< topicForLayer(streamId, layer)
-  std::string bytes;  ///< serialised lightstream.v1.LightFrame
+  int layer = 0;        ///< layer index, or level index when `level`
+  bool level = false;   ///< a level message (encodeLevel)
+  std::string topic;    ///< topicForLayer(streamId, layer) or topicForLevel(streamId, layer)
+  std::string bytes;    ///< serialised lightstream.v1.LightFrame
 };
 
 /// Cumulative layer ends n_0 < n_1 < ...: 8 * 3^k clipped to N, the last one N. N = 0 gives {0}
@@ -78,7 +98,22 @@ std::vector<float> layerErrors(const LightSet& lights);
 /// (otherwise an error).
 Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const FrameMeta& meta);
 
+/// Encodes the complete list of light level `level` of a stream of `streamLightCount` lights as
+/// one message on topicForLevel(streamId, level). `lights.size()` must be
+/// layerBoundaries(streamLightCount)[level]; `error` is this level's estimated error (levelErrors).
+/// The message is self-contained: lights, totals, fps, filter, SH. Errors as encodeFrame, and
+/// for a level index or light count that does not fit the stream.
+Result<EncodedLayer> encodeLevel(const LightSet& lights, int level, std::size_t streamLightCount,
+                                 float error, const FrameMeta& meta);
+
+/// Estimated diffuse error of each list against the last one (the most accurate): relative RMSE
+/// of luminance irradiance over referenceNormals(kErrorNormalCount), as layerErrors. The last
+/// entry is 0; an empty input gives an empty output.
+std::vector<float> levelErrors(const std::vector<const LightSet*>& levels);
+
 /// One decoded layer: its lights as they are in the whole list (not yet rescaled by N / n_k).
+/// A decoded level (isLevel): its complete list; layer is the level index, layerCount the
+/// number of levels, lightCount = n_k, streamLightCount = N, layerError = {this level's error}.
 /// fps, filter, filterDelayMs and layerError travel in layer 0 only: 0, "" and empty in the
 /// other layers (the assembler takes them from layer 0).
 struct DecodedLayer {
@@ -90,13 +125,16 @@ struct DecodedLayer {
   std::size_t firstLight = 0;
   glm::dvec3 totalRgb{0.0};      ///< Sum rgb of the whole frame
   std::vector<float> layerError; ///< one per layer (layer 0; empty in the others)
+  bool isLevel = false;          ///< a level message (schema 1.2)
+  std::size_t streamLightCount = 0;  ///< levels: N of the stream (0 for layers)
   LightSet lights;               ///< lights [firstLight, firstLight + lights.size())
 };
 
 /// Decodes one untrusted LightFrame message. Every size, count, index, code and value is
 /// checked: malformed protobuf, a different major version, a missing field, counts that do not
 /// match layerBoundaries(N), a lights field of the wrong size, non-finite or out-of-range values,
-/// invalid direction codes give an Error with one line saying what; never NaN in the output.
+/// invalid direction codes, SH halves that are not finite give an Error with one line saying
+/// what; never NaN in the output. Schema 1.1 messages (no list, no SH) decode as layers.
 Result<DecodedLayer> decodeLayer(std::span<const std::uint8_t> bytes);
 Result<DecodedLayer> decodeLayer(std::string_view bytes);
 
@@ -110,13 +148,24 @@ struct StreamInfoData {
   std::string pattern;
   std::string method;
   std::size_t lightCount = 0;
+  /// Layer ends of the progressive layers: layerBoundaries(lightCount), or empty for a stream
+  /// that publishes levels only (1.2).
   std::vector<std::size_t> layerBoundaries;
+  /// 1.2: light counts of the published levels (level k on topicForLevel(id, k)):
+  /// layerBoundaries(lightCount), or empty when there are none (every 1.1 stream).
+  std::vector<std::size_t> levels;
+  /// 1.2: estimated error of each level (levelErrors) from a recent frame; empty until known.
+  std::vector<float> levelError;
+  std::string levelWeighting;   ///< 1.2: "cells" or "equal" (empty without levels)
   std::string serverVersion;
   float fps = 0.0f;
   std::string filter;
   std::uint64_t wallClockOffsetNs = 0;
 };
 std::string encodeStreamInfo(const StreamInfoData& info);
+/// Checks as decodeLayer; layer boundaries and levels must each be layerBoundaries(lightCount)
+/// or empty, not both empty (a 1.1 StreamInfo has layers and no levels), levelError one
+/// finite value >= 0 per level or none.
 Result<StreamInfoData> decodeStreamInfo(std::span<const std::uint8_t> bytes);
 
 struct HeartbeatData {
@@ -151,6 +200,9 @@ struct StatsData {
 /// At most this many stages in one Stats message (decoder limit).
 inline constexpr std::size_t kMaxStages = 64;
 std::string encodeStats(const StatsData& stats);
+/// One line of a Stats message: "seq 41 fps 21.0 (21 frames), published 42, skipped 0, dropped
+/// 0, 123456 bytes, refused: 0 CURVE 0 subscriptions; median/p99 us: capture 210/380, ...".
+std::string describeStats(const StatsData& stats);
 Result<StatsData> decodeStats(std::span<const std::uint8_t> bytes);
 
 /// The check every decoder does first: "lightstream wire schema major version M (this build

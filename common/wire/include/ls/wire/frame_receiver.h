@@ -16,6 +16,10 @@
 //   stream behind it), the decoded lights' luminance against the frame's total_rgb (within the
 //   wire's quantisation), and lights that rescaling would make non-finite;
 // - counts every rejected message by reason.
+// - takes one light level instead (schema 1.2 streams with levels, budget.weights = Cells): the
+//   level is one complete message on its own topic, chosen by the same budgets (the largest
+//   level within `lights`, level `layers - 1`, the largest whose byte rate fits, or the
+//   smallest whose estimated error reaches targetError); layers and levels are never mixed.
 // topics() is what the transport must subscribe to; it changes with the choice of layers.
 #include <array>
 #include <cstddef>
@@ -32,14 +36,28 @@
 
 namespace ls::wire {
 
-/// How much of a stream to take. The first that is set wins: lights, layers, bytes/s; none set
-/// takes every layer.
+/// Which lists of a stream to take: the equal-power progressive layers, or one complete light
+/// level (cell-weighted on a `serve --weights cells` stream). A stream that has only one kind
+/// is taken as it is (and choiceReason() says so).
+enum class StreamWeights { Equal, Cells };
+const char* streamWeightsName(StreamWeights w);
+
+/// How much of a stream to take. The first that is set wins: lights, layers, bytes/s, target
+/// error; none set takes every layer (the largest level).
 struct ReceiverBudget {
-  std::size_t lights = 0;        ///< exactly the first `lights` lights (rescaled)
-  int layers = 0;                ///< layers 0 .. layers-1
-  /// The most layers whose estimated rate fits; then adapted to the measured rate (a layer
-  /// dropped when more arrives than the budget, added back when there is room).
+  /// Layers: exactly the first `lights` lights (rescaled). Levels: the largest level of at most
+  /// `lights` lights (level 0 when even that has more).
+  std::size_t lights = 0;
+  int layers = 0;                ///< layers 0 .. layers-1; levels: level layers-1
+  /// The most layers (the largest level) whose estimated rate fits; then adapted to the
+  /// measured rate (a layer / level dropped when more arrives than the budget, added back when
+  /// there is room).
   double bytesPerSecond = 0.0;
+  /// The fewest layers (the smallest level) whose estimated diffuse error is at most this:
+  /// layers from layer 0's layer_error of the frames (re-chosen as they change, at most once
+  /// per two rate windows), levels from StreamInfo's level_error.
+  double targetError = 0.0;
+  StreamWeights weights = StreamWeights::Equal;
 };
 
 struct FrameReceiverOptions {
@@ -52,10 +70,13 @@ struct FrameReceiverOptions {
 struct ReceivedFrame {
   FrameMeta meta;                ///< sequence, capture / publish times, filter, fps
   std::size_t lightCount = 0;    ///< N of the whole frame
-  int layers = 0;                ///< layers used
-  float estimatedError = 0.0f;   ///< the server's estimate for this prefix (diffuse)
+  int layers = 0;                ///< layers used (0 for a level)
+  int level = -1;                ///< the level taken (-1: layers); then lightCount = n_k
+  float estimatedError = 0.0f;   ///< the server's estimate for this prefix / level (diffuse)
   std::uint64_t segment = 0;     ///< which segment of the stream (0 = the first StreamInfo)
-  LightSet lights;               ///< the first n lights, rescaled by N / n
+  LightSet lights;               ///< the first n lights, rescaled by N / n; or the level's list
+  /// meta.sh: the frame's SH L2 ambient (from layer 0 or the level; nullopt from a 1.1 stream).
+  const std::optional<ShCoefficients>& sh() const { return meta.sh; }
 };
 
 /// Why a message was not used.
@@ -107,8 +128,13 @@ class FrameReceiver {
   /// The topics to subscribe to now: info, heartbeat, stats, and the chosen layers.
   const std::vector<std::string>& topics() const { return topics_; }
   const std::optional<StreamInfoData>& info() const { return info_; }
-  /// Layers taken (0 before StreamInfo).
+  /// Layers taken (0 before StreamInfo and while taking a level).
   int layers() const { return layers_; }
+  /// The level taken (-1: layers, or before StreamInfo).
+  int level() const { return level_; }
+  /// What was chosen and why, one line ("level 2 (72 lights): estimated error 0.0031 <= target
+  /// 0.005"); empty before StreamInfo.
+  const std::string& choiceReason() const { return reason_; }
   /// Lights per frame handed out (0 before StreamInfo).
   std::size_t lightsPerFrame() const { return keep_; }
   /// The current segment (0 before and after the first StreamInfo).
@@ -116,28 +142,44 @@ class FrameReceiver {
   /// One line for every new segment, in order, each handed out once ("segment 1: ...").
   std::optional<std::string> takeEvent();
   const std::optional<HeartbeatData>& lastHeartbeat() const { return heartbeat_; }
+  /// The newest Stats message of the stream (decoded and checked: bounded sizes, finite
+  /// times; a refused one is counted in stats().rejected and leaves this unchanged).
   const std::optional<StatsData>& lastStats() const { return stats_; }
+  /// The newest Stats message not handed out before, or nullopt (a client that prints the
+  /// server's statistics polls this once per frame).
+  std::optional<StatsData> takeStats();
   const ReceiverStats& stats() const { return counters_; }
   /// Layer bytes per second measured over the last full rate window.
   double bytesPerSecond() const { return rate_; }
 
   /// Estimated bytes per second of layers 0..k-1 of a stream (payload + topics).
   static double estimateBytesPerSecond(const StreamInfoData& info, int layers);
+  /// Estimated bytes per second of level k of a stream (payload + topic).
+  static double estimateLevelBytesPerSecond(const StreamInfoData& info, int level);
 
  private:
   void reject(RejectReason r) { ++counters_.rejected[static_cast<std::size_t>(r)]; }
   void onInfo(std::span<const std::uint8_t> payload);
   void onLayer(int topicLayer, std::span<const std::uint8_t> payload, std::uint64_t receiveNs);
+  void onLevel(int topicLevel, std::span<const std::uint8_t> payload, std::uint64_t receiveNs);
+  // The checks of a frame's sequence number shared by layers and levels: false when refused.
+  bool admitSequence(std::uint64_t seq, std::uint64_t receiveNs);
   void newSegment(std::string why);
   void choose();
+  void chooseLevel();
   void setLayers(int layers);
+  void setLevel(int level);
+  void retargetLayers(const std::vector<float>& layerError, std::uint64_t receiveNs);
 
   FrameReceiverOptions options_;
   std::string infoTopic_, heartbeatTopic_, statsTopic_;
   std::optional<StreamInfoData> info_;
   FrameAssembler assembler_;
   int layers_ = 0;
+  int level_ = -1;
   std::size_t keep_ = 0;
+  std::string reason_;
+  bool retargeted_ = false;  // layers by target error: chosen on a frame's errors yet
   std::optional<ReceivedFrame> pending_;
   std::optional<std::uint64_t> lastTaken_;
   std::optional<std::uint64_t> lastSequence_;  // newest sequence accepted into the assembler
@@ -147,6 +189,7 @@ class FrameReceiver {
   std::vector<std::string> topics_;
   std::optional<HeartbeatData> heartbeat_;
   std::optional<StatsData> stats_;
+  bool statsFresh_ = false;  // stats_ not yet handed out by takeStats()
   ReceiverStats counters_;
   // Measured layer bytes: the current window and the rate of the last full one.
   std::uint64_t windowStartNs_ = 0;

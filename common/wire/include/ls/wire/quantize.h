@@ -1,8 +1,10 @@
 #pragma once
 // Quantisation of one light: octahedral directions (2 x 16 bits), chromaticity (2 x 8 bits over
 // a per-frame range), log-luminance (16 bits below a per-frame maximum).
+#include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
@@ -52,5 +54,24 @@ inline constexpr std::uint16_t kLogLumZero = 65535;
 inline constexpr double kLogLumStepsPerOctave = 1024.0;
 std::uint16_t logLumEncode(double y, double yMax, double dither = 0.0);
 double logLumDecode(std::uint16_t q, double yMax, double dither = 0.0);
+
+/// SH ambient on the wire: 27 IEEE binary16 values (the nine rgb coefficients in order, r g b
+/// each) times one power-of-two scale, chosen per frame so that the largest magnitude m lands
+/// in [2^13, 2^14) (far below the half maximum 65504). Error bound per coefficient c: half of a
+/// half-float step, |c' - c| <= max(2^-11 |c|, 2^-25 scale) with scale <= m 2^-13, i.e. at most
+/// 2^-11 relative for every coefficient above 2^-27 m (half normals) and 2^-38 m absolute below.
+inline constexpr std::size_t kShValues = 27;
+inline constexpr std::size_t kShBytes = 2 * kShValues;
+/// Largest scale a decoder accepts (decoded values stay finite floats).
+inline constexpr double kMaxShScale = 0x1p100;
+struct ShHalves {
+  std::array<std::uint16_t, kShValues> half{};
+  float scale = 1.0f;  ///< a power of two
+};
+/// Non-finite coefficients are encoded as 0; magnitudes beyond 65504 * kMaxShScale saturate.
+ShHalves shEncode(const std::array<glm::dvec3, 9>& sh);
+/// nullopt when a half is Inf or NaN, or the scale is not a finite power of two in
+/// [2^-149, kMaxShScale].
+std::optional<std::array<glm::dvec3, 9>> shDecode(const ShHalves& halves);
 
 }  // namespace ls::wire

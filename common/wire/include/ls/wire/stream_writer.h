@@ -5,6 +5,11 @@
 // (late joiners also get it from the publisher's cache), a heartbeat after every frame and
 // whenever the caller is idle, and the Stats message. The server, the player and the tests all
 // write streams through it, so a recording holds exactly what a subscriber received.
+//
+// What a frame becomes: its progressive layers (the whole list cut at layerBoundaries(N)), its
+// light levels (each of FrameLights::levels, which must be the lists of layerBoundaries(N), as
+// one complete message on its level topic), or both; each is encoded once per frame. Layer 0
+// and every level message carry the frame's SH ambient (FrameLights::sh).
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -29,6 +34,12 @@ struct StreamWriterOptions {
   /// StreamInfo again after this long (0: only at start and on change).
   std::uint64_t infoIntervalNs = 1'000'000'000;
   LightEncoding encoding = LightEncoding::Auto;
+  /// Publish the progressive layers of the whole list (writeFrame from a LightSet always does).
+  bool layers = true;
+  /// Publish the light levels of FrameLights (levels must be the lists of layerBoundaries(N)).
+  bool levels = false;
+  /// StreamInfo's level_weighting when levels are published ("cells", "equal").
+  std::string levelWeighting = "cells";
   /// Monotonic time source, ns; unset: monotonicNowNs (tests pass a fake clock).
   std::function<std::uint64_t()> clock;
 };
@@ -50,10 +61,11 @@ class StreamWriter {
   /// StreamInfo first when the stream starts, its light count changed or the interval passed.
   /// An error (too many lights, invalid stream id) writes nothing.
   Status writeFrame(const LightSet& lights, std::uint64_t captureTimeNs);
-  /// The same from a FrameProcessor's result (its whole progressive list).
-  Status writeFrame(const FrameLights& frame) {
-    return writeFrame(frame.lights, frame.captureTimeNs);
-  }
+  /// The same from a FrameProcessor's result: the layers of its whole progressive list and / or
+  /// its levels (options.layers, options.levels), with its SH ambient. With levels, the frame's
+  /// level counts must be layerBoundaries(frame.lights.size()) (otherwise an error, nothing
+  /// written); their estimated errors (levelErrors) go into each level message and StreamInfo.
+  Status writeFrame(const FrameLights& frame);
   /// A heartbeat with the last written sequence (call while idle, e.g. once per frame period).
   bool heartbeat();
   /// StreamInfo now (e.g. after setInfo).
@@ -71,6 +83,9 @@ class StreamWriter {
 
  private:
   bool put(std::string_view topic, std::string_view payload, std::uint64_t now);
+  Status write(const LightSet& lights, const std::vector<LightLevel>* levels,
+               const ShCoefficients* sh, std::uint64_t captureTimeNs);
+  void describeLists(std::size_t n);
   std::uint64_t now() const;
 
   MessageSink& sink_;

@@ -23,7 +23,14 @@
 namespace ls::stream {
 
 struct StreamServerOptions {
-  FrameProcessorOptions processing;  ///< N, method, pattern, filter (its fps is set from fps)
+  /// N, method, pattern, filter (its fps is set from fps), weighting of the levels; the levels
+  /// themselves are set by the server (layerBoundaries(N) when publishLevels).
+  FrameProcessorOptions processing;
+  /// The progressive layers of the whole equal-power list (`serve --weights equal` or `both`).
+  bool publishLayers = true;
+  /// Every level n_k of the layer boundaries as its own complete list on its level topic,
+  /// weighted by processing.weighting (`serve --weights cells` or `both`).
+  bool publishLevels = false;
   double fps = 21.0;                 ///< nominal frame rate, Hz (pacing of non-camera sources)
   bool pace = true;                  ///< false for cameras: the source paces the loop
   std::uint64_t frames = 0;          ///< stop after this many frames (0: until stop)
@@ -70,7 +77,7 @@ class StreamServer {
   wire::StreamWriter writer_;
   capture::CapturedFrame captured_;
   // Per-frame stage times of the current stats window, µs.
-  std::vector<double> capture_, sample_, filter_, write_, frame_;
+  std::vector<double> capture_, sample_, filter_, cells_, write_, frame_;
   std::chrono::steady_clock::time_point windowStart_;
   std::uint64_t windowFrames_ = 0;
 };
