@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <spdlog/spdlog.h>
@@ -96,7 +97,12 @@ void runListen(ListenOptions& o) {
   }
   std::uint64_t jsonRefused = 0;
   bool signalled = false;
-  std::string reason;
+  // What is taken (level, layers, lights): a change is logged once, with its reason (the
+  // reason's numbers alone change with every StreamInfo's new error estimates)
+  const auto choice = [&client] {
+    return std::tuple(client.level(), client.layers(), client.receiver().lightsPerFrame());
+  };
+  auto chosen = choice();
   while (o.frames == 0 || frames < o.frames) {
     if (gListenStop.load()) {
       signalled = true;
@@ -115,13 +121,13 @@ void runListen(ListenOptions& o) {
                    info.layerBoundaries.size(), info.levels.size(), info.fps,
                    client.choiceReason(),
                    std::chrono::duration<double, std::milli>(Clock::now() - start).count());
-      reason = client.choiceReason();
+      chosen = choice();
       announced = true;
     }
     // A changed choice (byte rate, target error), once per change
-    if (announced && client.choiceReason() != reason) {
-      reason = client.choiceReason();
-      spdlog::info("{}: now taking {}", o.connect, reason);
+    if (announced && choice() != chosen) {
+      chosen = choice();
+      spdlog::info("{}: now taking {}", o.connect, client.choiceReason());
     }
     // --stats: every Stats message of the server, one line each
     if (o.stats) {

@@ -453,10 +453,10 @@ void runInspect(InspectOptions& o) {
       std::printf("recorder: no closing record (killed or truncated; try recover)\n");
     }
     for (const auto& s : segments) {
-      std::printf("segment %s: %s (%s lights, %s layers, %s)\n",
+      std::printf("segment %s: %s (%s lights, %s layers, %s levels, %s)\n",
                   s.value("segment", "?").c_str(), s.value("reason", "").c_str(),
                   s.value("light_count", "?").c_str(), s.value("layers", "?").c_str(),
-                  s.value("source", "").c_str());
+                  s.value("levels", "0").c_str(), s.value("source", "").c_str());
     }
     for (const auto& [topic, t] : topics) {
       std::printf("  %-32s %8llu messages %12s\n", topic.c_str(),

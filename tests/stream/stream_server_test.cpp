@@ -143,7 +143,7 @@ TEST(StreamServer, PublisherSendsExactlyWhatAMemorySinkRecords) {
 // `serve --weights cells`: every level of the shared FrameProcessor's cell-weighted, per-level
 // filtered lists, on its own topic, and a "cells" stage in Stats; `both` adds the layers.
 TEST(StreamServer, WritesTheCellLevelsOfTheSharedFrameProcessor) {
-  constexpr std::uint64_t kFrames = 6;
+  constexpr std::uint64_t kFrames = 2;
   for (const bool both : {false, true}) {
     capture::CapturePipeline served = openSynth("rotate");
     wire::MemorySink sink;

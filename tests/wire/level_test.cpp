@@ -34,12 +34,13 @@ namespace pb = lightstream::v1;
 // - direction: the 16+16-bit octahedral code's worst angle, < 5e-5 rad (quantize_test.cpp);
 // - luminance: half a log-luminance step (2^(1/2048) - 1 = 3.4e-4) times the per-channel
 //   scale that makes the decoded list sum to the level's total; bound 1e-3 relative;
-// - each rgb channel: 8+8-bit chromaticity over the frame's range, within 2.5 % of the light's
-//   r + g + b (the full-range bound of quantize_test.cpp; per-frame ranges are narrower);
+// - each rgb channel: 8+8-bit chromaticity over the frame's range: 2.5 % of the light's r + g + b
+//   over the full range (quantize_test.cpp); these maps' per-frame ranges are narrower, bound
+//   0.5 % (measured 9e-4);
 // - the level's total rgb: the float total the message carries, 1e-6 relative.
 constexpr double kDirectionBoundRad = 5e-5;
 constexpr double kLuminanceBound = 1e-3;
-constexpr double kChannelBound = 0.025;
+constexpr double kChannelBound = 0.005;  // measured <= 9.1e-4 here; full-range worst 0.025
 constexpr double kTotalBound = 1e-6;
 
 struct FakeClock {
