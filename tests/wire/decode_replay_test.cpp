@@ -13,6 +13,7 @@
 
 #include "../fuzz/decode_invariants.h"
 #include "core/warp_test_maps.h"
+#include "ls/core/frame_processor.h"
 #include "ls/core/lights.h"
 #include "ls/wire/assembler.h"
 #include "ls/wire/frame.h"
@@ -46,6 +47,25 @@ std::vector<std::string> seeds() {
       EXPECT_TRUE(enc.ok());
       for (const EncodedLayer& l : enc.value()) out.push_back(l.bytes);
     }
+  // Schema 1.2: cell-weighted light levels (complete lists) and layers with the SH ambient
+  FrameProcessorOptions po;
+  po.sample.count = 80;
+  po.filter.kind = FilterKind::None;
+  po.weighting = Weighting::Cells;
+  po.levels = layerBoundaries(80);
+  FrameProcessor proc(po);
+  const FrameLights& f = proc.process(testmaps::sunSky(1.0, 0.5, 0.05, 3000.0), 0);
+  FrameMeta meta;
+  meta.streamId = "replay";
+  meta.sh = f.sh;
+  for (std::size_t k = 0; k < f.levels.size(); ++k) {
+    auto enc = encodeLevel(f.levels[k].lights, static_cast<int>(k), 80, 0.01f, meta);
+    EXPECT_TRUE(enc.ok());
+    out.push_back(enc->bytes);
+  }
+  auto layers = encodeFrame(f.lights, meta);
+  EXPECT_TRUE(layers.ok());
+  for (const EncodedLayer& l : layers.value()) out.push_back(l.bytes);
   return out;
 }
 

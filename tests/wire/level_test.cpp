@@ -20,6 +20,7 @@
 #include "ls/core/frame_processor.h"
 #include "ls/core/mapping.h"
 #include "ls/core/reference.h"
+#include "ls/wire/assembler.h"
 #include "ls/wire/frame_receiver.h"
 #include "ls/wire/quantize.h"
 #include "ls/wire/stream_writer.h"
@@ -572,6 +573,12 @@ TEST(WireLevels, MalformedLevelMessagesAreRejectedAndCounted) {
   const std::uint64_t before = r.stats().rejectedTotal();
   EXPECT_EQ(before, 1u + bad.size() + 3u + 1u + 1u);
   EXPECT_FALSE(r.take());  // nothing refused got through
+  // A level is never part of a layered frame: the assembler refuses it
+  FrameAssembler assembler;
+  Result<DecodedLayer> asLayer = decodeLayer(good);
+  ASSERT_TRUE(asLayer.ok());
+  EXPECT_EQ(assembler.add(std::move(asLayer.value())), FrameAssembler::AddResult::Inconsistent);
+  EXPECT_FALSE(assembler.frame());
   // The encoder refuses levels that do not fit their stream
   EXPECT_FALSE(encodeLevel(frame.levels[1].lights, 2, 216, 0.0f, same).ok());
   EXPECT_FALSE(encodeLevel(frame.levels[1].lights, -1, 216, 0.0f, same).ok());

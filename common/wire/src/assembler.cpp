@@ -5,6 +5,8 @@
 namespace ls::wire {
 
 FrameAssembler::AddResult FrameAssembler::add(DecodedLayer layer) {
+  // A light level is a complete list of its own, never part of a layered frame
+  if (layer.isLevel) return AddResult::Inconsistent;
   const std::uint64_t seq = layer.meta.sequence;
   const auto k = static_cast<std::size_t>(layer.layer);
   if (!sequence_ || seq > *sequence_) {
