@@ -12,6 +12,7 @@
 #include "ls/core/frame_processor.h"
 #include "ls/core/lights.h"
 #include "ls/core/reference.h"
+#include "ls/io/image_io.h"
 #include "ls/wire/assembler.h"
 #include "ls/wire/frame.h"
 #include "ls/wire/stream_writer.h"
@@ -222,6 +223,51 @@ void BM_WriteAllLevels(benchmark::State& state) {
   state.SetLabel(o.layers ? "layers + levels (--weights both)" : "levels (--weights cells)");
 }
 BENCHMARK(BM_WriteAllLevels)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// --target-error on the bundled maps: what a client given a target diffuse error E takes from a
+// 1944-light stream, by the server's estimates (cells: StreamInfo's level_error, against the
+// largest level; equal: layer 0's layer_error, against the whole list), and that choice's exact
+// diffuse error against the map's quadrature. Arguments: map index, E in 1e-4.
+const char* const kBundledMaps[] = {"apartment", "forest", "night", "park", "studio", "sunset"};
+
+void BM_TargetErrorLevels(benchmark::State& state) {
+  const char* name = kBundledMaps[state.range(0)];
+  const double target = static_cast<double>(state.range(1)) * 1e-4;
+  const auto loaded = loadEnvironmentMap(std::string(LS_DATA_DIR) + "/hdri/" + name + ".exr");
+  if (!loaded.ok()) {
+    state.SkipWithError(loaded.error().c_str());
+    return;
+  }
+  const PolarMap& map = loaded.value().map;
+  FrameProcessorOptions po;
+  po.sample.count = 1944;
+  po.filter.kind = FilterKind::None;
+  po.weighting = Weighting::Cells;
+  po.levels = wire::layerBoundaries(1944);
+  FrameProcessor proc(po);
+  const FrameLights& f = proc.process(map, 0);
+  std::vector<const LightSet*> lists;
+  for (const LightLevel& l : f.levels) lists.push_back(&l.lights);
+  const std::vector<float> levelErr = wire::levelErrors(lists);
+  const std::vector<float> layerErr = wire::layerErrors(f.lights);
+  const std::vector<std::size_t> ends = wire::layerBoundaries(1944);
+  std::size_t level = 0, layers = 1;
+  while (level + 1 < ends.size() && levelErr[level] > target) ++level;
+  while (layers < ends.size() && layerErr[layers - 1] > target) ++layers;
+  const IrradianceReference ref(map);
+  const std::vector<glm::dvec3> normals = referenceNormals();
+  for (auto _ : state) benchmark::DoNotOptimize(wire::levelErrors(lists));
+  const LightSet prefix = f.lights.prefix(ends[layers - 1]);
+  state.counters["cells_lights"] = static_cast<double>(ends[level]);
+  state.counters["cells_exact_err"] = diffuseError(f.levels[level].lights, ref, normals);
+  state.counters["equal_lights"] = static_cast<double>(ends[layers - 1]);
+  state.counters["equal_exact_err"] = diffuseError(prefix, ref, normals);
+  state.SetLabel(std::string(name) + " E=" + std::to_string(target).substr(0, 6));
+}
+BENCHMARK(BM_TargetErrorLevels)
+    ->ArgsProduct({{0, 1, 2, 3, 4, 5}, {200, 100, 50}})
+    ->Iterations(1)
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 
