@@ -365,6 +365,30 @@ TEST(WireLevels, ReceiverChoosesALevelByBudgetAndSaysWhy) {
   // The errors decrease with the level (a larger level is more accurate on this map)
   for (std::size_t k = 0; k + 1 < e.size(); ++k) EXPECT_GT(e[k], e[k + 1]) << k;
 
+  // Newer estimates in StreamInfo's repeats: up at once, down only with a margin
+  {
+    FrameReceiverOptions o = cellsReceiver();
+    o.budget.targetError = 0.01;
+    FrameReceiver r(o);
+    StreamInfoData repeat = info.value();
+    const auto send = [&](std::vector<float> errors) {
+      repeat.levelError = std::move(errors);
+      const std::string bytes = encodeStreamInfo(repeat);
+      r.feed(topicForInfo("cam"), bytesOf(bytes), 0);
+    };
+    send({0.05f, 0.02f, 0.009f, 0.001f, 0.0f});
+    EXPECT_EQ(r.level(), 2) << r.choiceReason();
+    send({0.05f, 0.02f, 0.011f, 0.001f, 0.0f});  // level 2 misses the target: up
+    EXPECT_EQ(r.level(), 3) << r.choiceReason();
+    send({0.05f, 0.02f, 0.0095f, 0.001f, 0.0f});  // level 2 reaches it, without the margin
+    EXPECT_EQ(r.level(), 3) << r.choiceReason();
+    send({0.05f, 0.02f, 0.0075f, 0.001f, 0.0f});  // within 0.8 of the target: down
+    EXPECT_EQ(r.level(), 2) << r.choiceReason();
+    send({0.05f, 0.0079f, 0.0075f, 0.001f, 0.0f});
+    EXPECT_EQ(r.level(), 1) << r.choiceReason();
+    EXPECT_EQ(r.stats().segments, 1u);  // repeats with new estimates are no new segment
+  }
+
   // Layers by target error: the fewest layers whose prefix error (layer 0's layer_error)
   // reaches it, chosen on the first frame's errors
   MemorySink layers;

@@ -180,7 +180,7 @@ void FrameReceiver::onInfo(std::span<const std::uint8_t> payload) {
     if (errorsChanged && level_ >= 0 && options_.budget.targetError > 0.0 &&
         options_.budget.lights == 0 && options_.budget.layers == 0 &&
         !(options_.budget.bytesPerSecond > 0.0))
-      chooseLevel();
+      chooseLevel(true);
     return;
   }
   info_ = std::move(decoded.value());
@@ -397,7 +397,7 @@ std::string formatError(double e) {
 
 }  // namespace
 
-void FrameReceiver::chooseLevel() {
+void FrameReceiver::chooseLevel(bool rechoose) {
   const std::vector<std::size_t>& n = info_->levels;
   const int count = static_cast<int>(n.size());
   const ReceiverBudget& want = options_.budget;
@@ -426,6 +426,15 @@ void FrameReceiver::chooseLevel() {
     } else {
       level = 0;
       while (level + 1 < count && e[static_cast<std::size_t>(level)] > want.targetError) ++level;
+      // Re-chosen on newer estimates: down to a smaller level only with a margin (its error at
+      // most kTargetDownMargin of the target), so estimates near the target do not flap
+      if (rechoose && level < level_ && level_ < count) {
+        int down = 0;
+        while (down + 1 < count &&
+               e[static_cast<std::size_t>(down)] > kTargetDownMargin * want.targetError)
+          ++down;
+        level = std::min(down, level_);
+      }
       const double got = e[static_cast<std::size_t>(level)];
       why = "estimated error " + formatError(got) + (got <= want.targetError ? " <= " : " > ") +
             "target " + formatError(want.targetError) +

@@ -60,6 +60,11 @@ struct ReceiverBudget {
   StreamWeights weights = StreamWeights::Equal;
 };
 
+/// A target-error client re-chooses its level as the server's estimates change: up at once when
+/// its level's error exceeds the target, down only to a level whose error is at most this
+/// fraction of the target (hysteresis against estimates that hover at the target).
+inline constexpr double kTargetDownMargin = 0.8;
+
 struct FrameReceiverOptions {
   std::string stream = "default";
   ReceiverBudget budget;
@@ -166,7 +171,8 @@ class FrameReceiver {
   bool admitSequence(std::uint64_t seq, std::uint64_t receiveNs);
   void newSegment(std::string why);
   void choose();
-  void chooseLevel();
+  // rechoose: on a StreamInfo repeat's newer error estimates (a margin before going down)
+  void chooseLevel(bool rechoose = false);
   void setLayers(int layers);
   void setLevel(int level);
   void retargetLayers(const std::vector<float>& layerError, std::uint64_t receiveNs);
