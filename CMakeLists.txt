@@ -26,6 +26,7 @@ endif()
 set(LS_DATA_DIR ${CMAKE_SOURCE_DIR}/data)
 
 add_subdirectory(common/core)
+add_subdirectory(common/sysd)  # sd_notify for the systemd units (deploy/systemd)
 option(LS_BUILD_NETWORK "Build the wire format and the network layer (protobuf, ZeroMQ)" ON)
 if(LS_BUILD_NETWORK)
   add_subdirectory(proto)
@@ -53,5 +54,7 @@ endif()
 if(LS_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+include(cmake/Packaging.cmake)  # install layout, systemd units, CPack .deb (server, client)
 
 message(STATUS "lightstream ${PROJECT_VERSION}: server=${LS_BUILD_SERVER} tests=${LS_BUILD_TESTS} bench=${LS_BUILD_BENCH} werror=${LS_WERROR}")

@@ -26,8 +26,8 @@ packages=(
   # a GPU), scenes through assimp, PNG and OpenEXR output; xvfb for the window test
   libepoxy-dev libglfw3-dev libegl-dev libgl-dev libgl1-mesa-dri libegl-mesa0 libassimp-dev
   libpng-dev libopenexr-dev xvfb xauth
-  # deployment: sd_notify for the systemd units, .deb packages (CPack), the report's plots, videos
-  libsystemd-dev dpkg-dev fakeroot python3-matplotlib python3-numpy ffmpeg
+  # deployment: sd_notify, systemd-analyze, .deb packages (CPack), the report's plots, videos
+  libsystemd-dev systemd dpkg-dev fakeroot python3-matplotlib python3-numpy ffmpeg
 )
 
 if [ "$(id -u)" -ne 0 ]; then

@@ -31,6 +31,7 @@ set(ls_labels_aravis fast network)
 set(ls_labels_net fast network)
 set(ls_labels_cli fast)
 set(ls_labels_stream fast network)
+set(ls_labels_sysd fast)
 # Measured (ctest --test-dir build -j2, 2 cores shared): executables with a case over ~10 s.
 set(ls_labels_aravis_aravis_source_test slow network)           # packet loss 21 s, stays away 12 s
 set(ls_labels_capture_fisheye_calibration_test slow)            # Kannala-Brandt recovery 11 s
@@ -38,6 +39,7 @@ set(ls_labels_cli_sample_cli_test slow)                         # every method a
 set(ls_labels_cli_stream_cli_test slow network)                 # CURVE admission 14 s
 set(ls_labels_cli_restart_cli_test fast network)                # two servers, a relay, 4 s
 set(ls_labels_cli_one_path_cli_test fast network)               # serve + listen, 3 s
+set(ls_labels_cli_sysd_cli_test fast network)                   # serve, relay, record under a fake manager, 13 s
 set(ls_timeout_fast 60)
 set(ls_timeout_slow 300)
 
@@ -82,6 +84,12 @@ function(ls_add_tests folder)
 endfunction()
 
 ls_add_tests(core ls_core)
+# sd_notify (common/sysd) against a fake service manager; the commands' own notifications are
+# tested in cli/sysd_cli_test.cpp.
+ls_add_tests(sysd ls_sysd)
+if(LS_HAVE_LIBSYSTEMD)
+  target_compile_definitions(sysd_notifier_test PRIVATE LS_HAVE_LIBSYSTEMD_TEST=1)
+endif()
 
 # Link hygiene: liquid-dsp is private to ls_core, the generated protobuf code to ls_wire, ZeroMQ
 # would be private to ls_net (not yet: ls/net/context.h exposes it), so their public headers
@@ -128,9 +136,39 @@ if(LS_BUILD_SERVER)
   else()
     ls_add_tests(cli ls_io ${OpenCV_LIBS})
   endif()
+  if(LS_HAVE_LIBSYSTEMD)
+    target_compile_definitions(cli_sysd_cli_test PRIVATE LS_HAVE_LIBSYSTEMD_TEST=1)
+  endif()
   file(GLOB cli_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_test.cpp)
   foreach(src ${cli_tests})
     get_filename_component(name ${src} NAME_WE)
     add_dependencies(cli_${name} lightstream-server)
   endforeach()
 endif()
+
+# Deployment (deploy/systemd, cmake/Packaging.cmake): every unit passes `systemd-analyze verify`
+# and its sandbox rating; the .deb packages build (cpack), extract (dpkg-deb -x) and run. The
+# client's unit and package are checked against the real client once its target exists.
+if(TARGET lightstream-server)
+  add_test(NAME deploy.systemd_units_verify
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/verify_units.sh
+                   ${CMAKE_BINARY_DIR}/deploy/systemd ${CMAKE_BINARY_DIR}/bin
+                   $<TARGET_EXISTS:lightstream-client>)
+  set_tests_properties(deploy.systemd_units_verify PROPERTIES LABELS fast TIMEOUT 60)
+  add_test(NAME deploy.packages
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/package_test.sh ${CMAKE_BINARY_DIR}
+                   $<TARGET_EXISTS:lightstream-client>)
+  set_tests_properties(deploy.packages PROPERTIES LABELS slow TIMEOUT 300)
+  # The main job, shortened (deploy/demo.sh on free ports): its summary passes the check. It
+  # renders with the client when the build has one, with listen nodes otherwise.
+  add_test(NAME deploy.demo_short
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/demo_test.sh ${CMAKE_SOURCE_DIR}
+                   ${CMAKE_BINARY_DIR}/demo-test)
+  set_tests_properties(deploy.demo_short PROPERTIES LABELS "slow;network" TIMEOUT 300
+                       RESOURCE_LOCK lightstream-demo)
+endif()
+# The demo's report and check (tools/demo/demo_report.py) on a made-up demo folder.
+add_test(NAME deploy.demo_report
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy/demo_report_test.py
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(deploy.demo_report PROPERTIES LABELS fast TIMEOUT 60)

@@ -18,11 +18,13 @@
 #include <spdlog/spdlog.h>
 
 #include "cli_common.h"
+#include "net_cli.h"
 #include "ls/io/light_json.h"
 #include "ls/net/context.h"
 #include "ls/net/publisher.h"
 #include "ls/net/subscriber.h"
 #include "ls/record/mcap.h"
+#include "ls/sysd/notifier.h"
 #include "ls/wire/frame.h"
 #include "ls/wire/frame_receiver.h"
 #include "ls/wire/stream_writer.h"
@@ -58,6 +60,7 @@ struct RecordOptions {
   bool noZstd = false;
   int highWaterMark = 1'000'000;
   double splitMb = 0.0;  // 0: one file
+  std::string clientKey, serverKey;  // CURVE: this recorder's key file, the server's .pub
 };
 
 // take.mcap -> take-000.mcap, take-001.mcap, ... (--split-mb).
@@ -72,6 +75,7 @@ void runRecord(RecordOptions& o) {
   if (!wire::validStreamId(o.stream)) throw UserError("--stream '" + o.stream + "': invalid id");
   net::SubscriberOptions so;
   so.receiveHighWaterMark = o.highWaterMark;  // the recorder's link does not drop
+  so.curve = clientCurve(o.clientKey, o.serverKey);
   net::Context context;  // outlives the subscriber (declared before it)
   Result<std::unique_ptr<net::Subscriber>> sub = net::Subscriber::connect(context, o.connect, so);
   if (!sub) throw UserError(sub.error());
@@ -103,6 +107,10 @@ void runRecord(RecordOptions& o) {
     return std::move(made.value());
   };
   std::unique_ptr<record::McapWriter> w = openPart(path);
+  // systemd (deploy/systemd): READY once the file is open, WATCHDOG from the loop, STOPPING.
+  sysd::Notifier sd;
+  if (sd.enabled() || sd.unsupported()) spdlog::info("{}", sd.describe());
+  sd.notifyReady("recording " + o.connect + " to " + path);
   spdlog::info("recording {} (stream '{}', {}) to {}", o.connect, o.stream,
                o.layers < 0 ? std::string("every topic") : fmt::format("layers 0..{}", o.layers),
                path);
@@ -135,6 +143,7 @@ void runRecord(RecordOptions& o) {
       w->write(m->topic, m->payload, wire::monotonicNowNs());
     }
     w->tick(wire::monotonicNowNs());
+    sd.notifyWatchdog();
     if (w->counters().framesLost != lastLost) {
       spdlog::warn("{}: {} frames lost so far (sequence gaps)", path, w->counters().framesLost);
       lastLost = w->counters().framesLost;
@@ -143,10 +152,12 @@ void runRecord(RecordOptions& o) {
       finish();
       path = splitName(o.out, ++part);
       w = openPart(path);
+      sd.notifyStatus("recording " + o.connect + " to " + path);
       lastLost = 0;
       if (!lastInfoTopic.empty()) w->write(lastInfoTopic, wire::bytesOf(lastInfo), wire::monotonicNowNs());
     }
   }
+  sd.notifyStopping();
   finish();
   if (part > 0) {
     spdlog::info("{} parts: {} messages, {} frames, {} lost, {} segments", part + 1, messages,
@@ -549,6 +560,9 @@ void addRecordCommands(CLI::App& app) {
     cmd->add_option("--split-mb", o->splitMb,
                     "Start a new file (OUT-000.mcap, OUT-001.mcap, ...) every M megabytes; each "
                     "part begins with the stream's StreamInfo");
+    cmd->add_option("--client-key", o->clientKey,
+                    "CURVE: this recorder's key file (keygen .key); its .pub must be allowed");
+    cmd->add_option("--server-key", o->serverKey, "CURVE: the server's or relay's public key (.pub)");
     cmd->callback([o] { runRecord(*o); });
   }
   {

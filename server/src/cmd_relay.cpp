@@ -13,6 +13,7 @@
 #include "net_cli.h"
 #include "ls/net/curve.h"
 #include "ls/net/relay.h"
+#include "ls/sysd/notifier.h"
 
 namespace ls::cli {
 namespace {
@@ -44,15 +45,21 @@ void runRelay(const RelayCliOptions& o) {
                relay.value()->endpoint(), ro.upstreamCurve ? "CURVE" : "no security",
                ro.downstreamCurve ? "CURVE" : "no security");
   NetWatch watch("relay");
+  // systemd (deploy/systemd): READY once bound, WATCHDOG from this loop, STOPPING at the end.
+  sysd::Notifier sd;
+  if (sd.enabled() || sd.unsupported()) spdlog::info("{}", sd.describe());
+  sd.notifyReady("relaying " + o.connect + " -> " + relay.value()->endpoint());
   const auto start = std::chrono::steady_clock::now();
   while (!gRelayStop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     watch.check(relay.value()->stats().authRefused);
+    sd.notifyWatchdog();
     if (o.seconds > 0.0 &&
         std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.seconds)) {
       break;
     }
   }
+  sd.notifyStopping();
   relay.value()->stop();
   const net::RelayStats s = relay.value()->stats();
   spdlog::info("relay stopped{}: {} messages, {} bytes forwarded, {} subscriptions up ({} "
@@ -74,7 +81,8 @@ void addRelayCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--curve-key", o->curveKey,
                   "CURVE downstream: this relay's key file (keygen); nodes must be in --allow");
-  cmd->add_option("--allow", o->allow, "CURVE downstream: node public key files (.pub) admitted");
+  cmd->add_option("--allow", o->allow,
+                  "CURVE downstream: node public key files (.pub), or folders of them, admitted");
   cmd->add_option("--client-key", o->clientKey,
                   "CURVE upstream: this relay's client key file (keygen .key)");
   cmd->add_option("--server-key", o->serverKey,

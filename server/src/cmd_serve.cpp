@@ -19,6 +19,7 @@
 #include "ls/net/publisher.h"
 #include "ls/record/mcap.h"
 #include "ls/stream/stream_server.h"
+#include "ls/sysd/notifier.h"
 #include "ls/wire/frame.h"
 
 namespace ls::cli {
@@ -114,15 +115,25 @@ void runServe(ServeOptions& o) {
     tee.add(*recorderSink);
   }
   NetWatch watch("serve");
+  // systemd (deploy/systemd): READY once the first frame went out, WATCHDOG from the loop,
+  // STATUS each stats interval, STOPPING at the end; no-ops outside a notify service.
+  sysd::Notifier sd;
+  if (sd.enabled() || sd.unsupported()) spdlog::info("{}", sd.describe());
   // The publisher's refusals travel in the stats topic, so an operator sees them remotely.
-  so.statsExtra = [&pub](wire::StatsData& s) {
+  so.statsExtra = [&pub, &sd](wire::StatsData& s) {
     const net::PublisherStats ps = pub.stats();
     s.authRefused = ps.authRefused;
     s.subscriptionsRefused = ps.subscriptionsRefused;
+    if (sd.enabled()) {
+      sd.notifyStatus(fmt::format("{:.1f} fps, {} subscriptions, {} CURVE refused", s.fps,
+                                  ps.subscriptions, ps.authRefused));
+    }
   };
-  stream::StreamServer server(pipeline, tee, so, [&pub, &watch](std::chrono::milliseconds wait) {
+  stream::StreamServer server(pipeline, tee, so, [&](std::chrono::milliseconds wait) {
     pub.pump(wait);
     watch.check(pub.stats().authRefused);
+    if (!sd.ready()) sd.notifyReady("serving " + info.source + " on " + pub.endpoint());
+    sd.notifyWatchdog();
   });
   spdlog::info("serving {} on {} ({} lights in {} layers, {} at {:g} fps, filter {} delay {:.1f} ms)",
                info.source, pub.endpoint(), so.processing.sample.count,
@@ -131,6 +142,7 @@ void runServe(ServeOptions& o) {
                server.processor().delayMs());
 
   Result<stream::StreamServerSummary> done = server.run(gStop);
+  sd.notifyStopping(done ? "stopping" : "stopping: " + done.error());
   if (recorder) {
     const bool failedBefore = recorder->failed();
     if (Status st = recorder->close(); st) {
@@ -181,7 +193,8 @@ void addServeCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--curve-key", o->curveKey,
                   "CURVE: the server's key file (keygen); clients must be in --allow");
-  cmd->add_option("--allow", o->allow, "CURVE: client public key files (.pub) admitted");
+  cmd->add_option("--allow", o->allow,
+                  "CURVE: client public key files (.pub), or folders of them, admitted");
   cmd->add_option("--record", o->record,
                   "Also record every published message to this MCAP file (at the source)");
   cmd->callback([o] { runServe(*o); });

@@ -2,6 +2,7 @@
 
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <system_error>
 
@@ -22,7 +23,25 @@ std::optional<net::CurveServerOptions> serverCurve(const std::string& keyFile,
   if (key->secretKey.empty()) throw UserError(keyFile + ": no secret key (give the .key file)");
   net::CurveServerOptions c;
   c.secretKey = key->secretKey;
+  // A folder stands for every *.pub file in it (sorted), so a studio adds a render node by
+  // dropping its public key into /etc/lightstream/allow and restarting the service.
+  std::vector<std::filesystem::path> files;
   for (const std::string& path : allow) {
+    std::error_code ec;
+    if (!std::filesystem::is_directory(path, ec)) {
+      files.emplace_back(path);
+      continue;
+    }
+    std::vector<std::filesystem::path> inFolder;
+    for (const auto& e : std::filesystem::directory_iterator(path, ec)) {
+      if (e.path().extension() == ".pub") inFolder.push_back(e.path());
+    }
+    if (ec) throw UserError("--allow " + path + ": " + ec.message());
+    if (inFolder.empty()) spdlog::warn("--allow {}: no .pub files in this folder", path);
+    std::sort(inFolder.begin(), inFolder.end());
+    files.insert(files.end(), inFolder.begin(), inFolder.end());
+  }
+  for (const std::filesystem::path& path : files) {
     Result<net::KeyPair> client = net::readKeyFile(path);
     if (!client) throw UserError(client.error());
     c.allowedClientKeys.push_back(client->publicKey);
