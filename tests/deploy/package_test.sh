@@ -31,22 +31,25 @@ check_package() {  # component package-name binary
   depends=$(sed -n 's/^ Depends: //p' "$tmp/info-$component")
   echo "Depends: $depends"
   # dpkg-shlibdeps found the shared libraries (libc at least), and systemd for the units.
-  echo "$depends" | grep -q 'libc6' || { echo "FAIL: $name: no libc6 in Depends"; exit 1; }
-  echo "$depends" | grep -q 'systemd' || { echo "FAIL: $name: no systemd in Depends"; exit 1; }
+  grep -q 'libc6' <<< "$depends" || { echo "FAIL: $name: no libc6 in Depends"; exit 1; }
+  grep -q 'systemd' <<< "$depends" || { echo "FAIL: $name: no systemd in Depends"; exit 1; }
   grep -q "^ Package: $name\$" "$tmp/info-$component" || { echo "FAIL: package name"; exit 1; }
+  local control
+  control=$(dpkg-deb --ctrl-tarfile "$deb" | tar -t)  # whole, not cut short by grep -q (pipefail)
   for script in postinst prerm postrm conffiles; do
-    dpkg-deb --ctrl-tarfile "$deb" | tar -t | grep -q "$script" ||
-      { echo "FAIL: $name: no $script in control"; exit 1; }
+    grep -qx "\./$script" <<< "$control" || { echo "FAIL: $name: no $script in control"; exit 1; }
   done
   dpkg-deb -x "$deb" "$root"
   local exe="$root$prefix/bin/$binary"
   [ -x "$exe" ] || { find "$root" -type f; echo "FAIL: $name: no $prefix/bin/$binary"; exit 1; }
-  if ldd "$exe" | grep -q "not found"; then
-    ldd "$exe" | grep "not found"; echo "FAIL: $binary: missing shared libraries"; exit 1
+  local libs
+  libs=$(ldd "$exe")
+  if grep -q "not found" <<< "$libs"; then
+    grep "not found" <<< "$libs"; echo "FAIL: $binary: missing shared libraries"; exit 1
   fi
   local help
   help=$("$exe" --help 2>&1) || { echo "$help"; echo "FAIL: $binary --help exit status"; exit 1; }
-  echo "$help" | head -n 3
+  sed -n 1,3p <<< "$help"
   # The packaged units name the packaged binary (the prefix of the package).
   local units=("$root$prefix"/lib/systemd/system/lightstream-*.service)
   [ ${#units[@]} -ge 1 ] || { echo "FAIL: $name: no systemd units"; exit 1; }
@@ -61,13 +64,14 @@ check_package() {  # component package-name binary
 }
 
 check_package server lightstream-server lightstream-server
-echo "$("$tmp/root-server$prefix/bin/lightstream-server" --help)" | grep -q "serve" ||
+grep -q "serve" <<< "$("$tmp/root-server$prefix/bin/lightstream-server" --help)" ||
   { echo "FAIL: lightstream-server --help lists no serve"; exit 1; }
 if [ "$client_built" = 1 ]; then
   check_package client lightstream-client lightstream-client
   client_bin="$tmp/root-client$prefix/bin"
 else
-  if ls "$tmp"/out/lightstream-client_*.deb > /dev/null 2>&1; then
+  stray=("$tmp"/out/lightstream-client_*.deb)  # nullglob: empty when there is none
+  if [ ${#stray[@]} -gt 0 ]; then
     echo "FAIL: a client package without a client target"; exit 1
   fi
   echo "note: no lightstream-client target in this build: client package not expected"
