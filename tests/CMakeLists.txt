@@ -38,6 +38,11 @@ set(ls_labels_cli_sample_cli_test slow)                         # every method a
 set(ls_labels_cli_stream_cli_test slow network)                 # CURVE admission 14 s
 set(ls_labels_cli_restart_cli_test fast network)                # two servers, a relay, 4 s
 set(ls_labels_cli_one_path_cli_test fast network)               # serve + listen, 3 s
+# The render client (tests/client): the budget controller needs no GL; the command-line tests
+# run lightstream-server serve and lightstream-client --headless (EGL, llvmpipe) on loopback.
+set(ls_labels_client fast gl network)
+set(ls_labels_client_budget_controller_test fast)
+set(ls_labels_client_stats_test fast)
 set(ls_timeout_fast 60)
 set(ls_timeout_slow 300)
 
@@ -132,5 +137,19 @@ if(LS_BUILD_SERVER)
   foreach(src ${cli_tests})
     get_filename_component(name ${src} NAME_WE)
     add_dependencies(cli_${name} lightstream-server)
+  endforeach()
+endif()
+
+# The render client's tests: the application library, and the command line run against the
+# server's serve (both executables are built first).
+if(TARGET ls_client)
+  ls_add_tests(client ls_client ls_io ls_net ls_wire)
+  file(GLOB client_cli_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/client/*_cli_test.cpp)
+  foreach(src ${client_cli_tests})
+    get_filename_component(name ${src} NAME_WE)
+    add_dependencies(client_${name} lightstream-client)
+    if(TARGET lightstream-server)
+      add_dependencies(client_${name} lightstream-server)
+    endif()
   endforeach()
 endif()

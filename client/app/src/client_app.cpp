@@ -1,0 +1,531 @@
+#include "ls/client/client_app.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <system_error>
+#include <vector>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "ls/client/budget_controller.h"
+#include "ls/client/light_input.h"
+#include "ls/client/stats.h"
+#include "ls/net/context.h"
+#include "ls/net/curve.h"
+#include "ls/net/stream_client.h"
+#include "ls/render/context.h"
+#include "ls/render/image_out.h"
+#include "ls/render/renderer.h"
+#include "ls/render/scene.h"
+#include "ls/render/tonemap.h"
+#include "ls/wire/frame_receiver.h"
+#include "ls/wire/stream_writer.h"
+
+namespace ls::client {
+
+std::atomic<bool>& stopRequested() {
+  static std::atomic<bool> flag{false};
+  return flag;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+/// Frames per second assumed between offline light lists (headless), for tone adaptation.
+constexpr double kOfflineFps = 30.0;
+/// Largest framebuffer side accepted (GL implementations guarantee at least 16384).
+constexpr int kMaxSide = 16384;
+
+double secondsBetween(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+std::uint64_t wallNowNs() {
+  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                        std::chrono::system_clock::now().time_since_epoch())
+                                        .count());
+}
+
+// CURVE client options from the two key files (the same rule as the server's listen).
+Result<std::optional<net::CurveClientOptions>> clientCurve(const std::string& clientKey,
+                                                           const std::string& serverKey) {
+  if (clientKey.empty() && serverKey.empty()) return std::optional<net::CurveClientOptions>{};
+  if (clientKey.empty() || serverKey.empty()) {
+    return Error{"CURVE needs both --client-key (keygen .key) and --server-key (.pub)"};
+  }
+  Result<net::KeyPair> client = net::readKeyFile(clientKey);
+  if (!client) return Error{client.error()};
+  if (client->secretKey.empty()) return Error{clientKey + ": no secret key (give the .key file)"};
+  Result<net::KeyPair> server = net::readKeyFile(serverKey);
+  if (!server) return Error{server.error()};
+  return std::optional<net::CurveClientOptions>(
+      net::CurveClientOptions{client.value(), server->publicKey});
+}
+
+// One line of the server's Stats message: fps, per-stage median / p99, drops.
+std::string describeServerStats(const wire::StatsData& s) {
+  std::string line = fmt::format("server: {:.1f} fps, frame {:.0f} us", s.fps, s.frameTimeUs);
+  for (const wire::StageTimingData& st : s.stages) {
+    line += fmt::format(", {} {:.0f}/{:.0f} us", st.name, st.medianUs, st.p99Us);
+  }
+  line += fmt::format("; published {}, skipped {}, dropped {}", s.framesPublished,
+                      s.framesSkipped, s.messagesDropped);
+  return line;
+}
+
+}  // namespace
+
+Status validateOptions(const ClientOptions& o) {
+  if (o.connect.empty() == o.lightsJson.empty()) {
+    return Error{"give exactly one light source: --connect ENDPOINT or --lights-json FILE"};
+  }
+  // A light list takes --lights N (its progressive prefix); layers and rates are a stream's.
+  if (!o.lightsJson.empty() && (o.layers >= 0 || o.rateBytesPerSecond > 0.0)) {
+    return Error{"--layers and --rate need --connect (a light list takes --lights N)"};
+  }
+  if (o.lights > 0 && o.layers >= 0) return Error{"give --lights or --layers, not both"};
+  if (o.layers < -1) return Error{"--layers must be >= 0"};
+  if (!(o.rateBytesPerSecond >= 0.0) || !std::isfinite(o.rateBytesPerSecond)) {
+    return Error{"--rate must be a finite number of bytes per second >= 0"};
+  }
+  if (!o.lightsJson.empty() && (!o.clientKey.empty() || !o.serverKey.empty())) {
+    return Error{"--client-key/--server-key need --connect"};
+  }
+  if (o.roughness && (!(*o.roughness > 0.0f) || !(*o.roughness <= 1.0f))) {
+    return Error{"--roughness must be in (0, 1]"};
+  }
+  if (o.exposureEv && (!std::isfinite(*o.exposureEv) || std::abs(*o.exposureEv) > 64.0)) {
+    return Error{"--exposure must be a finite EV in [-64, 64]"};
+  }
+  if (o.toneMap != "reinhard" && o.toneMap != "none") {
+    return Error{"--tonemap must be reinhard or none, not '" + o.toneMap + "'"};
+  }
+  if (o.view != "normal" && o.view != "lights") {
+    return Error{"--view must be normal or lights, not '" + o.view + "'"};
+  }
+  if (o.format != "png" && o.format != "exr") {
+    return Error{"--format must be png or exr, not '" + o.format + "'"};
+  }
+  if (!(o.frameMs >= 0.0) || !std::isfinite(o.frameMs) || o.frameMs > 60000.0) {
+    return Error{"--frame-ms must be a frame time in ms in [0, 60000] (0: off)"};
+  }
+  if (o.width < 1 || o.height < 1 || o.width > kMaxSide || o.height > kMaxSide) {
+    return Error{fmt::format("--width and --height must be in [1, {}]", kMaxSide)};
+  }
+  if (!(o.timeoutSeconds > 0.0) || !std::isfinite(o.timeoutSeconds)) {
+    return Error{"--timeout must be a positive number of seconds"};
+  }
+  if (o.printStats && o.connect.empty()) return Error{"--print-stats needs --connect"};
+  return {};
+}
+
+struct ClientApp::Impl {
+  ClientOptions o;
+  std::vector<OfflineFrame> offline;
+  std::unique_ptr<render::GlContext> gl;
+  std::unique_ptr<render::Renderer> renderer;
+  // The ZeroMQ context outlives the stream client (declared before it).
+  std::unique_ptr<net::Context> netContext;
+  std::unique_ptr<net::StreamClient> stream;
+  Clock::time_point connectedAt;
+
+  BudgetController budget;
+  render::ToneAdaptation tone;
+  render::RenderSettings settings;
+  ClientStats stats;
+
+  LightSet received;             // the newest renderable light list (whole received prefix)
+  bool lightsChanged = true;     // received changed since the renderer got it
+  BudgetLevel uploaded{};        // the level whose prefix the renderer holds
+  std::size_t userCap = std::numeric_limits<std::size_t>::max();  // + / - keys
+  std::uint64_t screenshots = 0;
+  std::vector<std::uint8_t> rgba;
+  std::vector<float> rgb;
+
+  explicit Impl(const ClientOptions& options)
+      : o(options), budget([&] {
+          BudgetOptions b;
+          b.targetMs = options.frameMs;
+          b.maxShadows = options.shadows;
+          return b;
+        }()) {}
+
+  Status init();
+  Status loop();
+  Status drawFrame(std::optional<std::uint64_t> captureNs, double dtSeconds);
+  Status writeOutput(std::uint64_t index);
+  Status screenshot();
+  void onKey(render::Key key, bool& quit);
+  void finishStats(Clock::time_point firstDisplay, Clock::time_point lastDisplay);
+};
+
+Status ClientApp::Impl::init() {
+  if (Status st = validateOptions(o); !st) return st;
+  // Inputs first, so a bad file is reported before any window opens.
+  if (!o.lightsJson.empty()) {
+    Result<std::vector<OfflineFrame>> loaded = loadLightsJson(o.lightsJson);
+    if (!loaded) return Error{loaded.error()};
+    offline = std::move(loaded.value());
+  }
+  render::SceneOptions so;
+  so.ground = o.ground;
+  so.roughness = o.roughness;
+  so.dataDir = o.dataDir;
+  std::optional<render::Scene> scene;
+  if (o.scene.empty()) {
+    scene = render::Scene::builtIn(so);
+    if (!scene->warning().empty()) spdlog::warn("{}", scene->warning());
+  } else {
+    Result<render::Scene> loaded = render::Scene::load(o.scene, so);
+    if (!loaded) return Error{loaded.error()};
+    scene = std::move(loaded.value());
+  }
+  if (!o.out.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(o.out, ec);
+    if (ec || !std::filesystem::is_directory(o.out)) {
+      return Error{o.out.string() + ": cannot create the output folder" +
+                   (ec ? ": " + ec.message() : std::string())};
+    }
+  }
+  std::optional<net::CurveClientOptions> curve;
+  if (!o.connect.empty()) {
+    Result<std::optional<net::CurveClientOptions>> c = clientCurve(o.clientKey, o.serverKey);
+    if (!c) return Error{c.error()};
+    curve = std::move(c.value());
+  }
+
+  render::ContextOptions co;
+  co.headless = o.headless;
+  co.width = o.width;
+  co.height = o.height;
+  co.vsync = o.vsync;
+  co.title = o.connect.empty() ? "lightstream: " + o.lightsJson.filename().string()
+                               : "lightstream: " + o.connect;
+  Result<std::unique_ptr<render::GlContext>> context = render::GlContext::create(co);
+  if (!context) return Error{context.error()};
+  gl = std::move(context.value());
+  Result<std::unique_ptr<render::Renderer>> made = render::Renderer::create(*gl, *scene);
+  if (!made) return Error{made.error()};
+  renderer = std::move(made.value());
+  if (!o.quiet) spdlog::info("renderer: {} ({})", gl->rendererName(), gl->platform());
+
+  settings.shadowMaps = o.shadows;
+  settings.clusterUnshadowed = o.cluster;
+  settings.regionCulling = o.culling;
+  settings.glossySets = o.glossySets;
+  settings.toneMap = o.toneMap == "none" ? render::ToneMap::None : render::ToneMap::Reinhard;
+  settings.exposureEv = o.exposureEv;
+  settings.lightsInset = o.lightsInset;
+  settings.lightsView = o.view == "lights";
+
+  stats.renderer = gl->rendererName();
+  stats.toneMap = o.toneMap;
+  stats.budgetTargetMs = o.frameMs;
+
+  if (!o.connect.empty()) {
+    net::StreamClientOptions sc;
+    sc.stream = o.stream;
+    sc.budget.lights = o.lights;
+    sc.budget.layers = o.layers >= 0 ? o.layers + 1 : 0;
+    sc.budget.bytesPerSecond = o.rateBytesPerSecond;
+    sc.subscriber.curve = curve;
+    netContext = std::make_unique<net::Context>();
+    Result<std::unique_ptr<net::StreamClient>> connected =
+        net::StreamClient::connect(*netContext, o.connect, sc);
+    if (!connected) return Error{connected.error()};
+    stream = std::move(connected.value());
+    connectedAt = Clock::now();
+    stats.source = "stream";
+  } else {
+    stats.source = "lights-json";
+  }
+  return {};
+}
+
+void ClientApp::Impl::onKey(render::Key key, bool& quit) {
+  const double r = budget.options().stepRatio;
+  const std::size_t now = std::min(userCap, received.size());
+  switch (key) {
+    case render::Key::Escape:
+      quit = true;
+      break;
+    case render::Key::Minus:
+      userCap = std::max<std::size_t>(1, static_cast<std::size_t>(std::floor(
+                                             static_cast<double>(now) / r)));
+      if (!o.quiet) spdlog::info("light budget: {} lights", std::min(userCap, received.size()));
+      break;
+    case render::Key::Plus:
+      userCap = static_cast<std::size_t>(std::ceil(static_cast<double>(std::max<std::size_t>(now, 1)) * r));
+      if (userCap >= received.size()) userCap = std::numeric_limits<std::size_t>::max();
+      if (!o.quiet) spdlog::info("light budget: {} lights", std::min(userCap, received.size()));
+      break;
+    case render::Key::S:
+      if (Status st = screenshot(); !st) spdlog::warn("{}", st.error());
+      break;
+    case render::Key::Other:
+      break;
+  }
+}
+
+Status ClientApp::Impl::screenshot() {
+  const std::filesystem::path dir = o.out.empty() ? std::filesystem::path(".") : o.out;
+  std::filesystem::path path;
+  do {
+    path = dir / fmt::format("screenshot-{:04d}.png", screenshots++);
+  } while (std::filesystem::exists(path));
+  renderer->readDisplay(rgba);
+  if (Status st = render::writePng(path, renderer->width(), renderer->height(), rgba); !st) {
+    return st;
+  }
+  spdlog::info("screenshot: {}", path.string());
+  return {};
+}
+
+Status ClientApp::Impl::writeOutput(std::uint64_t index) {
+  if (o.format == "exr") {
+    renderer->readLinear(rgb);
+    return render::writeExr(o.out / fmt::format("frame-{:06d}.exr", index), renderer->width(),
+                            renderer->height(), rgb);
+  }
+  renderer->readDisplay(rgba);
+  return render::writePng(o.out / fmt::format("frame-{:06d}.png", index), renderer->width(),
+                          renderer->height(), rgba);
+}
+
+// Draws the current lights at the budget's level, presents, measures, adapts.
+Status ClientApp::Impl::drawFrame(std::optional<std::uint64_t> captureNs, double dtSeconds) {
+  budget.setAvailable(std::min(userCap, received.size()));
+  const BudgetLevel level = budget.level();
+  if (lightsChanged || !(level == uploaded)) {
+    renderer->setLights(prefixOf(received, level.lights));
+    uploaded = level;
+    lightsChanged = false;
+  }
+  settings.shadowMaps = level.shadows;
+  const bool adapt = settings.toneMap == render::ToneMap::Reinhard && !settings.exposureEv;
+  if (adapt && !tone.initialised()) {
+    // The very first frame: measure the scene once so it does not start from a guess.
+    (void)renderer->render(settings);
+    tone.update(renderer->logAverageLuminance(), 1.0);
+  }
+  settings.adaptedLogAverage = tone.adapted();
+  const render::FrameTiming timing = renderer->render(settings);
+  gl->swapBuffers();
+  if (captureNs && stream && stream->info()) {
+    // Displayed, on the capture host's monotonic clock: our wall clock - its wall offset.
+    const double displayedNs = static_cast<double>(wallNowNs()) -
+                               static_cast<double>(stream->info()->wallClockOffsetNs);
+    stats.latencyMs.push_back((displayedNs - static_cast<double>(*captureNs)) * 1e-6);
+  }
+  const double frameMs = timing.gpuMs >= 0.0 ? timing.gpuMs : timing.cpuMs;
+  if (timing.gpuMs < 0.0) stats.frameClock = "cpu";
+  stats.frameMs.push_back(frameMs);
+  const render::FrameInfo& used = renderer->lastFrame();
+  stats.lightsUsed.push_back(static_cast<double>(used.lights));
+  stats.shadowsUsed.push_back(static_cast<double>(used.shadowMaps));
+  if (stats.frames == 0) stats.budgetTrace.push_back({0, level.lights, level.shadows});
+  if (budget.update(frameMs)) {
+    const BudgetLevel next = budget.level();
+    stats.budgetTrace.push_back({stats.frames + 1, next.lights, next.shadows});
+    if (!o.quiet) {
+      spdlog::info("budget: {} lights, {} shadow maps (median {:.2f} ms, target {:g} ms)",
+                   next.lights, next.shadows, budget.lastMedianMs().value_or(0.0), o.frameMs);
+    }
+  }
+  if (adapt) tone.update(renderer->logAverageLuminance(), dtSeconds);
+  if (o.headless && !o.out.empty()) {
+    if (Status st = writeOutput(stats.frames); !st) return st;
+  }
+  ++stats.frames;
+  return {};
+}
+
+void ClientApp::Impl::finishStats(Clock::time_point firstDisplay, Clock::time_point lastDisplay) {
+  if (stats.frames > 0) stats.seconds = secondsBetween(firstDisplay, lastDisplay);
+  stats.glErrors = gl->glErrors();
+  stats.streamLights = received.size();
+  stats.budgetChanges = budget.changes();
+  if (stats.frameClock.empty()) stats.frameClock = "cpu";
+  if (stream) {
+    const wire::ReceiverStats& rs = stream->receiver().stats();
+    stats.layersSubscribed = stream->layers();
+    stats.bytes = stream->subscriber().received("").bytes;
+    const double s = secondsBetween(connectedAt, Clock::now());
+    stats.bytesPerSecond = s > 0.0 ? static_cast<double>(stats.bytes) / s : 0.0;
+    stats.rejectedTotal = rs.rejectedTotal();
+    for (std::size_t r = 0; r < rs.rejected.size(); ++r) {
+      if (rs.rejected[r] > 0) {
+        stats.rejected[wire::rejectReasonName(static_cast<wire::RejectReason>(r))] = rs.rejected[r];
+      }
+    }
+    stats.zmqMalformed = stream->subscriber().malformed();
+    stats.missedFrames = stream->missedFrames();
+    stats.segments = rs.segments;
+  }
+}
+
+Status ClientApp::Impl::loop() {
+  const auto timeout = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(o.timeoutSeconds));
+  const Clock::time_point start = Clock::now();
+  Clock::time_point lastFrameAt = start, lastDisplay = start, firstDisplay = start;
+  Clock::time_point lastServerStats = start;
+  std::optional<std::uint64_t> lastCaptureNs;
+  std::uint64_t streamFrames = 0;
+  std::size_t offlineIndex = 0;
+  bool announced = false, silent = false, quit = false, refusedWarned = false;
+  std::uint64_t lastStatsSequence = std::numeric_limits<std::uint64_t>::max();
+  Status result;
+  stats.frameClock = "gpu";
+
+  while (!quit && !stopRequested().load()) {
+    if (o.frames > 0 && stats.frames >= o.frames) break;
+    gl->pollEvents();
+    while (std::optional<render::Key> key = gl->takeKey()) onKey(*key, quit);
+    if (quit || gl->shouldClose()) break;
+
+    std::optional<std::uint64_t> captureNs;
+    double dt = 1.0 / kOfflineFps;
+    bool draw = !o.headless;  // a window redraws continuously (resizes, adaptation, keys)
+    if (!offline.empty()) {
+      if (o.headless && o.frames == 0 && offlineIndex >= offline.size()) break;
+      // Headless: one list per frame (wrapping for --frames beyond the file); a window cycles.
+      if (o.headless || offlineIndex == 0 || offline.size() > 1) {
+        const LightSet& list = offline[offlineIndex % offline.size()].lights;
+        received = o.lights > 0 ? prefixOf(list, o.lights) : list;
+        lightsChanged = true;
+        ++offlineIndex;
+      }
+      draw = true;
+    } else {
+      const auto wait = std::chrono::milliseconds(o.headless ? 100 : (streamFrames ? 0 : 10));
+      std::optional<net::ClientFrame> frame = stream->poll(wait);
+      while (std::optional<std::string> event = stream->takeEvent()) {
+        if (announced && !o.quiet) {
+          spdlog::info("{}: {}; taking {} layers", o.connect, *event, stream->layers());
+        }
+      }
+      if (!announced && stream->info()) {
+        const wire::StreamInfoData& info = *stream->info();
+        if (!o.quiet) {
+          spdlog::info("{}: stream '{}' from {} ({} lights in {} layers, {:g} fps); taking {} "
+                       "layers",
+                       o.connect, info.streamId, info.source, info.lightCount,
+                       info.layerBoundaries.size(), info.fps, stream->layers());
+        }
+        announced = true;
+      }
+      if (o.printStats) {
+        const auto& st = stream->receiver().lastStats();
+        if (st && st->sequence != lastStatsSequence &&
+            Clock::now() - lastServerStats >= std::chrono::seconds(1)) {
+          std::printf("%s\n", describeServerStats(*st).c_str());
+          std::fflush(stdout);
+          lastStatsSequence = st->sequence;
+          lastServerStats = Clock::now();
+        }
+      }
+      if (frame) {
+        lastFrameAt = Clock::now();
+        if (silent) {
+          silent = false;
+          spdlog::info("{}: server back, resuming", o.connect);
+        }
+        if (!renderable(frame->lights)) {
+          ++stats.nonFiniteRefused;
+          if (!refusedWarned) spdlog::warn("{}: refused a light list with non-finite values", o.connect);
+          refusedWarned = true;
+        } else {
+          received = std::move(frame->lights);
+          lightsChanged = true;
+          captureNs = frame->meta.captureTimeNs;
+          if (lastCaptureNs && frame->meta.captureTimeNs > *lastCaptureNs) {
+            dt = std::min(1.0, static_cast<double>(frame->meta.captureTimeNs - *lastCaptureNs) * 1e-9);
+          } else if (frame->meta.fps > 0.0f) {
+            dt = 1.0 / frame->meta.fps;
+          }
+          lastCaptureNs = frame->meta.captureTimeNs;
+          ++streamFrames;
+          draw = true;
+        }
+      } else {
+        if (stream->serverSilent() && !silent && streamFrames > 0) {
+          silent = true;
+          ++stats.serverSilences;
+          spdlog::warn("{}: server silent; keeping the last {} lights", o.connect, received.size());
+        }
+        const bool timedOut = Clock::now() - lastFrameAt > timeout;
+        if (timedOut && streamFrames == 0) {
+          const wire::ReceiverStats& rs = stream->receiver().stats();
+          std::string why;
+          if (rs.rejectedTotal() > 0) {
+            why = "every message was refused: " + rs.describeRejections();
+          } else if (stream->subscriber().malformed() > 0) {
+            why = std::to_string(stream->subscriber().malformed()) + " malformed ZeroMQ messages";
+          } else if (rs.messages == 0) {
+            why = "nothing arrived (is the server running, its CURVE key and allowlist right, the "
+                  "stream id '" + o.stream + "'?)";
+          } else {
+            why = std::to_string(rs.messages) + " messages but no complete frame";
+          }
+          result = Error{o.connect + ": no frame within " + fmt::format("{:g}", o.timeoutSeconds) +
+                         " s: " + why};
+          break;
+        }
+        if (timedOut && o.headless) {
+          spdlog::warn("{}: no frame for {:g} s, stopping", o.connect, o.timeoutSeconds);
+          break;
+        }
+      }
+      if (!o.headless) {
+        // A window: the time between displays drives adaptation.
+        dt = secondsBetween(lastDisplay, Clock::now());
+      }
+    }
+    if (!draw) continue;
+    if (Status st = drawFrame(captureNs, dt); !st) {
+      result = st;
+      break;
+    }
+    lastDisplay = Clock::now();
+    if (stats.frames == 1) firstDisplay = lastDisplay;
+  }
+  if (stopRequested().load() && !o.quiet) spdlog::info("stopped by signal");
+  finishStats(firstDisplay, lastDisplay);
+  if (stream && !o.quiet) {
+    const wire::ReceiverStats& rs = stream->receiver().stats();
+    spdlog::info("{} frames displayed, {} stream frames, {} missed, {} segments", stats.frames,
+                 streamFrames, stream->missedFrames(), rs.segments);
+    if (rs.rejectedTotal() > 0) spdlog::warn("{}: {}", o.connect, rs.describeRejections());
+  }
+  if (!o.stats.empty()) {
+    if (Status st = writeStatsJson(o.stats, stats); !st && result) result = st;
+  }
+  return result;
+}
+
+ClientApp::ClientApp(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+ClientApp::~ClientApp() {
+  if (!impl_) return;
+  // The stream client before its ZeroMQ context, the renderer before its GL context.
+  impl_->stream.reset();
+  impl_->netContext.reset();
+  impl_->renderer.reset();
+  impl_->gl.reset();
+}
+
+Result<std::unique_ptr<ClientApp>> ClientApp::create(const ClientOptions& options) {
+  auto impl = std::make_unique<Impl>(options);
+  if (Status st = impl->init(); !st) return Error{st.error()};
+  return std::unique_ptr<ClientApp>(new ClientApp(std::move(impl)));
+}
+
+Status ClientApp::run() { return impl_->loop(); }
+
+}  // namespace ls::client

@@ -1,0 +1,91 @@
+#include "ls/client/stats.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+
+#include <nlohmann/json.hpp>
+
+namespace ls::client {
+
+std::optional<double> percentile(std::vector<double> values, double p) {
+  values.erase(std::remove_if(values.begin(), values.end(),
+                              [](double v) { return !std::isfinite(v); }),
+               values.end());
+  if (values.empty()) return std::nullopt;
+  std::sort(values.begin(), values.end());
+  // Nearest rank: the smallest value with at least p % of the values at or below it.
+  const double rank = std::ceil(std::clamp(p, 0.0, 100.0) / 100.0 * static_cast<double>(values.size()));
+  const std::size_t i = rank < 1.0 ? 0 : static_cast<std::size_t>(rank) - 1;
+  return values[std::min(i, values.size() - 1)];
+}
+
+namespace {
+
+nlohmann::json orNull(std::optional<double> v) {
+  return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
+}
+
+nlohmann::json summary(const std::vector<double>& v) {
+  nlohmann::json j;
+  j["last"] = v.empty() ? nlohmann::json(nullptr) : nlohmann::json(v.back());
+  j["min"] = v.empty() ? nlohmann::json(nullptr) : nlohmann::json(*std::min_element(v.begin(), v.end()));
+  j["max"] = v.empty() ? nlohmann::json(nullptr) : nlohmann::json(*std::max_element(v.begin(), v.end()));
+  j["median"] = orNull(percentile(v, 50));
+  return j;
+}
+
+}  // namespace
+
+std::string statsToJson(const ClientStats& s) {
+  nlohmann::json j;
+  j["frames"] = s.frames;
+  j["seconds"] = s.seconds;
+  j["fps"] = s.fps();
+  j["frame_ms"] = {{"median", orNull(percentile(s.frameMs, 50))},
+                   {"p99", orNull(percentile(s.frameMs, 99))},
+                   {"clock", s.frameClock}};
+  j["lights"] = summary(s.lightsUsed);
+  j["shadow_maps"] = summary(s.shadowsUsed);
+  j["stream_lights"] = s.streamLights;
+  j["layers_subscribed"] = s.layersSubscribed;
+  j["bytes"] = s.bytes;
+  j["bytes_per_second"] = s.bytesPerSecond;
+  if (s.source == "stream") {
+    j["latency_ms"] = {{"samples", s.latencyMs.size()},
+                       {"p50", orNull(percentile(s.latencyMs, 50))},
+                       {"p99", orNull(percentile(s.latencyMs, 99))}};
+  } else {
+    j["latency_ms"] = nullptr;
+  }
+  j["gl_errors"] = s.glErrors;
+  nlohmann::json rejected = {{"total", s.rejectedTotal}};
+  for (const auto& [reason, n] : s.rejected) rejected[reason] = n;
+  j["rejected"] = rejected;
+  j["zmq_malformed"] = s.zmqMalformed;
+  j["missed_frames"] = s.missedFrames;
+  j["segments"] = s.segments;
+  j["server_silences"] = s.serverSilences;
+  j["nan_frames_refused"] = s.nonFiniteRefused;
+  nlohmann::json trace = nlohmann::json::array();
+  for (const BudgetTraceEntry& e : s.budgetTrace) trace.push_back({e.frame, e.lights, e.shadows});
+  j["budget"] = {{"target_ms", s.budgetTargetMs}, {"changes", s.budgetChanges}, {"trace", trace}};
+  j["renderer"] = s.renderer;
+  j["source"] = s.source;
+  j["tonemap"] = s.toneMap;
+  return j.dump(2) + "\n";
+}
+
+Status writeStatsJson(const std::filesystem::path& path, const ClientStats& stats) {
+  const std::string text = statsToJson(stats);
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) return Error{path.string() + ": cannot write: " + std::strerror(errno)};
+  const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  const bool closed = std::fclose(f) == 0;
+  if (!ok || !closed) return Error{path.string() + ": write failed"};
+  return {};
+}
+
+}  // namespace ls::client

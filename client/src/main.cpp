@@ -1,0 +1,130 @@
+// lightstream-client: the GL render node. main only fills ClientOptions from the command line
+// and runs one ls::client::ClientApp.
+#include <csignal>
+#include <cstdio>
+#include <exception>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "ls/client/client_app.h"
+
+namespace {
+
+extern "C" void onStopSignal(int) { ls::client::stopRequested().store(true); }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::signal(SIGINT, onStopSignal);
+  std::signal(SIGTERM, onStopSignal);
+  spdlog::set_default_logger(spdlog::stderr_color_mt("lightstream-client"));
+  spdlog::set_pattern("%v");
+
+  ls::client::ClientOptions o;
+  CLI::App app{"lightstream-client: relights a scene with the directional lights of a light "
+               "stream (or a light list), with shadows, glossy materials and tone mapping",
+               "lightstream-client"};
+  app.set_version_flag("--version", std::string("lightstream-client ") + LS_VERSION);
+
+  // Input.
+  auto* connect = app.add_option("--connect", o.connect,
+                                 "ZeroMQ endpoint of a lightstream server or relay "
+                                 "(tcp://HOST:PORT)");
+  app.add_option("--stream", o.stream, "Stream id")->capture_default_str();
+  app.add_option("--client-key", o.clientKey, "CURVE: this client's key file (keygen .key)");
+  app.add_option("--server-key", o.serverKey, "CURVE: the server's public key file (.pub)");
+  auto* lightsJson = app.add_option(
+      "--lights-json", o.lightsJson,
+      "Render a light list instead of a stream: {\"lights\": [...]} or {\"frames\": [...]} "
+      "(the sample command's JSON), read at start-up");
+  connect->excludes(lightsJson);
+  // Budget (as listen).
+  auto* lights = app.add_option("--lights", o.lights,
+                                "Keep exactly the first N lights, rescaled by N_total / N "
+                                "(subscribes to the fewest layers that cover N)");
+  app.add_option("--layers", o.layers, "Take layers 0..K (default: all)")->excludes(lights);
+  app.add_option("--rate", o.rateBytesPerSecond,
+                 "Take the most layers whose estimated bytes/s fit this budget");
+  app.add_option("--frame-ms", o.frameMs,
+                 "Frame-time target T (ms): adapt the light and shadow-map counts to hold it "
+                 "(0: off)")
+      ->capture_default_str();
+  // Scene and look.
+  app.add_option("--scene", o.scene,
+                 "glTF 2.0 / OBJ / PLY file replacing the built-in bunny and sphere");
+  app.add_flag("--no-ground", [&o](std::int64_t) { o.ground = false; },
+               "No ground plane under the objects");
+  app.add_option("--data-dir", o.dataDir,
+                 "Folder holding models/bunny.glb for the built-in scene (default: the build's "
+                 "data/)");
+  app.add_option("--roughness", o.roughness, "Roughness of every material, (0, 1]");
+  app.add_option("--exposure", o.exposureEv,
+                 "Fixed exposure EV (scale 2^EV) instead of the adapted log-average");
+  app.add_option("--tonemap", o.toneMap, "reinhard | none (linear output)")->capture_default_str();
+  app.add_option("--view", o.view, "normal | lights (only the light backdrop)")
+      ->capture_default_str();
+  app.add_flag("--lights-inset", o.lightsInset,
+               "Show the lights as dots on a fisheye inset of the upper hemisphere");
+  app.add_option("--shadows", o.shadows, "Shadow maps for the first S lights")
+      ->capture_default_str();
+  app.add_flag("--cluster,!--no-cluster", o.cluster,
+               "Lights beyond S share the shadow maps of their clusters (paper 4.3) instead of "
+               "being lit without shadow");
+  app.add_flag("--no-culling", [&o](std::int64_t) { o.culling = false; },
+               "Turn off angular-region culling (paper 4.1)");
+  app.add_flag("--no-glossy-sets", [&o](std::int64_t) { o.glossySets = false; },
+               "Use every light for the glossy lobe (paper 4.2 off)");
+  // Output.
+  app.add_option("--width", o.width, "Window or image width, pixels")->capture_default_str();
+  app.add_option("--height", o.height, "Window or image height, pixels")->capture_default_str();
+  app.add_flag("--vsync", o.vsync, "Window: wait for the display's refresh");
+  app.add_flag("--headless", o.headless, "No window: EGL without a display");
+  app.add_option("--frames", o.frames,
+                 "Stop after N frames (0: until Esc, the end of the light list, or --timeout "
+                 "headless)")
+      ->capture_default_str();
+  app.add_option("--out", o.out,
+                 "Folder: headless frames DIR/frame-000000.png|exr, and S-key screenshots");
+  app.add_option("--format", o.format, "png (tone-mapped sRGB) | exr (linear float RGB)")
+      ->capture_default_str();
+  app.add_option("--stats", o.stats, "Write a JSON summary of the run at exit");
+  app.add_option("--timeout", o.timeoutSeconds,
+                 "Give up after this many seconds without a first frame (headless: without any "
+                 "frame)")
+      ->capture_default_str();
+  app.add_flag("--print-stats", o.printStats,
+               "Print the server's Stats message once a second (fps, stage medians/p99, drops)");
+  app.add_flag("-q,--quiet", o.quiet, "Print only warnings and errors");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    // Every bad input is one line and exit status 1.
+    std::fprintf(stderr, "lightstream-client: %s (see --help)\n", e.what());
+    return 1;
+  }
+  try {
+    ls::Result<std::unique_ptr<ls::client::ClientApp>> client = ls::client::ClientApp::create(o);
+    if (!client) {
+      std::fprintf(stderr, "lightstream-client: %s\n", client.error().c_str());
+      return 1;
+    }
+    if (ls::Status st = client.value()->run(); !st) {
+      std::fprintf(stderr, "lightstream-client: %s\n", st.error().c_str());
+      return 1;
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lightstream-client: unexpected error: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}
