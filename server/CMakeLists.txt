@@ -9,3 +9,8 @@ target_link_libraries(lightstream-server PRIVATE ls_core ls_io ls_capture ls_str
 target_compile_definitions(lightstream-server PRIVATE
   LS_VERSION="${PROJECT_VERSION}" LS_DATA_DIR="${LS_DATA_DIR}")
 install(TARGETS lightstream-server RUNTIME DESTINATION bin)
+# GCC 12 at -O2 reports a false -Wnull-dereference inside libstdc++'s string move, inlined from
+# CLI11 2.1's detail::split (set_config in main.cpp); the warning stays on everywhere else.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  set_source_files_properties(src/main.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
+endif()

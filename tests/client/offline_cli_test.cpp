@@ -174,7 +174,7 @@ TEST(OfflineCli, LinearImageIsLinearAndAdditiveInTheLights) {
 
 TEST(OfflineCli, SequenceFileRendersEveryFrame) {
   std::vector<LightFrame> frames;
-  for (std::uint64_t k = 0; k < 3; ++k) frames.push_back({k, test::spreadLights(24, 30 + k)});
+  for (std::uint64_t k = 0; k < 3; ++k) frames.push_back({k, test::spreadLights(24, static_cast<std::uint32_t>(30 + k))});
   const fs::path seq = tempDir() / "seq.json";
   ASSERT_TRUE(writeSequenceJson(seq, frames).ok());
   const fs::path out = tempDir() / "seq-out";

@@ -65,6 +65,7 @@ bool BudgetController::update(double frameMs) {
                    sorted.end());
   const double m = sorted[sorted.size() / 2];
   lastMedian_ = m;
+  ++windows_;
   const double target = options_.targetMs;
   const int lowest = static_cast<int>(ladder_.size()) - 1;
   const double logR = std::log(options_.stepRatio);

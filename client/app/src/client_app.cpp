@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <limits>
 #include <system_error>
 #include <vector>
@@ -38,6 +39,10 @@ using Clock = std::chrono::steady_clock;
 
 /// Frames per second assumed between offline light lists (headless), for tone adaptation.
 constexpr double kOfflineFps = 30.0;
+/// A capture time more than this before its publish time is not on the capture host's clock.
+constexpr std::uint64_t kMaxCaptureAgeNs = 60'000'000'000ull;
+/// A capture-time gap between displayed frames longer than this is not adaptation time.
+constexpr double kMaxAdaptGapSeconds = 1.0;
 /// Largest framebuffer side accepted (GL implementations guarantee at least 16384).
 constexpr int kMaxSide = 16384;
 
@@ -144,6 +149,7 @@ struct ClientApp::Impl {
   BudgetLevel uploaded{};        // the level whose prefix the renderer holds
   std::size_t userCap = std::numeric_limits<std::size_t>::max();  // + / - keys
   std::uint64_t screenshots = 0;
+  std::deque<Clock::time_point> renderStarts;  // the last two render() starts
   std::vector<std::uint8_t> rgba;
   std::vector<float> rgb;
 
@@ -157,7 +163,7 @@ struct ClientApp::Impl {
 
   Status init();
   Status loop();
-  Status drawFrame(std::optional<std::uint64_t> captureNs, double dtSeconds);
+  Status drawFrame(const std::optional<wire::FrameMeta>& meta, double dtSeconds);
   Status writeOutput(std::uint64_t index);
   Status screenshot();
   void onKey(render::Key key, bool& quit);
@@ -299,7 +305,7 @@ Status ClientApp::Impl::writeOutput(std::uint64_t index) {
 }
 
 // Draws the current lights at the budget's level, presents, measures, adapts.
-Status ClientApp::Impl::drawFrame(std::optional<std::uint64_t> captureNs, double dtSeconds) {
+Status ClientApp::Impl::drawFrame(const std::optional<wire::FrameMeta>& meta, double dtSeconds) {
   budget.setAvailable(std::min(userCap, received.size()));
   const BudgetLevel level = budget.level();
   if (lightsChanged || !(level == uploaded)) {
@@ -315,22 +321,53 @@ Status ClientApp::Impl::drawFrame(std::optional<std::uint64_t> captureNs, double
     tone.update(renderer->logAverageLuminance(), 1.0);
   }
   settings.adaptedLogAverage = tone.adapted();
+  const Clock::time_point renderStart = Clock::now();
   const render::FrameTiming timing = renderer->render(settings);
   gl->swapBuffers();
-  if (captureNs && stream && stream->info()) {
+  if (meta && stream && stream->info()) {
     // Displayed, on the capture host's monotonic clock: our wall clock - its wall offset.
     const double displayedNs = static_cast<double>(wallNowNs()) -
                                static_cast<double>(stream->info()->wallClockOffsetNs);
-    stats.latencyMs.push_back((displayedNs - static_cast<double>(*captureNs)) * 1e-6);
+    // A capture time on that clock lies before the publish time, by less than a minute; a
+    // source with a timeline of its own (the synthetic camera counts frames / fps) does not,
+    // and its latency is measured from the publish time instead (said once, and in the stats).
+    const bool captureOnHostClock = meta->captureTimeNs <= meta->publishTimeNs &&
+                                    meta->publishTimeNs - meta->captureTimeNs < kMaxCaptureAgeNs;
+    if (!captureOnHostClock && !stats.latencyFromPublish) {
+      stats.latencyFromPublish = true;
+      if (!o.quiet) {
+        spdlog::info("{}: capture times are not on the server's clock (a synthetic source?); "
+                     "latency is measured from the publish time",
+                     o.connect);
+      }
+    }
+    const std::uint64_t from = captureOnHostClock ? meta->captureTimeNs : meta->publishTimeNs;
+    (captureOnHostClock ? stats.latencyMs : stats.publishLatencyMs)
+        .push_back((displayedNs - static_cast<double>(from)) * 1e-6);
   }
-  const double frameMs = timing.gpuMs >= 0.0 ? timing.gpuMs : timing.cpuMs;
-  if (timing.gpuMs < 0.0) stats.frameClock = "cpu";
+  // The timer query read now measured the GPU work of one of the last two frames, which lies
+  // between the start of the render two frames ago and now: a reading longer than that (Mesa's
+  // first query can return a time from its own epoch) is not a frame time, and the CPU time of
+  // this frame is used instead.
+  const bool gpuValid =
+      timing.gpuMs >= 0.0 && renderStarts.size() == 2 &&
+      timing.gpuMs <= std::chrono::duration<double, std::milli>(Clock::now() - renderStarts.front()).count();
+  renderStarts.push_back(renderStart);
+  if (renderStarts.size() > 2) renderStarts.pop_front();
+  const double frameMs = gpuValid ? timing.gpuMs : timing.cpuMs;
+  if (gpuValid) ++stats.gpuTimedFrames;
   stats.frameMs.push_back(frameMs);
   const render::FrameInfo& used = renderer->lastFrame();
   stats.lightsUsed.push_back(static_cast<double>(used.lights));
   stats.shadowsUsed.push_back(static_cast<double>(used.shadowMaps));
   if (stats.frames == 0) stats.budgetTrace.push_back({0, level.lights, level.shadows});
-  if (budget.update(frameMs)) {
+  const std::uint64_t windowsBefore = budget.windows();
+  const bool changed = budget.update(frameMs);
+  if (budget.windows() != windowsBefore) {
+    stats.budgetWindows.push_back(
+        {stats.frames + 1, level.lights, level.shadows, budget.lastMedianMs().value_or(0.0)});
+  }
+  if (changed) {
     const BudgetLevel next = budget.level();
     stats.budgetTrace.push_back({stats.frames + 1, next.lights, next.shadows});
     if (!o.quiet) {
@@ -351,7 +388,9 @@ void ClientApp::Impl::finishStats(Clock::time_point firstDisplay, Clock::time_po
   stats.glErrors = gl->glErrors();
   stats.streamLights = received.size();
   stats.budgetChanges = budget.changes();
-  if (stats.frameClock.empty()) stats.frameClock = "cpu";
+  stats.frameClock = stats.gpuTimedFrames == 0              ? "cpu"
+                     : stats.gpuTimedFrames == stats.frames ? "gpu"
+                                                            : "gpu+cpu";
   if (stream) {
     const wire::ReceiverStats& rs = stream->receiver().stats();
     stats.layersSubscribed = stream->layers();
@@ -376,13 +415,14 @@ Status ClientApp::Impl::loop() {
   const Clock::time_point start = Clock::now();
   Clock::time_point lastFrameAt = start, lastDisplay = start, firstDisplay = start;
   Clock::time_point lastServerStats = start;
+  Clock::time_point silentSince = start;
   std::optional<std::uint64_t> lastCaptureNs;
+  std::uint64_t lastSegment = 0;
   std::uint64_t streamFrames = 0;
   std::size_t offlineIndex = 0;
   bool announced = false, silent = false, quit = false, refusedWarned = false;
   std::uint64_t lastStatsSequence = std::numeric_limits<std::uint64_t>::max();
   Status result;
-  stats.frameClock = "gpu";
 
   while (!quit && !stopRequested().load()) {
     if (o.frames > 0 && stats.frames >= o.frames) break;
@@ -390,7 +430,7 @@ Status ClientApp::Impl::loop() {
     while (std::optional<render::Key> key = gl->takeKey()) onKey(*key, quit);
     if (quit || gl->shouldClose()) break;
 
-    std::optional<std::uint64_t> captureNs;
+    std::optional<wire::FrameMeta> shownMeta;
     double dt = 1.0 / kOfflineFps;
     bool draw = !o.headless;  // a window redraws continuously (resizes, adaptation, keys)
     if (!offline.empty()) {
@@ -433,9 +473,11 @@ Status ClientApp::Impl::loop() {
       }
       if (frame) {
         lastFrameAt = Clock::now();
+        const bool resumed = silent;
         if (silent) {
           silent = false;
-          spdlog::info("{}: server back, resuming", o.connect);
+          spdlog::info("{}: server back after {:.1f} s, resuming at frame {}", o.connect,
+                       secondsBetween(silentSince, lastFrameAt), stats.frames);
         }
         if (!renderable(frame->lights)) {
           ++stats.nonFiniteRefused;
@@ -444,12 +486,19 @@ Status ClientApp::Impl::loop() {
         } else {
           received = std::move(frame->lights);
           lightsChanged = true;
-          captureNs = frame->meta.captureTimeNs;
-          if (lastCaptureNs && frame->meta.captureTimeNs > *lastCaptureNs) {
-            dt = std::min(1.0, static_cast<double>(frame->meta.captureTimeNs - *lastCaptureNs) * 1e-9);
-          } else if (frame->meta.fps > 0.0f) {
-            dt = 1.0 / frame->meta.fps;
+          shownMeta = frame->meta;
+          // Adaptation follows the capture clock between the frames displayed (frames replaced
+          // unseen count: the eye saw their time); after a silence or in a new segment (a
+          // restarted server) the new light starts adapting at this frame, as if one frame
+          // period had passed, not the length of the silence.
+          const double period = frame->meta.fps > 0.0f ? 1.0 / frame->meta.fps : 1.0 / kOfflineFps;
+          dt = period;
+          if (lastCaptureNs && frame->meta.captureTimeNs > *lastCaptureNs &&
+              frame->segment == lastSegment && !resumed) {
+            const double gap = static_cast<double>(frame->meta.captureTimeNs - *lastCaptureNs) * 1e-9;
+            if (gap <= kMaxAdaptGapSeconds) dt = gap;
           }
+          lastSegment = frame->segment;
           lastCaptureNs = frame->meta.captureTimeNs;
           ++streamFrames;
           draw = true;
@@ -457,6 +506,7 @@ Status ClientApp::Impl::loop() {
       } else {
         if (stream->serverSilent() && !silent && streamFrames > 0) {
           silent = true;
+          silentSince = lastFrameAt;
           ++stats.serverSilences;
           spdlog::warn("{}: server silent; keeping the last {} lights", o.connect, received.size());
         }
@@ -489,7 +539,7 @@ Status ClientApp::Impl::loop() {
       }
     }
     if (!draw) continue;
-    if (Status st = drawFrame(captureNs, dt); !st) {
+    if (Status st = drawFrame(shownMeta, dt); !st) {
       result = st;
       break;
     }

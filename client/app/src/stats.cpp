@@ -46,7 +46,8 @@ std::string statsToJson(const ClientStats& s) {
   j["fps"] = s.fps();
   j["frame_ms"] = {{"median", orNull(percentile(s.frameMs, 50))},
                    {"p99", orNull(percentile(s.frameMs, 99))},
-                   {"clock", s.frameClock}};
+                   {"clock", s.frameClock},
+                   {"gpu_frames", s.gpuTimedFrames}};
   j["lights"] = summary(s.lightsUsed);
   j["shadow_maps"] = summary(s.shadowsUsed);
   j["stream_lights"] = s.streamLights;
@@ -54,9 +55,11 @@ std::string statsToJson(const ClientStats& s) {
   j["bytes"] = s.bytes;
   j["bytes_per_second"] = s.bytesPerSecond;
   if (s.source == "stream") {
-    j["latency_ms"] = {{"samples", s.latencyMs.size()},
-                       {"p50", orNull(percentile(s.latencyMs, 50))},
-                       {"p99", orNull(percentile(s.latencyMs, 99))}};
+    const std::vector<double>& l = s.latencyFromPublish ? s.publishLatencyMs : s.latencyMs;
+    j["latency_ms"] = {{"samples", l.size()},
+                       {"p50", orNull(percentile(l, 50))},
+                       {"p99", orNull(percentile(l, 99))},
+                       {"from", s.latencyFromPublish ? "publish" : "capture"}};
   } else {
     j["latency_ms"] = nullptr;
   }
@@ -71,7 +74,14 @@ std::string statsToJson(const ClientStats& s) {
   j["nan_frames_refused"] = s.nonFiniteRefused;
   nlohmann::json trace = nlohmann::json::array();
   for (const BudgetTraceEntry& e : s.budgetTrace) trace.push_back({e.frame, e.lights, e.shadows});
-  j["budget"] = {{"target_ms", s.budgetTargetMs}, {"changes", s.budgetChanges}, {"trace", trace}};
+  nlohmann::json windows = nlohmann::json::array();
+  for (const BudgetWindowEntry& w : s.budgetWindows) {
+    windows.push_back({w.frame, w.lights, w.shadows, w.medianMs});
+  }
+  j["budget"] = {{"target_ms", s.budgetTargetMs},
+                 {"changes", s.budgetChanges},
+                 {"trace", trace},
+                 {"windows", windows}};
   j["renderer"] = s.renderer;
   j["source"] = s.source;
   j["tonemap"] = s.toneMap;

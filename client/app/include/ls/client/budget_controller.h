@@ -65,6 +65,8 @@ class BudgetController {
   const std::vector<BudgetLevel>& ladder() const { return ladder_; }
   /// Level changes so far (for traces and tests).
   std::uint64_t changes() const { return changes_; }
+  /// Windows measured so far (each gives one decision).
+  std::uint64_t windows() const { return windows_; }
   /// The median of the last completed window (ms), if any.
   std::optional<double> lastMedianMs() const { return lastMedian_; }
   const BudgetOptions& options() const { return options_; }
@@ -82,6 +84,7 @@ class BudgetController {
   std::optional<double> lastMedian_;
   std::uint64_t frame_ = 0;
   std::uint64_t changes_ = 0;
+  std::uint64_t windows_ = 0;
   // The ceiling: the lowest level index that was over budget, blocked until blockedUntil_.
   std::optional<int> ceiling_;
   std::uint64_t blockedUntil_ = 0;

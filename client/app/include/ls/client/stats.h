@@ -1,14 +1,17 @@
 #pragma once
 // What a run of the render client measured, and its JSON summary (--stats FILE):
-//   {"frames", "seconds", "fps", "frame_ms": {"median", "p99", "clock"},
+//   {"frames", "seconds", "fps", "frame_ms": {"median", "p99", "clock", "gpu_frames"},
 //    "lights": {"last", "min", "max", "median"}, "shadow_maps": {...}, "stream_lights",
 //    "layers_subscribed", "bytes", "bytes_per_second",
-//    "latency_ms": {"samples", "p50", "p99"} (null without a stream),
+//    "latency_ms": {"samples", "p50", "p99", "from"} (null without a stream; "from": "capture",
+//    or "publish" when the source's capture times are not on its host's clock),
 //    "gl_errors", "rejected": {"total", <reason>: n ...}, "zmq_malformed", "missed_frames",
 //    "segments", "server_silences", "nan_frames_refused", "budget": {"target_ms", "changes",
-//    "trace": [[frame, lights, shadows], ...]}, "renderer", "source", "tonemap"}
-// Frame times are the renderer's (GPU timer queries when available: "clock": "gpu", else the
-// CPU time of the draw call including glFinish: "cpu"). End-to-end latency is capture ->
+//    "trace": [[frame, lights, shadows], ...],
+//    "windows": [[frame, lights, shadows, median_ms], ...]}, "renderer", "source", "tonemap"}
+// Frame times are the renderer's (GPU timer queries when available and plausible: "clock":
+// "gpu", else the CPU time of render() including the log-average read back: "cpu"; "gpu+cpu"
+// when some frames had no GPU reading, e.g. the first two). End-to-end latency is capture ->
 // displayed on the capture host's clock (see ClientApp).
 #include <cstddef>
 #include <cstdint>
@@ -31,11 +34,20 @@ struct BudgetTraceEntry {
   std::size_t shadows = 0;
 };
 
+/// One measured window of the budget controller: the level it was measured at and its median.
+struct BudgetWindowEntry {
+  std::uint64_t frame = 0;  ///< frames displayed when the window completed
+  std::size_t lights = 0;
+  std::size_t shadows = 0;
+  double medianMs = 0.0;
+};
+
 struct ClientStats {
   std::uint64_t frames = 0;
   double seconds = 0.0;  ///< wall time from the first to the last frame displayed
   std::vector<double> frameMs;
-  std::string frameClock = "cpu";  ///< "gpu" when every frame time came from timer queries
+  std::string frameClock = "cpu";  ///< "gpu" (every frame from timer queries), "cpu", "gpu+cpu"
+  std::uint64_t gpuTimedFrames = 0;  ///< frames timed by a (plausible) GPU timer query
   std::vector<double> lightsUsed;  ///< per frame
   std::vector<double> shadowsUsed;
   std::size_t streamLights = 0;    ///< lights per frame the stream (or file) delivered, last
@@ -43,6 +55,9 @@ struct ClientStats {
   std::uint64_t bytes = 0;         ///< bytes received (topics + payloads)
   double bytesPerSecond = 0.0;     ///< bytes / receiving time
   std::vector<double> latencyMs;   ///< capture -> displayed, per displayed stream frame
+  /// publish -> displayed, for frames whose capture time is not on the capture host's clock
+  std::vector<double> publishLatencyMs;
+  bool latencyFromPublish = false;
   std::uint64_t glErrors = 0;
   std::map<std::string, std::uint64_t> rejected;  ///< receiver rejections by reason (non-zero)
   std::uint64_t rejectedTotal = 0;
@@ -54,6 +69,7 @@ struct ClientStats {
   double budgetTargetMs = 0.0;
   std::uint64_t budgetChanges = 0;
   std::vector<BudgetTraceEntry> budgetTrace;  ///< the start level and every change
+  std::vector<BudgetWindowEntry> budgetWindows;  ///< every measured window (frame-time target set)
   std::string renderer;
   std::string source;   ///< "stream" or "lights-json"
   std::string toneMap;
