@@ -40,6 +40,15 @@ set(ls_labels_cli_stream_cli_test slow network)                 # CURVE admissio
 set(ls_labels_cli_restart_cli_test fast network)                # two servers, a relay, 4 s
 set(ls_labels_cli_one_path_cli_test fast network)               # serve + listen, 3 s
 set(ls_labels_cli_sysd_cli_test fast network)                   # serve, relay, record under a fake manager, 13 s
+# GL tests (headless EGL, llvmpipe on the CI box): gl plus a speed label; the reference and
+# linearity tests render many frames of 1024 lights.
+set(ls_labels_render fast gl)
+set(ls_labels_render_tonemap_test fast)
+# The render client (tests/client): the budget controller needs no GL; the command-line tests
+# run lightstream-server serve and lightstream-client --headless (EGL, llvmpipe) on loopback.
+set(ls_labels_client fast gl network)
+set(ls_labels_client_budget_controller_test fast)
+set(ls_labels_client_stats_test fast)
 set(ls_timeout_fast 60)
 set(ls_timeout_slow 300)
 
@@ -76,6 +85,10 @@ function(ls_add_tests folder)
     if(folder STREQUAL "aravis")
       set(lock " RESOURCE_LOCK aravis-cameras")
     endif()
+    # Mesa leaks at exit: LeakSanitizer would fail every GL test under ASan.
+    if("gl" IN_LIST labels)
+      string(APPEND lock " ENVIRONMENT ASAN_OPTIONS=detect_leaks=0")
+    endif()
     set(script ${CMAKE_CURRENT_BINARY_DIR}/${target}_labels.cmake)
     file(WRITE ${script} "if(${target}_TESTS)\n  set_tests_properties(\${${target}_TESTS} "
                          "PROPERTIES LABELS \"${labels}\"${lock})\nendif()\n")
@@ -89,6 +102,9 @@ ls_add_tests(core ls_core)
 ls_add_tests(sysd ls_sysd)
 if(LS_HAVE_LIBSYSTEMD)
   target_compile_definitions(sysd_notifier_test PRIVATE LS_HAVE_LIBSYSTEMD_TEST=1)
+endif()
+if(TARGET ls_render)
+  ls_add_tests(render ls_render)
 endif()
 
 # Link hygiene: liquid-dsp is private to ls_core, the generated protobuf code to ls_wire, ZeroMQ
@@ -172,3 +188,16 @@ add_test(NAME deploy.demo_report
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy/demo_report_test.py
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(deploy.demo_report PROPERTIES LABELS fast TIMEOUT 60)
+# The render client's tests: the application library, and the command line run against the
+# server's serve (both executables are built first).
+if(TARGET ls_client)
+  ls_add_tests(client ls_client ls_io ls_net ls_wire)
+  file(GLOB client_cli_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/client/*_cli_test.cpp)
+  foreach(src ${client_cli_tests})
+    get_filename_component(name ${src} NAME_WE)
+    add_dependencies(client_${name} lightstream-client)
+    if(TARGET lightstream-server)
+      add_dependencies(client_${name} lightstream-server)
+    endif()
+  endforeach()
+endif()
