@@ -5,8 +5,8 @@
 #   serve   the synthetic HDR fisheye camera of data/hdri/park.exr with a sun moving across the
 #           sky (--animation seam-sun), 1024 lights per frame in layers, 10 fps
 #     -> relay   the studio fan-out
-#          -> node-24    lightstream-client --headless --lights 24  --shadows 8   (a small budget)
-#          -> node-216   lightstream-client --headless --lights 216 --shadows 32  (a big one)
+#          -> node-24    lightstream-client --headless --lights 24  --shadows 8  --cluster (small)
+#          -> node-216   lightstream-client --headless --lights 216 --shadows 16 --cluster (big)
 #          -> record     the stream to an MCAP take
 #   play the take -> node-replay (the big budget again, fed from the recording)
 #   reference: the take's last frame rendered with all its lights, every light shadowed
@@ -22,7 +22,7 @@
 #   --port 0 picks three free ports (the tests do).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-install=1 build=1 frames=120 fps=10 out=out/demo port=45555 size=320x240
+install=1 build=1 frames=100 fps=10 out=out/demo port=45555 size=320x240
 while [ $# -gt 0 ]; do
   case $1 in
     --no-install) install=0 ;;
@@ -131,9 +131,9 @@ pids+=("$relay")
 "$server" record --connect "$relayed" -o "$out/take.mcap" > "$out/record.log" 2>&1 &
 recorder=$!
 pids+=("$recorder")
-node node-24 "$relayed" --lights 24 --shadows 8
+node node-24 "$relayed" --lights 24 --shadows 8 --cluster
 small=$node_pid
-node node-216 "$relayed" --lights 216 --shadows 32
+node node-216 "$relayed" --lights 216 --shadows 16 --cluster
 big=$node_pid
 sleep 2  # the subscriptions travel through the relay before the first frame
 "$server" serve --source "synth:$map" --animation "$animation" --lights "$stream_lights" \
@@ -150,7 +150,7 @@ finish "$relay" relay
 "$server" inspect "$out/take.mcap" --json > "$out/take.mcap.json"
 
 # The replay: the take, at its own pace, into a third node with the big budget.
-node node-replay "$replayed" --lights 216 --shadows 32
+node node-replay "$replayed" --lights 216 --shadows 16 --cluster
 replay=$node_pid
 "$server" play "$out/take.mcap" --bind "$replayed" --wait-subscriber 20 > "$out/play.log" 2>&1 &
 player=$!
@@ -185,9 +185,9 @@ cat > "$out/manifest.json" << EOF
   "take": "$out/take.mcap", "reference": "$reference",
   "replay_node": "node-replay", "replay_of": "node-216",
   "nodes": [
-    {"name": "node-24", "kind": "$kind", "input": "relay", "budget": "--lights 24 --shadows 8"},
-    {"name": "node-216", "kind": "$kind", "input": "relay", "budget": "--lights 216 --shadows 32"},
-    {"name": "node-replay", "kind": "$kind", "input": "play", "budget": "--lights 216 --shadows 32"}
+    {"name": "node-24", "kind": "$kind", "input": "relay", "budget": "--lights 24 --shadows 8 --cluster"},
+    {"name": "node-216", "kind": "$kind", "input": "relay", "budget": "--lights 216 --shadows 16 --cluster"},
+    {"name": "node-replay", "kind": "$kind", "input": "play", "budget": "--lights 216 --shadows 16 --cluster"}
   ]
 }
 EOF

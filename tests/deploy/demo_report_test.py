@@ -56,7 +56,7 @@ def write_node(d, name, frames, noise, stats_over=None, seed=0):
              "lights": {"median": 24}, "shadow_maps": {"median": 8}, "stream_lights": 1024,
              "layers_subscribed": 2, "bytes_per_second": 1500.0,
              "latency_ms": {"samples": frames, "p50": 12.0, "p99": 30.0}, "gl_errors": 0,
-             "rejected": {"total": 0}, "missed_frames": 0, "renderer": "llvmpipe"}
+             "rejected": {"total": 2, "stale": 2}, "missed_frames": 0, "renderer": "llvmpipe"}
     for k, v in (stats_over or {}).items():
         stats[k] = v
     with open(os.path.join(d, name, "stats.json"), "w") as f:
@@ -143,7 +143,9 @@ with tempfile.TemporaryDirectory() as tmp:
                "is not worse than")
     fails_with(lambda b: b["replay"].update(last_frame_difference=0.5), "replay: node-replay")
     fails_with(lambda b: b.update(replay=None), "no replay node")
-    fails_with(lambda b: node(b, "node-replay").update(frames=2), "under 30 %")
+    fails_with(lambda b: node(b, "node-replay").update(frames=2), "drew 2 frames, under 3")
+    fails_with(lambda b: node(b, "node-24").update(rejected=4, rejected_other=1),
+               "1 messages rejected")
     fails_with(lambda b: b.update(take_frames=0), "the take holds no frames")
     fails_with(lambda b: node(b, "node-24").update(stats_found=False), "no --stats JSON")
 
