@@ -12,4 +12,4 @@ file(GLOB LS_CLIENT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.
 add_library(ls_client STATIC ${LS_CLIENT_SOURCES})
 target_include_directories(ls_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ls_client PUBLIC ls_core ls_render ls_wire ls_net
-                                PRIVATE ls_io ls_warnings spdlog::spdlog nlohmann_json::nlohmann_json)
+                                PRIVATE ls_io ls_sysd ls_warnings spdlog::spdlog nlohmann_json::nlohmann_json)

@@ -81,6 +81,36 @@ TEST(SysdCli, ServeRelayAndRecordNotifyTheServiceManager) {
   EXPECT_TRUE(serveManager.waitFor("STOPPING=1", 1.0, &seen)) << seen;
 }
 
+TEST(SysdCli, TheRenderClientNotifiesTheServiceManager) {
+  if (!kHaveLibsystemd) GTEST_SKIP() << "built without libsystemd";
+  if (!fs::exists(fs::path(LS_BIN_DIR) / "lightstream-client")) {
+    GTEST_SKIP() << "no lightstream-client in this build";
+  }
+  const fs::path dir = test::tempDir() / "sysd-client";
+  fs::create_directories(dir);
+  test::FakeManager manager(false);
+  ASSERT_TRUE(manager.bound());
+  test::Background serve("lightstream-server serve " + synthSource() +
+                             " --bind tcp://127.0.0.1:* --fps 10",
+                         dir / "serve.log");
+  const auto up = test::waitForEndpoint(dir / "serve.log", "serving .* on (tcp://[0-9.:]+)");
+  ASSERT_TRUE(up) << serve.log();
+  // READY once the first frame is shown, with the stream as its status.
+  test::Background client("lightstream-client --connect " + *up +
+                              " --headless --lights 24 --shadows 2 --width 64 --height 48",
+                          dir / "client.log", notifyEnv(manager));
+  std::string seen;
+  ASSERT_TRUE(manager.waitFor("READY=1", 60.0, &seen)) << seen << client.log();
+  EXPECT_NE(seen.find("STATUS=rendering " + *up), std::string::npos) << seen;
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(manager.waitFor("WATCHDOG=1", 5.0, &seen)) << "keep-alive " << i << ":\n" << seen;
+  }
+  EXPECT_EQ(client.stop(SIGTERM), 0) << client.log();
+  EXPECT_TRUE(manager.waitFor("STOPPING=1", 1.0, &seen)) << seen;
+  EXPECT_NE(client.log().find("systemd: notifying"), std::string::npos) << client.log();
+  EXPECT_EQ(serve.stop(SIGTERM), 0) << serve.log();
+}
+
 TEST(SysdCli, WithoutAManagerNothingIsSaid) {
   // Outside systemd the commands run as before and do not mention it.
   const fs::path dir = test::tempDir() / "sysd-none";

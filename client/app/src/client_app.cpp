@@ -23,6 +23,7 @@
 #include "ls/render/renderer.h"
 #include "ls/render/scene.h"
 #include "ls/render/tonemap.h"
+#include "ls/sysd/notifier.h"
 #include "ls/wire/frame_receiver.h"
 #include "ls/wire/stream_writer.h"
 
@@ -423,8 +424,13 @@ Status ClientApp::Impl::loop() {
   bool announced = false, silent = false, quit = false, refusedWarned = false;
   std::uint64_t lastStatsSequence = std::numeric_limits<std::uint64_t>::max();
   Status result;
+  // systemd (deploy/systemd/lightstream-client.service): READY once a frame is shown, WATCHDOG
+  // from this loop, STOPPING at the end; no-ops outside a notify service.
+  sysd::Notifier sd;
+  if (sd.enabled() || sd.unsupported()) spdlog::info("{}", sd.describe());
 
   while (!quit && !stopRequested().load()) {
+    sd.notifyWatchdog();
     if (o.frames > 0 && stats.frames >= o.frames) break;
     gl->pollEvents();
     while (std::optional<render::Key> key = gl->takeKey()) onKey(*key, quit);
@@ -545,7 +551,11 @@ Status ClientApp::Impl::loop() {
     }
     lastDisplay = Clock::now();
     if (stats.frames == 1) firstDisplay = lastDisplay;
+    if (!sd.ready()) {
+      sd.notifyReady("rendering " + (o.connect.empty() ? o.lightsJson.string() : o.connect));
+    }
   }
+  sd.notifyStopping();
   if (stopRequested().load() && !o.quiet) spdlog::info("stopped by signal");
   finishStats(firstDisplay, lastDisplay);
   if (stream && !o.quiet) {
