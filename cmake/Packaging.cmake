@@ -16,6 +16,9 @@ include(GNUInstallDirs)  # prefix /usr: sysconfdir /etc, localstatedir /var
 set(LS_BINDIR ${CMAKE_INSTALL_FULL_BINDIR})
 set(LS_CONFDIR ${CMAKE_INSTALL_FULL_SYSCONFDIR}/lightstream)
 set(LS_DOCDIR ${CMAKE_INSTALL_FULL_DATAROOTDIR}/doc/lightstream)
+# The render client's built-in scene (models/bunny.glb) and the data licence note; the client's
+# unit passes --data-dir here (the compiled-in default is the build tree's data/).
+set(LS_SHAREDIR ${CMAKE_INSTALL_FULL_DATAROOTDIR}/lightstream)
 # systemd finds system units in /usr/lib/systemd/system and /usr/local/lib/systemd/system; for
 # another prefix `systemctl link` them (docs/operations.md).
 set(LS_SYSTEMD_UNITDIR ${CMAKE_INSTALL_PREFIX}/lib/systemd/system CACHE PATH
@@ -57,6 +60,8 @@ if(TARGET lightstream-client)
   # (the binary's own rule, COMPONENT client, is in client/src/CMakeLists.txt)
   list(TRANSFORM LS_CLIENT_UNITS PREPEND ${LS_UNIT_BUILD_DIR}/ OUTPUT_VARIABLE client_unit_files)
   install(FILES ${client_unit_files} DESTINATION ${LS_SYSTEMD_UNITDIR} COMPONENT client)
+  install(DIRECTORY ${CMAKE_SOURCE_DIR}/data/models DESTINATION ${LS_SHAREDIR} COMPONENT client)
+  install(FILES ${CMAKE_SOURCE_DIR}/data/README.md DESTINATION ${LS_SHAREDIR} COMPONENT client)
   install(FILES ${CMAKE_SOURCE_DIR}/deploy/examples/render-node/client.conf
           DESTINATION ${LS_CONFDIR} COMPONENT client)
   install(DIRECTORY DESTINATION ${LS_CONFDIR}/keys COMPONENT client

@@ -69,6 +69,19 @@ grep -q "serve" <<< "$("$tmp/root-server$prefix/bin/lightstream-server" --help)"
 if [ "$client_built" = 1 ]; then
   check_package client lightstream-client lightstream-client
   client_bin="$tmp/root-client$prefix/bin"
+  # The packaged client renders its built-in scene from the packaged model (--data-dir, as its
+  # unit passes it), headless, from a light list: one frame, no GL errors.
+  share="$tmp/root-client$prefix/share/lightstream"
+  [ -s "$share/models/bunny.glb" ] || { echo "FAIL: no models/bunny.glb in the client package"; exit 1; }
+  grep -q -- "--data-dir $prefix/share/lightstream " "$tmp/root-client$prefix/lib/systemd/system/lightstream-client.service" ||
+    { echo "FAIL: the client unit does not pass --data-dir $prefix/share/lightstream"; exit 1; }
+  printf '{"lights": [{"direction": [0.6, 0.0, 0.8], "rgb": [1, 1, 1]}]}' > "$tmp/one.json"
+  "$client_bin/lightstream-client" --lights-json "$tmp/one.json" --headless --frames 1 \
+    --width 32 --height 24 --data-dir "$share" --out "$tmp/frame" --stats "$tmp/frame.json" -q ||
+    { echo "FAIL: the packaged client did not render"; exit 1; }
+  [ -s "$tmp/frame/frame-000000.png" ] || { echo "FAIL: the packaged client wrote no frame"; exit 1; }
+  grep -q '"gl_errors": 0' "$tmp/frame.json" || { cat "$tmp/frame.json"; echo "FAIL: GL errors"; exit 1; }
+  echo "ok: the packaged client rendered its built-in scene from $prefix/share/lightstream"
 else
   stray=("$tmp"/out/lightstream-client_*.deb)  # nullglob: empty when there is none
   if [ ${#stray[@]} -gt 0 ]; then
