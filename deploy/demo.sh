@@ -177,7 +177,8 @@ json.dump({"lights": frames[-1]["lights"]}, open(sys.argv[2], "w"))' \
 fi
 
 kind=client
-[ "$have_client" = 1 ] || kind=listen
+small_budget="--lights 24 --shadows 8 --cluster" big_budget="--lights 216 --shadows 16 --cluster"
+[ "$have_client" = 1 ] || { kind=listen small_budget="--lights 24" big_budget="--lights 216"; }
 cat > "$out/manifest.json" << EOF
 {
   "source": "synth:$map", "animation": "$animation", "stream_lights": $stream_lights,
@@ -185,9 +186,9 @@ cat > "$out/manifest.json" << EOF
   "take": "$out/take.mcap", "reference": "$reference",
   "replay_node": "node-replay", "replay_of": "node-216",
   "nodes": [
-    {"name": "node-24", "kind": "$kind", "input": "relay", "budget": "--lights 24 --shadows 8 --cluster"},
-    {"name": "node-216", "kind": "$kind", "input": "relay", "budget": "--lights 216 --shadows 16 --cluster"},
-    {"name": "node-replay", "kind": "$kind", "input": "play", "budget": "--lights 216 --shadows 16 --cluster"}
+    {"name": "node-24", "kind": "$kind", "input": "relay", "budget": "$small_budget"},
+    {"name": "node-216", "kind": "$kind", "input": "relay", "budget": "$big_budget"},
+    {"name": "node-replay", "kind": "$kind", "input": "play", "budget": "$big_budget"}
   ]
 }
 EOF

@@ -110,6 +110,7 @@ def summarize(demo_dir):
 
     nodes = []
     last_images = {}
+    last_lists = {}  # listen nodes: the last light list each received
     for n in manifest["nodes"]:
         d = os.path.join(demo_dir, n["name"])
         row = {"name": n["name"], "kind": n.get("kind", "client"), "input": n.get("input", ""),
@@ -121,6 +122,8 @@ def summarize(demo_dir):
                 os.path.join(d, "lights.json")) else {"frames": []}
             frames = lst.get("frames", [])
             row.update(frames=len(frames), lights=len(frames[-1]["lights"]) if frames else 0)
+            if frames:
+                last_lists[n["name"]] = frames[-1]["lights"]
             nodes.append(row)
             continue
         s = load_json(stats_path) if os.path.exists(stats_path) else {}
@@ -153,6 +156,9 @@ def summarize(demo_dir):
         diff = None
         if a in last_images and b in last_images:
             diff = relative_rms(last_images[a], last_images[b])
+        elif a in last_lists and b in last_lists:
+            # listen nodes: the last light lists, equal (0) or not (1)
+            diff = 0.0 if last_lists[a] == last_lists[b] else 1.0
         rnode = next((r for r in nodes if r["name"] == a), {})
         replay = {"node": a, "live_node": b, "last_frame_difference": diff,
                   "bound": REPLAY_MATCH_BOUND, "frames": rnode.get("frames"),
@@ -350,17 +356,16 @@ def check(summary):
                             "%.4g)" % (a["name"], a["lights"], a["error"], b["name"], b["lights"],
                                        b["error"]))
     rp = summary.get("replay")
-    if summary.get("client_built", True):
-        if not rp:
-            fail.append("no replay node")
-        else:
-            d = rp.get("last_frame_difference")
-            if d is None:
-                fail.append("replay: no last frames to compare (%s, %s)" % (rp["node"],
-                                                                           rp["live_node"]))
-            elif not math.isfinite(d) or d > rp["bound"]:
-                fail.append("replay: %s's last frame differs from %s's by %.4g (bound %.3g)" %
-                            (rp["node"], rp["live_node"], d, rp["bound"]))
+    if not rp:
+        fail.append("no replay node")
+    else:
+        d = rp.get("last_frame_difference")
+        if d is None:
+            fail.append("replay: no last frames to compare (%s, %s)" % (rp["node"],
+                                                                       rp["live_node"]))
+        elif not math.isfinite(d) or d > rp["bound"]:
+            fail.append("replay: %s's last frame differs from %s's by %.4g (bound %.3g)" %
+                        (rp["node"], rp["live_node"], d, rp["bound"]))
     return fail
 
 
@@ -370,8 +375,10 @@ def cmd_check(path):
     for f_ in failures:
         print("FAIL: " + f_)
     if not failures:
-        print("ok: %d nodes got frames, the replay matched the recording, errors within bounds" %
-              len(summary["nodes"]))
+        rendered = summary.get("client_built", True)
+        print("ok: %d nodes got frames, the replay matched the recording%s" %
+              (len(summary["nodes"]), ", errors within bounds" if rendered else
+               " (listen nodes: the same last light list)"))
     return 1 if failures else 0
 
 
