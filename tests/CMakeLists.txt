@@ -47,6 +47,8 @@ set(ls_labels_render_tonemap_test fast)
 set(ls_labels_client fast gl network)
 set(ls_labels_client_budget_controller_test fast)
 set(ls_labels_client_stats_test fast)
+# serve's synthetic camera takes seconds to start, twice in the vanish test: 300 s, not 60.
+set(ls_labels_client_stream_cli_test gl network slow)
 set(ls_timeout_fast 60)
 set(ls_timeout_slow 300)
 
