@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--cluster,!--no-cluster", o.cluster,
                "Lights beyond S share the shadow maps of their clusters (paper 4.3) instead of "
-               "being lit without shadow");
+               "being lit without shadow (default; --no-cluster: lit without shadow)");
   app.add_flag("--no-culling", [&o](std::int64_t) { o.culling = false; },
                "Turn off angular-region culling (paper 4.1)");
   app.add_flag("--no-glossy-sets", [&o](std::int64_t) { o.glossySets = false; },

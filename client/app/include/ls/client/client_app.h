@@ -46,7 +46,7 @@ struct ClientOptions {
   std::string view = "normal";      ///< normal | lights
   bool lightsInset = false;
   std::size_t shadows = 16;         ///< shadow maps for the first S lights
-  bool cluster = false;             ///< lights beyond S merged into the shadowed ones (4.3)
+  bool cluster = true;              ///< lights beyond S take their cluster's shadow map (4.3; ls_render's measured default)
   bool culling = true;              ///< angular-region culling (4.1)
   bool glossySets = true;           ///< glossy L/H light sets (4.2)
   double frameMs = 0.0;             ///< frame-time target (0: off)
