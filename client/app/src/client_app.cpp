@@ -354,7 +354,11 @@ Status ClientApp::Impl::drawFrame(const std::optional<wire::FrameMeta>& meta, do
       timing.gpuMs <= std::chrono::duration<double, std::milli>(Clock::now() - renderStarts.front()).count();
   renderStarts.push_back(renderStart);
   if (renderStarts.size() > 2) renderStarts.pop_front();
-  const double frameMs = gpuValid ? timing.gpuMs : timing.cpuMs;
+  // render() ends by reading the log-average back, which waits for the GPU: its CPU time holds
+  // the frame's GPU work. A GPU reading above it spans idle time between frames (llvmpipe runs
+  // a query's commands when the next frame flushes them, so its readings jump by whole stream
+  // periods); the smaller of the two is the frame's cost.
+  const double frameMs = gpuValid ? std::min(timing.gpuMs, timing.cpuMs) : timing.cpuMs;
   if (gpuValid) ++stats.gpuTimedFrames;
   stats.frameMs.push_back(frameMs);
   const render::FrameInfo& used = renderer->lastFrame();
