@@ -133,6 +133,8 @@ struct Renderer::Impl {
   std::size_t dropped = 0;
   std::vector<GpuLight> gpuLights, gpuGlossy;
   std::vector<int> layerOf;
+  std::vector<std::uint32_t> order;  // GPU position -> input light
+  LightSet ordered;                  // the lights in GPU order
   std::vector<glm::mat4> shadowMats;
   std::unique_ptr<AngularRegions> regions;
   std::size_t regionsK = 0;
@@ -231,7 +233,7 @@ struct Renderer::Impl {
     return proj * view;
   }
 
-  // Largest world size of a shadow texel over the S matrices (for the normal offset).
+  // Largest world size of a shadow texel over the S matrices (for the depth offset).
   float shadowTexelWorld(int size) const {
     const float r = std::max(bounds.radius(), 1e-3f);
     return 2.0f * r / static_cast<float>(size);
@@ -369,6 +371,7 @@ const FrameInfo& Renderer::lastFrame() const { return impl_->info; }
 double Renderer::logAverageLuminance() const { return impl_->logAverage; }
 int Renderer::width() const { return impl_->fbWidth; }
 int Renderer::height() const { return impl_->fbHeight; }
+void Renderer::finish() const { glFinish(); }
 
 FrameTiming Renderer::render(const RenderSettings& settings) {
   const auto start = std::chrono::steady_clock::now();
@@ -404,7 +407,15 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
   if (s > 0 && s < n && settings.clusterUnshadowed) {
     ClusterOptions co;
     co.budget = s;
-    const ClusterResult cr = clusterLights(L, co);
+    ClusterResult cr = clusterLights(L, co);
+    // The radius eps(Q) is sized for lights over the whole sphere; a stream's hemisphere gives
+    // about half of Q clusters (216 lights, Q = 72: 31). One retry with Q scaled by the
+    // shortfall uses more of the S maps, kept only when it stays within S.
+    if (cr.size() < s) {
+      co.budget = s * s / std::max<std::size_t>(cr.size(), 1);
+      ClusterResult wider = clusterLights(L, co);
+      if (wider.size() <= s && wider.size() > cr.size()) cr = std::move(wider);
+    }
     s = cr.size();
     for (std::size_t c = 0; c < cr.size(); ++c) {
       m.shadowMats.push_back(m.shadowMatrix(cr.lights.direction[c]));
@@ -416,9 +427,23 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
       m.layerOf[i] = static_cast<int>(i);
     }
   }
+  // The GPU list in runs of one layer, layers ascending, unshadowed last (stable: in a run the
+  // lights keep their stream order), so the lighting pass looks each map up once per fragment.
+  m.order.resize(n);
+  for (std::size_t i = 0; i < n; ++i) m.order[i] = static_cast<std::uint32_t>(i);
+  const auto layerKey = [&m](std::uint32_t i) {
+    return m.layerOf[i] < 0 ? std::numeric_limits<int>::max() : m.layerOf[i];
+  };
+  std::stable_sort(m.order.begin(), m.order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return layerKey(a) < layerKey(b);
+  });
+  m.ordered.clear();
+  m.ordered.reserve(n);
   m.gpuLights.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    m.gpuLights[i] = {glm::vec4(L.direction[i], static_cast<float>(m.layerOf[i])),
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint32_t i = m.order[k];
+    m.ordered.push(L.direction[i], L.rgb[i]);
+    m.gpuLights[k] = {glm::vec4(L.direction[i], static_cast<float>(m.layerOf[i])),
                       glm::vec4(L.rgb[i], 0.0f)};
   }
   upload(m.buffers[Impl::kLights], m.capacity[Impl::kLights], m.gpuLights.data(),
@@ -439,6 +464,10 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
       m.gpuGlossy[i] = {glm::vec4(sets.high.direction[i], static_cast<float>(m.layerOf[i])),
                         glm::vec4(sets.high.rgb[i], 0.0f)};
     }
+    std::stable_sort(m.gpuGlossy.begin(), m.gpuGlossy.end(), [](const GpuLight& a, const GpuLight& b) {
+      const auto key = [](float layer) { return layer < 0.0f ? std::numeric_limits<float>::max() : layer; };
+      return key(a.direction.w) < key(b.direction.w);
+    });
   }
   upload(m.buffers[Impl::kGlossy], m.capacity[Impl::kGlossy], m.gpuGlossy.data(),
          m.gpuGlossy.size() * sizeof(GpuLight));
@@ -447,7 +476,7 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
   std::size_t meanRegion = 0;
   if (settings.regionCulling) {
     if (!m.regions || m.regionsK != settings.regionCount) m.buildRegionTable(settings.regionCount);
-    buildRegionLights(*m.regions, L, m.regionLights);
+    buildRegionLights(*m.regions, m.ordered, m.regionLights);  // indices into the GPU order
     const std::size_t used = m.regionLights.offsets.back();
     upload(m.buffers[Impl::kRegionOffsets], m.capacity[Impl::kRegionOffsets],
            m.regionLights.offsets.data(), m.regionLights.offsets.size() * sizeof(std::uint32_t));
@@ -469,7 +498,10 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
     glViewport(0, 0, mapSize, mapSize);
     glClear(GL_DEPTH_BUFFER_BIT);
     glEnable(GL_POLYGON_OFFSET_FILL);
-    glPolygonOffset(1.5f, 2.0f);
+    // Slope-scaled: the PCF taps reach 1.5 texels (diagonally 2.1) from the lookup point, so the
+    // caster's depth is pushed back by 3 times its slope per texel (no acne on curved surfaces
+    // lit at grazing angles, tests/render/reference_test.cpp); edges stay where they are.
+    glPolygonOffset(3.0f, 2.0f);
     glUseProgram(m.shadowProgram);
     for (const Impl::GpuMesh& g : m.meshes) {
       glBindVertexArray(g.vao);
