@@ -44,15 +44,17 @@ set(ls_labels_cli_sysd_cli_test fast network)                   # serve, relay, 
 # linearity tests render many frames of 1024 lights.
 set(ls_labels_render fast gl)
 set(ls_labels_render_tonemap_test fast)
-# Measured under load (2 cores, load 15): cases of 10-13 s, each renders frames of 2048 lights
-# or 144 shadow maps; about 2-3 s on an idle box.
-set(ls_labels_render_linearity_test slow gl)
-set(ls_labels_render_acceleration_test slow gl)
 # The render client (tests/client): the budget controller needs no GL; the command-line tests
 # run lightstream-server serve and lightstream-client --headless (EGL, llvmpipe) on loopback.
 set(ls_labels_client fast gl network)
 set(ls_labels_client_budget_controller_test fast)
 set(ls_labels_client_stats_test fast)
+# serve's synthetic camera takes seconds to start, twice in the vanish test: 300 s, not 60.
+set(ls_labels_client_stream_cli_test gl network slow)
+# Measured under load (2 cores, load 15): cases of 10-13 s, each renders frames of 2048 lights
+# or 144 shadow maps; about 2-3 s on an idle box.
+set(ls_labels_render_linearity_test slow gl)
+set(ls_labels_render_acceleration_test slow gl)
 set(ls_timeout_fast 60)
 set(ls_timeout_slow 300)
 
