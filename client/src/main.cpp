@@ -48,6 +48,14 @@ int main(int argc, char** argv) {
   app.add_option("--layers", o.layers, "Take layers 0..K (default: all)")->excludes(lights);
   app.add_option("--rate", o.rateBytesPerSecond,
                  "Take the most layers whose estimated bytes/s fit this budget");
+  app.add_option("--target-error", o.targetError,
+                 "Take the fewest layers (the smallest level) whose estimated diffuse error "
+                 "is at most E");
+  app.add_option("--weights", o.weights,
+                 "equal: the progressive equal-power layers; cells: one complete "
+                 "cell-weighted level, chosen by the same budget (serve --weights cells|both)")
+      ->check(CLI::IsMember({"equal", "cells"}))
+      ->capture_default_str();
   app.add_option("--frame-ms", o.frameMs,
                  "Frame-time target T (ms): adapt the light and shadow-map counts to hold it "
                  "(0: off)")

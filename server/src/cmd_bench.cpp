@@ -340,14 +340,29 @@ void runCoreBench(BenchOptions& o) {
   std::sort(tuningScores.begin(), tuningScores.end());
   std::sort(checkingScores.begin(), checkingScores.end());
   if (!tuningScores.empty()) {
+    // A half without maps (e.g. --maps of one checking map) has no score: said, not ranked.
+    const bool haveTuning = std::isfinite(tuningScores.front().first);
+    const bool haveChecking = std::isfinite(checkingScores.front().first);
     std::printf("\nScore = geometric mean over maps and N of diffuse x shadow error (lower is "
                 "better), progressive configurations:\n\n| rank | tuning half | score | "
                 "checking half | score |\n|---:|---|---:|---|---:|\n");
     for (std::size_t k = 0; k < tuningScores.size(); ++k) {
-      std::printf("| %zu | %s | %.3g | %s | %.3g |\n", k + 1, tuningScores[k].second.c_str(),
-                  tuningScores[k].first, checkingScores[k].second.c_str(),
-                  checkingScores[k].first);
+      const std::string t = haveTuning ? tuningScores[k].second : "(no tuning map)";
+      const std::string c = haveChecking ? checkingScores[k].second : "(no checking map)";
+      const auto fmtScore = [](bool have, double v) {
+        return have ? fmt::format("{:.3g}", v) : std::string("-");
+      };
+      std::printf("| %zu | %s | %s | %s | %s |\n", k + 1, t.c_str(),
+                  fmtScore(haveTuning, tuningScores[k].first).c_str(), c.c_str(),
+                  fmtScore(haveChecking, checkingScores[k].first).c_str());
     }
+    if (!haveTuning || !haveChecking) {
+      std::printf("\nNo default chosen: the %s half has no maps in this run (the bundled maps "
+                  "and --procedural give both).\n", haveTuning ? "checking" : "tuning");
+    }
+  }
+  if (!tuningScores.empty() && std::isfinite(tuningScores.front().first) &&
+      std::isfinite(checkingScores.front().first)) {
     const auto at = std::find_if(checkingScores.begin(), checkingScores.end(), [&](const auto& p) {
       return p.second == tuningScores.front().second;
     });

@@ -30,11 +30,11 @@ struct ServeOptions {
   CaptureCliOptions capture;
   std::string bind = "tcp://127.0.0.1:5555";  // loopback unless told otherwise
   double fps = 21.0;
-  SampleOptions sample{648, Method::Havran, Pattern::HaltonRelaxed};
-  std::string method = "havran";
-  std::string pattern = "halton-relaxed";
+  SampleOptions sample{648, Method::Standard, Pattern::Sobol};  // the bench-chosen defaults
+  std::string method = "standard";
+  std::string pattern = "sobol";
   std::string filter = "fir";
-  std::string weights = "equal";  // equal: layers; cells: levels; both
+  std::string weights = "both";  // equal: layers; cells: levels; both (every client works)
   std::string polar = "360x90";
   std::string stream = "default";
   std::uint64_t frames = 0;  // 0: until SIGINT / SIGTERM

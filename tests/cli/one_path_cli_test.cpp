@@ -43,9 +43,14 @@ std::string sourceArgs() {
          (d / "lens.yaml").string() + " --response " + (d / "response.yaml").string();
 }
 
-TEST(OnePathCli, ServeSendsTheLightsSampleComputes) {
-  const fs::path dir = test::tempDir();
-  const std::string opts = " --lights 72 --method standard --pattern halton --filter none";
+class OnePathWeights : public ::testing::TestWithParam<std::string> {};
+
+// Equal-power layers and cell-weighted levels alike: what listen receives is what sample wrote.
+TEST_P(OnePathWeights, ServeSendsTheLightsSampleComputes) {
+  const fs::path dir = test::tempDir() / GetParam();
+  fs::create_directories(dir);
+  const std::string opts =
+      " --lights 72 --method standard --pattern halton --filter none --weights " + GetParam();
   const auto sampled = run("lightstream-server sample " + sourceArgs() + opts + " --json " +
                            (dir / "sample.json").string());
   ASSERT_EQ(sampled.status, 0) << sampled.err;
@@ -60,8 +65,8 @@ TEST(OnePathCli, ServeSendsTheLightsSampleComputes) {
     ::execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
   }
-  const auto listened = run("lightstream-server listen --connect " + ep +
-                            " --frames 12 --timeout 20 -q --json " + (dir / "listen.json").string());
+  const auto listened = run("lightstream-server listen --connect " + ep + " --weights " +
+                            GetParam() + " --frames 12 --timeout 20 -q --json " + (dir / "listen.json").string());
   ::kill(server, SIGTERM);
   ::waitpid(server, nullptr, 0);
   ASSERT_EQ(listened.status, 0) << listened.err;
@@ -97,9 +102,12 @@ TEST(OnePathCli, ServeSendsTheLightsSampleComputes) {
   EXPECT_LT(worstColour, 0.01);
 }
 
+INSTANTIATE_TEST_SUITE_P(Weights, OnePathWeights, ::testing::Values("equal", "cells"));
+
 TEST(OnePathCli, BenchReportsTheErrorOfTheLightsSampleWrites) {
   const std::string map = std::string(LS_DATA_DIR) + "/hdri/night.exr";
   for (const std::string method : {"havran", "standard"}) {
+    // sample's defaults: pattern sobol, cell weights (the bench's chosen configuration).
     const auto s = run("lightstream-server sample " + map + " --lights 72 --method " + method +
                        " --json /dev/null");
     ASSERT_EQ(s.status, 0) << s.err;
@@ -110,8 +118,8 @@ TEST(OnePathCli, BenchReportsTheErrorOfTheLightsSampleWrites) {
                        method + " --repeats 1");
     ASSERT_EQ(b.status, 0) << b.err;
     ASSERT_TRUE(std::regex_search(b.out, m,
-                                  std::regex("\\| night \\| " + method +
-                                             R"( \| 72 \|[^\n]*\| ([0-9.]+) \| [0-9.]+ \|)")))
+                                  std::regex("\\| night \\| [a-z]+ \\| " + method +
+                                             R"( \| sobol \| cells \| 72 \| [0-9.]+ \| [0-9.]+ \| ([0-9.]+) \|)")))
         << b.out;
     EXPECT_NEAR(std::stod(m[1]), sampleError, 1e-4) << method;
   }

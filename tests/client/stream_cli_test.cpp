@@ -150,6 +150,44 @@ TEST(StreamCli, ServeStreamIsSteadyAndItsStatsComplete) {
   EXPECT_EQ(server.stop(), 0);
 }
 
+TEST(StreamCli, CellWeightsTakeOneCompleteLevel) {
+  // serve's default publishes layers and cell-weighted levels; --weights cells --lights 72
+  // takes exactly level 2 (8, 24, 72, 216), whose 72 lights carry the whole frame's power, so
+  // the picture is as bright as the 216-light layers' (within the levels' own error).
+  const fs::path log = tempDir() / "cells-serve.log";
+  Background server(serveArgs("park.exr", "tcp://127.0.0.1:*"), log);
+  const std::string ep = test::waitForEndpoint(log, kServing).value_or("");
+  ASSERT_FALSE(ep.empty()) << test::readFile(log);
+  const int n = 4;
+  double brightness[2] = {0.0, 0.0};
+  for (int w = 0; w < 2; ++w) {
+    const std::string weights = w == 0 ? "equal" : "cells";
+    const fs::path out = tempDir() / ("cells-" + weights);
+    const fs::path stats = tempDir() / ("cells-" + weights + ".json");
+    const auto r = test::client("--connect " + ep + kSmall + " --shadows 0 --weights " + weights +
+                                (w == 0 ? std::string() : std::string(" --lights 72")) +
+                                " --frames " + std::to_string(n) + " --format exr --tonemap none"
+                                " --timeout 30 --out " + out.string() + " --stats " +
+                                stats.string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    const nlohmann::json s = readStats(stats);
+    expectCleanStats(s, n);
+    if (w == 1) {
+      EXPECT_EQ(s.value("level_subscribed", -1), 2) << s.dump();
+      EXPECT_EQ(s.value("layers_subscribed", -1), 0) << s.dump();
+      EXPECT_EQ(s["lights"].value("last", 0), 72) << s.dump();
+      EXPECT_NE(s.value("budget_choice", "").find("level 2"), std::string::npos) << s.dump();
+    } else {
+      EXPECT_EQ(s.value("level_subscribed", 0), -1) << s.dump();
+    }
+    brightness[w] = test::meanValue(readPicture(out / frameName(n - 1, "exr")));
+    ASSERT_TRUE(std::isfinite(brightness[w]));
+  }
+  ASSERT_GT(brightness[0], 0.0);
+  EXPECT_NEAR(brightness[1] / brightness[0], 1.0, 0.05) << brightness[0] << " " << brightness[1];
+  EXPECT_EQ(server.stop(), 0);
+}
+
 TEST(StreamCli, ServerVanishesAndReturnsWithOtherLight) {
   // serve (park) is killed; the client keeps its last lights and says so once; serve returns on
   // the same port with a much darker map (night); the client resumes, says so once, and its
@@ -162,7 +200,8 @@ TEST(StreamCli, ServerVanishesAndReturnsWithOtherLight) {
   ASSERT_TRUE(test::waitForEndpoint(dir / "vanish-a.log", kServing).has_value());
   const fs::path out = dir / "vanish";
   const fs::path stats = dir / "vanish.json";
-  const int n = 60;
+  // Frames drawn while the server is away depend on the host's load: 90 leaves >= 30 after.
+  const int n = 90;
   Background client("lightstream-client --headless --connect " + bind + kSmall +
                         " --shadows 0 --frames " +
                         std::to_string(n) + " --timeout 30 --out " + out.string() + " --stats " +

@@ -241,6 +241,8 @@ Status ClientApp::Impl::init() {
     sc.budget.lights = o.lights;
     sc.budget.layers = o.layers >= 0 ? o.layers + 1 : 0;
     sc.budget.bytesPerSecond = o.rateBytesPerSecond;
+    sc.budget.targetError = o.targetError;
+    sc.budget.weights = o.weights == "cells" ? wire::StreamWeights::Cells : wire::StreamWeights::Equal;
     sc.subscriber.curve = curve;
     netContext = std::make_unique<net::Context>();
     Result<std::unique_ptr<net::StreamClient>> connected =
@@ -399,6 +401,8 @@ void ClientApp::Impl::finishStats(Clock::time_point firstDisplay, Clock::time_po
   if (stream) {
     const wire::ReceiverStats& rs = stream->receiver().stats();
     stats.layersSubscribed = stream->layers();
+    stats.levelSubscribed = stream->level();
+    stats.budgetChoice = stream->choiceReason();
     stats.bytes = stream->subscriber().received("").bytes;
     const double s = secondsBetween(connectedAt, Clock::now());
     stats.bytesPerSecond = s > 0.0 ? static_cast<double>(stats.bytes) / s : 0.0;
@@ -470,6 +474,9 @@ Status ClientApp::Impl::loop() {
                        info.layerBoundaries.size(), info.fps, stream->layers());
         }
         announced = true;
+        if (!o.quiet && !stream->choiceReason().empty()) {
+          spdlog::info("{}: {}", o.connect, stream->choiceReason());
+        }
       }
       if (o.printStats) {
         const auto& st = stream->receiver().lastStats();

@@ -52,6 +52,8 @@ std::string statsToJson(const ClientStats& s) {
   j["shadow_maps"] = summary(s.shadowsUsed);
   j["stream_lights"] = s.streamLights;
   j["layers_subscribed"] = s.layersSubscribed;
+  j["level_subscribed"] = s.levelSubscribed;
+  j["budget_choice"] = s.budgetChoice;
   j["bytes"] = s.bytes;
   j["bytes_per_second"] = s.bytesPerSecond;
   if (s.source == "stream") {

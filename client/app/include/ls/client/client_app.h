@@ -37,6 +37,10 @@ struct ClientOptions {
   std::size_t lights = 0;           ///< exactly the first N lights (0: not set)
   int layers = -1;                  ///< layers 0..K (-1: not set)
   double rateBytesPerSecond = 0.0;  ///< the most layers whose bytes/s fit (0: off)
+  double targetError = 0.0;         ///< the fewest layers / smallest level reaching it (0: off)
+  /// equal: the progressive equal-power layers; cells: one complete cell-weighted level (the
+  /// stream must publish levels: serve --weights cells or both).
+  std::string weights = "equal";
   // Scene and look.
   std::filesystem::path scene;      ///< empty: the built-in scene
   bool ground = true;

@@ -52,6 +52,8 @@ struct ClientStats {
   std::vector<double> shadowsUsed;
   std::size_t streamLights = 0;    ///< lights per frame the stream (or file) delivered, last
   int layersSubscribed = 0;
+  int levelSubscribed = -1;  ///< the cell-weighted level taken (-1: layers)
+  std::string budgetChoice;  ///< the stream budget's choice and why (StreamClient)
   std::uint64_t bytes = 0;         ///< bytes received (topics + payloads)
   double bytesPerSecond = 0.0;     ///< bytes / receiving time
   std::vector<double> latencyMs;   ///< capture -> displayed, per displayed stream frame
