@@ -254,7 +254,9 @@ TEST(RecordCli, KilledRecorderIsRecoveredWithAtMostASecondLost) {
 TEST(RecordCli, DiskFullStopsRecordingNotServing) {
   const int port = test::freeTcpPort();
   const fs::path take = test::tempDir() / "full.mcap";
-  Background server(serveArgs(port, "--record " + take.string()), test::tempDir() / "full.log",
+  // Equal layers only: 32 KiB must hold a whole first chunk (the cell levels would double it).
+  Background server(serveArgs(port, "--weights equal --record " + take.string()),
+                    test::tempDir() / "full.log",
                     "trap '' XFSZ; ulimit -f 64; ");  // 64 blocks of 512 bytes: 32 KiB
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));
   const auto listen = test::run("lightstream-server listen --connect " + endpoint(port) +

@@ -108,7 +108,9 @@ TEST(RestartCli, ClientsFollowAServerRestartedWithAnotherStream) {
     // The change is said once (a new StreamInfo), and never again for the same stream.
     EXPECT_EQ(count(log, std::regex("segment 1: ")), 1) << log;
     EXPECT_EQ(count(log, std::regex("segment 2: ")), 0) << log;
-    EXPECT_NE(log.find("24 lights in 2 layers, standard"), std::string::npos) << log;
+    // serve's default --weights both: the layers and the cell levels of the same 24 lights.
+    EXPECT_TRUE(std::regex_search(log, std::regex("24 lights in 2 layers( and 2 cells levels)?, standard")))
+        << log;
     // No frame of the new stream beyond the budget, none mixing the two.
     EXPECT_EQ(count(log, std::regex(R"(lights 24/216|lights 72/24)")), 0) << log;
   }
