@@ -15,24 +15,15 @@
 #include "ls/core/polar_map.h"
 #include "ls/core/procedural_maps.h"
 #include "ls/io/image_io.h"
+#include "io/bundled_maps.h"
 
 namespace ls {
 namespace {
 
 namespace fs = std::filesystem;
 
-const std::vector<std::string> kMaps = {"apartment", "forest", "night", "park", "studio", "sunset"};
-
-const PolarMap& bundledMap(const std::string& name) {
-  static std::map<std::string, PolarMap> cache;
-  auto it = cache.find(name);
-  if (it == cache.end()) {
-    const Result<LoadedMap> m = loadEnvironmentMap(fs::path(LS_DATA_DIR) / "hdri" / (name + ".exr"));
-    EXPECT_TRUE(m.ok()) << (m.ok() ? "" : m.error());
-    it = cache.emplace(name, m.ok() ? m.value().map : PolarMap()).first;
-  }
-  return it->second;
-}
+using test::bundledMap;
+const std::vector<std::string>& kMaps = test::kBundledMaps;
 
 TEST(CellsOnRealMaps, PowerIsConservedAtEveryCount) {
   for (const std::string& name : kMaps) {

@@ -23,25 +23,15 @@
 #include "ls/core/reference.h"
 #include "ls/core/warp.h"
 #include "ls/io/image_io.h"
+#include "io/bundled_maps.h"
 
 namespace ls {
 namespace {
 
 namespace fs = std::filesystem;
 
-const std::vector<std::string> kMaps = {"apartment", "forest", "night", "park", "studio", "sunset"};
-
-/// A bundled map, loaded once per process (360 x 90, sanitised).
-const PolarMap& bundledMap(const std::string& name) {
-  static std::map<std::string, PolarMap> cache;
-  auto it = cache.find(name);
-  if (it == cache.end()) {
-    const Result<LoadedMap> m = loadEnvironmentMap(fs::path(LS_DATA_DIR) / "hdri" / (name + ".exr"));
-    EXPECT_TRUE(m.ok()) << (m.ok() ? "" : m.error());
-    it = cache.emplace(name, m.ok() ? m.value().map : PolarMap()).first;
-  }
-  return it->second;
-}
+using test::bundledMap;
+const std::vector<std::string>& kMaps = test::kBundledMaps;
 
 struct Config {
   Method method;

@@ -53,17 +53,19 @@ double LightErrorMeter::operator()(const LightSet& lights) const {
   return relativeRmse(estimate, shadow_);
 }
 
-LightCountChoice chooseLightCount(const PolarMap& map, const SampleOptions& options,
-                                  ErrorMetric metric, double targetError,
-                                  std::size_t maxLights) {
+namespace {
+
+// The smallest count of haltonFriendlyCounts(1, maxLights) whose list reaches targetError, or
+// the most accurate one seen; listFor(n) makes the list of n lights.
+template <class ListFor>
+LightCountChoice smallestReaching(const PolarMap& map, ErrorMetric metric, double targetError,
+                                  std::size_t maxLights, ListFor&& listFor) {
   const LightErrorMeter meter(map, metric);
   LightCountChoice best{1, std::numeric_limits<double>::infinity(), false};
   std::size_t previous = 0;
   double previousError = 0.0;
-  SampleOptions so = options;
   for (std::size_t n : haltonFriendlyCounts(1, std::max<std::size_t>(maxLights, 1))) {
-    so.count = n;
-    const double err = meter(sampleLights(map, so).lights);
+    const double err = meter(listFor(n));
     if (err <= targetError) return {n, err, true, previous, previousError};
     if (err < best.error) best = {n, err, false};
     previous = n;
@@ -72,25 +74,28 @@ LightCountChoice chooseLightCount(const PolarMap& map, const SampleOptions& opti
   return best;
 }
 
+}  // namespace
+
+LightCountChoice chooseLightCount(const PolarMap& map, const SampleOptions& options,
+                                  ErrorMetric metric, double targetError,
+                                  std::size_t maxLights) {
+  SampleOptions so = options;
+  return smallestReaching(map, metric, targetError, maxLights, [&](std::size_t n) {
+    so.count = n;
+    return sampleLights(map, so).lights;
+  });
+}
+
 LightCountChoice chooseLightCount(const PolarMap& map, const FrameProcessorOptions& options,
                                   ErrorMetric metric, double targetError,
                                   std::size_t maxLights) {
-  const LightErrorMeter meter(map, metric);
-  LightCountChoice best{1, std::numeric_limits<double>::infinity(), false};
-  std::size_t previous = 0;
-  double previousError = 0.0;
   FrameProcessorOptions po = options;
   po.filter.kind = FilterKind::None;
-  for (std::size_t n : haltonFriendlyCounts(1, std::max<std::size_t>(maxLights, 1))) {
+  return smallestReaching(map, metric, targetError, maxLights, [&](std::size_t n) {
     po.sample.count = n;
     FrameProcessor processor(singleListOptions(po));
-    const double err = meter(singleList(processor.process(map, 0), po.weighting));
-    if (err <= targetError) return {n, err, true, previous, previousError};
-    if (err < best.error) best = {n, err, false};
-    previous = n;
-    previousError = err;
-  }
-  return best;
+    return singleList(processor.process(map, 0), po.weighting);
+  });
 }
 
 }  // namespace ls
