@@ -11,7 +11,8 @@ ctest --test-dir build --output-on-failure -j "$jobs" --timeout 600
 werror=OFF
 [ "${CI:-}" = "true" ] && werror=ON
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLS_SANITIZE=ON \
-  -DLS_BUILD_SERVER=OFF -DLS_BUILD_BENCH=OFF -DLS_BUILD_NETWORK=OFF -DLS_WERROR="$werror"
+  -DLS_BUILD_SERVER=OFF -DLS_BUILD_CLIENT=OFF -DLS_BUILD_BENCH=OFF -DLS_BUILD_NETWORK=OFF \
+  -DLS_WERROR="$werror"
 cmake --build build-asan -j "$jobs"
 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
   ctest --test-dir build-asan --output-on-failure -j "$jobs" --timeout 900

@@ -309,5 +309,38 @@ TEST(LightJson, ShBesideTheLightsRoundTripsAndIsOptional) {
   EXPECT_FALSE(sequenceToJson(frames, nullptr, std::span(shs).first(1)).ok());
 }
 
+TEST(LightJson, StreamingWriterWritesTheSameShAsTheWholeDocument) {
+  // listen --json writes frame by frame: with SH for some frames, it is the document
+  // sequenceToJson gives for those frames, and a non-finite SH is refused (nothing written).
+  const LightSet set = awkwardLights(3, 7);
+  const ShCoefficients sh = someSh();
+  const std::filesystem::path path =
+      std::filesystem::temp_directory_path() / "ls-json-writer-sh.json";
+  {
+    Result<std::unique_ptr<SequenceJsonWriter>> w = SequenceJsonWriter::open(path);
+    ASSERT_TRUE(w.ok()) << w.error();
+    ASSERT_TRUE(w.value()->append({4, set}, &sh).ok());
+    ASSERT_TRUE(w.value()->append({5, set}).ok());
+    ShCoefficients nan = sh;
+    nan[0].x = std::numeric_limits<double>::infinity();
+    EXPECT_FALSE(w.value()->append({6, set}, &nan).ok());
+    ASSERT_TRUE(w.value()->close().ok());
+  }
+  std::ifstream in(path);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  ASSERT_EQ(j["frames"].size(), 2u);
+  ASSERT_EQ(j["frames"][0]["sh"].size(), 9u);
+  for (std::size_t k = 0; k < 9; ++k) {
+    for (int c = 0; c < 3; ++c) {  // written as the shortest text of the float value
+      EXPECT_EQ(static_cast<float>(j["frames"][0]["sh"][k][c].get<double>()), static_cast<float>(sh[k][c]));
+    }
+  }
+  EXPECT_FALSE(j["frames"][1].contains("sh"));
+  const Result<std::vector<LightFrame>> back = readSequenceJson(path);
+  ASSERT_TRUE(back.ok()) << back.error();
+  EXPECT_EQ(back.value()[0].index, 4u);
+  std::filesystem::remove(path);
+}
+
 }  // namespace
 }  // namespace ls

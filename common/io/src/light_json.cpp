@@ -349,10 +349,14 @@ Result<std::unique_ptr<SequenceJsonWriter>> SequenceJsonWriter::open(
 
 SequenceJsonWriter::~SequenceJsonWriter() { (void)close(); }
 
-Status SequenceJsonWriter::append(const LightFrame& frame) {
+Status SequenceJsonWriter::append(const LightFrame& frame, const ShCoefficients* sh) {
   if (file_ == nullptr) return Error{path_.string() + ": closed"};
   std::string out = frames_ == 0 ? "\n" : ",\n";
   out += "    {\"index\": " + std::to_string(frame.index) + ", ";
+  if (sh != nullptr) {
+    if (Status s = appendSh(out, *sh, "frames[" + std::to_string(frames_) + "]"); !s) return s;
+    out += ", ";
+  }
   out += "\"lights\": ";
   const std::string where = "frames[" + std::to_string(frames_) + "].lights";
   if (Status s = appendLights(out, frame.lights, where, 6); !s) return s;

@@ -98,7 +98,8 @@ class SequenceJsonWriter {
   SequenceJsonWriter(const SequenceJsonWriter&) = delete;
   SequenceJsonWriter& operator=(const SequenceJsonWriter&) = delete;
 
-  Status append(const LightFrame& frame);
+  /// With `sh`, the frame also gets its "sh" (as sequenceToJson writes it).
+  Status append(const LightFrame& frame, const ShCoefficients* sh = nullptr);
   Status close(const JsonMeta* meta = nullptr);
   std::uint64_t frames() const { return frames_; }
 
