@@ -32,7 +32,7 @@ CYCLE = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:br
          "tab:pink", "tab:gray", "tab:olive", "tab:cyan"]
 STYLES = ["-", "--", ":", "-."]
 MARKERS = ["o", "s", "^", "D", "v", "P"]
-DEFAULT_PATTERN = "halton-relaxed"  # the bench's and the server's default
+DEFAULT_PATTERN = "sobol"  # sample's and serve's default (chosen by bench on the tuning half)
 
 
 def fail(msg):
