@@ -23,7 +23,7 @@ unit_dir=$1 bin_dir=$2 client_built=$3 max_exposure=${4:-2.5}
 threshold=$(awk -v x="$max_exposure" 'BEGIN { printf "%d", x * 10 }')
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-mkdir -p "$tmp/units" "$tmp/stub"
+mkdir -p "$tmp/units" "$tmp/standin"
 
 shopt -s nullglob
 units=("$unit_dir"/lightstream-*.service)
@@ -34,7 +34,8 @@ if [ ! -x "$client_bin" ]; then
   if [ "$client_built" = 1 ]; then
     echo "FAIL: the client is built in this tree but $client_bin is missing"; exit 1
   fi
-  client_bin="$tmp/stub/lightstream-client"
+  # A server-only build: an executable at the ExecStart path, so verify checks the unit itself.
+  client_bin="$tmp/standin/lightstream-client"
   printf '#!/bin/sh\nexit 0\n' > "$client_bin"
   chmod +x "$client_bin"
   echo "note: lightstream-client is not built here: its unit is verified against a stand-in"

@@ -25,14 +25,13 @@ constexpr int kW = 160, kH = 120;
 class Accelerations : public ::testing::Test {
  protected:
   void SetUp() override {
-    ctx = test::headless(kW, kH);
-    ASSERT_TRUE(ctx);
-    auto r = Renderer::create(*ctx, Scene::builtIn({}));
-    ASSERT_TRUE(r.ok()) << r.error();
-    renderer = std::move(r.value());
+    ASSERT_NO_FATAL_FAILURE(test::makeBuiltInRenderer(kW, kH, gl));
+    ctx = gl.ctx.get();
+    renderer = gl.renderer.get();
   }
-  std::unique_ptr<GlContext> ctx;
-  std::unique_ptr<Renderer> renderer;
+  test::BuiltInRenderer gl;
+  GlContext* ctx = nullptr;
+  Renderer* renderer = nullptr;
 };
 
 TEST_F(Accelerations, RegionCullingEqualsTheFullLoop) {

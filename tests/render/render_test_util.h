@@ -36,6 +36,19 @@ inline std::unique_ptr<GlContext> headless(int w, int h) {
 
 /// n lights over the upper hemisphere, elevation in [minElevDeg, 85] deg (spherical Fibonacci
 /// restricted to the band), rgb varying per light, total luminance about `total`.
+/// A headless context and a renderer of the built-in scene: what the GL test fixtures set up.
+struct BuiltInRenderer {
+  std::unique_ptr<GlContext> ctx;
+  std::unique_ptr<Renderer> renderer;
+};
+inline void makeBuiltInRenderer(int w, int h, BuiltInRenderer& out) {
+  out.ctx = headless(w, h);
+  ASSERT_TRUE(out.ctx);
+  auto r = Renderer::create(*out.ctx, Scene::builtIn({}));
+  ASSERT_TRUE(r.ok()) << r.error();
+  out.renderer = std::move(r.value());
+}
+
 inline LightSet bandLights(std::size_t n, double minElevDeg, double total, unsigned salt = 0) {
   LightSet s;
   const double zMin = std::sin(minElevDeg * kPi / 180.0), zMax = std::sin(85.0 * kPi / 180.0);
