@@ -16,6 +16,8 @@
 #include "ls/wire/topic.h"
 #include "net/net_test_util.h"
 
+#include "wire/cell_levels.h"
+
 namespace ls::net {
 namespace {
 
@@ -59,11 +61,7 @@ TEST(LevelFilter, AClientOfOneLevelReceivesNoByteOfTheOthers) {
   EXPECT_NE(client.choiceReason().find("the largest level within 72 lights"), std::string::npos)
       << client.choiceReason();
 
-  FrameProcessorOptions po;
-  po.sample.count = kN;
-  po.filter.kind = FilterKind::None;
-  po.weighting = Weighting::Cells;
-  po.levels = wire::layerBoundaries(kN);
+  const FrameProcessorOptions po = ls::test::cellLevelOptions(kN);
   FrameProcessor proc(po);
   const PolarMap map = testmaps::sunSky(1.0, 0.4, 0.05, 5000.0);
   constexpr int kFrames = 20;

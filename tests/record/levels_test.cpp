@@ -13,6 +13,8 @@
 #include "ls/wire/topic.h"
 #include "record/record_test_util.h"
 
+#include "wire/cell_levels.h"
+
 namespace ls::record {
 namespace {
 
@@ -50,11 +52,7 @@ void writeLevels(wire::MessageSink& sink, wire::MemorySink& sent,
   o.levels = true;
   o.clock = [&clockNs] { return clockNs; };
   wire::StreamWriter w(filter, o);
-  FrameProcessorOptions po;
-  po.sample.count = kN;
-  po.filter.kind = FilterKind::None;
-  po.weighting = Weighting::Cells;
-  po.levels = wire::layerBoundaries(kN);
+  const FrameProcessorOptions po = ls::test::cellLevelOptions(kN);
   FrameProcessor proc(po);
   for (int f = 0; f < kFrames; ++f) {
     const PolarMap map = testmaps::sunSky(0.1 * f, 0.6, 0.05, 3000.0);

@@ -18,6 +18,8 @@
 #include "ls/wire/assembler.h"
 #include "ls/wire/frame.h"
 
+#include "wire/cell_levels.h"
+
 namespace ls::wire {
 namespace {
 
@@ -48,11 +50,7 @@ std::vector<std::string> seeds() {
       for (const EncodedLayer& l : enc.value()) out.push_back(l.bytes);
     }
   // Schema 1.2: cell-weighted light levels (complete lists) and layers with the SH ambient
-  FrameProcessorOptions po;
-  po.sample.count = 80;
-  po.filter.kind = FilterKind::None;
-  po.weighting = Weighting::Cells;
-  po.levels = layerBoundaries(80);
+  const FrameProcessorOptions po = ls::test::cellLevelOptions(80);
   FrameProcessor proc(po);
   const FrameLights& f = proc.process(testmaps::sunSky(1.0, 0.5, 0.05, 3000.0), 0);
   FrameMeta meta;

@@ -26,6 +26,8 @@
 #include "ls/wire/stream_writer.h"
 #include "wire/test_lights.h"
 
+#include "wire/cell_levels.h"
+
 namespace ls::wire {
 namespace {
 
@@ -53,14 +55,7 @@ struct FakeClock {
 
 constexpr std::size_t kN = 648;  // levels 8, 24, 72, 216, 648
 
-FrameProcessorOptions cellOptions(std::size_t n = kN) {
-  FrameProcessorOptions p;
-  p.sample.count = n;
-  p.filter.kind = FilterKind::None;
-  p.weighting = Weighting::Cells;
-  p.levels = layerBoundaries(n);
-  return p;
-}
+FrameProcessorOptions cellOptions(std::size_t n = kN) { return ls::test::cellLevelOptions(n); }
 
 StreamWriterOptions writerOptions(FakeClock& clock, bool layers, bool levels) {
   StreamWriterOptions o;
