@@ -239,16 +239,20 @@ Scene Scene::builtIn(const SceneOptions& options) {
   sphereMat.roughness = 0.25f;
   objects.push_back(makeSphere({0.9f, 0.0f, 0.6f}, 0.6f, 64, 32, sphereMat));
   s.meshes_ = std::move(objects);
+  s.finish(options, 6.0f);
+  return s;
+}
+
+void Scene::finish(const SceneOptions& options, float groundHalfExtent) {
   if (options.roughness) {
-    for (Mesh& m : s.meshes_) m.material.roughness = std::clamp(*options.roughness, 0.02f, 1.0f);
+    for (Mesh& m : meshes_) m.material.roughness = std::clamp(*options.roughness, 0.02f, 1.0f);
   }
-  s.frameCamera();
+  frameCamera();
   if (options.ground) {
     Material ground;
     ground.albedo = glm::vec3(0.5f);
-    s.addGround(0.0f, 0.0f, 6.0f, ground);
+    addGround(0.0f, 0.0f, groundHalfExtent, ground);
   }
-  return s;
 }
 
 Result<Scene> Scene::load(const std::filesystem::path& file, const SceneOptions& options) {
@@ -257,15 +261,7 @@ Result<Scene> Scene::load(const std::filesystem::path& file, const SceneOptions&
   Scene s;
   s.meshes_ = std::move(meshes.value());
   placeOnGround(s.meshes_, 2.0f, 0.0f, 0.0f);
-  if (options.roughness) {
-    for (Mesh& m : s.meshes_) m.material.roughness = std::clamp(*options.roughness, 0.02f, 1.0f);
-  }
-  s.frameCamera();
-  if (options.ground) {
-    Material ground;
-    ground.albedo = glm::vec3(0.5f);
-    s.addGround(0.0f, 0.0f, 8.0f, ground);
-  }
+  s.finish(options, 8.0f);
   return s;
 }
 

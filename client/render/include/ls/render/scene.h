@@ -83,6 +83,9 @@ class Scene {
   void frameCamera();
 
  private:
+  /// What both constructors end with: --roughness on every material, the camera framed on the
+  /// objects, then the ground plane (half extent `groundHalfExtent`) unless --no-ground.
+  void finish(const SceneOptions& options, float groundHalfExtent);
   std::vector<Mesh> meshes_;
   Camera camera_;
   std::string warning_;
