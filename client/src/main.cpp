@@ -52,8 +52,9 @@ int main(int argc, char** argv) {
                  "Take the fewest layers (the smallest level) whose estimated diffuse error "
                  "is at most E");
   app.add_option("--weights", o.weights,
-                 "equal: the progressive equal-power layers; cells: one complete "
-                 "cell-weighted level, chosen by the same budget (serve --weights cells|both)")
+                 "cells: one complete cell-weighted level, the largest the budget allows "
+                 "(the equal layers, said once, when the stream has no levels); equal: the "
+                 "progressive equal-power layers")
       ->check(CLI::IsMember({"equal", "cells"}))
       ->capture_default_str();
   app.add_option("--frame-ms", o.frameMs,

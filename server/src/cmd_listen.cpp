@@ -33,7 +33,7 @@ struct ListenOptions {
   double timeoutS = 10.0;    // give up after this long without a frame
   std::string jsonPath;
   double rate = 0.0;         // bytes/s budget (0: off)
-  std::string weights = "equal";  // equal: layers; cells: one level
+  std::string weights = "cells";  // cells: one level (layers when the stream has none); equal: layers
   int level = -1;            // -1: not set
   double targetError = 0.0;  // 0: off
   bool stats = false;        // print every Stats message
@@ -72,8 +72,10 @@ void runListen(ListenOptions& o) {
   co.budget.layers = o.level >= 0 ? o.level + 1 : (o.layers >= 0 ? o.layers + 1 : 0);
   co.budget.bytesPerSecond = o.rate;
   co.budget.targetError = o.targetError;
-  co.budget.weights = o.weights == "cells" || o.level >= 0 ? wire::StreamWeights::Cells
-                                                           : wire::StreamWeights::Equal;
+  // --level takes a level, --layers the layers; otherwise --weights (cells by default).
+  co.budget.weights = o.level >= 0 || (o.weights == "cells" && o.layers < 0)
+                          ? wire::StreamWeights::Cells
+                          : wire::StreamWeights::Equal;
   co.subscriber.curve = clientCurve(o.clientKey, o.serverKey);
   net::Context context;  // outlives the client (declared before it)
   Result<std::unique_ptr<net::StreamClient>> connected =
@@ -217,8 +219,9 @@ void addListenCommand(CLI::App& app) {
                   "Take the most layers (the largest level) whose estimated bytes/s fit this "
                   "budget");
   cmd->add_option("--weights", o->weights,
-                  "equal: a prefix of the progressive layers; cells: one complete cell-weighted "
-                  "level (a stream of `serve --weights cells` or `both`)")
+                  "cells: one complete cell-weighted level, the largest that fits the budget "
+                  "(falls back to the layers, saying so, when the stream has no levels); "
+                  "equal: a prefix of the progressive equal-power layers")
       ->capture_default_str();
   cmd->add_option("--level", o->level, "Take light level K (implies --weights cells)")
       ->excludes(lights);

@@ -516,7 +516,9 @@ void runExport(ExportOptions& o) {
   ro.stream = stream;
   if (o.layers >= 0 && o.level >= 0) throw UserError("give --layers or --level, not both");
   ro.budget.layers = o.level >= 0 ? o.level + 1 : (o.layers >= 0 ? o.layers + 1 : 0);
-  if (o.level >= 0) ro.budget.weights = wire::StreamWeights::Cells;
+  // Cells by default (the largest level; the layers, said once, for a take without levels);
+  // --layers takes the layers.
+  ro.budget.weights = o.layers >= 0 ? wire::StreamWeights::Equal : wire::StreamWeights::Cells;
   wire::FrameReceiver receiver(ro);
   std::vector<LightFrame> frames;
   const record::McapReadResult res = reader->read([&](const record::McapMessageView& m) {

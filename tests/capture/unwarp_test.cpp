@@ -648,3 +648,42 @@ TEST(Unwarp, NeverNaN) {
 
 }  // namespace
 }  // namespace ls::capture
+
+namespace ls::capture {
+namespace {
+
+TEST(Unwarp, HotPixelKeepsItsDirectionInTheCellMeanDirections) {
+  // A 0.18 deg pixel lit far above a dim sky: its cell's mean direction is the pixel's own
+  // (within a tenth of a pixel), at the default map size and at a coarse one, through the float
+  // image path and the fused RGB16 path alike; without mean directions the map has none.
+  const FisheyeLens lens = equidistantLens(1024, 180.0);
+  const glm::dvec2 q{700.5, 401.5};
+  const std::optional<glm::dvec3> sun = lens.unproject(q);
+  ASSERT_TRUE(sun.has_value());
+  const double pixelAngle = 180.0 * kDeg / 1022.0;
+  for (const auto& [w, h] : {std::pair{360, 90}, std::pair{36, 9}}) {
+    UnwarpOptions uo;
+    uo.polarWidth = w;
+    uo.polarHeight = h;
+    const Unwarper u(lens, uo);
+    Image img = renderField(lens, [](const glm::dvec3&) { return glm::dvec3(1e-3); });
+    float* p = img.pixel(700, 401);
+    p[0] = p[1] = p[2] = 1e5f;
+    const PolarMap m = u.unwarp(img);
+    ASSERT_TRUE(m.hasMeanDirections());
+    const Cell c = directionToPolarCell(*sun, w, h);
+    const auto angle = [&sun](const glm::dvec3& d) {
+      const glm::dvec3 a = glm::normalize(d);
+      return std::atan2(glm::length(glm::cross(a, *sun)), glm::dot(a, *sun));
+    };
+    const double err = angle(cellMeanDirection(m, c.j, c.i));
+    EXPECT_LT(err, 0.1 * pixelAngle) << w << "x" << h;
+    EXPECT_GT(angle(polarCellMeanDirection(c.j, c.i, w, h)), 5.0 * err) << w << "x" << h;
+    for (float v : m.meanDirection) ASSERT_TRUE(std::isfinite(v));
+    uo.meanDirections = false;
+    EXPECT_FALSE(Unwarper(lens, uo).unwarp(img).hasMeanDirections());
+  }
+}
+
+}  // namespace
+}  // namespace ls::capture

@@ -199,6 +199,43 @@ TEST(CellWeights, CentroidDirectionIsThePowerWeightedMean) {
   EXPECT_GT(glm::dot(glm::dvec3(l.direction[0]), sun), std::cos(0.02));
 }
 
+TEST(CellWeights, CompactSourceKeepsItsPositionAtEveryMapSize) {
+  // A sun of one 0.18 deg pixel of a 2048 x 1024 equirect source on a dim sky: with the mean
+  // directions the resampler carries, the light of its cell points at the sun at 360 x 90 and
+  // at 36 x 9 alike; without them it points at the covered cells' centre, up to half a cell away.
+  constexpr int kSw = 2048, kSh = 1024, kU = 1713, kV = 310;
+  Image src{kSw, kSh, std::vector<float>(3 * static_cast<std::size_t>(kSw) * kSh, 1e-6f)};
+  float* hot = src.pixel(kU, kV);
+  hot[0] = hot[1] = hot[2] = 1e6f;
+  const glm::dvec3 sun = sphericalToDirection(kTwoPi * (kU + 0.5) / kSw, kPi * (kV + 0.5) / kSh);
+  for (const auto& [w, h] : {std::pair{360, 90}, std::pair{72, 18}, std::pair{36, 9}}) {
+    const PolarMap map = polarFromEquirect(src, w, h);
+    ASSERT_TRUE(map.hasMeanDirections());
+    CellWeighter weighter(w, h);
+    const std::vector<glm::vec3> dirs = randomDirections(8, 3);
+    const LightSet with = weighter.weight(map, dirs);
+    PolarMap bare = map;
+    bare.meanDirection.clear();
+    const LightSet without = weighter.weight(bare, dirs);
+    // The light carrying the sun: the most powerful one.
+    std::size_t k = 0;
+    for (std::size_t i = 1; i < with.size(); ++i)
+      if (with.rgb[i].x > with.rgb[k].x) k = i;
+    // Angles by atan2 (acos near 1 loses the float directions' precision).
+    const auto angle = [&sun](const glm::vec3& d) {
+      const glm::dvec3 a = glm::normalize(glm::dvec3(d));
+      return std::atan2(glm::length(glm::cross(a, sun)), glm::dot(a, sun));
+    };
+    const double errWith = angle(with.direction[k]);
+    const double errWithout = angle(without.direction[k]);
+    // The sky (1e-12 of the sun's radiance) and the pixel's own extent move it by < 1e-4 rad.
+    EXPECT_LT(errWith, 1e-4) << w << "x" << h << " without " << errWithout;
+    EXPECT_GT(errWithout, 10 * errWith) << w << "x" << h;
+    // The power is the same either way: mean directions only move the centroid.
+    for (std::size_t i = 0; i < with.size(); ++i) EXPECT_EQ(with.rgb[i], without.rgb[i]);
+  }
+}
+
 TEST(CellWeights, WrongSizeOrNoLights) {
   CellWeighter w(36, 9);
   const PolarMap other = testmaps::skyGradient(40, 10);

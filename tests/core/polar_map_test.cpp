@@ -2,10 +2,12 @@
 #include "ls/core/polar_map.h"
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <utility>
 #include <vector>
 
+#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
 
 #include "ls/core/mapping.h"
@@ -300,6 +302,100 @@ TEST(PolarMap, DegenerateInputsGiveBlackMaps) {
   EXPECT_EQ(m.rgb.size(), 3u * 360 * 90);
   for (float v : m.rgb) EXPECT_EQ(v, 0.0f);
   EXPECT_TRUE(polarFromEquirect(constantImage(4, 2, 1, 1, 1), 0, 90).rgb.empty());
+}
+
+}  // namespace
+}  // namespace ls
+
+namespace ls {
+namespace {
+
+// --- Mean directions (PolarMap::meanDirection) --------------------------------------------------
+
+/// The mean direction of the (theta, phi) rectangle [t0, t1) x [p0, p1), integrated numerically
+/// (midpoint rule on a fine grid, long double): an independent check of the closed forms.
+glm::dvec3 rectMeanDirection(Real t0, Real t1, Real p0, Real p1) {
+  constexpr int kN = 400;
+  Real x = 0, y = 0, z = 0, mass = 0;
+  for (int a = 0; a < kN; ++a) {
+    const Real t = t0 + (t1 - t0) * (a + 0.5L) / kN;
+    for (int b = 0; b < kN; ++b) {
+      const Real p = p0 + (p1 - p0) * (b + 0.5L) / kN;
+      const Real w = std::sin(t);
+      x += w * std::sin(t) * std::cos(p);
+      y += w * std::sin(t) * std::sin(p);
+      z += w * std::cos(t);
+      mass += w;
+    }
+  }
+  return {static_cast<double>(x / mass), static_cast<double>(y / mass),
+          static_cast<double>(z / mass)};
+}
+
+TEST(PolarMap, UniformCellsCarryTheirGeometricMeanDirection) {
+  const PolarMap m = polarFromEquirect(constantImage(64, 32, 2.0f, 1.0f, 0.5f), 36, 9);
+  ASSERT_TRUE(m.hasMeanDirections());
+  for (const int i : {0, 4, 8}) {
+    for (const int j : {0, 17, 35}) {
+      const glm::dvec3 want = rectMeanDirection(kPiL / 2 * i / 9, kPiL / 2 * (i + 1) / 9,
+                                                2 * kPiL * j / 36, 2 * kPiL * (j + 1) / 36);
+      const glm::dvec3 got = cellMeanDirection(m, j, i);
+      const glm::dvec3 geometric = polarCellMeanDirection(j, i, 36, 9);
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_NEAR(got[k], want[k], 2e-6) << j << "," << i;
+        EXPECT_NEAR(geometric[k], want[k], 2e-6) << j << "," << i;
+      }
+    }
+  }
+}
+
+TEST(PolarMap, HotPixelSmallerThanACellKeepsItsPosition) {
+  // A 2048 x 1024 source (0.18 deg pixels) into 36 x 9 cells (10 deg): the hot pixel's cell
+  // carries the pixel's own centroid, not the cell's, and a pixel across a cell edge gives each
+  // cell the centroid of its own part.
+  const int sw = 2048, sh = 1024, w = 36, h = 9;
+  struct Spot {
+    int u, v;
+  };
+  for (const Spot s : {Spot{301, 77}, Spot{1500, 400}, Spot{0, 10}, Spot{1024, 511}}) {
+    Image img = constantImage(sw, sh, 1e-6f, 1e-6f, 1e-6f);
+    float* p = img.pixel(s.u, s.v);
+    p[0] = p[1] = p[2] = 1e6f;
+    const PolarMap m = polarFromEquirect(img, w, h);
+    const Real t0 = kPiL * s.v / sh, t1 = std::min(kPiL * (s.v + 1) / sh, kPiL / 2);
+    const Real p0 = 2 * kPiL * s.u / sw, p1 = 2 * kPiL * (s.u + 1) / sw;
+    for (int i = 0; i < h; ++i) {
+      const Real c0 = kPiL / 2 * i / h, c1 = kPiL / 2 * (i + 1) / h;
+      for (int j = 0; j < w; ++j) {
+        const Real q0 = 2 * kPiL * j / w, q1 = 2 * kPiL * (j + 1) / w;
+        const Real ta = std::max(t0, c0), tb = std::min(t1, c1);
+        const Real pa = std::max(p0, q0), pb = std::min(p1, q1);
+        if (!(tb > ta && pb > pa)) continue;
+        const glm::dvec3 want = rectMeanDirection(ta, tb, pa, pb);
+        const glm::dvec3 got = cellMeanDirection(m, j, i);
+        const double angle = std::acos(std::min(1.0, glm::dot(glm::normalize(got), glm::normalize(want))));
+        // The background (1e-12 of the pixel's power per cell) moves it by less than 1e-6 rad.
+        EXPECT_LT(angle, 2e-5) << s.u << "," << s.v << " cell " << j << "," << i;
+        const double cellCentreAngle = std::acos(std::min(
+            1.0, glm::dot(glm::normalize(polarCellMeanDirection(j, i, w, h)), glm::normalize(want))));
+        EXPECT_GT(cellCentreAngle, 10 * angle);  // the old answer was that far off
+      }
+    }
+  }
+}
+
+TEST(PolarMap, MeanDirectionsOfExtremeSourcesAreFinite) {
+  Image img = constantImage(64, 32, 0.0f, 0.0f, 0.0f);  // black
+  img.pixel(3, 3)[0] = std::numeric_limits<float>::quiet_NaN();
+  img.pixel(9, 9)[1] = -5.0f;
+  img.pixel(20, 5)[2] = std::numeric_limits<float>::infinity();
+  const PolarMap m = polarFromEquirect(img, 36, 9);
+  ASSERT_TRUE(m.hasMeanDirections());
+  for (float v : m.meanDirection) EXPECT_TRUE(std::isfinite(v));
+  for (int i = 0; i < 9; ++i) {
+    for (int j = 0; j < 36; ++j) EXPECT_NEAR(glm::length(cellMeanDirection(m, j, i)), 1.0, 0.01);
+  }
+  EXPECT_FALSE(polarFromEquirect(img, 36, 9, false).hasMeanDirections());
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include <spdlog/spdlog.h>
 
 #include "ls/client/budget_controller.h"
+#include "ls/core/cluster.h"
 #include "ls/client/light_input.h"
 #include "ls/client/stats.h"
 #include "ls/net/context.h"
@@ -146,6 +147,7 @@ struct ClientApp::Impl {
   ClientStats stats;
 
   LightSet received;             // the newest renderable light list (whole received prefix)
+  bool receivedLevel = false;    // received is a complete level (unequal power: no prefixes)
   bool lightsChanged = true;     // received changed since the renderer got it
   BudgetLevel uploaded{};        // the level whose prefix the renderer holds
   std::size_t userCap = std::numeric_limits<std::size_t>::max();  // + / - keys
@@ -242,7 +244,9 @@ Status ClientApp::Impl::init() {
     sc.budget.layers = o.layers >= 0 ? o.layers + 1 : 0;
     sc.budget.bytesPerSecond = o.rateBytesPerSecond;
     sc.budget.targetError = o.targetError;
-    sc.budget.weights = o.weights == "cells" ? wire::StreamWeights::Cells : wire::StreamWeights::Equal;
+    // --layers takes the layers; otherwise --weights (cells by default).
+    sc.budget.weights = o.weights == "cells" && o.layers < 0 ? wire::StreamWeights::Cells
+                                                             : wire::StreamWeights::Equal;
     sc.subscriber.curve = curve;
     netContext = std::make_unique<net::Context>();
     Result<std::unique_ptr<net::StreamClient>> connected =
@@ -312,7 +316,15 @@ Status ClientApp::Impl::drawFrame(const std::optional<wire::FrameMeta>& meta, do
   budget.setAvailable(std::min(userCap, received.size()));
   const BudgetLevel level = budget.level();
   if (lightsChanged || !(level == uploaded)) {
-    renderer->setLights(prefixOf(received, level.lights));
+    // Fewer lights than received: an equal-power list's progressive prefix; a level's lights
+    // carry their own cells' power, so they are merged (clustered, power summed) instead.
+    if (receivedLevel && level.lights < received.size()) {
+      ClusterOptions co;
+      co.budget = level.lights;
+      renderer->setLights(clusterLights(received, co).lights);
+    } else {
+      renderer->setLights(prefixOf(received, level.lights));
+    }
     uploaded = level;
     lightsChanged = false;
   }
@@ -501,6 +513,7 @@ Status ClientApp::Impl::loop() {
           if (!refusedWarned) spdlog::warn("{}: refused a light list with non-finite values", o.connect);
           refusedWarned = true;
         } else {
+          receivedLevel = frame->level >= 0;
           received = std::move(frame->lights);
           lightsChanged = true;
           shownMeta = frame->meta;

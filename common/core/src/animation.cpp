@@ -68,6 +68,10 @@ void addDisc(PolarMap& map, const glm::dvec3& direction, double radius, const gl
   const int i0 = std::max(0, static_cast<int>(std::floor((sc.theta - radius) / rowHeight)) - 1);
   const int i1 = std::min(map.height - 1, static_cast<int>((sc.theta + radius) / rowHeight) + 1);
   constexpr int kSub = 8;
+  // The disc moves each touched cell's mean direction towards the covered part's (the map gets
+  // mean directions if it had none: the disc's position inside a cell is what they carry).
+  ensureMeanDirections(map);
+  const double discY = luminance(rgb.x, rgb.y, rgb.z);
   for (int i = i0; i <= i1; ++i) {
     for (int j = 0; j < map.width; ++j) {
       // Cheap reject with the cell centre: a cell is at most ~one diagonal from its centre.
@@ -76,18 +80,34 @@ void addDisc(PolarMap& map, const glm::dvec3& direction, double radius, const gl
       if (glm::dot(centre, c) < std::cos(std::min(kPi, radius + diag))) continue;
       // Covered fraction of the cell's solid angle, sub-cells weighted by sin theta.
       double covered = 0.0, total = 0.0;
+      glm::dvec3 coveredDir(0.0);
       for (int b = 0; b < kSub; ++b) {
         for (int a = 0; a < kSub; ++a) {
           const glm::dvec2 xy{j + (a + 0.5) / kSub, i + (b + 0.5) / kSub};
           const double w = polarJacobian(xy, map.width, map.height);
           total += w;
-          if (glm::dot(polarToDirection(xy, map.width, map.height), c) >= cosR) covered += w;
+          const glm::dvec3 d = polarToDirection(xy, map.width, map.height);
+          if (glm::dot(d, c) >= cosR) {
+            covered += w;
+            coveredDir += w * d;
+          }
         }
       }
       if (covered <= 0.0) continue;
       const double f = covered / total;
       float* cell = map.cell(j, i);
+      const double oldY = std::max(luminance(cell[0], cell[1], cell[2]), 0.0);
       for (int k = 0; k < 3; ++k) cell[k] += static_cast<float>(f * rgb[k]);
+      // m = (oldY m_old + f Y_disc m_disc) / (oldY + f Y_disc), per unit solid angle.
+      const double addY = std::max(f * discY, 0.0);
+      if (oldY + addY > 0.0) {
+        float* m = map.meanDirection.data() + (cell - map.rgb.data());
+        const glm::dvec3 mOld = cellMeanDirection(map, j, i);
+        const glm::dvec3 mNew = (oldY * mOld + addY * (coveredDir / covered)) / (oldY + addY);
+        m[0] = static_cast<float>(mNew.x);
+        m[1] = static_cast<float>(mNew.y);
+        m[2] = static_cast<float>(mNew.z);
+      }
     }
   }
 }
@@ -100,14 +120,32 @@ PolarMap rotateAboutZenith(const PolarMap& map, double angle) {
   if (d < 0.0) d += W;
   const int k = static_cast<int>(std::floor(d));
   const double f = d - k;  // new(j) = (1 - f) old(j - k) + f old(j - k - 1)
+  // Mean directions turn with the map and blend by luminance with the same weights.
+  const bool carried = map.hasMeanDirections();
+  if (carried) out.meanDirection.resize(3 * out.cellCount());
+  const double ca = std::cos(angle), sa = std::sin(angle);
+  const auto turned = [&](int j, int i) {
+    const glm::dvec3 m = cellMeanDirection(map, j, i);
+    return glm::dvec3(ca * m.x - sa * m.y, sa * m.x + ca * m.y, m.z);
+  };
   for (int i = 0; i < map.height; ++i) {
     for (int j = 0; j < W; ++j) {
-      const float* a = map.cell(((j - k) % W + W) % W, i);
-      const float* b = map.cell(((j - k - 1) % W + W) % W, i);
+      const int ja = ((j - k) % W + W) % W, jb = ((j - k - 1) % W + W) % W;
+      const float* a = map.cell(ja, i);
+      const float* b = map.cell(jb, i);
       float* o = out.cell(j, i);
       for (int c = 0; c < 3; ++c) {
         o[c] = static_cast<float>((1.0 - f) * a[c] + f * b[c]);
       }
+      if (!carried) continue;
+      const double ya = (1.0 - f) * std::max(luminance(a[0], a[1], a[2]), 0.0);
+      const double yb = f * std::max(luminance(b[0], b[1], b[2]), 0.0);
+      const glm::dvec3 m = ya + yb > 0.0 ? (ya * turned(ja, i) + yb * turned(jb, i)) / (ya + yb)
+                                         : polarCellMeanDirection(j, i, W, map.height);
+      float* om = out.meanDirection.data() + (o - out.rgb.data());
+      om[0] = static_cast<float>(m.x);
+      om[1] = static_cast<float>(m.y);
+      om[2] = static_cast<float>(m.z);
     }
   }
   return out;

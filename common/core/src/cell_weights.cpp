@@ -197,6 +197,9 @@ void CellWeighter::weight(const PolarMap& map, std::span<const glm::vec3> direct
 
     const int s = options_.subdivision;
     const auto fw = static_cast<std::size_t>(fw_);
+    // The map's own mean directions (a source smaller than a cell keeps its position), else the
+    // exact integral of w dw over each (sub-)cell.
+    const float* carried = map.hasMeanDirections() ? map.meanDirection.data() : nullptr;
     for (int i = 0; i < fh_; ++i) {
       const auto ri = static_cast<std::size_t>(i);
       const double omega = rowOmega_[ri];
@@ -209,7 +212,12 @@ void CellWeighter::weight(const PolarMap& map, std::span<const glm::vec3> direct
         power_[k] += l * omega;
         const double y = luminance(l.x, l.y, l.z);
         const auto cj = static_cast<std::size_t>(j);
-        moment_[k] += y * glm::dvec3(sin2 * colCos_[cj], sin2 * colSin_[cj], cosSin);
+        const float* m = carried ? carried + (px - map.rgb.data()) : nullptr;
+        if (m && std::isfinite(m[0]) && std::isfinite(m[1]) && std::isfinite(m[2])) {
+          moment_[k] += (y * omega) * glm::dvec3(m[0], m[1], m[2]);
+        } else {
+          moment_[k] += y * glm::dvec3(sin2 * colCos_[cj], sin2 * colSin_[cj], cosSin);
+        }
       }
     }
   }

@@ -31,10 +31,14 @@ struct CompensatedSum {
 
 /// Overlap lists in compressed-row form: target k takes the sources index[begin[k] .. begin[k+1])
 /// with weights weight[...], the weights of one target summing to 1.
+/// Beside each weight, the overlap's integrals for the mean directions: along phi (columns)
+/// a = integral of cos phi, b = of sin phi, c = the length; along theta (rows) a = integral of
+/// sin^2 theta, b = of cos theta sin theta, c = of sin theta (the solid-angle factor).
 struct Overlaps {
   std::vector<std::size_t> begin;
   std::vector<int> index;
   std::vector<double> weight;
+  std::vector<double> a, b, c;
 };
 
 /// Column overlaps: polar column j covers [j/W, (j+1)/W) of the full turn, source column u
@@ -53,10 +57,16 @@ Overlaps columnOverlaps(int width, int sourceWidth) {
     double total = 0.0;
     const std::size_t first = o.index.size();
     for (int u = u0; u < u1; ++u) {
-      const double len = std::min(b, (u + 1) / ws) - std::max(a, u / ws);
+      const double lo = std::max(a, u / ws);
+      const double hi = std::min(b, (u + 1) / ws);
+      const double len = hi - lo;
       if (len <= 0.0) continue;
       o.index.push_back(u);
       o.weight.push_back(len);
+      const double p = kTwoPi * lo, q = kTwoPi * hi;
+      o.a.push_back(std::sin(q) - std::sin(p));
+      o.b.push_back(std::cos(p) - std::cos(q));
+      o.c.push_back(q - p);
       total += len;
     }
     // Normalise by the summed overlap (= 1/W up to rounding) so a constant row stays constant.
@@ -91,6 +101,10 @@ Overlaps rowOverlaps(int height, int sourceHeight) {
       const double dw = cosDifference(kPi * ta, kPi * tb);
       o.index.push_back(v);
       o.weight.push_back(dw);
+      const double p = kPi * ta, q = kPi * tb;
+      o.a.push_back(0.5 * (q - p) - 0.25 * (std::sin(2.0 * q) - std::sin(2.0 * p)));
+      o.b.push_back(0.25 * (std::cos(2.0 * p) - std::cos(2.0 * q)));
+      o.c.push_back(dw);
       total += dw;
     }
     for (std::size_t k = first; k < o.weight.size(); ++k) o.weight[k] /= total;
@@ -104,6 +118,42 @@ Overlaps rowOverlaps(int height, int sourceHeight) {
 double polarCellSolidAngle(int i, int width, int height) {
   const double dTheta = kHalfPi / static_cast<double>(height);
   return (kTwoPi / static_cast<double>(width)) * cosDifference(i * dTheta, (i + 1) * dTheta);
+}
+
+glm::dvec3 polarCellMeanDirection(int j, int i, int width, int height) {
+  const double dt = kHalfPi / static_cast<double>(height);
+  const double dp = kTwoPi / static_cast<double>(width);
+  const double ta = i * dt, tb = (i + 1) * dt, pa = j * dp, pb = (j + 1) * dp;
+  const double sin2 = 0.5 * (tb - ta) - 0.25 * (std::sin(2.0 * tb) - std::sin(2.0 * ta));
+  const double cosSin = 0.25 * (std::cos(2.0 * ta) - std::cos(2.0 * tb));
+  const double omega = dp * cosDifference(ta, tb);
+  const glm::dvec3 integral(sin2 * (std::sin(pb) - std::sin(pa)),
+                            sin2 * (std::cos(pa) - std::cos(pb)), cosSin * dp);
+  return omega > 0.0 ? integral / omega : glm::dvec3(0.0, 0.0, 1.0);
+}
+
+void ensureMeanDirections(PolarMap& map) {
+  if (map.hasMeanDirections()) return;
+  map.meanDirection.resize(3 * map.cellCount());
+  for (int i = 0; i < map.height; ++i) {
+    for (int j = 0; j < map.width; ++j) {
+      const glm::dvec3 m = polarCellMeanDirection(j, i, map.width, map.height);
+      float* o = map.meanDirection.data() + 3 * (static_cast<std::size_t>(i) * map.width + j);
+      o[0] = static_cast<float>(m.x);
+      o[1] = static_cast<float>(m.y);
+      o[2] = static_cast<float>(m.z);
+    }
+  }
+}
+
+glm::dvec3 cellMeanDirection(const PolarMap& map, int j, int i) {
+  if (map.hasMeanDirections()) {
+    const float* m = map.meanDirection.data() + 3 * (static_cast<std::size_t>(i) * map.width + j);
+    if (std::isfinite(m[0]) && std::isfinite(m[1]) && std::isfinite(m[2])) {
+      return {m[0], m[1], m[2]};
+    }
+  }
+  return polarCellMeanDirection(j, i, map.width, map.height);
 }
 
 glm::dvec3 totalPower(const PolarMap& map) {
@@ -134,7 +184,7 @@ glm::dvec3 totalPower(const PolarMap& map) {
   return {sum[0].value(), sum[1].value(), sum[2].value()};
 }
 
-PolarMap polarFromEquirect(const Image& equirect, int width, int height) {
+PolarMap polarFromEquirect(const Image& equirect, int width, int height, bool meanDirections) {
   if (width < 1 || height < 1) return PolarMap(std::max(width, 0), std::max(height, 0));
   PolarMap out(width, height);
   if (equirect.empty()) return out;
@@ -143,14 +193,47 @@ PolarMap polarFromEquirect(const Image& equirect, int width, int height) {
   const Overlaps cols = columnOverlaps(width, equirect.width);
   const std::size_t sw = static_cast<std::size_t>(equirect.width);
   std::vector<double> line(3 * sw);
+  // Mean directions: per source column the theta integrals of Y sin^2, Y cos sin and Y sin
+  // (Y >= 0: the weights of a mean), then along phi the moments and Y's integral over the cell.
+  std::vector<double> lineM(meanDirections ? 3 * sw : 0);
+  if (meanDirections) out.meanDirection.resize(3 * out.cellCount());
 
   for (int i = 0; i < height; ++i) {
     // Pass 1, along theta: line(u) = Sum_v w_iv L(u, v).
     std::fill(line.begin(), line.end(), 0.0);
+    std::fill(lineM.begin(), lineM.end(), 0.0);
     for (std::size_t k = rows.begin[i]; k < rows.begin[i + 1]; ++k) {
       const double w = rows.weight[k];
       const float* src = equirect.pixel(0, rows.index[k]);
       for (std::size_t x = 0; x < 3 * sw; ++x) line[x] += w * static_cast<double>(src[x]);
+      if (!meanDirections) continue;
+      const double ra = rows.a[k], rb = rows.b[k], rc = rows.c[k];
+      for (std::size_t u = 0; u < sw; ++u) {
+        const float* p = src + 3 * u;
+        const double y = std::max(luminance(p[0], p[1], p[2]), 0.0);
+        if (!(y > 0.0)) continue;  // also NaN
+        lineM[3 * u] += ra * y;
+        lineM[3 * u + 1] += rb * y;
+        lineM[3 * u + 2] += rc * y;
+      }
+    }
+    if (meanDirections) {
+      for (int j = 0; j < width; ++j) {
+        glm::dvec3 m(0.0);
+        double mass = 0.0;
+        for (std::size_t k = cols.begin[j]; k < cols.begin[j + 1]; ++k) {
+          const double* l = lineM.data() + 3 * static_cast<std::size_t>(cols.index[k]);
+          m += glm::dvec3(cols.a[k] * l[0], cols.b[k] * l[0], cols.c[k] * l[1]);
+          mass += cols.c[k] * l[2];
+        }
+        const glm::dvec3 d = mass > 0.0 && std::isfinite(mass) && std::isfinite(m.x + m.y + m.z)
+                                 ? m / mass
+                                 : polarCellMeanDirection(j, i, width, height);
+        float* o = out.meanDirection.data() + 3 * (static_cast<std::size_t>(i) * width + j);
+        o[0] = static_cast<float>(d.x);
+        o[1] = static_cast<float>(d.y);
+        o[2] = static_cast<float>(d.z);
+      }
     }
     // Pass 2, along phi: cell(j) = Sum_u w_ju line(u).
     for (int j = 0; j < width; ++j) {

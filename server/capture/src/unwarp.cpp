@@ -304,6 +304,8 @@ Unwarper::Unwarper(const FisheyeLens& lens, const UnwarpOptions& options) {
   std::vector<std::uint32_t> entryPixel;
   std::vector<std::uint32_t> entrySlot;
   std::vector<float> entryWeight;
+  std::vector<float> entryDir;  // 3 per entry
+  meanDirections_ = options.meanDirections;
   entryPixel.reserve(static_cast<std::size_t>(W) * H * 3 / 2);
   entrySlot.reserve(entryPixel.capacity());
   entryWeight.reserve(entryPixel.capacity());
@@ -318,7 +320,12 @@ Unwarper::Unwarper(const FisheyeLens& lens, const UnwarpOptions& options) {
   std::vector<Corner> top;
   std::vector<Corner> bottom;
   if (W > 0 && H > 0) cornerRow(0, top);
-  std::vector<std::pair<int, double>> parts;  // (cell, solid angle) of one split pixel
+  struct Part {
+    int cell;
+    double weight;   // samples, then solid angle
+    glm::dvec3 dir;  // sum of the samples' directions
+  };
+  std::vector<Part> parts;  // the cells of one split pixel
   for (int y = 0; y < H; ++y) {
     cornerRow(y + 1, bottom);
     for (int x = 0; x < W; ++x) {
@@ -331,17 +338,23 @@ Unwarper::Unwarper(const FisheyeLens& lens, const UnwarpOptions& options) {
       const std::uint32_t pixel = static_cast<std::uint32_t>(y) * static_cast<std::uint32_t>(W) +
                                   static_cast<std::uint32_t>(x);
       const std::uint32_t phase = static_cast<std::uint32_t>((x & 1) + 2 * (y & 1));
-      const auto emit = [&](int cell, double omega) {
+      const auto emit = [&](int cell, double omega, const glm::dvec3& dir) {
         entryPixel.push_back(pixel);
         entrySlot.push_back(4u * static_cast<std::uint32_t>(cell) + phase);
         entryWeight.push_back(static_cast<float>(omega));
+        if (!meanDirections_) return;
+        const glm::dvec3 u = glm::normalize(dir);
+        entryDir.insert(entryDir.end(), {static_cast<float>(u.x), static_cast<float>(u.y),
+                                         static_cast<float>(u.z)});
       };
       // One cell: one entry, weight = the quadrilateral's solid angle.
       if (validCorners == 4 && a.cell >= 0 && a.cell == b.cell && a.cell == c.cell &&
           a.cell == d.cell) {
         const double omega = quadSolidAngle(a.dir, b.dir, c.dir, d.dir);
         sampledSolidAngle_ += omega;
-        if (cellMask_[static_cast<std::size_t>(a.cell)]) emit(a.cell, omega);
+        if (cellMask_[static_cast<std::size_t>(a.cell)]) {
+          emit(a.cell, omega, a.dir + b.dir + c.dir + d.dir);
+        }
         continue;
       }
       // Several cells, the rim or the horizon: s x s sub-pixel samples. A rim pixel (a corner
@@ -382,11 +395,12 @@ Unwarper::Unwarper(const FisheyeLens& lens, const UnwarpOptions& options) {
           const int cell = cellOf(dir);
           if (cell < 0 || !cellMask_[static_cast<std::size_t>(cell)]) continue;
           auto it = std::find_if(parts.begin(), parts.end(),
-                                 [cell](const auto& e) { return e.first == cell; });
+                                 [cell](const Part& e) { return e.cell == cell; });
           if (it == parts.end()) {
-            parts.emplace_back(cell, 1.0);
+            parts.push_back(Part{cell, 1.0, dir});
           } else {
-            it->second += 1.0;
+            it->weight += 1.0;
+            it->dir += dir;
           }
         }
       }
@@ -394,12 +408,14 @@ Unwarper::Unwarper(const FisheyeLens& lens, const UnwarpOptions& options) {
         // No sample centre inside (a rim pixel at a tip of the circle): all at the centre's cell.
         const std::optional<glm::dvec3> w = lens.unproject({x + 0.5, y + 0.5});
         const int cell = w ? cellOf(*w) : -1;
-        if (cell >= 0 && cellMask_[static_cast<std::size_t>(cell)]) parts.emplace_back(cell, 1.0);
+        if (cell >= 0 && cellMask_[static_cast<std::size_t>(cell)]) {
+          parts.push_back(Part{cell, 1.0, *w});
+        }
         samples = 1;
       }
       // Equal shares of the pixel's solid angle per sample inside the circle.
-      for (auto& part : parts) part.second *= pixelOmega / samples;
-      for (const auto& [cell, omega] : parts) emit(cell, omega);
+      for (Part& part : parts) part.weight *= pixelOmega / samples;
+      for (const Part& part : parts) emit(part.cell, part.weight, part.dir);
     }
     std::swap(top, bottom);
   }
@@ -518,10 +534,12 @@ Unwarper::Unwarper(const FisheyeLens& lens, const UnwarpOptions& options) {
     std::uint32_t step = std::min(gap, kMaxAdvance);
     key_.push_back(keyOf(entrySlot[e]) | (step << kAdvanceShift));
     weight_.push_back(entryWeight[e]);
+    if (meanDirections_) dir_.insert(dir_.end(), entryDir.begin() + 3 * e, entryDir.begin() + 3 * e + 3);
     for (gap -= step; gap > 0; gap -= step) {
       step = std::min(gap, kMaxAdvance);
       key_.push_back(keyOf(entrySlot[e]) | (step << kAdvanceShift));
       weight_.push_back(0.0f);
+      if (meanDirections_) dir_.insert(dir_.end(), {0.0f, 0.0f, 0.0f});
     }
   }
 }
@@ -611,6 +629,52 @@ void Unwarper::runRgb(const Load& load, PolarMap& out) const {
   }
 }
 
+// Mean directions: per cell Sum w Y dir / Sum w Y over the table (Y: the luminance of an RGB
+// pixel, the code's radiance of a mono or Bayer one); cells without luminance (or filled from
+// neighbours) get their geometric mean direction.
+template <class YLoad>
+void Unwarper::runMeanDirections(const YLoad& y, PolarMap& out) const {
+  const std::size_t cells = cellMask_.size();
+  if (!meanDirections_ || dir_.size() != 3 * key_.size()) {
+    out.meanDirection.clear();  // uniform cells
+    return;
+  }
+  out.meanDirection.resize(3 * cells);
+  float* acc = scratch(4 * cells);
+  const std::uint32_t cellMask = (std::uint32_t{1} << cellBits_) - 1u;
+  std::uint32_t p = firstPixel_;
+  const std::size_t n = key_.size();
+  for (std::size_t e = 0; e < n; ++e) {
+    const std::uint32_t k = key_[e];
+    const float wy = weight_[e] * y(p);
+    float* a = acc + 4 * (k & cellMask);
+    const float* d = dir_.data() + 3 * e;
+    a[0] += wy * d[0];
+    a[1] += wy * d[1];
+    a[2] += wy * d[2];
+    a[3] += wy;
+    p += k >> kAdvanceShift;
+  }
+  const int W = polarWidth_;
+  for (std::size_t c = 0; c < cells; ++c) {
+    const float* a = acc + 4 * c;
+    float* m = out.meanDirection.data() + 3 * c;
+    if (a[3] > 0.0f && std::isfinite(a[3])) {
+      const float inv = 1.0f / a[3];
+      m[0] = a[0] * inv;
+      m[1] = a[1] * inv;
+      m[2] = a[2] * inv;
+      if (std::isfinite(m[0]) && std::isfinite(m[1]) && std::isfinite(m[2])) continue;
+    }
+    const glm::dvec3 g = polarCellMeanDirection(static_cast<int>(c % static_cast<std::size_t>(W)),
+                                                static_cast<int>(c / static_cast<std::size_t>(W)),
+                                                W, polarHeight_);
+    m[0] = static_cast<float>(g.x);
+    m[1] = static_cast<float>(g.y);
+    m[2] = static_cast<float>(g.z);
+  }
+}
+
 PolarMap Unwarper::unwarp(const Image& radiance) const {
   PolarMap out(polarWidth_, polarHeight_);
   if (radiance.width != sensorWidth_ || radiance.height != sensorHeight_ ||
@@ -618,7 +682,15 @@ PolarMap Unwarper::unwarp(const Image& radiance) const {
       radiance.empty()) {
     return out;
   }
-  runRgb(RgbImage{radiance.rgb.data()}, out);
+  const RgbImage load{radiance.rgb.data()};
+  runRgb(load, out);
+  runMeanDirections(
+      [&load](std::uint32_t p) {
+        float v[3];
+        load(p, v);
+        return std::max(static_cast<float>(luminance(v[0], v[1], v[2])), 0.0f);
+      },
+      out);
   return out;
 }
 
@@ -694,7 +766,64 @@ Status Unwarper::unwarpInto(const RawFrame& frame, const Response& response, Pol
       break;
     case PixelFormat::RgbFloat: runRgb(RgbFloatBytes{data}, out); break;
   }
+  meanDirectionsFor(f, data, table, identity, out);
   return {};
 }
+
+void Unwarper::meanDirectionsFor(PixelFormat f, const std::uint8_t* data, const float* table,
+                                 bool identity, PolarMap& out) const {
+  const auto rgbY = [&out, this](const auto& load) {
+    runMeanDirections(
+        [&load](std::uint32_t p) {
+          float v[3];
+          load(p, v);
+          return std::max(static_cast<float>(luminance(v[0], v[1], v[2])), 0.0f);
+        },
+        out);
+  };
+  const auto monoY = [&out, this](const auto& load) {
+    runMeanDirections([&load](std::uint32_t p) { return std::max(load(p), 0.0f); }, out);
+  };
+  switch (f) {
+    case PixelFormat::Mono8:
+    case PixelFormat::BayerRG8:
+    case PixelFormat::BayerGR8:
+    case PixelFormat::BayerGB8:
+    case PixelFormat::BayerBG8:
+      if (identity) {
+        monoY(MonoIdentity<false>{data});
+      } else {
+        monoY(MonoLut<false>{data, table});
+      }
+      break;
+    case PixelFormat::Mono16:
+    case PixelFormat::BayerRG16:
+    case PixelFormat::BayerGR16:
+    case PixelFormat::BayerGB16:
+    case PixelFormat::BayerBG16:
+      if (identity) {
+        monoY(MonoIdentity<true>{data});
+      } else {
+        monoY(MonoLut<true>{data, table});
+      }
+      break;
+    case PixelFormat::Rgb8:
+      if (identity) {
+        rgbY(RgbIdentity<false>{data});
+      } else {
+        rgbY(RgbLut<false>{data, table});
+      }
+      break;
+    case PixelFormat::Rgb16:
+      if (identity) {
+        rgbY(RgbIdentity<true>{data});
+      } else {
+        rgbY(RgbLut<true>{data, table});
+      }
+      break;
+    case PixelFormat::RgbFloat: rgbY(RgbFloatBytes{data}); break;
+  }
+}
+
 
 }  // namespace ls::capture

@@ -38,9 +38,9 @@ struct ClientOptions {
   int layers = -1;                  ///< layers 0..K (-1: not set)
   double rateBytesPerSecond = 0.0;  ///< the most layers whose bytes/s fit (0: off)
   double targetError = 0.0;         ///< the fewest layers / smallest level reaching it (0: off)
-  /// equal: the progressive equal-power layers; cells: one complete cell-weighted level (the
-  /// stream must publish levels: serve --weights cells or both).
-  std::string weights = "equal";
+  /// cells (default): one complete cell-weighted level, the largest the budget allows (the
+  /// equal layers, said once, when the stream has no levels); equal: the progressive layers.
+  std::string weights = "cells";
   // Scene and look.
   std::filesystem::path scene;      ///< empty: the built-in scene
   bool ground = true;

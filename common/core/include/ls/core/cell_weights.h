@@ -21,8 +21,11 @@
 // so Sum rgb is within half a float ulp of the last such light of the double total.
 //
 // Direction: CellDirection::Centroid gives the cell's power-weighted mean direction (luminance
-// weights, the exact integral of w dw over each map cell), normalised; Sampled keeps the input
-// direction. A light whose cell has no power keeps its input direction either way.
+// weights), normalised: each map cell contributes Y * solid angle * its mean direction m, the one
+// the map carries from its source pixels (PolarMap::meanDirection: a sun smaller than a map cell
+// lands where it is, at any map size), else the exact integral of w dw over the (sub-)cell.
+// Sampled keeps the input direction. A light whose cell has no power keeps its input direction
+// either way. Assignment uses the cell centres either way (the same cells with or without m).
 #include <cstddef>
 #include <cstdint>
 #include <span>

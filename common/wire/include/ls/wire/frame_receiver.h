@@ -37,8 +37,10 @@
 namespace ls::wire {
 
 /// Which lists of a stream to take: the equal-power progressive layers, or one complete light
-/// level (cell-weighted on a `serve --weights cells` stream). A stream that has only one kind
-/// is taken as it is (and choiceReason() says so).
+/// level (cell-weighted on a `serve --weights cells` or `both` stream). Cells is the default of
+/// every reader: a level carries the map's power over each light's own cell (several times less
+/// error per light than the layers). A stream that has only one kind is taken as it is, and
+/// choiceReason() says so.
 enum class StreamWeights { Equal, Cells };
 const char* streamWeightsName(StreamWeights w);
 
@@ -57,7 +59,7 @@ struct ReceiverBudget {
   /// layers from layer 0's layer_error of the frames (re-chosen as they change, at most once
   /// per two rate windows), levels from StreamInfo's level_error.
   double targetError = 0.0;
-  StreamWeights weights = StreamWeights::Equal;
+  StreamWeights weights = StreamWeights::Cells;
 };
 
 /// A target-error client re-chooses its level as the server's estimates change: up at once when

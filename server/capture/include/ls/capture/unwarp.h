@@ -46,6 +46,10 @@ struct UnwarpOptions {
   int polarHeight = 90;  ///< cells along theta, >= 1
   /// Pixels whose footprint spans several cells are split into s x s sub-pixel samples (>= 1).
   int subsamples = 4;
+  /// Also carry each cell's luminance-weighted mean direction (PolarMap::meanDirection) from
+  /// the pixels: a source smaller than a cell keeps its position for the cell lights. Costs one
+  /// more pass over the table per frame.
+  bool meanDirections = true;
 };
 
 class Unwarper {
@@ -111,6 +115,12 @@ class Unwarper {
   // entries bridge longer gaps). The first entry's pixel is firstPixel_.
   std::vector<std::uint32_t> key_;
   std::vector<float> weight_;
+  std::vector<float> dir_;         ///< per entry: its (sub-)pixels' mean direction (x, y, z)
+  bool meanDirections_ = true;
+  template <class YLoad>
+  void runMeanDirections(const YLoad& y, PolarMap& out) const;
+  void meanDirectionsFor(PixelFormat f, const std::uint8_t* data, const float* table,
+                         bool identity, PolarMap& out) const;
   std::uint32_t firstPixel_ = 0;
   int cellBits_ = 0;               ///< 2^cellBits_ >= cells
   std::vector<float> cellWeight_;  ///< sum of weights per cell
