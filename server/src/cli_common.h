@@ -54,6 +54,8 @@ FilterKind filterFromName(const std::string& name, double fps);
 /// Subcommand registration: each adds itself to the app and sets its callback.
 void addSampleCommand(CLI::App& app);
 void addBenchCommand(CLI::App& app);
+/// `score` (cmd_score.cpp): the Figure-6 errors of light lists against a map.
+void addScoreCommand(CLI::App& app);
 /// `synth` (cmd_synth.cpp): a synthetic HDR fisheye sequence on disk.
 void addSynthCommand(CLI::App& app);
 /// Streaming (cmd_serve.cpp, cmd_listen.cpp, cmd_relay.cpp): serve, listen, relay, keygen.

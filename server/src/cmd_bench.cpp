@@ -45,6 +45,11 @@ struct BenchOptions {
   std::vector<double> targetErrors{0.05, 0.02, 0.01};
   std::size_t maxLights = 1944;   // for the --target-error table
   std::string polar = "360x90";
+  /// The map size of the exact references: finer than --polar, so the error of a source
+  /// smaller than a cell is measured against where it really is ("same": --polar).
+  std::string referencePolar = "1440x360";
+  bool meanDirections = true;     // the maps carry their cells' mean directions (polar_map.h)
+  std::vector<std::string> only;  // restrict to these map names (bundled or procedural)
   int repeats = 15;
   std::string csvPath;
   std::string suite = "core";
@@ -56,6 +61,7 @@ struct BenchOptions {
 struct BenchMap {
   std::string name;
   PolarMap map;
+  PolarMap reference;  // the same map at the references' size
   bool tuning = true;  // tuning half (defaults are chosen on it) or checking half
 };
 
@@ -121,18 +127,31 @@ bool inTuningHalf(const std::string& name, std::size_t index) {
 std::vector<BenchMap> loadBenchMaps(BenchOptions& o, Size2 polar) {
   const bool bundled = o.maps.empty();
   if (bundled) o.maps = bundledMaps();
+  const Size2 ref = o.referencePolar == "same" ? polar : parseSize(o.referencePolar);
+  const auto wanted = [&o](const std::string& name) {
+    return o.only.empty() || std::find(o.only.begin(), o.only.end(), name) != o.only.end();
+  };
   std::vector<BenchMap> maps;
   for (std::size_t k = 0; k < o.maps.size(); ++k) {
+    const std::string name = fs::path(o.maps[k]).stem().string();
+    if (!wanted(name)) continue;
     Result<LoadedMap> loaded = loadEnvironmentMap(o.maps[k], polar.width, polar.height);
     if (!loaded) throw UserError(loaded.error());
-    const std::string name = fs::path(o.maps[k]).stem().string();
-    maps.push_back({name, std::move(loaded->map), inTuningHalf(name, k)});
+    Result<LoadedMap> fine = loadEnvironmentMap(o.maps[k], ref.width, ref.height);
+    if (!fine) throw UserError(fine.error());
+    maps.push_back({name, std::move(loaded->map), std::move(fine->map), inTuningHalf(name, k)});
   }
   if (o.procedural && bundled) {
     for (std::string_view name : proceduralMapNames()) {
+      if (!wanted(std::string(name))) continue;
       maps.push_back({std::string(name), *proceduralMap(name, polar.width, polar.height),
+                      *proceduralMap(name, ref.width, ref.height),
                       inTuningHalf(std::string(name), maps.size())});
     }
+  }
+  if (maps.empty()) throw UserError("--only: no map of that name");
+  if (!o.meanDirections) {
+    for (BenchMap& m : maps) m.map.meanDirection.clear();
   }
   return maps;
 }
@@ -197,8 +216,8 @@ void runCoreBench(BenchOptions& o) {
   for (const BenchMap& bm : maps) {
     const PolarMap& map = bm.map;
     spdlog::info("bench: {} ({} half, references)", bm.name, bm.tuning ? "tuning" : "checking");
-    const IrradianceReference ref(map);
-    const std::vector<glm::dvec3> shadowRef = shadowReference(map, scene);
+    const IrradianceReference ref(bm.reference);
+    const std::vector<glm::dvec3> shadowRef = shadowReference(bm.reference, scene);
     // Flicker: the map turning 0.5 degrees per frame, F of the shadow plane (flicker.h).
     std::vector<PolarMap> turning;
     for (std::size_t t = 0; t < o.flickerFrames; ++t) {
@@ -480,6 +499,14 @@ void addBenchCommand(CLI::App& app) {
                   "Diffuse errors for the --target-error light-count table (0: off)")
       ->capture_default_str();
   cmd->add_option("--polar", o->polar, "PolarMap size WxH")->capture_default_str();
+  cmd->add_option("--reference-polar", o->referencePolar,
+                  "Map size WxH of the exact references (finer than --polar: a source smaller "
+                  "than a cell is measured where it is); same: --polar")
+      ->capture_default_str();
+  cmd->add_flag("--no-mean-directions", [o](std::int64_t) { o->meanDirections = false; },
+                "Drop the maps' per-cell mean directions (cells uniform, as before they were "
+                "carried)");
+  cmd->add_option("--only", o->only, "Measure only the maps of these names (bundled or procedural)");
   cmd->add_option("--repeats", o->repeats, "Timed runs per measurement (median reported)")
       ->capture_default_str()
       ->check(CLI::Range(1, 10000));

@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
   app.set_config("--config", "", "Read options from this TOML/INI file: [serve] source = \"...\"");
   ls::cli::addSampleCommand(app);
   ls::cli::addBenchCommand(app);
+  ls::cli::addScoreCommand(app);
   ls::cli::addSynthCommand(app);
   ls::cli::addServeCommand(app);
   ls::cli::addListenCommand(app);

@@ -79,7 +79,8 @@ TEST(RestartCli, ClientsFollowAServerRestartedWithAnotherStream) {
   Background relayed("lightstream-server listen --connect tcp://127.0.0.1:" +
                          std::to_string(relayPort) + " --lights 72 --timeout 20",
                      dir / "listen-relayed.log");
-  const std::regex first(R"(lights 72/216 +layers 3)");
+  // The default reader takes the largest cell level within 72 lights (level 2 of 8/24/72/216).
+  const std::regex first(R"(lights 72/72 +level 2)");
   ASSERT_TRUE(waitFor(direct, first, 0, 30.0)) << direct.log();
   ASSERT_TRUE(waitFor(relayed, first, 0, 30.0)) << relayed.log();
 
@@ -87,11 +88,11 @@ TEST(RestartCli, ClientsFollowAServerRestartedWithAnotherStream) {
   EXPECT_EQ(server->stop(), 0);
   const std::size_t directFrom = direct.log().size(), relayedFrom = relayed.log().size();
   // Times from the second server's launch: its first frame, and each client's first frame of
-  // the new stream (all 24 lights, which the budget of 72 covers, in its 2 layers).
+  // the new stream (all 24 lights, which the budget of 72 covers, as its level 1).
   Background second(serveArgs(port, 24, "standard"), dir / "serve-b.log");
   const std::optional<double> tServing = waitFor(second, std::regex("serving "), 0, 30.0);
   ASSERT_TRUE(tServing) << second.log();
-  const std::regex resumed(R"(lights 24/24 +layers 2)");
+  const std::regex resumed(R"(lights 24/24 +level 1)");
   const std::optional<double> tDirect = waitFor(direct, resumed, directFrom, 10.0);
   ASSERT_TRUE(tDirect) << direct.log();
   const std::optional<double> tRelayed = waitFor(relayed, resumed, relayedFrom, 10.0);

@@ -223,8 +223,17 @@ TEST(WireLevels, BothLayersAndLevelsAndEachReceiverTakesItsKind) {
   FrameReceiverOptions eq;
   eq.stream = "cam";
   eq.budget.lights = 72;
+  eq.budget.weights = StreamWeights::Equal;
   FrameReceiverOptions cells = cellsReceiver();
   cells.budget.lights = 72;
+  // The default receiver takes the level (cells) when the stream has levels.
+  FrameReceiverOptions byDefault;
+  byDefault.stream = "cam";
+  byDefault.budget.lights = 72;
+  FrameReceiver defaults(byDefault);
+  feedAll(defaults, sink);
+  EXPECT_EQ(defaults.level(), 2);
+  EXPECT_EQ(defaults.layers(), 0);
   FrameReceiver layers(eq), level(cells);
   feedAll(layers, sink);
   feedAll(level, sink);
