@@ -42,6 +42,7 @@ if(LS_BUILD_SERVER)
     add_subdirectory(server/stream)
   endif()
   add_subdirectory(server)
+  add_subdirectory(tools/data)  # hdr_convert: EXR <-> PFM for the data repair scripts
 endif()
 
 if(LS_BUILD_CLIENT)
