@@ -15,6 +15,7 @@
 #include "capture_cli.h"
 #include "cli_common.h"
 #include "ls/capture/pipeline.h"
+#include "ls/core/channel_check.h"
 #include "ls/core/lights.h"
 #include "ls/core/reference.h"
 #include "ls/core/frame_processor.h"
@@ -144,6 +145,20 @@ std::size_t chooseCount(const PolarMap& map, const std::string& name,
   return c.count;
 }
 
+// A hot region whose power is in one channel (ls/core/channel_check.h): a warning when it
+// appears (for one map: if it has one), a line when it clears in a sequence.
+void reportChannels(SingleChannelMonitor& monitor, const PolarMap& map, const std::string& name) {
+  switch (monitor.update(map)) {
+    case SingleChannelMonitor::Event::Appeared:
+      spdlog::warn("{}: {}", name, monitor.describe());
+      break;
+    case SingleChannelMonitor::Event::Cleared:
+      spdlog::info("{}: no single-channel hot region any more", name);
+      break;
+    case SingleChannelMonitor::Event::None: break;
+  }
+}
+
 void writePreviewOrThrow(const std::string& path, const PolarMap& map, const LightSet& lights) {
   if (Status st = writePreview(path, map, lights); !st) throw UserError(st.error());
 }
@@ -156,6 +171,8 @@ void sampleOne(const PolarMap& map, const std::string& name, bool wasPolar,
   po.sample = o.sample;
   po.filter.kind = FilterKind::None;
   FrameProcessor processor(singleListOptions(po));
+  SingleChannelMonitor channels;
+  reportChannels(channels, map, name);
   const double t0 = nowSeconds();
   const FrameLights& result = processor.process(map, 0);
   const double ms = 1e3 * (nowSeconds() - t0);
@@ -220,11 +237,13 @@ void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
     frames.push_back({k, lights});
   };
 
+  SingleChannelMonitor channels;
   std::optional<InputFrame> input = std::move(first);
   std::size_t t = 0;
   std::uint64_t lastTimeNs = 0;
   double sampleMs = 0.0;
   while (input && (o.maxFrames == 0 || t < o.maxFrames)) {
+    reportChannels(channels, input->map, "frame " + std::to_string(t));
     const double t0 = nowSeconds();
     // Capture times drive the filter's gap detection; files have none, so frames are regular.
     lastTimeNs = input->capture_time_ns.value_or(
@@ -267,6 +286,10 @@ void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
                inputFrames, o.sample.count, methodName(o.sample.method),
                patternName(o.sample.pattern), o.filter, filter.delayFrames(), filter.delayMs(),
                o.fps, sampleMs / static_cast<double>(std::max<std::size_t>(1, inputFrames)));
+  if (channels.framesSeen() > 0) {
+    spdlog::warn("{} of {} frames had a single-channel hot region", channels.framesSeen(),
+                 inputFrames);
+  }
 }
 
 // A camera source through the capture pipeline (calibration, unwarp), then as a sequence.

@@ -202,6 +202,30 @@ TEST(ChannelCheck, NoProceduralMapIsSingleChannel) {
   }
 }
 
+TEST(ChannelCheck, TheMonitorReportsEachAppearanceOnceAndCountsTheFrames) {
+  const PolarMap plain = sky();
+  PolarMap hot = plain;
+  addDisc(hot, sphericalToDirection(100.0 * kDeg, 50.0 * kDeg), 1.5 * kDeg, {0.0, 0.0, 4000.0});
+  using Event = SingleChannelMonitor::Event;
+  SingleChannelMonitor m;
+  EXPECT_TRUE(m.describe().empty());
+  EXPECT_EQ(m.update(plain), Event::None);
+  EXPECT_EQ(m.update(hot), Event::Appeared);
+  EXPECT_NE(m.describe().find("single-channel"), std::string::npos);
+  EXPECT_EQ(m.update(hot), Event::None);  // still there: not again
+  EXPECT_EQ(m.update(hot), Event::None);
+  EXPECT_TRUE(m.active());
+  EXPECT_EQ(m.update(plain), Event::Cleared);
+  EXPECT_FALSE(m.active());
+  EXPECT_EQ(m.update(plain), Event::None);
+  EXPECT_EQ(m.update(hot), Event::Appeared);  // back: reported again
+  EXPECT_EQ(m.framesSeen(), 4u);
+  // A first map with a region is an appearance.
+  SingleChannelMonitor first;
+  EXPECT_EQ(first.update(hot), Event::Appeared);
+  EXPECT_EQ(first.framesSeen(), 1u);
+}
+
 TEST(ChannelCheck, DetectionAllocatesNothingOnceSized) {
   const PolarMap plain = sky();
   PolarMap m = plain;

@@ -3,12 +3,16 @@
 // memory sink records, in order.
 #include "ls/stream/stream_server.h"
 
+#include <unistd.h>
+
 #include <atomic>
 #include <chrono>
+#include <filesystem>
 
 #include <gtest/gtest.h>
 
 #include "ls/capture/frame_source.h"
+#include "ls/io/image_io.h"
 #include "ls/net/publisher.h"
 #include "ls/net/subscriber.h"
 #include "ls/wire/assembler.h"
@@ -133,11 +137,61 @@ TEST(StreamServer, PublisherSendsExactlyWhatAMemorySinkRecords) {
       EXPECT_EQ(s->stages.size(), 5u);
       EXPECT_EQ(s->subscriptionsRefused, 12345u);  // what the caller adds travels too
       EXPECT_GT(s->frameTimeUs, 0.0);
+      EXPECT_EQ(s->singleChannelFrames, 0u);  // the sunset map's sun is red, not red only
     }
   }
   EXPECT_EQ(stats, 6);
   EXPECT_EQ(server.writer().counters().frames, 6u);
   EXPECT_EQ(pub.stats().dropped, 0u);
+}
+
+// A camera whose sun has its power in one channel (here the map's sun is blue only): every
+// frame is counted, in the server and in its Stats; the warning is the monitor's, once.
+TEST(StreamServer, CountsTheFramesWithASingleChannelHotRegionInStats) {
+  Image sky;
+  sky.width = 512;
+  sky.height = 256;
+  sky.rgb.assign(3 * 512 * 256, 0.0f);
+  for (std::size_t k = 0; k < sky.rgb.size(); k += 3) {
+    sky.rgb[k] = 0.5f;
+    sky.rgb[k + 1] = 0.6f;
+    sky.rgb[k + 2] = 0.9f;
+  }
+  for (int y = 60; y < 66; ++y)
+    for (int x = 304; x < 310; ++x) {
+      float* p = sky.pixel(x, y);
+      p[0] = p[1] = 0.0f;
+      p[2] = 5000.0f;
+    }
+  const std::filesystem::path path =
+      std::filesystem::temp_directory_path() / ("ls-blue-sun-" + std::to_string(::getpid()) + ".exr");
+  ASSERT_TRUE(writeImage(path, sky).ok());
+  capture::SourceOptions so;
+  so.fps = 21.0;
+  so.pace = false;
+  auto source = capture::openSource("synth:" + path.string(), so);
+  ASSERT_TRUE(source.ok()) << source.error();
+  auto pipeline = capture::CapturePipeline::open(std::move(source.value()), std::nullopt,
+                                                 std::nullopt);
+  ASSERT_TRUE(pipeline.ok()) << pipeline.error();
+  wire::MemorySink sink;
+  StreamServerOptions o = serverOptions(4);
+  o.statsInterval = 0ms;
+  StreamServer server(pipeline.value(), sink, o);
+  std::atomic<bool> stop{false};
+  ASSERT_TRUE(server.run(stop).ok());
+  std::filesystem::remove(path);
+  EXPECT_EQ(server.channelCheck().framesSeen(), 4u);
+  ASSERT_FALSE(server.channelCheck().regions().empty());
+  EXPECT_EQ(server.channelCheck().regions().front().channel, 2);
+  std::vector<std::uint64_t> counts;
+  for (const auto& m : sink.messages) {
+    if (wire::parseTopic(m.topic).kind != wire::TopicKind::kStats) continue;
+    Result<wire::StatsData> st = wire::decodeStats(wire::bytesOf(m.payload));
+    ASSERT_TRUE(st.ok()) << st.error();
+    counts.push_back(st->singleChannelFrames);
+  }
+  EXPECT_EQ(counts, (std::vector<std::uint64_t>{1, 2, 3, 4}));
 }
 
 // `serve --weights cells`: every level of the shared FrameProcessor's cell-weighted, per-level

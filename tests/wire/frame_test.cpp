@@ -14,6 +14,7 @@
 #include "ls/core/lights.h"
 #include "ls/core/median_cut.h"
 #include "ls/core/reference.h"
+#include "ls/wire/sink.h"
 
 namespace ls::wire {
 namespace {
@@ -388,6 +389,34 @@ TEST(WireDecode, RejectsWrongVersion) {
   auto d = decodeLayer(mutated([](pb::LightFrame& m) { m.set_schema_minor(7); }));
   ASSERT_TRUE(d.ok()) << d.error();
   EXPECT_EQ(d->schemaMinor, 7u);
+}
+
+// Schema 1.3: Stats carries single_channel_frames; a 1.2 message (no such field) reads as 0.
+TEST(WireStats, SingleChannelFramesRoundTripAndAnOlderMessageReadsZero) {
+  StatsData s;
+  s.streamId = "cam";
+  s.singleChannelFrames = 17;
+  const std::string bytes = encodeStats(s);
+  pb::Stats msg;
+  ASSERT_TRUE(msg.ParseFromString(bytes));
+  EXPECT_EQ(msg.schema_minor(), 3u);
+  EXPECT_EQ(msg.single_channel_frames(), 17u);
+  Result<StatsData> d = decodeStats(bytesOf(bytes));
+  ASSERT_TRUE(d.ok()) << d.error();
+  EXPECT_EQ(d->singleChannelFrames, 17u);
+  EXPECT_NE(describeStats(d.value()).find("single-channel hot region in 17 frames"), std::string::npos)
+      << describeStats(d.value());
+  // A 1.2 server's Stats: no field 16
+  pb::Stats old;
+  old.set_schema_major(1);
+  old.set_schema_minor(2);
+  old.set_stream_id("cam");
+  old.set_frames_published(5);
+  Result<StatsData> o = decodeStats(bytesOf(old.SerializeAsString()));
+  ASSERT_TRUE(o.ok()) << o.error();
+  EXPECT_EQ(o->singleChannelFrames, 0u);
+  EXPECT_EQ(o->framesPublished, 5u);
+  EXPECT_EQ(describeStats(o.value()).find("single-channel"), std::string::npos) << describeStats(o.value());
 }
 
 TEST(WireDecode, RejectsWrongCounts) {

@@ -98,6 +98,7 @@ TEST(StreamWriter, StatsCarryTheWritersCountersAndRoundTrip) {
   s.frameTimeUs = 60.0;
   s.authRefused = 4;
   s.subscriptionsRefused = 98976;
+  s.singleChannelFrames = 41;
   ASSERT_TRUE(w.writeStats(s));
   const MemorySink::Message& m = sink.messages.back();
   EXPECT_EQ(m.topic, topicForStats("cam"));
@@ -110,6 +111,7 @@ TEST(StreamWriter, StatsCarryTheWritersCountersAndRoundTrip) {
   EXPECT_FLOAT_EQ(d->fps, 19.5f);
   EXPECT_EQ(d->authRefused, 4u);
   EXPECT_EQ(d->subscriptionsRefused, 98976u);
+  EXPECT_EQ(d->singleChannelFrames, 41u);
   ASSERT_EQ(d->stages.size(), 2u);
   EXPECT_EQ(d->stages[0].name, "sample");
   EXPECT_DOUBLE_EQ(d->stages[0].p99Us, 55.5);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <string>
 
 #include "ls/core/mapping.h"
 
@@ -164,6 +165,24 @@ std::vector<SingleChannelRegion> findSingleChannelRegions(const PolarMap& map,
                                                           SingleChannelOptions options) {
   SingleChannelDetector d(options);
   return d.detect(map);
+}
+
+SingleChannelMonitor::Event SingleChannelMonitor::update(const PolarMap& map) {
+  const bool seen = !detector_.detect(map).empty();
+  if (seen) ++framesSeen_;
+  const bool was = active_;
+  active_ = seen;
+  if (seen && !was) return Event::Appeared;
+  if (!seen && was) return Event::Cleared;
+  return Event::None;
+}
+
+std::string SingleChannelMonitor::describe() const {
+  const std::vector<SingleChannelRegion>& r = detector_.regions();
+  if (r.empty()) return {};
+  std::string line = describeSingleChannelRegion(r.front());
+  if (r.size() > 1) line += ", and " + std::to_string(r.size() - 1) + " more regions";
+  return line;
 }
 
 std::string describeSingleChannelRegion(const SingleChannelRegion& r) {

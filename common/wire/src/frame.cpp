@@ -617,6 +617,7 @@ std::string encodeStats(const StatsData& stats) {
   msg.set_window_frames(stats.windowFrames);
   msg.set_auth_refused(stats.authRefused);
   msg.set_subscriptions_refused(stats.subscriptionsRefused);
+  msg.set_single_channel_frames(stats.singleChannelFrames);
   msg.set_fps(stats.fps);
   msg.set_frame_time_us(stats.frameTimeUs);
   for (const StageTimingData& st : stats.stages) {
@@ -632,7 +633,7 @@ std::string describeStats(const StatsData& s) {
   char head[256];
   std::snprintf(head, sizeof head,
                 "seq %llu fps %.1f (%llu frames), published %llu, skipped %llu, dropped %llu, "
-                "%llu bytes, refused: %llu CURVE %llu subscriptions; frame %.0f us",
+                "%llu bytes, refused: %llu CURVE %llu subscriptions",
                 static_cast<unsigned long long>(s.sequence), static_cast<double>(s.fps),
                 static_cast<unsigned long long>(s.windowFrames),
                 static_cast<unsigned long long>(s.framesPublished),
@@ -640,8 +641,14 @@ std::string describeStats(const StatsData& s) {
                 static_cast<unsigned long long>(s.messagesDropped),
                 static_cast<unsigned long long>(s.bytesPublished),
                 static_cast<unsigned long long>(s.authRefused),
-                static_cast<unsigned long long>(s.subscriptionsRefused), s.frameTimeUs);
+                static_cast<unsigned long long>(s.subscriptionsRefused));
   std::string out = head;
+  if (s.singleChannelFrames > 0) {
+    out += ", single-channel hot region in " + std::to_string(s.singleChannelFrames) + " frames";
+  }
+  char frame[48];
+  std::snprintf(frame, sizeof frame, "; frame %.0f us", s.frameTimeUs);
+  out += frame;
   if (!s.stages.empty()) out += "; median/p99 us:";
   for (std::size_t k = 0; k < s.stages.size(); ++k) {
     char stage[64];
@@ -673,6 +680,7 @@ Result<StatsData> decodeStats(std::span<const std::uint8_t> bytes) {
   out.windowFrames = msg.window_frames();
   out.authRefused = msg.auth_refused();
   out.subscriptionsRefused = msg.subscriptions_refused();
+  out.singleChannelFrames = msg.single_channel_frames();
   out.fps = msg.fps();
   out.frameTimeUs = msg.frame_time_us();
   for (const pb::StageTiming& t : msg.stages()) {

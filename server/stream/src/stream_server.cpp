@@ -69,6 +69,7 @@ Result<bool> StreamServer::step() {
   // In place: the frame's map and buffers are reused from one frame to the next.
   if (!pipeline_.next(captured_)) return false;
   const auto t1 = Clock::now();
+  checkChannels();
   const FrameLights& lights = processor_.process(captured_.map, captured_.capture_time_ns);
   const auto t2 = Clock::now();
   if (Status st = writer_.writeFrame(lights); !st) return Error{st.error()};
@@ -84,6 +85,21 @@ Result<bool> StreamServer::step() {
   return true;
 }
 
+// Once per appearance, not every frame: a hot region with its power in one channel.
+void StreamServer::checkChannels() {
+  const std::string& what = options_.info.source.empty() ? options_.info.streamId
+                                                         : options_.info.source;
+  switch (channelCheck_.update(captured_.map)) {
+    case SingleChannelMonitor::Event::Appeared:
+      spdlog::warn("{}: {}", what, channelCheck_.describe());
+      break;
+    case SingleChannelMonitor::Event::Cleared:
+      spdlog::info("{}: the single-channel hot region is gone", what);
+      break;
+    case SingleChannelMonitor::Event::None: break;
+  }
+}
+
 void StreamServer::writeStats(Clock::time_point now) {
   wire::StatsData s;
   s.framesSkipped = pipeline_.stats().skipped();
@@ -97,6 +113,7 @@ void StreamServer::writeStats(Clock::time_point now) {
   s.stages.push_back(stage("write", write_));
   s.stages.push_back(stage("frame", frame_));
   s.frameTimeUs = s.stages.back().medianUs;
+  s.singleChannelFrames = channelCheck_.framesSeen();
   if (options_.statsExtra) options_.statsExtra(s);
   writer_.writeStats(s);
   if (options_.logStats) {

@@ -93,6 +93,32 @@ class SingleChannelDetector {
   std::vector<SingleChannelRegion> regions_;
 };
 
+/// Once-per-episode reporting over a stream of maps (`serve`'s frames, a `sample` sequence): the
+/// detector on every map, an event when a single-channel region appears (none in the map before)
+/// and when it clears, and the count of maps that had one. No allocation per map once sized.
+class SingleChannelMonitor {
+ public:
+  enum class Event { None, Appeared, Cleared };
+  explicit SingleChannelMonitor(SingleChannelOptions options = {}) : detector_(options) {}
+
+  /// Detects on `map`. Appeared: this map has a region and the previous one had none (the first
+  /// map counts as after none); Cleared: the reverse; None otherwise.
+  Event update(const PolarMap& map);
+  /// The regions of the last map given to update().
+  const std::vector<SingleChannelRegion>& regions() const { return detector_.regions(); }
+  /// describeSingleChannelRegion() of the largest region of the last map, ", and N more regions"
+  /// when there are several; empty when there is none.
+  std::string describe() const;
+  /// Maps given to update() that had a region.
+  std::uint64_t framesSeen() const { return framesSeen_; }
+  bool active() const { return active_; }
+
+ private:
+  SingleChannelDetector detector_;
+  bool active_ = false;
+  std::uint64_t framesSeen_ = 0;
+};
+
 /// One-off form of SingleChannelDetector::detect().
 std::vector<SingleChannelRegion> findSingleChannelRegions(const PolarMap& map,
                                                           SingleChannelOptions options = {});

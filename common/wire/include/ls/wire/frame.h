@@ -32,7 +32,8 @@ namespace ls::wire {
 inline constexpr std::uint32_t kSchemaMajor = 1;
 /// 1.1: Stats fps, drops, window. 1.2: light levels (LightFrame list, stream_light_count;
 /// StreamInfo level_counts, level_error, level_weighting) and the SH ambient (sh_half, sh_scale).
-inline constexpr std::uint32_t kSchemaMinor = 2;
+/// 1.3: Stats single_channel_frames.
+inline constexpr std::uint32_t kSchemaMinor = 3;
 
 /// Limits a decoder enforces on untrusted messages.
 inline constexpr std::size_t kMaxLightCount = 1u << 20;      ///< N per frame
@@ -193,6 +194,9 @@ struct StatsData {
   std::uint64_t windowFrames = 0;
   std::uint64_t authRefused = 0;           ///< CURVE clients refused, since start
   std::uint64_t subscriptionsRefused = 0;  ///< subscriptions refused, since start
+  /// Frames with a single-channel hot region (ls/core/channel_check.h), since start (1.3; 0 from
+  /// an older server)
+  std::uint64_t singleChannelFrames = 0;
   float fps = 0.0f;
   double frameTimeUs = 0.0;
   std::vector<StageTimingData> stages;
@@ -201,7 +205,8 @@ struct StatsData {
 inline constexpr std::size_t kMaxStages = 64;
 std::string encodeStats(const StatsData& stats);
 /// One line of a Stats message: "seq 41 fps 21.0 (21 frames), published 42, skipped 0, dropped
-/// 0, 123456 bytes, refused: 0 CURVE 0 subscriptions; median/p99 us: capture 210/380, ...".
+/// 0, 123456 bytes, refused: 0 CURVE 0 subscriptions; median/p99 us: capture 210/380, ...";
+/// with ", single-channel hot region in 17 frames" after the subscriptions when there were any.
 std::string describeStats(const StatsData& stats);
 Result<StatsData> decodeStats(std::span<const std::uint8_t> bytes);
 

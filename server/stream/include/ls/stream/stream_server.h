@@ -7,7 +7,9 @@
 // stale buffer queues up behind a sleep); a file or synthetic source is paced to options.fps.
 // While waiting, the idle callback runs (the Publisher serves subscriptions there). Statistics:
 // per-stage medians and p99 over about a second, as the schema's Stats message on the sink and
-// one log line.
+// one log line. Every frame's map is checked for single-channel hot regions (clipped or damaged
+// channels, ls/core/channel_check.h): a warning when one appears, a line when it clears, and the
+// frames that had one counted in Stats.
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -15,6 +17,7 @@
 #include <string>
 
 #include "ls/capture/pipeline.h"
+#include "ls/core/channel_check.h"
 #include "ls/core/frame_processor.h"
 #include "ls/core/result.h"
 #include "ls/wire/sink.h"
@@ -66,9 +69,12 @@ class StreamServer {
 
   const FrameProcessor& processor() const { return processor_; }
   const wire::StreamWriter& writer() const { return writer_; }
+  /// The single-channel check of the frames so far (framesSeen(): the count Stats carries).
+  const SingleChannelMonitor& channelCheck() const { return channelCheck_; }
 
  private:
   void writeStats(std::chrono::steady_clock::time_point now);
+  void checkChannels();
 
   capture::CapturePipeline& pipeline_;
   StreamServerOptions options_;
@@ -76,6 +82,7 @@ class StreamServer {
   FrameProcessor processor_;
   wire::StreamWriter writer_;
   capture::CapturedFrame captured_;
+  SingleChannelMonitor channelCheck_;
   // Per-frame stage times of the current stats window, µs.
   std::vector<double> capture_, sample_, filter_, cells_, write_, frame_;
   std::chrono::steady_clock::time_point windowStart_;
