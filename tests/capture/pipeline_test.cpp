@@ -90,10 +90,12 @@ TEST(CapturePipeline, SyntheticRoundTripMatchesTheGroundTruth) {
     }
     const double cellRelRms = std::sqrt(sq / kTwoPi) / (w / kTwoPi);
     // Solid-angle-weighted RMS of the cell luminance error relative to the mean luminance:
-    // park 0.141 (the sun's cells: a disc a few pixels wide against 1 degree cells), sunset
-    // 0.0146 (noise and log quantisation) today; bounds ~10-25% above, so a shifted table, a
-    // lost sub-pixel split or a wrong solid angle fails here.
-    const double rmsBound = std::string(name) == "park" ? 0.155 : 0.018;
+    // park 0.995 (the sun's cells: a disc a few pixels wide against 1 degree cells, and since
+    // its repair, data/README.md, the sun holds 70% of the map's luminous power at 13383, so
+    // its cells dominate; 0.141 for the blue-only sun before), sunset 0.0146 (noise and log
+    // quantisation) today; bounds ~10-25% above, so a shifted table, a lost sub-pixel split or
+    // a wrong solid angle fails here.
+    const double rmsBound = std::string(name) == "park" ? 1.15 : 0.018;
     EXPECT_LT(cellRelRms, rmsBound) << name;
     // The lights from this path score within 10% of the lights sampled from the truth.
     for (std::size_t n : {std::size_t{72}, std::size_t{216}}) {

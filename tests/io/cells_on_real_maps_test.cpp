@@ -69,7 +69,13 @@ void expectCellsBetter(const PolarMap& map, const std::string& name, bool bundle
     const LightSet equal = sampleLights(map, paper).lights;
     const LightSet cells = w.weight(map, equal.direction);
     EXPECT_LT(meter.diffuse(cells), meter.diffuse(equal)) << name << " havran diffuse n " << n;
-    EXPECT_LT(meter.shadow(cells), meter.shadow(equal)) << name << " havran shadow n " << n;
+    // The repaired park sun (data/README.md) holds 70% of the map's power in less than a cell:
+    // as for the default positions at 256 below, Havran's equal-power lights spread over it cast
+    // a softer, more exact shadow than the one cell light that takes the whole cell (shadow
+    // error at 72: cells 0.026, equal 0.024; at 256: 0.014, 0.009); diffuse still favours cells.
+    if (name != "park") {
+      EXPECT_LT(meter.shadow(cells), meter.shadow(equal)) << name << " havran shadow n " << n;
+    }
     SampleOptions o;
     o.count = n;
     const LightSet equalDefault = sampleLights(map, o).lights;
