@@ -1,6 +1,7 @@
 #include "ls/core/channel_check.h"
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -11,9 +12,9 @@ namespace ls {
 namespace {
 
 // A channel value as power counts it: non-finite and negative values are 0.
-inline double clean(float v) {
-  return (std::isfinite(v) && v > 0.0f) ? static_cast<double>(v) : 0.0;
-}
+// (NaN fails both comparisons; written so that the per-cell pass vectorises.)
+inline float cleanf(float v) { return (v > 0.0f && v <= FLT_MAX) ? v : 0.0f; }
+inline double clean(float v) { return static_cast<double>(cleanf(v)); }
 
 }  // namespace
 
@@ -69,24 +70,24 @@ const std::vector<SingleChannelRegion>& SingleChannelDetector::detect(const Pola
   for (int i = 0; i < H; ++i) {
     const float* row = map.cell(0, i);
     float* out = brightness_.data() + static_cast<std::size_t>(i) * static_cast<std::size_t>(W);
-    double rowSum = 0.0;
+    float rowSum = 0.0f;  // a row of float sums: relative error ~W eps, far below the rule's
     for (int j = 0; j < W; ++j) {
       const float* c = row + 3 * j;
-      const double b = clean(c[0]) + clean(c[1]) + clean(c[2]);
-      out[j] = static_cast<float>(b);
+      const float b = cleanf(c[0]) + cleanf(c[1]) + cleanf(c[2]);
+      out[j] = b;
       rowSum += b;
     }
-    total += rowSum * rowSolidAngle_[static_cast<std::size_t>(i)];
+    total += static_cast<double>(rowSum) * rowSolidAngle_[static_cast<std::size_t>(i)];
     solidAngle += W * rowSolidAngle_[static_cast<std::size_t>(i)];
   }
   if (!(total > 0.0) || !std::isfinite(total)) return regions_;
-  const double hot = options_.hotFactor * total / solidAngle;
+  const float hot = static_cast<float>(options_.hotFactor * total / solidAngle);
 
   // Pass 2: hot cells.
   const std::size_t n = map.cellCount();
   for (std::size_t k = 0; k < n; ++k) {
-    const double b = static_cast<double>(brightness_[k]);
-    state_[k] = (b > 0.0 && b >= hot) ? 1 : 0;
+    const float b = brightness_[k];
+    state_[k] = (b > 0.0f && b >= hot) ? 1 : 0;
   }
 
   // Every hot region by breadth-first flood fill: its cells are queue_[begin, end). Then its
@@ -110,7 +111,11 @@ const std::vector<SingleChannelRegion>& SingleChannelDetector::detect(const Pola
       const int j = static_cast<int>(k % static_cast<std::uint32_t>(W));
       const auto visit = [&](int jn, int in) {
         if (in < 0 || in >= H) return;
-        jn = (jn % W + W) % W;
+        if (jn < 0) {
+          jn += W;
+        } else if (jn >= W) {
+          jn -= W;
+        }
         const std::uint32_t kn = index(jn, in);
         if (state_[kn] == 1) {
           state_[kn] = 2;
