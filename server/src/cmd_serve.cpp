@@ -159,12 +159,10 @@ void runServe(ServeOptions& o) {
   Result<stream::StreamServerSummary> done = server.run(gStop);
   sd.notifyStopping(done ? "stopping" : "stopping: " + done.error());
   if (recorder) {
-    const bool failedBefore = recorder->failed();
+    // A failure, in close() too (the last chunk), has been logged once by onError already.
     if (Status st = recorder->close(); st) {
       spdlog::info("recorded {} messages ({} chunks) to {}", recorder->counters().messages,
                    recorder->counters().chunks, o.record);
-    } else if (!failedBefore) {
-      spdlog::error("record: {}", st.error());
     }
   }
   if (!done) throw UserError(done.error());
