@@ -71,10 +71,10 @@ TEST(ChannelCheck, AOneChannelSunIsFoundWithItsDirectionShareAndChannel) {
 
 TEST(ChannelCheck, WhiteAndRealColouredLightsAreNotSingleChannel) {
   const glm::dvec3 dir = sphericalToDirection(230.0 * kDeg, 60.0 * kDeg);
-  // Linear Rec. 709 colours of real sources, scaled to a hot sun: white; tungsten (2700 K);
-  // low-pressure sodium's 589 nm line (CIE x 0.5752, y 0.4242 into Rec. 709, negative blue
-  // clipped): r 0.84 of the power, the most saturated real lamp; high-pressure sodium; a deep red
-  // sunset sun; a deep blue sky's colour.
+  // Linear Rec. 709 colours of real sources (approximate), scaled to a hot sun: white; tungsten
+  // (about 2700 K, r share 0.52); low-pressure sodium's 589 nm line (CIE x 0.5752, y 0.4242 into
+  // Rec. 709, negative blue clipped): r 0.84, the most saturated real lamp; high-pressure sodium
+  // (0.59); a deep red sunset sun (0.74); a deep blue sky's colour (0.71).
   const glm::dvec3 colours[] = {{1.0, 1.0, 1.0},    {1.0, 0.63, 0.3},  {2.856, 0.562, 0.0},
                                 {1.0, 0.55, 0.15},  {1.0, 0.3, 0.05},  {0.1, 0.3, 1.0}};
   for (const glm::dvec3& c : colours) {

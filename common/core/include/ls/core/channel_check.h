@@ -2,10 +2,11 @@
 // Single-channel hot regions: bright light whose power is (almost) all in one of R, G, B.
 //
 // Real light is never that pure in linear Rec. 709 RGB: the sun, skies, sunsets, tungsten,
-// candles, sodium street lamps (even low-pressure sodium's 589 nm line has about 16% of its
-// power outside red) spread over at least two channels. A hot region with one channel only is
-// a capture fault: a clipped or dead channel, a lossy-compression artefact (the bundled park
-// map's sun was blue only, data/README.md), a broken debayer. The lights sampled from it carry
+// candles, sodium street lamps (even low-pressure sodium's 589 nm line, clipped into Rec. 709,
+// has 16% of its r + g + b outside red) spread over at least two channels. A hot region with
+// one channel only is a capture or processing fault: a clipped or dead channel, a compression or
+// resampling artefact (the bundled park map's sun was blue only, data/README.md), a broken
+// debayer. The lights sampled from it carry
 // its false colour into every render, so `sample` and `serve` say so.
 //
 // The rule, on a PolarMap (cell power = radiance x the cell's solid angle, per channel):
@@ -21,10 +22,11 @@
 //   - a core is reported when it carries at least `minPowerShare` (default 1%) of the map's
 //     r + g + b power and one channel holds at least `channelShare` (default 0.95) of the core's
 //     own r + g + b power. Direction, power share and channel are the core's.
-// 0.95 is the threshold because the most saturated real light measured stays below it: the
-// bundled sunset's sun core is 0.87 red, low-pressure sodium's 589 nm line clipped into
-// Rec. 709 0.84 red, a candle or a red sunset sun about 0.65-0.75, a deep blue sky 0.7 blue
-// (and a sky is not hot); the bundled park map's damaged sun core was 1.000 blue. A light
+// 0.95 is the threshold because the most saturated real light stays below it: the bundled
+// sunset's sun core is 0.87 red (measured), low-pressure sodium 0.84 red (its CIE chromaticity
+// into Rec. 709), and the tests' tungsten, high-pressure sodium, deep red sun and deep blue sky
+// colours 0.52-0.74 (and a sky is not hot); the bundled park map's damaged sun core was 1.000
+// blue. A light
 // outside the Rec. 709 gamut (a saturated red or blue LED) is one channel in RGB as well and is
 // reported too: what the sampler gets from it is the same.
 //
