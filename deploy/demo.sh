@@ -162,7 +162,8 @@ finish "$replay" node-replay
 
 reference=""
 if [ "$have_client" = 1 ]; then
-  # The reference: the take's last frame, every light, every light shadowed.
+  # The reference: the take's last frame (the largest level, export's default), the full
+  # computation: every light, each with its own shadow map, no light sets.
   "$server" export "$out/take.mcap" --json "$out/take-lights.json" > "$out/export.log" 2>&1
   /usr/bin/python3 -c '
 import json, sys
@@ -171,7 +172,7 @@ json.dump({"lights": frames[-1]["lights"]}, open(sys.argv[2], "w"))' \
     "$out/take-lights.json" "$out/reference-lights.json"
   mkdir -p "$out/reference"
   "$client" --lights-json "$out/reference-lights.json" --headless --frames 1 \
-    --shadows "$stream_lights" --width "$width" --height "$height" --exposure "$exposure" \
+    --shadows "$stream_lights" --no-glossy-sets --width "$width" --height "$height" --exposure "$exposure" \
     --out "$out/reference" --stats "$out/reference/stats.json" > "$out/reference/log" 2>&1
   reference=$out/reference/frame-000000.png
 fi
