@@ -55,6 +55,8 @@ set(ls_labels_client_stream_cli_test gl network slow)
 # or 144 shadow maps; about 2-3 s on an idle box.
 set(ls_labels_render_linearity_test slow gl)
 set(ls_labels_render_acceleration_test slow gl)
+# 1944 lights with 1944 shadow maps, the full computation and the default: about 10 s a frame.
+set(ls_labels_render_glossy_bound_test slow gl)
 set(ls_timeout_fast 60)
 set(ls_timeout_slow 300)
 

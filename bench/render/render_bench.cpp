@@ -2,8 +2,9 @@
 // NVIDIA EGL device on a GPU machine): lights 16 / 72 / 216 / 1024 x shadow maps 0 / 16 / 72 /
 // 216, with and without region culling (paper 4.1) and, where S < N, with lights beyond S
 // unshadowed or clustered onto the S maps (paper 4.3). The built-in scene (bunny, glossy
-// sphere, ground), L/H glossy sets on, Reinhard tone mapping; a frame is render() plus
-// glFinish (shadow pass, lighting, log-average read back, tone mapping).
+// sphere, ground), a glossy set H of min(64, max(8, N/4)) lights (forced), Reinhard tone
+// mapping; a frame is render() plus glFinish (shadow pass, lighting, log-average read back,
+// tone mapping).
 //
 // Run (medians of repetitions on a GPU):
 //   build/bench/render_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
@@ -12,6 +13,7 @@
 // Arguments: lights, shadow maps, culling (0/1), cluster (0/1), L/H sets (0/1). Counters: gpu_ms (the GL
 // timer query of an earlier frame; llvmpipe's is the CPU time of its threads), maps (layers
 // drawn), region_lights (mean lights per region list), fps.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -98,7 +100,13 @@ void BM_Frame(benchmark::State& state) {
   s.shadowMaps = static_cast<std::size_t>(state.range(1));
   s.regionCulling = state.range(2) != 0;
   s.clusterUnshadowed = state.range(3) != 0;
+  // lh = 1: a glossy set H of min(64, max(8, N/4)) lights, forced (the rule of RenderSettings
+  // would choose none here); lh = 0: the lobe over every light, in the diffuse loop.
   s.glossySets = state.range(4) != 0;
+  if (s.glossySets) {
+    s.glossyHigh = std::min<std::size_t>(
+        64, std::max<std::size_t>(8, static_cast<std::size_t>(state.range(0)) / 4));
+  }
   r.render(s);  // warm: buffers, shadow layers, region table
   r.finish();
   double gpu = -1;

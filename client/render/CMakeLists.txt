@@ -49,3 +49,12 @@ target_link_libraries(ls_render PUBLIC ls_core
 target_compile_definitions(ls_render PRIVATE LS_RENDER_DATA_DIR="${LS_DATA_DIR}")
 message(STATUS "ls_render: epoxy ${EPOXY_VERSION}, EGL ${EGL_VERSION}, GLFW ${glfw3_VERSION}, "
                "assimp ${assimp_VERSION}, OpenEXR ${OpenEXR_VERSION}")
+
+# The glossy-set rule's measurement (bench/render/glossy_sets_bench.cpp): the bundled maps come
+# through ls_io, so it is built when the server's libraries are.
+if(LS_BUILD_BENCH AND TARGET ls_io)
+  add_executable(glossy_sets_bench ${CMAKE_SOURCE_DIR}/bench/render/glossy_sets_bench.cpp)
+  target_link_libraries(glossy_sets_bench PRIVATE ls_render ls_io ls_warnings)
+  target_compile_definitions(glossy_sets_bench PRIVATE LS_DATA_DIR="${LS_DATA_DIR}")
+  set_target_properties(glossy_sets_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+endif()

@@ -3,8 +3,9 @@
 //  - region culling (4.1) loops a fragment over its normal's region list only: exact (the lists
 //    hold every light that can reach a normal of the region), so the image equals the full loop
 //    to float precision (another summation order);
-//  - the glossy L/H sets (4.2) shade the glossy lobe with H = the first n_H lights rescaled by
-//    N / n_H: an approximation, its error measured and bounded;
+//  - the glossy L/H sets (4.2) shade the glossy lobe with a set H of n_H lights (forced here: the
+//    fold, and the paper's first n_H lights rescaled by N / n_H): an approximation, its error
+//    measured and bounded;
 //  - with S < N shadow maps, lights beyond S either unshadowed or clustered onto S maps (4.3):
 //    both measured against every light shadowed, and the default (RenderSettings) must be the
 //    one with the lower error.
@@ -58,6 +59,9 @@ TEST_F(Accelerations, RegionCullingEqualsTheFullLoop) {
   EXPECT_EQ(ctx->glErrors(), 0u);
 }
 
+// A forced H (glossyHigh) of min(64, N/4) lights: the fold (RenderSettings default) and the
+// paper's prefix, both approximations, the fold no worse than the prefix. Whether a set is used
+// by default is the rule's choice (tests/render/glossy_bound_test.cpp).
 TEST_F(Accelerations, GlossySetsErrorIsBounded) {
   for (std::size_t n : {216u, 1024u}) {
     const LightSet l = test::skyLights(n);
@@ -66,15 +70,21 @@ TEST_F(Accelerations, GlossySetsErrorIsBounded) {
     s.glossySets = false;
     const std::vector<float> full = test::renderLinear(*ctx, *renderer, l, s);
     s.glossySets = true;
+    s.glossyHigh = std::min<std::size_t>(64, n / 4);
     const std::vector<float> sets = test::renderLinear(*ctx, *renderer, l, s);
     const std::size_t nH = renderer->lastFrame().glossyLights;
+    s.glossyPrefix = true;
+    const std::vector<float> prefix = test::renderLinear(*ctx, *renderer, l, s);
     const test::ImageError e = test::imageError(sets, full);
-    std::printf("L/H sets, %zu lights, n_H = %zu: image error mean %.4f rmse %.4f max %.4f\n", n,
-                nH, e.meanRel, e.rmseRel, e.maxRel);
-    EXPECT_LT(nH, n);
+    const test::ImageError p = test::imageError(prefix, full);
+    std::printf("L/H sets, %zu lights, n_H = %zu: fold image error mean %.4f rmse %.4f max %.4f; "
+                "prefix mean %.4f rmse %.4f max %.4f\n",
+                n, nH, e.meanRel, e.rmseRel, e.maxRel, p.meanRel, p.rmseRel, p.maxRel);
+    EXPECT_EQ(nH, s.glossyHigh);
     EXPECT_GT(e.meanRel, 0.0);  // it is an approximation: the lobe sees fewer lights
     EXPECT_LT(e.meanRel, 0.02);
     EXPECT_LT(e.rmseRel, 0.05);
+    EXPECT_LE(e.rmseRel, p.rmseRel);
   }
   EXPECT_EQ(ctx->glErrors(), 0u);
 }

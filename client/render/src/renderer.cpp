@@ -140,6 +140,20 @@ struct Renderer::Impl {
   std::size_t regionsK = 0;
   RegionLights regionLights;
   std::vector<glm::vec2> partial;
+  float glossyExponent = 0.0f;  // the sharpest lobe of the scene's glossy meshes (0: none)
+  std::uint64_t lightsVersion = 0;
+  struct Glossy {
+    bool valid = false;
+    std::uint64_t version = 0;  // the light list and settings it was chosen for
+    bool sets = false, prefix = false;
+    std::size_t high = 0;
+    double tolerance = 0.0;
+    std::size_t minLights = 0;
+    bool useSet = false;                 // the lobe over `set` (else over every light, fused)
+    LightSet set;                        // H
+    std::vector<std::uint32_t> source;   // per H light, the input light whose layer it takes
+    double error = -1.0;                 // glossyLobeError of `set` (-1: not estimated)
+  } glossy;
   double logAverage = std::log(kLogAverageDelta);
   FrameInfo info;
 
@@ -237,6 +251,57 @@ struct Renderer::Impl {
   float shadowTexelWorld(int size) const {
     const float r = std::max(bounds.radius(), 1e-3f);
     return 2.0f * r / static_cast<float>(size);
+  }
+
+  // The glossy set of RenderSettings (renderer.h): forced (glossyHigh > 0), or the adaptive rule:
+  // with N >= glossyMinLights, the smallest of N/27, N/9, N/3 (>= 8) whose folded H has an
+  // estimated lobe error <= glossyTolerance; otherwise none (the lobe over every light).
+  void chooseGlossy(const RenderSettings& st) {
+    Glossy& g = glossy;
+    if (g.valid && g.version == lightsVersion && g.sets == st.glossySets &&
+        g.prefix == st.glossyPrefix && g.high == st.glossyHigh && g.tolerance == st.glossyTolerance &&
+        g.minLights == st.glossyMinLights) {
+      return;
+    }
+    g.valid = true;
+    g.version = lightsVersion;
+    g.sets = st.glossySets;
+    g.prefix = st.glossyPrefix;
+    g.high = st.glossyHigh;
+    g.tolerance = st.glossyTolerance;
+    g.minLights = st.glossyMinLights;
+    g.useSet = false;
+    g.set.clear();
+    g.source.clear();
+    g.error = -1.0;
+    const std::size_t n = lights.size();
+    if (!st.glossySets || n == 0 || glossyExponent <= 0.0f) return;
+    const auto take = [&](std::size_t nH) {
+      if (st.glossyPrefix) {
+        g.set = makeLightSets(lights, n, nH).high;
+      } else {
+        g.set = foldLights(lights, nH).lights;
+      }
+      g.source.resize(g.set.size());
+      for (std::size_t i = 0; i < g.source.size(); ++i) g.source[i] = static_cast<std::uint32_t>(i);
+      g.useSet = true;
+    };
+    if (st.glossyHigh > 0) {
+      take(std::min(st.glossyHigh, n));
+      g.error = glossyLobeError(lights, g.set, glossyExponent);
+      return;
+    }
+    if (n < st.glossyMinLights) return;
+    for (std::size_t div : {27u, 9u, 3u}) {
+      const std::size_t nH = n / div;
+      if (nH < 8) continue;
+      take(nH);
+      g.error = glossyLobeError(lights, g.set, glossyExponent);
+      if (g.error <= st.glossyTolerance) return;
+    }
+    g.useSet = false;  // no H within the tolerance: every light (g.error: the last estimate)
+    g.set.clear();
+    g.source.clear();
   }
 
   void buildRegionTable(std::size_t k) {
@@ -339,6 +404,10 @@ Result<std::unique_ptr<Renderer>> Renderer::create(GlContext& context, const Sce
     glVertexArrayAttribFormat(g.vao, 1, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float));
     glVertexArrayAttribBinding(g.vao, 0, 0);
     glVertexArrayAttribBinding(g.vao, 1, 0);
+    if (g.material.specular > 0.0f) {
+      const float r = std::clamp(g.material.roughness, 0.02f, 1.0f);
+      m.glossyExponent = std::max(m.glossyExponent, 2.0f / (r * r) - 2.0f);
+    }
     m.meshes.push_back(g);
   }
   m.ensureShadowMaps(1, 512);
@@ -364,6 +433,7 @@ void Renderer::setLights(const LightSet& lights) {
     }
     m.lights.push(d / len, c);
   }
+  ++m.lightsVersion;
 }
 
 std::size_t Renderer::droppedLights() const { return impl_->dropped; }
@@ -451,18 +521,17 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
   upload(m.buffers[Impl::kShadowMats], m.capacity[Impl::kShadowMats], m.shadowMats.data(),
          m.shadowMats.size() * sizeof(glm::mat4));
 
-  // Glossy set H (paper 4.2): the first n_H lights rescaled by N / n_H, keeping their layers.
-  std::size_t nH = n;
-  if (settings.glossySets && n > 0) {
-    nH = settings.glossyHigh > 0 ? std::min(settings.glossyHigh, n)
-                                 : std::min<std::size_t>(n, std::min<std::size_t>(64, std::max<std::size_t>(8, n / 4)));
-  }
-  m.gpuGlossy.resize(nH);
-  if (nH > 0) {
-    const LightSetsLH sets = makeLightSets(L, n, nH);
+  // Glossy set H (paper 4.2), chosen once per light list and settings (chooseGlossy); each H
+  // light takes the shadow layer of the light it was kept from.
+  m.chooseGlossy(settings);
+  const std::size_t nH = m.glossy.useSet ? m.glossy.set.size() : n;
+  m.gpuGlossy.clear();
+  if (m.glossy.useSet) {
+    m.gpuGlossy.resize(nH);
     for (std::size_t i = 0; i < nH; ++i) {
-      m.gpuGlossy[i] = {glm::vec4(sets.high.direction[i], static_cast<float>(m.layerOf[i])),
-                        glm::vec4(sets.high.rgb[i], 0.0f)};
+      m.gpuGlossy[i] = {glm::vec4(m.glossy.set.direction[i],
+                                  static_cast<float>(m.layerOf[m.glossy.source[i]])),
+                        glm::vec4(m.glossy.set.rgb[i], 0.0f)};
     }
     std::stable_sort(m.gpuGlossy.begin(), m.gpuGlossy.end(), [](const GpuLight& a, const GpuLight& b) {
       const auto key = [](float layer) { return layer < 0.0f ? std::numeric_limits<float>::max() : layer; };
@@ -528,7 +597,7 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
     glUniformMatrix4fv(0, 1, GL_FALSE, glm::value_ptr(vp));
     glUniform3fv(4, 1, glm::value_ptr(cam.eye));
     glUniform1i(5, static_cast<GLint>(n));
-    glUniform1i(6, static_cast<GLint>(nH));
+    glUniform1i(6, m.glossy.useSet ? static_cast<GLint>(nH) : -1);  // -1: fused, every light
     glUniform1i(7, settings.regionCulling ? 1 : 0);
     glUniform1i(8, m.regions ? m.regions->cubeSize() : 1);
     glUniform1f(9, 1.5f * m.shadowTexelWorld(mapSize));
@@ -622,6 +691,7 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
   m.info.lights = n;
   m.info.shadowMaps = s;
   m.info.glossyLights = nH;
+  m.info.glossyError = m.glossy.error;
   m.info.meanRegionLights = meanRegion;
   timing.gpuMs = m.lastGpuMs;
   timing.cpuMs =

@@ -59,7 +59,8 @@ void main() {
 }
 )";
 
-// E = Sum rgb_i max(0, n.d_i) V_i; radiance = albedo / pi E + glossy lobe over the glossy set.
+// E = Sum rgb_i max(0, n.d_i) V_i; radiance = albedo / pi E + the glossy lobe over every light
+// (in the same loop) or over the glossy set H.
 inline constexpr const char* kLightingFragment = R"(#version 450 core
 struct Light { vec4 direction; vec4 rgb; };
 layout(std430, binding = 0) readonly buffer Lights { Light lights[]; };
@@ -74,7 +75,7 @@ layout(location = 2) uniform float specular;
 layout(location = 3) uniform float exponent;
 layout(location = 4) uniform vec3 eye;
 layout(location = 5) uniform int lightCount;
-layout(location = 6) uniform int glossyCount;
+layout(location = 6) uniform int glossyCount;  // < 0: the lobe over every light (fused)
 layout(location = 7) uniform int useRegions;
 layout(location = 8) uniform int cubeSize;
 layout(location = 9) uniform float depthOffset;
@@ -123,27 +124,40 @@ float visibility(float layerF, vec3 p) {
 
 uint lightIndex(uint k, bool indexed) { return indexed ? regionIndices[k] : k; }
 
-// Sum rgb_i max(0, n.d_i) V_i over lights [first, end) (through the region list when indexed).
+// Sum rgb_i max(0, n.d_i) V_i over lights [first, end) (through the region list when indexed)
+// into e and, when withGlossy, the glossy lobe's Sum rgb_i (n.h_i)^exponent max(0, n.d_i) V_i
+// over the same lights into g (the lobe over every light: the lights a region list leaves out
+// have n.d <= 0 for every normal of the region, so they add nothing to either sum).
 // The CPU orders the lights by shadow layer, unshadowed last, so a list is runs of one layer:
-// a run's cosine-weighted rgb is summed, then its map is looked up once. SIMD execution (the
-// lanes of llvmpipe and of a GPU) runs a branch's body for all lanes whenever one takes it, so
-// a lookup per light costs N lookups per fragment, even for lights without a map; per run it
-// costs S (+1).
-vec3 diffuse(vec3 n, uint first, uint end, bool indexed) {
-  vec3 e = vec3(0.0);
+// a run's cosine-weighted rgb is summed, then its map is looked up once, for both sums. SIMD
+// execution (the lanes of llvmpipe and of a GPU) runs a branch's body for all lanes whenever one
+// takes it, so a lookup per light costs N lookups per fragment, even for lights without a map;
+// per run it costs S (+1).
+void shade(vec3 n, vec3 v, uint first, uint end, bool indexed, bool withGlossy, out vec3 e,
+           out vec3 g) {
+  e = vec3(0.0);
+  g = vec3(0.0);
   uint k = first;
   while (k < end) {
     float layer = lights[lightIndex(k, indexed)].direction.w;
     vec3 sum = vec3(0.0);
+    vec3 gsum = vec3(0.0);
     for (; k < end; ++k) {
       Light l = lights[lightIndex(k, indexed)];
       if (l.direction.w != layer) break;
       float c = dot(n, l.direction.xyz);
-      if (c > 0.0) sum += l.rgb.rgb * c;
+      if (c > 0.0) {
+        sum += l.rgb.rgb * c;
+        if (withGlossy) {
+          vec3 h = normalize(l.direction.xyz + v);
+          gsum += l.rgb.rgb * (pow(max(dot(n, h), 0.0), exponent) * c);
+        }
+      }
     }
-    e += sum * visibility(layer, wPosition);
+    float vis = visibility(layer, wPosition);
+    e += sum * vis;
+    g += gsum * vis;
   }
-  return e;
 }
 
 // The glossy lobe's Sum rgb_i (n.h_i)^exponent max(0, n.d_i) V_i over the glossy set, in runs of
@@ -170,17 +184,21 @@ vec3 glossyLobe(vec3 n, vec3 v) {
 
 void main() {
   vec3 n = normalize(wNormal);
-  vec3 e;
+  vec3 v = normalize(eye - wPosition);
+  // glossyCount < 0: the lobe over every light, in the diffuse loop (one light fetch and one
+  // map lookup per run for both); >= 0: the lobe over the glossy set H alone.
+  bool fused = glossyCount < 0 && specular > 0.0;
+  vec3 e, g;
   if (useRegions != 0) {
     uint r = regionTable[texelOf(n)];
-    e = diffuse(n, regionOffsets[r], regionOffsets[r + 1u], true);
+    shade(n, v, regionOffsets[r], regionOffsets[r + 1u], true, fused, e, g);
   } else {
-    e = diffuse(n, 0u, uint(lightCount), false);
+    shade(n, v, 0u, uint(lightCount), false, fused, e, g);
   }
   vec3 radiance = albedo * (1.0 / kPi) * e;
   if (specular > 0.0) {
     float norm = specular * (exponent + 8.0) / (8.0 * kPi);
-    radiance += norm * glossyLobe(n, normalize(eye - wPosition));
+    radiance += norm * (fused ? g : glossyLobe(n, v));
   }
   colour = vec4(radiance, 1.0);
 }

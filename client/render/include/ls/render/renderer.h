@@ -15,8 +15,11 @@
 //  - regionCulling (paper 4.1): ls_core's AngularRegions (K = 200) and per-region light lists
 //    (buildRegionLights); a fragment loops only over the lights of its normal's region. Exact
 //    for the diffuse term up to the table's texel rounding (see angular_regions.h).
-//  - glossySets (paper 4.2): the diffuse term uses every light (L = all N), the glossy lobe only
-//    H = the first n_H lights rescaled by N/n_H (ls_core makeLightSets).
+//  - glossySets (paper 4.2): the diffuse term uses every light (L = all N), the glossy lobe a
+//    smaller set H where that stays within the bound, else every light (see RenderSettings).
+//    Without H the lobe is summed in the diffuse loop (same region list, one light fetch and
+//    one shadow lookup per run for both): exact, since a light the region list leaves out has
+//    n.d <= 0 and adds nothing to the lobe either.
 //  - clusterUnshadowed (paper 4.3): with S < N shadow maps, either lights beyond S are lit
 //    without shadow (false), or the N lights are clustered to at most S clusters (ls_core
 //    clusterLights) whose directions get the shadow maps and every light takes its cluster's
@@ -25,6 +28,7 @@
 // pass looks a map up once per run, so a fragment costs N cosines plus S (not N) map lookups.
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -38,6 +42,12 @@ namespace ls::render {
 
 enum class ToneMap { Reinhard, None };
 
+/// The glossy-set rule's constants (RenderSettings::glossySets), measured with
+/// bench/render/glossy_sets_bench.cpp against the full computation (every light, its own shadow
+/// map, no sets): tuned on apartment, park and studio, checked on forest, night and sunset.
+inline constexpr std::size_t kGlossyMinLights = std::numeric_limits<std::size_t>::max();
+inline constexpr double kGlossyTolerance = 0.01;
+
 struct RenderSettings {
   std::size_t shadowMaps = 16;     ///< S: shadow maps for the first S lights (clamped to lights)
   int shadowMapSize = 512;         ///< texels per side of each shadow map
@@ -48,8 +58,21 @@ struct RenderSettings {
   bool clusterUnshadowed = true;
   bool regionCulling = true;       ///< paper 4.1
   std::size_t regionCount = 200;   ///< K regions for the culling
-  bool glossySets = true;          ///< paper 4.2 L/H sets
-  std::size_t glossyHigh = 0;      ///< n_H (0: automatic, min(N, max(8, N / 4)) capped at 64)
+  /// Glossy L/H sets (paper 4.2) where they stay in the bound: with glossyHigh = 0 the
+  /// adaptive rule, which takes the smallest n_H of N/27, N/9, N/3 (>= 8) whose H (ls_core
+  /// foldLights: the first n_H lights, every other light's power folded into its nearest kept
+  /// light, so the total and the power's place are kept for lights of any power, equal or cell
+  /// levels) has an estimated lobe error (ls_core glossyLobeError at the scene's sharpest lobe)
+  /// <= glossyTolerance, and only with N >= kGlossyMinLights, below which H does not pay for
+  /// itself; otherwise the lobe uses every light. false: every light, always.
+  bool glossySets = true;
+  /// n_H > 0: H of min(n_H, N) lights, always (no rule; for comparisons).
+  std::size_t glossyHigh = 0;
+  /// H = the first n_H lights rescaled by N/n_H (makeLightSets, the paper's prefix) instead of
+  /// the fold: right in expectation for equal-power prefixes only, biased for cell levels.
+  bool glossyPrefix = false;
+  double glossyTolerance = kGlossyTolerance;  ///< the rule's bound on glossyLobeError
+  std::size_t glossyMinLights = kGlossyMinLights;  ///< the rule's pay gate: H only from N lights
   ToneMap toneMap = ToneMap::Reinhard;
   std::optional<double> exposureEv;  ///< fixed exposure (scale 2^EV) instead of the log-average
   double adaptedLogAverage = 0;    ///< natural-log average from ToneAdaptation (Reinhard, no EV)
@@ -68,6 +91,7 @@ struct FrameInfo {
   std::size_t lights = 0;       ///< lights shaded
   std::size_t shadowMaps = 0;   ///< shadow-map layers drawn
   std::size_t glossyLights = 0; ///< lights of the glossy lobe (n_H, or all)
+  double glossyError = -1;      ///< glossyLobeError of the last H tried (-1: none estimated)
   std::size_t meanRegionLights = 0;  ///< with culling: mean list length over regions
 };
 

@@ -1,0 +1,213 @@
+// The render approximations against the full computation (issue 17, part 5): the built-in
+// scene (bunny, glossy sphere, ground) lit by the lights of a bundled map, equal-power prefixes
+// and cell-weighted levels at 8 / 24 / 72 / 216 / 648 / 1944 lights, every light with its own
+// shadow map (S = N), headless EGL.
+//
+// Full computation: every light, its own shadow map, no region culling, no glossy set (the lobe
+// over every light). Against it, each with region culling on (RenderSettings default):
+//   off       glossySets = false: the lobe over every light (exact up to the culling);
+//   on        the paper's H: the first n_H = min(64, max(8, N/4)) lights rescaled by N/n_H
+//             (glossyPrefix; the renderer's default before the rule);
+//   fold      H of the same n_H by foldLights (every light's power into its nearest kept one);
+//   fold27/9/3  folded H of N/27, N/9, N/3 lights (the rule's candidates), each with its
+//             estimated lobe error, for tuning the rule;
+//   gated     the rule with its pay gate open (glossyMinLights = 0): its accuracy gate alone;
+//   adaptive  RenderSettings defaults (the rule) with S = N.
+// Errors are on the luminance of the linear HDR image over covered pixels: rmse = RMS of the
+// per-pixel difference / mean of the full image; max = the largest per-pixel |difference| /
+// that mean. Frame ms: render() + glFinish of the frame measured (the first with that mode, so
+// it includes choosing H, as a changed light list does), or with --reps k > 0 the median of k
+// more frames.
+//
+// Run: build/bench/glossy_sets_bench [--maps apartment,park] [--counts 8,24] [--size 160x120]
+//        [--map-size 256] [--reps 3] [--modes off,adaptive] [--shadows S] > table.csv
+// --shadows S (< N): S maps, clustered (RenderSettings default), in the full computation too, so
+// the rows isolate the glossy sets at a budget that does not cover the lights.
+// One CSV row per map x weighting x N x mode on stdout; progress on stderr.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "ls/core/cell_weights.h"
+#include "ls/core/lights.h"
+#include "ls/io/image_io.h"
+#include "ls/render/context.h"
+#include "ls/render/renderer.h"
+#include "ls/render/scene.h"
+
+namespace {
+
+using ls::render::RenderSettings;
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+double lum(const float* p) { return 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]; }
+
+struct Err {
+  double rmse = 0, max = 0;
+};
+
+Err imageError(const std::vector<float>& a, const std::vector<float>& b) {
+  double sumB = 0, sumSq = 0, maxAbs = 0;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i + 2 < b.size(); i += 3) {
+    const double la = lum(&a[i]), lb = lum(&b[i]);
+    if (la == 0 && lb == 0) continue;
+    ++count;
+    sumB += lb;
+    const double d = std::abs(la - lb);
+    sumSq += d * d;
+    maxAbs = std::max(maxAbs, d);
+  }
+  if (count == 0 || sumB <= 0) return {};
+  const double mean = sumB / static_cast<double>(count);
+  return {std::sqrt(sumSq / static_cast<double>(count)) / mean, maxAbs / mean};
+}
+
+std::size_t oldHigh(std::size_t n) {
+  return std::min<std::size_t>(n, std::min<std::size_t>(64, std::max<std::size_t>(8, n / 4)));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> maps = {"apartment", "park", "studio", "forest", "night", "sunset"};
+  std::vector<std::size_t> counts = {8, 24, 72, 216, 648, 1944};
+  int width = 160, height = 120, mapSize = 256, reps = 3;
+  std::size_t shadows = 0;  // 0: S = N
+  std::vector<std::string> modes = {"off", "on", "fold", "fold27", "fold9", "fold3", "adaptive"};
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string k = argv[i], v = argv[i + 1];
+    if (k == "--maps") {
+      maps = split(v);
+    } else if (k == "--counts") {
+      counts.clear();
+      for (const std::string& c : split(v)) counts.push_back(std::stoul(c));
+    } else if (k == "--size") {
+      std::sscanf(v.c_str(), "%dx%d", &width, &height);
+    } else if (k == "--map-size") {
+      mapSize = std::stoi(v);
+    } else if (k == "--shadows") {
+      shadows = std::stoul(v);
+    } else if (k == "--reps") {
+      reps = std::stoi(v);
+    } else if (k == "--modes") {
+      modes = split(v);
+    } else {
+      std::fprintf(stderr, "glossy_sets_bench: unknown option %s\n", k.c_str());
+      return 2;
+    }
+  }
+  ls::render::ContextOptions co;
+  co.headless = true;
+  co.width = width;
+  co.height = height;
+  auto ctx = ls::render::GlContext::create(co);
+  if (!ctx.ok()) {
+    std::fprintf(stderr, "glossy_sets_bench: %s\n", ctx.error().c_str());
+    return 1;
+  }
+  auto made = ls::render::Renderer::create(*ctx.value(), ls::render::Scene::builtIn({}));
+  if (!made.ok()) {
+    std::fprintf(stderr, "glossy_sets_bench: %s\n", made.error().c_str());
+    return 1;
+  }
+  ls::render::Renderer& r = *made.value();
+  std::fprintf(stderr, "glossy_sets_bench: %s, %s, %dx%d, shadow maps %d^2\n",
+               ctx.value()->rendererName().c_str(), ctx.value()->platform().c_str(), width, height,
+               mapSize);
+  std::printf("map,weights,lights,mode,n_h,estimate,rmse,max,ms\n");
+  const std::size_t maxCount = *std::max_element(counts.begin(), counts.end());
+  std::vector<float> full, img;
+  for (const std::string& name : maps) {
+    const auto loaded =
+        ls::loadEnvironmentMap(std::filesystem::path(LS_DATA_DIR) / "hdri" / (name + ".exr"));
+    if (!loaded.ok()) {
+      std::fprintf(stderr, "glossy_sets_bench: %s\n", loaded.error().c_str());
+      return 1;
+    }
+    const ls::PolarMap& map = loaded.value().map;
+    ls::SampleOptions so;
+    so.count = maxCount;
+    const ls::LightSet all = ls::sampleLights(map, so).lights;
+    ls::CellWeighter weighter(map.width, map.height);
+    for (const char* weights : {"equal", "cells"}) {
+      for (std::size_t n : counts) {
+        const ls::LightSet lights =
+            std::string(weights) == "equal"
+                ? all.prefix(n)
+                : weighter.weight(map, std::span<const glm::vec3>(all.direction.data(), n));
+        r.setLights(lights);
+        RenderSettings base;
+        base.toneMap = ls::render::ToneMap::None;
+        base.shadowMaps = shadows > 0 ? shadows : n;
+        base.shadowMapSize = mapSize;
+        RenderSettings ref = base;
+        ref.regionCulling = false;
+        ref.glossySets = false;
+        r.render(ref);
+        r.readLinear(full);
+        for (const std::string& mode : modes) {
+          RenderSettings s = base;
+          if (mode == "gated") {
+            s.glossyMinLights = 0;  // the rule's accuracy gate alone
+          } else if (mode == "off") {
+            s.glossySets = false;
+          } else if (mode == "on") {
+            s.glossyPrefix = true;
+            s.glossyHigh = oldHigh(n);
+          } else if (mode == "fold") {
+            s.glossyHigh = oldHigh(n);
+          } else if (mode.rfind("fold", 0) == 0) {
+            const std::size_t div = std::stoul(mode.substr(4));
+            if (n / div < 8) continue;
+            s.glossyHigh = n / div;
+          }
+          r.finish();
+          const auto first = std::chrono::steady_clock::now();
+          r.render(s);
+          r.finish();
+          const double firstMs = std::chrono::duration<double, std::milli>(
+                                     std::chrono::steady_clock::now() - first).count();
+          r.readLinear(img);
+          const Err e = imageError(img, full);
+          const ls::render::FrameInfo info = r.lastFrame();
+          std::vector<double> ms;
+          for (int k = 0; k < reps; ++k) {
+            r.finish();
+            const auto t0 = std::chrono::steady_clock::now();
+            r.render(s);
+            r.finish();
+            ms.push_back(std::chrono::duration<double, std::milli>(
+                             std::chrono::steady_clock::now() - t0).count());
+          }
+          std::sort(ms.begin(), ms.end());
+          const double med = ms.empty() ? firstMs : ms[ms.size() / 2];
+          std::printf("%s,%s,%zu,%s,%zu,%.5f,%.5f,%.5f,%.2f\n", name.c_str(), weights, n,
+                      mode.c_str(), info.glossyLights, info.glossyError, e.rmse, e.max, med);
+          std::fflush(stdout);
+        }
+        std::fprintf(stderr, "%s %s %zu done\n", name.c_str(), weights, n);
+        if (ctx.value()->glErrors() != 0) {
+          std::fprintf(stderr, "glossy_sets_bench: GL errors\n");
+          return 1;
+        }
+      }
+    }
+  }
+  return 0;
+}
