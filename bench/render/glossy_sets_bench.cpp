@@ -5,7 +5,10 @@
 //
 // Full computation: every light, its own shadow map, no region culling, no glossy set (the lobe
 // over every light). Against it, each with region culling on (RenderSettings default):
-//   off       glossySets = false: the lobe over every light (exact up to the culling);
+//   off       glossySets = false: the lobe over every light, summed in the diffuse loop (exact
+//             up to the culling);
+//   all       H = every light: the same sums in a loop of their own (the renderer before the
+//             lobe joined the diffuse loop), for the frame time;
 //   on        the paper's H: the first n_H = min(64, max(8, N/4)) lights rescaled by N/n_H
 //             (glossyPrefix; the renderer's default before the rule);
 //   fold      H of the same n_H by foldLights (every light's power into its nearest kept one);
@@ -21,8 +24,9 @@
 //
 // Run: build/bench/glossy_sets_bench [--maps apartment,park] [--counts 8,24] [--size 160x120]
 //        [--map-size 256] [--reps 3] [--modes off,adaptive] [--shadows S] > table.csv
-// --shadows S (< N): S maps, clustered (RenderSettings default), in the full computation too, so
-// the rows isolate the glossy sets at a budget that does not cover the lights.
+// --shadows S: S maps for every N (0: none; S < N clustered, the RenderSettings default), in
+// the full computation too, so the rows isolate the glossy sets at a budget that does not cover
+// the lights.
 // One CSV row per map x weighting x N x mode on stdout; progress on stderr.
 #include <algorithm>
 #include <chrono>
@@ -30,6 +34,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -88,7 +93,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> maps = {"apartment", "park", "studio", "forest", "night", "sunset"};
   std::vector<std::size_t> counts = {8, 24, 72, 216, 648, 1944};
   int width = 160, height = 120, mapSize = 256, reps = 3;
-  std::size_t shadows = 0;  // 0: S = N
+  std::optional<std::size_t> shadows;  // none: S = N
   std::vector<std::string> modes = {"off", "on", "fold", "fold27", "fold9", "fold3", "adaptive"};
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
@@ -154,7 +159,7 @@ int main(int argc, char** argv) {
         r.setLights(lights);
         RenderSettings base;
         base.toneMap = ls::render::ToneMap::None;
-        base.shadowMaps = shadows > 0 ? shadows : n;
+        base.shadowMaps = shadows.value_or(n);
         base.shadowMapSize = mapSize;
         RenderSettings ref = base;
         ref.regionCulling = false;
@@ -167,6 +172,8 @@ int main(int argc, char** argv) {
             s.glossyMinLights = 0;  // the rule's accuracy gate alone
           } else if (mode == "off") {
             s.glossySets = false;
+          } else if (mode == "all") {
+            s.glossyHigh = n;  // H = every light: the lobe in its own loop, as before the fusion
           } else if (mode == "on") {
             s.glossyPrefix = true;
             s.glossyHigh = oldHigh(n);

@@ -43,8 +43,21 @@ namespace ls::render {
 enum class ToneMap { Reinhard, None };
 
 /// The glossy-set rule's constants (RenderSettings::glossySets), measured with
-/// bench/render/glossy_sets_bench.cpp against the full computation (every light, its own shadow
-/// map, no sets): tuned on apartment, park and studio, checked on forest, night and sunset.
+/// bench/render/glossy_sets_bench.cpp (160 x 120, S = N shadow maps of 256^2, llvmpipe) against
+/// the full computation (every light, its own shadow map, no culling, no set), tuned on
+/// apartment, park and studio, checked on forest, night and sunset (equal prefixes and cell
+/// levels, 8..1944 lights; bench/render/glossy_sets_table.py prints the table).
+///  - Pay gate: the lobe over every light summed in the diffuse loop is 25-40 % faster than in
+///    a loop of its own (park, 648 / 1944 lights, S = 0 / 16), and no H (N/9, N/27 lights) made
+///    a frame measurably faster than it at any N of 8..1944, with S = N (each H light adds its
+///    own map lookup; the shadow pass is most of the frame), S = 16 or S = 0 (differences within
+///    the run-to-run noise of a shared 2-core box; bench/render/glossy_sets_*_llvmpipe.csv), so
+///    the gate is closed: kGlossyMinLights = max, and the default image is the full computation
+///    up to region culling (measured 0.00 %). A device where H pays can open it.
+///  - Accuracy gate: image RMSE / glossyLobeError of the folds was at most 0.81 on the tuning
+///    half where the estimate is >= 0.003 (below, a floor of <= 0.05 % RMSE from folded lights
+///    taking their kept light's shadow map), so a tolerance of 0.01 keeps a set's image within
+///    about 0.8 % of the full one.
 inline constexpr std::size_t kGlossyMinLights = std::numeric_limits<std::size_t>::max();
 inline constexpr double kGlossyTolerance = 0.01;
 
@@ -58,13 +71,14 @@ struct RenderSettings {
   bool clusterUnshadowed = true;
   bool regionCulling = true;       ///< paper 4.1
   std::size_t regionCount = 200;   ///< K regions for the culling
-  /// Glossy L/H sets (paper 4.2) where they stay in the bound: with glossyHigh = 0 the
-  /// adaptive rule, which takes the smallest n_H of N/27, N/9, N/3 (>= 8) whose H (ls_core
-  /// foldLights: the first n_H lights, every other light's power folded into its nearest kept
-  /// light, so the total and the power's place are kept for lights of any power, equal or cell
-  /// levels) has an estimated lobe error (ls_core glossyLobeError at the scene's sharpest lobe)
-  /// <= glossyTolerance, and only with N >= kGlossyMinLights, below which H does not pay for
-  /// itself; otherwise the lobe uses every light. false: every light, always.
+  /// Glossy L/H sets (paper 4.2) only where they stay in the bound and pay for themselves: with
+  /// glossyHigh = 0 the rule, which with N >= glossyMinLights (the pay gate) takes the smallest
+  /// n_H of N/27, N/9, N/3 (>= 8) whose H (ls_core foldLights: the first n_H lights, every other
+  /// light's power folded into its nearest kept light, so the total and the power's place are
+  /// kept for lights of any power, equal prefixes or cell levels) has an estimated lobe error
+  /// (ls_core glossyLobeError at the scene's sharpest glossy exponent) <= glossyTolerance (the
+  /// accuracy gate); otherwise the lobe uses every light. The choice is made once per light list
+  /// (setLights) and settings. false: every light, always.
   bool glossySets = true;
   /// n_H > 0: H of min(n_H, N) lights, always (no rule; for comparisons).
   std::size_t glossyHigh = 0;
