@@ -16,7 +16,8 @@
 //    (buildRegionLights); a fragment loops only over the lights of its normal's region. Exact
 //    for the diffuse term up to the table's texel rounding (see angular_regions.h).
 //  - glossySets (paper 4.2): the diffuse term uses every light (L = all N), the glossy lobe a
-//    smaller set H where that stays within the bound, else every light (see RenderSettings).
+//    smaller set H where the rule admits one (it must stay within the bound and pay for itself;
+//    measured, it never pays, so by default none: see kGlossyMinLights), else every light.
 //    Without H the lobe is summed in the diffuse loop (same region list, one light fetch and
 //    one shadow lookup per run for both): exact, since a light the region list leaves out has
 //    n.d <= 0 and adds nothing to the lobe either.
