@@ -15,8 +15,12 @@
 //  - regionCulling (paper 4.1): ls_core's AngularRegions (K = 200) and per-region light lists
 //    (buildRegionLights); a fragment loops only over the lights of its normal's region. Exact
 //    for the diffuse term up to the table's texel rounding (see angular_regions.h).
-//  - glossySets (paper 4.2): the diffuse term uses every light (L = all N), the glossy lobe only
-//    H = the first n_H lights rescaled by N/n_H (ls_core makeLightSets).
+//  - glossySets (paper 4.2): the diffuse term uses every light (L = all N), the glossy lobe a
+//    smaller set H where the rule admits one (it must stay within the bound and pay for itself;
+//    measured, it never pays, so by default none: see kGlossyMinLights), else every light.
+//    Without H the lobe is summed in the diffuse loop (same region list, one light fetch and
+//    one shadow lookup per run for both): exact, since a light the region list leaves out has
+//    n.d <= 0 and adds nothing to the lobe either.
 //  - clusterUnshadowed (paper 4.3): with S < N shadow maps, either lights beyond S are lit
 //    without shadow (false), or the N lights are clustered to at most S clusters (ls_core
 //    clusterLights) whose directions get the shadow maps and every light takes its cluster's
@@ -25,6 +29,7 @@
 // pass looks a map up once per run, so a fragment costs N cosines plus S (not N) map lookups.
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -38,6 +43,25 @@ namespace ls::render {
 
 enum class ToneMap { Reinhard, None };
 
+/// The glossy-set rule's constants (RenderSettings::glossySets), measured with
+/// bench/render/glossy_sets_bench.cpp (160 x 120, S = N shadow maps of 256^2, llvmpipe) against
+/// the full computation (every light, its own shadow map, no culling, no set), tuned on
+/// apartment, park and studio, checked on forest, night and sunset (equal prefixes and cell
+/// levels, 8..1944 lights; bench/render/glossy_sets_table.py prints the table).
+///  - Pay gate: the lobe over every light summed in the diffuse loop is 25-40 % faster than in
+///    a loop of its own (park, 648 / 1944 lights, S = 0 / 16), and no H (N/9, N/27 lights) made
+///    a frame measurably faster than it at any N of 8..1944, with S = N (each H light adds its
+///    own map lookup; the shadow pass is most of the frame), S = 16 or S = 0 (differences within
+///    the run-to-run noise of a shared 2-core box; bench/render/glossy_sets_*_llvmpipe.csv), so
+///    the gate is closed: kGlossyMinLights = max, and the default image is the full computation
+///    up to region culling (measured 0.00 %). A device where H pays can open it.
+///  - Accuracy gate: image RMSE / glossyLobeError of the folds was at most 0.81 on the tuning
+///    half where the estimate is >= 0.003 (below, a floor of <= 0.05 % RMSE from folded lights
+///    taking their kept light's shadow map), so a tolerance of 0.01 keeps a set's image within
+///    about 0.8 % of the full one.
+inline constexpr std::size_t kGlossyMinLights = std::numeric_limits<std::size_t>::max();
+inline constexpr double kGlossyTolerance = 0.01;
+
 struct RenderSettings {
   std::size_t shadowMaps = 16;     ///< S: shadow maps for the first S lights (clamped to lights)
   int shadowMapSize = 512;         ///< texels per side of each shadow map
@@ -48,8 +72,22 @@ struct RenderSettings {
   bool clusterUnshadowed = true;
   bool regionCulling = true;       ///< paper 4.1
   std::size_t regionCount = 200;   ///< K regions for the culling
-  bool glossySets = true;          ///< paper 4.2 L/H sets
-  std::size_t glossyHigh = 0;      ///< n_H (0: automatic, min(N, max(8, N / 4)) capped at 64)
+  /// Glossy L/H sets (paper 4.2) only where they stay in the bound and pay for themselves: with
+  /// glossyHigh = 0 the rule, which with N >= glossyMinLights (the pay gate) takes the smallest
+  /// n_H of N/27, N/9, N/3 (>= 8) whose H (ls_core foldLights: the first n_H lights, every other
+  /// light's power folded into its nearest kept light, so the total and the power's place are
+  /// kept for lights of any power, equal prefixes or cell levels) has an estimated lobe error
+  /// (ls_core glossyLobeError at the scene's sharpest glossy exponent) <= glossyTolerance (the
+  /// accuracy gate); otherwise the lobe uses every light. The choice is made once per light list
+  /// (setLights) and settings. false: every light, always.
+  bool glossySets = true;
+  /// n_H > 0: H of min(n_H, N) lights, always (no rule; for comparisons).
+  std::size_t glossyHigh = 0;
+  /// H = the first n_H lights rescaled by N/n_H (makeLightSets, the paper's prefix) instead of
+  /// the fold: right in expectation for equal-power prefixes only, biased for cell levels.
+  bool glossyPrefix = false;
+  double glossyTolerance = kGlossyTolerance;  ///< the rule's bound on glossyLobeError
+  std::size_t glossyMinLights = kGlossyMinLights;  ///< the rule's pay gate: H only from N lights
   ToneMap toneMap = ToneMap::Reinhard;
   std::optional<double> exposureEv;  ///< fixed exposure (scale 2^EV) instead of the log-average
   double adaptedLogAverage = 0;    ///< natural-log average from ToneAdaptation (Reinhard, no EV)
@@ -68,6 +106,7 @@ struct FrameInfo {
   std::size_t lights = 0;       ///< lights shaded
   std::size_t shadowMaps = 0;   ///< shadow-map layers drawn
   std::size_t glossyLights = 0; ///< lights of the glossy lobe (n_H, or all)
+  double glossyError = -1;      ///< glossyLobeError of the last H tried (-1: none estimated)
   std::size_t meanRegionLights = 0;  ///< with culling: mean list length over regions
 };
 
