@@ -62,10 +62,22 @@ void addSource(PolarMap& map, double phi, double elevationDeg, double radiusDeg,
           glm::dvec3(1.0));
   const double unit = totalPower(disc).x;
   if (!(unit > 0.0)) return;
+  // The disc's place inside each cell (its mean directions) blends into the map's by luminance.
+  ensureMeanDirections(map);
   for (std::size_t k = 0; k < disc.rgb.size(); k += 3) {
     if (disc.rgb[k] == 0.0f) continue;
+    float* px = map.rgb.data() + k;
+    const double oldY = std::max(luminance(px[0], px[1], px[2]), 0.0);
     for (std::size_t c = 0; c < 3; ++c) {
-      map.rgb[k + c] += static_cast<float>(disc.rgb[k] / unit * power[static_cast<int>(c)]);
+      px[c] += static_cast<float>(disc.rgb[k] / unit * power[static_cast<int>(c)]);
+    }
+    const double addY =
+        std::max(disc.rgb[k] / unit * luminance(power.x, power.y, power.z), 0.0);
+    if (!(oldY + addY > 0.0)) continue;
+    float* m = map.meanDirection.data() + k;
+    const float* d = disc.meanDirection.data() + k;
+    for (std::size_t c = 0; c < 3; ++c) {
+      m[c] = static_cast<float>((oldY * m[c] + addY * d[c]) / (oldY + addY));
     }
   }
 }
