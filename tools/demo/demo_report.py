@@ -29,10 +29,11 @@ import sys
 # The bounds the check applies (docs/operations.md, "The demo"). Relative RMS error of a node's
 # last frame against the reference, by the lights L it rendered: Monte Carlo-like convergence,
 # coefficient / sqrt(L), capped. The coefficient is set from measured demo runs (llvmpipe,
-# 320x240, park + seam-sun, --cluster): 24 lights / 8 maps gave 0.27, 216 lights / 16 maps 0.068
-# (without --cluster 0.29 and 0.18: the sun's shadow is lost beyond the shadowed lights); the
-# bound leaves a third above the worse of them.
-ERROR_COEFFICIENT = 1.8      # 24 lights: 0.367; 216 lights: 0.122; 1024 lights: 0.056
+# 320x240, park + seam-sun, --cluster, the nodes' default cell levels, the reference the full
+# computation): 24 lights / 8 maps gave 0.042, 216 lights / 16 maps 0.028 (issue 17; with the
+# equal layers and a light-set reference they were 0.143 and 0.048); the bound leaves about half
+# above the worse of them (0.6 / sqrt(216) = 0.041), for a last frame that lags the take's.
+ERROR_COEFFICIENT = 0.6      # 24 lights: 0.122; 216 lights: 0.041; 1024 lights: 0.019
 ERROR_CAP = 0.5
 # The replay node and the live node of the same budget render the same last light list: their
 # last frames agree to 8-bit rounding (relative RMS; measured 0).
