@@ -64,9 +64,9 @@ def write_node(d, name, frames, noise, stats_over=None, seed=0):
 
 
 def make_demo(d, frames=20):
-    write_node(d, "node-24", frames, 0.04, {"lights": {"median": 24}}, seed=1)
-    write_node(d, "node-216", frames, 0.01, {"lights": {"median": 216}}, seed=2)
-    write_node(d, "node-replay", frames, 0.01, {"lights": {"median": 216}}, seed=2)
+    write_node(d, "node-24", frames, 0.02, {"lights": {"median": 24}}, seed=1)
+    write_node(d, "node-216", frames, 0.005, {"lights": {"median": 216}}, seed=2)
+    write_node(d, "node-replay", frames, 0.005, {"lights": {"median": 216}}, seed=2)
     os.makedirs(os.path.join(d, "reference"))
     ref = os.path.join(d, "reference", "frame-000000.png")
     mpimg.imsave(ref, scene(1.0, 4 + frames - 1))
