@@ -400,3 +400,34 @@ TEST(PolarMap, MeanDirectionsOfExtremeSourcesAreFinite) {
 
 }  // namespace
 }  // namespace ls
+
+namespace ls {
+namespace {
+
+TEST(PolarMap, TemperedMapRaisesLuminanceAndKeepsChromaticity) {
+  PolarMap m(4, 2);
+  const float cells[8][3] = {{1, 2, 3},   {16, 16, 16}, {0, 0, 0},    {-1, 5, 5},
+                             {1e30f, 1e30f, 1e30f}, {0.25f, 0.5f, 0.125f}, {std::nanf(""), 1, 1},
+                             {81, 0, 0}};
+  for (int c = 0; c < 8; ++c)
+    for (int k = 0; k < 3; ++k) m.rgb[3 * c + k] = cells[c][k];
+  for (const double e : {1.0, 0.75, 0.5, 0.6}) {
+    PolarMap t;
+    temperMap(m, e, t);
+    ASSERT_EQ(t.rgb.size(), m.rgb.size());
+    for (int c = 0; c < 8; ++c) {
+      const float* a = m.cell(c % 4, c / 4);
+      const float* b = t.cell(c % 4, c / 4);
+      const double ya = luminance(a[0], a[1], a[2]), yb = luminance(b[0], b[1], b[2]);
+      for (int k = 0; k < 3; ++k) EXPECT_TRUE(std::isfinite(b[k]) && b[k] >= 0.0f);
+      if (!(ya > 0.0) || !std::isfinite(ya)) continue;
+      if (a[0] < 0 || a[1] < 0 || a[2] < 0) continue;
+      EXPECT_NEAR(yb, std::pow(ya, e), 1e-5 * std::pow(ya, e)) << "cell " << c << " e " << e;
+      for (int k = 0; k < 3; ++k) EXPECT_NEAR(b[k] / yb, a[k] / ya, 1e-5) << "cell " << c;
+    }
+    EXPECT_EQ(t.cell(2, 0)[0], 0.0f);  // black stays black
+  }
+}
+
+}  // namespace
+}  // namespace ls

@@ -253,6 +253,32 @@ PolarMap polarFromEquirect(const Image& equirect, int width, int height, bool me
   return out;
 }
 
+void temperMap(const PolarMap& map, double exponent, PolarMap& out) {
+  out.width = map.width;
+  out.height = map.height;
+  out.rgb.resize(map.rgb.size());
+  out.meanDirection.clear();
+  const std::size_t cells = map.rgb.size() / 3;
+  const float* in = map.rgb.data();
+  float* o = out.rgb.data();
+  const auto scaleOf = [exponent](double y) {
+    if (!(y > 0.0) || !std::isfinite(y)) return 0.0;
+    if (exponent == 0.75) return 1.0 / std::sqrt(std::sqrt(y));  // y^-0.25
+    if (exponent == 0.5) return 1.0 / std::sqrt(y);
+    if (exponent == 1.0) return 1.0;
+    return std::pow(y, exponent - 1.0);
+  };
+  for (std::size_t c = 0; c < cells; ++c) {
+    const float* p = in + 3 * c;
+    const double s = scaleOf(luminance(p[0], p[1], p[2]));
+    for (int k = 0; k < 3; ++k) {
+      const double v = static_cast<double>(p[k]) * s;
+      o[3 * c + static_cast<std::size_t>(k)] =
+          std::isfinite(v) && v > 0.0 ? static_cast<float>(std::min(v, kFloatMax)) : 0.0f;
+    }
+  }
+}
+
 PolarMap polarFromImage(const Image& image) {
   PolarMap out(std::max(image.width, 0), std::max(image.height, 0));
   std::copy_n(image.rgb.begin(), std::min(image.rgb.size(), out.rgb.size()), out.rgb.begin());

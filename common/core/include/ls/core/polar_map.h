@@ -83,6 +83,13 @@ glm::dvec3 totalPower(const PolarMap& map);
 PolarMap polarFromEquirect(const Image& equirect, int width = kDefaultPolarWidth,
                            int height = kDefaultPolarHeight, bool meanDirections = true);
 
+/// The map with every cell's luminance Y raised to `exponent` (its rgb scaled by Y^(exponent-1),
+/// so chromaticity is kept), into `out` (storage reused): a sampling density that is flatter
+/// than the radiance for exponent < 1, so fewer samples crowd onto a compact bright source.
+/// Cells with Y <= 0 (or not finite) become black. exponent 1 copies; 0.5 and 0.75 use square
+/// roots (no pow per cell). Mean directions are not copied (the density has no use for them).
+void temperMap(const PolarMap& map, double exponent, PolarMap& out);
+
 /// A PolarMap read directly from an image of exactly the polar size (row 0 at the zenith).
 PolarMap polarFromImage(const Image& image);
 
