@@ -63,8 +63,10 @@ TEST(StreamCli, ListenTakesExactlyTheLightsItAsksFor) {
   Bound server(serveArgs(), test::tempDir() / "serve1.log", kServing);
   ASSERT_FALSE(server.endpoint.empty());
   const fs::path json = test::tempDir() / "listen1.json";
+  // The equal layers give exactly the first N lights (a progressive prefix); the default
+  // reader would take the largest cell level within N instead (RelayForwards checks it).
   const auto r = run("lightstream-server listen --connect " + server.endpoint +
-                     " --lights 100 --frames 8 --timeout 20 --json " + json.string());
+                     " --weights equal --lights 100 --frames 8 --timeout 20 --json " + json.string());
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("lights 100/648"), std::string::npos) << r.out;
   const nlohmann::json j = nlohmann::json::parse(test::readFile(json));
@@ -129,7 +131,8 @@ TEST(StreamCli, RelayForwards) {
   const auto r = run("lightstream-server listen --connect " + relay.endpoint +
                      " --lights 24 --frames 4 --timeout 20");
   EXPECT_EQ(r.status, 0) << r.err;
-  EXPECT_NE(r.out.find("lights 24/648"), std::string::npos) << r.out;
+  // The default: the largest cell level within 24 lights (level 1 of 8/24/72/216/648).
+  EXPECT_NE(r.out.find("lights 24/24  level 1"), std::string::npos) << r.out;
   EXPECT_EQ(relay.process.stop(), 0);
 }
 
@@ -167,8 +170,9 @@ TEST(StreamCli, IndependentPythonSubscriberAgrees) {
   // The server is already streaming (its endpoint is read from its log), so the two
   // subscribers start at different frames, either first: each takes 60 frames (2 s at 30 fps),
   // windows that overlap unless one starts 1.8 s after the other.
+  // The Python subscriber reads the equal layers; listen takes them too to compare.
   const auto r = run("lightstream-server listen --connect " + server.endpoint +
-                     " --frames 60 --timeout 30 --quiet --json " + cppOut.string());
+                     " --weights equal --frames 60 --timeout 30 --quiet --json " + cppOut.string());
   python.join();
   ASSERT_EQ(r.status, 0) << r.err;
   const nlohmann::json p = nlohmann::json::parse(test::readFile(pyOut));
