@@ -14,7 +14,7 @@ struct TemporalBenchOptions {
   std::vector<std::string> sequences{"rotate", "flicker", "noise", "blink", "seam-sun",
                                      "occluder"};
   std::vector<std::size_t> counts{16, 72, 256};
-  std::vector<std::string> methods{"havran", "standard"};
+  std::vector<std::string> methods;  ///< inverse transforms (empty: havran and standard)
   std::vector<std::string> filters{"fir", "iir", "none"};
   std::vector<std::string> weights{"equal", "cells"};  ///< weightings (frame_processor.h)
   CellWeightOptions cells;                             ///< with cells: direction, sub-cells

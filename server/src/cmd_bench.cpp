@@ -496,6 +496,8 @@ void addBenchCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--temporal-lights", o->temporal.counts, "Temporal: light counts N")
       ->capture_default_str();
+  cmd->add_option("--temporal-methods", o->temporal.methods,
+                  "Temporal: inverse transforms havran, standard (default: both)");
   cmd->add_option("--temporal-weights", o->temporal.weights, "Temporal: weightings equal, cells")
       ->capture_default_str();
   cmd->add_option("--cluster", o->temporal.clusterBudget,
