@@ -679,3 +679,79 @@ TEST(TemporalFilter, ReportsDelaysAndAttenuations) {
 
 }  // namespace
 }  // namespace ls
+
+namespace ls {
+namespace {
+
+// perLightPower: each light's rgb is filtered with the same taps as its direction, then scaled
+// so that the set sums to the filtered total power (temporal_filter.h).
+TEST(TemporalFilter, PerLightPowerFiltersEachLightsShare) {
+  for (TemporalFilterOptions o : allKinds()) {
+    o.perLightPower = true;
+    TemporalFilter f(o);
+    TemporalFilterOptions total = o;
+    total.perLightPower = false;
+    TemporalFilter g(total);
+    std::mt19937_64 rng(7);
+    const auto period = static_cast<std::uint64_t>(1e9 / o.fps);
+    const LightSet base = randomSet(12, rng);
+    // The alternation's amplitude that passes: the filter's gain at the Nyquist rate.
+    const double gain = std::pow(10.0, -f.attenuationDb(0.5 * f.fps()) / 20.0);
+    const auto settled = static_cast<int>(f.gapFillLimitFrames());  // the start is forgotten
+    for (int t = 0; t < settled + 12; ++t) {
+      LightSet in = base;
+      // Power moves between lights 0 and 1 from frame to frame (what cell weights of a noisy
+      // map do); the total stays the same.
+      const float a = (t % 2 == 0) ? 1.0f : 3.0f;
+      in.rgb[0] = glm::vec3(a);
+      in.rgb[1] = glm::vec3(4.0f - a);
+      const glm::dvec3 power = in.totalRgb();
+      const LightSet out = f.process(in, power, static_cast<std::uint64_t>(t) * period);
+      const LightSet ref = g.process(in, power, static_cast<std::uint64_t>(t) * period);
+      expectValid(out, "per-light");
+      // The total and the directions are those of the total-power filter.
+      expectSumIs(out, g.filteredPower(), 1e-5, "per-light sum");
+      for (std::size_t i = 0; i < out.size(); ++i)
+        EXPECT_EQ(out.direction[i], ref.direction[i]) << i;
+      if (o.kind == FilterKind::None) {
+        for (std::size_t i = 0; i < out.size(); ++i)
+          for (int c = 0; c < 3; ++c) EXPECT_NEAR(out.rgb[i][c], ref.rgb[i][c], 1e-5f * ref.rgb[i][c]);
+        continue;
+      }
+      if (t >= settled) {
+        // Lights 0 and 1 swap 1 and 3 every frame: filtered, each carries 2 +- the filter's
+        // Nyquist gain (the low-pass removes the alternation), the total-power filter passes it.
+        const double share = out.rgb[0].y / out.totalRgb().y * in.totalRgb().y;
+        EXPECT_LT(gain, 0.7) << int(o.kind);
+        EXPECT_NEAR(share, 2.0, gain + 0.01) << int(o.kind) << " t " << t;
+        EXPECT_NEAR(ref.rgb[0].y / ref.totalRgb().y * in.totalRgb().y, a, 0.05 * a);
+      }
+    }
+  }
+}
+
+TEST(TemporalFilter, PerLightPowerReproducesAConstantInputAndStartsNewLights) {
+  for (TemporalFilterOptions o : allKinds()) {
+    o.perLightPower = true;
+    TemporalFilter f(o);
+    std::mt19937_64 rng(3);
+    const LightSet in = randomSet(10, rng);
+    const auto period = static_cast<std::uint64_t>(1e9 / o.fps);
+    for (int t = 0; t < 5; ++t) {
+      const LightSet out = f.process(in, in.totalRgb(), static_cast<std::uint64_t>(t) * period);
+      for (std::size_t i = 0; i < in.size(); ++i)
+        for (int c = 0; c < 3; ++c) EXPECT_NEAR(out.rgb[i][c], in.rgb[i][c], 1e-4f) << i;
+    }
+    // Two more lights: they start with their own value; the sum is the power given.
+    LightSet more = in;
+    more.push(glm::vec3(0, 0, 1), glm::vec3(5.0f));
+    more.push(glm::vec3(1, 0, 0), glm::vec3(0.5f));
+    const LightSet out = f.process(more, more.totalRgb(), 5 * period);
+    ASSERT_EQ(out.size(), 12u);
+    expectValid(out, "grown");
+    EXPECT_NEAR(out.rgb[10].x / out.totalRgb().x, 5.0 / more.totalRgb().x, 0.05);
+  }
+}
+
+}  // namespace
+}  // namespace ls

@@ -60,7 +60,10 @@ FilterKind kindFor(double fps) {
 }
 
 TemporalFilter::TemporalFilter(const TemporalFilterOptions& options)
-    : options_(options), kind_(options.kind), fps_(sanitizeFps(options.fps)) {
+    : options_(options),
+      kind_(options.kind),
+      fps_(sanitizeFps(options.fps)),
+      w_(options.perLightPower ? 6 : 3) {
   if (!(options_.gapFactor >= 1.0) || !std::isfinite(options_.gapFactor)) options_.gapFactor = 1.5;
   if (!(options_.minFilteredNorm >= 0.0f)) options_.minFilteredNorm = 1e-3f;
   switch (kind_) {
@@ -156,7 +159,7 @@ void TemporalFilter::handleTime(std::uint64_t t_ns) {
   }
   // Fill: repeat the last frame k times, as if the camera had held the picture.
   frame_.filledFrames = frame_.missingFrames;
-  const std::size_t n3 = 3 * count_;
+  const std::size_t n3 = w_ * count_;
   for (std::size_t j = 0; j < frame_.filledFrames; ++j) {
     if (kind_ == FilterKind::Iir) {
       stepIir(prev_.data(), curPower_);
@@ -173,21 +176,21 @@ void TemporalFilter::ensureCapacity(std::size_t n) {
   if (n <= capacity_) return;
   const std::size_t cap = std::max(n, 2 * capacity_);
   if (!taps_.empty()) {
-    // Re-lay the history with the new stride, keeping the first 3 * count_ floats of each slot.
-    std::vector<float> h(length_ * 3 * cap, 0.0f);
+    // Re-lay the history with the new stride, keeping the first w * count_ floats of each slot.
+    std::vector<float> h(length_ * w_ * cap, 0.0f);
     for (std::size_t s = 0; s < length_; ++s)
-      std::copy_n(hist_.begin() + static_cast<std::ptrdiff_t>(s * 3 * capacity_), 3 * count_,
-                  h.begin() + static_cast<std::ptrdiff_t>(s * 3 * cap));
+      std::copy_n(hist_.begin() + static_cast<std::ptrdiff_t>(s * w_ * capacity_), w_ * count_,
+                  h.begin() + static_cast<std::ptrdiff_t>(s * w_ * cap));
     hist_.swap(h);
   }
   capacity_ = cap;
-  cur_.resize(3 * cap);
-  acc_.resize(3 * cap);
+  cur_.resize(w_ * cap);
+  acc_.resize(w_ * cap);
   if (kind_ == FilterKind::Iir) {
-    s1_.resize(3 * cap);
-    s2_.resize(3 * cap);
+    s1_.resize(w_ * cap);
+    s2_.resize(w_ * cap);
   }
-  prev_.resize(3 * cap);
+  prev_.resize(w_ * cap);
 }
 
 void TemporalFilter::sanitizeInput(const LightSet& in, const glm::dvec3& power, const float* prev) {
@@ -196,7 +199,11 @@ void TemporalFilter::sanitizeInput(const LightSet& in, const glm::dvec3& power, 
   const float* src = floats(in.direction);
   float* dst = cur_.data();
   // Fast pass: copy, and count directions that are not unit length to 1e-4 (NaN fails too).
-  if (n > 0) std::memcpy(dst, src, 3 * n * sizeof(float));
+  if (w_ == 3) {
+    if (n > 0) std::memcpy(dst, src, 3 * n * sizeof(float));
+  } else {
+    for (std::size_t i = 0; i < n; ++i) std::memcpy(dst + w_ * i, src + 3 * i, 3 * sizeof(float));
+  }
   std::size_t offUnit = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const float x = src[3 * i], y = src[3 * i + 1], z = src[3 * i + 2];
@@ -215,7 +222,7 @@ void TemporalFilter::sanitizeInput(const LightSet& in, const glm::dvec3& power, 
         d /= std::max(std::abs(d.x), std::max(std::abs(d.y), std::abs(d.z)));
         len2 = glm::dot(d, d);
       }
-      float* c = dst + 3 * i;
+      float* c = dst + w_ * i;
       if (std::isfinite(len2) && len2 >= 1e-12f) {
         const float r = 1.0f / std::sqrt(len2);
         c[0] = d.x * r;
@@ -224,9 +231,9 @@ void TemporalFilter::sanitizeInput(const LightSet& in, const glm::dvec3& power, 
       } else {
         ++bad;
         const bool hasPrev = i < known;
-        c[0] = hasPrev ? prev[3 * i] : 0.0f;
-        c[1] = hasPrev ? prev[3 * i + 1] : 0.0f;
-        c[2] = hasPrev ? prev[3 * i + 2] : 1.0f;
+        c[0] = hasPrev ? prev[w_ * i] : 0.0f;
+        c[1] = hasPrev ? prev[w_ * i + 1] : 0.0f;
+        c[2] = hasPrev ? prev[w_ * i + 2] : 1.0f;
       }
     }
   }
@@ -241,6 +248,11 @@ void TemporalFilter::sanitizeInput(const LightSet& in, const glm::dvec3& power, 
   bad += badRgb;
   rgbClean_ = badRgb == 0;
   const glm::dvec3 sum = rgbClean_ ? channelSums<false>(rgb, n3) : channelSums<true>(rgb, n3);
+  if (w_ == 6) {
+    // Per-light power: the sanitised rgb is filtered beside the direction.
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t c = 0; c < 3; ++c) dst[6 * i + 3 + c] = cleanRgb(rgb[3 * i + c]);
+  }
   for (int ch = 0; ch < 3; ++ch) {
     if (isValidRadiance(power[ch])) {
       curPower_[ch] = power[ch];
@@ -254,13 +266,13 @@ void TemporalFilter::sanitizeInput(const LightSet& in, const glm::dvec3& power, 
 }
 
 void TemporalFilter::pushFir(bool restart) {
-  const std::size_t n3 = 3 * countNew_;
+  const std::size_t n3 = w_ * countNew_;
   const std::size_t next = (head_ + 1) % length_;
   head_ = next;
   if (n3 > 0) std::memcpy(slot(head_), cur_.data(), n3 * sizeof(float));
   powerHist_[head_] = curPower_;
   // Start-up padding: the whole history (or the new lights' part of it) is the first value.
-  const std::size_t from = restart ? 0 : 3 * count_;
+  const std::size_t from = restart ? 0 : w_ * count_;
   if (from < n3) {
     for (std::size_t s = 0; s < length_; ++s)
       if (s != head_) std::memcpy(slot(s) + from, cur_.data() + from, (n3 - from) * sizeof(float));
@@ -273,7 +285,7 @@ void TemporalFilter::stepIir(const float* x, const glm::dvec3& p) {
   const float a = static_cast<float>(alpha_);
   float* s1 = s1_.data();
   float* s2 = s2_.data();
-  const std::size_t n3 = 3 * count_;
+  const std::size_t n3 = w_ * count_;
   for (std::size_t k = 0; k < n3; ++k) {
     s1[k] += a * (x[k] - s1[k]);
     s2[k] += a * (s1[k] - s2[k]);
@@ -289,13 +301,14 @@ void TemporalFilter::writeOutput(const LightSet& in, const float* filtered, cons
   out.rgb.resize(n);
   float* od = floats(out.direction);
   // Direction: normalise the filtered vector, or the newest input where it cancels.
+  const std::size_t w = w_;
   if (kind_ == FilterKind::None) {
-    if (n > 0) std::memcpy(od, newest, 3 * n * sizeof(float));
+    for (std::size_t i = 0; i < n; ++i) std::memcpy(od + 3 * i, newest + w * i, 3 * sizeof(float));
   } else {
     const float eps2 = std::max(options_.minFilteredNorm * options_.minFilteredNorm, 1e-30f);
     std::size_t fallbacks = 0;
     for (std::size_t i = 0; i < n; ++i) {
-      const float x = filtered[3 * i], y = filtered[3 * i + 1], z = filtered[3 * i + 2];
+      const float x = filtered[w * i], y = filtered[w * i + 1], z = filtered[w * i + 2];
       const float len2 = x * x + y * y + z * z;
       const float r = 1.0f / std::sqrt(std::max(len2, 1e-30f));
       od[3 * i] = x * r;
@@ -305,12 +318,16 @@ void TemporalFilter::writeOutput(const LightSet& in, const float* filtered, cons
     }
     if (fallbacks > 0) {
       for (std::size_t i = 0; i < n; ++i) {
-        const float* v = filtered + 3 * i;
+        const float* v = filtered + w * i;
         if (v[0] * v[0] + v[1] * v[1] + v[2] * v[2] >= eps2) continue;
-        std::memcpy(od + 3 * i, newest + 3 * i, 3 * sizeof(float));
+        std::memcpy(od + 3 * i, newest + w * i, 3 * sizeof(float));
       }
     }
     frame_.directionFallbacks = fallbacks;
+  }
+  if (w == 6) {
+    writePerLightPower(filtered, pf, out);
+    return;
   }
   // Power: clamp Pf >= 0, then rgb_i,c = in_i,c * Pf_c / Sum in_c (or Pf_c / n if Sum in_c = 0).
   glm::dvec3 p(0.0), scale(0.0), share(0.0);
@@ -354,6 +371,35 @@ void TemporalFilter::writeOutput(const LightSet& in, const float* filtered, cons
   lastPower_ = n > 0 ? p : glm::dvec3(0.0);
 }
 
+void TemporalFilter::writePerLightPower(const float* filtered, const glm::dvec3& pf,
+                                       LightSet& out) {
+  // rgb_i,c = f_i,c * Pf_c / Sum_j f_j,c with f_i = max(0, filtered rgb of light i) (the FIR's
+  // negative taps may undershoot), or Pf_c / n where Sum_j f_j,c = 0.
+  const std::size_t n = out.size();
+  float* orgb = floats(out.rgb);
+  double acc[6] = {};
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t c = 0; c < 3; ++c) {
+      const float f = std::max(filtered[6 * i + 3 + c], 0.0f);
+      orgb[3 * i + c] = f;
+      acc[(i & 1) * 3 + c] += static_cast<double>(f);
+    }
+  }
+  glm::dvec3 p(0.0);
+  for (int ch = 0; ch < 3; ++ch) {
+    p[ch] = sanitizeRadiance(pf[ch]);
+    const double sum = acc[ch] + acc[3 + ch];
+    const double scale = sum > 0.0 ? p[ch] / sum : 0.0;
+    const double share = sum > 0.0 || n == 0 ? 0.0 : p[ch] / static_cast<double>(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      float& o = orgb[3 * i + static_cast<std::size_t>(ch)];
+      const double v = static_cast<double>(o) * scale + share;
+      o = static_cast<float>(std::min(v, static_cast<double>(kMaxRgb)));
+    }
+  }
+  lastPower_ = n > 0 ? p : glm::dvec3(0.0);
+}
+
 void TemporalFilter::process(const LightSet& in, const glm::dvec3& power,
                              std::uint64_t capture_time_ns, LightSet& out) {
   frame_ = TemporalFilterFrame{};
@@ -364,16 +410,16 @@ void TemporalFilter::process(const LightSet& in, const glm::dvec3& power,
     count_ = 0;
   }
   ensureCapacity(n);
-  LS_DCHECK(capacity_ >= n && cur_.size() >= 3 * n && prev_.size() >= 3 * n);
+  LS_DCHECK(capacity_ >= n && cur_.size() >= w_ * n && prev_.size() >= w_ * n);
   countNew_ = n;
   const bool fir = !taps_.empty();
-  LS_DCHECK(!fir || hist_.size() >= length_ * 3 * capacity_);
+  LS_DCHECK(!fir || hist_.size() >= length_ * w_ * capacity_);
   sanitizeInput(in, power, fir ? slot(head_) : prev_.data());
   if (!restart_ && n > count_) frame_.newLights = n - count_;
 
   glm::dvec3 pf(0.0);
   const float* filtered = cur_.data();
-  const std::size_t n3 = 3 * n;
+  const std::size_t n3 = w_ * n;
   if (fir) {
     pushFir(restart_);
     // acc = Sum_k w_k d[t-k], contiguous per tap.
@@ -395,7 +441,7 @@ void TemporalFilter::process(const LightSet& in, const glm::dvec3& power,
     count_ = n;
   } else if (kind_ == FilterKind::Iir) {
     // Start-up padding: states of the whole set (or of the new lights) start at the input.
-    const std::size_t from = restart_ ? 0 : 3 * count_;
+    const std::size_t from = restart_ ? 0 : w_ * count_;
     if (from < n3) {
       std::copy(cur_.begin() + static_cast<std::ptrdiff_t>(from),
                 cur_.begin() + static_cast<std::ptrdiff_t>(n3),

@@ -12,8 +12,14 @@
 // applies its recursion to d_i and P in the same way; None passes both through.) `power` may
 // differ from Sum in_rgb (e.g. an exact integral of the map): it is what is filtered, and the
 // output sums to its filtered value either way. Directions are kept in float, power in double.
-// Storage is structure-of-arrays: one contiguous slot of 3N floats per tap in a ring buffer;
-// nothing is allocated per frame once the largest light count has been seen.
+// With Options::perLightPower each light's rgb is filtered too, and the total still comes from P:
+//   f_i,c       = max(0, Sum_k w_k in_rgb_i,c[t-k])        (clamped: the FIR's taps undershoot)
+//   rgb_i,c     = f_i,c * Pf_c / Sum_j f_j,c               (Pf_c / N if Sum_j f_j,c = 0)
+// so a light's share of the power is as steady as its direction (lights whose power follows
+// noise in the frame, e.g. cell-integrated ones, keep steady powers) and Sum rgb_out = Pf still.
+// Storage is structure-of-arrays: one contiguous slot of 3N floats per tap (6N with per-light
+// power: x, y, z, r, g, b per light) in a ring buffer; nothing is allocated per frame once the
+// largest light count has been seen.
 //
 // Alignment: a linear-phase FIR of order M (M + 1 symmetric taps) delays every frequency by
 // exactly M/2 frames, so the output produced at input frame t estimates the scene at frame
@@ -82,6 +88,9 @@ struct TemporalFilterOptions {
   float minFilteredNorm = 1e-3f;
   /// A capture-time step above gapFactor frame periods means frames are missing (>= 1, else 1.5).
   double gapFactor = 1.5;
+  /// Filter each light's rgb too (with the same taps or recursion as its direction), not only
+  /// the total: a light's power then does not follow noise in its share (see the header note).
+  bool perLightPower = false;
 };
 
 /// What happened to the last frame (for tests and the server's log).
@@ -133,8 +142,9 @@ class TemporalFilter {
   const TemporalFilterFrame& lastFrame() const { return frame_; }
 
  private:
-  // History access: slot s holds 3 * capacity_ floats (x, y, z of each light, interleaved).
-  float* slot(std::size_t s) { return hist_.data() + s * 3 * capacity_; }
+  // History access: slot s holds w_ * capacity_ floats (x, y, z of each light, and with
+  // perLightPower its r, g, b, interleaved).
+  float* slot(std::size_t s) { return hist_.data() + s * w_ * capacity_; }
   std::size_t slotBack(std::size_t k) const { return (head_ + length_ - k) % length_; }
 
   void handleTime(std::uint64_t t_ns);
@@ -144,6 +154,7 @@ class TemporalFilter {
   void stepIir(const float* x, const glm::dvec3& p);
   void writeOutput(const LightSet& in, const float* filtered, const float* newest,
                    const glm::dvec3& pf, LightSet& out);
+  void writePerLightPower(const float* filtered, const glm::dvec3& pf, LightSet& out);
 
   TemporalFilterOptions options_;
   FilterKind kind_;
@@ -152,6 +163,7 @@ class TemporalFilter {
   std::vector<float> tapsF_;   // the same in float (for directions)
   std::size_t length_ = 1;     // history slots (FIR taps; 1 otherwise)
   double alpha_ = 0.0;         // IIR smoothing factor per stage
+  std::size_t w_ = 3;          // floats per light in the state: 3 (direction), 6 (and rgb)
 
   std::size_t capacity_ = 0;   // lights the buffers hold
   std::size_t count_ = 0;      // lights in the history (last frame's size)
