@@ -8,9 +8,11 @@
 #include <cstdlib>
 #include <new>
 
+#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
 
 #include "core/warp_test_maps.h"
+
 
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
@@ -184,14 +186,20 @@ TEST(FrameProcessor, WeightingNames) {
   EXPECT_FALSE(weightingFromName("cells?").ok());
 }
 
-TEST(FrameProcessor, CellLevelsAreCellWeightedPositionsFilteredPerLevel) {
+TEST(FrameProcessor, CellLevelsAreCellWeightedGeneratorsFilteredPerLight) {
   FrameProcessorOptions o = optionsFor(Method::Havran, 216, FilterKind::PaperFir21Hz);
   o.levels = {8, 72, 216};
   o.weighting = Weighting::Cells;
   FrameProcessor p(o);
-  std::vector<TemporalFilter> filters(3, TemporalFilter(o.filter));
+  TemporalFilterOptions lo = o.filter;
+  lo.perLightPower = true;
+  std::vector<TemporalFilter> filters(3, TemporalFilter(lo));
+  std::vector<std::vector<glm::vec3>> generators(3);
+  std::vector<LightSet> raw(3);
   TemporalFilter whole(o.filter);
   CellWeighter cells(90, 30);
+  const float cosFollow = static_cast<float>(std::cos(o.cellFollowDeg * 3.14159265358979 / 180.0));
+  std::size_t followed = 0, stayed = 0;
   for (int t = 0; t < 8; ++t) {
     const PolarMap map = frameAt(t);
     const std::uint64_t time = static_cast<std::uint64_t>(t) * kPeriod;
@@ -202,8 +210,20 @@ TEST(FrameProcessor, CellLevelsAreCellWeightedPositionsFilteredPerLevel) {
     ASSERT_EQ(f.levels.size(), 3u);
     for (std::size_t k = 0; k < 3; ++k) {
       const std::size_t n = o.levels[k];
-      const LightSet raw = cells.weight(map, std::span(r.lights.direction).first(n));
-      expectSame(f.levels[k].lights, filters[k].process(raw, r.totalRgb, time));
+      // The generators: the sampled positions at the start; then each light's new sampled
+      // position where it moved by at most cellFollowDeg, else its last cell centroid.
+      std::vector<glm::vec3>& g = generators[k];
+      if (t == 0) {
+        g.assign(r.lights.direction.begin(), r.lights.direction.begin() + static_cast<long>(n));
+      } else {
+        for (std::size_t i = 0; i < n; ++i) {
+          const bool follow = glm::dot(r.lights.direction[i], g[i]) >= cosFollow;
+          g[i] = follow ? r.lights.direction[i] : raw[k].direction[i];
+          ++(follow ? followed : stayed);
+        }
+      }
+      raw[k] = cells.weight(map, g);
+      expectSame(f.levels[k].lights, filters[k].process(raw[k], r.totalRgb, time));
       EXPECT_EQ(f.levels[k].count, n);
       // Every level carries the same filtered power as the whole list.
       const glm::dvec3 sum = f.levels[k].lights.totalRgb(), all = f.lights.totalRgb();
@@ -213,6 +233,8 @@ TEST(FrameProcessor, CellLevelsAreCellWeightedPositionsFilteredPerLevel) {
     const ShCoefficients sh = projectSh(map);
     for (std::size_t k = 0; k < 9; ++k) EXPECT_EQ(f.sh[k], sh[k]);
   }
+  EXPECT_GT(followed, 0u);  // both rules were exercised
+  EXPECT_GT(stayed, 0u);
 }
 
 }  // namespace

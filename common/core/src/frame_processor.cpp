@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <numbers>
+
+#include <glm/geometric.hpp>
 #include <string>
 
 namespace ls {
@@ -45,8 +49,14 @@ FrameProcessor::FrameProcessor(const FrameProcessorOptions& options)
   for (std::size_t& n : options_.levels) n = std::min(n, options_.sample.count);
   frame_.levels.resize(options_.levels.size());
   if (options_.weighting == Weighting::Cells) {
-    levelFilters_.assign(options_.levels.size(), TemporalFilter(options_.filter));
+    TemporalFilterOptions lo = options_.filter;
+    lo.perLightPower = true;  // a cell's power must not follow the noise of the frame
+    levelFilters_.assign(options_.levels.size(), TemporalFilter(lo));
     levelRaw_.resize(options_.levels.size());
+    generators_.resize(options_.levels.size());
+    for (std::size_t k = 0; k < options_.levels.size(); ++k) {
+      generators_[k].reserve(options_.levels[k]);
+    }
     for (std::size_t k = 0; k < options_.levels.size(); ++k) {
       levelRaw_[k].reserve(options_.levels[k]);
     }
@@ -63,15 +73,25 @@ const FrameLights& FrameProcessor::process(const PolarMap& map, std::uint64_t ca
   frame_.sampleUs = usSince(t0);
   frame_.mapPower = sampled_.totalRgb;
   frame_.mapLuminance = sampled_.totalLuminance;
-  weightCells(map);
+  const auto t1 = std::chrono::steady_clock::now();
+  if (!sh_ || sh_->width() != map.width || sh_->height() != map.height) {
+    sh_.emplace(map.width, map.height);
+  }
+  sh_->project(map, frame_.sh);
+  const double shUs = usSince(t1);
   ++frames_;
-  filterAndLevel(capture_time_ns);
+  filterWhole(capture_time_ns);
+  const auto t2 = std::chrono::steady_clock::now();
+  weightCells(map);
+  frame_.cellsUs = shUs + usSince(t2);
+  filterLevels(capture_time_ns);
   return frame_;
 }
 
 const FrameLights& FrameProcessor::hold(std::uint64_t capture_time_ns) {
   frame_.sampleUs = 0.0;
-  filterAndLevel(capture_time_ns);
+  filterWhole(capture_time_ns);
+  filterLevels(capture_time_ns);
   return frame_;
 }
 
@@ -80,31 +100,47 @@ void FrameProcessor::reset() {
   for (TemporalFilter& f : levelFilters_) f.reset();
 }
 
-void FrameProcessor::weightCells(const PolarMap& map) {
-  const auto t0 = std::chrono::steady_clock::now();
-  if (!sh_ || sh_->width() != map.width || sh_->height() != map.height) {
-    sh_.emplace(map.width, map.height);
-  }
-  sh_->project(map, frame_.sh);
-  if (options_.weighting == Weighting::Cells) {
-    if (!cells_ || cells_->width() != map.width || cells_->height() != map.height) {
-      cells_.emplace(map.width, map.height, options_.cells);
-    }
-    const std::vector<glm::vec3>& positions = sampled_.lights.direction;
-    for (std::size_t k = 0; k < levelRaw_.size(); ++k) {
-      const std::size_t m = std::min(options_.levels[k], positions.size());
-      cells_->weight(map, std::span(positions).first(m), levelRaw_[k]);
-    }
-  }
-  frame_.cellsUs = usSince(t0);
-}
-
-void FrameProcessor::filterAndLevel(std::uint64_t capture_time_ns) {
+void FrameProcessor::filterWhole(std::uint64_t capture_time_ns) {
   const auto t0 = std::chrono::steady_clock::now();
   frame_.captureTimeNs = capture_time_ns;
   // The filter smooths the power the lights carry, so a steady scene keeps its colours.
   filter_.process(sampled_.lights, sampled_.lights.totalRgb(), capture_time_ns, frame_.lights);
   frame_.filter = filter_.lastFrame();
+  frame_.filterUs = usSince(t0);
+}
+
+void FrameProcessor::weightCells(const PolarMap& map) {
+  if (options_.weighting != Weighting::Cells) return;
+  if (!cells_ || cells_->width() != map.width || cells_->height() != map.height) {
+    cells_.emplace(map.width, map.height, options_.cells);
+  }
+  // Generators: at a start, the sampled positions; then per light the newly sampled position
+  // where it lies within cellFollowDeg of the light's last generator (the sample moves with the
+  // scene), else the light's last unfiltered cell centroid (a Lloyd step: the sample jumped,
+  // as inverse-transform samples in dim regions do with noise, and the light stays put).
+  const float cosFollow =
+      options_.cellFollowDeg >= 180.0
+          ? -2.0f  // always
+          : static_cast<float>(std::cos(std::max(options_.cellFollowDeg, 0.0) * std::numbers::pi / 180.0));
+  const std::vector<glm::vec3>& sampled = sampled_.lights.direction;
+  for (std::size_t k = 0; k < levelRaw_.size(); ++k) {
+    const std::size_t m = std::min(options_.levels[k], sampled.size());
+    std::vector<glm::vec3>& g = generators_[k];
+    const bool start = frame_.filter.historyReset || g.size() != m || levelRaw_[k].size() != m;
+    if (start) {
+      g.assign(sampled.begin(), sampled.begin() + static_cast<std::ptrdiff_t>(m));
+    } else {
+      const std::vector<glm::vec3>& centroid = levelRaw_[k].direction;
+      for (std::size_t i = 0; i < m; ++i) {
+        g[i] = glm::dot(sampled[i], g[i]) >= cosFollow ? sampled[i] : centroid[i];
+      }
+    }
+    cells_->weight(map, g, levelRaw_[k]);
+  }
+}
+
+void FrameProcessor::filterLevels(std::uint64_t capture_time_ns) {
+  const auto t0 = std::chrono::steady_clock::now();
   const std::size_t n = frame_.lights.size();
   if (options_.weighting == Weighting::Cells) {
     for (std::size_t k = 0; k < frame_.levels.size(); ++k) {
@@ -112,7 +148,7 @@ void FrameProcessor::filterAndLevel(std::uint64_t capture_time_ns) {
       levelFilters_[k].process(levelRaw_[k], sampled_.totalRgb, capture_time_ns,
                                frame_.levels[k].lights);
     }
-    frame_.filterUs = usSince(t0);
+    frame_.filterUs += usSince(t0);
     return;
   }
   for (LightLevel& level : frame_.levels) {
@@ -125,7 +161,7 @@ void FrameProcessor::filterAndLevel(std::uint64_t capture_time_ns) {
                               : 0.0f;
     for (std::size_t i = 0; i < m; ++i) out.rgb[i] = frame_.lights.rgb[i] * scale;
   }
-  frame_.filterUs = usSince(t0);
+  frame_.filterUs += usSince(t0);
 }
 
 }  // namespace ls

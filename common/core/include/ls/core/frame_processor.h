@@ -5,7 +5,8 @@
 // this object, so the same map and options give the same lights whichever command computed them.
 //
 // Every frame also gets the SH L2 of its map (FrameLights::sh). With Weighting::Cells each level
-// is cell-integrated (cell_weights.h) and filtered on its own.
+// is cell-integrated (cell_weights.h) and filtered on its own, direction and power of every light
+// (TemporalFilterOptions::perLightPower), so what a node draws is steady on a steady scene.
 //
 // Storage is kept between frames: with Havran or Standard sampling, process() allocates nothing
 // once it has seen one frame (of that map size) (tests/core/frame_processor_test.cpp counts allocations); median cut
@@ -34,11 +35,17 @@ enum class Weighting {
   /// Every light of the progressive list carries Phi_Y / N; level n is the first n lights of the
   /// filtered list with rgb scaled by N / n (the progressive prefix).
   Equal,
-  /// Cell-integrated ("cells"): level n takes the first n positions of the sampled list and
-  /// gives each light the integral of the PolarMap over its spherical Voronoi cell (the map
-  /// cells nearer to it than to any other of the n lights), so every level carries the map's
-  /// power exactly; see cell_weights.h. Levels are not prefixes of each other; each level is
-  /// filtered in time on its own (index k of a level is the same light from frame to frame).
+  /// Cell-integrated ("cells"): level n gives each of n generators the integral of the
+  /// PolarMap over its spherical Voronoi cell (the map cells nearer to it than to any other of
+  /// the n generators), so every level carries the map's power exactly; see cell_weights.h.
+  /// The generators of a start (the first frame, or after the filter's history reset) are the
+  /// first n sampled positions, so one frame gives what `sample` writes. Afterwards light i's
+  /// generator is the new sampled position i where it lies within
+  /// FrameProcessorOptions::cellFollowDeg of light i's last generator (the scene moved it), else
+  /// light i's last unfiltered cell centroid (one Lloyd step: inverse-transform positions in dim
+  /// regions jump with noise, dx = du / pdf, and a light should not follow them). Levels are not
+  /// prefixes of each other; each level is filtered in time on its own, each light's direction
+  /// and rgb (index k of a level is the same light from frame to frame).
   Cells,
 };
 std::string_view weightingName(Weighting w);
@@ -53,6 +60,11 @@ struct FrameProcessorOptions {
   Weighting weighting = Weighting::Cells;
   /// With Weighting::Cells: how cells are assigned and where a light points (cell_weights.h).
   CellWeightOptions cells;
+  /// With Weighting::Cells: a light's generator follows its newly sampled position when that
+  /// moved by at most this angle [deg] since the last frame (see Weighting::Cells; 180: always,
+  /// the positions of every frame's sampling). 5 was chosen on the temporal bench's tuning
+  /// half (apartment, park, studio; noise, rotate, seam-sun): smaller ones lose the moving sun.
+  double cellFollowDeg = 5.0;
   /// Light counts of the complete lists to produce besides the whole list, each in [1, N]
   /// (larger ones are clipped to N). Empty: none.
   std::vector<std::size_t> levels;
@@ -73,9 +85,9 @@ struct FrameLights {
   /// progressive layers are cut from it.
   LightSet lights;
   /// One per FrameProcessorOptions::levels, in that order. Equal: the rescaled prefixes of
-  /// `lights`. Cells: the cell-integrated lights of the first count sampled positions, each
-  /// level filtered in time by its own TemporalFilter (same options), so index k of a level is
-  /// one light from frame to frame.
+  /// `lights`. Cells: the cell-integrated lights of count generators (Weighting::Cells), each
+  /// level filtered in time by its own TemporalFilter (same options, with per-light power), so
+  /// index k of a level is one light from frame to frame and Sum rgb is the filtered map power.
   std::vector<LightLevel> levels;
   /// SH L2 of the frame's upper-hemisphere radiance (lower hemisphere taken as black), real
   /// basis, DESIGN.md order (0,0),(1,-1),(1,0),(1,1),(2,-2),(2,-1),(2,0),(2,1),(2,2):
@@ -103,8 +115,9 @@ class FrameProcessor {
 
   /// Processes one captured map. The result stays valid until the next call.
   const FrameLights& process(const PolarMap& map, std::uint64_t capture_time_ns);
-  /// Repeats the last frame's sampled lights at a later time (a camera holding its picture:
-  /// used to flush the filter's delay at the end of a sequence). Before any frame: an empty set.
+  /// Repeats the last frame's sampled lights (and cell levels) at a later time (a camera
+  /// holding its picture: used to flush the filter's delay at the end of a sequence). Before
+  /// any frame: an empty set.
   const FrameLights& hold(std::uint64_t capture_time_ns);
   /// The last result (empty before the first frame).
   const FrameLights& last() const { return frame_; }
@@ -113,15 +126,18 @@ class FrameProcessor {
 
   const FrameProcessorOptions& options() const { return options_; }
   const TemporalFilter& filter() const { return filter_; }
-  /// The filter's group delay: output at frame t estimates the scene at t - delayFrames().
+  /// The filter's group delay: output at frame t estimates the scene at t - delayFrames(). Cell
+  /// levels have it too: their cells are integrated on the current map and then filtered (the
+  /// temporal bench's "best delay" column checks it).
   double delayFrames() const { return filter_.delayFrames(); }
   double delayMs() const { return filter_.delayMs(); }
   /// The frames processed (process() calls; hold() not counted).
   std::uint64_t frames() const { return frames_; }
 
  private:
-  void filterAndLevel(std::uint64_t capture_time_ns);
+  void filterWhole(std::uint64_t capture_time_ns);
   void weightCells(const PolarMap& map);
+  void filterLevels(std::uint64_t capture_time_ns);
 
   FrameProcessorOptions options_;
   LightSampler sampler_;
@@ -130,6 +146,7 @@ class FrameProcessor {
   std::optional<ShProjector> sh_;           // likewise
   std::vector<TemporalFilter> levelFilters_;  // Cells: one per level
   std::vector<LightSet> levelRaw_;          // Cells: each level's unfiltered lights
+  std::vector<std::vector<glm::vec3>> generators_;  // Cells: each level's cell generators
   SampleResult sampled_;
   FrameLights frame_;
   std::uint64_t frames_ = 0;
