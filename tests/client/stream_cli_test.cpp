@@ -123,7 +123,9 @@ TEST(StreamCli, ServeStreamIsSteadyAndItsStatsComplete) {
   }
   EXPECT_GT(s.value("fps", 0.0), 0.0);
   EXPECT_EQ(s.value("stream_lights", 0), 216);
-  EXPECT_EQ(s.value("layers_subscribed", 0), 4);  // 8, 24, 72, 216
+  // The default: the largest cell level (216 lights, level 3 of 8, 24, 72, 216), no layers.
+  EXPECT_EQ(s.value("layers_subscribed", -1), 0);
+  EXPECT_EQ(s.value("level_subscribed", -1), 3);
   EXPECT_GT(s.value("bytes_per_second", 0.0), 0.0);
   EXPECT_GT(s["frame_ms"].value("median", 0.0), 0.0);
   EXPECT_GE(s["frame_ms"].value("p99", 0.0), s["frame_ms"].value("median", 0.0));

@@ -207,18 +207,24 @@ TEST(FrameProcessor, CellLevelsAreCellWeightedGeneratorsFilteredPerLight) {
     const SampleResult r = sampleLights(map, o.sample);
     // The whole list stays the equal-power progressive one.
     expectSame(f.lights, whole.process(r.lights, r.lights.totalRgb(), time));
+    // The levels' positions: the same sampling of the tempered density.
+    PolarMap tempered;
+    temperMap(map, o.cellSampleExponent, tempered);
+    SampleOptions so = o.sample;
+    so.count = 216;
+    const SampleResult rc = sampleLights(tempered, so);
     ASSERT_EQ(f.levels.size(), 3u);
     for (std::size_t k = 0; k < 3; ++k) {
       const std::size_t n = o.levels[k];
-      // The generators: the sampled positions at the start; then each light's new sampled
+      // The generators: the tempered sampled positions at the start; then each light's new sampled
       // position where it moved by at most cellFollowDeg, else its last cell centroid.
       std::vector<glm::vec3>& g = generators[k];
       if (t == 0) {
-        g.assign(r.lights.direction.begin(), r.lights.direction.begin() + static_cast<long>(n));
+        g.assign(rc.lights.direction.begin(), rc.lights.direction.begin() + static_cast<long>(n));
       } else {
         for (std::size_t i = 0; i < n; ++i) {
-          const bool follow = glm::dot(r.lights.direction[i], g[i]) >= cosFollow;
-          g[i] = follow ? r.lights.direction[i] : raw[k].direction[i];
+          const bool follow = glm::dot(rc.lights.direction[i], g[i]) >= cosFollow;
+          g[i] = follow ? rc.lights.direction[i] : raw[k].direction[i];
           ++(follow ? followed : stayed);
         }
       }

@@ -139,10 +139,13 @@ TEST(ChooseLightCount, CellWeightsSearchTheCellListsAndNeedFewerLights) {
   const PolarMap map = testmaps::sunSky(1.0, 0.6, 0.1, 200.0, 72, 24);
   const LightErrorMeter meter(map, ErrorMetric::Diffuse);
   CellWeighter weighter(map.width, map.height);
+  // The cell list of n by hand: positions sampled from the tempered density (frame_processor.h).
+  PolarMap tempered;
+  temperMap(map, FrameProcessorOptions{}.cellSampleExponent, tempered);
   const auto cellError = [&](std::size_t n) {
     SampleOptions o;
     o.count = n;
-    return meter(weighter.weight(map, sampleLights(map, o).lights.direction));
+    return meter(weighter.weight(map, sampleLights(tempered, o).lights.direction));
   };
   FrameProcessorOptions po;
   po.weighting = Weighting::Cells;

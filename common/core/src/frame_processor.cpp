@@ -44,9 +44,29 @@ const LightSet& singleList(const FrameLights& frame, Weighting weighting) {
   return frame.lights;
 }
 
+namespace {
+
+// The cell levels' sampler: the same method and pattern, as many positions as the largest level.
+SampleOptions cellSampleOptions(const FrameProcessorOptions& o) {
+  SampleOptions s = o.sample;
+  std::size_t largest = 0;
+  for (std::size_t n : o.levels) largest = std::max(largest, std::min(n, o.sample.count));
+  s.count = largest;
+  return s;
+}
+
+}  // namespace
+
 FrameProcessor::FrameProcessor(const FrameProcessorOptions& options)
-    : options_(options), sampler_(options.sample), filter_(options.filter) {
+    : options_(options),
+      sampler_(options.sample),
+      filter_(options.filter),
+      cellSampler_(cellSampleOptions(options)) {
   for (std::size_t& n : options_.levels) n = std::min(n, options_.sample.count);
+  if (!std::isfinite(options_.cellSampleExponent) || options_.cellSampleExponent <= 0.0 ||
+      options_.cellSampleExponent > 1.0) {
+    options_.cellSampleExponent = 1.0;
+  }
   frame_.levels.resize(options_.levels.size());
   if (options_.weighting == Weighting::Cells) {
     TemporalFilterOptions lo = options_.filter;
@@ -122,7 +142,14 @@ void FrameProcessor::weightCells(const PolarMap& map) {
       options_.cellFollowDeg >= 180.0
           ? -2.0f  // always
           : static_cast<float>(std::cos(std::max(options_.cellFollowDeg, 0.0) * std::numbers::pi / 180.0));
-  const std::vector<glm::vec3>& sampled = sampled_.lights.direction;
+  // The positions: under the tempered density (cellSampleExponent), or the whole list's own.
+  const bool tempered = options_.cellSampleExponent != 1.0 && !levelRaw_.empty();
+  if (tempered) {
+    temperMap(map, options_.cellSampleExponent, tempered_);
+    cellSampler_.sample(tempered_, cellSampled_);
+  }
+  const std::vector<glm::vec3>& sampled =
+      tempered ? cellSampled_.lights.direction : sampled_.lights.direction;
   for (std::size_t k = 0; k < levelRaw_.size(); ++k) {
     const std::size_t m = std::min(options_.levels[k], sampled.size());
     std::vector<glm::vec3>& g = generators_[k];

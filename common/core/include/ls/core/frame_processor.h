@@ -38,8 +38,10 @@ enum class Weighting {
   /// Cell-integrated ("cells"): level n gives each of n generators the integral of the
   /// PolarMap over its spherical Voronoi cell (the map cells nearer to it than to any other of
   /// the n generators), so every level carries the map's power exactly; see cell_weights.h.
-  /// The generators of a start (the first frame, or after the filter's history reset) are the
-  /// first n sampled positions, so one frame gives what `sample` writes. Afterwards light i's
+  /// The positions are sampled from the tempered density (FrameProcessorOptions::
+  /// cellSampleExponent), not the equal layers' own. The generators of a start (the first
+  /// frame, or after the filter's history reset) are the first n of them, so one frame gives
+  /// what `sample` writes. Afterwards light i's
   /// generator is the new sampled position i where it lies within
   /// FrameProcessorOptions::cellFollowDeg of light i's last generator (the scene moved it), else
   /// light i's last unfiltered cell centroid (one Lloyd step: inverse-transform positions in dim
@@ -65,6 +67,15 @@ struct FrameProcessorOptions {
   /// the positions of every frame's sampling). 5 was chosen on the temporal bench's tuning
   /// half (apartment, park, studio; noise, rotate, seam-sun): smaller ones lose the moving sun.
   double cellFollowDeg = 5.0;
+  /// With Weighting::Cells: the levels' positions are sampled (same method and pattern) from
+  /// the map with each cell's luminance raised to this power (temperMap in polar_map.h; 1: the
+  /// radiance itself, the equal layers' density). A compact source can give power to only as
+  /// many lights as it has map cells, so under Y^1 most lights of a sunny map crowd onto the
+  /// sun and carry nothing (160 of 256 on park); a flatter density spreads them over the sky
+  /// and the sun still gets the lights its cells can feed. 0.75 ranked first of {1, 0.75, 0.5}
+  /// on the bench's tuning half and second (2 % behind 0.5) on the checking half, at half the
+  /// score of 1 on both (docs/results.md, "Issue 17").
+  double cellSampleExponent = 0.75;
   /// Light counts of the complete lists to produce besides the whole list, each in [1, N]
   /// (larger ones are clipped to N). Empty: none.
   std::vector<std::size_t> levels;
@@ -148,6 +159,9 @@ class FrameProcessor {
   std::vector<LightSet> levelRaw_;          // Cells: each level's unfiltered lights
   std::vector<std::vector<glm::vec3>> generators_;  // Cells: each level's cell generators
   SampleResult sampled_;
+  LightSampler cellSampler_;   // Cells: the levels' positions, from tempered_
+  PolarMap tempered_;          // Cells: the map with luminance^cellSampleExponent
+  SampleResult cellSampled_;
   FrameLights frame_;
   std::uint64_t frames_ = 0;
 };
