@@ -49,6 +49,7 @@ struct BenchOptions {
   /// smaller than a cell is measured against where it really is ("same": --polar).
   std::string referencePolar = "1440x360";
   bool meanDirections = true;     // the maps carry their cells' mean directions (polar_map.h)
+  double cellExponent = FrameProcessorOptions{}.cellSampleExponent;  // cells' sampling density
   std::vector<std::string> only;  // restrict to these map names (bundled or procedural)
   int repeats = 15;
   std::string csvPath;
@@ -263,6 +264,7 @@ void runCoreBench(BenchOptions& o) {
         po.filter.kind = FilterKind::None;
         po.weighting = c.weighting;
         po.cells = cells;
+        po.cellSampleExponent = o.cellExponent;
         po = singleListOptions(po);
         FrameProcessor processor(po);
         Row row;
@@ -506,6 +508,10 @@ void addBenchCommand(CLI::App& app) {
   cmd->add_flag("--no-mean-directions", [o](std::int64_t) { o->meanDirections = false; },
                 "Drop the maps' per-cell mean directions (cells uniform, as before they were "
                 "carried)");
+  cmd->add_option("--cell-exponent", o->cellExponent,
+                  "Cells: the levels' positions sampled from luminance^E (1: the radiance itself)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.05, 1.0));
   cmd->add_option("--only", o->only, "Measure only the maps of these names (bundled or procedural)");
   cmd->add_option("--repeats", o->repeats, "Timed runs per measurement (median reported)")
       ->capture_default_str()
