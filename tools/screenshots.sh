@@ -20,6 +20,6 @@ for map in park studio; do
     || { cat "$tmp/client-$map.log" >&2; exit 1; }
   kill "$serve"; wait "$serve" 2>/dev/null || true
   cp "$tmp/$map/frame-000001.png" "$out/client-$map.png"
-  echo "screenshots.sh: $out/client-$map.png ($(grep -o 'taking [^;]*' "$tmp/client-$map.log" | head -1))"
+  echo "screenshots.sh: $out/client-$map.png ($(grep -o 'taking level [^:]*' "$tmp/client-$map.log" | head -1))"
   port=$((port + 1))
 done

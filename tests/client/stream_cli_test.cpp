@@ -209,7 +209,7 @@ TEST(StreamCli, ServerVanishesAndReturnsWithOtherLight) {
                         std::to_string(n) + " --timeout 30 --out " + out.string() + " --stats " +
                         stats.string(),
                     dir / "vanish-client.log");
-  ASSERT_TRUE(client.waitFor(std::regex("taking [0-9]+ layers"), 20.0)) << client.log();
+  ASSERT_TRUE(client.waitFor(std::regex("taking level [0-9]+"), 20.0)) << client.log();
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   server->stop(SIGKILL);  // vanishes: no goodbye
   ASSERT_TRUE(client.waitFor(std::regex("server silent; keeping the last 216 lights"), 10.0))

@@ -474,20 +474,20 @@ Status ClientApp::Impl::loop() {
       std::optional<net::ClientFrame> frame = stream->poll(wait);
       while (std::optional<std::string> event = stream->takeEvent()) {
         if (announced && !o.quiet) {
-          spdlog::info("{}: {}; taking {} layers", o.connect, *event, stream->layers());
+          spdlog::info("{}: {}; taking {}", o.connect, *event, stream->choiceReason());
         }
       }
       if (!announced && stream->info()) {
         const wire::StreamInfoData& info = *stream->info();
         if (!o.quiet) {
-          spdlog::info("{}: stream '{}' from {} ({} lights in {} layers, {:g} fps); taking {} "
-                       "layers",
+          spdlog::info("{}: stream '{}' from {} ({} lights in {} layers and {} levels, {:g} "
+                       "fps)",
                        o.connect, info.streamId, info.source, info.lightCount,
-                       info.layerBoundaries.size(), info.fps, stream->layers());
+                       info.layerBoundaries.size(), info.levels.size(), info.fps);
         }
         announced = true;
         if (!o.quiet && !stream->choiceReason().empty()) {
-          spdlog::info("{}: {}", o.connect, stream->choiceReason());
+          spdlog::info("{}: taking {}", o.connect, stream->choiceReason());
         }
       }
       if (o.printStats) {
