@@ -119,6 +119,31 @@ BENCHMARK(BM_UnwarpIntoMono16Log12)
     ->Arg(2048)
     ->Unit(benchmark::kMicrosecond);
 
+/// The cost of the cells' mean directions (UnwarpOptions::meanDirections): 1 Mpx Mono16 and
+/// RGB16 into a reused map, with (1) and without (0) them.
+void BM_UnwarpMeanDirections(benchmark::State& state) {
+  const bool rgb = state.range(0) != 0;
+  ls::capture::UnwarpOptions o;
+  o.meanDirections = state.range(1) != 0;
+  const Unwarper u(lensOf(1024), o);
+  const RawFrame f = frameOf(1024, rgb ? PixelFormat::Rgb16 : PixelFormat::Mono16, 12);
+  const Response r = Response::logarithmic(180.0, 1900.0, 12);
+  ls::PolarMap m;
+  for (auto _ : state) {
+    ls::Status s = u.unwarpInto(f, r, m);
+    benchmark::DoNotOptimize(s);
+    benchmark::DoNotOptimize(m.rgb.data());
+  }
+  setCounters(state, 1024, &u);
+}
+BENCHMARK(BM_UnwarpMeanDirections)
+    ->ArgNames({"rgb", "mean_dirs"})
+    ->Args({0, 0})
+    ->Args({0, 1})
+    ->Args({1, 0})
+    ->Args({1, 1})
+    ->Unit(benchmark::kMicrosecond);
+
 /// Other formats at 1 Mpx: Bayer 12-bit (per-phase sums), RGB8 (three codes per pixel).
 void BM_UnwarpBayerRG16(benchmark::State& state) {
   const Unwarper& u = unwarperOf(1024);
