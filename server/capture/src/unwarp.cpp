@@ -130,6 +130,21 @@ struct RgbImage {
   }
 };
 
+/// The weight of a pixel in its cell's mean direction: an RGB pixel's luminance, a mono or
+/// Bayer pixel's radiance (negative counts as 0).
+template <class Load>
+auto rgbLuminance(const Load& load) {
+  return [&load](std::uint32_t p) {
+    float v[3];
+    load(p, v);
+    return std::max(static_cast<float>(luminance(v[0], v[1], v[2])), 0.0f);
+  };
+}
+template <class Load>
+auto monoLuminance(const Load& load) {
+  return [&load](std::uint32_t p) { return std::max(load(p), 0.0f); };
+}
+
 // --- The streaming kernels ----------------------------------------------------------------------
 // kBanks accumulator banks, entries dealt round-robin: consecutive entries of one cell do not
 // wait on each other's read-modify-write through memory. Both paths (Image and RawFrame) run
@@ -684,13 +699,7 @@ PolarMap Unwarper::unwarp(const Image& radiance) const {
   }
   const RgbImage load{radiance.rgb.data()};
   runRgb(load, out);
-  runMeanDirections(
-      [&load](std::uint32_t p) {
-        float v[3];
-        load(p, v);
-        return std::max(static_cast<float>(luminance(v[0], v[1], v[2])), 0.0f);
-      },
-      out);
+  runMeanDirections(rgbLuminance(load), out);
   return out;
 }
 
@@ -727,6 +736,15 @@ Status Unwarper::unwarpInto(const RawFrame& frame, const Response& response, Pol
   const int containerBits = 8 * bytesPerPixel(f) / channelCount(f);
   const float* table = identity || !integer ? nullptr : lutForCodes(lut, containerBits);
   const bool bayer = bayerSites(f).has_value();
+  // One dispatch per frame: the load runs the radiance pass, then the mean directions' pass.
+  const auto mono = [&](const auto& load) {
+    runMono(load, bayer, f, out);
+    runMeanDirections(monoLuminance(load), out);
+  };
+  const auto rgb = [&](const auto& load) {
+    runRgb(load, out);
+    runMeanDirections(rgbLuminance(load), out);
+  };
   switch (f) {
     case PixelFormat::Mono8:
     case PixelFormat::BayerRG8:
@@ -734,9 +752,9 @@ Status Unwarper::unwarpInto(const RawFrame& frame, const Response& response, Pol
     case PixelFormat::BayerGB8:
     case PixelFormat::BayerBG8:
       if (identity) {
-        runMono(MonoIdentity<false>{data}, bayer, f, out);
+        mono(MonoIdentity<false>{data});
       } else {
-        runMono(MonoLut<false>{data, table}, bayer, f, out);
+        mono(MonoLut<false>{data, table});
       }
       break;
     case PixelFormat::Mono16:
@@ -745,84 +763,28 @@ Status Unwarper::unwarpInto(const RawFrame& frame, const Response& response, Pol
     case PixelFormat::BayerGB16:
     case PixelFormat::BayerBG16:
       if (identity) {
-        runMono(MonoIdentity<true>{data}, bayer, f, out);
+        mono(MonoIdentity<true>{data});
       } else {
-        runMono(MonoLut<true>{data, table}, bayer, f, out);
+        mono(MonoLut<true>{data, table});
       }
       break;
     case PixelFormat::Rgb8:
       if (identity) {
-        runRgb(RgbIdentity<false>{data}, out);
+        rgb(RgbIdentity<false>{data});
       } else {
-        runRgb(RgbLut<false>{data, table}, out);
+        rgb(RgbLut<false>{data, table});
       }
       break;
     case PixelFormat::Rgb16:
       if (identity) {
-        runRgb(RgbIdentity<true>{data}, out);
+        rgb(RgbIdentity<true>{data});
       } else {
-        runRgb(RgbLut<true>{data, table}, out);
+        rgb(RgbLut<true>{data, table});
       }
       break;
-    case PixelFormat::RgbFloat: runRgb(RgbFloatBytes{data}, out); break;
+    case PixelFormat::RgbFloat: rgb(RgbFloatBytes{data}); break;
   }
-  meanDirectionsFor(f, data, table, identity, out);
   return {};
-}
-
-void Unwarper::meanDirectionsFor(PixelFormat f, const std::uint8_t* data, const float* table,
-                                 bool identity, PolarMap& out) const {
-  const auto rgbY = [&out, this](const auto& load) {
-    runMeanDirections(
-        [&load](std::uint32_t p) {
-          float v[3];
-          load(p, v);
-          return std::max(static_cast<float>(luminance(v[0], v[1], v[2])), 0.0f);
-        },
-        out);
-  };
-  const auto monoY = [&out, this](const auto& load) {
-    runMeanDirections([&load](std::uint32_t p) { return std::max(load(p), 0.0f); }, out);
-  };
-  switch (f) {
-    case PixelFormat::Mono8:
-    case PixelFormat::BayerRG8:
-    case PixelFormat::BayerGR8:
-    case PixelFormat::BayerGB8:
-    case PixelFormat::BayerBG8:
-      if (identity) {
-        monoY(MonoIdentity<false>{data});
-      } else {
-        monoY(MonoLut<false>{data, table});
-      }
-      break;
-    case PixelFormat::Mono16:
-    case PixelFormat::BayerRG16:
-    case PixelFormat::BayerGR16:
-    case PixelFormat::BayerGB16:
-    case PixelFormat::BayerBG16:
-      if (identity) {
-        monoY(MonoIdentity<true>{data});
-      } else {
-        monoY(MonoLut<true>{data, table});
-      }
-      break;
-    case PixelFormat::Rgb8:
-      if (identity) {
-        rgbY(RgbIdentity<false>{data});
-      } else {
-        rgbY(RgbLut<false>{data, table});
-      }
-      break;
-    case PixelFormat::Rgb16:
-      if (identity) {
-        rgbY(RgbIdentity<true>{data});
-      } else {
-        rgbY(RgbLut<true>{data, table});
-      }
-      break;
-    case PixelFormat::RgbFloat: rgbY(RgbFloatBytes{data}); break;
-  }
 }
 
 

@@ -119,8 +119,6 @@ class Unwarper {
   bool meanDirections_ = true;
   template <class YLoad>
   void runMeanDirections(const YLoad& y, PolarMap& out) const;
-  void meanDirectionsFor(PixelFormat f, const std::uint8_t* data, const float* table,
-                         bool identity, PolarMap& out) const;
   std::uint32_t firstPixel_ = 0;
   int cellBits_ = 0;               ///< 2^cellBits_ >= cells
   std::vector<float> cellWeight_;  ///< sum of weights per cell
