@@ -32,25 +32,45 @@ std::vector<glm::vec3> positions(std::size_t n) {
   return ls::sampleLights(parkMap(), o).lights.direction;
 }
 
-void BM_CellWeights(benchmark::State& state, int subdivision) {
+// One level's search and sums on a map already read (setMap): what each level costs per frame.
+void BM_CellWeights(benchmark::State& state, int subdivision, ls::CellSearch search) {
   const std::size_t n = static_cast<std::size_t>(state.range(0));
   const std::vector<glm::vec3> dirs = positions(n);
-  ls::CellWeighter w(360, 90, {ls::CellDirection::Centroid, subdivision});
+  ls::CellWeighter w(360, 90, {ls::CellDirection::Centroid, subdivision, search});
   ls::LightSet out;
-  w.weight(parkMap(), dirs, out);
+  w.setMap(parkMap());
+  w.weight(dirs, out);
   for (auto _ : state) {
-    w.weight(parkMap(), dirs, out);
+    w.weight(dirs, out);
     benchmark::DoNotOptimize(out.rgb.data());
   }
   const ls::IrradianceReference ref(parkMap());
   state.counters["dots"] = static_cast<double>(w.lastDotProducts());
+  state.counters["candidates"] = static_cast<double>(w.lastCandidates());
   state.counters["diffuse"] = ls::diffuseError(out, ref, ls::referenceNormals());
 }
-BENCHMARK_CAPTURE(BM_CellWeights, whole, 1)
+BENCHMARK_CAPTURE(BM_CellWeights, whole, 1, ls::CellSearch::Bisector)
     ->Arg(8)->Arg(24)->Arg(72)->Arg(216)->Arg(648)->Arg(1944)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_CellWeights, split3, 3)->Arg(72)->Arg(1944)->Unit(benchmark::kMicrosecond);
+// The candidate searches tried (the same cells; cell_weights_test checks they agree).
+BENCHMARK_CAPTURE(BM_CellWeights, triangle, 1, ls::CellSearch::Triangle)
+    ->Arg(8)->Arg(72)->Arg(1944)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_CellWeights, brute, 1, ls::CellSearch::Brute)
+    ->Arg(8)->Arg(72)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_CellWeights, split3, 3, ls::CellSearch::Bisector)
+    ->Arg(72)->Arg(1944)->Unit(benchmark::kMicrosecond);
 
-// Every level of one frame: what FrameProcessor does with Weighting::Cells.
+// Reading a frame's map (once per frame, shared by every level).
+void BM_CellMap(benchmark::State& state) {
+  ls::CellWeighter w(360, 90);
+  for (auto _ : state) {
+    w.setMap(parkMap());
+    benchmark::DoNotOptimize(w.mapPower());
+  }
+}
+BENCHMARK(BM_CellMap)->Unit(benchmark::kMicrosecond);
+
+// Every level of one frame: what FrameProcessor does with Weighting::Cells (one setMap, then
+// the levels 8 ... 1944).
 void BM_CellWeightsAllLevels(benchmark::State& state) {
   const std::vector<glm::vec3> dirs = positions(1944);
   const std::vector<std::size_t> levels = {8, 24, 72, 216, 648, 1944};
@@ -59,8 +79,9 @@ void BM_CellWeightsAllLevels(benchmark::State& state) {
   for (std::size_t k = 0; k < levels.size(); ++k)
     w.weight(parkMap(), std::span(dirs).first(levels[k]), out[k]);
   for (auto _ : state) {
+    w.setMap(parkMap());
     for (std::size_t k = 0; k < levels.size(); ++k) {
-      w.weight(parkMap(), std::span(dirs).first(levels[k]), out[k]);
+      w.weight(std::span(dirs).first(levels[k]), out[k]);
       benchmark::DoNotOptimize(out[k].rgb.data());
     }
   }

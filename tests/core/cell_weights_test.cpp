@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <span>
 #include <vector>
 
 #include <glm/geometric.hpp>
@@ -161,6 +162,53 @@ TEST(CellWeights, EqualsTheBruteForceCellIntegral) {
       }
     }
   }
+}
+
+// The three searches (cell_weights.h: CellSearch) must give the brute force's cells exactly,
+// also with many lights crowded on a sun, duplicates, and lights below the horizon.
+TEST(CellWeights, EverySearchGivesTheBruteForceCellsWithManyLights) {
+  const PolarMap map = testmaps::sunSky(1.0, 0.5, 0.04, 1e5, 120, 30);
+  std::vector<glm::vec3> dirs = sampledDirections(map, 700);   // most of them on the sun
+  const std::vector<glm::vec3> spread = randomDirections(300, 41);
+  dirs.insert(dirs.end(), spread.begin(), spread.end());
+  dirs.push_back(dirs[5]);                                       // an exact duplicate
+  const std::vector<glm::vec3> below = randomDirections(20, 43, false);
+  dirs.insert(dirs.end(), below.begin(), below.end());
+  const Brute b = bruteForce(map, dirs, 1);
+  for (CellSearch search : {CellSearch::Bisector, CellSearch::Triangle, CellSearch::Brute}) {
+    CellWeighter w(map.width, map.height, {CellDirection::Centroid, 1, search});
+    const LightSet lights = w.weight(map, dirs);
+    ASSERT_EQ(w.labels().size(), b.labels.size());
+    std::size_t differ = 0;
+    for (std::size_t c = 0; c < b.labels.size(); ++c) differ += w.labels()[c] != b.labels[c];
+    EXPECT_EQ(differ, 0u) << cellSearchName(search);
+    const double total = luminance(mapTotalRgb(map).x, mapTotalRgb(map).y, mapTotalRgb(map).z);
+    for (std::size_t k = 0; k < dirs.size(); ++k)
+      for (int c = 0; c < 3; ++c) EXPECT_NEAR(w.power()[k][c], b.power[k][c], 1e-12 * total);
+  }
+  EXPECT_EQ(parseCellSearch("triangle"), CellSearch::Triangle);
+  EXPECT_FALSE(parseCellSearch("x").has_value());
+}
+
+// A frame's map is read once (setMap) for all its levels: each level equals weighing it on its
+// own, to the bit, and so do the labels.
+TEST(CellWeights, OneMapForManyLevelsEqualsEachLevelAlone) {
+  const PolarMap map = testmaps::sunSky(2.5, 0.9, 0.08, 3e3);
+  const std::vector<glm::vec3> dirs = sampledDirections(map, 648);
+  CellWeighter shared(map.width, map.height);
+  shared.setMap(map);
+  for (std::size_t n : {std::size_t{8}, std::size_t{72}, std::size_t{648}}) {
+    LightSet a;
+    shared.weight(std::span(dirs).first(n), a);
+    const std::vector<std::uint32_t> labels(shared.labels().begin(), shared.labels().end());
+    CellWeighter alone(map.width, map.height);
+    const LightSet b = alone.weight(map, std::span(dirs).first(n));
+    EXPECT_EQ(a.rgb, b.rgb) << n;
+    EXPECT_EQ(a.direction, b.direction) << n;
+    EXPECT_TRUE(std::equal(labels.begin(), labels.end(), alone.labels().begin())) << n;
+  }
+  const glm::dvec3 total = mapTotalRgb(map);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(shared.mapPower()[c], total[c], 1e-12 * total[c]);
 }
 
 TEST(CellWeights, UniformMapGivesEachLightItsCellSolidAngle) {

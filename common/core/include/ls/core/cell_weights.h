@@ -8,11 +8,17 @@
 // cell's radiance and its own exact solid angle) goes wholly to the light nearest its centre
 // (largest dot product; ties to the lower index). The search is exact and hierarchical: the map
 // is cut into a fixed tree of (theta, phi) blocks, each with a bounding cap (centre t, angular
-// radius rho); a light can be nearest to a point of a block only if its angle to t is at most
-// delta + 2 rho, delta the angle from t to the nearest candidate, so a block keeps only those
-// candidates, a block left with one candidate is given to it whole, and small blocks compare
-// their cells with the few candidates left. The tree and every per-cell factor depend only on the
-// map size and are built once per CellWeighter.
+// radius rho). A block keeps, of its parent's candidates, those that can be nearest to some point
+// of its cap: with b the candidate nearest to t, light k survives only if (triangle bound) its
+// angle to t is at most angle(b, t) + 2 rho and (CellSearch::Bisector, the default) the half-space
+// where k beats b, (d_k - d_b) . p > 0, meets the cap: (d_k - d_b) . t > -|d_k - d_b| sin rho. A
+// block left with one candidate is given to it whole (its power is the block's sum, kept per
+// frame), and small blocks compare their cells with the few candidates left.
+//
+// Per frame (setMap): the map is read once into the tree's leaf order (each cell's power L omega
+// and luminance moment) and every block's sums are formed, so the lights of any number of
+// levels on one map cost only their searches. The tree and every per-cell factor depend only on
+// the map size and are built once per CellWeighter.
 //
 // Power: per light, Sum over its cells of L * solid angle, accumulated in double, so
 // Sum_k power_k equals the map's integral of L (radiance that is negative or not finite counts as
@@ -47,11 +53,21 @@ enum class CellDirection {
 std::string_view cellDirectionName(CellDirection d);  ///< "centroid", "sampled"
 std::optional<CellDirection> parseCellDirection(std::string_view name);
 
+/// How a block's candidates are pruned (every choice gives the same cells; they differ in time).
+enum class CellSearch {
+  Bisector,  ///< the triangle bound, then each candidate's bisector with the best against the cap
+  Triangle,  ///< the triangle bound alone: angle(k, t) <= angle(b, t) + 2 rho
+  Brute,     ///< no pruning: every cell against every light (the reference)
+};
+std::string_view cellSearchName(CellSearch s);  ///< "bisector", "triangle", "brute"
+std::optional<CellSearch> parseCellSearch(std::string_view name);
+
 struct CellWeightOptions {
   CellDirection direction = CellDirection::Centroid;
   /// Each map cell is split into s x s sub-cells assigned on their own (1: whole cells; clamped
   /// to [1, 8]).
   int subdivision = 1;
+  CellSearch search = CellSearch::Bisector;
 };
 
 class CellWeighter {
@@ -60,18 +76,31 @@ class CellWeighter {
   /// lights of zero power).
   CellWeighter(int width, int height, const CellWeightOptions& options = {});
 
-  /// The cell-integrated lights of `directions` (unit vectors, any hemisphere) on `map` (of the
-  /// weighter's size; another size gives zero power) into `out` (n lights, storage reused:
-  /// nothing is allocated once the largest n has been seen).
+  /// Reads `map` (of the weighter's size; another size gives lights of zero power) for the
+  /// following weight(directions, out) calls: one pass over its cells and the block sums.
+  /// Nothing is allocated after the first call.
+  void setMap(const PolarMap& map);
+  /// The cell-integrated lights of `directions` (unit vectors, any hemisphere) on the map of the
+  /// last setMap (none yet: zero power) into `out` (n lights, storage reused: nothing is
+  /// allocated once the largest n has been seen).
+  void weight(std::span<const glm::vec3> directions, LightSet& out);
+  /// setMap(map), then weight(directions, out).
   void weight(const PolarMap& map, std::span<const glm::vec3> directions, LightSet& out);
   LightSet weight(const PolarMap& map, std::span<const glm::vec3> directions);
 
+  /// The integral of L over the map of the last setMap (non-finite and negative radiance as 0),
+  /// in double: what every call's Sum power() equals to double rounding.
+  const glm::dvec3& mapPower() const { return mapPower_; }
   /// The last call's power per light, in double (Sum = the map's integral of L).
   std::span<const glm::dvec3> power() const { return power_; }
-  /// The last call's light index of every (sub-)cell, row-major on the (W s) x (H s) grid.
-  std::span<const std::uint32_t> labels() const { return labels_; }
+  /// The last call's light index of every (sub-)cell, row-major on the (W s) x (H s) grid
+  /// (formed on the first request after a call).
+  std::span<const std::uint32_t> labels() const;
   /// Dot products evaluated by the last call's search (for the benchmark).
   std::size_t lastDotProducts() const { return dots_; }
+  /// Candidates the last call's blocks received from their parents, summed over the blocks
+  /// searched (the search's work; a perfect pruning approaches the cells' own count).
+  std::size_t lastCandidates() const { return candidates_; }
 
   const CellWeightOptions& options() const { return options_; }
   int width() const { return width_; }
@@ -79,34 +108,74 @@ class CellWeighter {
 
  private:
   struct Node {
-    int i0, i1, j0, j1;     // fine rows [i0, i1), columns [j0, j1)
-    glm::dvec3 centre;      // bounding cap centre
-    double rho;             // bounding cap angular radius (>= pi: no pruning)
+    int i0, i1, j0, j1;         // fine rows [i0, i1), columns [j0, j1)
+    std::uint32_t begin, end;   // its cells in leaf order
+    glm::dvec3 centre;          // bounding cap centre
+    double rho;                 // bounding cap angular radius (>= pi: no pruning)
+    double cos2Rho, sin2Rho, sinRho;
     int left = -1, right = -1;  // children; -1: a leaf
   };
   int build(int i0, int i1, int j0, int j1, std::size_t depth);
+  struct Candidates;
+  std::size_t prune(const Node& node, const Candidates& in, std::size_t count, Candidates& out);
   void search(int node, std::size_t depth, std::size_t count);
+  void assignBlock(const Node& node, std::uint32_t light);
+  // The cells of a leaf against its candidates.
+  void assignCells(const Node& node, const Candidates& candidates, std::size_t count);
 
   CellWeightOptions options_;
   int width_ = 0, height_ = 0;  // map size
   int fw_ = 0, fh_ = 0;         // fine grid
   std::vector<Node> nodes_;
-  std::size_t depth_ = 0;           // the tree's depth
-  std::vector<glm::dvec3> centre_;  // fine cell centres
-  std::vector<double> rowOmega_;    // fine row solid angle (one cell)
-  std::vector<double> rowSin2_;     // per fine row: integral of sin^2 theta d theta
-  std::vector<double> rowCosSin_;   // per fine row: integral of cos theta sin theta d theta
-  std::vector<double> colCos_, colSin_;  // per fine column: integrals of cos phi, sin phi
-  double colWidth_ = 0.0;                // per fine column: d phi
+  std::size_t depth_ = 0;                 // the tree's depth
+  std::vector<std::uint32_t> order_;      // leaf-order position -> row-major fine cell
+  std::vector<std::uint32_t> position_;   // row-major fine cell -> leaf-order position
+  std::vector<double> cx_, cy_, cz_;      // fine cell centres, leaf order
+  std::vector<float> fx_, fy_, fz_;       // the same in float (padded by one leaf)
+  std::vector<std::uint32_t> source_;     // leaf order: the map cell's offset in rgb / meanDirection
+  std::vector<double> omega_;             // leaf order: the (sub-)cell's solid angle
+  std::vector<glm::dvec3> analyticMoment_;  // leaf order: the integral of w dw over it
+  std::vector<double> rowOmega_;          // fine row solid angle (one cell)
+  std::vector<glm::dvec3> rowMoment_;     // per fine row: (sin2, sin2, cos sin) integrals
+  std::vector<double> colCos_, colSin_;   // per fine column: integrals of cos phi, sin phi
+  double colWidth_ = 0.0;                 // per fine column: d phi
+
+  // Per map (setMap), leaf order.
+  bool usable_ = false;
+  std::vector<glm::dvec3> cellPower_;   // L omega
+  std::vector<glm::dvec3> cellMoment_;  // Y omega m (or Y times the integral of w dw)
+  std::vector<glm::dvec3> nodePower_, nodeMoment_;  // per block: the sums over its cells
+  glm::dvec3 mapPower_{0.0};
 
   // Per call.
   std::vector<glm::dvec3> dir_;             // light directions (double, normalised)
-  std::vector<std::vector<std::uint32_t>> cand_;  // candidate lists per depth
-  std::vector<double> dot_;                 // scratch dot products
-  std::vector<std::uint32_t> labels_;
+  // Candidate lists per depth: light index and its direction in float (contiguous, so a
+  // block's dot products are one vector loop).
+  struct Candidates {
+    std::vector<std::uint32_t> index;
+    std::vector<float> x, y, z;
+    void reserve(std::size_t n) {
+      if (index.size() < n) {
+        index.resize(n);
+        x.resize(n);
+        y.resize(n);
+        z.resize(n);
+      }
+    }
+  };
+  std::vector<Candidates> cand_;
+  std::vector<float> dot_, dotB_;           // scratch: dot with the block centre, with the best
+  std::vector<std::uint32_t> cellLabel_;    // leaf order (cells of the leaves searched)
+  struct Run {
+    std::uint32_t begin, end, light;
+  };
+  std::vector<Run> runs_;                   // blocks given whole to one light
+  mutable std::vector<std::uint32_t> labels_;  // row-major, formed by labels()
+  mutable bool labelsCurrent_ = false;
   std::vector<glm::dvec3> power_;
   std::vector<glm::dvec3> moment_;          // Sum Y * integral of w dw
   std::size_t dots_ = 0;
+  std::size_t candidates_ = 0;
 };
 
 }  // namespace ls
