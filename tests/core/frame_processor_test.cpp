@@ -243,5 +243,42 @@ TEST(FrameProcessor, CellLevelsAreCellWeightedGeneratorsFilteredPerLight) {
   EXPECT_GT(stayed, 0u);
 }
 
+// Work only for what is taken (issue 18): the levels not demanded are not computed, the others
+// are exactly what a processor computing everything gives, and a level taken again starts as
+// at a first frame.
+TEST(FrameProcessor, ComputesOnlyTheDemandedLevels) {
+  FrameProcessorOptions o;
+  o.sample.count = 216;
+  o.levels = {8, 24, 72, 216};
+  o.weighting = Weighting::Cells;
+  FrameProcessor all(o), some(o);
+  const bool only72[] = {false, false, true, false};
+  some.setDemand(false, only72);
+  for (int f = 0; f < 6; ++f) {
+    const PolarMap map = testmaps::sunSky(1.0 + 0.01 * f, 0.6, 0.05, 5e3);
+    const FrameLights& a = all.process(map, 1000u * static_cast<std::uint64_t>(f));
+    const FrameLights& b = some.process(map, 1000u * static_cast<std::uint64_t>(f));
+    EXPECT_TRUE(a.lightsComputed);
+    EXPECT_FALSE(b.lightsComputed);
+    for (std::size_t k = 0; k < o.levels.size(); ++k) EXPECT_EQ(b.levels[k].computed, only72[k]);
+    EXPECT_EQ(b.levels[2].lights.rgb, a.levels[2].lights.rgb) << f;
+    EXPECT_EQ(b.levels[2].lights.direction, a.levels[2].lights.direction) << f;
+    EXPECT_EQ(b.sh, a.sh);
+  }
+  // Level 8 taken from frame 6 on starts afresh: its lights are a new processor's first frame.
+  const PolarMap map = testmaps::sunSky(1.2, 0.6, 0.05, 5e3);
+  const bool with8[] = {true, false, true, false};
+  some.setDemand(false, with8);
+  const FrameLights& b = some.process(map, 6000u);
+  FrameProcessor fresh(o);
+  const FrameLights& c = fresh.process(map, 6000u);
+  ASSERT_TRUE(b.levels[0].computed);
+  EXPECT_EQ(b.levels[0].lights.rgb, c.levels[0].lights.rgb);
+  EXPECT_EQ(b.levels[0].lights.direction, c.levels[0].lights.direction);
+  // The power every level carries is the map's, whichever lists are computed.
+  const glm::dvec3 sum = b.levels[0].lights.totalRgb();
+  for (int ch = 0; ch < 3; ++ch) EXPECT_NEAR(sum[ch], c.mapPower[ch], 1e-5 * c.mapPower[ch]);
+}
+
 }  // namespace
 }  // namespace ls

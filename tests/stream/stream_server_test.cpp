@@ -194,6 +194,59 @@ TEST(StreamServer, CountsTheFramesWithASingleChannelHotRegionInStats) {
   EXPECT_EQ(counts, (std::vector<std::uint64_t>{1, 2, 3, 4}));
 }
 
+// Work only for what is taken: with one subscriber on level 2 (72 lights) alone, the server
+// computes that level and nothing else, says so in Stats, and publishes no other list.
+TEST(StreamServer, ComputesOnlyWhatSubscribersTake) {
+  net::Context context;
+  auto bound = net::Publisher::bind(context, "inproc://stream-server-demand");
+  ASSERT_TRUE(bound.ok()) << bound.error();
+  net::Publisher& pub = *bound.value();
+  auto connected = net::Subscriber::connect(context, pub.endpoint());
+  ASSERT_TRUE(connected.ok()) << connected.error();
+  net::Subscriber& sub = *connected.value();
+  ASSERT_TRUE(sub.subscribe(wire::topicForLevel("cam", 2)).ok());
+  ASSERT_TRUE(sub.subscribe(wire::topicForStats("cam")).ok());
+  for (int k = 0; k < 200 && pub.stats().subscriptions < 2; ++k) pub.pump(10ms);
+  ASSERT_EQ(pub.stats().subscriptions, 2u);
+  EXPECT_TRUE(pub.wants(wire::topicForLevel("cam", 2)));
+  EXPECT_FALSE(pub.wants(wire::topicForLevel("cam", 1)));
+  EXPECT_FALSE(pub.wants(wire::topicForLayer("cam", 0)));
+
+  capture::CapturePipeline pipeline = openSynth("");
+  StreamServerOptions o = serverOptions(4);
+  o.processing.weighting = Weighting::Cells;
+  o.publishLayers = true;
+  o.publishLevels = true;
+  o.statsInterval = 0ms;
+  StreamServer server(pipeline, pub, o, [&pub](std::chrono::milliseconds w) { pub.pump(w); });
+  std::atomic<bool> stop{false};
+  ASSERT_TRUE(server.run(stop).ok());
+  int levels = 0, stats = 0;
+  while (std::optional<net::Message> m = sub.receive(200ms)) {
+    const wire::TopicParts parts = wire::parseTopic(m->topic);
+    if (parts.kind == wire::TopicKind::kLevel) {
+      EXPECT_EQ(parts.level, 2);
+      ++levels;
+    }
+    if (parts.kind == wire::TopicKind::kStats) {
+      ++stats;
+      Result<wire::StatsData> st = wire::decodeStats(m->payload);
+      ASSERT_TRUE(st.ok()) << st.error();
+      EXPECT_TRUE(st->demandReported);
+      EXPECT_FALSE(st->layersComputed);
+      EXPECT_EQ(st->levelsComputed, (std::vector<std::uint32_t>{72}));
+    }
+  }
+  EXPECT_EQ(levels, 4);
+  EXPECT_EQ(stats, 4);
+  // Nothing else was published: the publisher's per-topic counters hold no layer, no other level.
+  for (const auto& [topic, counters] : pub.sentPerTopic()) {
+    const wire::TopicParts parts = wire::parseTopic(topic);
+    EXPECT_NE(parts.kind, wire::TopicKind::kLayer) << topic;
+    if (parts.kind == wire::TopicKind::kLevel) EXPECT_EQ(parts.level, 2) << topic;
+  }
+}
+
 // `serve --weights cells`: every level of the shared FrameProcessor's cell-weighted, per-level
 // filtered lists, on its own topic, and a "cells" stage in Stats; `both` adds the layers.
 TEST(StreamServer, WritesTheCellLevelsOfTheSharedFrameProcessor) {
@@ -208,7 +261,8 @@ TEST(StreamServer, WritesTheCellLevelsOfTheSharedFrameProcessor) {
     o.statsInterval = 0ms;
     StreamServer server(served, sink, o);
     std::atomic<bool> stop{false};
-    ASSERT_TRUE(server.run(stop).ok());
+    const auto ran = server.run(stop);
+    ASSERT_TRUE(ran.ok()) << ran.error();
 
     capture::CapturePipeline direct = openSynth("rotate");
     FrameProcessorOptions po = o.processing;

@@ -399,7 +399,7 @@ TEST(WireStats, SingleChannelFramesRoundTripAndAnOlderMessageReadsZero) {
   const std::string bytes = encodeStats(s);
   pb::Stats msg;
   ASSERT_TRUE(msg.ParseFromString(bytes));
-  EXPECT_EQ(msg.schema_minor(), 3u);
+  EXPECT_EQ(msg.schema_minor(), kSchemaMinor);
   EXPECT_EQ(msg.single_channel_frames(), 17u);
   Result<StatsData> d = decodeStats(bytesOf(bytes));
   ASSERT_TRUE(d.ok()) << d.error();
@@ -417,6 +417,36 @@ TEST(WireStats, SingleChannelFramesRoundTripAndAnOlderMessageReadsZero) {
   EXPECT_EQ(o->singleChannelFrames, 0u);
   EXPECT_EQ(o->framesPublished, 5u);
   EXPECT_EQ(describeStats(o.value()).find("single-channel"), std::string::npos) << describeStats(o.value());
+}
+
+// Schema 1.4: Stats says which lists the last frame computed; a 1.3 message says nothing.
+TEST(WireStats, ComputedListsRoundTripAndAnOlderMessageSaysNothing) {
+  StatsData s;
+  s.streamId = "cam";
+  s.demandReported = true;
+  s.layersComputed = false;
+  s.levelsComputed = {8, 72};
+  Result<StatsData> d = decodeStats(bytesOf(encodeStats(s)));
+  ASSERT_TRUE(d.ok()) << d.error();
+  EXPECT_TRUE(d->demandReported);
+  EXPECT_FALSE(d->layersComputed);
+  EXPECT_EQ(d->levelsComputed, (std::vector<std::uint32_t>{8, 72}));
+  EXPECT_NE(describeStats(d.value()).find("computed: levels 8 72"), std::string::npos)
+      << describeStats(d.value());
+  s.levelsComputed.clear();
+  EXPECT_NE(describeStats(s).find("computed: nothing"), std::string::npos);
+  pb::Stats old;
+  old.set_schema_major(1);
+  old.set_schema_minor(3);
+  old.set_stream_id("cam");
+  Result<StatsData> o = decodeStats(bytesOf(old.SerializeAsString()));
+  ASSERT_TRUE(o.ok()) << o.error();
+  EXPECT_FALSE(o->demandReported);
+  EXPECT_EQ(describeStats(o.value()).find("computed"), std::string::npos);
+  // A hostile count is refused.
+  pb::Stats many = old;
+  for (int k = 0; k < 100; ++k) many.add_levels_computed(8);
+  EXPECT_FALSE(decodeStats(bytesOf(many.SerializeAsString())).ok());
 }
 
 TEST(WireDecode, RejectsWrongCounts) {

@@ -68,6 +68,7 @@ FrameProcessor::FrameProcessor(const FrameProcessorOptions& options)
     options_.cellSampleExponent = 1.0;
   }
   frame_.levels.resize(options_.levels.size());
+  wantLevel_.assign(options_.levels.size(), 1);
   if (options_.weighting == Weighting::Cells) {
     TemporalFilterOptions lo = options_.filter;
     lo.perLightPower = true;  // a cell's power must not follow the noise of the frame
@@ -87,20 +88,45 @@ FrameProcessor::FrameProcessor(const FrameProcessorOptions& options)
   }
 }
 
+void FrameProcessor::setDemand(bool lights, std::span<const bool> levels) {
+  wantLights_ = lights;
+  for (std::size_t k = 0; k < wantLevel_.size(); ++k)
+    wantLevel_[k] = k < levels.size() ? static_cast<char>(levels[k]) : 1;
+}
+
 const FrameLights& FrameProcessor::process(const PolarMap& map, std::uint64_t capture_time_ns) {
-  const auto t0 = std::chrono::steady_clock::now();
-  sampler_.sample(map, sampled_);
-  frame_.sampleUs = usSince(t0);
-  frame_.mapPower = sampled_.totalRgb;
-  frame_.mapLuminance = sampled_.totalLuminance;
-  const auto t1 = std::chrono::steady_clock::now();
-  if (!sh_ || sh_->width() != map.width || sh_->height() != map.height) {
-    sh_.emplace(map.width, map.height);
+  const bool cells = options_.weighting == Weighting::Cells;
+  bool anyLevel = false;
+  for (std::size_t k = 0; k < frame_.levels.size(); ++k) {
+    frame_.levels[k].computed = wantLevel_[k] != 0;
+    anyLevel = anyLevel || frame_.levels[k].computed;
   }
-  sh_->project(map, frame_.sh);
+  // Equal levels are prefixes of the progressive list; cell levels need only the map (and the
+  // list's positions when they are not sampled from the tempered map).
+  frame_.lightsComputed =
+      wantLights_ || (anyLevel && (!cells || options_.cellSampleExponent == 1.0));
+  const auto t0 = std::chrono::steady_clock::now();
+  if (frame_.lightsComputed) {
+    sampler_.sample(map, sampled_);
+    frame_.mapPower = sampled_.totalRgb;
+    frame_.mapLuminance = sampled_.totalLuminance;
+  }
+  frame_.sampleUs = usSince(t0);
+  const auto t1 = std::chrono::steady_clock::now();
+  if (frame_.lightsComputed || anyLevel) {
+    if (!sh_ || sh_->width() != map.width || sh_->height() != map.height) {
+      sh_.emplace(map.width, map.height);
+    }
+    sh_->project(map, frame_.sh);
+  }
   const double shUs = usSince(t1);
   ++frames_;
-  filterWhole(capture_time_ns);
+  if (frame_.lightsComputed) {
+    filterWhole(capture_time_ns);
+  } else {
+    frame_.filterUs = 0.0;
+    frame_.captureTimeNs = capture_time_ns;
+  }
   const auto t2 = std::chrono::steady_clock::now();
   weightCells(map);
   frame_.cellsUs = shUs + usSince(t2);
@@ -131,8 +157,29 @@ void FrameProcessor::filterWhole(std::uint64_t capture_time_ns) {
 
 void FrameProcessor::weightCells(const PolarMap& map) {
   if (options_.weighting != Weighting::Cells) return;
+  bool any = false;
+  for (std::size_t k = 0; k < levelRaw_.size(); ++k) {
+    if (frame_.levels[k].computed) {
+      any = true;
+    } else {
+      // Not taken this frame: it starts again when it is (its generators and filter history
+      // would be stale by then).
+      levelRaw_[k].direction.clear();
+      levelRaw_[k].rgb.clear();
+      levelFilters_[k].reset();
+    }
+  }
+  if (!any) return;
   if (!cells_ || cells_->width() != map.width || cells_->height() != map.height) {
     cells_.emplace(map.width, map.height, options_.cells);
+  }
+  // The map is read once for every level; its integral is what each level carries (the same
+  // whichever lists the frame computes).
+  cells_->setMap(map);
+  levelPower_ = cells_->mapPower();
+  if (!frame_.lightsComputed) {
+    frame_.mapPower = cells_->mapPower();
+    frame_.mapLuminance = luminance(frame_.mapPower.x, frame_.mapPower.y, frame_.mapPower.z);
   }
   // Generators: at a start, the sampled positions; then per light the newly sampled position
   // where it lies within cellFollowDeg of the light's last generator (the sample moves with the
@@ -151,6 +198,7 @@ void FrameProcessor::weightCells(const PolarMap& map) {
   const std::vector<glm::vec3>& sampled =
       tempered ? cellSampled_.lights.direction : sampled_.lights.direction;
   for (std::size_t k = 0; k < levelRaw_.size(); ++k) {
+    if (!frame_.levels[k].computed) continue;
     const std::size_t m = std::min(options_.levels[k], sampled.size());
     std::vector<glm::vec3>& g = generators_[k];
     const bool start = frame_.filter.historyReset || g.size() != m || levelRaw_[k].size() != m;
@@ -162,7 +210,7 @@ void FrameProcessor::weightCells(const PolarMap& map) {
         g[i] = glm::dot(sampled[i], g[i]) >= cosFollow ? sampled[i] : centroid[i];
       }
     }
-    cells_->weight(map, g, levelRaw_[k]);
+    cells_->weight(g, levelRaw_[k]);
   }
 }
 
@@ -171,14 +219,16 @@ void FrameProcessor::filterLevels(std::uint64_t capture_time_ns) {
   const std::size_t n = frame_.lights.size();
   if (options_.weighting == Weighting::Cells) {
     for (std::size_t k = 0; k < frame_.levels.size(); ++k) {
+      if (!frame_.levels[k].computed) continue;
       // The map's exact power is what each level carries and what its filter smooths.
-      levelFilters_[k].process(levelRaw_[k], sampled_.totalRgb, capture_time_ns,
+      levelFilters_[k].process(levelRaw_[k], levelPower_, capture_time_ns,
                                frame_.levels[k].lights);
     }
     frame_.filterUs += usSince(t0);
     return;
   }
   for (LightLevel& level : frame_.levels) {
+    if (!level.computed) continue;
     const std::size_t m = std::min(level.count, n);
     LightSet& out = level.lights;
     out.direction.assign(frame_.lights.direction.begin(),

@@ -30,6 +30,12 @@ class PrefixCounts {
     if (it != counts_.end() && --it->second == 0) counts_.erase(it);
   }
   std::size_t size() const { return counts_.size(); }
+  /// True if a counted prefix is a prefix of `topic`.
+  bool covers(std::string_view topic) const {
+    for (const auto& entry : counts_)
+      if (topic.starts_with(entry.first)) return true;
+    return false;
+  }
 
  private:
   std::map<std::string, std::uint64_t, std::less<>> counts_;

@@ -1,6 +1,7 @@
 #include "ls/net/publisher.h"
 
 #include <algorithm>
+#include <limits>
 
 #include <zmq.hpp>
 
@@ -29,6 +30,7 @@ struct Publisher::Impl {
   std::map<std::string, Cached, std::less<>> lastValue;  // sticky topics
   std::size_t pendingResends = 0;
   detail::PrefixCounts others;  // admitted prefixes of other streams
+  detail::PrefixCounts own;     // admitted prefixes of this stream (what wants() answers from)
 
   // Sends both frames without blocking; false if the message could not be queued.
   bool send(std::string_view topic, std::span<const std::uint8_t> payload) {
@@ -102,14 +104,16 @@ struct Publisher::Impl {
       ++stats.unsubscriptions;
       socket.set(zmq::sockopt::unsubscribe, prefix);
       others.release(prefix);
+      own.release(prefix);
       return;
     }
     if (data[0] != 1) return;
     // This stream's prefixes always (a bounded set); other streams' (a player, a test) up to
     // maxOtherSubscriptions distinct prefixes.
-    if (!wire::subscriptionCanMatch(prefix, options.stream) &&
-        !(wire::subscriptionCanMatchAny(prefix) &&
-          others.admit(prefix, options.maxOtherSubscriptions))) {
+    if (wire::subscriptionCanMatch(prefix, options.stream)) {
+      own.admit(prefix, std::numeric_limits<std::size_t>::max());  // a bounded set by the scheme
+    } else if (!(wire::subscriptionCanMatchAny(prefix) &&
+                 others.admit(prefix, options.maxOtherSubscriptions))) {
       ++stats.subscriptionsRefused;
       return;
     }
@@ -208,6 +212,11 @@ bool Publisher::publish(std::string_view topic, std::span<const std::uint8_t> pa
 bool Publisher::write(std::string_view topic, std::span<const std::uint8_t> payload,
                       std::uint64_t /*logTimeNs*/) {
   return publish(topic, payload);
+}
+
+bool Publisher::wants(std::string_view topic) const {
+  // Subscriptions are read in publish(), heartbeat() and pump(): at most a frame old here.
+  return impl_->own.covers(topic) || impl_->others.covers(topic);
 }
 
 bool Publisher::publish(std::string_view topic, std::string_view payload) {

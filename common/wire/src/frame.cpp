@@ -618,6 +618,11 @@ std::string encodeStats(const StatsData& stats) {
   msg.set_auth_refused(stats.authRefused);
   msg.set_subscriptions_refused(stats.subscriptionsRefused);
   msg.set_single_channel_frames(stats.singleChannelFrames);
+  if (stats.demandReported) {
+    msg.set_demand_reported(true);
+    msg.set_layers_computed(stats.layersComputed);
+    for (std::uint32_t n : stats.levelsComputed) msg.add_levels_computed(n);
+  }
   msg.set_fps(stats.fps);
   msg.set_frame_time_us(stats.frameTimeUs);
   for (const StageTimingData& st : stats.stages) {
@@ -646,6 +651,15 @@ std::string describeStats(const StatsData& s) {
   if (s.singleChannelFrames > 0) {
     out += ", single-channel hot region in " + std::to_string(s.singleChannelFrames) + " frames";
   }
+  if (s.demandReported) {
+    std::string what;
+    if (s.layersComputed) what = "layers";
+    if (!s.levelsComputed.empty()) {
+      what += what.empty() ? "levels" : ", levels";
+      for (std::uint32_t n : s.levelsComputed) what += " " + std::to_string(n);
+    }
+    out += "; computed: " + (what.empty() ? std::string("nothing") : what);
+  }
   char frame[48];
   std::snprintf(frame, sizeof frame, "; frame %.0f us", s.frameTimeUs);
   out += frame;
@@ -666,6 +680,8 @@ Result<StatsData> decodeStats(std::span<const std::uint8_t> bytes) {
   if (Status s = checkSchemaVersion(msg.schema_major(), "Stats"); !s) return Error{s.error()};
   if (!validStreamId(msg.stream_id())) return Error{"Stats: invalid stream id"};
   if (static_cast<std::size_t>(msg.stages_size()) > kMaxStages) return Error{"Stats: too many stages"};
+  if (static_cast<std::size_t>(msg.levels_computed_size()) > kMaxStages)
+    return Error{"Stats: too many computed levels"};
   const auto finiteNonNegative = [](double v) { return std::isfinite(v) && v >= 0.0; };
   if (!finiteNonNegative(msg.fps()) || !finiteNonNegative(msg.frame_time_us()))
     return Error{"Stats: fps or frame time not finite"};
@@ -681,6 +697,9 @@ Result<StatsData> decodeStats(std::span<const std::uint8_t> bytes) {
   out.authRefused = msg.auth_refused();
   out.subscriptionsRefused = msg.subscriptions_refused();
   out.singleChannelFrames = msg.single_channel_frames();
+  out.demandReported = msg.demand_reported();
+  out.layersComputed = msg.layers_computed();
+  out.levelsComputed.assign(msg.levels_computed().begin(), msg.levels_computed().end());
   out.fps = msg.fps();
   out.frameTimeUs = msg.frame_time_us();
   for (const pb::StageTiming& t : msg.stages()) {

@@ -17,4 +17,14 @@ bool TeeSink::write(std::string_view topic, std::span<const std::uint8_t> payloa
   return all;
 }
 
+bool TeeSink::wants(std::string_view topic) const {
+  for (const MessageSink* sink : sinks_)
+    if (sink->wants(topic)) return true;
+  return false;
+}
+
+void TeeSink::forget(std::string_view topic) {
+  for (MessageSink* sink : sinks_) sink->forget(topic);
+}
+
 }  // namespace ls::wire

@@ -43,6 +43,17 @@ bool StreamWriter::put(std::string_view topic, std::string_view payload, std::ui
 
 // Which lists the stream has, for a frame of n lights (StreamInfo's layers and levels).
 void StreamWriter::describeLists(std::size_t n) {
+  if (n != info_.lightCount || layerTopics_.empty()) {
+    const std::size_t lists = layerBoundaries(n).size();
+    layerTopics_.clear();
+    levelTopics_.clear();
+    for (std::size_t k = 0; k < lists; ++k) {
+      layerTopics_.push_back(topicForLayer(info_.streamId, static_cast<int>(k)));
+      levelTopics_.push_back(topicForLevel(info_.streamId, static_cast<int>(k)));
+    }
+    layerLive_.assign(lists, 0);
+    levelLive_.assign(lists, 0);
+  }
   info_.lightCount = n;
   info_.layerBoundaries = options_.layers ? layerBoundaries(n) : std::vector<std::size_t>{};
   info_.levels = options_.levels ? layerBoundaries(n) : std::vector<std::size_t>{};
@@ -50,9 +61,34 @@ void StreamWriter::describeLists(std::size_t n) {
   if (info_.levelError.size() != info_.levels.size()) info_.levelError.clear();
 }
 
+bool StreamWriter::wantsLayers() const {
+  for (const std::string& t : layerTopics_)
+    if (sink_.wants(t)) return true;
+  return layerTopics_.empty();
+}
+
+bool StreamWriter::wantsLevel(std::size_t k) const {
+  return k >= levelTopics_.size() || sink_.wants(levelTopics_[k]);
+}
+
+// Lists written before and not now: the sink drops their last values (a late joiner must not
+// be handed a frame from when they were last computed).
+void StreamWriter::forgetUntaken(bool layers, const FrameLights* frame) {
+  for (std::size_t k = 0; k < layerLive_.size(); ++k) {
+    if (layerLive_[k] && !layers) sink_.forget(layerTopics_[k]);
+    layerLive_[k] = layers;
+  }
+  for (std::size_t k = 0; k < levelLive_.size(); ++k) {
+    const bool on = frame && options_.levels && k < frame->levels.size() && frame->levels[k].computed;
+    if (levelLive_[k] && !on) sink_.forget(levelTopics_[k]);
+    levelLive_[k] = on;
+  }
+}
+
 void StreamWriter::setInfo(const StreamInfoData& info) {
   const std::uint64_t offset = info_.wallClockOffsetNs;
   const std::size_t n = info_.lightCount;
+  layerTopics_.clear();  // the stream id may change: topics anew
   const std::vector<float> errors = info_.levelError;
   info_ = info;
   info_.wallClockOffsetNs = info.wallClockOffsetNs != 0 ? info.wallClockOffsetNs : offset;
@@ -72,33 +108,40 @@ bool StreamWriter::writeInfo() {
 }
 
 Status StreamWriter::writeFrame(const LightSet& lights, std::uint64_t captureTimeNs) {
-  return write(lights, nullptr, nullptr, captureTimeNs);
+  return write(lights, nullptr, nullptr, captureTimeNs, nullptr);
 }
 
 Status StreamWriter::writeFrame(const FrameLights& frame) {
   return write(frame.lights, options_.levels ? &frame.levels : nullptr, &frame.sh,
-               frame.captureTimeNs);
+               frame.captureTimeNs, &frame);
 }
 
 Status StreamWriter::write(const LightSet& lights, const std::vector<LightLevel>* levels,
-                           const ShCoefficients* sh, std::uint64_t captureTimeNs) {
+                           const ShCoefficients* sh, std::uint64_t captureTimeNs,
+                           const FrameLights* frame) {
   if (!validStreamId(info_.streamId))
     return Error{"stream id '" + info_.streamId + "': use letters, digits, '_', '.', '-'"};
-  const std::vector<std::size_t> ends = layerBoundaries(lights.size());
+  // N: the progressive list's size, or where the frame did not compute it, its largest level's
+  // (the levels are layerBoundaries(N), the last one N itself).
+  const std::size_t n = frame && !frame->lightsComputed && levels && !levels->empty()
+                            ? levels->back().count
+                            : lights.size();
+  const std::vector<std::size_t> ends = layerBoundaries(n);
   if (levels) {
     bool match = levels->size() == ends.size();
     for (std::size_t k = 0; match && k < ends.size(); ++k)
-      match = (*levels)[k].count == ends[k] && (*levels)[k].lights.size() == ends[k];
+      match = (*levels)[k].count == ends[k] &&
+              (!(*levels)[k].computed || (*levels)[k].lights.size() == ends[k]);
     if (!match)
       return Error{"frame " + std::to_string(counters_.frames) + ": " +
                    std::to_string(levels->size()) + " levels do not match the " +
                    std::to_string(ends.size()) + " level counts of " +
-                   std::to_string(lights.size()) + " lights"};
+                   std::to_string(n) + " lights"};
   }
-  const bool layers = options_.layers || !levels;
-  if (lights.size() != info_.lightCount || (info_.layerBoundaries.empty() && layers) ||
-      (info_.levels.empty() && levels)) {
-    describeLists(lights.size());
+  const bool layers = (options_.layers || !levels) && (!frame || frame->lightsComputed);
+  if (n != info_.lightCount || (info_.layerBoundaries.empty() && layers) ||
+      (info_.levels.empty() && levels) || layerTopics_.empty()) {
+    describeLists(n);
     if (!levels) {
       info_.layerBoundaries = ends;
       info_.levels.clear();
@@ -123,22 +166,34 @@ Status StreamWriter::write(const LightSet& lights, const std::vector<LightLevel>
     messages = std::move(encoded.value());
   }
   if (levels) {
-    std::vector<const LightSet*> lists;
-    for (const LightLevel& l : *levels) lists.push_back(&l.lights);
-    const std::vector<float> errors = levelErrors(lists);
+    // The errors are estimated against the largest level: renewed from frames that computed
+    // every level, else the last ones known (0 before any).
+    bool every = true;
+    for (const LightLevel& l : *levels) every = every && l.computed;
+    std::vector<float> errors = info_.levelError;
+    if (every) {
+      std::vector<const LightSet*> lists;
+      for (const LightLevel& l : *levels) lists.push_back(&l.lights);
+      errors = levelErrors(lists);
+    }
+    errors.resize(levels->size(), 0.0f);
     // Levels carry their own power: the Equal / Unequal choice is made per level
     for (std::size_t k = 0; k < levels->size(); ++k) {
+      if (!(*levels)[k].computed) continue;
       Result<EncodedLayer> encoded = encodeLevel((*levels)[k].lights, static_cast<int>(k),
-                                                 lights.size(), errors[k], meta);
+                                                 n, errors[k], meta);
       if (!encoded)
         return Error{"frame " + std::to_string(meta.sequence) + ": " + encoded.error()};
       messages.push_back(std::move(encoded.value()));
     }
     // The first errors known go out at once (a target-error client chooses on them); later
     // ones with the periodic StreamInfo
-    if (info_.levelError.empty()) infoDue_ = true;
-    info_.levelError = errors;
+    if (every) {
+      if (info_.levelError.empty()) infoDue_ = true;
+      info_.levelError = errors;
+    }
   }
+  forgetUntaken(layers, frame);
   const std::uint64_t t = meta.publishTimeNs;
   if (infoDue_ || (options_.infoIntervalNs > 0 && t - lastInfoNs_ >= options_.infoIntervalNs))
     writeInfo();

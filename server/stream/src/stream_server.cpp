@@ -61,6 +61,7 @@ StreamServer::StreamServer(capture::CapturePipeline& pipeline, wire::MessageSink
       }()),
       writer_(sink, writerOptions(options_)) {
   writer_.setFilterDelayMs(static_cast<float>(processor_.delayMs()));
+  wantLevels_ = WantLevels(processor_.options().levels.size());
   windowStart_ = Clock::now();
 }
 
@@ -70,6 +71,12 @@ Result<bool> StreamServer::step() {
   if (!pipeline_.next(captured_)) return false;
   const auto t1 = Clock::now();
   checkChannels();
+  // Only what a subscriber or the recorder takes is computed (the sink answers from its
+  // subscriptions; a recorder takes everything).
+  const bool layers = options_.publishLayers && writer_.wantsLayers();
+  for (std::size_t k = 0; k < wantLevels_.size(); ++k)
+    wantLevels_[k] = options_.publishLevels && writer_.wantsLevel(k);
+  processor_.setDemand(layers, std::span<const bool>(wantLevels_.get(), wantLevels_.size()));
   const FrameLights& lights = processor_.process(captured_.map, captured_.capture_time_ns);
   const auto t2 = Clock::now();
   if (Status st = writer_.writeFrame(lights); !st) return Error{st.error()};
@@ -114,6 +121,11 @@ void StreamServer::writeStats(Clock::time_point now) {
   s.stages.push_back(stage("frame", frame_));
   s.frameTimeUs = s.stages.back().medianUs;
   s.singleChannelFrames = channelCheck_.framesSeen();
+  const FrameLights& last = processor_.last();
+  s.demandReported = true;
+  s.layersComputed = options_.publishLayers && last.lightsComputed;
+  for (const LightLevel& l : last.levels)
+    if (l.computed) s.levelsComputed.push_back(static_cast<std::uint32_t>(l.count));
   if (options_.statsExtra) options_.statsExtra(s);
   writer_.writeStats(s);
   if (options_.logStats) {
@@ -123,8 +135,12 @@ void StreamServer::writeStats(Clock::time_point now) {
       if (t.name != "frame")
         stages += fmt::format("{}{} {:.0f}/{:.0f}", stages.empty() ? "" : ", ", t.name,
                               t.medianUs, t.p99Us);
-    spdlog::info("{} frames, {:.1f} fps; median/p99 us: {}; {} skipped, {} bytes, {} dropped",
-                 c.frames, s.fps, stages, s.framesSkipped, c.bytes, c.dropped);
+    std::string computed = s.layersComputed ? "layers" : "";
+    for (std::uint32_t n : s.levelsComputed)
+      computed += fmt::format("{}{}", computed.empty() ? "levels " : (computed == "layers" ? ", levels " : " "), n);
+    spdlog::info("{} frames, {:.1f} fps; median/p99 us: {}; computed: {}; {} skipped, {} bytes, {} dropped",
+                 c.frames, s.fps, stages, computed.empty() ? "nothing (no subscriber)" : computed,
+                 s.framesSkipped, c.bytes, c.dropped);
   }
   for (std::vector<double>* v : {&capture_, &sample_, &filter_, &cells_, &write_, &frame_}) v->clear();
   windowFrames_ = 0;

@@ -15,6 +15,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string_view>
 #include <vector>
 
@@ -85,6 +86,9 @@ struct FrameProcessorOptions {
 struct LightLevel {
   std::size_t count = 0;
   LightSet lights;
+  /// False when this frame did not compute the level (FrameProcessor::setDemand): `lights` is
+  /// then the last list computed, and is not to be published for this frame.
+  bool computed = true;
 };
 
 /// What one frame gives.
@@ -95,6 +99,9 @@ struct FrameLights {
   /// The whole filtered progressive list (N equal-power lights), whatever the weighting: the
   /// progressive layers are cut from it.
   LightSet lights;
+  /// False when this frame did not compute the progressive list (FrameProcessor::setDemand:
+  /// Weighting::Cells and no one takes the layers); `lights` is then the last one computed.
+  bool lightsComputed = true;
   /// One per FrameProcessorOptions::levels, in that order. Equal: the rescaled prefixes of
   /// `lights`. Cells: the cell-integrated lights of count generators (Weighting::Cells), each
   /// level filtered in time by its own TemporalFilter (same options, with per-light power), so
@@ -134,6 +141,13 @@ class FrameProcessor {
   const FrameLights& last() const { return frame_; }
   /// Forgets the filter's history: the next frame starts as the first.
   void reset();
+  /// What the next frames must compute (the stream server sets it from its subscriptions and
+  /// recorder before each frame): the progressive list where `lights`, level k where levels[k]
+  /// (levels beyond the span: computed). With Weighting::Equal the levels are prefixes of the
+  /// progressive list, which is then computed whenever a level is. A level not computed for a
+  /// frame starts again (its filter's history and generators forgotten) when it is next
+  /// computed, as at the first frame. Nothing is allocated. Default: everything.
+  void setDemand(bool lights, std::span<const bool> levels);
 
   const FrameProcessorOptions& options() const { return options_; }
   const TemporalFilter& filter() const { return filter_; }
@@ -164,6 +178,9 @@ class FrameProcessor {
   SampleResult cellSampled_;
   FrameLights frame_;
   std::uint64_t frames_ = 0;
+  bool wantLights_ = true;
+  glm::dvec3 levelPower_{0.0};   // Cells: the map's integral, what the levels carry
+  std::vector<char> wantLevel_;  // per level (setDemand)
 };
 
 }  // namespace ls

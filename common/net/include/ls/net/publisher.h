@@ -114,6 +114,12 @@ class Publisher final : public wire::MessageSink {
   /// MessageSink: publish(topic, payload); the log time is not sent (payloads carry theirs).
   bool write(std::string_view topic, std::span<const std::uint8_t> payload,
              std::uint64_t logTimeNs) override;
+  /// MessageSink: true if an admitted subscription covers `topic` (counted per
+  /// subscribe and cancel; libzmq reports a prefix gone once when its last peer leaves, so a
+  /// prefix two peers held can stay counted after both left: the answer errs towards true).
+  bool wants(std::string_view topic) const override;
+  /// MessageSink: forgetLastValues(topic).
+  void forget(std::string_view topic) override { forgetLastValues(topic); }
   /// Forgets the last values of the sticky topics starting with `prefix` (e.g. when a stream
   /// now has fewer layers, so a late joiner is not sent an older frame's extra layers).
   void forgetLastValues(std::string_view prefix);

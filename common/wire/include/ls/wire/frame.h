@@ -32,8 +32,9 @@ namespace ls::wire {
 inline constexpr std::uint32_t kSchemaMajor = 1;
 /// 1.1: Stats fps, drops, window. 1.2: light levels (LightFrame list, stream_light_count;
 /// StreamInfo level_counts, level_error, level_weighting) and the SH ambient (sh_half, sh_scale).
-/// 1.3: Stats single_channel_frames.
-inline constexpr std::uint32_t kSchemaMinor = 3;
+/// 1.3: Stats single_channel_frames. 1.4: Stats levels_computed, layers_computed,
+/// demand_reported (work only for what is taken).
+inline constexpr std::uint32_t kSchemaMinor = 4;
 
 /// Limits a decoder enforces on untrusted messages.
 inline constexpr std::size_t kMaxLightCount = 1u << 20;      ///< N per frame
@@ -197,16 +198,22 @@ struct StatsData {
   /// Frames with a single-channel hot region (ls/core/channel_check.h), since start (1.3; 0 from
   /// an older server)
   std::uint64_t singleChannelFrames = 0;
+  /// 1.4: what the window's last frame computed: the light counts of its levels and whether
+  /// its layers (demandReported false: not said, an older server or a writer without demand).
+  bool demandReported = false;
+  std::vector<std::uint32_t> levelsComputed;
+  bool layersComputed = false;
   float fps = 0.0f;
   double frameTimeUs = 0.0;
   std::vector<StageTimingData> stages;
 };
-/// At most this many stages in one Stats message (decoder limit).
+/// At most this many stages (and computed levels) in one Stats message (decoder limit).
 inline constexpr std::size_t kMaxStages = 64;
 std::string encodeStats(const StatsData& stats);
 /// One line of a Stats message: "seq 41 fps 21.0 (21 frames), published 42, skipped 0, dropped
 /// 0, 123456 bytes, refused: 0 CURVE 0 subscriptions; median/p99 us: capture 210/380, ...";
-/// with ", single-channel hot region in 17 frames" after the subscriptions when there were any.
+/// with ", single-channel hot region in 17 frames" after the subscriptions when there were any,
+/// and "; computed: layers, levels 8 72" (or "computed: nothing") when the demand is reported.
 std::string describeStats(const StatsData& stats);
 Result<StatsData> decodeStats(std::span<const std::uint8_t> bytes);
 

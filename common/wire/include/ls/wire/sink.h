@@ -18,6 +18,13 @@ class MessageSink {
   /// False: the sink could not take it (it was dropped; the sink counts and says why).
   virtual bool write(std::string_view topic, std::span<const std::uint8_t> payload,
                      std::uint64_t logTimeNs) = 0;
+  /// Whether a message on `topic` would reach anyone now: a writer need not compute what no
+  /// sink wants (the stream server computes only the lists someone takes). True unless the sink
+  /// knows better (a recorder keeps everything; a publisher answers from its subscriptions).
+  virtual bool wants(std::string_view /*topic*/) const { return true; }
+  /// The stream stops carrying `topic` for now (a level no one takes): a sink that keeps last
+  /// values drops that topic's, so a late joiner is never handed a stale one.
+  virtual void forget(std::string_view /*topic*/) {}
 };
 
 /// Keeps every message in order (tests, tools).
@@ -40,6 +47,9 @@ class TeeSink final : public MessageSink {
   void add(MessageSink& sink) { sinks_.push_back(&sink); }
   bool write(std::string_view topic, std::span<const std::uint8_t> payload,
              std::uint64_t logTimeNs) override;
+  /// True if any of its sinks wants it.
+  bool wants(std::string_view topic) const override;
+  void forget(std::string_view topic) override;
 
  private:
   std::vector<MessageSink*> sinks_;

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "ls/core/frame_processor.h"
 #include "ls/core/light_set.h"
@@ -57,6 +58,10 @@ class StreamWriter {
   /// `sink` must outlive the writer. An invalid stream id is an error at the first write.
   StreamWriter(MessageSink& sink, StreamWriterOptions options);
 
+  /// What the sink takes now (MessageSink::wants): any layer of the stream, and level k. The
+  /// stream server asks before each frame and computes only that (FrameProcessor::setDemand).
+  bool wantsLayers() const;
+  bool wantsLevel(std::size_t k) const;
   /// Writes one frame: its layers (sequence = counters().frames), then a heartbeat, and
   /// StreamInfo first when the stream starts, its light count changed or the interval passed.
   /// An error (too many lights, invalid stream id) writes nothing.
@@ -65,6 +70,9 @@ class StreamWriter {
   /// its levels (options.layers, options.levels), with its SH ambient. With levels, the frame's
   /// level counts must be layerBoundaries(frame.lights.size()) (otherwise an error, nothing
   /// written); their estimated errors (levelErrors) go into each level message and StreamInfo.
+  /// Only what the frame computed is written (FrameLights::lightsComputed, LightLevel::computed):
+  /// a list that stops being computed is forgotten by the sink (MessageSink::forget), and the
+  /// level errors are renewed from frames that computed every level.
   Status writeFrame(const FrameLights& frame);
   /// A heartbeat with the last written sequence (call while idle, e.g. once per frame period).
   bool heartbeat();
@@ -84,8 +92,9 @@ class StreamWriter {
  private:
   bool put(std::string_view topic, std::string_view payload, std::uint64_t now);
   Status write(const LightSet& lights, const std::vector<LightLevel>* levels,
-               const ShCoefficients* sh, std::uint64_t captureTimeNs);
+               const ShCoefficients* sh, std::uint64_t captureTimeNs, const FrameLights* frame);
   void describeLists(std::size_t n);
+  void forgetUntaken(bool layersWritten, const FrameLights* frame);
   std::uint64_t now() const;
 
   MessageSink& sink_;
@@ -96,6 +105,10 @@ class StreamWriter {
   std::uint64_t lastInfoNs_ = 0;
   float filterDelayMs_ = 0.0f;
   StreamWriterCounters counters_;
+  // The topics of the lists of a stream of info_.lightCount lights, and which of them the last
+  // frame wrote (a list that stops is forgotten once).
+  std::vector<std::string> layerTopics_, levelTopics_;
+  std::vector<char> layerLive_, levelLive_;
 };
 
 }  // namespace ls::wire

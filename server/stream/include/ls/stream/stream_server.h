@@ -9,11 +9,14 @@
 // per-stage medians and p99 over about a second, as the schema's Stats message on the sink and
 // one log line. Every frame's map is checked for single-channel hot regions (clipped or damaged
 // channels, ls/core/channel_check.h): a warning when one appears, a line when it clears, and the
-// frames that had one counted in Stats.
+// frames that had one counted in Stats. Before each frame the sink is asked what it takes
+// (MessageSink::wants: the publisher's subscriptions; a recorder takes everything) and only that
+// is computed (FrameProcessor::setDemand); Stats says what the last frame computed.
 #include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 
 #include "ls/capture/pipeline.h"
@@ -83,6 +86,15 @@ class StreamServer {
   wire::StreamWriter writer_;
   capture::CapturedFrame captured_;
   SingleChannelMonitor channelCheck_;
+  // Per level: whether the sink takes it this frame (FrameProcessor::setDemand).
+  struct WantLevels {
+    explicit WantLevels(std::size_t n = 0) : flags(n > 0 ? new bool[n]() : nullptr), count(n) {}
+    bool& operator[](std::size_t k) { return flags[k]; }
+    const bool* get() const { return flags.get(); }
+    std::size_t size() const { return count; }
+    std::unique_ptr<bool[]> flags;
+    std::size_t count = 0;
+  } wantLevels_;
   // Per-frame stage times of the current stats window, µs.
   std::vector<double> capture_, sample_, filter_, cells_, write_, frame_;
   std::chrono::steady_clock::time_point windowStart_;
