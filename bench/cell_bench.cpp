@@ -3,12 +3,15 @@
 // layer boundaries (8, 24, 72, 216, 648, 1944) together <= 2 ms. Next to the time: the dot
 // products the hierarchical search evaluates (the brute force would take n x 32400) and the
 // diffuse error of the weighted lights against the exact quadrature (the error the time buys).
+#include <algorithm>
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include <benchmark/benchmark.h>
 
 #include "ls/core/cell_weights.h"
+#include "ls/core/frame_processor.h"
 #include "ls/core/lights.h"
 #include "ls/core/reference.h"
 #include "ls/core/sh.h"
@@ -87,6 +90,34 @@ void BM_CellWeightsAllLevels(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_CellWeightsAllLevels)->Unit(benchmark::kMicrosecond);
+
+// The cells stage of `serve`'s defaults (648 lights; the levels 8, 24, 72, 216, 648 of its
+// layer cuts) per frame, through the FrameProcessor: with everything taken, and with one client
+// on level 72 alone (FrameProcessor::setDemand, as the stream server sets it from the
+// subscriptions). Counters: the cells stage as FrameLights::cellsUs reports it (SH, tempered
+// positions, the map read once, the levels), and the whole process() time.
+void BM_FrameCellsStage(benchmark::State& state) {
+  ls::FrameProcessorOptions o;
+  o.sample.count = 648;
+  o.levels = {8, 24, 72, 216, 648};
+  ls::FrameProcessor p(o);
+  const bool only72 = state.range(0) == 1;
+  const bool demand[] = {false, false, true, false, false};
+  if (only72) p.setDemand(false, demand);
+  std::uint64_t t = 0;
+  p.process(parkMap(), t);
+  std::vector<double> cells;
+  for (auto _ : state) {
+    t += 33'000'000;
+    const ls::FrameLights& f = p.process(parkMap(), t);
+    cells.push_back(f.cellsUs);
+    benchmark::DoNotOptimize(f.levels.data());
+  }
+  std::nth_element(cells.begin(), cells.begin() + static_cast<std::ptrdiff_t>(cells.size() / 2),
+                   cells.end());
+  state.counters["cells_us"] = cells[cells.size() / 2];
+}
+BENCHMARK(BM_FrameCellsStage)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 void BM_ShProject(benchmark::State& state) {
   const ls::ShProjector p(360, 90);
