@@ -1,12 +1,13 @@
 # ls_record: MCAP writer and reader (recordings of the wire stream), written from the public
 # MCAP specification; zstd chunk compression through Debian's libzstd. No network, no OpenCV.
 find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)  # ThreadedRecorder's writer thread
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 file(GLOB LS_RECORD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 if(LS_RECORD_SOURCES AND TARGET ls_wire)
   add_library(ls_record STATIC ${LS_RECORD_SOURCES})
   target_include_directories(ls_record PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(ls_record PUBLIC ls_core ls_wire PRIVATE ls_proto PkgConfig::ZSTD ls_warnings)
+  target_link_libraries(ls_record PUBLIC ls_core ls_wire PRIVATE ls_proto PkgConfig::ZSTD Threads::Threads ls_warnings)
 endif()
 
 # The recording benchmark lives in bench/record/ and is defined here, next to its library.

@@ -18,6 +18,7 @@
 #include "ls/net/curve.h"
 #include "ls/net/publisher.h"
 #include "ls/record/mcap.h"
+#include "ls/record/threaded_recorder.h"
 #include "ls/stream/stream_server.h"
 #include "ls/sysd/notifier.h"
 #include "ls/wire/frame.h"
@@ -110,21 +111,26 @@ void runServe(ServeOptions& o) {
   info.serverVersion = LS_VERSION;
   info.filter = o.filter;
 
-  // --record: the publisher and the recorder take the same messages; a failing disk stops the
-  // recording with one line, never the serving.
+  // --record: the publisher and the recorder take the same messages; the recorder queues them
+  // for its own thread (compression and disk writes off the frame path). A failing disk stops
+  // the recording with one line, a slow one drops what the queue cannot hold (counted, logged),
+  // never the serving.
   wire::TeeSink tee;
   tee.add(pub);
-  std::unique_ptr<record::McapWriter> recorder;
-  std::optional<record::BestEffortRecorder> recorderSink;
+  std::unique_ptr<record::ThreadedRecorder> recorder;
   if (!o.record.empty()) {
     record::McapWriterOptions ro;
     ro.library = std::string("lightstream-server ") + LS_VERSION;
     ro.onError = [](const std::string& e) { spdlog::error("record: {}", e); };
     Result<std::unique_ptr<record::McapWriter>> made = record::McapWriter::open(o.record, ro);
     if (!made) throw UserError(made.error());
-    recorder = std::move(made.value());
-    recorderSink.emplace(*recorder);
-    tee.add(*recorderSink);
+    record::ThreadedRecorderOptions qo;
+    qo.onOverflow = [path = o.record](std::uint64_t dropped) {
+      spdlog::warn("record: {}: the disk is behind, the queue is full: {} messages dropped so far",
+                   path, dropped);
+    };
+    recorder = std::make_unique<record::ThreadedRecorder>(std::move(made.value()), qo);
+    tee.add(*recorder);
   }
   NetWatch watch("serve");
   // systemd (deploy/systemd): READY once the first frame went out, WATCHDOG from the loop,
@@ -159,10 +165,13 @@ void runServe(ServeOptions& o) {
   Result<stream::StreamServerSummary> done = server.run(gStop);
   sd.notifyStopping(done ? "stopping" : "stopping: " + done.error());
   if (recorder) {
-    // A failure, in close() too (the last chunk), has been logged once by onError already.
+    // Writes what is still queued. A failure, in close() too (the last chunk), has been logged
+    // once by onError already.
     if (Status st = recorder->close(); st) {
-      spdlog::info("recorded {} messages ({} chunks) to {}", recorder->counters().messages,
-                   recorder->counters().chunks, o.record);
+      const record::ThreadedRecorderCounters q = recorder->counters();
+      spdlog::info("recorded {} messages ({} chunks) to {}{}", recorder->writer().counters().messages,
+                   recorder->writer().counters().chunks, o.record,
+                   q.dropped > 0 ? fmt::format("; {} dropped, the queue was full", q.dropped) : "");
     }
   }
   if (!done) throw UserError(done.error());
@@ -214,7 +223,8 @@ void addServeCommand(CLI::App& app) {
   cmd->add_option("--allow", o->allow,
                   "CURVE: client public key files (.pub), or folders of them, admitted");
   cmd->add_option("--record", o->record,
-                  "Also record every published message to this MCAP file (at the source)");
+                  "Also record every published message to this MCAP file (at the source; written by its "
+                  "own thread from a 64 MiB queue, drops counted if the disk falls behind)");
   cmd->callback([o] { runServe(*o); });
 }
 
