@@ -39,6 +39,7 @@ capture::CapturePipeline openCapture(const CaptureCliOptions& o, double fps, Siz
   so.animation = o.animation;
   so.seed = o.seed;
   so.loop = o.loop;
+  so.hostClock = o.hostClock;
   if (response && response->model() != capture::Response::Model::Identity) {
     so.codeBits = response->bits();
   }

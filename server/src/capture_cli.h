@@ -18,6 +18,8 @@ struct CaptureCliOptions {
   std::string animation;      ///< synth: animation name
   std::uint64_t seed = 1;     ///< synth: noise seed
   bool loop = false;          ///< files / video: start again after the last frame
+  /// synth: capture times from the host clock (serve) or t / fps (offline sample runs)
+  bool hostClock = true;
 };
 
 /// Adds --lens, --response, --animation, --seed, --loop (the caller adds --source itself, with its own

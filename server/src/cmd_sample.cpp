@@ -294,7 +294,11 @@ void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
 
 // A camera source through the capture pipeline (calibration, unwarp), then as a sequence.
 void sampleSource(const SampleCommandOptions& o, Size2 polar) {
-  capture::CapturePipeline pipeline = openCapture(o.capture, o.fps, polar);
+  // Offline: the synthetic camera's frame times (t / fps), so that the temporal filter sees the
+  // same steps however fast this machine renders.
+  CaptureCliOptions capture = o.capture;
+  capture.hostClock = false;
+  capture::CapturePipeline pipeline = openCapture(capture, o.fps, polar);
   const std::string described = pipeline.source().describe();
   const FrameProvider next = [&]() -> std::optional<InputFrame> {
     std::optional<capture::CapturedFrame> f = pipeline.next();

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -554,7 +555,7 @@ TEST(SynthSource, YieldsNumberedTimedFrames) {
   o.fps = 20.0;
   Result<SynthCamera> cam = SynthCamera::open(kData + "/hdri/apartment.exr", o);
   ASSERT_TRUE(cam.ok());
-  SynthSource src(std::move(cam.value()), "apartment.exr");
+  SynthSource src(std::move(cam.value()), "apartment.exr", /*hostClock=*/false);
   EXPECT_NE(src.describe().find("synth:apartment.exr"), std::string::npos);
   EXPECT_DOUBLE_EQ(src.fps(), 20.0);
   for (std::uint64_t t = 0; t < 3; ++t) {
@@ -568,6 +569,37 @@ TEST(SynthSource, YieldsNumberedTimedFrames) {
   }
   EXPECT_EQ(src.stats().delivered, 3u);
   EXPECT_EQ(src.truth().rgb, src.camera().truth(2).rgb);
+}
+
+// By default (serve) the synthetic camera stamps the host's monotonic clock when the frame has
+// been rendered, as a camera does: between the moments before and after next(), increasing;
+// the pixels are the same frames.
+TEST(SynthSource, StampsTheHostMonotonicClockByDefault) {
+  SynthCameraOptions o;
+  o.lens = defaultSynthLens(64, 64);
+  o.fps = 20.0;
+  Result<SynthCamera> cam = SynthCamera::open(kData + "/hdri/apartment.exr", o);
+  ASSERT_TRUE(cam.ok());
+  SynthSource src(std::move(cam.value()), "apartment.exr");
+  const auto nowNs = [] {
+    return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                          std::chrono::steady_clock::now().time_since_epoch())
+                                          .count());
+  };
+  std::uint64_t last = 0;
+  for (std::uint64_t t = 0; t < 3; ++t) {
+    const std::uint64_t before = nowNs();
+    Result<std::optional<RawFrame>> f = src.next();
+    const std::uint64_t after = nowNs();
+    ASSERT_TRUE(f.ok());
+    ASSERT_TRUE(f.value().has_value());
+    EXPECT_EQ(f.value()->sequence, t);
+    EXPECT_GE(f.value()->capture_time_ns, before);
+    EXPECT_LE(f.value()->capture_time_ns, after);
+    EXPECT_GT(f.value()->capture_time_ns, last);
+    last = f.value()->capture_time_ns;
+    EXPECT_EQ(f.value()->data, src.camera().frame(t).data);
+  }
 }
 
 }  // namespace

@@ -24,11 +24,14 @@ namespace {
 
 using namespace std::chrono_literals;
 
-capture::CapturePipeline openSynth(const std::string& animation) {
+// hostClock false: frame times t / fps, so that the served and the direct run's temporal
+// filters see the same steps however long each frame took to render.
+capture::CapturePipeline openSynth(const std::string& animation, bool hostClock = false) {
   capture::SourceOptions so;
   so.fps = 21.0;
   so.pace = false;
   so.animation = animation;
+  so.hostClock = hostClock;
   auto source = capture::openSource("synth:" + std::string(LS_DATA_DIR) + "/hdri/sunset.exr", so);
   EXPECT_TRUE(source.ok()) << source.error();
   auto pipeline = capture::CapturePipeline::open(std::move(source.value()), std::nullopt,
@@ -192,6 +195,43 @@ TEST(StreamServer, CountsTheFramesWithASingleChannelHotRegionInStats) {
     counts.push_back(st->singleChannelFrames);
   }
   EXPECT_EQ(counts, (std::vector<std::uint64_t>{1, 2, 3, 4}));
+}
+
+// Schema 1.4: with the synthetic camera stamping the host clock, every Stats message carries
+// the latency from capture: one frame per window here, so p50 = p99 = that frame's publish time
+// minus its capture time, which lies between its processing (sample at least) and the whole of
+// its capture + frame stages. With the camera's own times (from 0): none.
+TEST(StreamServer, StatsCarryTheLatencyFromCaptureOnTheHostClock) {
+  for (const bool hostClock : {true, false}) {
+    capture::CapturePipeline served = openSynth("static", hostClock);
+    wire::MemorySink sink;
+    StreamServerOptions o = serverOptions(5);
+    o.statsInterval = 0ms;
+    StreamServer server(served, sink, o);
+    std::atomic<bool> stop{false};
+    ASSERT_TRUE(server.run(stop).ok());
+    int stats = 0;
+    for (const auto& m : sink.messages) {
+      if (wire::parseTopic(m.topic).kind != wire::TopicKind::kStats) continue;
+      Result<wire::StatsData> st = wire::decodeStats(wire::bytesOf(m.payload));
+      ASSERT_TRUE(st.ok()) << st.error();
+      ++stats;
+      if (!hostClock) {
+        EXPECT_EQ(st->captureToPublishP50Us, 0.0);
+        EXPECT_EQ(st->captureToPublishP99Us, 0.0);
+        continue;
+      }
+      ASSERT_EQ(st->windowFrames, 1u);
+      ASSERT_EQ(st->stages[0].name, "capture");
+      ASSERT_EQ(st->stages[1].name, "sample");
+      ASSERT_EQ(st->stages.back().name, "frame");
+      const double latency = st->captureToPublishP50Us;
+      EXPECT_EQ(st->captureToPublishP99Us, latency);
+      EXPECT_GE(latency, st->stages[1].medianUs - 1.0);
+      EXPECT_LE(latency, st->stages[0].medianUs + st->stages.back().medianUs + 1.0);
+    }
+    EXPECT_EQ(stats, 5) << "hostClock " << hostClock;
+  }
 }
 
 // `serve --weights cells`: every level of the shared FrameProcessor's cell-weighted, per-level

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 #include <string>
 
@@ -399,7 +400,7 @@ TEST(WireStats, SingleChannelFramesRoundTripAndAnOlderMessageReadsZero) {
   const std::string bytes = encodeStats(s);
   pb::Stats msg;
   ASSERT_TRUE(msg.ParseFromString(bytes));
-  EXPECT_EQ(msg.schema_minor(), 3u);
+  EXPECT_EQ(msg.schema_minor(), kSchemaMinor);
   EXPECT_EQ(msg.single_channel_frames(), 17u);
   Result<StatsData> d = decodeStats(bytesOf(bytes));
   ASSERT_TRUE(d.ok()) << d.error();
@@ -417,6 +418,43 @@ TEST(WireStats, SingleChannelFramesRoundTripAndAnOlderMessageReadsZero) {
   EXPECT_EQ(o->singleChannelFrames, 0u);
   EXPECT_EQ(o->framesPublished, 5u);
   EXPECT_EQ(describeStats(o.value()).find("single-channel"), std::string::npos) << describeStats(o.value());
+}
+
+// Schema 1.4: Stats carries the capture -> publish latency; a 1.3 message reads as 0 (unknown)
+// and describeStats leaves it out; a non-finite or negative one is refused.
+TEST(WireStats, CaptureToPublishLatencyRoundTripsAndAnOlderMessageReadsZero) {
+  StatsData s;
+  s.streamId = "cam";
+  s.captureToPublishP50Us = 5210.5;
+  s.captureToPublishP99Us = 6034.25;
+  const std::string bytes = encodeStats(s);
+  pb::Stats msg;
+  ASSERT_TRUE(msg.ParseFromString(bytes));
+  EXPECT_EQ(msg.schema_minor(), 4u);
+  EXPECT_EQ(msg.capture_to_publish_p50_us(), 5210.5);
+  EXPECT_EQ(msg.capture_to_publish_p99_us(), 6034.25);
+  Result<StatsData> d = decodeStats(bytesOf(bytes));
+  ASSERT_TRUE(d.ok()) << d.error();
+  EXPECT_EQ(d->captureToPublishP50Us, 5210.5);
+  EXPECT_EQ(d->captureToPublishP99Us, 6034.25);
+  EXPECT_NE(describeStats(d.value()).find("capture->publish p50/p99 us 5210/6034"),
+            std::string::npos)
+      << describeStats(d.value());
+  pb::Stats old;
+  old.set_schema_major(1);
+  old.set_schema_minor(3);
+  old.set_stream_id("cam");
+  Result<StatsData> o = decodeStats(bytesOf(old.SerializeAsString()));
+  ASSERT_TRUE(o.ok()) << o.error();
+  EXPECT_EQ(o->captureToPublishP50Us, 0.0);
+  EXPECT_EQ(o->captureToPublishP99Us, 0.0);
+  EXPECT_EQ(describeStats(o.value()).find("capture->publish"), std::string::npos);
+  pb::Stats bad = msg;
+  bad.set_capture_to_publish_p99_us(std::numeric_limits<double>::infinity());
+  EXPECT_FALSE(decodeStats(bytesOf(bad.SerializeAsString())).ok());
+  bad = msg;
+  bad.set_capture_to_publish_p50_us(-1.0);
+  EXPECT_FALSE(decodeStats(bytesOf(bad.SerializeAsString())).ok());
 }
 
 TEST(WireDecode, RejectsWrongCounts) {

@@ -618,6 +618,8 @@ std::string encodeStats(const StatsData& stats) {
   msg.set_auth_refused(stats.authRefused);
   msg.set_subscriptions_refused(stats.subscriptionsRefused);
   msg.set_single_channel_frames(stats.singleChannelFrames);
+  msg.set_capture_to_publish_p50_us(stats.captureToPublishP50Us);
+  msg.set_capture_to_publish_p99_us(stats.captureToPublishP99Us);
   msg.set_fps(stats.fps);
   msg.set_frame_time_us(stats.frameTimeUs);
   for (const StageTimingData& st : stats.stages) {
@@ -649,6 +651,12 @@ std::string describeStats(const StatsData& s) {
   char frame[48];
   std::snprintf(frame, sizeof frame, "; frame %.0f us", s.frameTimeUs);
   out += frame;
+  if (s.captureToPublishP50Us > 0.0 || s.captureToPublishP99Us > 0.0) {
+    char latency[80];
+    std::snprintf(latency, sizeof latency, "; capture->publish p50/p99 us %.0f/%.0f",
+                  s.captureToPublishP50Us, s.captureToPublishP99Us);
+    out += latency;
+  }
   if (!s.stages.empty()) out += "; median/p99 us:";
   for (std::size_t k = 0; k < s.stages.size(); ++k) {
     char stage[64];
@@ -669,6 +677,9 @@ Result<StatsData> decodeStats(std::span<const std::uint8_t> bytes) {
   const auto finiteNonNegative = [](double v) { return std::isfinite(v) && v >= 0.0; };
   if (!finiteNonNegative(msg.fps()) || !finiteNonNegative(msg.frame_time_us()))
     return Error{"Stats: fps or frame time not finite"};
+  if (!finiteNonNegative(msg.capture_to_publish_p50_us()) ||
+      !finiteNonNegative(msg.capture_to_publish_p99_us()))
+    return Error{"Stats: capture-to-publish latency not finite"};
   StatsData out;
   out.streamId = msg.stream_id();
   out.sequence = msg.sequence();
@@ -681,6 +692,8 @@ Result<StatsData> decodeStats(std::span<const std::uint8_t> bytes) {
   out.authRefused = msg.auth_refused();
   out.subscriptionsRefused = msg.subscriptions_refused();
   out.singleChannelFrames = msg.single_channel_frames();
+  out.captureToPublishP50Us = msg.capture_to_publish_p50_us();
+  out.captureToPublishP99Us = msg.capture_to_publish_p99_us();
   out.fps = msg.fps();
   out.frameTimeUs = msg.frame_time_us();
   for (const pb::StageTiming& t : msg.stages()) {

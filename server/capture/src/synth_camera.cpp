@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <charconv>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -719,11 +720,19 @@ Status writeSynthSequence(const SynthCamera& camera, std::uint64_t frames,
   return {};
 }
 
-SynthSource::SynthSource(SynthCamera camera, std::string map)
-    : camera_(std::move(camera)), map_(std::move(map)) {}
+SynthSource::SynthSource(SynthCamera camera, std::string map, bool hostClock)
+    : camera_(std::move(camera)), map_(std::move(map)), hostClock_(hostClock) {}
 
 Result<std::optional<RawFrame>> SynthSource::next() {
   RawFrame f = camera_.frame(next_++);
+  // The moment the frame exists, on the capture host's monotonic clock, as a camera's driver
+  // stamps it on arrival (the rendering took the place of the exposure and readout).
+  if (hostClock_) {
+    f.capture_time_ns = static_cast<std::uint64_t>(
+        std::chrono::duration_cast<std::chrono::nanoseconds>(
+            std::chrono::steady_clock::now().time_since_epoch())
+            .count());
+  }
   ++stats_.completed;
   ++stats_.delivered;
   return std::optional<RawFrame>(std::move(f));

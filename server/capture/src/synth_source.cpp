@@ -15,7 +15,7 @@ Result<std::unique_ptr<FrameSource>> makeSynthSource(const std::string& map,
   Result<SynthCamera> camera = SynthCamera::open(map, o.value());
   if (!camera) return Error{"synth:" + map + ": " + camera.error()};
   return std::unique_ptr<FrameSource>(
-      std::make_unique<SynthSource>(std::move(camera.value()), map));
+      std::make_unique<SynthSource>(std::move(camera.value()), map, options.hostClock));
 }
 
 }  // namespace ls::capture

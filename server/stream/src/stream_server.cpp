@@ -10,6 +10,7 @@ namespace ls::stream {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+constexpr std::uint64_t kMaxCaptureAgeNs = 60'000'000'000;
 
 double usBetween(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::micro>(b - a).count();
@@ -72,8 +73,15 @@ Result<bool> StreamServer::step() {
   checkChannels();
   const FrameLights& lights = processor_.process(captured_.map, captured_.capture_time_ns);
   const auto t2 = Clock::now();
+  // The frame's publish_time_ns: StreamWriter stamps it with this clock as writeFrame begins.
+  const std::uint64_t publishNs = wire::monotonicNowNs();
   if (Status st = writer_.writeFrame(lights); !st) return Error{st.error()};
   const auto t3 = Clock::now();
+  // Latency from capture, when the capture time is on this clock: before the publish time, by
+  // less than a minute (a source with times of its own, e.g. from 0, gives none).
+  const std::uint64_t captured = captured_.capture_time_ns;
+  if (captured > 0 && captured <= publishNs && publishNs - captured < kMaxCaptureAgeNs)
+    latency_.push_back(static_cast<double>(publishNs - captured) * 1e-3);
   capture_.push_back(usBetween(t0, t1));
   sample_.push_back(lights.sampleUs);
   filter_.push_back(lights.filterUs);
@@ -114,6 +122,11 @@ void StreamServer::writeStats(Clock::time_point now) {
   s.stages.push_back(stage("frame", frame_));
   s.frameTimeUs = s.stages.back().medianUs;
   s.singleChannelFrames = channelCheck_.framesSeen();
+  if (!latency_.empty()) {
+    const wire::StageTimingData l = stage("latency", latency_);
+    s.captureToPublishP50Us = l.medianUs;
+    s.captureToPublishP99Us = l.p99Us;
+  }
   if (options_.statsExtra) options_.statsExtra(s);
   writer_.writeStats(s);
   if (options_.logStats) {
@@ -123,10 +136,16 @@ void StreamServer::writeStats(Clock::time_point now) {
       if (t.name != "frame")
         stages += fmt::format("{}{} {:.0f}/{:.0f}", stages.empty() ? "" : ", ", t.name,
                               t.medianUs, t.p99Us);
-    spdlog::info("{} frames, {:.1f} fps; median/p99 us: {}; {} skipped, {} bytes, {} dropped",
-                 c.frames, s.fps, stages, s.framesSkipped, c.bytes, c.dropped);
+    const std::string latency =
+        latency_.empty() ? std::string()
+                         : fmt::format("; capture->publish p50/p99 us {:.0f}/{:.0f}",
+                                       s.captureToPublishP50Us, s.captureToPublishP99Us);
+    spdlog::info("{} frames, {:.1f} fps; median/p99 us: {}{}; {} skipped, {} bytes, {} dropped",
+                 c.frames, s.fps, stages, latency, s.framesSkipped, c.bytes, c.dropped);
   }
-  for (std::vector<double>* v : {&capture_, &sample_, &filter_, &cells_, &write_, &frame_}) v->clear();
+  for (std::vector<double>* v :
+       {&capture_, &sample_, &filter_, &cells_, &write_, &frame_, &latency_})
+    v->clear();
   windowFrames_ = 0;
   windowStart_ = now;
 }

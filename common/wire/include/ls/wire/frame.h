@@ -32,8 +32,8 @@ namespace ls::wire {
 inline constexpr std::uint32_t kSchemaMajor = 1;
 /// 1.1: Stats fps, drops, window. 1.2: light levels (LightFrame list, stream_light_count;
 /// StreamInfo level_counts, level_error, level_weighting) and the SH ambient (sh_half, sh_scale).
-/// 1.3: Stats single_channel_frames.
-inline constexpr std::uint32_t kSchemaMinor = 3;
+/// 1.3: Stats single_channel_frames. 1.4: Stats capture_to_publish_p50_us / _p99_us.
+inline constexpr std::uint32_t kSchemaMinor = 4;
 
 /// Limits a decoder enforces on untrusted messages.
 inline constexpr std::size_t kMaxLightCount = 1u << 20;      ///< N per frame
@@ -197,6 +197,11 @@ struct StatsData {
   /// Frames with a single-channel hot region (ls/core/channel_check.h), since start (1.3; 0 from
   /// an older server)
   std::uint64_t singleChannelFrames = 0;
+  /// Publish time minus capture time over the window, both on the capture host's monotonic
+  /// clock, median and p99, us (1.4; 0 when the capture times are on another clock, or from an
+  /// older server)
+  double captureToPublishP50Us = 0.0;
+  double captureToPublishP99Us = 0.0;
   float fps = 0.0f;
   double frameTimeUs = 0.0;
   std::vector<StageTimingData> stages;
@@ -206,7 +211,8 @@ inline constexpr std::size_t kMaxStages = 64;
 std::string encodeStats(const StatsData& stats);
 /// One line of a Stats message: "seq 41 fps 21.0 (21 frames), published 42, skipped 0, dropped
 /// 0, 123456 bytes, refused: 0 CURVE 0 subscriptions; median/p99 us: capture 210/380, ...";
-/// with ", single-channel hot region in 17 frames" after the subscriptions when there were any.
+/// with ", single-channel hot region in 17 frames" after the subscriptions when there were any,
+/// and "; capture->publish p50/p99 us 5210/6034" after the frame time when it is known (1.4).
 std::string describeStats(const StatsData& stats);
 Result<StatsData> decodeStats(std::span<const std::uint8_t> bytes);
 

@@ -107,6 +107,11 @@ struct SourceOptions {
   /// a video file uses its own rate). Live serving wants this; offline runs (sample --source)
   /// set false to read frames as fast as they load.
   bool pace = true;
+  /// synth: stamp capture_time_ns with the host's monotonic clock (steady_clock, the clock of
+  /// every camera source and of publish times) when next() has produced the frame, as a camera
+  /// stamps it; false: frame t at t / fps from 0 (SynthCamera's own times: offline runs and
+  /// tests whose results must not depend on how fast the machine renders).
+  bool hostClock = true;
   /// cameras: pixel format to select. Aravis: a GenICam name ("Mono16", "BayerRG12"), empty keeps
   /// the device's. libcamera: "raw" for the sensor's Bayer stream, else a libcamera format
   /// name, empty = BGR888.

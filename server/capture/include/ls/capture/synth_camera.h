@@ -110,7 +110,7 @@ struct SynthCameraOptions {
   int refineSupersample = 16;        ///< samples per side for bright, high-contrast pixels
   double refineFraction = 0.01;      ///< "bright": >= this fraction of the map's maximum
   std::uint64_t seed = 1;            ///< noise streams
-  double fps = 21.0;                 ///< capture_time_ns = t 1e9 / fps
+  double fps = 21.0;                 ///< frame(t).capture_time_ns = t 1e9 / fps (SynthSource: see there)
   AnimationOptions animation;        ///< kind Static by default; fps and seed taken from here
   int fineWidth = 1440;              ///< the scene's fine PolarMap
   int fineHeight = 360;
@@ -207,7 +207,9 @@ Status writeSynthSequence(const SynthCamera& camera, std::uint64_t frames,
 /// (with its reference exposure) through ownLens() / ownResponse().
 class SynthSource : public FrameSource {
  public:
-  explicit SynthSource(SynthCamera camera, std::string map);
+  /// hostClock: capture_time_ns from steady_clock when next() has rendered the frame (as a
+  /// camera, SourceOptions::hostClock); false: the camera's t / fps.
+  explicit SynthSource(SynthCamera camera, std::string map, bool hostClock = true);
   Result<std::optional<RawFrame>> next() override;
   std::string describe() const override;
   SourceStats stats() const override { return stats_; }
@@ -222,6 +224,7 @@ class SynthSource : public FrameSource {
   SynthCamera camera_;
   std::string map_;
   std::uint64_t next_ = 0;
+  bool hostClock_ = true;
   SourceStats stats_;
 };
 

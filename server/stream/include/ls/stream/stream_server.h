@@ -6,9 +6,11 @@
 // Pacing: a camera paces itself (next() blocks until its newest frame; nothing else waits, so no
 // stale buffer queues up behind a sleep); a file or synthetic source is paced to options.fps.
 // While waiting, the idle callback runs (the Publisher serves subscriptions there). Statistics:
-// per-stage medians and p99 over about a second, as the schema's Stats message on the sink and
-// one log line. Every frame's map is checked for single-channel hot regions (clipped or damaged
-// channels, ls/core/channel_check.h): a warning when one appears, a line when it clears, and the
+// per-stage medians and p99 over about a second, and the latency from capture (publish time
+// minus the frame's capture time, when the source stamps the host's monotonic clock), as the
+// schema's Stats message on the sink and one log line. Every frame's map is checked for
+// single-channel hot regions (clipped or damaged channels, ls/core/channel_check.h): a warning
+// when one appears, a line when it clears, and the
 // frames that had one counted in Stats.
 #include <atomic>
 #include <chrono>
@@ -85,6 +87,8 @@ class StreamServer {
   SingleChannelMonitor channelCheck_;
   // Per-frame stage times of the current stats window, µs.
   std::vector<double> capture_, sample_, filter_, cells_, write_, frame_;
+  // Publish time minus capture time of the window's frames (capture times on the host clock), µs.
+  std::vector<double> latency_;
   std::chrono::steady_clock::time_point windowStart_;
   std::uint64_t windowFrames_ = 0;
 };
