@@ -198,8 +198,11 @@ void runListen(ListenOptions& o) {
     spdlog::info("wrote {} frames to {}", json->frames(), o.jsonPath);
   }
   const wire::ReceiverStats& rs = client.receiver().stats();
-  spdlog::info("{} frames, {} missed, {} segments, {:.0f} bytes/s at the end", frames,
-               client.missedFrames(), rs.segments, client.subscriber().bytesPerSecond());
+  // Missed = replaced in the mailbox (this loop was busy: the newest frame wins) + lost (never
+  // arrived whole).
+  spdlog::info("{} frames, {} missed ({} replaced, {} lost), {} segments, {:.0f} bytes/s at the end",
+               frames, client.missedFrames(), rs.replaced, rs.lostFrames, rs.segments,
+               client.subscriber().bytesPerSecond());
   if (rs.rejectedTotal() > 0) spdlog::warn("{}: {}", o.connect, rs.describeRejections());
 }
 

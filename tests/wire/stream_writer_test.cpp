@@ -214,6 +214,45 @@ TEST(FrameReceiver, MailboxKeepsTheNewestAndCountsReplacedAndMissed) {
   ASSERT_TRUE(f);
   EXPECT_EQ(f->meta.sequence, 7u);
   EXPECT_EQ(r.stats().missedFrames, 2u);  // 5 and 6 were never handed out
+  EXPECT_EQ(r.stats().replaced, 6u);      // ... but arrived whole: replaced, not lost
+  EXPECT_EQ(r.stats().lostFrames, 0u);
+}
+
+// Missed = replaced + lost: frames whose layers never all arrived are lost (gaps in the
+// sequence numbers of the complete frames), frames replaced in the mailbox are not.
+TEST(FrameReceiver, SeparatesFramesLostFromFramesReplacedInTheMailbox) {
+  MemorySink sink;
+  FakeClock clock;
+  StreamWriter w(sink, optionsWith(clock));
+  FrameReceiver r(receiverFor());
+  for (int f = 0; f < 10; ++f) ASSERT_TRUE(w.writeFrame(test::spreadLights(24), 0).ok());
+  std::uint64_t taken = 0;
+  for (const MemorySink::Message& m : sink.messages) {
+    const TopicParts parts = parseTopic(m.topic);
+    if (parts.kind == TopicKind::kLayer && parts.layer == 1) {
+      // Layer 1 of frames 3 and 4 lost on the way: those frames never arrive whole.
+      Result<DecodedLayer> l = decodeLayer(bytesOf(m.payload));
+      ASSERT_TRUE(l.ok());
+      if (l->meta.sequence == 3 || l->meta.sequence == 4) continue;
+    }
+    r.feed(m.topic, bytesOf(m.payload), m.logTimeNs);
+    // The consumer takes frames 0, 1, 2 and then only every third one (a slow renderer).
+    if (parts.kind == TopicKind::kLayer && parts.layer == 1) {
+      Result<DecodedLayer> l = decodeLayer(bytesOf(m.payload));
+      ASSERT_TRUE(l.ok());
+      if (l->meta.sequence < 3 || l->meta.sequence % 3 == 2) {
+        std::optional<ReceivedFrame> f = r.take();
+        ASSERT_TRUE(f);
+        EXPECT_EQ(f->meta.sequence, l->meta.sequence);
+        ++taken;
+      }
+    }
+  }
+  // Taken: 0, 1, 2, 5, 8 (and 9 is left in the mailbox): 3, 4 lost, 6, 7 replaced.
+  EXPECT_EQ(taken, 5u);
+  EXPECT_EQ(r.stats().missedFrames, 4u);
+  EXPECT_EQ(r.stats().lostFrames, 2u);
+  EXPECT_EQ(r.stats().replaced, 2u);
 }
 
 TEST(FrameReceiver, FollowsANewStreamInfoAsANewSegment) {

@@ -251,6 +251,7 @@ void FrameReceiver::onLevel(int topicLevel, std::span<const std::uint8_t> payloa
   const double levelY = luminance(level->lights.totalRgb());
   if (!std::isfinite(levelY) || levelY > totalY * (1.0 + kPowerTolerance) + 1e-30)
     return reject(RejectReason::kPowerMismatch);
+  complete(seq);
   if (pending_) ++counters_.replaced;
   ReceivedFrame out;
   out.meta = std::move(level->meta);
@@ -329,6 +330,7 @@ void FrameReceiver::onLayer(int topicLayer, std::span<const std::uint8_t> payloa
                             : 0.0;
   if (!std::isfinite(prefixY) || prefixY > totalY * (1.0 + kPowerTolerance) + 1e-30)
     return reject(RejectReason::kPowerMismatch);
+  complete(frame->meta.sequence);
   if (pending_) ++counters_.replaced;
   ReceivedFrame out;
   out.meta = std::move(frame->meta);
@@ -362,12 +364,18 @@ std::optional<std::string> FrameReceiver::takeEvent() {
   return e;
 }
 
+void FrameReceiver::complete(std::uint64_t seq) {
+  if (lastComplete_ && seq > *lastComplete_ + 1) counters_.lostFrames += seq - *lastComplete_ - 1;
+  if (!lastComplete_ || seq > *lastComplete_) lastComplete_ = seq;
+}
+
 void FrameReceiver::newSegment(std::string why) {
   ++segment_;
   ++counters_.segments;
   assembler_.reset();
   pending_.reset();
   lastTaken_.reset();
+  lastComplete_.reset();
   lastSequence_.reset();
   events_.push_back("segment " + std::to_string(segment_) + ": " + std::move(why));
 }

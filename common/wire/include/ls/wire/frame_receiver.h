@@ -109,8 +109,13 @@ struct ReceiverStats {
   std::uint64_t messages = 0;      ///< messages fed
   std::uint64_t bytes = 0;         ///< their topic + payload bytes
   std::uint64_t frames = 0;        ///< frames handed out by take()
-  std::uint64_t missedFrames = 0;  ///< sequence gaps between frames handed out, same segment
+  /// Sequence gaps between frames handed out, same segment: replaced + lost (a consumer slower
+  /// than the stream misses the frames replaced in its mailbox, by design).
+  std::uint64_t missedFrames = 0;
   std::uint64_t replaced = 0;      ///< complete frames replaced in the mailbox before take()
+  /// Frames that never arrived whole: gaps in the sequence numbers of the complete frames, same
+  /// segment (the link, the publisher's queue, a layer / level refused, a subscription change).
+  std::uint64_t lostFrames = 0;
   std::uint64_t segments = 0;      ///< segments seen (the first StreamInfo starts segment 0)
   std::uint64_t heartbeats = 0;
   std::uint64_t stats = 0;         ///< Stats messages decoded
@@ -172,6 +177,8 @@ class FrameReceiver {
   // The checks of a frame's sequence number shared by layers and levels: false when refused.
   bool admitSequence(std::uint64_t seq, std::uint64_t receiveNs);
   void newSegment(std::string why);
+  // A frame `seq` arrived whole and goes into the mailbox: counts the frames lost before it.
+  void complete(std::uint64_t seq);
   void choose();
   // rechoose: on a StreamInfo repeat's newer error estimates (a margin before going down)
   void chooseLevel(bool rechoose = false);
@@ -190,6 +197,7 @@ class FrameReceiver {
   bool retargeted_ = false;  // layers by target error: chosen on a frame's errors yet
   std::optional<ReceivedFrame> pending_;
   std::optional<std::uint64_t> lastTaken_;
+  std::optional<std::uint64_t> lastComplete_;  // newest frame that arrived whole (lostFrames)
   std::optional<std::uint64_t> lastSequence_;  // newest sequence accepted into the assembler
   std::uint64_t lastSequenceNs_ = 0;           // and when
   std::uint64_t segment_ = 0;
