@@ -118,7 +118,8 @@ TEST(StreamCli, ServeStreamIsSteadyAndItsStatsComplete) {
   expectCleanStats(s, n);
   for (const char* key : {"frames", "seconds", "fps", "frame_ms", "lights", "shadow_maps",
                           "stream_lights", "layers_subscribed", "bytes", "bytes_per_second",
-                          "latency_ms", "gl_errors", "rejected", "zmq_malformed", "budget"}) {
+                          "latency_ms", "gl_errors", "rejected", "zmq_malformed", "budget",
+                          "missed_frames", "replaced_frames", "lost_frames"}) {
     EXPECT_TRUE(s.contains(key)) << key << " " << s.dump();
   }
   EXPECT_GT(s.value("fps", 0.0), 0.0);
@@ -134,13 +135,17 @@ TEST(StreamCli, ServeStreamIsSteadyAndItsStatsComplete) {
   EXPECT_EQ(s["rejected"].value("total", -1),
             s["rejected"].value("stale", 0) + s["rejected"].value("duplicate", 0))
       << s.dump();
-  // Capture (or, for the synthetic camera whose capture times are frames / fps, publish) ->
-  // displayed on one host: positive and a few frame times at most (llvmpipe on a loaded host
-  // takes up to a second per frame).
+  // Capture -> displayed on one host (the synthetic camera stamps the host's monotonic clock
+  // under serve, as a camera does): positive and a few frame times at most (llvmpipe on a
+  // loaded host takes up to a second per frame).
   ASSERT_TRUE(s["latency_ms"].is_object()) << s.dump();
   EXPECT_EQ(s["latency_ms"].value("samples", 0), n);
-  const std::string from = s["latency_ms"].value("from", "");
-  EXPECT_TRUE(from == "capture" || from == "publish") << from;
+  EXPECT_EQ(s["latency_ms"].value("from", ""), "capture") << s.dump();
+  // A node slower than the stream misses frames: each one either arrived whole and was
+  // replaced in the mailbox, or never arrived whole (one level, no budget change here).
+  EXPECT_LE(s.value("missed_frames", -1),
+            s.value("replaced_frames", 0) + s.value("lost_frames", 0))
+      << s.dump();
   EXPECT_GT(s["latency_ms"].value("p50", 0.0), 0.0);
   EXPECT_LT(s["latency_ms"].value("p99", 1e9), 5000.0);
   std::vector<double> mean;

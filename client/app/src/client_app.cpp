@@ -426,6 +426,8 @@ void ClientApp::Impl::finishStats(Clock::time_point firstDisplay, Clock::time_po
     }
     stats.zmqMalformed = stream->subscriber().malformed();
     stats.missedFrames = stream->missedFrames();
+    stats.replacedFrames = rs.replaced;
+    stats.lostFrames = rs.lostFrames;
     stats.segments = rs.segments;
   }
 }
@@ -584,8 +586,10 @@ Status ClientApp::Impl::loop() {
   finishStats(firstDisplay, lastDisplay);
   if (stream && !o.quiet) {
     const wire::ReceiverStats& rs = stream->receiver().stats();
-    spdlog::info("{} frames displayed, {} stream frames, {} missed, {} segments", stats.frames,
-                 streamFrames, stream->missedFrames(), rs.segments);
+    spdlog::info("{} frames displayed, {} stream frames, {} missed ({} replaced, {} lost), {} "
+                 "segments",
+                 stats.frames, streamFrames, stream->missedFrames(), rs.replaced, rs.lostFrames,
+                 rs.segments);
     if (rs.rejectedTotal() > 0) spdlog::warn("{}: {}", o.connect, rs.describeRejections());
   }
   if (!o.stats.empty()) {

@@ -71,6 +71,8 @@ std::string statsToJson(const ClientStats& s) {
   j["rejected"] = rejected;
   j["zmq_malformed"] = s.zmqMalformed;
   j["missed_frames"] = s.missedFrames;
+  j["replaced_frames"] = s.replacedFrames;
+  j["lost_frames"] = s.lostFrames;
   j["segments"] = s.segments;
   j["server_silences"] = s.serverSilences;
   j["nan_frames_refused"] = s.nonFiniteRefused;
