@@ -10,6 +10,7 @@ namespace ls::stream {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+constexpr std::uint64_t kMaxCaptureAgeNs = 60'000'000'000;
 
 double usBetween(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::micro>(b - a).count();
@@ -79,8 +80,15 @@ Result<bool> StreamServer::step() {
   processor_.setDemand(layers, std::span<const bool>(wantLevels_.get(), wantLevels_.size()));
   const FrameLights& lights = processor_.process(captured_.map, captured_.capture_time_ns);
   const auto t2 = Clock::now();
+  // The frame's publish_time_ns: StreamWriter stamps it with this clock as writeFrame begins.
+  const std::uint64_t publishNs = wire::monotonicNowNs();
   if (Status st = writer_.writeFrame(lights); !st) return Error{st.error()};
   const auto t3 = Clock::now();
+  // Latency from capture, when the capture time is on this clock: before the publish time, by
+  // less than a minute (a source with times of its own, e.g. from 0, gives none).
+  const std::uint64_t captured = captured_.capture_time_ns;
+  if (captured > 0 && captured <= publishNs && publishNs - captured < kMaxCaptureAgeNs)
+    latency_.push_back(static_cast<double>(publishNs - captured) * 1e-3);
   capture_.push_back(usBetween(t0, t1));
   sample_.push_back(lights.sampleUs);
   filter_.push_back(lights.filterUs);
@@ -126,6 +134,11 @@ void StreamServer::writeStats(Clock::time_point now) {
   s.layersComputed = options_.publishLayers && last.lightsComputed;
   for (const LightLevel& l : last.levels)
     if (l.computed) s.levelsComputed.push_back(static_cast<std::uint32_t>(l.count));
+  if (!latency_.empty()) {
+    const wire::StageTimingData l = stage("latency", latency_);
+    s.captureToPublishP50Us = l.medianUs;
+    s.captureToPublishP99Us = l.p99Us;
+  }
   if (options_.statsExtra) options_.statsExtra(s);
   writer_.writeStats(s);
   if (options_.logStats) {
@@ -138,11 +151,18 @@ void StreamServer::writeStats(Clock::time_point now) {
     std::string computed = s.layersComputed ? "layers" : "";
     for (std::uint32_t n : s.levelsComputed)
       computed += fmt::format("{}{}", computed.empty() ? "levels " : (computed == "layers" ? ", levels " : " "), n);
-    spdlog::info("{} frames, {:.1f} fps; median/p99 us: {}; computed: {}; {} skipped, {} bytes, {} dropped",
-                 c.frames, s.fps, stages, computed.empty() ? "nothing (no subscriber)" : computed,
-                 s.framesSkipped, c.bytes, c.dropped);
+    const std::string latency =
+        latency_.empty() ? std::string()
+                         : fmt::format("; capture->publish p50/p99 us {:.0f}/{:.0f}",
+                                       s.captureToPublishP50Us, s.captureToPublishP99Us);
+    spdlog::info("{} frames, {:.1f} fps; median/p99 us: {}{}; computed: {}; {} skipped, {} bytes, {} dropped",
+                 c.frames, s.fps, stages, latency,
+                 computed.empty() ? "nothing (no subscriber)" : computed, s.framesSkipped, c.bytes,
+                 c.dropped);
   }
-  for (std::vector<double>* v : {&capture_, &sample_, &filter_, &cells_, &write_, &frame_}) v->clear();
+  for (std::vector<double>* v :
+       {&capture_, &sample_, &filter_, &cells_, &write_, &frame_, &latency_})
+    v->clear();
   windowFrames_ = 0;
   windowStart_ = now;
 }

@@ -32,8 +32,9 @@ namespace ls::wire {
 inline constexpr std::uint32_t kSchemaMajor = 1;
 /// 1.1: Stats fps, drops, window. 1.2: light levels (LightFrame list, stream_light_count;
 /// StreamInfo level_counts, level_error, level_weighting) and the SH ambient (sh_half, sh_scale).
-/// 1.3: Stats single_channel_frames. 1.4: Stats levels_computed, layers_computed,
-/// demand_reported (work only for what is taken).
+/// 1.3: Stats single_channel_frames. 1.4: Stats capture_to_publish_p50_us / _p99_us (latency
+/// from capture), levels_computed, layers_computed, demand_reported (work only for what is
+/// taken).
 inline constexpr std::uint32_t kSchemaMinor = 4;
 
 /// Limits a decoder enforces on untrusted messages.
@@ -203,6 +204,11 @@ struct StatsData {
   bool demandReported = false;
   std::vector<std::uint32_t> levelsComputed;
   bool layersComputed = false;
+  /// Publish time minus capture time over the window, both on the capture host's monotonic
+  /// clock, median and p99, us (1.4; 0 when the capture times are on another clock, or from an
+  /// older server)
+  double captureToPublishP50Us = 0.0;
+  double captureToPublishP99Us = 0.0;
   float fps = 0.0f;
   double frameTimeUs = 0.0;
   std::vector<StageTimingData> stages;
@@ -213,7 +219,8 @@ std::string encodeStats(const StatsData& stats);
 /// One line of a Stats message: "seq 41 fps 21.0 (21 frames), published 42, skipped 0, dropped
 /// 0, 123456 bytes, refused: 0 CURVE 0 subscriptions; median/p99 us: capture 210/380, ...";
 /// with ", single-channel hot region in 17 frames" after the subscriptions when there were any,
-/// and "; computed: layers, levels 8 72" (or "computed: nothing") when the demand is reported.
+/// "; computed: layers, levels 8 72" (or "computed: nothing") when the demand is reported, and
+/// "; capture->publish p50/p99 us 5210/6034" after the frame time when it is known (1.4).
 std::string describeStats(const StatsData& stats);
 Result<StatsData> decodeStats(std::span<const std::uint8_t> bytes);
 

@@ -6,12 +6,14 @@
 // Pacing: a camera paces itself (next() blocks until its newest frame; nothing else waits, so no
 // stale buffer queues up behind a sleep); a file or synthetic source is paced to options.fps.
 // While waiting, the idle callback runs (the Publisher serves subscriptions there). Statistics:
-// per-stage medians and p99 over about a second, as the schema's Stats message on the sink and
-// one log line. Every frame's map is checked for single-channel hot regions (clipped or damaged
-// channels, ls/core/channel_check.h): a warning when one appears, a line when it clears, and the
-// frames that had one counted in Stats. Before each frame the sink is asked what it takes
-// (MessageSink::wants: the publisher's subscriptions; a recorder takes everything) and only that
-// is computed (FrameProcessor::setDemand); Stats says what the last frame computed.
+// per-stage medians and p99 over about a second, and the latency from capture (publish time
+// minus the frame's capture time, when the source stamps the host's monotonic clock), as the
+// schema's Stats message on the sink and one log line. Every frame's map is checked for
+// single-channel hot regions (clipped or damaged channels, ls/core/channel_check.h): a warning
+// when one appears, a line when it clears, and the frames that had one counted in Stats. Before
+// each frame the sink is asked what it takes (MessageSink::wants: the publisher's
+// subscriptions; a recorder takes everything) and only that is computed
+// (FrameProcessor::setDemand); Stats says what the last frame computed.
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -97,6 +99,8 @@ class StreamServer {
   } wantLevels_;
   // Per-frame stage times of the current stats window, µs.
   std::vector<double> capture_, sample_, filter_, cells_, write_, frame_;
+  // Publish time minus capture time of the window's frames (capture times on the host clock), µs.
+  std::vector<double> latency_;
   std::chrono::steady_clock::time_point windowStart_;
   std::uint64_t windowFrames_ = 0;
 };
