@@ -18,6 +18,7 @@
 #include "ls/core/mapping.h"
 #include "ls/core/polar_map.h"
 #include "ls/core/warp.h"
+#include "pbrt_baseline.h"
 
 namespace {
 
@@ -264,6 +265,35 @@ BENCHMARK(BM_BuildAndSampleLights<StandardWarp>)
     ->Name("FrameStandard/360x90")->Arg(72)->Arg(216)->Arg(1024)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_BuildAndSampleLights<HavranWarp>)
     ->Name("FrameHavran/360x90")->Arg(72)->Arg(216)->Arg(1024)->Unit(benchmark::kMicrosecond);
+
+// The speed bar: a pbrt-v4-style PiecewiseConstant2D (pbrt_baseline.h) on the same map and
+// points, per frame rebuilt and sampled into reused storage (direction and f / pdf per light).
+template <class Real>
+void BM_BaselineFrame(benchmark::State& state) {
+  const PolarMap& m = map();
+  const std::size_t n = static_cast<std::size_t>(state.range(0));
+  std::vector<glm::dvec2> pts(n);
+  for (std::size_t i = 0; i < n; ++i) pts[i] = {radicalInverse(2, i), radicalInverse(3, i)};
+  LightSet set;
+  ls::bench::PiecewiseConstant2DBaseline<Real> dist;
+  dist.rebuild(m);
+  for (auto _ : state) {
+    dist.rebuild(m);
+    dist.sampleLights(pts, set);
+    benchmark::DoNotOptimize(set.rgb.data());
+    benchmark::ClobberMemory();
+  }
+  const glm::dvec3 e = irradiance(set, {0.0, 0.0, 1.0});
+  const double exact = exactIrradianceY(m);
+  state.counters["irradiance_rel_err"] = std::abs(luminance(e.x, e.y, e.z) - exact) / exact;
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * n));
+}
+BENCHMARK(BM_BaselineFrame<float>)
+    ->Name("FramePbrtBaseline/360x90")->Arg(72)->Arg(216)->Arg(1024)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_BaselineFrame<double>)
+    ->Name("FramePbrtBaselineDouble/360x90")->Arg(72)->Arg(216)->Arg(1024)
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 
