@@ -6,6 +6,11 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <type_traits>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "ls/core/check.h"
 #include "ls/core/fast_trig.h"
@@ -26,60 +31,6 @@ inline double cellLuminance(const float* c) {
                                     static_cast<double>(c[2])));
 }
 
-// Luminance and per-row running sums of R consecutive rows starting at row i0: R independent
-// addition chains, so the prefix sums are not bound by the latency of one chain.
-// cdf[i stride + j] = sum_{j' < j} Y_{i j'} (stride >= W + 1; entries past W are left as set).
-template <int R>
-void cdfRows(const PolarMap& map, int i0, std::size_t stride, double* lum, double* cdf) {
-  const int w = map.width;
-  double acc[R];
-  const float* src[R];
-  double* lumRow[R];
-  double* cdfRow[R];
-  for (int r = 0; r < R; ++r) {
-    acc[r] = 0.0;
-    src[r] = map.cell(0, i0 + r);
-    lumRow[r] = lum + static_cast<std::size_t>(i0 + r) * w;
-    cdfRow[r] = cdf + static_cast<std::size_t>(i0 + r) * stride;
-    cdfRow[r][0] = 0.0;
-  }
-  for (int j = 0; j < w; ++j) {
-    for (int r = 0; r < R; ++r) {
-      const double y = cellLuminance(src[r] + 3 * j);
-      lumRow[r][j] = y;
-      acc[r] += y;
-      cdfRow[r][j + 1] = acc[r];
-    }
-  }
-}
-
-// Luminance of every cell, the sanitised copy of its radiance (the warp keeps no pointer to
-// the map: radiance() reads the copy) and every row's unnormalised CDF over columns, rows
-// stride apart; the padding past each row's W + 1 values is +infinity (never <= a search
-// threshold). The vectors only grow: once warmed up to a map size, a rebuild allocates nothing.
-void buildRowCdfs(const PolarMap& map, std::size_t stride, std::vector<double>& lum,
-                  std::vector<double>& cdf, std::vector<float>& rgb) {
-  const int h = map.height;
-  lum.resize(map.cellCount());
-  cdf.resize(static_cast<std::size_t>(h) * stride);
-  // The copy in its own pass: contiguous and branch-free, it vectorises (about a memcpy).
-  const std::size_t n3 = 3 * map.cellCount();
-  rgb.resize(n3);
-  const float* src = map.rgb.data();
-  float* dst = rgb.data();
-  for (std::size_t k = 0; k < n3; ++k) dst[k] = sanitizeRadiance(src[k]);
-  int i = 0;
-  for (; i + 4 <= h; i += 4) cdfRows<4>(map, i, stride, lum.data(), cdf.data());
-  for (; i < h; ++i) cdfRows<1>(map, i, stride, lum.data(), cdf.data());
-  const std::size_t w = static_cast<std::size_t>(map.width);
-  for (std::size_t r = 0; r < static_cast<std::size_t>(h); ++r)
-    std::fill(cdf.begin() + r * stride + w + 1, cdf.begin() + (r + 1) * stride,
-              std::numeric_limits<double>::infinity());
-}
-
-// Columns per block of the two-level column search.
-constexpr int kColumnBlock = 16;
-
 // Two doubles as one SSE2 / NEON register (GCC and Clang vector extensions; scalar elsewhere).
 using Double2 = double __attribute__((vector_size(16)));
 using Mask2 = long long __attribute__((vector_size(16)));
@@ -88,6 +39,95 @@ inline Double2 load2(const double* p) {
   std::memcpy(&v, p, sizeof v);
   return v;
 }
+
+// cellLuminance of each cell of a row into cdf[j + 1] (the running sums are taken in place
+// afterwards) and the row's radiance copied unchanged into dst. With SSE2, four cells (12
+// floats) per step: the same double operations in the same order as the scalar path, so the
+// values are bit for bit those of cellLuminance.
+void luminanceRow(const float* src, int w, float* dst, double* cdf) {
+  int j = 0;
+#if defined(__SSE2__)
+  const __m128d kr = _mm_set1_pd(0.2126), kg = _mm_set1_pd(0.7152), kb = _mm_set1_pd(0.0722);
+  const __m128d zero = _mm_setzero_pd(), maxFinite = _mm_set1_pd(kMaxFinite);
+  const auto lum2 = [&](__m128d r, __m128d g, __m128d b) {
+    const __m128d y = _mm_add_pd(_mm_add_pd(_mm_mul_pd(kr, r), _mm_mul_pd(kg, g)), _mm_mul_pd(kb, b));
+    return _mm_and_pd(y, _mm_and_pd(_mm_cmpge_pd(y, zero), _mm_cmple_pd(y, maxFinite)));
+  };
+  for (; j + 4 <= w; j += 4) {
+    const __m128 a = _mm_loadu_ps(src + 3 * j);      // r0 g0 b0 r1
+    const __m128 b = _mm_loadu_ps(src + 3 * j + 4);  // g1 b1 r2 g2
+    const __m128 c = _mm_loadu_ps(src + 3 * j + 8);  // b2 r3 g3 b3
+    _mm_storeu_ps(dst + 3 * j, a);
+    _mm_storeu_ps(dst + 3 * j + 4, b);
+    _mm_storeu_ps(dst + 3 * j + 8, c);
+    const __m128d a0 = _mm_cvtps_pd(a), a1 = _mm_cvtps_pd(_mm_movehl_ps(a, a));  // r0 g0|b0 r1
+    const __m128d b0 = _mm_cvtps_pd(b), b1 = _mm_cvtps_pd(_mm_movehl_ps(b, b));  // g1 b1|r2 g2
+    const __m128d c0 = _mm_cvtps_pd(c), c1 = _mm_cvtps_pd(_mm_movehl_ps(c, c));  // b2 r3|g3 b3
+    _mm_storeu_pd(cdf + j + 1, lum2(_mm_shuffle_pd(a0, a1, 2), _mm_shuffle_pd(a0, b0, 1),
+                                    _mm_shuffle_pd(a1, b0, 2)));
+    _mm_storeu_pd(cdf + j + 3, lum2(_mm_shuffle_pd(b1, c0, 2), _mm_shuffle_pd(b1, c1, 1),
+                                    _mm_shuffle_pd(c0, c1, 2)));
+  }
+#endif
+  for (; j < w; ++j) {
+    dst[3 * j] = src[3 * j];
+    dst[3 * j + 1] = src[3 * j + 1];
+    dst[3 * j + 2] = src[3 * j + 2];
+    cdf[j + 1] = cellLuminance(src + 3 * j);
+  }
+}
+
+// Running sums in place over R rows stride apart (cdf[j + 1] holds Y_j on entry, the sum of
+// Y_0..Y_j on return, cdf[0] = 0): R independent addition chains, so the prefix sums are not
+// bound by the latency of one chain; each row's additions are in the scalar order.
+template <int R>
+void prefixRows(double* cdf, std::size_t stride, int w) {
+  double acc[R];
+  double* row[R];
+  for (int r = 0; r < R; ++r) {
+    acc[r] = 0.0;
+    row[r] = cdf + static_cast<std::size_t>(r) * stride;
+    row[r][0] = 0.0;
+  }
+  for (int j = 1; j <= w; ++j)
+    for (int r = 0; r < R; ++r) {
+      acc[r] += row[r][j];
+      row[r][j] = acc[r];
+    }
+}
+
+// The map's radiance copied as it is (the warp keeps no pointer to the map: radiance() and the
+// pdf read the copy, sanitising on read) and every row's unnormalised CDF over columns,
+// cdf[i stride + j] = sum_{j' < j} Y_{i j'}, rows stride apart (stride >= W + 1); the padding
+// past each row's W + 1 values is +infinity (never <= a search threshold). One pass over the
+// map: the vectors only grow, so once warmed up to a map size a rebuild allocates nothing.
+void buildRowCdfs(const PolarMap& map, std::size_t stride, std::vector<double>& cdf,
+                  std::vector<float>& rgb) {
+  const int h = map.height, w = map.width;
+  cdf.resize(static_cast<std::size_t>(h) * stride);
+  rgb.resize(3 * map.cellCount());
+  constexpr int kRows = 8;
+  int i = 0;
+  const auto block = [&](auto rows) {
+    constexpr int R = decltype(rows)::value;
+    for (int r = 0; r < R; ++r)
+      luminanceRow(map.cell(0, i + r), w, rgb.data() + 3 * static_cast<std::size_t>(i + r) * w,
+                   cdf.data() + static_cast<std::size_t>(i + r) * stride);
+    prefixRows<R>(cdf.data() + static_cast<std::size_t>(i) * stride, stride, w);
+    i += R;
+  };
+  while (i + kRows <= h) block(std::integral_constant<int, kRows>{});
+  while (i < h) block(std::integral_constant<int, 1>{});
+  const std::size_t wp = static_cast<std::size_t>(w) + 1;
+  if (stride > wp)
+    for (std::size_t r = 0; r < static_cast<std::size_t>(h); ++r)
+      std::fill(cdf.begin() + r * stride + wp, cdf.begin() + (r + 1) * stride,
+                std::numeric_limits<double>::infinity());
+}
+
+// Columns per block of the two-level column search.
+constexpr int kColumnBlock = 16;
+
 
 // #{i < n : wA a[i] + wB b[i] <= t} for n a multiple of 8, two at a time in two chains (a
 // compare gives -1 per lane). A lane of +inf padding times a zero weight is NaN, which
@@ -246,6 +286,10 @@ int columnOf(double phi, int w) {
 
 StandardWarp::StandardWarp(const PolarMap& map) { rebuild(map); }
 
+inline double StandardWarp::lumAt(std::size_t cell) const {
+  return cellLuminance(rgb_.data() + 3 * cell);
+}
+
 void StandardWarp::rebuild(const PolarMap& map) {
   total_ = 0.0;
   lastRow_ = 0;
@@ -255,7 +299,7 @@ void StandardWarp::rebuild(const PolarMap& map) {
     width_ = height_ = 0;
     return;
   }
-  buildRowCdfs(map, static_cast<std::size_t>(width_) + 1, lum_, cellCdf_, rgb_);
+  buildRowCdfs(map, static_cast<std::size_t>(width_) + 1, cellCdf_, rgb_);
   columnStep_ = kTwoPi / width_;
   buildColumnTrig(width_, columnTrig_);
   if (ringS_.size() != static_cast<std::size_t>(height_) + 1) ringBoundaries(height_, ringS_);
@@ -307,7 +351,7 @@ WarpSample StandardWarp::sampleImpl(const glm::dvec2& u, Cell* where) const {
   if (where) *where = {j, i};
   // pdf per sr: the cell's probability Y dOmega / total spread uniformly over dOmega
   return {fromSColumn(s, j, vx, width_, columnStep_, columnTrig_),
-          lum_[static_cast<std::size_t>(i) * width_ + j] / total_};
+          lumAt(static_cast<std::size_t>(i) * width_ + j) / total_};
 }
 
 void StandardWarp::sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,
@@ -324,7 +368,7 @@ double StandardWarp::pdf(const glm::dvec3& w) const {
   if (!valid()) return kUniformPdf;
   const SPhi sp = toSPhi(w);
   const int i = knotInterval(ringS_, sp.s);
-  return lum_[static_cast<std::size_t>(i) * width_ + columnOf(sp.phi, width_)] / total_;
+  return lumAt(static_cast<std::size_t>(i) * width_ + columnOf(sp.phi, width_)) / total_;
 }
 
 glm::dvec2 StandardWarp::invert(const glm::dvec3& w) const {
@@ -354,7 +398,7 @@ glm::dvec3 StandardWarp::radiance(const glm::dvec3& w) const {
 glm::dvec3 StandardWarp::cellRgb(int j, int i) const {
   LS_DCHECK(j >= 0 && j < width_ && i >= 0 && i < height_);
   const float* c = rgb_.data() + 3 * (static_cast<std::size_t>(i) * width_ + j);
-  return {c[0], c[1], c[2]};  // sanitised when copied
+  return sanitizedRadiance(c);  // the copy is the map's as it was
 }
 
 // ============================================================================================
@@ -362,6 +406,10 @@ glm::dvec3 StandardWarp::cellRgb(int j, int i) const {
 // ============================================================================================
 
 HavranWarp::HavranWarp(const PolarMap& map) { rebuild(map); }
+
+inline double HavranWarp::lumAt(std::size_t cell) const {
+  return cellLuminance(rgb_.data() + 3 * cell);
+}
 
 void HavranWarp::rebuild(const PolarMap& map) {
   total_ = 0.0;
@@ -376,7 +424,7 @@ void HavranWarp::rebuild(const PolarMap& map) {
   const int blocks = (width_ + kColumnBlock - 1) / kColumnBlock;
   stride_ = static_cast<std::size_t>(blocks) * kColumnBlock + 1;
   nCoarse_ = (blocks + 7) / 8 * 8;
-  buildRowCdfs(map, stride_, lum_, rowCdf_, rgb_);
+  buildRowCdfs(map, stride_, rowCdf_, rgb_);
   buildColumnTrig(width_, columnTrig_);
   coarse_.assign(static_cast<std::size_t>(height_) * nCoarse_,
                  std::numeric_limits<double>::infinity());
@@ -494,7 +542,7 @@ inline WarpSample HavranWarp::conditionalStep(const Marginal& m, Located* where)
   const double v = c1 > c0 ? std::clamp((tp - c0) / (c1 - c0), 0.0, 1.0) : 0.5;
   // pdf per sr (ds dphi = dOmega): f(s, phi) / total with f the blend of the column's cells
   const std::size_t w = static_cast<std::size_t>(width_);
-  const double f = (1.0 - x) * lum_[rowA * w + j] + x * lum_[rowB * w + j];
+  const double f = (1.0 - x) * lumAt(rowA * w + j) + x * lumAt(rowB * w + j);
   if (where) *where = {k, x, j};
   return {fromSColumn(m.s, j, v, width_, columnStep_, columnTrig_), f * invTotal_};
 }
@@ -536,8 +584,8 @@ double HavranWarp::pdf(const glm::dvec3& w) const {
   if (!valid()) return kUniformPdf;
   double s, phi;
   const Located at = locate(w, &s, &phi);
-  const double f = (1.0 - at.a) * lum_[knotRow(at.k) * static_cast<std::size_t>(width_) + at.j] +
-                   at.a * lum_[knotRow(at.k + 1) * static_cast<std::size_t>(width_) + at.j];
+  const double f = (1.0 - at.a) * lumAt(knotRow(at.k) * static_cast<std::size_t>(width_) + at.j) +
+                   at.a * lumAt(knotRow(at.k + 1) * static_cast<std::size_t>(width_) + at.j);
   return f * invTotal_;
 }
 
@@ -576,8 +624,9 @@ glm::dvec3 HavranWarp::blendRgb(const Located& at) const {
   const float* a = rgb_.data() + 3 * (static_cast<std::size_t>(knotRow(at.k)) * w + at.j);
   const float* b = rgb_.data() + 3 * (static_cast<std::size_t>(knotRow(at.k + 1)) * w + at.j);
   const double wA = 1.0 - at.a, wB = at.a;
-  // The copy is sanitised: no channel is negative or not finite.
-  return {wA * a[0] + wB * b[0], wA * a[1] + wB * b[1], wA * a[2] + wB * b[2]};
+  // The copy is the map's as it was: channels sanitised on read
+  const glm::dvec3 ca = sanitizedRadiance(a), cb = sanitizedRadiance(b);
+  return {wA * ca.x + wB * cb.x, wA * ca.y + wB * cb.y, wA * ca.z + wB * cb.z};
 }
 
 // ============================================================================================

@@ -40,7 +40,7 @@ class StandardWarp {
  public:
   /// Builds the CDFs of the map's luminance. A map of zero total luminance gives a warp with
   /// valid() == false, whose sample() is the uniform hemisphere mapping with pdf 1/(2pi).
-  /// The warp copies what it needs (CDFs, luminance, the sanitised radiance): the map may be
+  /// The warp copies what it needs (CDFs and the radiance, sanitised on read): the map may be
   /// destroyed or changed after the call. Cells whose luminance is negative or not finite count
   /// as black; radiance channels follow the sanitising rule (sanitize.h).
   explicit StandardWarp(const PolarMap& map);
@@ -75,16 +75,16 @@ class StandardWarp {
   std::vector<double> rowCdf_;   // H + 1 values, unnormalised (Y sr), rowCdf_[0] = 0
   std::vector<double> cellCdf_;  // H * (W + 1) values, per row unnormalised sum of Y, first = 0
   std::vector<double> ringS_;    // H + 1 ring boundaries in s = 1 - cos theta
-  std::vector<double> lum_;      // W * H luminance (sanitised)
   std::vector<int> guide_;       // guide table of rowCdf_ (2H + 1 entries)
   double columnStep_ = 0.0;      // 2pi / W
   std::vector<SinCos> columnTrig_;  // sin, cos of 2pi j / W (W >= 128, else empty)
-  std::vector<float> rgb_;        // 3 W H radiance, a sanitised copy of the map's (radiance())
+  std::vector<float> rgb_;        // 3 W H radiance, the map's as it was (sanitised on read)
+  double lumAt(std::size_t cell) const;  // the sanitised luminance of a cell of rgb_
 };
 
 class HavranWarp {
  public:
-  /// The warp copies what it needs (CDFs, luminance, the sanitised radiance): the map may be
+  /// The warp copies what it needs (CDFs and the radiance, sanitised on read): the map may be
   /// destroyed or changed after the call. A map of zero total luminance gives valid() == false
   /// and the plain concentric hemisphere mapping. Cells whose luminance is negative or not
   /// finite count as black; radiance channels follow the sanitising rule (sanitize.h).
@@ -148,10 +148,10 @@ class HavranWarp {
   std::vector<double> rowCdf_;    // H * stride_: unnormalised CDF (sum of Y) over phi per ring,
                                   // +inf past column W
   std::vector<double> coarse_;    // H * nCoarse_: rowCdf_ at each block start, +inf padding
-  std::vector<double> lum_;       // W * H luminance (sanitised)
   std::vector<int> guide_;        // guide table of marginal_ (4(H + 1) + 1 entries)
   std::vector<SinCos> columnTrig_;  // sin, cos of 2pi j / W (W >= 128, else empty)
-  std::vector<float> rgb_;        // 3 W H radiance, a sanitised copy of the map's (radiance())
+  std::vector<float> rgb_;        // 3 W H radiance, the map's as it was (sanitised on read)
+  double lumAt(std::size_t cell) const;  // the sanitised luminance of a cell of rgb_
 };
 
 enum class Method {
