@@ -73,11 +73,13 @@ class PiecewiseConstant2DBaseline {
       Real* f = func_.data() + i * w;
       Real* cdf = cdf_.data() + i * (w + 1);
       const Real st = sinTheta_[i];
-      for (std::size_t j = 0; j < w; ++j)
-        f[j] = std::abs(static_cast<Real>(luminance(c[3 * j], c[3 * j + 1], c[3 * j + 2])) * st);
       Real acc = 0;
       cdf[0] = 0;
       for (std::size_t j = 0; j < w; ++j) {
+        const Real y = static_cast<Real>(0.2126) * static_cast<Real>(c[3 * j]) +
+                       static_cast<Real>(0.7152) * static_cast<Real>(c[3 * j + 1]) +
+                       static_cast<Real>(0.0722) * static_cast<Real>(c[3 * j + 2]);
+        f[j] = std::abs(y * st);
         acc += f[j] * invW;
         cdf[j + 1] = acc;
       }

@@ -180,6 +180,46 @@ int findInterval(const double* cdf, int n, double t) {
   return std::clamp(j, 0, n - 1);
 }
 
+// #{i < n : a[i] <= t} for n a multiple of 8, two at a time in two chains; +inf padding and
+// NaN thresholds count nothing.
+inline int countAtMost(const double* a, int n, double t) {
+  const Double2 vt = {t, t};
+  Mask2 acc0 = {0, 0}, acc1 = {0, 0};
+  for (int i = 0; i < n; i += 8) {
+    acc0 -= load2(a + i) <= vt;
+    acc1 -= load2(a + i + 2) <= vt;
+    acc0 -= load2(a + i + 4) <= vt;
+    acc1 -= load2(a + i + 6) <= vt;
+  }
+  const Mask2 acc = acc0 + acc1;
+  return static_cast<int>(acc[0] + acc[1]);
+}
+
+// Block starts of each row's CDF (cdf rows stride apart, whole blocks of kColumnBlock columns,
+// +inf past W): coarse[i nCoarse + b] = cdf[i stride + b kColumnBlock], +inf padding.
+void buildBlockStarts(const std::vector<double>& cdf, std::size_t stride, int w, int h,
+                      int nCoarse, std::vector<double>& coarse) {
+  const int blocks = (w + kColumnBlock - 1) / kColumnBlock;
+  coarse.assign(static_cast<std::size_t>(h) * nCoarse, std::numeric_limits<double>::infinity());
+  for (int i = 0; i < h; ++i)
+    for (int b = 0; b < blocks; ++b)
+      coarse[static_cast<std::size_t>(i) * nCoarse + b] =
+          cdf[i * stride + static_cast<std::size_t>(b) * kColumnBlock];
+}
+
+// findInterval(cdf, n, t) by a two-level count instead of the halving (the same index: the
+// count of a non-decreasing array's entries <= t is one past the last of them): the block
+// from the row's block starts, then the column within the block. cdf has +inf past n.
+inline int blockedInterval(const double* cdf, const double* coarse, int nCoarse, int n,
+                           double t) {
+  const int block = std::max(countAtMost(coarse, nCoarse, t) - 1, 0);
+  const int first = block * kColumnBlock;
+  int j = std::clamp(first + countAtMost(cdf + first, kColumnBlock, t) - 1, 0, n - 1);
+  if (!(cdf[j + 1] > cdf[j]))  // only when t >= cdf[n] and the last intervals are empty
+    j = static_cast<int>(std::lower_bound(cdf + 1, cdf + n + 1, cdf[n]) - (cdf + 1));
+  return std::clamp(j, 0, n - 1);
+}
+
 // Guide table of a CDF cdf[0..n] with cdf[n] > 0: guide[b] = the interval holding
 // t_b = (b / K) cdf[n], b = 0..K, built by one merge pass, so that a query t = u cdf[n] only
 // searches [guide[floor(u K)], guide[floor(u K) + 1]] (usually one or two intervals).
@@ -299,13 +339,18 @@ void StandardWarp::rebuild(const PolarMap& map) {
     width_ = height_ = 0;
     return;
   }
-  buildRowCdfs(map, static_cast<std::size_t>(width_) + 1, cellCdf_, rgb_);
+  // Row CDFs on a grid of whole column blocks (+inf past W), and each row's block starts
+  const int blocks = (width_ + kColumnBlock - 1) / kColumnBlock;
+  stride_ = static_cast<std::size_t>(blocks) * kColumnBlock + 1;
+  nCoarse_ = (blocks + 7) / 8 * 8;
+  buildRowCdfs(map, stride_, cellCdf_, rgb_);
+  buildBlockStarts(cellCdf_, stride_, width_, height_, nCoarse_, coarse_);
   columnStep_ = kTwoPi / width_;
   buildColumnTrig(width_, columnTrig_);
   if (ringS_.size() != static_cast<std::size_t>(height_) + 1) ringBoundaries(height_, ringS_);
   // Compute marginal over rows: m_i = (sum_j Y_ij) * (2pi/W)(s_{i+1} - s_i)
   const double dPhi = kTwoPi / width_;
-  const std::size_t stride = static_cast<std::size_t>(width_) + 1;
+  const std::size_t stride = stride_;
   rowCdf_.resize(static_cast<std::size_t>(height_) + 1);
   rowCdf_[0] = 0.0;
   double acc = 0.0;
@@ -343,9 +388,10 @@ WarpSample StandardWarp::sampleImpl(const glm::dvec2& u, Cell* where) const {
   // Theta within the row is uniform in s = 1 - cos theta
   const double s = ringS_[i] + v * (ringS_[i + 1] - ringS_[i]);
   // Pick the column from the row's conditional: C_j <= u.x C_W < C_{j+1}
-  const double* cdf = cellCdf_.data() + static_cast<std::size_t>(i) * (width_ + 1);
+  const double* cdf = cellCdf_.data() + static_cast<std::size_t>(i) * stride_;
   const double tx = u.x * cdf[width_];
-  const int j = findInterval(cdf, width_, tx);
+  const int j = blockedInterval(cdf, coarse_.data() + static_cast<std::size_t>(i) * nCoarse_,
+                                nCoarse_, width_, tx);
   const double cellMass = cdf[j + 1] - cdf[j];
   const double vx = cellMass > 0.0 ? std::clamp((tx - cdf[j]) / cellMass, 0.0, 1.0) : 0.5;
   if (where) *where = {j, i};
@@ -379,7 +425,7 @@ glm::dvec2 StandardWarp::invert(const glm::dvec3& w) const {
   const double v = std::clamp((sp.s - ringS_[i]) / (ringS_[i + 1] - ringS_[i]), 0.0, 1.0);
   const double uy = (rowCdf_[i] + v * (rowCdf_[i + 1] - rowCdf_[i])) / total_;
   // u.x = (C_j + vx Y_ij) / C_W within the row's conditional
-  const double* cdf = cellCdf_.data() + static_cast<std::size_t>(i) * (width_ + 1);
+  const double* cdf = cellCdf_.data() + static_cast<std::size_t>(i) * stride_;
   const double x = sp.phi * kInvTwoPi * width_;
   const int j = std::clamp(static_cast<int>(x), 0, width_ - 1);
   const double vx = std::clamp(x - j, 0.0, 1.0);
@@ -426,12 +472,7 @@ void HavranWarp::rebuild(const PolarMap& map) {
   nCoarse_ = (blocks + 7) / 8 * 8;
   buildRowCdfs(map, stride_, rowCdf_, rgb_);
   buildColumnTrig(width_, columnTrig_);
-  coarse_.assign(static_cast<std::size_t>(height_) * nCoarse_,
-                 std::numeric_limits<double>::infinity());
-  for (int i = 0; i < height_; ++i)
-    for (int b = 0; b < blocks; ++b)
-      coarse_[static_cast<std::size_t>(i) * nCoarse_ + b] =
-          rowCdf_[i * stride_ + static_cast<std::size_t>(b) * kColumnBlock];
+  buildBlockStarts(rowCdf_, stride_, width_, height_, nCoarse_, coarse_);
   // Knots in s: t_0 = 0, t_{i+1} = ring centre (b_i + b_{i+1}) / 2, t_{H+1} = 1
   const std::size_t nKnots = static_cast<std::size_t>(height_) + 2;
   if (knotS_.size() != nKnots) {

@@ -73,7 +73,11 @@ class StandardWarp {
   double total_ = 0.0;
   int lastRow_ = 0;              // last row of positive mass
   std::vector<double> rowCdf_;   // H + 1 values, unnormalised (Y sr), rowCdf_[0] = 0
-  std::vector<double> cellCdf_;  // H * (W + 1) values, per row unnormalised sum of Y, first = 0
+  std::size_t stride_ = 0;       // row pitch of cellCdf_: whole 16-column blocks + 1
+  int nCoarse_ = 0;              // block starts per row in coarse_ (padded to 8)
+  std::vector<double> cellCdf_;  // H * stride_ values, per row unnormalised sum of Y, first = 0,
+                                 // +inf past column W
+  std::vector<double> coarse_;   // H * nCoarse_: cellCdf_ at each block start, +inf padding
   std::vector<double> ringS_;    // H + 1 ring boundaries in s = 1 - cos theta
   std::vector<int> guide_;       // guide table of rowCdf_ (2H + 1 entries)
   double columnStep_ = 0.0;      // 2pi / W
