@@ -281,9 +281,15 @@ void buildColumnTrig(int w, std::vector<SinCos>& trig) {
 }
 
 // Direction of (s, phi = 2pi (j + v) / W): cos theta = 1 - s, sin theta = sqrt(s (2 - s)).
+inline double sinThetaOfS(double s) { return std::sqrt(std::max(0.0, s * (2.0 - s))); }
+inline glm::dvec3 fromSinThetaColumn(double sinTheta, double s, int j, double v, int w,
+                                     double step, const std::vector<SinCos>& trig) {
+  const SinCos sc = trig.empty() ? sinCosTurns((j + v) / w) : rotateSmall(trig[j], v * step);
+  return {sinTheta * sc.cos, sinTheta * sc.sin, 1.0 - s};
+}
 inline glm::dvec3 fromSColumn(double s, int j, double v, int w, double step,
                               const std::vector<SinCos>& trig) {
-  const double sinTheta = std::sqrt(std::max(0.0, s * (2.0 - s)));
+  const double sinTheta = sinThetaOfS(s);
   const SinCos sc = trig.empty() ? sinCosTurns((j + v) / w) : rotateSmall(trig[j], v * step);
   return {sinTheta * sc.cos, sinTheta * sc.sin, 1.0 - s};
 }
@@ -379,6 +385,11 @@ WarpSample StandardWarp::sampleImpl(const glm::dvec2& u, Cell* where) const {
     if (where && width_ > 0) *where = directionToPolarCell(w, width_, height_);
     return {w, kUniformPdf};
   }
+  return columnStep(u.x, rowStep(u), where);
+}
+
+// The marginal step: row i, s within it, and sin theta of s (the direction needs it).
+inline StandardWarp::RowStep StandardWarp::rowStep(const glm::dvec2& u) const {
   // Pick the row from the marginal: R_i <= u.y total < R_{i+1}
   const double ty = u.y * total_;
   int i = guidedInterval(rowCdf_.data(), height_, guide_, u.y, ty);
@@ -387,16 +398,22 @@ WarpSample StandardWarp::sampleImpl(const glm::dvec2& u, Cell* where) const {
   const double v = std::clamp((ty - rowCdf_[i]) / rowMass, 0.0, 1.0);
   // Theta within the row is uniform in s = 1 - cos theta
   const double s = ringS_[i] + v * (ringS_[i + 1] - ringS_[i]);
+  return {i, s, sinThetaOfS(s)};
+}
+
+// The conditional step: the column within row m.i, the direction and the pdf.
+inline WarpSample StandardWarp::columnStep(double ux, const RowStep& m, Cell* where) const {
   // Pick the column from the row's conditional: C_j <= u.x C_W < C_{j+1}
+  const int i = m.i;
   const double* cdf = cellCdf_.data() + static_cast<std::size_t>(i) * stride_;
-  const double tx = u.x * cdf[width_];
+  const double tx = ux * cdf[width_];
   const int j = blockedInterval(cdf, coarse_.data() + static_cast<std::size_t>(i) * nCoarse_,
                                 nCoarse_, width_, tx);
   const double cellMass = cdf[j + 1] - cdf[j];
   const double vx = cellMass > 0.0 ? std::clamp((tx - cdf[j]) / cellMass, 0.0, 1.0) : 0.5;
   if (where) *where = {j, i};
   // pdf per sr: the cell's probability Y dOmega / total spread uniformly over dOmega
-  return {fromSColumn(s, j, vx, width_, columnStep_, columnTrig_),
+  return {fromSinThetaColumn(m.sinTheta, m.s, j, vx, width_, columnStep_, columnTrig_),
           lumAt(static_cast<std::size_t>(i) * width_ + j) / total_};
 }
 
@@ -407,7 +424,23 @@ void StandardWarp::sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSamp
     for (std::size_t i = 0; i < n; ++i) out[i] = sampleImpl(u[i], nullptr);
     return;
   }
-  for (std::size_t i = 0; i < n; ++i) out[i] = sample(u[i], radiance[i]);
+  if (!valid()) {
+    for (std::size_t i = 0; i < n; ++i) out[i] = sample(u[i], radiance[i]);
+    return;
+  }
+  // Blocks of kBlock samples: the marginal steps (divisions and square roots of independent
+  // samples back to back), then the conditional steps; the same operations as sample().
+  constexpr int kBlock = 16;
+  RowStep m[kBlock];
+  for (std::size_t i0 = 0; i0 < n; i0 += kBlock) {
+    const int nb = static_cast<int>(std::min<std::size_t>(kBlock, n - i0));
+    for (int b = 0; b < nb; ++b) m[b] = rowStep(u[i0 + b]);
+    for (int b = 0; b < nb; ++b) {
+      Cell at;
+      out[i0 + b] = columnStep(u[i0 + b].x, m[b], &at);
+      radiance[i0 + b] = cellRgb(at.j, at.i);
+    }
+  }
 }
 
 double StandardWarp::pdf(const glm::dvec3& w) const {

@@ -66,7 +66,15 @@ class StandardWarp {
   glm::dvec3 radiance(const glm::dvec3& w) const;
 
  private:
+  // The marginal step of one sample: row i, s = 1 - cos theta within it, sin theta.
+  struct RowStep {
+    int i = 0;
+    double s = 0.0;
+    double sinTheta = 0.0;
+  };
   WarpSample sampleImpl(const glm::dvec2& u, Cell* where) const;
+  RowStep rowStep(const glm::dvec2& u) const;
+  WarpSample columnStep(double ux, const RowStep& m, Cell* where) const;
   glm::dvec3 cellRgb(int j, int i) const;
 
   int width_ = 0, height_ = 0;
