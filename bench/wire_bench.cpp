@@ -4,7 +4,10 @@
 // headers are not on the include path and the executable only says so.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <span>
+#include <string_view>
 
 #if __has_include("ls/wire/frame.h")
 
@@ -223,6 +226,78 @@ void BM_WriteAllLevels(benchmark::State& state) {
   state.SetLabel(o.layers ? "layers + levels (--weights both)" : "levels (--weights cells)");
 }
 BENCHMARK(BM_WriteAllLevels)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// The serve defaults (issue 18): N lights with cell weights, --weights both (the progressive
+// layers of the whole list plus the levels of layerBoundaries(N)), written through the
+// StreamWriter into a sink that keeps only the last message of each topic (reusing its
+// storage, so the sink itself allocates nothing), next to the frame's sample stage
+// (BM_SampleStage: LightSampler at N, standard, sobol, on the same map) in the same run.
+class LastMessageSink final : public wire::MessageSink {
+ public:
+  bool write(std::string_view topic, std::span<const std::uint8_t> payload,
+             std::uint64_t) override {
+    for (Slot& s : slots_)
+      if (s.topic == topic) {
+        s.payload.assign(payload.begin(), payload.end());
+        bytes_ += topic.size() + payload.size();
+        return true;
+      }
+    slots_.push_back({std::string(topic), {payload.begin(), payload.end()}});
+    bytes_ += topic.size() + payload.size();
+    return true;
+  }
+  std::size_t bytes() const { return bytes_; }
+
+ private:
+  struct Slot {
+    std::string topic;
+    std::vector<std::uint8_t> payload;
+  };
+  std::vector<Slot> slots_;
+  std::size_t bytes_ = 0;
+};
+
+ls::FrameLights cellFrame(std::size_t n) {
+  FrameProcessorOptions po;
+  po.sample.count = n;
+  po.filter.kind = FilterKind::None;
+  po.weighting = Weighting::Cells;
+  po.levels = wire::layerBoundaries(n);
+  FrameProcessor proc(po);
+  return proc.process(benchMap(), 0);
+}
+
+void BM_WriteFrame(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  const ls::FrameLights frame = cellFrame(n);
+  LastMessageSink sink;
+  wire::StreamWriterOptions o;
+  o.info.streamId = "cam0";
+  o.info.fps = 30.0f;
+  o.layers = true;
+  o.levels = true;
+  o.infoIntervalNs = 0;
+  wire::StreamWriter w(sink, o);
+  const std::size_t before = sink.bytes();
+  for (auto _ : state) benchmark::DoNotOptimize(w.writeFrame(frame));
+  state.counters["frame_bytes"] = static_cast<double>(sink.bytes() - before) /
+                                  static_cast<double>(std::max<std::int64_t>(1, state.iterations()));
+  state.SetLabel("layers + levels (--weights both)");
+}
+BENCHMARK(BM_WriteFrame)->Arg(648)->Unit(benchmark::kMicrosecond);
+
+void BM_SampleStage(benchmark::State& state) {
+  SampleOptions opt;
+  opt.count = static_cast<std::size_t>(state.range(0));
+  LightSampler sampler(opt);
+  SampleResult r;
+  sampler.sample(benchMap(), r);
+  for (auto _ : state) {
+    sampler.sample(benchMap(), r);
+    benchmark::DoNotOptimize(r.lights.rgb.data());
+  }
+}
+BENCHMARK(BM_SampleStage)->Arg(648)->Unit(benchmark::kMicrosecond);
 
 // --target-error on the bundled maps: what a client given a target diffuse error E takes from a
 // 1944-light stream, by the server's estimates (cells: StreamInfo's level_error, against the
