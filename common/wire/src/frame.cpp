@@ -38,10 +38,6 @@ std::size_t bytesPerLight(bool equal) { return equal ? kBytesPerLightEqual : kBy
 std::uint16_t readU16(const std::uint8_t* p) {
   return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
 }
-void writeU16(std::string& out, std::uint16_t v) {
-  out.push_back(static_cast<char>(v & 0xff));
-  out.push_back(static_cast<char>(v >> 8));
-}
 
 // rgb of packed light `index` (of the whole list) before channel_scale, in double.
 glm::dvec3 dequantColour(const std::uint8_t* p, std::size_t index, const Dequant& q) {
@@ -104,70 +100,169 @@ Status checkSchemaVersion(std::uint32_t major, std::string_view what) {
   return {};
 }
 
-std::vector<float> layerErrors(const LightSet& lights) {
-  const std::vector<std::size_t> ends = layerBoundaries(lights.size());
-  const std::vector<glm::dvec3>& normals = errorNormals();
-  const std::size_t m = normals.size();
-  // The error is on luminance, so partial sums of luminance suffice:
-  // S_k(n) = Sum_{i < n_k} Y_i max(0, n.d_i), per normal (structure of arrays, vectorisable)
-  std::vector<double> nx(m), ny(m), nz(m);
-  for (std::size_t k = 0; k < m; ++k) {
-    nx[k] = normals[k].x;
-    ny[k] = normals[k].y;
-    nz[k] = normals[k].z;
-  }
-  std::vector<double> partial(m, 0.0);
-  std::vector<std::vector<double>> atEnd;
-  atEnd.reserve(ends.size());
-  std::size_t i = 0;
-  for (const std::size_t end : ends) {
-    for (; i < end; ++i) {
-      const glm::dvec3 d(lights.direction[i]);
-      const glm::dvec3 c = sanitizedRgb(lights.rgb[i]);
-      const double y = luminance(c.x, c.y, c.z);
-      for (std::size_t k = 0; k < m; ++k)
-        partial[k] += y * std::max(0.0, nx[k] * d.x + ny[k] * d.y + nz[k] * d.z);
+namespace {
+
+// The error normals as structure of arrays (vectorisable over the normals).
+struct ErrorNormals {
+  double x[kErrorNormalCount], y[kErrorNormalCount], z[kErrorNormalCount];
+};
+const ErrorNormals& errorNormalsSoa() {
+  static const ErrorNormals soa = [] {
+    ErrorNormals out{};
+    const std::vector<glm::dvec3>& normals = errorNormals();
+    for (std::size_t k = 0; k < kErrorNormalCount; ++k) {
+      out.x[k] = normals[k].x;
+      out.y[k] = normals[k].y;
+      out.z[k] = normals[k].z;
     }
-    atEnd.push_back(partial);
+    return out;
+  }();
+  return soa;
+}
+
+// e[k] += Y_i max(0, n_k . d_i) over lights [i0, i1), per normal in the lights' order (the
+// dot product as glm::dot sums it: (x x' + y y') + z z').
+void addIrradiance(const LightSet& lights, std::size_t i0, std::size_t i1,
+                   double (&e)[kErrorNormalCount]) {
+  const ErrorNormals& nm = errorNormalsSoa();
+  for (std::size_t i = i0; i < i1; ++i) {
+    const glm::dvec3 d(lights.direction[i]);
+    const glm::dvec3 c = sanitizedRgb(lights.rgb[i]);
+    const double y = luminance(c.x, c.y, c.z);
+    for (std::size_t k = 0; k < kErrorNormalCount; ++k)
+      e[k] += y * std::max(0.0, nm.x[k] * d.x + nm.y[k] * d.y + nm.z[k] * d.z);
   }
-  std::vector<float> errors;
-  errors.reserve(ends.size());
-  // relativeRmse takes luminance of its vectors: (Y, Y, Y) has luminance Y
-  std::vector<glm::dvec3> full(m), est(m);
-  for (std::size_t k = 0; k < m; ++k) full[k] = glm::dvec3(atEnd.back()[k]);
-  for (std::size_t l = 0; l < ends.size(); ++l) {
+}
+
+// relativeRmse of (Y, Y, Y) vectors: est[k] = scale a[k] against full[k] (no allocation).
+double relativeRmseOf(const double (&a)[kErrorNormalCount], double scale,
+                      const double (&full)[kErrorNormalCount]) {
+  std::array<glm::dvec3, kErrorNormalCount> est, ref;
+  for (std::size_t k = 0; k < kErrorNormalCount; ++k) {
+    est[k] = glm::dvec3(a[k] * scale);
+    ref[k] = glm::dvec3(full[k]);
+  }
+  return relativeRmse(est, ref);
+}
+
+// Layers a frame can have: layerBoundaries(kMaxLightCount) has 13 entries.
+constexpr std::size_t kMaxLayers = 24;
+
+}  // namespace
+
+void layerErrors(const LightSet& lights, std::vector<float>& errors) {
+  const std::size_t n = lights.size();
+  // The error is on luminance, so partial sums of luminance suffice:
+  // S_k(n) = Sum_{i < n_k} Y_i max(0, n.d_i), per normal
+  std::size_t ends[kMaxLayers];
+  std::size_t layers = 0;
+  for (std::size_t end = 8; end < n && layers + 1 < kMaxLayers; end *= 3) ends[layers++] = end;
+  ends[layers++] = n;
+  double atEnd[kMaxLayers][kErrorNormalCount];
+  double partial[kErrorNormalCount] = {};
+  std::size_t i = 0;
+  for (std::size_t l = 0; l < layers; ++l) {
+    addIrradiance(lights, i, ends[l], partial);
+    i = ends[l];
+    std::copy(std::begin(partial), std::end(partial), atEnd[l]);
+  }
+  errors.resize(layers);
+  for (std::size_t l = 0; l < layers; ++l) {
     // E_k = S_k * N / n_k against E_N
     const double scale =
-        ends[l] > 0 ? static_cast<double>(lights.size()) / static_cast<double>(ends[l]) : 0.0;
-    for (std::size_t k = 0; k < m; ++k) est[k] = glm::dvec3(atEnd[l][k] * scale);
-    const double err = l + 1 == ends.size() ? 0.0 : relativeRmse(est, full);
-    errors.push_back(std::isfinite(err) ? static_cast<float>(err) : 0.0f);
+        ends[l] > 0 ? static_cast<double>(n) / static_cast<double>(ends[l]) : 0.0;
+    const double err = l + 1 == layers ? 0.0 : relativeRmseOf(atEnd[l], scale, atEnd[layers - 1]);
+    errors[l] = std::isfinite(err) ? static_cast<float>(err) : 0.0f;
   }
+}
+
+std::vector<float> layerErrors(const LightSet& lights) {
+  std::vector<float> errors;
+  layerErrors(lights, errors);
   return errors;
 }
 
-namespace {
+void levelErrors(std::span<const LightSet* const> levels, std::vector<float>& errors) {
+  errors.resize(levels.size());
+  if (levels.empty()) return;
+  // E(n) = Sum rgb_i max(0, n.d_i), on luminance
+  double full[kErrorNormalCount] = {};
+  addIrradiance(*levels.back(), 0, levels.back()->size(), full);
+  for (std::size_t l = 0; l < levels.size(); ++l) {
+    double e[kErrorNormalCount] = {};
+    if (l + 1 < levels.size()) addIrradiance(*levels[l], 0, levels[l]->size(), e);
+    const double err = l + 1 == levels.size() ? 0.0 : relativeRmseOf(e, 1.0, full);
+    errors[l] = std::isfinite(err) ? static_cast<float>(err) : 0.0f;
+  }
+}
 
-// A list packed once: the per-light codes and the message fields every layer (or the level)
-// of it shares.
-struct Packed {
+std::vector<float> levelErrors(const std::vector<const LightSet*>& levels) {
+  std::vector<float> errors;
+  levelErrors(std::span<const LightSet* const>(levels), errors);
+  return errors;
+}
+
+// The reusable state of an encoder: the per-light work arrays, the packed codes, one LightFrame
+// message (cleared, never destroyed: its strings and repeated fields keep their storage), the
+// topics of the stream, the heartbeat and StreamInfo messages.
+struct FrameEncoder::Impl {
+  std::vector<glm::dvec3> rgb;
+  std::vector<glm::dvec2> chroma;
+  std::string packed;
   bool equal = true;
   std::size_t bpl = kBytesPerLightEqual;
-  std::string bytes;
-  pb::LightFrame msg;  // every shared field set; layer, counts, lights, errors not yet
+  pb::LightFrame msg;
+  std::vector<std::size_t> ends;
+  std::vector<float> errors;
+  std::string topicStream;  // the stream id the topics below are for
+  std::vector<std::string> layerTopics, levelTopics;
+  pb::Heartbeat heartbeat;
+  pb::StreamInfo info;
+  std::string heartbeatBytes, infoBytes;
+
+  const std::string& layerTopic(const std::string& stream, int l) { return topic(stream, l, false); }
+  const std::string& levelTopic(const std::string& stream, int l) { return topic(stream, l, true); }
+  const std::string& topic(const std::string& stream, int l, bool level) {
+    if (stream != topicStream) {
+      topicStream = stream;
+      layerTopics.clear();
+      levelTopics.clear();
+    }
+    std::vector<std::string>& topics = level ? levelTopics : layerTopics;
+    while (topics.size() <= static_cast<std::size_t>(l)) {
+      const int k = static_cast<int>(topics.size());
+      topics.push_back(level ? topicForLevel(stream, k) : topicForLayer(stream, k));
+    }
+    return topics[static_cast<std::size_t>(l)];
+  }
 };
+
+namespace {
+
+// A message into a reused buffer: the bytes SerializeAsString gives.
+void serializeInto(const google::protobuf::MessageLite& msg, std::string& out) {
+  const std::size_t size = msg.ByteSizeLong();
+  out.resize(size);
+  msg.SerializeWithCachedSizesToArray(reinterpret_cast<std::uint8_t*>(out.data()));
+}
 
 void setSh(pb::LightFrame& msg, const std::optional<ShCoefficients>& sh) {
   if (!sh) return;
   const ShHalves h = shEncode(*sh);
-  std::string bytes;
-  bytes.reserve(kShBytes);
-  for (const std::uint16_t v : h.half) writeU16(bytes, v);
-  msg.set_sh_half(std::move(bytes));
+  char bytes[kShBytes];
+  for (std::size_t k = 0; k < kShValues; ++k) {
+    bytes[2 * k] = static_cast<char>(h.half[k] & 0xff);
+    bytes[2 * k + 1] = static_cast<char>(h.half[k] >> 8);
+  }
+  msg.set_sh_half(bytes, kShBytes);
   msg.set_sh_scale(h.scale);
 }
 
-Result<Packed> pack(const LightSet& lights, const FrameMeta& meta, const char* what) {
+// A list packed once into the encoder: the per-light codes (w.packed) and every message field
+// its layers (or the level) share in w.msg (cleared first); layer, counts, lights, errors not
+// yet set.
+Status pack(const LightSet& lights, const FrameMeta& meta, const char* what,
+            FrameEncoder::Impl& w) {
   if (!validStreamId(meta.streamId))
     return Error{std::string(what) + ": invalid stream id '" + meta.streamId + "'"};
   if (lights.size() > kMaxLightCount)
@@ -181,7 +276,8 @@ Result<Packed> pack(const LightSet& lights, const FrameMeta& meta, const char* w
   glm::dvec3 total(0.0);
   double yMin = std::numeric_limits<double>::infinity();
   double yMax = 0.0;
-  std::vector<glm::dvec3> rgb(n);
+  std::vector<glm::dvec3>& rgb = w.rgb;
+  rgb.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     rgb[i] = sanitizedRgb(lights.rgb[i]);
     total += rgb[i];
@@ -204,7 +300,8 @@ Result<Packed> pack(const LightSet& lights, const FrameMeta& meta, const char* w
   q.yEqual = yMean;
   q.yMax = static_cast<double>(static_cast<float>(yMax));
   // Chromaticity ranges of this frame
-  std::vector<glm::dvec2> chroma(n);
+  std::vector<glm::dvec2>& chroma = w.chroma;
+  chroma.resize(n);
   glm::dvec2 lo(1.0), hi(0.0);
   for (std::size_t i = 0; i < n; ++i) {
     chroma[i] = chromaticity(rgb[i]);
@@ -219,32 +316,37 @@ Result<Packed> pack(const LightSet& lights, const FrameMeta& meta, const char* w
   q.g = {std::max(0.0f, floatDown(lo.y)), std::min(1.0f, floatUp(hi.y))};
 
   // Pack every light
-  Packed out;
-  out.equal = equal;
-  out.bpl = bytesPerLight(equal);
-  std::string& packed = out.bytes;
-  packed.reserve(n * out.bpl);
-  for (std::size_t i = 0; i < n; ++i) {
+  w.equal = equal;
+  w.bpl = bytesPerLight(equal);
+  std::string& packed = w.packed;
+  packed.resize(n * w.bpl);
+  auto* out = reinterpret_cast<std::uint8_t*>(packed.data());
+  const auto put16 = [](std::uint8_t* p, std::uint16_t v) {
+    p[0] = static_cast<std::uint8_t>(v & 0xff);
+    p[1] = static_cast<std::uint8_t>(v >> 8);
+  };
+  for (std::size_t i = 0; i < n; ++i, out += w.bpl) {
     const OctCode oc = octEncode(lights.direction[i]);
-    writeU16(packed, oc.u);
-    writeU16(packed, oc.v);
-    packed.push_back(static_cast<char>(chromaEncode(chroma[i].x, q.r, ditherOffset(i, 0))));
-    packed.push_back(static_cast<char>(chromaEncode(chroma[i].y, q.g, ditherOffset(i, 1))));
+    put16(out, oc.u);
+    put16(out + 2, oc.v);
+    out[4] = chromaEncode(chroma[i].x, q.r, ditherOffset(i, 0));
+    out[5] = chromaEncode(chroma[i].y, q.g, ditherOffset(i, 1));
     if (!equal)
-      writeU16(packed, logLumEncode(luminance(rgb[i].x, rgb[i].y, rgb[i].z), q.yMax,
-                                    ditherOffset(i, 2)));
+      put16(out + 6, logLumEncode(luminance(rgb[i].x, rgb[i].y, rgb[i].z), q.yMax,
+                                  ditherOffset(i, 2)));
   }
   // Channel scale: the decoded whole list sums to the transmitted total
   glm::dvec3 decodedSum(0.0);
   const auto* bytes = reinterpret_cast<const std::uint8_t*>(packed.data());
-  for (std::size_t i = 0; i < n; ++i) decodedSum += dequantColour(bytes + i * out.bpl, i, q);
+  for (std::size_t i = 0; i < n; ++i) decodedSum += dequantColour(bytes + i * w.bpl, i, q);
   glm::vec3 scale(1.0f);
   for (int k = 0; k < 3; ++k)
     if (decodedSum[k] > 0.0 && total[k] > 0.0)
       scale[k] = static_cast<float>(
           std::clamp(total[k] / decodedSum[k], kMinChannelScale, kMaxChannelScale));
 
-  pb::LightFrame& msg = out.msg;
+  pb::LightFrame& msg = w.msg;
+  msg.Clear();
   msg.set_schema_major(kSchemaMajor);
   msg.set_schema_minor(kSchemaMinor);
   msg.set_stream_id(meta.streamId);
@@ -258,34 +360,41 @@ Result<Packed> pack(const LightSet& lights, const FrameMeta& meta, const char* w
   for (const float v : {q.r.lo, q.r.hi, q.g.lo, q.g.hi}) msg.add_chroma_bounds(v);
   for (int k = 0; k < 3; ++k) msg.add_channel_scale(scale[k]);
   msg.set_max_luminance(equal ? 0.0f : static_cast<float>(q.yMax));
-  return out;
+  return {};
 }
 
 }  // namespace
 
-Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const FrameMeta& meta) {
-  Result<Packed> packedOr = pack(lights, meta, "encodeFrame");
-  if (!packedOr) return Error{packedOr.error()};
-  Packed& p = packedOr.value();
-  const std::vector<std::size_t> ends = layerBoundaries(lights.size());
-  const std::vector<float> errors = layerErrors(lights);
-  std::vector<EncodedLayer> out;
-  out.reserve(ends.size());
-  pb::LightFrame& msg = p.msg;
+FrameEncoder::FrameEncoder() : impl_(std::make_unique<Impl>()) {}
+FrameEncoder::~FrameEncoder() = default;
+FrameEncoder::FrameEncoder(FrameEncoder&&) noexcept = default;
+FrameEncoder& FrameEncoder::operator=(FrameEncoder&&) noexcept = default;
+
+Status FrameEncoder::encodeFrame(const LightSet& lights, const FrameMeta& meta,
+                                 std::vector<EncodedLayer>& out) {
+  Impl& w = *impl_;
+  if (Status s = pack(lights, meta, "encodeFrame", w); !s) return s;
+  std::vector<std::size_t>& ends = w.ends;
+  ends.clear();
+  for (std::size_t end = 8; end < lights.size(); end *= 3) ends.push_back(end);
+  ends.push_back(lights.size());
+  layerErrors(lights, w.errors);
+  out.resize(ends.size());
+  pb::LightFrame& msg = w.msg;
   msg.set_layer_count(static_cast<std::uint32_t>(ends.size()));
   std::size_t first = 0;
   for (std::size_t l = 0; l < ends.size(); ++l) {
     msg.set_layer(static_cast<std::uint32_t>(l));
     msg.set_first_light(static_cast<std::uint32_t>(first));
     msg.set_layer_light_count(static_cast<std::uint32_t>(ends[l] - first));
-    msg.set_lights(p.bytes.substr(first * p.bpl, (ends[l] - first) * p.bpl));
+    msg.set_lights(w.packed.data() + first * w.bpl, (ends[l] - first) * w.bpl);
     // Frame-wide fields a subscriber needs once, in layer 0 only (without layer 0 no later
     // layer is usable): the frame rate, the filter, the layer errors and the SH ambient
     if (l == 0) {
       msg.set_fps(meta.fps);
       msg.set_filter(meta.filter);
       msg.set_filter_delay_ms(meta.filterDelayMs);
-      for (const float e : errors) msg.add_layer_error(e);
+      for (const float e : w.errors) msg.add_layer_error(e);
       setSh(msg, meta.sh);
     } else if (l == 1) {
       msg.clear_fps();
@@ -295,73 +404,107 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
       msg.clear_sh_half();
       msg.clear_sh_scale();
     }
-    EncodedLayer layer;
+    EncodedLayer& layer = out[l];
     layer.layer = static_cast<int>(l);
-    layer.topic = topicForLayer(meta.streamId, layer.layer);
-    layer.bytes = msg.SerializeAsString();
-    out.push_back(std::move(layer));
+    layer.level = false;
+    layer.topic = w.layerTopic(meta.streamId, layer.layer);
+    serializeInto(msg, layer.bytes);
     first = ends[l];
   }
-  return out;
+  return {};
 }
 
-Result<EncodedLayer> encodeLevel(const LightSet& lights, int level, std::size_t streamLightCount,
-                                 float error, const FrameMeta& meta) {
+Status FrameEncoder::encodeLevel(const LightSet& lights, int level, std::size_t streamLightCount,
+                                 float error, const FrameMeta& meta, EncodedLayer& out) {
+  Impl& w = *impl_;
   if (streamLightCount > kMaxLightCount)
     return Error{"encodeLevel: stream of " + std::to_string(streamLightCount) +
                  " lights (at most " + std::to_string(kMaxLightCount) + ")"};
-  const std::vector<std::size_t> ends = layerBoundaries(streamLightCount);
+  std::vector<std::size_t>& ends = w.ends;
+  ends.clear();
+  for (std::size_t end = 8; end < streamLightCount; end *= 3) ends.push_back(end);
+  ends.push_back(streamLightCount);
   if (level < 0 || static_cast<std::size_t>(level) >= ends.size() ||
       ends[static_cast<std::size_t>(level)] != lights.size())
     return Error{"encodeLevel: level " + std::to_string(level) + " of " +
                  std::to_string(lights.size()) + " lights does not fit a stream of " +
                  std::to_string(streamLightCount) + " lights"};
-  Result<Packed> packedOr = pack(lights, meta, "encodeLevel");
-  if (!packedOr) return Error{packedOr.error()};
-  pb::LightFrame& msg = packedOr->msg;
+  if (Status s = pack(lights, meta, "encodeLevel", w); !s) return s;
+  pb::LightFrame& msg = w.msg;
   msg.set_list(pb::LIGHT_LIST_LEVEL);
   msg.set_stream_light_count(static_cast<std::uint32_t>(streamLightCount));
   msg.set_layer(static_cast<std::uint32_t>(level));
   msg.set_layer_count(static_cast<std::uint32_t>(ends.size()));
   msg.set_first_light(0);
   msg.set_layer_light_count(static_cast<std::uint32_t>(lights.size()));
-  msg.set_lights(std::move(packedOr->bytes));
+  msg.set_lights(w.packed);
   msg.set_fps(meta.fps);
   msg.set_filter(meta.filter);
   msg.set_filter_delay_ms(meta.filterDelayMs);
   msg.add_layer_error(std::isfinite(error) && error >= 0.0f ? error : 0.0f);
   setSh(msg, meta.sh);
-  EncodedLayer out;
   out.layer = level;
   out.level = true;
-  out.topic = topicForLevel(meta.streamId, level);
-  out.bytes = msg.SerializeAsString();
+  out.topic = w.levelTopic(meta.streamId, level);
+  serializeInto(msg, out.bytes);
+  return {};
+}
+
+const std::string& FrameEncoder::encodeHeartbeat(std::string_view streamId,
+                                                 std::uint64_t sequence,
+                                                 std::uint64_t publishTimeNs) {
+  Impl& w = *impl_;
+  pb::Heartbeat& msg = w.heartbeat;
+  msg.set_schema_major(kSchemaMajor);
+  msg.set_schema_minor(kSchemaMinor);
+  msg.set_stream_id(streamId.data(), streamId.size());
+  msg.set_sequence(sequence);
+  msg.set_publish_time_ns(publishTimeNs);
+  serializeInto(msg, w.heartbeatBytes);
+  return w.heartbeatBytes;
+}
+
+const std::string& FrameEncoder::encodeStreamInfo(const StreamInfoData& info) {
+  Impl& w = *impl_;
+  pb::StreamInfo& msg = w.info;
+  msg.Clear();
+  msg.set_schema_major(kSchemaMajor);
+  msg.set_schema_minor(kSchemaMinor);
+  msg.set_stream_id(info.streamId);
+  msg.set_source(info.source);
+  msg.set_calibration(info.calibration);
+  msg.set_polar_width(static_cast<std::uint32_t>(std::max(0, info.polarWidth)));
+  msg.set_polar_height(static_cast<std::uint32_t>(std::max(0, info.polarHeight)));
+  msg.set_pattern(info.pattern);
+  msg.set_method(info.method);
+  msg.set_light_count(static_cast<std::uint32_t>(info.lightCount));
+  for (const std::size_t b : info.layerBoundaries)
+    msg.add_layer_boundaries(static_cast<std::uint32_t>(b));
+  msg.set_server_version(info.serverVersion);
+  msg.set_fps(info.fps);
+  msg.set_filter(info.filter);
+  msg.set_wall_clock_offset_ns(info.wallClockOffsetNs);
+  for (const std::size_t c : info.levels) msg.add_level_counts(static_cast<std::uint32_t>(c));
+  for (const float e : info.levelError) msg.add_level_error(e);
+  msg.set_level_weighting(info.levelWeighting);
+  serializeInto(msg, w.infoBytes);
+  return w.infoBytes;
+}
+
+Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const FrameMeta& meta) {
+  FrameEncoder encoder;
+  std::vector<EncodedLayer> out;
+  if (Status s = encoder.encodeFrame(lights, meta, out); !s) return Error{s.error()};
   return out;
 }
 
-std::vector<float> levelErrors(const std::vector<const LightSet*>& levels) {
-  std::vector<float> errors;
-  if (levels.empty()) return errors;
-  const std::vector<glm::dvec3>& normals = errorNormals();
-  // E(n) = Sum rgb_i max(0, n.d_i), on luminance
-  const auto irradiance = [&](const LightSet& l) {
-    std::vector<glm::dvec3> e(normals.size(), glm::dvec3(0.0));
-    for (std::size_t i = 0; i < l.size(); ++i) {
-      const glm::dvec3 d(l.direction[i]);
-      const glm::dvec3 c = sanitizedRgb(l.rgb[i]);
-      const double y = luminance(c.x, c.y, c.z);
-      for (std::size_t k = 0; k < normals.size(); ++k)
-        e[k].x += y * std::max(0.0, glm::dot(normals[k], d));
-    }
-    for (glm::dvec3& v : e) v = glm::dvec3(v.x);
-    return e;
-  };
-  const std::vector<glm::dvec3> full = irradiance(*levels.back());
-  for (std::size_t l = 0; l < levels.size(); ++l) {
-    const double err = l + 1 == levels.size() ? 0.0 : relativeRmse(irradiance(*levels[l]), full);
-    errors.push_back(std::isfinite(err) ? static_cast<float>(err) : 0.0f);
-  }
-  return errors;
+Result<EncodedLayer> encodeLevel(const LightSet& lights, int level, std::size_t streamLightCount,
+                                 float error, const FrameMeta& meta) {
+  FrameEncoder encoder;
+  EncodedLayer out;
+  if (Status s = encoder.encodeLevel(lights, level, streamLightCount, error, meta, out); !s)
+    return Error{s.error()};
+  return out;
 }
 
 Result<DecodedLayer> decodeLayer(std::string_view bytes) {
@@ -513,27 +656,7 @@ Result<DecodedLayer> decodeLayer(std::span<const std::uint8_t> bytes) {
 }
 
 std::string encodeStreamInfo(const StreamInfoData& info) {
-  pb::StreamInfo msg;
-  msg.set_schema_major(kSchemaMajor);
-  msg.set_schema_minor(kSchemaMinor);
-  msg.set_stream_id(info.streamId);
-  msg.set_source(info.source);
-  msg.set_calibration(info.calibration);
-  msg.set_polar_width(static_cast<std::uint32_t>(std::max(0, info.polarWidth)));
-  msg.set_polar_height(static_cast<std::uint32_t>(std::max(0, info.polarHeight)));
-  msg.set_pattern(info.pattern);
-  msg.set_method(info.method);
-  msg.set_light_count(static_cast<std::uint32_t>(info.lightCount));
-  for (const std::size_t b : info.layerBoundaries)
-    msg.add_layer_boundaries(static_cast<std::uint32_t>(b));
-  msg.set_server_version(info.serverVersion);
-  msg.set_fps(info.fps);
-  msg.set_filter(info.filter);
-  msg.set_wall_clock_offset_ns(info.wallClockOffsetNs);
-  for (const std::size_t c : info.levels) msg.add_level_counts(static_cast<std::uint32_t>(c));
-  for (const float e : info.levelError) msg.add_level_error(e);
-  msg.set_level_weighting(info.levelWeighting);
-  return msg.SerializeAsString();
+  return FrameEncoder().encodeStreamInfo(info);
 }
 
 Result<StreamInfoData> decodeStreamInfo(std::span<const std::uint8_t> bytes) {
@@ -584,13 +707,7 @@ Result<StreamInfoData> decodeStreamInfo(std::span<const std::uint8_t> bytes) {
 }
 
 std::string encodeHeartbeat(const HeartbeatData& hb) {
-  pb::Heartbeat msg;
-  msg.set_schema_major(kSchemaMajor);
-  msg.set_schema_minor(kSchemaMinor);
-  msg.set_stream_id(hb.streamId);
-  msg.set_sequence(hb.sequence);
-  msg.set_publish_time_ns(hb.publishTimeNs);
-  return msg.SerializeAsString();
+  return FrameEncoder().encodeHeartbeat(hb.streamId, hb.sequence, hb.publishTimeNs);
 }
 
 Result<HeartbeatData> decodeHeartbeat(std::span<const std::uint8_t> bytes) {

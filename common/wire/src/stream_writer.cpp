@@ -68,7 +68,7 @@ bool StreamWriter::writeInfo() {
   const std::uint64_t t = now();
   lastInfoNs_ = t;
   infoDue_ = false;
-  return put(infoTopic_, encodeStreamInfo(info_), t);
+  return put(infoTopic_, encoder_.encodeStreamInfo(info_), t);
 }
 
 Status StreamWriter::writeFrame(const LightSet& lights, std::uint64_t captureTimeNs) {
@@ -80,11 +80,17 @@ Status StreamWriter::writeFrame(const FrameLights& frame) {
                frame.captureTimeNs);
 }
 
+// The per-frame path reuses the writer's storage (the encoder, its messages, the level lists
+// and errors, the frame's meta): once warmed up to a stream's sizes it allocates nothing.
 Status StreamWriter::write(const LightSet& lights, const std::vector<LightLevel>* levels,
                            const ShCoefficients* sh, std::uint64_t captureTimeNs) {
   if (!validStreamId(info_.streamId))
     return Error{"stream id '" + info_.streamId + "': use letters, digits, '_', '.', '-'"};
-  const std::vector<std::size_t> ends = layerBoundaries(lights.size());
+  if (endsFor_ != lights.size() || ends_.empty()) {
+    ends_ = layerBoundaries(lights.size());
+    endsFor_ = lights.size();
+  }
+  const std::vector<std::size_t>& ends = ends_;
   if (levels) {
     bool match = levels->size() == ends.size();
     for (std::size_t k = 0; match && k < ends.size(); ++k)
@@ -106,7 +112,7 @@ Status StreamWriter::write(const LightSet& lights, const std::vector<LightLevel>
     }
     infoDue_ = true;
   }
-  FrameMeta meta;
+  FrameMeta& meta = meta_;
   meta.streamId = info_.streamId;
   meta.sequence = counters_.frames;
   meta.captureTimeNs = captureTimeNs;
@@ -116,24 +122,28 @@ Status StreamWriter::write(const LightSet& lights, const std::vector<LightLevel>
   meta.filterDelayMs = filterDelayMs_;
   meta.encoding = options_.encoding;
   if (sh) meta.sh = *sh;
-  std::vector<EncodedLayer> messages;
+  else meta.sh.reset();
+  std::size_t layerCount = 0;
   if (layers) {
-    Result<std::vector<EncodedLayer>> encoded = encodeFrame(lights, meta);
-    if (!encoded) return Error{"frame " + std::to_string(meta.sequence) + ": " + encoded.error()};
-    messages = std::move(encoded.value());
+    if (Status s = encoder_.encodeFrame(lights, meta, layerMessages_); !s)
+      return Error{"frame " + std::to_string(meta.sequence) + ": " + s.error()};
+    layerCount = layerMessages_.size();
   }
+  std::size_t levelCount = 0;
   if (levels) {
-    std::vector<const LightSet*> lists;
-    for (const LightLevel& l : *levels) lists.push_back(&l.lights);
-    const std::vector<float> errors = levelErrors(lists);
+    levelLists_.resize(levels->size());
+    for (std::size_t k = 0; k < levels->size(); ++k) levelLists_[k] = &(*levels)[k].lights;
+    levelErrors(levelLists_, levelErrors_);
+    const std::vector<float>& errors = levelErrors_;
     // Levels carry their own power: the Equal / Unequal choice is made per level
+    if (levelMessages_.size() < levels->size()) levelMessages_.resize(levels->size());
     for (std::size_t k = 0; k < levels->size(); ++k) {
-      Result<EncodedLayer> encoded = encodeLevel((*levels)[k].lights, static_cast<int>(k),
-                                                 lights.size(), errors[k], meta);
-      if (!encoded)
-        return Error{"frame " + std::to_string(meta.sequence) + ": " + encoded.error()};
-      messages.push_back(std::move(encoded.value()));
+      if (Status s = encoder_.encodeLevel((*levels)[k].lights, static_cast<int>(k),
+                                          lights.size(), errors[k], meta, levelMessages_[k]);
+          !s)
+        return Error{"frame " + std::to_string(meta.sequence) + ": " + s.error()};
     }
+    levelCount = levels->size();
     // The first errors known go out at once (a target-error client chooses on them); later
     // ones with the periodic StreamInfo
     if (info_.levelError.empty()) infoDue_ = true;
@@ -142,7 +152,10 @@ Status StreamWriter::write(const LightSet& lights, const std::vector<LightLevel>
   const std::uint64_t t = meta.publishTimeNs;
   if (infoDue_ || (options_.infoIntervalNs > 0 && t - lastInfoNs_ >= options_.infoIntervalNs))
     writeInfo();
-  for (const EncodedLayer& m : messages) put(m.topic, m.bytes, t);
+  for (std::size_t l = 0; l < layerCount; ++l)
+    put(layerMessages_[l].topic, layerMessages_[l].bytes, t);
+  for (std::size_t k = 0; k < levelCount; ++k)
+    put(levelMessages_[k].topic, levelMessages_[k].bytes, t);
   ++counters_.frames;
   heartbeat();
   return {};
@@ -151,7 +164,7 @@ Status StreamWriter::write(const LightSet& lights, const std::vector<LightLevel>
 bool StreamWriter::heartbeat() {
   const std::uint64_t t = now();
   const std::uint64_t last = counters_.frames > 0 ? counters_.frames - 1 : 0;
-  return put(heartbeatTopic_, encodeHeartbeat({info_.streamId, last, t}), t);
+  return put(heartbeatTopic_, encoder_.encodeHeartbeat(info_.streamId, last, t), t);
 }
 
 bool StreamWriter::writeStats(StatsData stats) {

@@ -14,6 +14,7 @@
 // also carry the frame's SH L2 ambient as 27 half floats.
 #include <array>
 #include <cstddef>
+#include <memory>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -93,6 +94,8 @@ int layersForLights(std::size_t n, std::size_t lights);
 /// relative RMSE (luminance) over referenceNormals(kErrorNormalCount) of E_k(n) =
 /// (N / n_k) Sum_{i < n_k} rgb_i max(0, n.d_i) against E_N(n). The last entry is 0.
 std::vector<float> layerErrors(const LightSet& lights);
+/// The same into `errors` (resized; no allocation once it has the capacity).
+void layerErrors(const LightSet& lights, std::vector<float>& errors);
 
 /// Encodes a frame as one message per layer. Negative or non-finite rgb is encoded as 0, a
 /// non-finite direction as +z. Requires lights.size() <= kMaxLightCount and a valid stream id
@@ -111,6 +114,8 @@ Result<EncodedLayer> encodeLevel(const LightSet& lights, int level, std::size_t 
 /// of luminance irradiance over referenceNormals(kErrorNormalCount), as layerErrors. The last
 /// entry is 0; an empty input gives an empty output.
 std::vector<float> levelErrors(const std::vector<const LightSet*>& levels);
+/// The same into `errors` (resized; no allocation once it has the capacity).
+void levelErrors(std::span<const LightSet* const> levels, std::vector<float>& errors);
 
 /// One decoded layer: its lights as they are in the whole list (not yet rescaled by N / n_k).
 /// A decoded level (isLevel): its complete list; layer is the level index, layerCount the
@@ -209,6 +214,33 @@ std::string encodeStats(const StatsData& stats);
 /// with ", single-channel hot region in 17 frames" after the subscriptions when there were any.
 std::string describeStats(const StatsData& stats);
 Result<StatsData> decodeStats(std::span<const std::uint8_t> bytes);
+
+/// The encoders above with their storage kept between calls (the per-frame path of
+/// StreamWriter): once it has seen a stream's sizes, encoding a frame, a level, a heartbeat or
+/// StreamInfo allocates nothing (the output strings and EncodedLayer vectors passed in are
+/// reused too). The bytes are those of the free functions, which run on it.
+class FrameEncoder {
+ public:
+  FrameEncoder();
+  ~FrameEncoder();
+  FrameEncoder(FrameEncoder&&) noexcept;
+  FrameEncoder& operator=(FrameEncoder&&) noexcept;
+  /// encodeFrame into `out`: resized to the layer count, its elements' strings reused.
+  Status encodeFrame(const LightSet& lights, const FrameMeta& meta, std::vector<EncodedLayer>& out);
+  /// encodeLevel into `out`, its strings reused.
+  Status encodeLevel(const LightSet& lights, int level, std::size_t streamLightCount, float error,
+                     const FrameMeta& meta, EncodedLayer& out);
+  /// encodeHeartbeat / encodeStreamInfo into a buffer of the encoder (valid until the next call
+  /// of the same function).
+  const std::string& encodeHeartbeat(std::string_view streamId, std::uint64_t sequence,
+                                     std::uint64_t publishTimeNs);
+  const std::string& encodeStreamInfo(const StreamInfoData& info);
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
 
 /// The check every decoder does first: "lightstream wire schema major version M (this build
 /// reads 1)" for another major version, an error for 0 (field missing: not a lightstream message).

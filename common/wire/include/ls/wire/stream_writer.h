@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "ls/core/frame_processor.h"
 #include "ls/core/light_set.h"
@@ -96,6 +97,14 @@ class StreamWriter {
   std::uint64_t lastInfoNs_ = 0;
   float filterDelayMs_ = 0.0f;
   StreamWriterCounters counters_;
+  // Per-frame storage, reused (no allocation per frame once warmed up)
+  FrameEncoder encoder_;
+  FrameMeta meta_;
+  std::vector<std::size_t> ends_;  // layerBoundaries(endsFor_)
+  std::size_t endsFor_ = 0;
+  std::vector<EncodedLayer> layerMessages_, levelMessages_;
+  std::vector<const LightSet*> levelLists_;
+  std::vector<float> levelErrors_;
 };
 
 }  // namespace ls::wire
