@@ -121,7 +121,12 @@ const ErrorNormals& errorNormalsSoa() {
 }
 
 // e[k] += Y_i max(0, n_k . d_i) over lights [i0, i1), per normal in the lights' order (the
-// dot product as glm::dot sums it: (x x' + y y') + z z').
+// dot product as glm::dot sums it: (x x' + y y') + z z'). On x86 a clone for AVX (4 normals
+// per instruction; AVX has no fused multiply-add, so every lane rounds as the scalar code)
+// is picked at load time.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("avx", "default")))
+#endif
 void addIrradiance(const LightSet& lights, std::size_t i0, std::size_t i1,
                    double (&e)[kErrorNormalCount]) {
   const ErrorNormals& nm = errorNormalsSoa();

@@ -6,6 +6,10 @@
 #include <glm/geometric.hpp>
 #include <glm/gtc/packing.hpp>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "ls/core/polar_map.h"
 
 namespace ls::wire {
@@ -29,6 +33,13 @@ glm::dvec3 octToDirection(double x, double y) {
   return {x / len, y / len, z / len};
 }
 
+// floor(v) for |v| <= 32767 by truncation (no library call without SSE4.1); it may give +0
+// where floor gives -0, which the caller only ever adds 0 or 1 to (the same sum either way).
+inline double floorSmall(double v) {
+  const double t = static_cast<double>(static_cast<std::int64_t>(v));
+  return v < t ? t - 1.0 : t;
+}
+
 double codeToSnorm(std::uint16_t c) {
   const int q = std::min<int>(c, kOctMaxCode) - 32767;
   return static_cast<double>(q) / kOctScale;
@@ -50,21 +61,58 @@ OctCode octEncode(const glm::vec3& dIn) {
   }
   // Precise rounding: of the 4 surrounding grid codes keep the one closest in angle to d
   const glm::dvec3 unit = glm::normalize(glm::dvec3(dIn));
-  const double fx = std::floor(x * kOctScale);
-  const double fy = std::floor(y * kOctScale);
-  OctCode best;
-  double bestDot = -2.0;
+  const double fx = floorSmall(x * kOctScale);
+  const double fy = floorSmall(y * kOctScale);
+  double qxs[4], qys[4], dots[4];
+#if defined(__SSE2__)
+  // The four candidates two at a time (j = 0, 1 in the lanes), each lane the scalar
+  // octToDirection and dot product operation for operation (bit for bit the same values).
+  const __m128d scale = _mm_set1_pd(kOctScale), lo = _mm_set1_pd(-kOctScale), one = _mm_set1_pd(1.0);
+  const __m128d signMask = _mm_set1_pd(-0.0), zero = _mm_setzero_pd(), minusOne = _mm_set1_pd(-1.0);
+  const __m128d ux = _mm_set1_pd(unit.x), uy = _mm_set1_pd(unit.y), uz = _mm_set1_pd(unit.z);
+  const __m128d qy = _mm_min_pd(_mm_max_pd(_mm_add_pd(_mm_set1_pd(fy), _mm_set_pd(1.0, 0.0)), lo), scale);
+  for (int i = 0; i < 2; ++i) {
+    const __m128d qx = _mm_min_pd(_mm_max_pd(_mm_set1_pd(fx + i), lo), scale);
+    __m128d px = _mm_div_pd(qx, scale), py = _mm_div_pd(qy, scale);
+    const __m128d ax = _mm_andnot_pd(signMask, px), ay = _mm_andnot_pd(signMask, py);
+    const __m128d z = _mm_sub_pd(_mm_sub_pd(one, ax), ay);
+    // z < 0: fold over the diagonals, (1 - |y|) signNotZero(x), (1 - |x|) signNotZero(y)
+    const __m128d fold = _mm_cmplt_pd(z, zero);
+    const __m128d sx = _mm_or_pd(_mm_and_pd(_mm_cmplt_pd(px, zero), minusOne),
+                                 _mm_andnot_pd(_mm_cmplt_pd(px, zero), one));
+    const __m128d sy = _mm_or_pd(_mm_and_pd(_mm_cmplt_pd(py, zero), minusOne),
+                                 _mm_andnot_pd(_mm_cmplt_pd(py, zero), one));
+    const __m128d gx = _mm_mul_pd(_mm_sub_pd(one, ay), sx);
+    const __m128d gy = _mm_mul_pd(_mm_sub_pd(one, ax), sy);
+    px = _mm_or_pd(_mm_and_pd(fold, gx), _mm_andnot_pd(fold, px));
+    py = _mm_or_pd(_mm_and_pd(fold, gy), _mm_andnot_pd(fold, py));
+    const __m128d len = _mm_sqrt_pd(
+        _mm_add_pd(_mm_add_pd(_mm_mul_pd(px, px), _mm_mul_pd(py, py)), _mm_mul_pd(z, z)));
+    const __m128d wx = _mm_div_pd(px, len), wy = _mm_div_pd(py, len), wz = _mm_div_pd(z, len);
+    const __m128d dot =
+        _mm_add_pd(_mm_add_pd(_mm_mul_pd(wx, ux), _mm_mul_pd(wy, uy)), _mm_mul_pd(wz, uz));
+    _mm_storeu_pd(qxs + 2 * i, qx);
+    _mm_storeu_pd(qys + 2 * i, qy);
+    _mm_storeu_pd(dots + 2 * i, dot);
+  }
+#else
   for (int i = 0; i < 2; ++i)
     for (int j = 0; j < 2; ++j) {
       const double qx = std::clamp(fx + i, -kOctScale, kOctScale);
       const double qy = std::clamp(fy + j, -kOctScale, kOctScale);
       const glm::dvec3 w = octToDirection(qx / kOctScale, qy / kOctScale);
-      const double dot = w.x * unit.x + w.y * unit.y + w.z * unit.z;
-      if (dot > bestDot) {
-        bestDot = dot;
-        best.u = static_cast<std::uint16_t>(qx + kOctScale);
-        best.v = static_cast<std::uint16_t>(qy + kOctScale);
-      }
+      qxs[2 * i + j] = qx;
+      qys[2 * i + j] = qy;
+      dots[2 * i + j] = w.x * unit.x + w.y * unit.y + w.z * unit.z;
+    }
+#endif
+  OctCode best;
+  double bestDot = -2.0;
+  for (int c = 0; c < 4; ++c)
+    if (dots[c] > bestDot) {
+      bestDot = dots[c];
+      best.u = static_cast<std::uint16_t>(qxs[c] + kOctScale);
+      best.v = static_cast<std::uint16_t>(qys[c] + kOctScale);
     }
   return best;
 }
@@ -85,13 +133,6 @@ glm::dvec3 colourFromChromaticity(const glm::dvec2& c, double y) {
   const double l = luminance(r, g, b);
   if (!(l > 0.0)) return glm::dvec3(0.0);
   return glm::dvec3(r, g, b) * (y / l);
-}
-
-double ditherOffset(std::size_t index, int dim) {
-  // R3 sequence: alpha = 1/g, 1/g^2, 1/g^3 with g^4 = g + 1
-  constexpr double kAlpha[3] = {0.8191725133961645, 0.6710436067037893, 0.5497004779019703};
-  const double x = 0.5 + static_cast<double>(index % (1u << 24)) * kAlpha[dim % 3];
-  return x - std::floor(x) - 0.5;
 }
 
 std::uint8_t chromaEncode(double c, ChromaRange r, double dither) {

@@ -46,7 +46,14 @@ double chromaDecode(std::uint8_t code, ChromaRange r, double dither = 0.0);
 
 /// Dither offset in [-0.5, 0.5) for light `index` and coordinate dim (0, 1: chromaticity r, g;
 /// 2: log-luminance): the R3 low-discrepancy sequence, fract(0.5 + index * alpha_dim) - 0.5.
-double ditherOffset(std::size_t index, int dim);
+/// Inline: the encoder calls it three times per light. x >= 0.5 is below 2^25, so its integer
+/// part by truncation is floor(x) exactly.
+inline double ditherOffset(std::size_t index, int dim) {
+  // R3 sequence: alpha = 1/g, 1/g^2, 1/g^3 with g^4 = g + 1
+  constexpr double kAlpha[3] = {0.8191725133961645, 0.6710436067037893, 0.5497004779019703};
+  const double x = 0.5 + static_cast<double>(index % (1u << 24)) * kAlpha[dim % 3];
+  return x - static_cast<double>(static_cast<std::int64_t>(x)) - 0.5;
+}
 
 /// Log-luminance below a per-frame maximum: Y = yMax * 2^(-q / 1024); q = 65535 means 0
 /// (and every Y below yMax * 2^-64). Relative step 2^(1/1024) - 1 = 0.068%.
