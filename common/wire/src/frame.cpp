@@ -244,9 +244,12 @@ struct FrameEncoder::Impl {
 
 namespace {
 
-// A message into a reused buffer: the bytes SerializeAsString gives.
+// A message into a reused buffer: the bytes SerializeAsString gives. A buffer that must grow
+// gets half again as much (at least 256 bytes), so a list switching from 6 to 8 bytes per
+// light (Equal -> Unequal) or a varint growing by a byte does not allocate again.
 void serializeInto(const google::protobuf::MessageLite& msg, std::string& out) {
   const std::size_t size = msg.ByteSizeLong();
+  if (out.capacity() < size || out.capacity() < 256) out.reserve(std::max<std::size_t>(256, size + size / 2));
   out.resize(size);
   msg.SerializeWithCachedSizesToArray(reinterpret_cast<std::uint8_t*>(out.data()));
 }
@@ -259,7 +262,7 @@ void setSh(pb::LightFrame& msg, const std::optional<ShCoefficients>& sh) {
     bytes[2 * k] = static_cast<char>(h.half[k] & 0xff);
     bytes[2 * k + 1] = static_cast<char>(h.half[k] >> 8);
   }
-  msg.set_sh_half(bytes, kShBytes);
+  msg.mutable_sh_half()->assign(bytes, kShBytes);  // (set_ with a pointer makes a temporary)
   msg.set_sh_scale(h.scale);
 }
 
@@ -324,6 +327,7 @@ Status pack(const LightSet& lights, const FrameMeta& meta, const char* what,
   w.equal = equal;
   w.bpl = bytesPerLight(equal);
   std::string& packed = w.packed;
+  packed.reserve(n * kBytesPerLightUnequal);  // either encoding fits without growing again
   packed.resize(n * w.bpl);
   auto* out = reinterpret_cast<std::uint8_t*>(packed.data());
   const auto put16 = [](std::uint8_t* p, std::uint16_t v) {
@@ -351,7 +355,8 @@ Status pack(const LightSet& lights, const FrameMeta& meta, const char* what,
           std::clamp(total[k] / decodedSum[k], kMinChannelScale, kMaxChannelScale));
 
   pb::LightFrame& msg = w.msg;
-  msg.Clear();
+  msg.Clear();  // keeps the storage of its strings and repeated fields
+  msg.mutable_lights()->reserve(n * kBytesPerLightUnequal);
   msg.set_schema_major(kSchemaMajor);
   msg.set_schema_minor(kSchemaMinor);
   msg.set_stream_id(meta.streamId);
@@ -392,7 +397,7 @@ Status FrameEncoder::encodeFrame(const LightSet& lights, const FrameMeta& meta,
     msg.set_layer(static_cast<std::uint32_t>(l));
     msg.set_first_light(static_cast<std::uint32_t>(first));
     msg.set_layer_light_count(static_cast<std::uint32_t>(ends[l] - first));
-    msg.set_lights(w.packed.data() + first * w.bpl, (ends[l] - first) * w.bpl);
+    msg.mutable_lights()->assign(w.packed.data() + first * w.bpl, (ends[l] - first) * w.bpl);
     // Frame-wide fields a subscriber needs once, in layer 0 only (without layer 0 no later
     // layer is usable): the frame rate, the filter, the layer errors and the SH ambient
     if (l == 0) {
@@ -462,7 +467,7 @@ const std::string& FrameEncoder::encodeHeartbeat(std::string_view streamId,
   pb::Heartbeat& msg = w.heartbeat;
   msg.set_schema_major(kSchemaMajor);
   msg.set_schema_minor(kSchemaMinor);
-  msg.set_stream_id(streamId.data(), streamId.size());
+  msg.mutable_stream_id()->assign(streamId.data(), streamId.size());
   msg.set_sequence(sequence);
   msg.set_publish_time_ns(publishTimeNs);
   serializeInto(msg, w.heartbeatBytes);
