@@ -180,21 +180,6 @@ int findInterval(const double* cdf, int n, double t) {
   return std::clamp(j, 0, n - 1);
 }
 
-// #{i < n : a[i] <= t} for n a multiple of 8, two at a time in two chains; +inf padding and
-// NaN thresholds count nothing.
-inline int countAtMost(const double* a, int n, double t) {
-  const Double2 vt = {t, t};
-  Mask2 acc0 = {0, 0}, acc1 = {0, 0};
-  for (int i = 0; i < n; i += 8) {
-    acc0 -= load2(a + i) <= vt;
-    acc1 -= load2(a + i + 2) <= vt;
-    acc0 -= load2(a + i + 4) <= vt;
-    acc1 -= load2(a + i + 6) <= vt;
-  }
-  const Mask2 acc = acc0 + acc1;
-  return static_cast<int>(acc[0] + acc[1]);
-}
-
 // Block starts of each row's CDF (cdf rows stride apart, whole blocks of kColumnBlock columns,
 // +inf past W): coarse[i nCoarse + b] = cdf[i stride + b kColumnBlock], +inf padding.
 void buildBlockStarts(const std::vector<double>& cdf, std::size_t stride, int w, int h,
@@ -205,19 +190,6 @@ void buildBlockStarts(const std::vector<double>& cdf, std::size_t stride, int w,
     for (int b = 0; b < blocks; ++b)
       coarse[static_cast<std::size_t>(i) * nCoarse + b] =
           cdf[i * stride + static_cast<std::size_t>(b) * kColumnBlock];
-}
-
-// findInterval(cdf, n, t) by a two-level count instead of the halving (the same index: the
-// count of a non-decreasing array's entries <= t is one past the last of them): the block
-// from the row's block starts, then the column within the block. cdf has +inf past n.
-inline int blockedInterval(const double* cdf, const double* coarse, int nCoarse, int n,
-                           double t) {
-  const int block = std::max(countAtMost(coarse, nCoarse, t) - 1, 0);
-  const int first = block * kColumnBlock;
-  int j = std::clamp(first + countAtMost(cdf + first, kColumnBlock, t) - 1, 0, n - 1);
-  if (!(cdf[j + 1] > cdf[j]))  // only when t >= cdf[n] and the last intervals are empty
-    j = static_cast<int>(std::lower_bound(cdf + 1, cdf + n + 1, cdf[n]) - (cdf + 1));
-  return std::clamp(j, 0, n - 1);
 }
 
 // Guide table of a CDF cdf[0..n] with cdf[n] > 0: guide[b] = the interval holding
@@ -345,12 +317,8 @@ void StandardWarp::rebuild(const PolarMap& map) {
     width_ = height_ = 0;
     return;
   }
-  // Row CDFs on a grid of whole column blocks (+inf past W), and each row's block starts
-  const int blocks = (width_ + kColumnBlock - 1) / kColumnBlock;
-  stride_ = static_cast<std::size_t>(blocks) * kColumnBlock + 1;
-  nCoarse_ = (blocks + 7) / 8 * 8;
+  stride_ = static_cast<std::size_t>(width_) + 1;
   buildRowCdfs(map, stride_, cellCdf_, rgb_);
-  buildBlockStarts(cellCdf_, stride_, width_, height_, nCoarse_, coarse_);
   columnStep_ = kTwoPi / width_;
   buildColumnTrig(width_, columnTrig_);
   if (ringS_.size() != static_cast<std::size_t>(height_) + 1) ringBoundaries(height_, ringS_);
@@ -403,43 +371,52 @@ inline StandardWarp::RowStep StandardWarp::rowStep(const glm::dvec2& u) const {
 
 // The conditional step: the column within row m.i, the direction and the pdf.
 inline WarpSample StandardWarp::columnStep(double ux, const RowStep& m, Cell* where) const {
+  const ColumnPick c = columnPick(ux, m);
+  if (where) *where = {c.j, m.i};
+  return finish(m, c);
+}
+
+// The conditional step's search: column j within row m.i and the position vx within it.
+inline StandardWarp::ColumnPick StandardWarp::columnPick(double ux, const RowStep& m) const {
   // Pick the column from the row's conditional: C_j <= u.x C_W < C_{j+1}
   const int i = m.i;
   const double* cdf = cellCdf_.data() + static_cast<std::size_t>(i) * stride_;
   const double tx = ux * cdf[width_];
-  const int j = blockedInterval(cdf, coarse_.data() + static_cast<std::size_t>(i) * nCoarse_,
-                                nCoarse_, width_, tx);
+  const int j = findInterval(cdf, width_, tx);
   const double cellMass = cdf[j + 1] - cdf[j];
   const double vx = cellMass > 0.0 ? std::clamp((tx - cdf[j]) / cellMass, 0.0, 1.0) : 0.5;
-  if (where) *where = {j, i};
-  // pdf per sr: the cell's probability Y dOmega / total spread uniformly over dOmega
-  return {fromSinThetaColumn(m.sinTheta, m.s, j, vx, width_, columnStep_, columnTrig_),
-          lumAt(static_cast<std::size_t>(i) * width_ + j) / total_};
+  return {j, vx};
+}
+
+// The direction of (row step, column pick) and its pdf per sr: the cell's probability
+// Y dOmega / total spread uniformly over dOmega.
+inline WarpSample StandardWarp::finish(const RowStep& m, const ColumnPick& c) const {
+  return {fromSinThetaColumn(m.sinTheta, m.s, c.j, c.vx, width_, columnStep_, columnTrig_),
+          lumAt(static_cast<std::size_t>(m.i) * width_ + c.j) / total_};
 }
 
 void StandardWarp::sampleBatch(std::span<const glm::dvec2> u, std::span<WarpSample> out,
                                std::span<glm::dvec3> radiance) const {
   const std::size_t n = std::min(u.size(), out.size());
-  if (radiance.size() < n) {
-    for (std::size_t i = 0; i < n; ++i) out[i] = sampleImpl(u[i], nullptr);
-    return;
-  }
+  const bool withRadiance = radiance.size() >= n;
   if (!valid()) {
-    for (std::size_t i = 0; i < n; ++i) out[i] = sample(u[i], radiance[i]);
+    for (std::size_t i = 0; i < n; ++i)
+      out[i] = withRadiance ? sample(u[i], radiance[i]) : sampleImpl(u[i], nullptr);
     return;
   }
-  // Blocks of kBlock samples: the marginal steps (divisions and square roots of independent
-  // samples back to back), then the conditional steps; the same operations as sample().
+  // Blocks of kBlock samples in three passes, the marginal steps, the column searches, then
+  // the directions, pdfs and radiances: each pass's samples are independent, so their
+  // divisions, square roots and loads overlap. The same operations as sample().
   constexpr int kBlock = 16;
   RowStep m[kBlock];
+  ColumnPick c[kBlock];
   for (std::size_t i0 = 0; i0 < n; i0 += kBlock) {
     const int nb = static_cast<int>(std::min<std::size_t>(kBlock, n - i0));
     for (int b = 0; b < nb; ++b) m[b] = rowStep(u[i0 + b]);
-    for (int b = 0; b < nb; ++b) {
-      Cell at;
-      out[i0 + b] = columnStep(u[i0 + b].x, m[b], &at);
-      radiance[i0 + b] = cellRgb(at.j, at.i);
-    }
+    for (int b = 0; b < nb; ++b) c[b] = columnPick(u[i0 + b].x, m[b]);
+    for (int b = 0; b < nb; ++b) out[i0 + b] = finish(m[b], c[b]);
+    if (withRadiance)
+      for (int b = 0; b < nb; ++b) radiance[i0 + b] = cellRgb(c[b].j, m[b].i);
   }
 }
 
@@ -474,7 +451,7 @@ glm::dvec3 StandardWarp::radiance(const glm::dvec3& w) const {
   return cellRgb(columnOf(sp.phi, width_), i);
 }
 
-glm::dvec3 StandardWarp::cellRgb(int j, int i) const {
+inline glm::dvec3 StandardWarp::cellRgb(int j, int i) const {
   LS_DCHECK(j >= 0 && j < width_ && i >= 0 && i < height_);
   const float* c = rgb_.data() + 3 * (static_cast<std::size_t>(i) * width_ + j);
   return sanitizedRadiance(c);  // the copy is the map's as it was

@@ -74,18 +74,22 @@ class StandardWarp {
   };
   WarpSample sampleImpl(const glm::dvec2& u, Cell* where) const;
   RowStep rowStep(const glm::dvec2& u) const;
+  // The conditional step's search: the column and the position within it.
+  struct ColumnPick {
+    int j = 0;
+    double vx = 0.5;
+  };
   WarpSample columnStep(double ux, const RowStep& m, Cell* where) const;
+  ColumnPick columnPick(double ux, const RowStep& m) const;
+  WarpSample finish(const RowStep& m, const ColumnPick& c) const;
   glm::dvec3 cellRgb(int j, int i) const;
 
   int width_ = 0, height_ = 0;
   double total_ = 0.0;
   int lastRow_ = 0;              // last row of positive mass
   std::vector<double> rowCdf_;   // H + 1 values, unnormalised (Y sr), rowCdf_[0] = 0
-  std::size_t stride_ = 0;       // row pitch of cellCdf_: whole 16-column blocks + 1
-  int nCoarse_ = 0;              // block starts per row in coarse_ (padded to 8)
-  std::vector<double> cellCdf_;  // H * stride_ values, per row unnormalised sum of Y, first = 0,
-                                 // +inf past column W
-  std::vector<double> coarse_;   // H * nCoarse_: cellCdf_ at each block start, +inf padding
+  std::size_t stride_ = 0;       // row pitch of cellCdf_: W + 1
+  std::vector<double> cellCdf_;  // H * (W + 1) values, per row unnormalised sum of Y, first = 0
   std::vector<double> ringS_;    // H + 1 ring boundaries in s = 1 - cos theta
   std::vector<int> guide_;       // guide table of rowCdf_ (2H + 1 entries)
   double columnStep_ = 0.0;      // 2pi / W
