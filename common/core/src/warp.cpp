@@ -173,7 +173,7 @@ inline int lastAtMost(const C& c, int lo, int hi, double t) {
 
 // Index j in [0, n) of the interval cdf[j] <= t < cdf[j+1] of a non-decreasing array with
 // cdf[0] = 0 < cdf[n]; for t >= cdf[n] (rounding, u = 1) the last interval of positive width.
-int findInterval(const double* cdf, int n, double t) {
+inline int findInterval(const double* cdf, int n, double t) {
   int j = lastAtMost([cdf](int k) { return cdf[k]; }, 0, n - 1, t);
   if (!(cdf[j + 1] > cdf[j]))  // only when t >= cdf[n] and the last intervals are empty
     j = static_cast<int>(std::lower_bound(cdf + 1, cdf + n + 1, cdf[n]) - (cdf + 1));
