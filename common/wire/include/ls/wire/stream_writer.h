@@ -10,6 +10,11 @@
 // light levels (each of FrameLights::levels, which must be the lists of layerBoundaries(N), as
 // one complete message on its level topic), or both; each is encoded once per frame. Layer 0
 // and every level message carry the frame's SH ambient (FrameLights::sh).
+//
+// Allocation: the writer keeps its encoder (FrameEncoder) and messages between frames, so once
+// it has written a stream's first frame, writeFrame (layers, levels, StreamInfo at its cadence)
+// and heartbeat allocate nothing (tests/wire/stream_writer_alloc_test.cpp); writeStats, about
+// once a second, still builds its message. What a sink does with the bytes is the sink's.
 #include <cstdint>
 #include <functional>
 #include <string>
