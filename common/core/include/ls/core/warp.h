@@ -40,7 +40,7 @@ class StandardWarp {
  public:
   /// Builds the CDFs of the map's luminance. A map of zero total luminance gives a warp with
   /// valid() == false, whose sample() is the uniform hemisphere mapping with pdf 1/(2pi).
-  /// The warp copies what it needs (CDFs, luminance, the sanitised radiance): the map may be
+  /// The warp copies what it needs (CDFs and the radiance, sanitised on read): the map may be
   /// destroyed or changed after the call. Cells whose luminance is negative or not finite count
   /// as black; radiance channels follow the sanitising rule (sanitize.h).
   explicit StandardWarp(const PolarMap& map);
@@ -66,25 +66,41 @@ class StandardWarp {
   glm::dvec3 radiance(const glm::dvec3& w) const;
 
  private:
+  // The marginal step of one sample: row i, s = 1 - cos theta within it, sin theta.
+  struct RowStep {
+    int i = 0;
+    double s = 0.0;
+    double sinTheta = 0.0;
+  };
   WarpSample sampleImpl(const glm::dvec2& u, Cell* where) const;
+  RowStep rowStep(const glm::dvec2& u) const;
+  // The conditional step's search: the column and the position within it.
+  struct ColumnPick {
+    int j = 0;
+    double vx = 0.5;
+  };
+  WarpSample columnStep(double ux, const RowStep& m, Cell* where) const;
+  ColumnPick columnPick(double ux, const RowStep& m) const;
+  WarpSample finish(const RowStep& m, const ColumnPick& c) const;
   glm::dvec3 cellRgb(int j, int i) const;
 
   int width_ = 0, height_ = 0;
   double total_ = 0.0;
   int lastRow_ = 0;              // last row of positive mass
   std::vector<double> rowCdf_;   // H + 1 values, unnormalised (Y sr), rowCdf_[0] = 0
+  std::size_t stride_ = 0;       // row pitch of cellCdf_: W + 1
   std::vector<double> cellCdf_;  // H * (W + 1) values, per row unnormalised sum of Y, first = 0
   std::vector<double> ringS_;    // H + 1 ring boundaries in s = 1 - cos theta
-  std::vector<double> lum_;      // W * H luminance (sanitised)
   std::vector<int> guide_;       // guide table of rowCdf_ (2H + 1 entries)
   double columnStep_ = 0.0;      // 2pi / W
   std::vector<SinCos> columnTrig_;  // sin, cos of 2pi j / W (W >= 128, else empty)
-  std::vector<float> rgb_;        // 3 W H radiance, a sanitised copy of the map's (radiance())
+  std::vector<float> rgb_;        // 3 W H radiance, the map's as it was (sanitised on read)
+  double lumAt(std::size_t cell) const;  // the sanitised luminance of a cell of rgb_
 };
 
 class HavranWarp {
  public:
-  /// The warp copies what it needs (CDFs, luminance, the sanitised radiance): the map may be
+  /// The warp copies what it needs (CDFs and the radiance, sanitised on read): the map may be
   /// destroyed or changed after the call. A map of zero total luminance gives valid() == false
   /// and the plain concentric hemisphere mapping. Cells whose luminance is negative or not
   /// finite count as black; radiance channels follow the sanitising rule (sanitize.h).
@@ -148,10 +164,10 @@ class HavranWarp {
   std::vector<double> rowCdf_;    // H * stride_: unnormalised CDF (sum of Y) over phi per ring,
                                   // +inf past column W
   std::vector<double> coarse_;    // H * nCoarse_: rowCdf_ at each block start, +inf padding
-  std::vector<double> lum_;       // W * H luminance (sanitised)
   std::vector<int> guide_;        // guide table of marginal_ (4(H + 1) + 1 entries)
   std::vector<SinCos> columnTrig_;  // sin, cos of 2pi j / W (W >= 128, else empty)
-  std::vector<float> rgb_;        // 3 W H radiance, a sanitised copy of the map's (radiance())
+  std::vector<float> rgb_;        // 3 W H radiance, the map's as it was (sanitised on read)
+  double lumAt(std::size_t cell) const;  // the sanitised luminance of a cell of rgb_
 };
 
 enum class Method {

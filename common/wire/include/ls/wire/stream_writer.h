@@ -10,6 +10,11 @@
 // light levels (each of FrameLights::levels, which must be the lists of layerBoundaries(N), as
 // one complete message on its level topic), or both; each is encoded once per frame. Layer 0
 // and every level message carry the frame's SH ambient (FrameLights::sh).
+//
+// Allocation: the writer keeps its encoder (FrameEncoder) and messages between frames, so once
+// it has written a stream's first frame, writeFrame (layers, levels, StreamInfo at its cadence)
+// and heartbeat allocate nothing (tests/wire/stream_writer_alloc_test.cpp); writeStats, about
+// once a second, still builds its message. What a sink does with the bytes is the sink's.
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -109,6 +114,14 @@ class StreamWriter {
   // frame wrote (a list that stops is forgotten once).
   std::vector<std::string> layerTopics_, levelTopics_;
   std::vector<char> layerLive_, levelLive_;
+  // Per-frame storage, reused (no allocation per frame once warmed up)
+  FrameEncoder encoder_;
+  FrameMeta meta_;
+  std::vector<std::size_t> ends_;  // layerBoundaries(endsFor_)
+  std::size_t endsFor_ = 0;
+  std::vector<EncodedLayer> layerMessages_, levelMessages_;
+  std::vector<const LightSet*> levelLists_;
+  std::vector<float> levelErrors_;
 };
 
 }  // namespace ls::wire
