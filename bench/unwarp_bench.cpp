@@ -84,6 +84,21 @@ void BM_PlainReadMono16(benchmark::State& state) {
 }
 BENCHMARK(BM_PlainReadMono16)->Arg(1024)->Arg(2048)->Unit(benchmark::kMicrosecond);
 
+/// One plain read of an RGB16 frame (three codes per pixel): the reference for RGB16.
+void BM_PlainReadRgb16(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const RawFrame f = frameOf(n, PixelFormat::Rgb16, 12);
+  std::vector<std::uint16_t> codes(f.data.size() / 2);
+  std::memcpy(codes.data(), f.data.data(), f.data.size());
+  for (auto _ : state) {
+    std::uint64_t sum = 0;
+    for (std::uint16_t c : codes) sum += c;
+    benchmark::DoNotOptimize(sum);
+  }
+  setCounters(state, n, nullptr);
+}
+BENCHMARK(BM_PlainReadRgb16)->Arg(1024)->Unit(benchmark::kMicrosecond);
+
 /// The fused path of the brief: Mono16 12-bit codes, log response, a new PolarMap per frame.
 void BM_UnwarpMono16Log12(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
@@ -119,8 +134,9 @@ BENCHMARK(BM_UnwarpIntoMono16Log12)
     ->Arg(2048)
     ->Unit(benchmark::kMicrosecond);
 
-/// The cost of the cells' mean directions (UnwarpOptions::meanDirections): 1 Mpx Mono16 and
-/// RGB16 into a reused map, with (1) and without (0) them.
+/// The cost of the cells' mean directions (UnwarpOptions::meanDirections, on in serve's
+/// defaults): 1 Mpx Mono16 and RGB16 into a reused map, with (1) and without (0) them. Goal:
+/// <= 3x BM_PlainReadMono16 / BM_PlainReadRgb16 of the same run.
 void BM_UnwarpMeanDirections(benchmark::State& state) {
   const bool rgb = state.range(0) != 0;
   ls::capture::UnwarpOptions o;

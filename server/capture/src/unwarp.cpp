@@ -12,17 +12,19 @@
 #include <string>
 #include <utility>
 
+#if defined(__SSE2__)
+#include <immintrin.h>
+#elif defined(__aarch64__)
+#include <arm_neon.h>
+#endif
+
 #include "ls/core/mapping.h"
 
 namespace ls::capture {
 namespace {
 
-// Entry keys: cell | phase << cellBits in the low kSlotBits bits (so one AND gives the cell, or
-// the phase-major slot of a Bayer frame), the pixel advance to the next entry above them.
-constexpr int kSlotBits = 22;
-constexpr int kAdvanceShift = kSlotBits;
-constexpr std::uint32_t kMaxAdvance = (std::uint32_t{1} << (32 - kSlotBits)) - 1u;
-constexpr std::size_t kMaxCells = std::size_t{1} << (kSlotBits - 2);
+// At most 2^20 cells (the options' documented limit).
+constexpr std::size_t kMaxCells = std::size_t{1} << 20;
 
 /// The sanitising rule (ls/core/sanitize.h): NaN, +-Inf and negative radiance count as 0.
 inline float clean(float v) { return sanitizeRadiance(v); }
@@ -130,95 +132,106 @@ struct RgbImage {
   }
 };
 
-/// The weight of a pixel in its cell's mean direction: an RGB pixel's luminance, a mono or
-/// Bayer pixel's radiance (negative counts as 0).
-template <class Load>
-auto rgbLuminance(const Load& load) {
-  return [&load](std::uint32_t p) {
-    float v[3];
-    load(p, v);
-    return std::max(static_cast<float>(luminance(v[0], v[1], v[2])), 0.0f);
+// --- The kernels --------------------------------------------------------------------------------
+// The table is in cell order (then Bayer phase, then pixel), so a cell's sums build up in
+// registers and are written once: no read-modify-write through memory per entry. Four lanes
+// per quantity (GCC/Clang vector extensions: SSE on x86-64, NEON on arm64): entry e goes to
+// lane e % 4, so consecutive entries do not wait on each other's adds, and the weights and
+// directions are read as vectors. Both paths (Image and RawFrame) run these same loops, so they
+// add the same numbers in the same order.
+using V4 = float __attribute__((vector_size(16)));
+
+inline V4 load4(const float* p) {
+  V4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+/// {sum a, sum b, sum c, sum d}: lanes added pairwise ((0 + 2) + (1 + 3)).
+inline V4 sums(V4 a, V4 b, V4 c, V4 d) {
+  const V4 ab = __builtin_shufflevector(a, b, 0, 4, 1, 5) + __builtin_shufflevector(a, b, 2, 6, 3, 7);
+  const V4 cd = __builtin_shufflevector(c, d, 0, 4, 1, 5) + __builtin_shufflevector(c, d, 2, 6, 3, 7);
+  return __builtin_shufflevector(ab, cd, 0, 1, 4, 5) + __builtin_shufflevector(ab, cd, 2, 3, 6, 7);
+}
+
+using V4s = std::int16_t __attribute__((vector_size(8)));
+
+/// 4 int16 at p as floats.
+inline V4 loadShorts4(const std::int16_t* p) {
+#if defined(__SSE2__)
+  const __m128i v = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p));
+  return reinterpret_cast<V4>(_mm_cvtepi32_ps(_mm_srai_epi32(_mm_unpacklo_epi16(v, v), 16)));
+#elif defined(__aarch64__)
+  return reinterpret_cast<V4>(vcvtq_f32_s32(vmovl_s16(vld1_s16(p))));
+#else
+  return V4{static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]),
+            static_cast<float>(p[3])};
+#endif
+}
+/// The table's entries (SoA): source pixel, weight, and the direction in its cell's tangent
+/// frame as two int16 (qa, qb) = round((d . t1, d . t2) / cell scale); d . c0 = sqrt(1 - r^2).
+struct Entries {
+  const std::uint32_t* src;
+  const float* w;
+  const std::int16_t* qa;
+  const std::int16_t* qb;
+};
+
+/// The direction's sums in the cell's frame over entries [i, i + 4), in int16 units:
+/// x += wy qa, y += wy qb, z += wy (qa^2 + qb^2) (the normal component follows per cell).
+inline void addDirections(const Entries& t, std::size_t i, V4 wy, V4& x, V4& y, V4& z) {
+  const V4 a = loadShorts4(t.qa + i);
+  const V4 b = loadShorts4(t.qb + i);
+  x += wy * a;
+  y += wy * b;
+  z += wy * (a * a + b * b);
+}
+
+/// Mono (or one Bayer phase) over entries [b, e): {sum w L, sum w L d (in the cell's frame)}.
+/// The loaders give L >= 0 (sanitised tables, codes), so sum w L is also the mean direction's
+/// luminance weight.
+template <bool kDirs, class Load>
+inline V4 monoSums(const Entries& t, std::size_t b, std::size_t e, const Load& load) {
+  V4 s{}, x{}, y{}, z{};
+  for (std::size_t i = b; i < e; i += 4) {  // runs are whole vectors (padded)
+    const std::uint32_t* p = t.src + i;
+    const V4 L = {load(p[0]), load(p[1]), load(p[2]), load(p[3])};
+    const V4 wl = load4(t.w + i) * L;
+    s += wl;
+    if constexpr (kDirs) addDirections(t, i, wl, x, y, z);
+  }
+  return sums(s, x, y, z);
+}
+
+/// RGB over entries [b, e): rgb = {sum w R, sum w G, sum w B, sum w Y}, dir = {sum w Y d, 0}
+/// (in the cell's frame).
+template <bool kDirs, class Load>
+inline void rgbSums(const Entries& t, std::size_t b, std::size_t e, const Load& load, V4& rgb,
+                    V4& dir) {
+  V4 r{}, g{}, bl{}, sy{}, x{}, y{}, z{};
+  constexpr float kR = static_cast<float>(luminance(1.0, 0.0, 0.0));
+  constexpr float kG = static_cast<float>(luminance(0.0, 1.0, 0.0));
+  constexpr float kB = static_cast<float>(luminance(0.0, 0.0, 1.0));
+  const auto add = [&](const float (*v)[3], V4 w, std::size_t i) {
+    const V4 R = {v[0][0], v[1][0], v[2][0], v[3][0]};
+    const V4 G = {v[0][1], v[1][1], v[2][1], v[3][1]};
+    const V4 B = {v[0][2], v[1][2], v[2][2], v[3][2]};
+    r += w * R;
+    g += w * G;
+    bl += w * B;
+    if constexpr (kDirs) {
+      const V4 wy = w * (kR * R + kG * G + kB * B);  // >= 0: the loaders sanitise
+      sy += wy;
+      addDirections(t, i, wy, x, y, z);
+    }
   };
-}
-template <class Load>
-auto monoLuminance(const Load& load) {
-  return [&load](std::uint32_t p) { return std::max(load(p), 0.0f); };
-}
-
-// --- The streaming kernels ----------------------------------------------------------------------
-// kBanks accumulator banks, entries dealt round-robin: consecutive entries of one cell do not
-// wait on each other's read-modify-write through memory. Both paths (Image and RawFrame) run
-// these same loops, so they add the same numbers in the same order.
-constexpr int kBanks = 2;
-
-/// bank[e % kBanks][key & mask] += w L (mask keeps the cell, or the cell and the Bayer phase);
-/// banks `stride` apart.
-template <class Load>
-void accumulateMono(std::span<const std::uint32_t> key, std::span<const float> weight,
-                    std::uint32_t p, const Load& load, std::uint32_t mask, float* __restrict acc,
-                    std::size_t stride) {
-  const std::size_t n = key.size();
-  const std::uint32_t* k = key.data();
-  const float* w = weight.data();
-  const auto slot = [mask](std::uint32_t kk) { return kk & mask; };
-  std::size_t e = 0;
-  for (; e + kBanks <= n; e += kBanks) {
-    for (int b = 0; b < kBanks; ++b) {
-      const std::uint32_t kb = k[e + static_cast<std::size_t>(b)];
-      acc[static_cast<std::size_t>(b) * stride + slot(kb)] +=
-          w[e + static_cast<std::size_t>(b)] * load(p);
-      p += kb >> kAdvanceShift;
-    }
+  float v[4][3];
+  for (std::size_t i = b; i < e; i += 4) {  // runs are whole vectors (padded)
+    const std::uint32_t* p = t.src + i;
+    for (std::size_t l = 0; l < 4; ++l) load(p[l], v[l]);
+    add(v, load4(t.w + i), i);
   }
-  for (; e < n; ++e) {
-    acc[slot(k[e])] += w[e] * load(p);
-    p += k[e] >> kAdvanceShift;
-  }
-}
-
-/// bank[e % kBanks][3 cell + c] += w L_c, cell = key & mask.
-template <class Load>
-void accumulateRgb(std::span<const std::uint32_t> key, std::span<const float> weight,
-                   std::uint32_t p, const Load& load, std::uint32_t mask, float* __restrict acc,
-                   std::size_t stride) {
-  const std::size_t n = key.size();
-  const std::uint32_t* k = key.data();
-  const float* w = weight.data();
-  float v[3];
-  std::size_t e = 0;
-  for (; e + kBanks <= n; e += kBanks) {
-    for (int b = 0; b < kBanks; ++b) {
-      const std::uint32_t kb = k[e + static_cast<std::size_t>(b)];
-      const float wb = w[e + static_cast<std::size_t>(b)];
-      load(p, v);
-      float* a = acc + static_cast<std::size_t>(b) * stride + 3 * (kb & mask);
-      a[0] += wb * v[0];
-      a[1] += wb * v[1];
-      a[2] += wb * v[2];
-      p += kb >> kAdvanceShift;
-    }
-  }
-  for (; e < n; ++e) {
-    load(p, v);
-    float* a = acc + 3 * (k[e] & mask);
-    for (int c = 0; c < 3; ++c) a[c] += w[e] * v[c];
-    p += k[e] >> kAdvanceShift;
-  }
-}
-
-/// Sum of the banks at index i, in a fixed order.
-inline float bankSum(const float* acc, std::size_t stride, std::size_t i) {
-  float s = acc[i];
-  for (int b = 1; b < kBanks; ++b) s += acc[static_cast<std::size_t>(b) * stride + i];
-  return s;
-}
-
-/// Zeroed per-thread scratch of n floats (no allocation once it has grown).
-float* scratch(std::size_t n) {
-  thread_local std::vector<float> buffer;
-  if (buffer.size() < n) buffer.resize(n);
-  std::fill_n(buffer.begin(), n, 0.0f);
-  return buffer.data();
+  rgb = sums(r, g, bl, sy);
+  if constexpr (kDirs) dir = sums(x, y, z, V4{});
 }
 
 /// The response's table made safe to index with any code of the frame's container: entries
@@ -534,27 +547,91 @@ Unwarper::Unwarper(const FisheyeLens& lens, const UnwarpOptions& options) {
     }
   }
 
-  // Step 5: pack the keys; advance = next pixel - this pixel, zero-weight entries bridging gaps
-  // longer than kMaxAdvance.
-  cellBits_ = 0;
-  while ((std::size_t{1} << cellBits_) < cells) ++cellBits_;
-  const auto keyOf = [this](std::uint32_t slot) {  // 4 cell + phase -> cell | phase << cellBits
-    return (slot >> 2) | ((slot & 3u) << cellBits_);
-  };
-  key_.reserve(entrySlot.size());
-  weight_.reserve(entrySlot.size());
-  firstPixel_ = entryPixel.empty() ? 0u : entryPixel.front();
-  for (std::size_t e = 0; e < entrySlot.size(); ++e) {
-    std::uint32_t gap = e + 1 < entrySlot.size() ? entryPixel[e + 1] - entryPixel[e] : 0u;
-    std::uint32_t step = std::min(gap, kMaxAdvance);
-    key_.push_back(keyOf(entrySlot[e]) | (step << kAdvanceShift));
-    weight_.push_back(entryWeight[e]);
-    if (meanDirections_) dir_.insert(dir_.end(), entryDir.begin() + 3 * e, entryDir.begin() + 3 * e + 3);
-    for (gap -= step; gap > 0; gap -= step) {
-      step = std::min(gap, kMaxAdvance);
-      key_.push_back(keyOf(entrySlot[e]) | (step << kAdvanceShift));
-      weight_.push_back(0.0f);
-      if (meanDirections_) dir_.insert(dir_.end(), {0.0f, 0.0f, 0.0f});
+  // Step 5: the entries in slot order (cell, then Bayer phase), pixel order within a slot (a
+  // stable counting sort), so each cell's entries are one run; the geometric mean direction of
+  // every cell for cells without luminance.
+  if (entrySlot.size() > std::size_t{0xffffffffu}) {  // the runs' bounds are 32-bit
+    lensStatus_ = Error{"unwarp: more than 2^32 - 1 table entries"};
+    entrySlot.clear();
+    entryPixel.clear();
+    entryWeight.clear();
+    entryDir.clear();
+  }
+  // Every slot's run is padded to a multiple of 4 entries (weight 0, the run's last pixel), so
+  // the kernels read whole vectors with no tail.
+  constexpr std::uint32_t kPad = 0xffffffffu;
+  slotStart_.assign(4 * cells + 1, 0u);
+  for (const std::uint32_t slot : entrySlot) ++slotStart_[slot + 1];
+  for (std::size_t k = 0; k < 4 * cells; ++k) {
+    slotStart_[k + 1] = slotStart_[k] + ((slotStart_[k + 1] + 3u) & ~3u);
+  }
+  const std::size_t n = slotStart_.back();
+  src_.assign(n, 0u);
+  weight_.assign(n, 0.0f);
+  if (meanDirections_) {
+    qa_.assign(n, 0);
+    qb_.assign(n, 0);
+  }
+  std::vector<std::uint32_t> order(n, kPad);  // table index -> build entry (kPad: padding)
+  {
+    std::vector<std::uint32_t> next(slotStart_.begin(), slotStart_.end() - 1);
+    for (std::size_t e = 0; e < entrySlot.size(); ++e) {
+      const std::uint32_t i = next[entrySlot[e]]++;
+      order[i] = static_cast<std::uint32_t>(e);
+      src_[i] = entryPixel[e];
+      weight_[i] = entryWeight[e];
+    }
+    for (std::size_t k = 0; k < 4 * cells; ++k) {
+      for (std::uint32_t i = next[k]; i < slotStart_[k + 1]; ++i) src_[i] = src_[i - 1];
+    }
+  }
+  realEntries_ = entrySlot.size();
+  if (meanDirections_) {
+    // Per cell a tangent frame (t1, t2, c0) at its geometric mean direction, and the entries'
+    // directions in it: (a, b) as int16 in units of the cell's scale (its largest |a|, |b| /
+    // 32767, so the step is that / 32767: 2.7e-7 rad for a 1-degree cell).
+    geometricDir_.resize(3 * cells);
+    frame_.resize(9 * cells);
+    dirScale_.assign(cells, 0.0f);
+    for (std::size_t c = 0; c < cells; ++c) {
+      const glm::dvec3 g = polarCellMeanDirection(static_cast<int>(c % static_cast<std::size_t>(PW)),
+                                                  static_cast<int>(c / static_cast<std::size_t>(PW)),
+                                                  PW, PH);
+      geometricDir_[3 * c] = static_cast<float>(g.x);
+      geometricDir_[3 * c + 1] = static_cast<float>(g.y);
+      geometricDir_[3 * c + 2] = static_cast<float>(g.z);
+      const glm::dvec3 c0 = glm::normalize(g);
+      const glm::dvec3 axis = std::abs(c0.z) < 0.9 ? glm::dvec3(0.0, 0.0, 1.0) : glm::dvec3(1.0, 0.0, 0.0);
+      const glm::dvec3 t1 = glm::normalize(glm::cross(axis, c0));
+      const glm::dvec3 t2 = glm::cross(c0, t1);
+      const std::uint32_t b = slotStart_[4 * c];
+      const std::uint32_t e = slotStart_[4 * c + 4];
+      const auto dirOf = [&](std::uint32_t i) {
+        const float* d = &entryDir[3 * static_cast<std::size_t>(order[i])];
+        return glm::dvec3(d[0], d[1], d[2]);
+      };
+      double extent = 0.0;
+      for (std::uint32_t i = b; i < e; ++i) {
+        if (order[i] == kPad) continue;
+        const glm::dvec3 d = dirOf(i);
+        extent = std::max({extent, std::abs(glm::dot(d, t1)), std::abs(glm::dot(d, t2))});
+      }
+      const double scale = extent > 0.0 ? extent / 32767.0 : 1.0;
+      dirScale_[c] = static_cast<float>(scale);
+      const double step = static_cast<double>(dirScale_[c]);
+      for (std::uint32_t i = b; i < e; ++i) {
+        if (order[i] == kPad) continue;
+        const glm::dvec3 d = dirOf(i);
+        const auto quantise = [step](double v) {
+          return static_cast<std::int16_t>(std::clamp(std::lround(v / step), -32767L, 32767L));
+        };
+        qa_[i] = quantise(glm::dot(d, t1));
+        qb_[i] = quantise(glm::dot(d, t2));
+      }
+      const glm::dvec3 basis[3] = {t1, t2, c0};
+      for (int k = 0; k < 3; ++k) {
+        for (int q = 0; q < 3; ++q) frame_[9 * c + static_cast<std::size_t>(3 * k + q)] = static_cast<float>(basis[k][q]);
+      }
     }
   }
 }
@@ -564,31 +641,49 @@ std::size_t Unwarper::maskedCells() const { return maskedCells_; }
 
 std::vector<float> Unwarper::pixelSolidAngles() const {
   std::vector<float> omega(static_cast<std::size_t>(sensorWidth_) * sensorHeight_, 0.0f);
-  std::uint32_t p = firstPixel_;
-  for (std::size_t e = 0; e < key_.size(); ++e) {
-    omega[p] += weight_[e];
-    p += key_[e] >> kAdvanceShift;
-  }
+  for (std::size_t e = 0; e < src_.size(); ++e) omega[src_[e]] += weight_[e];
   return omega;
 }
 
 // --- Running the table --------------------------------------------------------------------------
-template <class Load>
+namespace {
+/// A cell's mean direction sum w Y d / sum w Y from its sums in the cell's frame t1, t2, c0
+/// (frame: 9 floats) in int16 steps of `scale`: dir = {sum wY qa, sum wY qb, sum wY q^2}; the
+/// normal component sum wY sqrt(1 - r^2) = sum wY - scale^2 / 2 sum wY q^2 (the r^4 / 8 left out:
+/// 1e-8 relative for 1-degree cells). Where the cell has no (finite) luminance, its geometric
+/// mean direction.
+inline void meanDirectionOf(V4 dir, float sumWY, float scale, const float* frame,
+                            const float* geometric, float* m) {
+  if (sumWY > 0.0f && std::isfinite(sumWY)) {
+    const float inv = 1.0f / sumWY;
+    const float a = dir[0] * scale;
+    const float b = dir[1] * scale;
+    const float n = sumWY - 0.5f * scale * scale * dir[2];
+    for (int q = 0; q < 3; ++q) m[q] = (a * frame[q] + b * frame[3 + q] + n * frame[6 + q]) * inv;
+    if (std::isfinite(m[0]) && std::isfinite(m[1]) && std::isfinite(m[2])) return;
+  }
+  m[0] = geometric[0];
+  m[1] = geometric[1];
+  m[2] = geometric[2];
+}
+}  // namespace
+
+template <bool kDirs, class Load>
 void Unwarper::runMono(const Load& load, bool bayer, PixelFormat format, PolarMap& out) const {
   const std::size_t cells = cellMask_.size();
-  const std::size_t stride = std::size_t{1} << cellBits_;  // between phases of a Bayer frame
-  const std::size_t slots = bayer ? 4 * stride : cells;
-  float* acc = scratch(kBanks * slots);
+  const Entries t{src_.data(), weight_.data(), qa_.data(), qb_.data()};
   float* rgb = out.rgb.data();
-  const std::uint32_t cellMask = static_cast<std::uint32_t>(stride - 1);
+  float* md = kDirs ? out.meanDirection.data() : nullptr;
+  const std::uint32_t* start = slotStart_.data();
   if (!bayer) {
-    accumulateMono(key_, weight_, firstPixel_, load, cellMask, acc, slots);
     // Mean = sum(w L) / sum(w), grey.
     for (std::size_t c = 0; c < cells; ++c) {
-      const float v = bankSum(acc, slots, c) * invWeight_[c];
+      const V4 s = monoSums<kDirs>(t, start[4 * c], start[4 * c + 4], load);
+      const float v = s[0] * invWeight_[c];
       rgb[3 * c] = v;
       rgb[3 * c + 1] = v;
       rgb[3 * c + 2] = v;
+      if constexpr (kDirs) meanDirectionOf(V4{s[1], s[2], s[3], 0.0f}, s[0], dirScale_[c], &frame_[9 * c], &geometricDir_[3 * c], md + 3 * c);
     }
     for (const BilinearFill& f : bilinear_) {
       const float v = f.weight[0] * load(f.pixel[0]) + f.weight[1] * load(f.pixel[1]) +
@@ -597,9 +692,8 @@ void Unwarper::runMono(const Load& load, bool bayer, PixelFormat format, PolarMa
     }
     return;
   }
-  const std::uint32_t slotMask = (std::uint32_t{4} << cellBits_) - 1u;  // cell and phase
-  accumulateMono(key_, weight_, firstPixel_, load, slotMask, acc, slots);
-  // Per colour: R and B from one phase each, G from the other two.
+  // Per colour: R and B from one phase each, G from the other two; the mean direction over
+  // all four (each mosaic pixel weighted by its own radiance).
   const BayerSites sites = bayerSites(format).value_or(BayerSites{});
   const std::size_t r = static_cast<std::size_t>(sites.red);
   const std::size_t b = static_cast<std::size_t>(sites.blue);
@@ -607,11 +701,18 @@ void Unwarper::runMono(const Load& load, bool bayer, PixelFormat format, PolarMa
   const std::size_t g2 = 3 - g1;
   const std::size_t gInv = g1 == 1 ? 4 : 5;
   for (std::size_t c = 0; c < cells; ++c) {
+    V4 s[4];
+    for (std::size_t k = 0; k < 4; ++k) {
+      s[k] = monoSums<kDirs>(t, start[4 * c + k], start[4 * c + k + 1], load);
+    }
     const float* inv = invPhase_.data() + 6 * c;
-    rgb[3 * c] = bankSum(acc, slots, r * stride + c) * inv[r];
-    rgb[3 * c + 1] =
-        (bankSum(acc, slots, g1 * stride + c) + bankSum(acc, slots, g2 * stride + c)) * inv[gInv];
-    rgb[3 * c + 2] = bankSum(acc, slots, b * stride + c) * inv[b];
+    rgb[3 * c] = s[r][0] * inv[r];
+    rgb[3 * c + 1] = (s[g1][0] + s[g2][0]) * inv[gInv];
+    rgb[3 * c + 2] = s[b][0] * inv[b];
+    if constexpr (kDirs) {
+      const V4 all = (s[0] + s[1]) + (s[2] + s[3]);
+      meanDirectionOf(V4{all[1], all[2], all[3], 0.0f}, all[0], dirScale_[c], &frame_[9 * c], &geometricDir_[3 * c], md + 3 * c);
+    }
   }
   for (const PhaseFill& f : phaseFill_) {
     const float* inv = invPhase_.data() + 6 * static_cast<std::size_t>(f.cell);
@@ -622,20 +723,26 @@ void Unwarper::runMono(const Load& load, bool bayer, PixelFormat format, PolarMa
   }
 }
 
-template <class Load>
+template <bool kDirs, class Load>
 void Unwarper::runRgb(const Load& load, PolarMap& out) const {
   const std::size_t cells = cellMask_.size();
-  float* acc = scratch(kBanks * 3 * cells);
-  const std::uint32_t cellMask = (std::uint32_t{1} << cellBits_) - 1u;
-  accumulateRgb(key_, weight_, firstPixel_, load, cellMask, acc, 3 * cells);
+  const Entries t{src_.data(), weight_.data(), qa_.data(), qb_.data()};
   float* rgb = out.rgb.data();
+  float* md = kDirs ? out.meanDirection.data() : nullptr;
+  const std::uint32_t* start = slotStart_.data();
   for (std::size_t c = 0; c < cells; ++c) {
+    V4 s;
+    V4 d;
+    rgbSums<kDirs>(t, start[4 * c], start[4 * c + 4], load, s, d);
     const float inv = invWeight_[c];
-    for (std::size_t k = 0; k < 3; ++k) rgb[3 * c + k] = bankSum(acc, 3 * cells, 3 * c + k) * inv;
+    rgb[3 * c] = s[0] * inv;
+    rgb[3 * c + 1] = s[1] * inv;
+    rgb[3 * c + 2] = s[2] * inv;
+    if constexpr (kDirs) meanDirectionOf(d, s[3], dirScale_[c], &frame_[9 * c], &geometricDir_[3 * c], md + 3 * c);
   }
   for (const BilinearFill& f : bilinear_) {
     float v[4][3];
-    for (int t = 0; t < 4; ++t) load(f.pixel[t], v[t]);
+    for (int k = 0; k < 4; ++k) load(f.pixel[k], v[k]);
     for (int k = 0; k < 3; ++k) {
       rgb[3 * f.cell + static_cast<std::uint32_t>(k)] =
           f.weight[0] * v[0][k] + f.weight[1] * v[1][k] + f.weight[2] * v[2][k] +
@@ -644,50 +751,31 @@ void Unwarper::runRgb(const Load& load, PolarMap& out) const {
   }
 }
 
-// Mean directions: per cell Sum w Y dir / Sum w Y over the table (Y: the luminance of an RGB
-// pixel, the code's radiance of a mono or Bayer one); cells without luminance (or filled from
-// neighbours) get their geometric mean direction.
-template <class YLoad>
-void Unwarper::runMeanDirections(const YLoad& y, PolarMap& out) const {
-  const std::size_t cells = cellMask_.size();
-  if (!meanDirections_ || dir_.size() != 3 * key_.size()) {
+/// Runs the mono or RGB pass with or without the mean directions (one dispatch per frame).
+template <class Load>
+void Unwarper::runMonoFor(const Load& load, bool bayer, PixelFormat format, PolarMap& out) const {
+  if (withMeanDirections(out)) {
+    runMono<true>(load, bayer, format, out);
+  } else {
+    runMono<false>(load, bayer, format, out);
+  }
+}
+template <class Load>
+void Unwarper::runRgbFor(const Load& load, PolarMap& out) const {
+  if (withMeanDirections(out)) {
+    runRgb<true>(load, out);
+  } else {
+    runRgb<false>(load, out);
+  }
+}
+
+bool Unwarper::withMeanDirections(PolarMap& out) const {
+  if (!meanDirections_ || qa_.size() != src_.size()) {
     out.meanDirection.clear();  // uniform cells
-    return;
+    return false;
   }
-  out.meanDirection.resize(3 * cells);
-  float* acc = scratch(4 * cells);
-  const std::uint32_t cellMask = (std::uint32_t{1} << cellBits_) - 1u;
-  std::uint32_t p = firstPixel_;
-  const std::size_t n = key_.size();
-  for (std::size_t e = 0; e < n; ++e) {
-    const std::uint32_t k = key_[e];
-    const float wy = weight_[e] * y(p);
-    float* a = acc + 4 * (k & cellMask);
-    const float* d = dir_.data() + 3 * e;
-    a[0] += wy * d[0];
-    a[1] += wy * d[1];
-    a[2] += wy * d[2];
-    a[3] += wy;
-    p += k >> kAdvanceShift;
-  }
-  const int W = polarWidth_;
-  for (std::size_t c = 0; c < cells; ++c) {
-    const float* a = acc + 4 * c;
-    float* m = out.meanDirection.data() + 3 * c;
-    if (a[3] > 0.0f && std::isfinite(a[3])) {
-      const float inv = 1.0f / a[3];
-      m[0] = a[0] * inv;
-      m[1] = a[1] * inv;
-      m[2] = a[2] * inv;
-      if (std::isfinite(m[0]) && std::isfinite(m[1]) && std::isfinite(m[2])) continue;
-    }
-    const glm::dvec3 g = polarCellMeanDirection(static_cast<int>(c % static_cast<std::size_t>(W)),
-                                                static_cast<int>(c / static_cast<std::size_t>(W)),
-                                                W, polarHeight_);
-    m[0] = static_cast<float>(g.x);
-    m[1] = static_cast<float>(g.y);
-    m[2] = static_cast<float>(g.z);
-  }
+  out.meanDirection.resize(3 * cellMask_.size());
+  return true;
 }
 
 PolarMap Unwarper::unwarp(const Image& radiance) const {
@@ -697,9 +785,7 @@ PolarMap Unwarper::unwarp(const Image& radiance) const {
       radiance.empty()) {
     return out;
   }
-  const RgbImage load{radiance.rgb.data()};
-  runRgb(load, out);
-  runMeanDirections(rgbLuminance(load), out);
+  runRgbFor(RgbImage{radiance.rgb.data()}, out);
   return out;
 }
 
@@ -736,15 +822,8 @@ Status Unwarper::unwarpInto(const RawFrame& frame, const Response& response, Pol
   const int containerBits = 8 * bytesPerPixel(f) / channelCount(f);
   const float* table = identity || !integer ? nullptr : lutForCodes(lut, containerBits);
   const bool bayer = bayerSites(f).has_value();
-  // One dispatch per frame: the load runs the radiance pass, then the mean directions' pass.
-  const auto mono = [&](const auto& load) {
-    runMono(load, bayer, f, out);
-    runMeanDirections(monoLuminance(load), out);
-  };
-  const auto rgb = [&](const auto& load) {
-    runRgb(load, out);
-    runMeanDirections(rgbLuminance(load), out);
-  };
+  const auto mono = [&](const auto& load) { runMonoFor(load, bayer, f, out); };
+  const auto rgb = [&](const auto& load) { runRgbFor(load, out); };
   switch (f) {
     case PixelFormat::Mono8:
     case PixelFormat::BayerRG8:

@@ -12,9 +12,12 @@
 // Samples of one pixel in one cell are merged. Each cell's value is the solid-angle-weighted
 // mean sum(w L) / sum(w). Pixels whose centre is beyond the circle (dark, mixed) are not used.
 //
-// Storage: entries sorted by pixel, so a frame is read as one stream, as SoA: a uint32 key
-// (cell | Bayer phase | advance to the next entry's pixel: the pixel offset is implicit) and a
-// float weight, 8 bytes per entry; per cell the inverse weight sum (and per Bayer phase).
+// Storage: entries sorted by destination (cell, then Bayer phase, then pixel), so every cell is
+// one run whose sums build up in registers, and the cell's luminance-weighted mean direction
+// is summed in the same loop as its radiance. SoA: a uint32 source pixel and a float weight per
+// entry (8 bytes), with mean directions also the entry's direction in its cell's tangent frame
+// as 2 int16 (4 bytes; a step of 1/32767 of the cell's extent, 2.7e-7 rad at 1 degree); per cell and
+// phase the run's start, per cell the inverse weight sum (and per Bayer phase).
 //
 // Cells: a cell is covered when its centre direction lies inside the image circle and on the
 // sensor; every other cell is masked (cellMask 0, value 0, its samples dropped). A covered cell
@@ -28,7 +31,8 @@
 // that colour to its centre's projection (the nearest of each of the two G sites, averaged).
 //
 // Radiance that is NaN, infinite or negative counts as 0 (the core's sanitize rule), so the
-// output never holds NaN. Unwarping is const and thread-safe (scratch is per thread).
+// output never holds NaN. Unwarping is const and thread-safe (the sums live in registers; the
+// response's code table is cached per thread).
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -47,8 +51,8 @@ struct UnwarpOptions {
   /// Pixels whose footprint spans several cells are split into s x s sub-pixel samples (>= 1).
   int subsamples = 4;
   /// Also carry each cell's luminance-weighted mean direction (PolarMap::meanDirection) from
-  /// the pixels: a source smaller than a cell keeps its position for the cell lights. Costs one
-  /// more pass over the table per frame.
+  /// the pixels: a source smaller than a cell keeps its position for the cell lights. Summed in
+  /// the radiance pass (4 more bytes of table per entry).
   bool meanDirections = true;
 };
 
@@ -81,7 +85,8 @@ class Unwarper {
   /// Sum of the solid angles of all samples inside the image circle (sr), before masking and
   /// the horizon cut: 2pi (1 - cos maxTheta) for a circle that lies on the sensor.
   double sampledSolidAngle() const { return sampledSolidAngle_; }
-  std::size_t entryCount() const { return key_.size(); }
+  /// Entries of the table (samples merged per pixel and cell), not counting the padding.
+  std::size_t entryCount() const { return realEntries_; }
   std::size_t splitPixels() const { return splitPixels_; }
   /// Covered cells that received no sample and take the bilinear sample at their centre.
   std::size_t filledCells() const { return bilinear_.size(); }
@@ -110,17 +115,20 @@ class Unwarper {
   int sensorHeight_ = 0;
   int polarWidth_ = 0;
   int polarHeight_ = 0;
-  // Entries in pixel order, SoA. key = cell | phase << cellBits_ | advance << 22, phase =
-  // (x & 1) + 2 (y & 1), advance = pixel of the next entry - pixel of this one (zero-weight
-  // entries bridge longer gaps). The first entry's pixel is firstPixel_.
-  std::vector<std::uint32_t> key_;
+  // Entries in slot order (slot = 4 cell + phase, phase = (x & 1) + 2 (y & 1)), pixel order
+  // within a slot, SoA; slot k's entries are [slotStart_[k], slotStart_[k + 1]).
+  std::vector<std::uint32_t> src_;
   std::vector<float> weight_;
-  std::vector<float> dir_;         ///< per entry: its (sub-)pixels' mean direction (x, y, z)
+  // With meanDirections, per entry its (sub-)pixels' mean direction d in its cell's tangent
+  // frame: (d . t1, d . t2) / dirScale_[cell] as int16 (d . c0 follows: d is a unit vector).
+  std::vector<std::int16_t> qa_;
+  std::vector<std::int16_t> qb_;
+  std::vector<float> frame_;     ///< per cell t1, t2, c0 (9 floats)
+  std::vector<float> dirScale_;  ///< per cell: radians per int16 step
+  std::vector<std::uint32_t> slotStart_;  ///< runs padded to multiples of 4 (weight 0)
+  std::size_t realEntries_ = 0;
+  std::vector<float> geometricDir_;  ///< per cell: its geometric mean direction (x, y, z)
   bool meanDirections_ = true;
-  template <class YLoad>
-  void runMeanDirections(const YLoad& y, PolarMap& out) const;
-  std::uint32_t firstPixel_ = 0;
-  int cellBits_ = 0;               ///< 2^cellBits_ >= cells
   std::vector<float> cellWeight_;  ///< sum of weights per cell
   std::vector<float> invWeight_;   ///< 1 / cellWeight_ (0 without samples or masked)
   std::vector<float> invPhase_;    ///< per cell 6: 1/sum w of phases 0..3, of {1,2}, of {0,3}
@@ -131,9 +139,15 @@ class Unwarper {
   std::size_t splitPixels_ = 0;
   double sampledSolidAngle_ = 0.0;
 
+  /// Sizes (or clears) out.meanDirection; true when the pass is to fill it.
+  bool withMeanDirections(PolarMap& out) const;
   template <class Load>
+  void runMonoFor(const Load& load, bool bayer, PixelFormat format, PolarMap& out) const;
+  template <class Load>
+  void runRgbFor(const Load& load, PolarMap& out) const;
+  template <bool kDirs, class Load>
   void runMono(const Load& load, bool bayer, PixelFormat format, PolarMap& out) const;
-  template <class Load>
+  template <bool kDirs, class Load>
   void runRgb(const Load& load, PolarMap& out) const;
 };
 
