@@ -268,3 +268,152 @@ TEST(StreamServer, WritesTheCellLevelsOfTheSharedFrameProcessor) {
 
 }  // namespace
 }  // namespace ls::stream
+
+namespace ls::stream {
+namespace {
+
+// A synthetic source that ends after `frames` frames, or fails for good then (`fail`).
+class EndingSource : public capture::FrameSource {
+ public:
+  EndingSource(std::unique_ptr<capture::FrameSource> inner, std::uint64_t frames, bool fail)
+      : inner_(std::move(inner)), left_(frames), fail_(fail) {}
+  Result<std::optional<capture::RawFrame>> next() override {
+    if (left_ == 0) {
+      if (fail_) return Error{"the cable is out"};
+      return std::optional<capture::RawFrame>{};
+    }
+    --left_;
+    return inner_->next();
+  }
+  bool fatal() const override { return fail_ && left_ == 0; }
+  std::string describe() const override { return "ending " + inner_->describe(); }
+  capture::SourceStats stats() const override { return inner_->stats(); }
+  double fps() const override { return inner_->fps(); }
+  const capture::FisheyeLens* ownLens() const override { return inner_->ownLens(); }
+  const capture::Response* ownResponse() const override { return inner_->ownResponse(); }
+
+ private:
+  std::unique_ptr<capture::FrameSource> inner_;
+  std::uint64_t left_;
+  bool fail_;
+};
+
+capture::CapturePipeline openEnding(std::uint64_t frames, bool fail) {
+  capture::SourceOptions so;
+  so.fps = 21.0;
+  so.pace = false;
+  so.animation = "rotate";
+  auto source = capture::openSource("synth:" + std::string(LS_DATA_DIR) + "/hdri/sunset.exr", so);
+  EXPECT_TRUE(source.ok()) << source.error();
+  auto pipeline = capture::CapturePipeline::open(
+      std::make_unique<EndingSource>(std::move(source.value()), frames, fail), std::nullopt,
+      std::nullopt);
+  EXPECT_TRUE(pipeline.ok()) << pipeline.error();
+  return std::move(pipeline.value());
+}
+
+// The topics of a sink's light messages (layers, levels, heartbeats; not Stats), in order.
+std::vector<std::string> lightTopics(const wire::MemorySink& sink) {
+  std::vector<std::string> out;
+  for (const auto& m : sink.messages) {
+    if (wire::parseTopic(m.topic).kind != wire::TopicKind::kStats) out.push_back(m.topic);
+  }
+  return out;
+}
+
+struct Served {
+  StreamServerSummary summary;
+  std::vector<std::string> topics;
+  std::vector<LightSet> frames;  ///< the decoded whole list of every written frame
+  std::string error;
+};
+
+// Same frames, lights bit for bit, and the same messages in the same order.
+void expectSameOutput(const Served& one, const Served& two, const std::string& what) {
+  EXPECT_EQ(one.topics, two.topics) << what;
+  ASSERT_EQ(one.frames.size(), two.frames.size()) << what;
+  for (std::size_t k = 0; k < one.frames.size(); ++k) {
+    ASSERT_EQ(one.frames[k].size(), two.frames[k].size()) << what << " frame " << k;
+    for (std::size_t i = 0; i < one.frames[k].size(); ++i) {
+      ASSERT_EQ(one.frames[k].direction[i], two.frames[k].direction[i]) << what << " " << k;
+      ASSERT_EQ(one.frames[k].rgb[i], two.frames[k].rgb[i]) << what << " " << k;
+    }
+  }
+}
+
+Served runWith(capture::CapturePipeline pipeline, int threads, StreamServerOptions o,
+            const std::function<bool(std::uint64_t)>& stopAfter = {}) {
+  o.threads = threads;
+  o.processing.levels = {};
+  wire::MemorySink sink;
+  std::atomic<bool> stop{false};
+  StreamServer* self = nullptr;
+  StreamServer server(pipeline, sink, o, [&](std::chrono::milliseconds) {
+    if (stopAfter && stopAfter(self->writer().counters().frames)) stop.store(true);
+  });
+  self = &server;
+  Result<StreamServerSummary> done = server.run(stop);
+  Served r;
+  if (done) {
+    r.summary = done.value();
+  } else {
+    r.error = done.error();
+  }
+  r.topics = lightTopics(sink);
+  for (std::uint64_t k = 0; k < server.writer().counters().frames; ++k) {
+    r.frames.push_back(decodedFrame(sink, k));
+  }
+  return r;
+}
+
+TEST(StreamServer, TwoThreadsWriteExactlyWhatOneThreadWrites) {
+  // Frame limit, levels and layers: the same messages in the same order.
+  for (bool levels : {false, true}) {
+    StreamServerOptions o = serverOptions(7);
+    o.publishLevels = levels;
+    const Served one = runWith(openSynth("rotate"), 1, o);
+    const Served two = runWith(openSynth("rotate"), 2, o);
+    ASSERT_TRUE(one.error.empty() && two.error.empty()) << one.error << two.error;
+    EXPECT_EQ(one.summary.frames, 7u);
+    EXPECT_EQ(two.summary.frames, 7u);
+    EXPECT_FALSE(two.summary.stoppedBySignal);
+    expectSameOutput(one, two, levels ? "levels" : "layers");
+  }
+}
+
+TEST(StreamServer, TwoThreadsEndWithTheSourceAndReportItsError) {
+  for (bool fail : {false, true}) {
+    const Served one = runWith(openEnding(5, fail), 1, serverOptions(0));
+    const Served two = runWith(openEnding(5, fail), 2, serverOptions(0));
+    ASSERT_TRUE(one.error.empty() && two.error.empty()) << one.error << two.error;
+    EXPECT_EQ(one.summary.frames, 5u);
+    EXPECT_EQ(two.summary.frames, 5u);
+    EXPECT_EQ(one.summary.sourceError, two.summary.sourceError);
+    EXPECT_EQ(!two.summary.sourceError.empty(), fail) << two.summary.sourceError;
+    expectSameOutput(one, two, fail ? "failing source" : "ending source");
+  }
+}
+
+TEST(StreamServer, TwoThreadsStopOnTheFlagWithEveryWrittenFrameWhole) {
+  // Stop raised from the idle callback once 3 frames are written (as SIGTERM raises it): the
+  // loop ends, reports the signal, and every frame it wrote is complete (a frame captured
+  // ahead is dropped, never half written).
+  for (bool pace : {false, true}) {
+    StreamServerOptions o = serverOptions(0);
+    o.pace = pace;
+    o.fps = 200.0;
+    const Served two = runWith(openSynth("rotate"), 2, o,
+                            [](std::uint64_t written) { return written >= 3; });
+    ASSERT_TRUE(two.error.empty()) << two.error;
+    EXPECT_TRUE(two.summary.stoppedBySignal);
+    EXPECT_GE(two.summary.frames, 3u);
+    EXPECT_LE(two.summary.frames, 4u);
+    StreamServerOptions limited = o;  // one thread, as many frames: the same frames
+    limited.frames = two.summary.frames;
+    const Served one = runWith(openSynth("rotate"), 1, limited);
+    expectSameOutput(one, two, pace ? "paced" : "unpaced");
+  }
+}
+
+}  // namespace
+}  // namespace ls::stream

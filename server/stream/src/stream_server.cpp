@@ -1,6 +1,8 @@
 #include "ls/stream/stream_server.h"
 
 #include <algorithm>
+#include <condition_variable>
+#include <mutex>
 #include <thread>
 #include <utility>
 
@@ -69,27 +71,38 @@ Result<bool> StreamServer::step() {
   // In place: the frame's map and buffers are reused from one frame to the next.
   if (!pipeline_.next(captured_)) return false;
   const auto t1 = Clock::now();
-  checkChannels();
-  const FrameLights& lights = processor_.process(captured_.map, captured_.capture_time_ns);
+  if (Status st = publish(captured_, t0, t1, pipeline_.stats().skipped()); !st) {
+    return Error{st.error()};
+  }
+  return true;
+}
+
+Status StreamServer::publish(const capture::CapturedFrame& frame, Clock::time_point captureStart,
+                             Clock::time_point captureEnd, std::uint64_t skipped) {
+  const auto t1 = Clock::now();
+  skipped_ = skipped;
+  checkChannels(frame);
+  const FrameLights& lights = processor_.process(frame.map, frame.capture_time_ns);
   const auto t2 = Clock::now();
-  if (Status st = writer_.writeFrame(lights); !st) return Error{st.error()};
+  if (Status st = writer_.writeFrame(lights); !st) return st;
   const auto t3 = Clock::now();
-  capture_.push_back(usBetween(t0, t1));
+  capture_.push_back(usBetween(captureStart, captureEnd));
   sample_.push_back(lights.sampleUs);
   filter_.push_back(lights.filterUs);
   cells_.push_back(lights.cellsUs);
   write_.push_back(usBetween(t2, t3));
   frame_.push_back(usBetween(t1, t3));
+  latency_.push_back(usBetween(captureStart, t3));
   ++windowFrames_;
   if (t3 - windowStart_ >= options_.statsInterval) writeStats(t3);
-  return true;
+  return {};
 }
 
 // Once per appearance, not every frame: a hot region with its power in one channel.
-void StreamServer::checkChannels() {
+void StreamServer::checkChannels(const capture::CapturedFrame& frame) {
   const std::string& what = options_.info.source.empty() ? options_.info.streamId
                                                          : options_.info.source;
-  switch (channelCheck_.update(captured_.map)) {
+  switch (channelCheck_.update(frame.map)) {
     case SingleChannelMonitor::Event::Appeared:
       spdlog::warn("{}: {}", what, channelCheck_.describe());
       break;
@@ -102,7 +115,7 @@ void StreamServer::checkChannels() {
 
 void StreamServer::writeStats(Clock::time_point now) {
   wire::StatsData s;
-  s.framesSkipped = pipeline_.stats().skipped();
+  s.framesSkipped = skipped_;
   s.windowFrames = windowFrames_;
   const double seconds = std::chrono::duration<double>(now - windowStart_).count();
   s.fps = seconds > 0.0 ? static_cast<float>(static_cast<double>(windowFrames_) / seconds) : 0.0f;
@@ -123,15 +136,22 @@ void StreamServer::writeStats(Clock::time_point now) {
       if (t.name != "frame")
         stages += fmt::format("{}{} {:.0f}/{:.0f}", stages.empty() ? "" : ", ", t.name,
                               t.medianUs, t.p99Us);
-    spdlog::info("{} frames, {:.1f} fps; median/p99 us: {}; {} skipped, {} bytes, {} dropped",
-                 c.frames, s.fps, stages, s.framesSkipped, c.bytes, c.dropped);
+    const wire::StageTimingData latency = stage("latency", latency_);
+    spdlog::info("{} frames, {:.1f} fps; median/p99 us: {}, capture->written {:.0f}/{:.0f}; {} "
+                 "skipped, {} bytes, {} dropped",
+                 c.frames, s.fps, stages, latency.medianUs, latency.p99Us, s.framesSkipped,
+                 c.bytes, c.dropped);
   }
-  for (std::vector<double>* v : {&capture_, &sample_, &filter_, &cells_, &write_, &frame_}) v->clear();
+  for (std::vector<double>* v :
+       {&capture_, &sample_, &filter_, &cells_, &write_, &frame_, &latency_}) {
+    v->clear();
+  }
   windowFrames_ = 0;
   windowStart_ = now;
 }
 
 Result<StreamServerSummary> StreamServer::run(const std::atomic<bool>& stop) {
+  if (options_.threads >= 2) return runPipelined(stop);
   StreamServerSummary summary;
   if (!writer_.writeInfo()) spdlog::warn("the sink refused the first StreamInfo");
   const auto period = std::chrono::duration_cast<Clock::duration>(
@@ -162,6 +182,118 @@ Result<StreamServerSummary> StreamServer::run(const std::atomic<bool>& stop) {
       nextFrame = now;
     }
   }
+  summary.frames = writer_.counters().frames;
+  summary.stoppedBySignal = stop.load();
+  summary.sourceError = pipeline_.finalError();
+  return summary;
+}
+
+// Two slots handed between the capture thread (fills a Free slot, marks it Ready) and this
+// thread (publishes the Ready slot, frees it), in turn: slot k holds frames k, k + 2, ...
+Result<StreamServerSummary> StreamServer::runPipelined(const std::atomic<bool>& stop) {
+  StreamServerSummary summary;
+  if (!writer_.writeInfo()) spdlog::warn("the sink refused the first StreamInfo");
+  struct Slot {
+    capture::CapturedFrame frame;
+    Clock::time_point start, end;
+    std::uint64_t skipped = 0;
+    bool ready = false;  // guarded by `mutex`
+  };
+  Slot slots[2];
+  std::mutex mutex;
+  std::condition_variable changed;
+  bool ended = false;  // the capture thread is done (source ended, failed, limit or stop)
+  bool quit = false;   // this thread is done: capture no more
+  const auto period = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(1.0 / options_.fps));
+
+  std::thread capture([&] {
+    auto nextFrame = Clock::now();
+    std::uint64_t captured = 0;
+    for (std::size_t k = 0;; k ^= 1) {
+      {
+        std::unique_lock lock(mutex);
+        changed.wait(lock, [&] { return quit || !slots[k].ready; });
+        if (quit) break;
+      }
+      if (stop.load() || (options_.frames != 0 && captured >= options_.frames)) break;
+      Slot& slot = slots[k];
+      slot.start = Clock::now();
+      const bool more = pipeline_.next(slot.frame);
+      slot.end = Clock::now();
+      slot.skipped = pipeline_.stats().skipped();
+      if (!more) break;
+      ++captured;
+      {
+        std::lock_guard lock(mutex);
+        slot.ready = true;
+      }
+      changed.notify_all();
+      if (!options_.pace) continue;
+      // Pace to the frame rate as one thread does; far behind, do not try to catch up.
+      nextFrame += period;
+      const auto now = Clock::now();
+      if (nextFrame > now) {
+        // In steps of at most 5 ms: `stop` (a signal) notifies nobody.
+        std::unique_lock lock(mutex);
+        while (!quit && !stop.load() && Clock::now() < nextFrame) {
+          changed.wait_until(lock, std::min(nextFrame, Clock::now() + std::chrono::milliseconds(5)));
+        }
+        if (quit) break;
+      } else if (now - nextFrame > 4 * period) {
+        nextFrame = now;
+      }
+    }
+    {
+      std::lock_guard lock(mutex);
+      ended = true;
+    }
+    changed.notify_all();
+  });
+  const auto finish = [&] {
+    {
+      std::lock_guard lock(mutex);
+      quit = true;
+    }
+    changed.notify_all();
+    if (capture.joinable()) capture.join();
+  };
+  struct JoinAtExit {  // also when publish() throws
+    const decltype(finish)& f;
+    ~JoinAtExit() { f(); }
+  } joinAtExit{finish};
+
+  for (std::size_t k = 0;; k ^= 1) {
+    // Wait for slot k, serving the idle callback meanwhile (it runs on this thread only).
+    bool have = false;
+    while (!stop.load()) {
+      std::unique_lock lock(mutex);
+      if (slots[k].ready || ended) {
+        have = slots[k].ready;
+        break;
+      }
+      if (idle_) {
+        lock.unlock();
+        idle_(std::chrono::milliseconds(0));
+        lock.lock();
+      }
+      changed.wait_for(lock, std::chrono::microseconds(500),
+                       [&] { return slots[k].ready || ended; });
+    }
+    if (!have || stop.load()) break;
+    const Slot& slot = slots[k];
+    if (Status st = publish(slot.frame, slot.start, slot.end, slot.skipped); !st) {
+      finish();
+      return Error{st.error()};
+    }
+    {
+      std::lock_guard lock(mutex);
+      slots[k].ready = false;
+    }
+    changed.notify_all();
+    if (!options_.pace && idle_) idle_(std::chrono::milliseconds(0));
+  }
+  finish();
   summary.frames = writer_.counters().frames;
   summary.stoppedBySignal = stop.load();
   summary.sourceError = pipeline_.finalError();

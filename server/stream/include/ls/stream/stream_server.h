@@ -10,6 +10,13 @@
 // one log line. Every frame's map is checked for single-channel hot regions (clipped or damaged
 // channels, ls/core/channel_check.h): a warning when one appears, a line when it clears, and the
 // frames that had one counted in Stats.
+//
+// Threads (options.threads >= 2): capture/unwarp of frame t + 1 (CapturePipeline::next on a
+// second thread, into the other of two CapturedFrame slots) overlaps processing and writing of
+// frame t on the calling thread; the idle callback, the processor and the sink stay on the
+// calling thread. The capture thread paces a non-camera source; stop, the frame limit, the end
+// of the source and errors end the loop with the same summary and frames written as one thread
+// (at stop, a frame already captured but not yet processed is dropped, never written).
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -40,6 +47,9 @@ struct StreamServerOptions {
   /// The stream's description (stream id, source, calibration, ...); light count, layers,
   /// method, pattern, filter and fps are filled in by the server.
   wire::StreamInfoData info;
+  /// 1: capture, process and write on the calling thread; 2 (more do not help: two stages):
+  /// capture/unwarp on a second thread, overlapped with processing and writing.
+  int threads = 1;
   std::chrono::milliseconds statsInterval{1000};
   bool logStats = true;              ///< one spdlog line per stats interval
   /// Adds what the server does not know itself to each Stats message (e.g. the publisher's
@@ -73,8 +83,15 @@ class StreamServer {
   const SingleChannelMonitor& channelCheck() const { return channelCheck_; }
 
  private:
-  void writeStats(std::chrono::steady_clock::time_point now);
-  void checkChannels();
+  using Clock = std::chrono::steady_clock;
+  /// The processing half of a frame: channel check, processor, writer, the stage times.
+  /// captureStart / captureEnd: around the pipeline's next() for this frame; skipped: the
+  /// pipeline's skipped frames then.
+  Status publish(const capture::CapturedFrame& frame, Clock::time_point captureStart,
+                 Clock::time_point captureEnd, std::uint64_t skipped);
+  Result<StreamServerSummary> runPipelined(const std::atomic<bool>& stop);
+  void writeStats(Clock::time_point now);
+  void checkChannels(const capture::CapturedFrame& frame);
 
   capture::CapturePipeline& pipeline_;
   StreamServerOptions options_;
@@ -85,6 +102,8 @@ class StreamServer {
   SingleChannelMonitor channelCheck_;
   // Per-frame stage times of the current stats window, µs.
   std::vector<double> capture_, sample_, filter_, cells_, write_, frame_;
+  std::vector<double> latency_;  ///< capture start (next() called) -> written, µs (log line)
+  std::uint64_t skipped_ = 0;    ///< the pipeline's skipped frames at the last frame
   std::chrono::steady_clock::time_point windowStart_;
   std::uint64_t windowFrames_ = 0;
 };
