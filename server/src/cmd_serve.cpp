@@ -1,5 +1,6 @@
 // lightstream-server serve: fills the options of the capture pipeline, the publisher and the
 // StreamServer (server/stream), which runs the frame loop.
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -38,6 +39,8 @@ struct ServeOptions {
   std::string polar = "360x90";
   std::string stream = "default";
   std::uint64_t frames = 0;  // 0: until SIGINT / SIGTERM
+  // Capture/unwarp beside processing/writing: 2 stages, so more threads do not help.
+  int threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 2u));
   std::string curveKey;      // server key file (keygen); empty: no security
   std::vector<std::string> allow;  // client .pub files admitted
   std::string record;        // MCAP file recorded at the source (empty: none)
@@ -83,6 +86,7 @@ void runServe(ServeOptions& o) {
   so.fps = o.fps;
   so.pace = !isCamera(o.capture.source);
   so.frames = o.frames;
+  so.threads = o.threads;
 
   net::PublisherOptions po;
   po.stream = o.stream;
@@ -209,6 +213,11 @@ void addServeCommand(CLI::App& app) {
   cmd->add_option("--stream", o->stream, "Stream id (topic prefix)")->capture_default_str();
   cmd->add_option("--frames", o->frames, "Stop after this many frames (0: run until SIGINT)")
       ->capture_default_str();
+  cmd->add_option("--threads", o->threads,
+                  "2: capture/unwarp of the next frame on a second thread while this one is "
+                  "processed and written; 1: one thread (default: the cores present, at most 2)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 2));
   cmd->add_option("--curve-key", o->curveKey,
                   "CURVE: the server's key file (keygen); clients must be in --allow");
   cmd->add_option("--allow", o->allow,

@@ -264,7 +264,9 @@ Result<StreamServerSummary> StreamServer::runPipelined(const std::atomic<bool>& 
   } joinAtExit{finish};
 
   for (std::size_t k = 0;; k ^= 1) {
-    // Wait for slot k, serving the idle callback meanwhile (it runs on this thread only).
+    // Wait for slot k, serving the idle callback meanwhile (it runs on this thread only): the
+    // frame wakes this thread at once; without one, the callback runs every 5 ms (as one thread
+    // serves it in the pacing wait); timed wake-ups are dear in a VM, so no shorter.
     bool have = false;
     while (!stop.load()) {
       std::unique_lock lock(mutex);
@@ -277,7 +279,7 @@ Result<StreamServerSummary> StreamServer::runPipelined(const std::atomic<bool>& 
         idle_(std::chrono::milliseconds(0));
         lock.lock();
       }
-      changed.wait_for(lock, std::chrono::microseconds(500),
+      changed.wait_for(lock, std::chrono::milliseconds(5),
                        [&] { return slots[k].ready || ended; });
     }
     if (!have || stop.load()) break;
