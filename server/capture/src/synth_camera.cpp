@@ -462,6 +462,14 @@ RawFrame SynthCamera::frame(std::uint64_t t) const {
   return render(animator_->frame(t), t);
 }
 
+void SynthCamera::frameInto(std::uint64_t t, RawFrame& out) const {
+  if (t == 0 || options_.animation.kind == AnimationKind::Static) {
+    renderInto(base_, t, false, out);
+  } else {
+    renderInto(animator_->frame(t), t, false, out);
+  }
+}
+
 RawFrame SynthCamera::render(const PolarMap& scene, std::uint64_t t) const {
   return renderWith(scene, t, false);
 }
@@ -625,10 +633,16 @@ void SynthCamera::signalCodes(const PolarMap& scene, bool exactLog, Cache* cache
 }
 
 RawFrame SynthCamera::renderWith(const PolarMap& scene, std::uint64_t t, bool reference) const {
+  RawFrame f;
+  renderInto(scene, t, reference, f);
+  return f;
+}
+
+void SynthCamera::renderInto(const PolarMap& scene, std::uint64_t t, bool reference,
+                             RawFrame& f) const {
   const SynthCameraOptions& o = options_;
   const FisheyeLens& lens = o.lens;
   const int channels = o.color ? 3 : 1;
-  RawFrame f;
   f.width = lens.width;
   f.height = lens.height;
   f.format = o.color ? PixelFormat::Rgb16 : PixelFormat::Mono16;
@@ -637,12 +651,13 @@ RawFrame SynthCamera::renderWith(const PolarMap& scene, std::uint64_t t, bool re
   f.capture_time_ns = static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * 1e9 / o.fps));
   const double g = exposureFactor(t);
   f.exposure_us = o.referenceExposureUs * g;
+  f.gain_db = 0.0;
   const std::size_t pixels = static_cast<std::size_t>(f.width) * f.height;
   const std::size_t values = pixels * static_cast<std::size_t>(channels);
   if (scene.width != o.fineWidth || scene.height != o.fineHeight ||
       scene.rgb.size() != 3 * scene.cellCount()) {
     f.data.assign(values * 2, 0);
-    return f;  // not the camera's scene: a black frame
+    return;  // not the camera's scene: a black frame
   }
   f.data.resize(values * 2);
   const Noise noise{streamKey(o.seed, t + 1), static_cast<float>(o.noiseSigmaCodes),
@@ -652,7 +667,7 @@ RawFrame SynthCamera::renderWith(const PolarMap& scene, std::uint64_t t, bool re
     std::vector<float> signal;
     signalCodes(scene, true, nullptr, signal);
     quantise(signal, noise, f.data.data());
-    return f;
+    return;
   }
   // The signal cache: the noise-free codes of the last scene rendered; a frame whose scene
   // equals it only adds noise and quantises. Busy (another thread): render without it.
@@ -661,7 +676,7 @@ RawFrame SynthCamera::renderWith(const PolarMap& scene, std::uint64_t t, bool re
     std::vector<float> signal;
     signalCodes(scene, false, nullptr, signal);
     quantise(signal, noise, f.data.data());
-    return f;
+    return;
   }
   const std::vector<float>& last = cache_->scratch.rgb;  // the last scene + its black cell
   if (!(cache_->valid && last.size() == scene.rgb.size() + 3 &&
@@ -671,7 +686,7 @@ RawFrame SynthCamera::renderWith(const PolarMap& scene, std::uint64_t t, bool re
     cache_->valid = true;
   }
   quantise(cache_->signal, noise, f.data.data());
-  return f;
+  return;
 }
 
 Status writeSynthSequence(const SynthCamera& camera, std::uint64_t frames,
@@ -721,6 +736,13 @@ Status writeSynthSequence(const SynthCamera& camera, std::uint64_t frames,
 
 SynthSource::SynthSource(SynthCamera camera, std::string map)
     : camera_(std::move(camera)), map_(std::move(map)) {}
+
+Result<Delivery> SynthSource::nextInto(RawFrame& out) {
+  camera_.frameInto(next_++, out);
+  ++stats_.completed;
+  ++stats_.delivered;
+  return Delivery::Frame;
+}
 
 Result<std::optional<RawFrame>> SynthSource::next() {
   RawFrame f = camera_.frame(next_++);

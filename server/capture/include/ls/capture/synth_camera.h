@@ -156,6 +156,8 @@ class SynthCamera {
   /// Pure in (map, options, t): any frame alone, in any order, equals the same frame in
   /// sequence.
   RawFrame frame(std::uint64_t t) const;
+  /// The same into a caller's frame, reusing its buffer (a stream allocates nothing per frame).
+  void frameInto(std::uint64_t t, RawFrame& out) const;
   /// Frame t rendered from a given fine scene (fineWidth x fineHeight; another size gives a
   /// black frame), exposure g(t), noise of t. The noise-free codes of the last scene are
   /// cached (shared by copies, thread-safe): a frame of the same scene only adds noise and
@@ -190,6 +192,7 @@ class SynthCamera {
   void signalCodes(const PolarMap& scene, bool exactLog, Cache* cache,
                    std::vector<float>& out) const;
   RawFrame renderWith(const PolarMap& scene, std::uint64_t t, bool reference) const;
+  void renderInto(const PolarMap& scene, std::uint64_t t, bool reference, RawFrame& f) const;
 };
 
 /// Writes frames [0, frames) of a camera into dir: frame_%05d.png (16-bit PNG, RGB or gray,
@@ -209,6 +212,8 @@ class SynthSource : public FrameSource {
  public:
   explicit SynthSource(SynthCamera camera, std::string map);
   Result<std::optional<RawFrame>> next() override;
+  /// Renders into out's buffer (no 6 MB allocation and zero-fill per 1 Mpx RGB16 frame).
+  Result<Delivery> nextInto(RawFrame& out) override;
   std::string describe() const override;
   SourceStats stats() const override { return stats_; }
   double fps() const override { return camera_.options().fps; }
