@@ -312,11 +312,13 @@ capture::CapturePipeline openEnding(std::uint64_t frames, bool fail) {
   return std::move(pipeline.value());
 }
 
-// The topics of a sink's light messages (layers, levels, heartbeats; not Stats), in order.
+// The topics of a sink's per-frame messages (layers, levels, heartbeats), in order; not Stats
+// and StreamInfo, which are also sent once a second (their count depends on the run's speed).
 std::vector<std::string> lightTopics(const wire::MemorySink& sink) {
   std::vector<std::string> out;
   for (const auto& m : sink.messages) {
-    if (wire::parseTopic(m.topic).kind != wire::TopicKind::kStats) out.push_back(m.topic);
+    const wire::TopicKind kind = wire::parseTopic(m.topic).kind;
+    if (kind != wire::TopicKind::kStats && kind != wire::TopicKind::kInfo) out.push_back(m.topic);
   }
   return out;
 }
