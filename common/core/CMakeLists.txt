@@ -40,7 +40,9 @@ endif()
 target_compile_definitions(ls_core PUBLIC LS_DCHECKS=$<BOOL:${ls_dchecks}>)
 message(STATUS "ls_core: LS_DCHECK ${ls_dchecks}")
 
-# The cell search's vector loops take square roots of clamped (non-negative) values: without
+# The cell search's and the tempered map's vector loops take square roots of clamped
+# (non-negative) values: without
 # errno, g++ vectorises them (nothing in the project reads errno after a maths call).
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/cell_weights.cpp
+                            ${CMAKE_CURRENT_SOURCE_DIR}/src/polar_map.cpp
                             PROPERTIES COMPILE_OPTIONS -fno-math-errno)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstddef>
 #include <vector>
 
@@ -261,10 +262,28 @@ void temperMap(const PolarMap& map, double exponent, PolarMap& out) {
   const std::size_t cells = map.rgb.size() / 3;
   const float* in = map.rgb.data();
   float* o = out.rgb.data();
+  if (exponent == 0.75 || exponent == 0.5) {
+    // The per-frame path (FrameProcessorOptions::cellSampleExponent): in float, without branches
+    // (the compiler vectorises it), components cleaned first (negative or not finite: 0), Y^-1/4
+    // or Y^-1/2 by square roots. Within float rounding of the double formula below.
+    constexpr float kMax = std::numeric_limits<float>::max();
+    const bool quarter = exponent == 0.75;
+    for (std::size_t c = 0; c < cells; ++c) {
+      const float* p = in + 3 * c;
+      const float r = p[0] > 0.0f && p[0] <= kMax ? p[0] : 0.0f;
+      const float g = p[1] > 0.0f && p[1] <= kMax ? p[1] : 0.0f;
+      const float b = p[2] > 0.0f && p[2] <= kMax ? p[2] : 0.0f;
+      const float y = 0.2126f * r + 0.7152f * g + 0.0722f * b;
+      const float root = std::sqrt(y);
+      const float scale = y > 0.0f && y <= kMax ? 1.0f / (quarter ? std::sqrt(root) : root) : 0.0f;
+      o[3 * c] = r * scale;
+      o[3 * c + 1] = g * scale;
+      o[3 * c + 2] = b * scale;
+    }
+    return;
+  }
   const auto scaleOf = [exponent](double y) {
     if (!(y > 0.0) || !std::isfinite(y)) return 0.0;
-    if (exponent == 0.75) return 1.0 / std::sqrt(std::sqrt(y));  // y^-0.25
-    if (exponent == 0.5) return 1.0 / std::sqrt(y);
     if (exponent == 1.0) return 1.0;
     return std::pow(y, exponent - 1.0);
   };
