@@ -1,8 +1,10 @@
 // Cell-integrated light weights (common/core/src/cell_weights.cpp) and the SH projection
-// (sh.cpp) per frame. Budget: 1944 lights on 360 x 90 <= 1 ms on one core; every level of the
-// layer boundaries (8, 24, 72, 216, 648, 1944) together <= 2 ms. Next to the time: the dot
-// products the hierarchical search evaluates (the brute force would take n x 32400) and the
-// diffuse error of the weighted lights against the exact quadrature (the error the time buys).
+// (sh.cpp) per frame. Budget (DESIGN.md): every level of the layer boundaries (8, 24, 72, 216,
+// 648, 1944) together <= 6x warp_bench FrameStandard/360x90/72, one 1944-light level <= 2x.
+// Next to the time: the candidates the search hands down its tree and the dot products it
+// evaluates (the brute force would take n x 32400), and the diffuse error of the weighted lights
+// against the exact quadrature (the error the time buys). The searches tried are options
+// (CellSearch), benchmarked side by side; reading the map once per frame is BM_CellMap.
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>

@@ -69,10 +69,11 @@ void setCounters(benchmark::State& state, int n, const Unwarper* u) {
   }
 }
 
-/// One plain read of a Mono16 frame: the sum of all its codes.
-void BM_PlainReadMono16(benchmark::State& state) {
+/// One plain read of a frame: the sum of all its codes (one per pixel for Mono16, three for
+/// RGB16), the reference the unwarp is measured against.
+void plainRead(benchmark::State& state, PixelFormat format) {
   const int n = static_cast<int>(state.range(0));
-  const RawFrame f = frameOf(n, PixelFormat::Mono16, 12);
+  const RawFrame f = frameOf(n, format, 12);
   std::vector<std::uint16_t> codes(f.data.size() / 2);
   std::memcpy(codes.data(), f.data.data(), f.data.size());
   for (auto _ : state) {
@@ -82,21 +83,9 @@ void BM_PlainReadMono16(benchmark::State& state) {
   }
   setCounters(state, n, nullptr);
 }
+void BM_PlainReadMono16(benchmark::State& state) { plainRead(state, PixelFormat::Mono16); }
+void BM_PlainReadRgb16(benchmark::State& state) { plainRead(state, PixelFormat::Rgb16); }
 BENCHMARK(BM_PlainReadMono16)->Arg(1024)->Arg(2048)->Unit(benchmark::kMicrosecond);
-
-/// One plain read of an RGB16 frame (three codes per pixel): the reference for RGB16.
-void BM_PlainReadRgb16(benchmark::State& state) {
-  const int n = static_cast<int>(state.range(0));
-  const RawFrame f = frameOf(n, PixelFormat::Rgb16, 12);
-  std::vector<std::uint16_t> codes(f.data.size() / 2);
-  std::memcpy(codes.data(), f.data.data(), f.data.size());
-  for (auto _ : state) {
-    std::uint64_t sum = 0;
-    for (std::uint16_t c : codes) sum += c;
-    benchmark::DoNotOptimize(sum);
-  }
-  setCounters(state, n, nullptr);
-}
 BENCHMARK(BM_PlainReadRgb16)->Arg(1024)->Unit(benchmark::kMicrosecond);
 
 /// The fused path of the brief: Mono16 12-bit codes, log response, a new PolarMap per frame.

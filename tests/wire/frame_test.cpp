@@ -420,6 +420,15 @@ TEST(WireStats, SingleChannelFramesRoundTripAndAnOlderMessageReadsZero) {
   EXPECT_EQ(describeStats(o.value()).find("single-channel"), std::string::npos) << describeStats(o.value());
 }
 
+// A 1.3 server's Stats: none of 1.4's fields.
+pb::Stats statsOfSchema13() {
+  pb::Stats old;
+  old.set_schema_major(1);
+  old.set_schema_minor(3);
+  old.set_stream_id("cam");
+  return old;
+}
+
 // Schema 1.4: Stats carries the capture -> publish latency; a 1.3 message reads as 0 (unknown)
 // and describeStats leaves it out; a non-finite or negative one is refused.
 TEST(WireStats, CaptureToPublishLatencyRoundTripsAndAnOlderMessageReadsZero) {
@@ -440,10 +449,7 @@ TEST(WireStats, CaptureToPublishLatencyRoundTripsAndAnOlderMessageReadsZero) {
   EXPECT_NE(describeStats(d.value()).find("capture->publish p50/p99 us 5210/6034"),
             std::string::npos)
       << describeStats(d.value());
-  pb::Stats old;
-  old.set_schema_major(1);
-  old.set_schema_minor(3);
-  old.set_stream_id("cam");
+  const pb::Stats old = statsOfSchema13();
   Result<StatsData> o = decodeStats(bytesOf(old.SerializeAsString()));
   ASSERT_TRUE(o.ok()) << o.error();
   EXPECT_EQ(o->captureToPublishP50Us, 0.0);
@@ -473,10 +479,7 @@ TEST(WireStats, ComputedListsRoundTripAndAnOlderMessageSaysNothing) {
       << describeStats(d.value());
   s.levelsComputed.clear();
   EXPECT_NE(describeStats(s).find("computed: nothing"), std::string::npos);
-  pb::Stats old;
-  old.set_schema_major(1);
-  old.set_schema_minor(3);
-  old.set_stream_id("cam");
+  const pb::Stats old = statsOfSchema13();
   Result<StatsData> o = decodeStats(bytesOf(old.SerializeAsString()));
   ASSERT_TRUE(o.ok()) << o.error();
   EXPECT_FALSE(o->demandReported);
