@@ -283,7 +283,9 @@ TEST(StreamServer, ComputesOnlyWhatSubscribersTake) {
   for (const auto& [topic, counters] : pub.sentPerTopic()) {
     const wire::TopicParts parts = wire::parseTopic(topic);
     EXPECT_NE(parts.kind, wire::TopicKind::kLayer) << topic;
-    if (parts.kind == wire::TopicKind::kLevel) EXPECT_EQ(parts.level, 2) << topic;
+    if (parts.kind == wire::TopicKind::kLevel) {
+      EXPECT_EQ(parts.level, 2) << topic;
+    }
   }
 }
 
