@@ -69,6 +69,19 @@ void setCounters(benchmark::State& state, int n, const Unwarper* u) {
   }
 }
 
+// The steady state of a stream: `f` unwarped into one reused map per iteration, then the
+// counters of an n x n frame.
+void unwarpIntoLoop(benchmark::State& state, const Unwarper& u, const RawFrame& f,
+                    const Response& r, int n) {
+  ls::PolarMap m;
+  for (auto _ : state) {
+    ls::Status s = u.unwarpInto(f, r, m);
+    benchmark::DoNotOptimize(s);
+    benchmark::DoNotOptimize(m.rgb.data());
+  }
+  setCounters(state, n, &u);
+}
+
 /// One plain read of a frame: the sum of all its codes (one per pixel for Mono16, three for
 /// RGB16), the reference the unwarp is measured against.
 void plainRead(benchmark::State& state, PixelFormat format) {
@@ -108,13 +121,7 @@ void BM_UnwarpIntoMono16Log12(benchmark::State& state) {
   const Unwarper& u = unwarperOf(n);
   const RawFrame f = frameOf(n, PixelFormat::Mono16, 12);
   const Response r = Response::logarithmic(180.0, 1900.0, 12);
-  ls::PolarMap m;
-  for (auto _ : state) {
-    ls::Status s = u.unwarpInto(f, r, m);
-    benchmark::DoNotOptimize(s);
-    benchmark::DoNotOptimize(m.rgb.data());
-  }
-  setCounters(state, n, &u);
+  unwarpIntoLoop(state, u, f, r, n);
 }
 BENCHMARK(BM_UnwarpIntoMono16Log12)
     ->Arg(256)
@@ -133,13 +140,7 @@ void BM_UnwarpMeanDirections(benchmark::State& state) {
   const Unwarper u(lensOf(1024), o);
   const RawFrame f = frameOf(1024, rgb ? PixelFormat::Rgb16 : PixelFormat::Mono16, 12);
   const Response r = Response::logarithmic(180.0, 1900.0, 12);
-  ls::PolarMap m;
-  for (auto _ : state) {
-    ls::Status s = u.unwarpInto(f, r, m);
-    benchmark::DoNotOptimize(s);
-    benchmark::DoNotOptimize(m.rgb.data());
-  }
-  setCounters(state, 1024, &u);
+  unwarpIntoLoop(state, u, f, r, 1024);
 }
 BENCHMARK(BM_UnwarpMeanDirections)
     ->ArgNames({"rgb", "mean_dirs"})
@@ -154,12 +155,7 @@ void BM_UnwarpBayerRG16(benchmark::State& state) {
   const Unwarper& u = unwarperOf(1024);
   const RawFrame f = frameOf(1024, PixelFormat::BayerRG16, 12);
   const Response r = Response::logarithmic(180.0, 1900.0, 12);
-  ls::PolarMap m;
-  for (auto _ : state) {
-    ls::Status s = u.unwarpInto(f, r, m);
-    benchmark::DoNotOptimize(s);
-  }
-  setCounters(state, 1024, &u);
+  unwarpIntoLoop(state, u, f, r, 1024);
 }
 BENCHMARK(BM_UnwarpBayerRG16)->Unit(benchmark::kMicrosecond);
 
@@ -167,12 +163,7 @@ void BM_UnwarpRgb8(benchmark::State& state) {
   const Unwarper& u = unwarperOf(1024);
   const RawFrame f = frameOf(1024, PixelFormat::Rgb8, 8);
   const Response r = Response::linear(1.0, 8);
-  ls::PolarMap m;
-  for (auto _ : state) {
-    ls::Status s = u.unwarpInto(f, r, m);
-    benchmark::DoNotOptimize(s);
-  }
-  setCounters(state, 1024, &u);
+  unwarpIntoLoop(state, u, f, r, 1024);
 }
 BENCHMARK(BM_UnwarpRgb8)->Unit(benchmark::kMicrosecond);
 

@@ -14,9 +14,6 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 // Blocks of at most this many fine cells compare each cell with their candidates.
 constexpr int kLeafCells = 16;
-// Pruning keeps a candidate unless it is worse than the best by more than this everywhere in
-// the cap (the leaves then decide ties exactly, to the lower index).
-constexpr double kKeepMargin = 1e-12;
 
 glm::dvec3 polarDirection(double theta, double phi) {
   const double s = std::sin(theta);
@@ -82,28 +79,27 @@ CellWeighter::CellWeighter(int width, int height, const CellWeightOptions& optio
   fh_ = height * s;
   const double dt = 0.5 * kPi / fh_;
   const double dp = 2.0 * kPi / fw_;
-  colWidth_ = dp;
-  rowOmega_.resize(static_cast<std::size_t>(fh_));
-  rowMoment_.resize(static_cast<std::size_t>(fh_));
+  // Per fine row: one cell's solid angle and the (sin2, sin2, cos sin) integrals of w dw; per
+  // fine column: the integrals of cos phi and sin phi (only the per-cell tables below keep them).
+  std::vector<double> rowOmega(static_cast<std::size_t>(fh_));
+  std::vector<glm::dvec3> rowMoment(static_cast<std::size_t>(fh_));
   for (int i = 0; i < fh_; ++i) {
     const double a = i * dt, b = (i + 1) * dt;
     const auto k = static_cast<std::size_t>(i);
-    rowOmega_[k] = dp * (std::cos(a) - std::cos(b));
+    rowOmega[k] = dp * (std::cos(a) - std::cos(b));
     const double sin2 = 0.5 * (b - a) - 0.25 * (std::sin(2.0 * b) - std::sin(2.0 * a));
     const double cosSin = 0.25 * (std::cos(2.0 * a) - std::cos(2.0 * b));
-    rowMoment_[k] = glm::dvec3(sin2, sin2, cosSin * dp);
+    rowMoment[k] = glm::dvec3(sin2, sin2, cosSin * dp);
   }
-  colCos_.resize(static_cast<std::size_t>(fw_));
-  colSin_.resize(static_cast<std::size_t>(fw_));
+  std::vector<double> colCos(static_cast<std::size_t>(fw_)), colSin(static_cast<std::size_t>(fw_));
   for (int j = 0; j < fw_; ++j) {
     const double p = j * dp, q = (j + 1) * dp;
-    colCos_[static_cast<std::size_t>(j)] = std::sin(q) - std::sin(p);
-    colSin_[static_cast<std::size_t>(j)] = std::cos(p) - std::cos(q);
+    colCos[static_cast<std::size_t>(j)] = std::sin(q) - std::sin(p);
+    colSin[static_cast<std::size_t>(j)] = std::cos(p) - std::cos(q);
   }
   const std::size_t cells = static_cast<std::size_t>(fw_) * static_cast<std::size_t>(fh_);
   order_.reserve(cells);
   build(0, fh_, 0, fw_, 0);
-  position_.resize(cells);
   cx_.resize(cells);
   cy_.resize(cells);
   cz_.resize(cells);
@@ -116,7 +112,6 @@ CellWeighter::CellWeighter(int width, int height, const CellWeightOptions& optio
   analyticMoment_.resize(cells);
   for (std::size_t p = 0; p < cells; ++p) {
     const std::uint32_t c = order_[p];
-    position_[c] = static_cast<std::uint32_t>(p);
     const int i = static_cast<int>(c / static_cast<std::uint32_t>(fw_));
     const int j = static_cast<int>(c % static_cast<std::uint32_t>(fw_));
     const glm::dvec3 d = polarDirection((i + 0.5) * dt, (j + 0.5) * dp);
@@ -130,9 +125,9 @@ CellWeighter::CellWeighter(int width, int height, const CellWeightOptions& optio
     source_[p] = static_cast<std::uint32_t>(
         3 * (static_cast<std::size_t>(i / s) * static_cast<std::size_t>(width) +
              static_cast<std::size_t>(j / s)));
-    omega_[p] = rowOmega_[ri];
-    const glm::dvec3 rm = rowMoment_[ri];
-    analyticMoment_[p] = glm::dvec3(rm.x * colCos_[cj], rm.y * colSin_[cj], rm.z);
+    omega_[p] = rowOmega[ri];
+    const glm::dvec3 rm = rowMoment[ri];
+    analyticMoment_[p] = glm::dvec3(rm.x * colCos[cj], rm.y * colSin[cj], rm.z);
   }
   cellPower_.assign(cells, glm::dvec3(0.0));
   cellMoment_.assign(cells, glm::dvec3(0.0));

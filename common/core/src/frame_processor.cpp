@@ -124,6 +124,9 @@ const FrameLights& FrameProcessor::process(const PolarMap& map, std::uint64_t ca
   if (frame_.lightsComputed) {
     filterWhole(capture_time_ns);
   } else {
+    // The whole list's filter did not run: no reset of it may restart the levels' generators
+    // again (a stale historyReset would restart them every frame).
+    frame_.filter = TemporalFilterFrame{};
     frame_.filterUs = 0.0;
     frame_.captureTimeNs = capture_time_ns;
   }
@@ -161,9 +164,9 @@ void FrameProcessor::weightCells(const PolarMap& map) {
   for (std::size_t k = 0; k < levelRaw_.size(); ++k) {
     if (frame_.levels[k].computed) {
       any = true;
-    } else {
-      // Not taken this frame: it starts again when it is (its generators and filter history
-      // would be stale by then).
+    } else if (!levelRaw_[k].direction.empty()) {
+      // No longer taken: it starts again when it is (its generators and filter history would be
+      // stale by then). Once, when it stops: the empty list marks it.
       levelRaw_[k].direction.clear();
       levelRaw_[k].rgb.clear();
       levelFilters_[k].reset();

@@ -64,7 +64,7 @@ StreamServer::StreamServer(capture::CapturePipeline& pipeline, wire::MessageSink
       }()),
       writer_(sink, writerOptions(options_)) {
   writer_.setFilterDelayMs(static_cast<float>(processor_.delayMs()));
-  wantLevels_ = WantLevels(processor_.options().levels.size());
+  wantLevels_ = std::make_unique<bool[]>(processor_.options().levels.size());
   windowStart_ = Clock::now();
 }
 
@@ -87,9 +87,10 @@ Status StreamServer::publish(const capture::CapturedFrame& frame, Clock::time_po
   // Only what a subscriber or the recorder takes is computed (the sink answers from its
   // subscriptions; a recorder takes everything).
   const bool layers = options_.publishLayers && writer_.wantsLayers();
-  for (std::size_t k = 0; k < wantLevels_.size(); ++k)
+  const std::size_t levels = processor_.options().levels.size();
+  for (std::size_t k = 0; k < levels; ++k)
     wantLevels_[k] = options_.publishLevels && writer_.wantsLevel(k);
-  processor_.setDemand(layers, std::span<const bool>(wantLevels_.get(), wantLevels_.size()));
+  processor_.setDemand(layers, std::span<const bool>(wantLevels_.get(), levels));
   const FrameLights& lights = processor_.process(frame.map, frame.capture_time_ns);
   const auto t2 = Clock::now();
   // The frame's publish_time_ns: StreamWriter stamps it with this clock as writeFrame begins.

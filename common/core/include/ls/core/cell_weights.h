@@ -129,16 +129,11 @@ class CellWeighter {
   std::vector<Node> nodes_;
   std::size_t depth_ = 0;                 // the tree's depth
   std::vector<std::uint32_t> order_;      // leaf-order position -> row-major fine cell
-  std::vector<std::uint32_t> position_;   // row-major fine cell -> leaf-order position
   std::vector<double> cx_, cy_, cz_;      // fine cell centres, leaf order
   std::vector<float> fx_, fy_, fz_;       // the same in float (padded by one leaf)
   std::vector<std::uint32_t> source_;     // leaf order: the map cell's offset in rgb / meanDirection
   std::vector<double> omega_;             // leaf order: the (sub-)cell's solid angle
   std::vector<glm::dvec3> analyticMoment_;  // leaf order: the integral of w dw over it
-  std::vector<double> rowOmega_;          // fine row solid angle (one cell)
-  std::vector<glm::dvec3> rowMoment_;     // per fine row: (sin2, sin2, cos sin) integrals
-  std::vector<double> colCos_, colSin_;   // per fine column: integrals of cos phi, sin phi
-  double colWidth_ = 0.0;                 // per fine column: d phi
 
   // Per map (setMap), leaf order.
   bool usable_ = false;

@@ -106,14 +106,7 @@ class StreamServer {
   capture::CapturedFrame captured_;
   SingleChannelMonitor channelCheck_;
   // Per level: whether the sink takes it this frame (FrameProcessor::setDemand).
-  struct WantLevels {
-    explicit WantLevels(std::size_t n = 0) : flags(n > 0 ? new bool[n]() : nullptr), count(n) {}
-    bool& operator[](std::size_t k) { return flags[k]; }
-    const bool* get() const { return flags.get(); }
-    std::size_t size() const { return count; }
-    std::unique_ptr<bool[]> flags;
-    std::size_t count = 0;
-  } wantLevels_;
+  std::unique_ptr<bool[]> wantLevels_;
   // Per-frame stage times of the current stats window, µs.
   std::vector<double> capture_, sample_, filter_, cells_, write_, frame_;
   // Publish time minus capture time of the window's frames (capture times on the host clock), µs.
