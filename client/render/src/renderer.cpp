@@ -130,6 +130,7 @@ struct Renderer::Impl {
   double lastGpuMs = -1;
 
   LightSet lights;
+  std::vector<float> extents;  // per light, angular radius (rad), 0: a point light
   std::size_t dropped = 0;
   std::vector<GpuLight> gpuLights, gpuGlossy;
   std::vector<int> layerOf;
@@ -415,10 +416,11 @@ Result<std::unique_ptr<Renderer>> Renderer::create(GlContext& context, const Sce
   return std::unique_ptr<Renderer>(new Renderer(std::move(impl)));
 }
 
-void Renderer::setLights(const LightSet& lights) {
+void Renderer::setLights(const LightSet& lights, std::span<const float> extents) {
   Impl& m = *impl_;
   m.lights.clear();
   m.lights.reserve(lights.size());
+  m.extents.clear();
   m.dropped = 0;
   const std::size_t n = std::min(lights.direction.size(), lights.rgb.size());
   for (std::size_t i = 0; i < n; ++i) {
@@ -432,6 +434,8 @@ void Renderer::setLights(const LightSet& lights) {
       continue;
     }
     m.lights.push(d / len, c);
+    const float e = i < extents.size() ? extents[i] : 0.0f;
+    m.extents.push_back(std::isfinite(e) && e > 0.0f ? std::min(e, 1.5707964f) : 0.0f);
   }
   ++m.lightsVersion;
 }

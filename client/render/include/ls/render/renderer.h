@@ -32,6 +32,7 @@
 #include <limits>
 #include <memory>
 #include <optional>
+#include <span>
 #include <vector>
 
 #include "ls/core/light_set.h"
@@ -122,7 +123,11 @@ class Renderer {
   /// Any count (no cap: the lights live in an SSBO). Directions are normalised here; a light
   /// with a non-finite or negative rgb component, or a zero/non-finite direction, is dropped
   /// (counted in droppedLights()), so no NaN reaches a pixel.
-  void setLights(const LightSet& lights);
+  ///
+  /// `extents` (empty, or one per light): each light's angular radius in radians, the patch of
+  /// sky it stands for (the stream's per-light extent, schema 1.5); it sizes the light's
+  /// penumbra. Empty, or a non-finite / negative value: a point light (hard shadow).
+  void setLights(const LightSet& lights, std::span<const float> extents = {});
   std::size_t droppedLights() const;
   /// Draws one frame at the context's current size. Headless: offscreen only.
   FrameTiming render(const RenderSettings& settings);
