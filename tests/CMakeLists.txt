@@ -44,6 +44,7 @@ set(ls_labels_cli_sysd_cli_test fast network)                   # serve, relay, 
 # linearity tests render many frames of 1024 lights.
 set(ls_labels_render fast gl)
 set(ls_labels_render_tonemap_test fast)
+set(ls_labels_render_shadow_cache_test fast)  # no GL: the cache's bookkeeping
 # The render client (tests/client): the budget controller needs no GL; the command-line tests
 # run lightstream-server serve and lightstream-client --headless (EGL, llvmpipe) on loopback.
 set(ls_labels_client fast gl network)

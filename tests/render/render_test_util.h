@@ -110,6 +110,9 @@ inline double lum(const float* p) { return 0.2126 * p[0] + 0.7152 * p[1] + 0.072
 inline std::vector<float> renderLinear(GlContext& ctx, Renderer& r, const LightSet& lights,
                                        RenderSettings s) {
   s.toneMap = ToneMap::None;
+  // Every map that moved is redrawn now: each image is exact for its list, whatever came
+  // before it (the default budget spreads the redraws of a changed list over frames).
+  s.shadowUpdateBudget = 0;
   r.setLights(lights);
   r.render(s);
   std::vector<float> img;

@@ -16,6 +16,7 @@
 #include "ls/core/angular_regions.h"
 #include "ls/core/cluster.h"
 #include "ls/core/light_sets.h"
+#include "ls/render/shadow_cache.h"
 #include "ls/render/tonemap.h"
 #include "shaders.h"
 
@@ -104,19 +105,22 @@ struct Renderer::Impl {
     GLuint vao = 0, vbo = 0, ebo = 0;
     GLsizei indexCount = 0;
     Material material;
+    bool castsShadow = true;
   };
   std::vector<GpuMesh> meshes;
   Camera camera;
-  Bounds bounds;
+  Bounds bounds;         // every mesh: the shadow maps' depth range
+  Bounds casterBounds;   // the meshes that cast shadows: the maps' extent
+  bool hasCasters = false;
 
   GLuint shadowProgram = 0, lightingProgram = 0, displayProgram = 0, logProgram = 0;
   GLuint backdropProgram = 0, dotsProgram = 0, emptyVao = 0;
   enum Buf { kLights, kShadowMats, kRegionTable, kRegionOffsets, kRegionIndices, kGlossy,
-             kPartial, kBufCount };
+             kPartial, kShadowParams, kRedraw, kBufCount };
   GLuint buffers[kBufCount] = {};
   std::size_t capacity[kBufCount] = {};
 
-  GLuint shadowTex = 0, shadowFbo = 0;
+  GLuint shadowTex = 0, shadowFbo = 0, rawDepthSampler = 0;
   int shadowSize = 0;
   std::size_t shadowLayers = 0;  // allocated layers
   GLint maxLayers = 256;
@@ -124,10 +128,14 @@ struct Renderer::Impl {
   GLuint hdrTex = 0, hdrDepth = 0, hdrFbo = 0, displayTex = 0, displayFbo = 0;
   int fbWidth = 0, fbHeight = 0;
 
-  GLuint timers[2] = {};
-  bool timerPending[2] = {};
-  int timerIndex = 0;
+  // GPU timestamps at the pass boundaries, a ring of kTimerFrames frames (read when available,
+  // never waited for).
+  static constexpr int kTimerFrames = 3;
+  GLuint stamps[kTimerFrames][kPassCount + 1] = {};
+  bool stampsPending[kTimerFrames] = {};
+  int stampFrame = 0;
   double lastGpuMs = -1;
+  double lastPassGpuMs[kPassCount] = {-1, -1, -1, -1, -1, -1};
 
   LightSet lights;
   std::vector<float> extents;  // per light, angular radius (rad), 0: a point light
@@ -136,7 +144,33 @@ struct Renderer::Impl {
   std::vector<int> layerOf;
   std::vector<std::uint32_t> order;  // GPU position -> input light
   LightSet ordered;                  // the lights in GPU order
-  std::vector<glm::mat4> shadowMats;
+  // Prepare: what the list and its settings give (recomputed only when they change).
+  struct PrepareKey {
+    std::uint64_t version = ~0ull;
+    std::size_t shadows = 0;
+    bool cluster = false, culling = false, soft = false;
+    std::size_t regionCount = 0;
+    bool glossySets = false, glossyPrefix = false;
+    std::size_t glossyHigh = 0;
+    double glossyTolerance = 0.0;
+    std::size_t glossyMinLights = 0;
+    bool operator==(const PrepareKey&) const = default;
+  } prepared;
+  std::size_t shadowCount = 0;          // S in use
+  std::vector<glm::vec3> shadowDirs;    // per shadow direction (light or cluster)
+  std::vector<float> shadowExtents;     // its angular radius (rad)
+  std::vector<int> slotOf;              // shadow direction -> layer (ShadowCache)
+  std::size_t meanRegion = 0;
+  // Shadow update.
+  ShadowCache cache;
+  std::vector<glm::mat4> shadowMats;    // per layer, of the direction it was drawn for
+  std::vector<glm::vec4> shadowParams;  // per layer (shaders.h binding 7)
+  std::vector<float> layerTexelWorld, layerDepthWorld;  // per layer, of its drawn matrix
+  std::vector<float> layerExtent;       // per layer, the extent of the direction it serves
+  std::vector<int> redraw;
+  std::uint64_t frameIndex = 0;
+  int cachedMapSize = 0;
+  bool shadowsInvalid = false;
   std::unique_ptr<AngularRegions> regions;
   std::size_t regionsK = 0;
   RegionLights regionLights;
@@ -177,12 +211,15 @@ struct Renderer::Impl {
     glDeleteFramebuffers(1, &hdrFbo);
     glDeleteTextures(1, &displayTex);
     glDeleteFramebuffers(1, &displayFbo);
-    glDeleteQueries(2, timers);
+    glDeleteSamplers(1, &rawDepthSampler);
+    glDeleteQueries(kTimerFrames * static_cast<GLsizei>(kPassCount + 1), &stamps[0][0]);
   }
 
+  // The map array holds at least `layers` layers of size^2; a new texture loses every map.
   void ensureShadowMaps(std::size_t layers, int size) {
     layers = std::max<std::size_t>(layers, 1);
     if (shadowTex != 0 && layers <= shadowLayers && size == shadowSize) return;
+    cache.invalidate();
     glDeleteTextures(1, &shadowTex);
     glDeleteFramebuffers(1, &shadowFbo);
     shadowLayers = std::min<std::size_t>((layers + 15) / 16 * 16, static_cast<std::size_t>(maxLayers));
@@ -228,31 +265,46 @@ struct Renderer::Impl {
     glNamedFramebufferTexture(displayFbo, GL_COLOR_ATTACHMENT0, displayTex, 0);
   }
 
-  // world -> light clip: orthographic along -d fitted to the 8 corners of the scene bounds.
-  glm::mat4 shadowMatrix(const glm::vec3& d) const {
-    const glm::vec3 c = bounds.centre();
-    const float r = std::max(bounds.radius(), 1e-3f);
+  // World -> light clip for a light from d: orthographic along -d, its x/y fitted to the
+  // casters' bounds seen from the light (a receiver outside them cannot be shadowed: the
+  // border compares lit), its depth range to the whole scene's, so every receiver's depth lies
+  // in the map's range. texelWorld / depthWorld: one texel's world size (the larger side) and
+  // the world length of the depth range.
+  glm::mat4 shadowMatrix(const glm::vec3& d, int size, float& texelWorld, float& depthWorld) const {
+    const Bounds& cb = hasCasters ? casterBounds : bounds;
+    const glm::vec3 c = cb.centre();
+    const float r = std::max(bounds.radius() + glm::length(bounds.centre() - c), 1e-3f);
     const glm::vec3 up = std::abs(d.z) < 0.99f ? glm::vec3(0, 0, 1) : glm::vec3(1, 0, 0);
     const glm::mat4 view = glm::lookAt(c + d * (2.0f * r), c, up);
     glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
-    for (int k = 0; k < 8; ++k) {
-      const glm::vec3 p((k & 1) ? bounds.max.x : bounds.min.x,
-                        (k & 2) ? bounds.max.y : bounds.min.y,
-                        (k & 4) ? bounds.max.z : bounds.min.z);
-      const glm::vec3 q = glm::vec3(view * glm::vec4(p, 1.0f));
-      lo = glm::min(lo, q);
-      hi = glm::max(hi, q);
+    float zlo = std::numeric_limits<float>::max(), zhi = -std::numeric_limits<float>::max();
+    for (const Bounds* b : {&cb, &bounds}) {
+      for (int k = 0; k < 8; ++k) {
+        const glm::vec3 p((k & 1) ? b->max.x : b->min.x, (k & 2) ? b->max.y : b->min.y,
+                          (k & 4) ? b->max.z : b->min.z);
+        const glm::vec3 q = glm::vec3(view * glm::vec4(p, 1.0f));
+        if (b == &cb) {
+          lo = glm::min(lo, q);
+          hi = glm::max(hi, q);
+        }
+        zlo = std::min(zlo, q.z);
+        zhi = std::max(zhi, q.z);
+      }
     }
-    const float m = 0.01f * r;
-    const glm::mat4 proj = glm::ortho(lo.x - m, hi.x + m, lo.y - m, hi.y + m, -hi.z - m, -lo.z + m);
+    const float m = 0.01f * std::max(cb.radius(), 1e-3f);
+    const float mz = 0.01f * r;
+    texelWorld = std::max(hi.x - lo.x, hi.y - lo.y) / static_cast<float>(size) + 2.0f * m / static_cast<float>(size);
+    depthWorld = zhi - zlo + 2.0f * mz;
+    const glm::mat4 proj = glm::ortho(lo.x - m, hi.x + m, lo.y - m, hi.y + m, -zhi - mz, -zlo + mz);
     return proj * view;
   }
 
-  // Largest world size of a shadow texel over the S matrices (for the depth offset).
-  float shadowTexelWorld(int size) const {
-    const float r = std::max(bounds.radius(), 1e-3f);
-    return 2.0f * r / static_cast<float>(size);
-  }
+  void prepare(const RenderSettings& st);
+  void updateShadows(const RenderSettings& st, int mapSize);
+  void shade(const RenderSettings& st, int w, int h);
+  void toneMap(const RenderSettings& st, int w, int h);
+  void output(const RenderSettings& st, int w, int h);
+  void layerParams(std::size_t layer);
 
   // The glossy set of RenderSettings (renderer.h): forced (glossyHigh > 0), or the adaptive rule:
   // with N >= glossyMinLights, the smallest of N/27, N/9, N/3 (>= 8) whose folded H has an
@@ -376,12 +428,32 @@ Result<std::unique_ptr<Renderer>> Renderer::create(GlContext& context, const Sce
   glCreateBuffers(Impl::kBufCount, m.buffers);
   for (int b = 0; b < Impl::kBufCount; ++b) upload(m.buffers[b], m.capacity[b], nullptr, 0);
   glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &m.maxLayers);
-  glCreateQueries(GL_TIME_ELAPSED, 2, m.timers);
+  glCreateQueries(GL_TIMESTAMP, Impl::kTimerFrames * static_cast<GLsizei>(kPassCount + 1),
+                  &m.stamps[0][0]);
+  // The shadow maps read as raw depth (the PCSS blocker search): a sampler without comparison.
+  glCreateSamplers(1, &m.rawDepthSampler);
+  glSamplerParameteri(m.rawDepthSampler, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glSamplerParameteri(m.rawDepthSampler, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glSamplerParameteri(m.rawDepthSampler, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_BORDER);
+  glSamplerParameteri(m.rawDepthSampler, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_BORDER);
+  const float farBorder[4] = {1.0f, 1.0f, 1.0f, 1.0f};
+  glSamplerParameterfv(m.rawDepthSampler, GL_TEXTURE_BORDER_COLOR, farBorder);
+  glSamplerParameteri(m.rawDepthSampler, GL_TEXTURE_COMPARE_MODE, GL_NONE);
+  for (const Mesh& mesh : scene.meshes()) {
+    if (!mesh.castsShadow || mesh.positions.empty()) continue;
+    if (!m.hasCasters) m.casterBounds = {mesh.positions.front(), mesh.positions.front()};
+    m.hasCasters = true;
+    for (const glm::vec3& p : mesh.positions) {
+      m.casterBounds.min = glm::min(m.casterBounds.min, p);
+      m.casterBounds.max = glm::max(m.casterBounds.max, p);
+    }
+  }
 
   for (const Mesh& mesh : scene.meshes()) {
     if (mesh.indices.empty() || mesh.positions.size() != mesh.normals.size()) continue;
     Impl::GpuMesh g;
     g.material = mesh.material;
+    g.castsShadow = mesh.castsShadow;
     g.indexCount = static_cast<GLsizei>(mesh.indices.size());
     std::vector<float> interleaved;
     interleaved.reserve(mesh.positions.size() * 6);
@@ -447,38 +519,44 @@ int Renderer::width() const { return impl_->fbWidth; }
 int Renderer::height() const { return impl_->fbHeight; }
 void Renderer::finish() const { glFinish(); }
 
-FrameTiming Renderer::render(const RenderSettings& settings) {
-  const auto start = std::chrono::steady_clock::now();
-  Impl& m = *impl_;
-  FrameTiming timing;
-  const int w = std::max(1, m.context->width());
-  const int h = std::max(1, m.context->height());
-  m.ensureTargets(w, h);
-
-  // GPU time of an earlier frame, when its query is done (never waits).
-  const int qi = m.timerIndex;
-  if (m.timerPending[qi]) {
-    GLint available = 0;
-    glGetQueryObjectiv(m.timers[qi], GL_QUERY_RESULT_AVAILABLE, &available);
-    if (available) {
-      GLuint64 ns = 0;
-      glGetQueryObjectui64v(m.timers[qi], GL_QUERY_RESULT, &ns);
-      m.lastGpuMs = static_cast<double>(ns) * 1e-6;
-      m.timerPending[qi] = false;
-    }
+const char* passName(Pass pass) {
+  switch (pass) {
+    case Pass::Prepare: return "prepare";
+    case Pass::ShadowUpdate: return "shadow_update";
+    case Pass::Shading: return "shading";
+    case Pass::Backdrop: return "backdrop";
+    case Pass::ToneMap: return "tone_map";
+    case Pass::Output: return "output";
   }
-  const bool timerFree = !m.timerPending[qi];
-  if (timerFree) glBeginQuery(GL_TIME_ELAPSED, m.timers[qi]);
+  return "?";
+}
 
-  const LightSet& L = m.lights;
+void Renderer::invalidateShadows() { impl_->shadowsInvalid = true; }
+
+// Prepare: shadow directions (each light's own, or the clusters' of 4.3) and their extents, the
+// layers (ShadowCache::assign), the GPU order in runs of one layer, the glossy set, the region
+// lists, and their uploads. Runs only when the light list or the settings that shape it changed.
+void Renderer::Impl::prepare(const RenderSettings& st) {
+  const LightSet& L = lights;
   const std::size_t n = L.size();
-  std::size_t s = std::min({settings.shadowMaps, n, static_cast<std::size_t>(m.maxLayers)});
-  const int mapSize = std::clamp(settings.shadowMapSize, 16, 8192);
+  std::size_t s = std::min({st.shadowMaps, n, static_cast<std::size_t>(maxLayers)});
+  if (!hasCasters) s = 0;  // nothing casts a shadow: no maps needed
+  const PrepareKey key{lightsVersion,      s,
+                       st.clusterUnshadowed, st.regionCulling,
+                       st.softShadows,       st.regionCount,
+                       st.glossySets,        st.glossyPrefix,
+                       st.glossyHigh,        st.glossyTolerance,
+                       st.glossyMinLights};
+  info.prepared = !(st.cacheShadows && key == prepared);
+  if (!info.prepared) return;
+  prepared = key;
 
-  // Shadow directions and each light's layer.
-  m.layerOf.assign(n, -1);
-  m.shadowMats.clear();
-  if (s > 0 && s < n && settings.clusterUnshadowed) {
+  // Shadow directions and each light's shadow direction.
+  layerOf.assign(n, -1);
+  shadowDirs.clear();
+  shadowExtents.clear();
+  bool byIdentity = true;
+  if (s > 0 && s < n && st.clusterUnshadowed) {
     ClusterOptions co;
     co.budget = s;
     ClusterResult cr = clusterLights(L, co);
@@ -491,171 +569,258 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
       if (wider.size() <= s && wider.size() > cr.size()) cr = std::move(wider);
     }
     s = cr.size();
+    byIdentity = false;  // clusters have no identity of their own: matched by direction
     for (std::size_t c = 0; c < cr.size(); ++c) {
-      m.shadowMats.push_back(m.shadowMatrix(cr.lights.direction[c]));
-      for (std::uint32_t i : cr.membersOf(c)) m.layerOf[i] = static_cast<int>(c);
+      shadowDirs.push_back(cr.lights.direction[c]);
+      // The cluster's extent: the equivalent disc of its members (their own extents and their
+      // spread about the cluster's direction, luminance-weighted).
+      double w = 0.0, m2 = 0.0;
+      for (std::uint32_t i : cr.membersOf(c)) {
+        layerOf[i] = static_cast<int>(c);
+        const glm::vec3& rgb = L.rgb[i];
+        const double y = 0.2126 * rgb.x + 0.7152 * rgb.y + 0.0722 * rgb.z;
+        const glm::dvec3 a(L.direction[i]), b(cr.lights.direction[c]);
+        const double t = std::atan2(glm::length(glm::cross(a, b)), glm::dot(a, b));
+        const double e = extents.empty() ? 0.0 : extents[i];
+        w += y;
+        m2 += y * (0.5 * e * e + t * t);
+      }
+      shadowExtents.push_back(w > 0.0 ? static_cast<float>(std::sqrt(2.0 * m2 / w)) : 0.0f);
     }
   } else {
     for (std::size_t i = 0; i < s; ++i) {
-      m.shadowMats.push_back(m.shadowMatrix(L.direction[i]));
-      m.layerOf[i] = static_cast<int>(i);
+      shadowDirs.push_back(L.direction[i]);
+      shadowExtents.push_back(extents.empty() ? 0.0f : extents[i]);
+      layerOf[i] = static_cast<int>(i);
     }
   }
+  shadowCount = s;
+  // Layers: shadow direction k -> the cache's slot (its map may be kept from earlier lists).
+  if (!st.cacheShadows) cache.invalidate();
+  cache.assign(shadowDirs, byIdentity, slotOf);
+  for (int& l : layerOf) {
+    if (l >= 0) l = slotOf[static_cast<std::size_t>(l)];
+  }
+  const std::size_t layers = cache.slots();
+  shadowMats.resize(layers, glm::mat4(1.0f));
+  shadowParams.resize(layers, glm::vec4(0.0f));
+  layerExtent.assign(layers, 0.0f);
+  for (std::size_t k = 0; k < shadowDirs.size(); ++k) {
+    layerExtent[static_cast<std::size_t>(slotOf[k])] = shadowExtents[k];
+  }
+  layerTexelWorld.resize(layers, 0.0f);
+  layerDepthWorld.resize(layers, 1.0f);
+
   // The GPU list in runs of one layer, layers ascending, unshadowed last (stable: in a run the
   // lights keep their stream order), so the lighting pass looks each map up once per fragment.
-  m.order.resize(n);
-  for (std::size_t i = 0; i < n; ++i) m.order[i] = static_cast<std::uint32_t>(i);
-  const auto layerKey = [&m](std::uint32_t i) {
-    return m.layerOf[i] < 0 ? std::numeric_limits<int>::max() : m.layerOf[i];
+  order.resize(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = static_cast<std::uint32_t>(i);
+  const auto layerKey = [this](std::uint32_t i) {
+    return layerOf[i] < 0 ? std::numeric_limits<int>::max() : layerOf[i];
   };
-  std::stable_sort(m.order.begin(), m.order.end(), [&](std::uint32_t a, std::uint32_t b) {
+  std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
     return layerKey(a) < layerKey(b);
   });
-  m.ordered.clear();
-  m.ordered.reserve(n);
-  m.gpuLights.resize(n);
+  ordered.clear();
+  ordered.reserve(n);
+  gpuLights.resize(n);
   for (std::size_t k = 0; k < n; ++k) {
-    const std::uint32_t i = m.order[k];
-    m.ordered.push(L.direction[i], L.rgb[i]);
-    m.gpuLights[k] = {glm::vec4(L.direction[i], static_cast<float>(m.layerOf[i])),
-                      glm::vec4(L.rgb[i], 0.0f)};
+    const std::uint32_t i = order[k];
+    ordered.push(L.direction[i], L.rgb[i]);
+    gpuLights[k] = {glm::vec4(L.direction[i], static_cast<float>(layerOf[i])),
+                    glm::vec4(L.rgb[i], 0.0f)};
   }
-  upload(m.buffers[Impl::kLights], m.capacity[Impl::kLights], m.gpuLights.data(),
-         m.gpuLights.size() * sizeof(GpuLight));
-  upload(m.buffers[Impl::kShadowMats], m.capacity[Impl::kShadowMats], m.shadowMats.data(),
-         m.shadowMats.size() * sizeof(glm::mat4));
+  upload(buffers[kLights], capacity[kLights], gpuLights.data(), gpuLights.size() * sizeof(GpuLight));
 
   // Glossy set H (paper 4.2), chosen once per light list and settings (chooseGlossy); each H
   // light takes the shadow layer of the light it was kept from.
-  m.chooseGlossy(settings);
-  const std::size_t nH = m.glossy.useSet ? m.glossy.set.size() : n;
-  m.gpuGlossy.clear();
-  if (m.glossy.useSet) {
-    m.gpuGlossy.resize(nH);
+  chooseGlossy(st);
+  const std::size_t nH = glossy.useSet ? glossy.set.size() : n;
+  gpuGlossy.clear();
+  if (glossy.useSet) {
+    gpuGlossy.resize(nH);
     for (std::size_t i = 0; i < nH; ++i) {
-      m.gpuGlossy[i] = {glm::vec4(m.glossy.set.direction[i],
-                                  static_cast<float>(m.layerOf[m.glossy.source[i]])),
-                        glm::vec4(m.glossy.set.rgb[i], 0.0f)};
+      gpuGlossy[i] = {glm::vec4(glossy.set.direction[i], static_cast<float>(layerOf[glossy.source[i]])),
+                      glm::vec4(glossy.set.rgb[i], 0.0f)};
     }
-    std::stable_sort(m.gpuGlossy.begin(), m.gpuGlossy.end(), [](const GpuLight& a, const GpuLight& b) {
-      const auto key = [](float layer) { return layer < 0.0f ? std::numeric_limits<float>::max() : layer; };
-      return key(a.direction.w) < key(b.direction.w);
+    std::stable_sort(gpuGlossy.begin(), gpuGlossy.end(), [](const GpuLight& a, const GpuLight& b) {
+      const auto k = [](float layer) { return layer < 0.0f ? std::numeric_limits<float>::max() : layer; };
+      return k(a.direction.w) < k(b.direction.w);
     });
   }
-  upload(m.buffers[Impl::kGlossy], m.capacity[Impl::kGlossy], m.gpuGlossy.data(),
-         m.gpuGlossy.size() * sizeof(GpuLight));
+  upload(buffers[kGlossy], capacity[kGlossy], gpuGlossy.data(), gpuGlossy.size() * sizeof(GpuLight));
 
   // Region light lists (paper 4.1).
-  std::size_t meanRegion = 0;
-  if (settings.regionCulling) {
-    if (!m.regions || m.regionsK != settings.regionCount) m.buildRegionTable(settings.regionCount);
-    buildRegionLights(*m.regions, m.ordered, m.regionLights);  // indices into the GPU order
-    const std::size_t used = m.regionLights.offsets.back();
-    upload(m.buffers[Impl::kRegionOffsets], m.capacity[Impl::kRegionOffsets],
-           m.regionLights.offsets.data(), m.regionLights.offsets.size() * sizeof(std::uint32_t));
-    upload(m.buffers[Impl::kRegionIndices], m.capacity[Impl::kRegionIndices],
-           m.regionLights.indices.data(), used * sizeof(std::uint32_t));
-    meanRegion = m.regionLights.regions() > 0 ? used / m.regionLights.regions() : 0;
+  meanRegion = 0;
+  if (st.regionCulling) {
+    if (!regions || regionsK != st.regionCount) buildRegionTable(st.regionCount);
+    buildRegionLights(*regions, ordered, regionLights);  // indices into the GPU order
+    const std::size_t used = regionLights.offsets.back();
+    upload(buffers[kRegionOffsets], capacity[kRegionOffsets], regionLights.offsets.data(),
+           regionLights.offsets.size() * sizeof(std::uint32_t));
+    upload(buffers[kRegionIndices], capacity[kRegionIndices], regionLights.indices.data(),
+           used * sizeof(std::uint32_t));
+    meanRegion = regionLights.regions() > 0 ? used / regionLights.regions() : 0;
+  } else if (!regions) {
+    buildRegionTable(st.regionCount);  // the shader's table binding must be valid
   }
-  for (int b = 0; b < Impl::kBufCount; ++b) {
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, static_cast<GLuint>(b), m.buffers[b]);
-  }
+  // The layers' penumbra parameters follow the new extents (their matrices stay until redrawn).
+  for (std::size_t k = 0; k < shadowDirs.size(); ++k) layerParams(static_cast<std::size_t>(slotOf[k]));
+  upload(buffers[kShadowParams], capacity[kShadowParams], shadowParams.data(),
+         shadowParams.size() * sizeof(glm::vec4));
+}
 
-  // (1) Shadow maps: every layer in one instanced draw per mesh.
-  m.ensureShadowMaps(s, mapSize);
+// Layer l's shader parameters (binding 7): the penumbra in texels per unit of depth difference,
+// 2 tan(alpha) depthWorld / texelWorld (a directional light of angular radius alpha casts a
+// penumbra 2 tan(alpha) times the receiver-blocker distance wide), and the depth offset, 1.5
+// texels in world units as map depth (clip z).
+void Renderer::Impl::layerParams(std::size_t l) {
+  const float extent = layerExtent[l];
+  const float texel = std::max(layerTexelWorld[l], 1e-9f);
+  const float depth = std::max(layerDepthWorld[l], 1e-9f);
+  const float soft = prepared.soft ? 2.0f * std::tan(std::min(extent, 1.2f)) * depth / texel : 0.0f;
+  shadowParams[l] = glm::vec4(soft, 2.0f * 1.5f * texel / depth, 0.0f, 0.0f);
+}
+
+// Shadow update: the layers the cache says must be redrawn (every used layer without the cache),
+// cleared and drawn in one instanced draw per caster mesh.
+void Renderer::Impl::updateShadows(const RenderSettings& st, int mapSize) {
+  info.shadowRedrawn = 0;
+  ensureShadowMaps(cache.slots(), mapSize);
+  if (mapSize != cachedMapSize || shadowsInvalid || !st.cacheShadows) {
+    cache.invalidate();
+    cachedMapSize = mapSize;
+    shadowsInvalid = false;
+  }
+  // The angle that moves a map by half a texel: a rotation by a turns the casters' bounds
+  // (radius R) by up to R a, half a texel of 2R / size at a = 1 / size.
+  const double threshold = 1.0 / static_cast<double>(mapSize);
+  cache.plan(frameIndex, threshold, st.shadowUpdateBudget, redraw);
+  info.shadowStale = cache.staleSlots();
+  info.shadowStaleFrames = cache.staleFrames();
+  if (redraw.empty() || shadowCount == 0) return;
+  for (int l : redraw) {
+    const std::size_t u = static_cast<std::size_t>(l);
+    shadowMats[u] = shadowMatrix(cache.drawn(l), mapSize, layerTexelWorld[u], layerDepthWorld[u]);
+    layerParams(u);
+  }
+  upload(buffers[kShadowMats], capacity[kShadowMats], shadowMats.data(),
+         shadowMats.size() * sizeof(glm::mat4));
+  upload(buffers[kShadowParams], capacity[kShadowParams], shadowParams.data(),
+         shadowParams.size() * sizeof(glm::vec4));
+  upload(buffers[kRedraw], capacity[kRedraw], redraw.data(), redraw.size() * sizeof(int));
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kShadowMats, buffers[kShadowMats]);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kRedraw, buffers[kRedraw]);
+  const float far = 1.0f;
+  for (int l : redraw) {
+    glClearTexSubImage(shadowTex, 0, 0, 0, l, mapSize, mapSize, 1, GL_DEPTH_COMPONENT, GL_FLOAT, &far);
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, shadowFbo);
+  glViewport(0, 0, mapSize, mapSize);
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LESS);
   glDisable(GL_CULL_FACE);
-  if (s > 0) {
-    glBindFramebuffer(GL_FRAMEBUFFER, m.shadowFbo);
-    glViewport(0, 0, mapSize, mapSize);
-    glClear(GL_DEPTH_BUFFER_BIT);
-    glEnable(GL_POLYGON_OFFSET_FILL);
-    // Slope-scaled: the PCF taps reach 1.5 texels (diagonally 2.1) from the lookup point, so the
-    // caster's depth is pushed back by 3 times its slope per texel (no acne on curved surfaces
-    // lit at grazing angles, tests/render/reference_test.cpp); edges stay where they are.
-    glPolygonOffset(3.0f, 2.0f);
-    glUseProgram(m.shadowProgram);
-    for (const Impl::GpuMesh& g : m.meshes) {
-      glBindVertexArray(g.vao);
-      glDrawElementsInstanced(GL_TRIANGLES, g.indexCount, GL_UNSIGNED_INT, nullptr,
-                              static_cast<GLsizei>(s));
-    }
-    glDisable(GL_POLYGON_OFFSET_FILL);
+  glEnable(GL_POLYGON_OFFSET_FILL);
+  // Slope-scaled: the PCF taps reach 1.5 texels (diagonally 2.1) from the lookup point, so the
+  // caster's depth is pushed back by 3 times its slope per texel (no acne on curved surfaces
+  // lit at grazing angles, tests/render/reference_test.cpp); edges stay where they are.
+  glPolygonOffset(3.0f, 2.0f);
+  glUseProgram(shadowProgram);
+  for (const GpuMesh& g : meshes) {
+    if (!g.castsShadow) continue;
+    glBindVertexArray(g.vao);
+    glDrawElementsInstanced(GL_TRIANGLES, g.indexCount, GL_UNSIGNED_INT, nullptr,
+                            static_cast<GLsizei>(redraw.size()));
   }
+  glDisable(GL_POLYGON_OFFSET_FILL);
+  info.shadowRedrawn = redraw.size();
+}
 
-  // (2) Lighting into the linear HDR target (alpha 1 where geometry, 0 background).
-  glBindFramebuffer(GL_FRAMEBUFFER, m.hdrFbo);
+// Shading into the linear HDR target (alpha 1 where geometry, 0 background).
+void Renderer::Impl::shade(const RenderSettings& st, int w, int h) {
+  for (int b = 0; b < kBufCount; ++b) {
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, static_cast<GLuint>(b), buffers[b]);
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, hdrFbo);
   glViewport(0, 0, w, h);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  glDisable(GL_CULL_FACE);
   const float clear[4] = {0, 0, 0, 0};
-  glClearNamedFramebufferfv(m.hdrFbo, GL_COLOR, 0, clear);
+  glClearNamedFramebufferfv(hdrFbo, GL_COLOR, 0, clear);
   glClear(GL_DEPTH_BUFFER_BIT);
-  if (!settings.lightsView) {
-    glUseProgram(m.lightingProgram);
-    glBindTextureUnit(0, m.shadowTex);
-    const Camera& cam = m.camera;
-    const glm::mat4 vp =
-        glm::perspective(glm::radians(cam.fovYDegrees), static_cast<float>(w) / static_cast<float>(h),
-                         cam.nearPlane, cam.farPlane) *
-        glm::lookAt(cam.eye, cam.target, cam.up);
-    glUniformMatrix4fv(0, 1, GL_FALSE, glm::value_ptr(vp));
-    glUniform3fv(4, 1, glm::value_ptr(cam.eye));
-    glUniform1i(5, static_cast<GLint>(n));
-    glUniform1i(6, m.glossy.useSet ? static_cast<GLint>(nH) : -1);  // -1: fused, every light
-    glUniform1i(7, settings.regionCulling ? 1 : 0);
-    glUniform1i(8, m.regions ? m.regions->cubeSize() : 1);
-    glUniform1f(9, 1.5f * m.shadowTexelWorld(mapSize));
-    glUniform1f(10, 1.0f / static_cast<float>(mapSize));
-    for (const Impl::GpuMesh& g : m.meshes) {
-      const float r = std::clamp(g.material.roughness, 0.02f, 1.0f);
-      glUniform3fv(1, 1, glm::value_ptr(g.material.albedo));
-      glUniform1f(2, g.material.specular);
-      glUniform1f(3, 2.0f / (r * r) - 2.0f);
-      glBindVertexArray(g.vao);
-      glDrawElements(GL_TRIANGLES, g.indexCount, GL_UNSIGNED_INT, nullptr);
-    }
+  if (st.lightsView) return;
+  glUseProgram(lightingProgram);
+  glBindTextureUnit(0, shadowTex);
+  glBindTextureUnit(2, shadowTex);
+  glBindSampler(2, rawDepthSampler);
+  const Camera& cam = camera;
+  const glm::mat4 vp =
+      glm::perspective(glm::radians(cam.fovYDegrees), static_cast<float>(w) / static_cast<float>(h),
+                       cam.nearPlane, cam.farPlane) *
+      glm::lookAt(cam.eye, cam.target, cam.up);
+  const std::size_t n = lights.size();
+  glUniformMatrix4fv(0, 1, GL_FALSE, glm::value_ptr(vp));
+  glUniform3fv(4, 1, glm::value_ptr(cam.eye));
+  glUniform1i(5, static_cast<GLint>(n));
+  glUniform1i(6, glossy.useSet ? static_cast<GLint>(glossy.set.size()) : -1);  // -1: fused
+  glUniform1i(7, st.regionCulling ? 1 : 0);
+  glUniform1i(8, regions ? regions->cubeSize() : 1);
+  glUniform1f(10, 1.0f / static_cast<float>(std::max(shadowSize, 1)));
+  for (const GpuMesh& g : meshes) {
+    const float r = std::clamp(g.material.roughness, 0.02f, 1.0f);
+    glUniform3fv(1, 1, glm::value_ptr(g.material.albedo));
+    glUniform1f(2, g.material.specular);
+    glUniform1f(3, 2.0f / (r * r) - 2.0f);
+    glBindVertexArray(g.vao);
+    glDrawElements(GL_TRIANGLES, g.indexCount, GL_UNSIGNED_INT, nullptr);
   }
+  glBindSampler(2, 0);
+}
 
-  // (3) Log-average luminance over covered pixels: work-group sums, summed here in double.
-  glUseProgram(m.logProgram);
-  glBindTextureUnit(1, m.hdrTex);
+// Tone map: the log-average luminance over covered pixels (work-group sums, summed here in
+// double), then Reinhard (or none) into the display target.
+void Renderer::Impl::toneMap(const RenderSettings& st, int w, int h) {
+  glUseProgram(logProgram);
+  glBindTextureUnit(1, hdrTex);
   glUniform1f(0, static_cast<float>(kLogAverageDelta));
   const GLuint gx = static_cast<GLuint>((w + 15) / 16), gy = static_cast<GLuint>((h + 15) / 16);
-  upload(m.buffers[Impl::kPartial], m.capacity[Impl::kPartial], nullptr,
-         static_cast<std::size_t>(gx) * gy * sizeof(glm::vec2));
-  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 6, m.buffers[Impl::kPartial]);
+  upload(buffers[kPartial], capacity[kPartial], nullptr, static_cast<std::size_t>(gx) * gy * sizeof(glm::vec2));
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 6, buffers[kPartial]);
   glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
   glDispatchCompute(gx, gy, 1);
   glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
-  m.partial.resize(static_cast<std::size_t>(gx) * gy);
-  glGetNamedBufferSubData(m.buffers[Impl::kPartial], 0,
-                          static_cast<GLsizeiptr>(m.partial.size() * sizeof(glm::vec2)),
-                          m.partial.data());
+  partial.resize(static_cast<std::size_t>(gx) * gy);
+  glGetNamedBufferSubData(buffers[kPartial], 0, static_cast<GLsizeiptr>(partial.size() * sizeof(glm::vec2)),
+                          partial.data());
   double sumLog = 0, count = 0;
-  for (const glm::vec2& p : m.partial) {
+  for (const glm::vec2& p : partial) {
     sumLog += p.x;
     count += p.y;
   }
-  m.logAverage = count > 0 ? sumLog / count : std::log(kLogAverageDelta);
+  logAverage = count > 0 ? sumLog / count : std::log(kLogAverageDelta);
 
-  // (4) Tone mapping into the display target, then the backdrop.
   glDisable(GL_DEPTH_TEST);
-  glBindFramebuffer(GL_FRAMEBUFFER, m.displayFbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, displayFbo);
   glViewport(0, 0, w, h);
-  glUseProgram(m.displayProgram);
-  glBindVertexArray(m.emptyVao);
-  const bool reinhard = settings.toneMap == ToneMap::Reinhard;
-  const double scale = reinhard ? reinhardScale(settings.adaptedLogAverage, settings.exposureEv)
-                                : (settings.exposureEv ? std::exp2(*settings.exposureEv) : 1.0);
+  glUseProgram(displayProgram);
+  glBindVertexArray(emptyVao);
+  const bool reinhard = st.toneMap == ToneMap::Reinhard;
+  const double scale = reinhard ? reinhardScale(st.adaptedLogAverage, st.exposureEv)
+                                : (st.exposureEv ? std::exp2(*st.exposureEv) : 1.0);
   glUniform1i(0, reinhard ? 1 : 0);
   glUniform1f(1, static_cast<float>(scale));
   glDrawArrays(GL_TRIANGLES, 0, 3);
+}
 
-  if (settings.lightsView || settings.lightsInset) {
+// Output: the light dots (inset or the whole view), then the window.
+void Renderer::Impl::output(const RenderSettings& st, int w, int h) {
+  const std::size_t n = lights.size();
+  if (st.lightsView || st.lightsInset) {
     int size = 0, x0 = 0, y0 = 0;
-    if (settings.lightsView) {
+    if (st.lightsView) {
       const float black[4] = {0, 0, 0, 1};
-      glClearNamedFramebufferfv(m.displayFbo, GL_COLOR, 0, black);
+      glClearNamedFramebufferfv(displayFbo, GL_COLOR, 0, black);
       size = std::min(w, h);
       x0 = (w - size) / 2;
       y0 = (h - size) / 2;
@@ -665,41 +830,89 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
       y0 = 8;
     }
     glViewport(x0, y0, size, size);
-    glUseProgram(m.backdropProgram);
+    glUseProgram(backdropProgram);
     glUniform4f(0, static_cast<float>(x0), static_cast<float>(y0), static_cast<float>(size),
                 static_cast<float>(size));
     glDrawArrays(GL_TRIANGLES, 0, 3);
     float maxY = 0;
-    for (const glm::vec3& c : L.rgb) maxY = std::max(maxY, 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z);
+    for (const glm::vec3& c : lights.rgb) maxY = std::max(maxY, 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z);
     if (n > 0 && maxY > 0) {
+      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kLights, buffers[kLights]);
       glEnable(GL_PROGRAM_POINT_SIZE);
-      glUseProgram(m.dotsProgram);
+      glUseProgram(dotsProgram);
       glUniform1f(0, maxY);
       glUniform1f(1, std::max(3.0f, static_cast<float>(size) / 14.0f));
       glDrawArrays(GL_POINTS, 0, static_cast<GLsizei>(n));
       glDisable(GL_PROGRAM_POINT_SIZE);
     }
   }
-  if (!m.context->headless() && settings.present) {
-    glBlitNamedFramebuffer(m.displayFbo, 0, 0, 0, w, h, 0, 0, w, h, GL_COLOR_BUFFER_BIT,
-                           GL_NEAREST);
+  if (!context->headless() && st.present) {
+    glBlitNamedFramebuffer(displayFbo, 0, 0, 0, w, h, 0, 0, w, h, GL_COLOR_BUFFER_BIT, GL_NEAREST);
   }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   glBindVertexArray(0);
-  if (timerFree) {
-    glEndQuery(GL_TIME_ELAPSED);
-    m.timerPending[qi] = true;
-  }
-  m.timerIndex = 1 - qi;
+}
 
-  m.info.lights = n;
-  m.info.shadowMaps = s;
-  m.info.glossyLights = nH;
+FrameTiming Renderer::render(const RenderSettings& settings) {
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  Impl& m = *impl_;
+  FrameTiming timing;
+  const int w = std::max(1, m.context->width());
+  const int h = std::max(1, m.context->height());
+  m.ensureTargets(w, h);
+
+  // The GPU times of an earlier frame, when its timestamps are all there (never waits).
+  const int fi = m.stampFrame;
+  if (m.stampsPending[fi]) {
+    GLint available = 0;
+    glGetQueryObjectiv(m.stamps[fi][kPassCount], GL_QUERY_RESULT_AVAILABLE, &available);
+    if (available) {
+      GLuint64 t[kPassCount + 1] = {};
+      for (std::size_t k = 0; k <= kPassCount; ++k) glGetQueryObjectui64v(m.stamps[fi][k], GL_QUERY_RESULT, &t[k]);
+      for (std::size_t k = 0; k < kPassCount; ++k) {
+        m.lastPassGpuMs[k] = t[k + 1] >= t[k] ? static_cast<double>(t[k + 1] - t[k]) * 1e-6 : 0.0;
+      }
+      m.lastGpuMs = t[kPassCount] >= t[0] ? static_cast<double>(t[kPassCount] - t[0]) * 1e-6 : -1.0;
+      m.stampsPending[fi] = false;
+    }
+  }
+  const bool stamping = !m.stampsPending[fi];
+  auto mark = start;
+  const auto boundary = [&](std::size_t k) {
+    if (stamping) glQueryCounter(m.stamps[fi][k], GL_TIMESTAMP);
+    if (k > 0) {
+      const auto now = Clock::now();
+      m.info.passCpuMs[k - 1] = std::chrono::duration<double, std::milli>(now - mark).count();
+      mark = now;
+    }
+  };
+  const int mapSize = std::clamp(settings.shadowMapSize, 16, 8192);
+  boundary(0);
+  m.prepare(settings);
+  boundary(1);
+  m.updateShadows(settings, mapSize);
+  boundary(2);
+  m.shade(settings, w, h);
+  boundary(3);
+  // (backdrop: the environment behind the scene)
+  boundary(4);
+  m.toneMap(settings, w, h);
+  boundary(5);
+  m.output(settings, w, h);
+  boundary(6);
+  if (stamping) m.stampsPending[fi] = true;
+  m.stampFrame = (fi + 1) % Impl::kTimerFrames;
+  ++m.frameIndex;
+
+  m.info.lights = m.lights.size();
+  m.info.shadowMaps = m.shadowCount;
+  m.info.glossyLights = m.glossy.useSet ? m.glossy.set.size() : m.lights.size();
   m.info.glossyError = m.glossy.error;
-  m.info.meanRegionLights = meanRegion;
+  m.info.meanRegionLights = m.meanRegion;
+  for (std::size_t k = 0; k < kPassCount; ++k) m.info.passGpuMs[k] = m.lastPassGpuMs[k];
   timing.gpuMs = m.lastGpuMs;
-  timing.cpuMs =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  timing.cpuMs = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   return timing;
 }
 

@@ -186,6 +186,7 @@ void Scene::addGround(float cx, float cy, float halfExtent, const Material& mate
   Mesh g;
   g.name = "ground";
   g.material = material;
+  g.castsShadow = false;
   const float h = halfExtent;
   g.positions = {{cx - h, cy - h, 0.0f}, {cx + h, cy - h, 0.0f}, {cx + h, cy + h, 0.0f},
                  {cx - h, cy + h, 0.0f}};

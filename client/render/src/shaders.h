@@ -4,7 +4,9 @@
 // Buffer bindings (std430): 0 lights {vec4 direction + shadow layer in w (-1: none), vec4 rgb},
 // ordered by layer with the unshadowed last (the lighting pass looks a map up once per run),
 // 1 shadow matrices (mat4 per layer, world -> light clip), 2 region table (uint per cube texel),
-// 3 region offsets, 4 region light indices, 5 glossy lights (as 0), 6 log-average partial sums.
+// 3 region offsets, 4 region light indices, 5 glossy lights (as 0), 6 log-average partial sums,
+// 7 shadow-layer parameters (vec4 per layer: penumbra texels per unit of depth difference,
+// depth offset in clip z, 0, 0), 8 the layers a shadow pass redraws (int per instance).
 
 namespace ls::render::shaders {
 
@@ -12,19 +14,23 @@ inline constexpr const char* kShadowVertexLayer = R"(#version 450 core
 #extension GL_ARB_shader_viewport_layer_array : require
 layout(location = 0) in vec3 position;
 layout(std430, binding = 1) readonly buffer ShadowMatrices { mat4 shadowMatrix[]; };
+layout(std430, binding = 8) readonly buffer RedrawLayers { int redrawLayer[]; };
 void main() {
-  gl_Position = shadowMatrix[gl_InstanceID] * vec4(position, 1.0);
-  gl_Layer = gl_InstanceID;
+  int layer = redrawLayer[gl_InstanceID];
+  gl_Position = shadowMatrix[layer] * vec4(position, 1.0);
+  gl_Layer = layer;
 }
 )";
 
 inline constexpr const char* kShadowVertexForGeometry = R"(#version 450 core
 layout(location = 0) in vec3 position;
 layout(std430, binding = 1) readonly buffer ShadowMatrices { mat4 shadowMatrix[]; };
+layout(std430, binding = 8) readonly buffer RedrawLayers { int redrawLayer[]; };
 flat out int vLayer;
 void main() {
-  gl_Position = shadowMatrix[gl_InstanceID] * vec4(position, 1.0);
-  vLayer = gl_InstanceID;
+  int layer = redrawLayer[gl_InstanceID];
+  gl_Position = shadowMatrix[layer] * vec4(position, 1.0);
+  vLayer = layer;
 }
 )";
 
@@ -69,7 +75,9 @@ layout(std430, binding = 2) readonly buffer RegionTable { uint regionTable[]; };
 layout(std430, binding = 3) readonly buffer RegionOffsets { uint regionOffsets[]; };
 layout(std430, binding = 4) readonly buffer RegionIndices { uint regionIndices[]; };
 layout(std430, binding = 5) readonly buffer GlossyLights { Light glossy[]; };
+layout(std430, binding = 7) readonly buffer ShadowParams { vec4 shadowParam[]; };
 layout(binding = 0) uniform sampler2DArrayShadow shadowMaps;
+layout(binding = 2) uniform sampler2DArray shadowDepths;  // the same maps, raw depth
 layout(location = 1) uniform vec3 albedo;
 layout(location = 2) uniform float specular;
 layout(location = 3) uniform float exponent;
@@ -78,7 +86,6 @@ layout(location = 5) uniform int lightCount;
 layout(location = 6) uniform int glossyCount;  // < 0: the lobe over every light (fused)
 layout(location = 7) uniform int useRegions;
 layout(location = 8) uniform int cubeSize;
-layout(location = 9) uniform float depthOffset;
 layout(location = 10) uniform float texelSize;
 in vec3 wPosition;
 in vec3 wNormal;
@@ -102,18 +109,50 @@ uint texelOf(vec3 n) {
   return uint((face * cubeSize + row) * cubeSize + col);
 }
 
-// Visibility at p in shadow map `layer` (< 0: unshadowed, 1): 4 bilinear depth comparisons
-// (hardware PCF) at +-0.5 texel, a 3x3-texel tent. The lookup point is moved towards the light
-// by depthOffset world units, in the map's own depth (the depth row's gradient): a depth bias
-// that leaves the point's place in the map, so shadow edges stay where they are (an offset
-// along the normal moves them); the slope-scaled polygon offset of the shadow pass covers
-// surfaces at grazing angles.
+// Visibility at p in shadow map `layer` (< 0: unshadowed, 1). The lookup point is moved towards
+// the light by the layer's depth offset (1.5 texels in world units, as clip z): a depth bias that
+// leaves the point's place in the map, so shadow edges stay where they are (an offset along the
+// normal moves them); the slope-scaled polygon offset of the shadow pass covers surfaces at
+// grazing angles.
+//  - A point light (shadowParam.x = 0), or a penumbra under 1.5 texels: 4 bilinear depth
+//    comparisons (hardware PCF) at +-0.5 texel, a 3x3-texel tent.
+//  - A light with an angular extent (PCSS, Fernando 2005, for a directional light): the
+//    penumbra at the receiver is (d_receiver - d_blocker) * shadowParam.x texels. 4 raw-depth
+//    taps over the widest penumbra a blocker could cast here (a blocker at the map's near
+//    plane) give the mean blocker depth (none: lit); then 8 bilinear comparisons on a disc of
+//    that width (Vogel's golden-angle disc), turned per pixel (interleaved gradient noise) so its
+//    steps read as fine grain instead of bands. Widths are clamped to kMaxPenumbra texels.
+const float kMaxPenumbra = 96.0;
 float visibility(float layerF, vec3 p) {
   if (layerF < 0.0) return 1.0;
-  mat4 m = shadowMatrix[int(layerF)];
+  int layer = int(layerF);
+  mat4 m = shadowMatrix[layer];
+  vec4 q = shadowParam[layer];
   vec4 s = m * vec4(p, 1.0);
-  s.z -= depthOffset * length(vec3(m[0][2], m[1][2], m[2][2]));
+  s.z -= q.y;
   vec3 uvz = s.xyz * 0.5 + 0.5;
+  float search = min(q.x * uvz.z, kMaxPenumbra);
+  if (search > 1.5) {
+    float blocker = 0.0, blockers = 0.0;
+    for (int i = 0; i < 4; ++i) {
+      vec2 o = vec2((i & 1) == 0 ? -0.5 : 0.5, (i & 2) == 0 ? -0.5 : 0.5) * search;
+      float d = texture(shadowDepths, vec3(uvz.xy + o * texelSize, layerF)).r;
+      if (d < uvz.z) { blocker += d; blockers += 1.0; }
+    }
+    if (blockers == 0.0) return 1.0;
+    float width = min(q.x * (uvz.z - blocker / blockers), kMaxPenumbra);
+    if (width > 1.5) {
+      float a = 6.2831853 * fract(52.9829189 * fract(dot(gl_FragCoord.xy, vec2(0.06711056, 0.00583715))));
+      float v = 0.0;
+      for (int i = 0; i < 8; ++i) {
+        // Vogel's disc: radius sqrt((i + 0.5) / 8) of the penumbra's half width, golden angle.
+        float t = a + 2.3999632 * float(i);
+        vec2 o = vec2(cos(t), sin(t)) * (sqrt((float(i) + 0.5) * 0.125) * 0.5 * width);
+        v += texture(shadowMaps, vec4(uvz.xy + o * texelSize, layerF, uvz.z));
+      }
+      return 0.125 * v;
+    }
+  }
   float v = 0.0;
   v += texture(shadowMaps, vec4(uvz.xy + vec2(-0.5, -0.5) * texelSize, layerF, uvz.z));
   v += texture(shadowMaps, vec4(uvz.xy + vec2(0.5, -0.5) * texelSize, layerF, uvz.z));

@@ -4,12 +4,18 @@
 // albedo / pi * E) into a linear float HDR target, then tone-maps it into an 8-bit sRGB target
 // and, for a window, onto the screen.
 //
-// Per frame: (1) shadow maps for S lights in one depth texture array, all layers in one
-// instanced draw per mesh (gl_Layer from the vertex shader with ARB_shader_viewport_layer_array,
-// else from a pass-through geometry shader), each an orthographic projection fitted to the
-// scene bounds seen from the light; (2) the lighting pass, every light from one SSBO (no cap on
-// the count), 3x3 hardware-PCF shadow lookups; (3) the log-average luminance by a compute
-// reduction read back to the CPU; (4) tone mapping (Reinhard or none) and the light backdrop.
+// A frame is a chain of passes, each a function of its own with its time in FrameInfo:
+//  prepare (only when the light list or the settings that shape it changed: shadow directions,
+//    clustering, the GPU order, glossy set, region lists, the SSBO uploads) -> shadow update
+//    (ShadowCache: only the maps whose light moved more than the angle that shifts the map by
+//    half a texel, or that were never drawn; at most shadowUpdateBudget moved maps per frame,
+//    most moved first; all layers of one update in one instanced draw per caster mesh, gl_Layer
+//    from the vertex shader with ARB_shader_viewport_layer_array, else from a pass-through
+//    geometry shader; each an orthographic projection fitted to the casters' bounds seen from
+//    the light, its depth range to the whole scene's) -> shading (every light from one SSBO, no
+//    cap on the count; hard 3x3 PCF for a point light, PCSS sized by the light's angular extent
+//    for a cell light) -> backdrop -> tone map (log-average luminance by a compute reduction read
+//    back to the CPU; Reinhard or none) -> output (the light inset, the window).
 //
 // The accelerations (each has a switch in RenderSettings):
 //  - regionCulling (paper 4.1): ls_core's AngularRegions (K = 200) and per-region light lists
@@ -66,6 +72,15 @@ inline constexpr double kGlossyTolerance = 0.01;
 struct RenderSettings {
   std::size_t shadowMaps = 16;     ///< S: shadow maps for the first S lights (clamped to lights)
   int shadowMapSize = 512;         ///< texels per side of each shadow map
+  /// Keep shadow maps from frame to frame (ShadowCache); false: redraw every map every frame
+  /// and prepare the lights every frame (the renderer before the cache, for comparisons).
+  bool cacheShadows = true;
+  /// At most this many maps whose light moved are redrawn per frame, most moved first (0: no
+  /// limit); maps never drawn are drawn whatever the budget. FrameInfo says how stale the
+  /// oldest waiting map is.
+  std::size_t shadowUpdateBudget = 8;
+  /// Penumbrae from each light's angular extent (PCSS); false: every light hard (3x3 PCF).
+  bool softShadows = true;
   /// With S < N: the N lights clustered onto <= S maps (true), or lights beyond S unshadowed.
   /// Measured against every light shadowed (tests/render/acceleration_test.cpp, 144 lights,
   /// S = 16 / 48): mean image error 1.5 / 0.6 % clustered vs 7.5 / 5.6 % unshadowed under a
@@ -99,13 +114,26 @@ struct RenderSettings {
 
 struct FrameTiming {
   double cpuMs = 0;    ///< wall time of render() on the CPU, including the log-average read back
-  double gpuMs = -1;   ///< GL_TIME_ELAPSED of the previous frame's GPU work; -1: not available
+  double gpuMs = -1;   ///< GPU time of an earlier frame's passes (timestamps); -1: not available
 };
+
+/// The passes of a frame, in order (renderer.h's header comment).
+enum class Pass { Prepare, ShadowUpdate, Shading, Backdrop, ToneMap, Output };
+inline constexpr std::size_t kPassCount = 6;
+const char* passName(Pass pass);  ///< "prepare", "shadow_update", "shading", "backdrop", ...
 
 /// What the last render() used.
 struct FrameInfo {
   std::size_t lights = 0;       ///< lights shaded
-  std::size_t shadowMaps = 0;   ///< shadow-map layers drawn
+  std::size_t shadowMaps = 0;   ///< shadow-map layers in use (drawn now or cached)
+  std::size_t shadowRedrawn = 0;     ///< maps drawn by this frame's shadow update
+  std::size_t shadowStale = 0;       ///< maps over the threshold left for later (budget)
+  std::uint64_t shadowStaleFrames = 0;  ///< frames the oldest of those has waited
+  bool prepared = false;        ///< the prepare pass ran (the list or its settings changed)
+  /// Per pass: CPU time of this frame (ms), and the GPU time of the latest frame whose
+  /// timestamps are available (-1: none yet).
+  double passCpuMs[kPassCount] = {};
+  double passGpuMs[kPassCount] = {-1, -1, -1, -1, -1, -1};
   std::size_t glossyLights = 0; ///< lights of the glossy lobe (n_H, or all)
   double glossyError = -1;      ///< glossyLobeError of the last H tried (-1: none estimated)
   std::size_t meanRegionLights = 0;  ///< with culling: mean list length over regions
@@ -129,6 +157,9 @@ class Renderer {
   /// penumbra. Empty, or a non-finite / negative value: a point light (hard shadow).
   void setLights(const LightSet& lights, std::span<const float> extents = {});
   std::size_t droppedLights() const;
+  /// The scene moved (or its shadows must be redrawn for another reason): every cached map is
+  /// redrawn by the next frame.
+  void invalidateShadows();
   /// Draws one frame at the context's current size. Headless: offscreen only.
   FrameTiming render(const RenderSettings& settings);
   const FrameInfo& lastFrame() const;

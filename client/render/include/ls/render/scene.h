@@ -29,6 +29,9 @@ struct Mesh {
   std::vector<glm::vec3> normals;    ///< unit, one per position
   std::vector<std::uint32_t> indices;  ///< triangles, 3 per face
   Material material;
+  /// Drawn into the shadow maps. The ground plane z = 0 (addGround) casts none: every light is
+  /// above it, so it can only receive; the maps are fitted to the casters alone.
+  bool castsShadow = true;
 };
 
 struct Bounds {
