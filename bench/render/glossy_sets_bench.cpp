@@ -161,6 +161,7 @@ int main(int argc, char** argv) {
         base.toneMap = ls::render::ToneMap::None;
         base.shadowMaps = shadows.value_or(n);
         base.shadowMapSize = mapSize;
+        base.shadowUpdateBudget = 0;  // every image exact for its list
         RenderSettings ref = base;
         ref.regionCulling = false;
         ref.glossySets = false;

@@ -151,6 +151,78 @@ BENCHMARK(BM_Frame)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
+// Issue 19: the frame of a stream as the node sees it, the list set before every frame (a
+// stream delivers one per frame): steady (the same list every frame) or moving (every light
+// turned 0.25 degrees about the zenith per frame, more than the half-texel threshold of 512^2
+// maps, so every map wants redrawing), with the shadow cache (cache = 1: the default budget of
+// 8 redraws per frame) or without (cache = 0: every map and the light preparation every frame,
+// as the renderer did before the cache). Default settings otherwise (clustered maps beyond S).
+// Counters: redrawn (maps the last frame drew), stale (maps waiting), prepared (0/1).
+void BM_StreamFrame(benchmark::State& state) {
+  Fixture* f = fixture();
+  if (!f->renderer) {
+    state.SkipWithError("no GL context");
+    return;
+  }
+  ls::render::Renderer& r = *f->renderer;
+  const ls::LightSet base = skyLights(static_cast<std::size_t>(state.range(0)));
+  ls::render::RenderSettings s;
+  s.shadowMaps = static_cast<std::size_t>(state.range(1));
+  s.cacheShadows = state.range(2) != 0;
+  const bool moving = state.range(3) != 0;
+  ls::LightSet l = base;
+  double turn = 0.0;
+  const auto next = [&] {
+    if (!moving) return;
+    turn += 0.25 * kPi / 180.0;
+    const float c = static_cast<float>(std::cos(turn)), sn = static_cast<float>(std::sin(turn));
+    for (std::size_t i = 0; i < l.size(); ++i) {
+      const glm::vec3& d = base.direction[i];
+      l.direction[i] = glm::vec3(c * d.x - sn * d.y, sn * d.x + c * d.y, d.z);
+    }
+  };
+  r.setLights(l);
+  r.render(s);  // warm: every map drawn once
+  r.finish();
+  double redrawn = 0, stale = 0, prepared = 0;
+  for (auto _ : state) {
+    next();
+    r.setLights(l);
+    r.render(s);
+    r.finish();
+    const ls::render::FrameInfo& info = r.lastFrame();
+    redrawn += static_cast<double>(info.shadowRedrawn);
+    stale = static_cast<double>(info.shadowStale);
+    prepared += info.prepared ? 1.0 : 0.0;
+  }
+  const double frames = static_cast<double>(state.iterations());
+  state.counters["redrawn"] = redrawn / frames;
+  state.counters["stale"] = stale;
+  state.counters["prepared"] = prepared / frames;
+  state.counters["maps"] = static_cast<double>(r.lastFrame().shadowMaps);
+  state.counters["fps"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
+  if (f->context->glErrors() != 0) state.SkipWithError("GL errors");
+}
+
+void streamArgs(benchmark::internal::Benchmark* b) {
+  for (int moving : {0, 1}) {
+    for (int n : {72, 216}) {
+      for (int maps : {0, 16, 72}) {
+        for (int cache : {0, 1}) {
+          if (maps == 0 && cache == 0) continue;  // no maps: the cache changes nothing
+          b->Args({n, maps, cache, moving});
+        }
+      }
+    }
+  }
+}
+
+BENCHMARK(BM_StreamFrame)
+    ->Apply(streamArgs)
+    ->ArgNames({"lights", "maps", "cache", "moving"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
 }  // namespace
 
 BENCHMARK_MAIN();

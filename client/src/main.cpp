@@ -82,6 +82,15 @@ int main(int argc, char** argv) {
   app.add_flag("--cluster,!--no-cluster", o.cluster,
                "Lights beyond S share the shadow maps of their clusters (paper 4.3) instead of "
                "being lit without shadow (default; --no-cluster: lit without shadow)");
+  app.add_option("--shadow-updates", o.shadowUpdates,
+                 "Stream: at most N shadow maps whose light moved are redrawn per frame, most "
+                 "moved first; the rest keep their last map (0: no limit; a --lights-json list "
+                 "always redraws every moved map)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 4096));
+  app.add_flag("--hard-shadows", o.hardShadows,
+               "Every light casts a hard shadow (its angular extent, where the stream carries "
+               "it, no longer sizes its penumbra)");
   app.add_flag("--no-culling", [&o](std::int64_t) { o.culling = false; },
                "Turn off angular-region culling (paper 4.1)");
   app.add_flag("--no-glossy-sets", [&o](std::int64_t) { o.glossySets = false; },

@@ -52,11 +52,20 @@ TEST_F(ShadowUpdate, ASteadyListRedrawsNothingAndEqualsAFullRedraw) {
     EXPECT_EQ(r.lastFrame().shadowMaps, 24u);
     EXPECT_EQ(again, first);
   }
-  // The same list set again (a steady stream sends it every frame): prepared, nothing redrawn.
+  // The same list set again (a steady stream sends it every frame): nothing prepared or
+  // redrawn; a list that differs in one light's colour is prepared, still nothing redrawn.
   r.setLights(l);
   EXPECT_EQ(frame(r, s), first);
+  EXPECT_FALSE(r.lastFrame().prepared);
+  EXPECT_EQ(r.lastFrame().shadowRedrawn, 0u);
+  LightSet brighter = l;
+  brighter.rgb[3] *= 2.0f;
+  r.setLights(brighter);
+  EXPECT_NE(frame(r, s), first);
   EXPECT_TRUE(r.lastFrame().prepared);
   EXPECT_EQ(r.lastFrame().shadowRedrawn, 0u);
+  r.setLights(l);
+  EXPECT_EQ(frame(r, s), first);
   // Without the cache every map is drawn every frame: the same image.
   s.cacheShadows = false;
   EXPECT_EQ(frame(r, s), first);

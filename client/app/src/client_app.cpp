@@ -233,6 +233,16 @@ Status ClientApp::Impl::init() {
   settings.lightsInset = o.lightsInset;
   settings.lightsView = o.view == "lights";
 
+  // Offline light lists are renders for tools: every moved map is redrawn each frame, so each
+  // image is exact for its list; a stream spreads a changed list's redraws over frames.
+  settings.shadowUpdateBudget = o.lightsJson.empty() ? o.shadowUpdates : 0;
+  settings.softShadows = !o.hardShadows;
+  stats.shadowUpdateBudget = settings.shadowUpdateBudget;
+  stats.passCpuMs.resize(render::kPassCount);
+  stats.passGpuMs.resize(render::kPassCount);
+  for (std::size_t k = 0; k < render::kPassCount; ++k) {
+    stats.passNames.emplace_back(render::passName(static_cast<render::Pass>(k)));
+  }
   stats.renderer = gl->rendererName();
   stats.toneMap = o.toneMap;
   stats.budgetTargetMs = o.frameMs;
@@ -379,6 +389,13 @@ Status ClientApp::Impl::drawFrame(const std::optional<wire::FrameMeta>& meta, do
   const render::FrameInfo& used = renderer->lastFrame();
   stats.lightsUsed.push_back(static_cast<double>(used.lights));
   stats.shadowsUsed.push_back(static_cast<double>(used.shadowMaps));
+  stats.shadowRedrawn.push_back(static_cast<double>(used.shadowRedrawn));
+  stats.shadowStaleFramesMax = std::max(stats.shadowStaleFramesMax, used.shadowStaleFrames);
+  if (used.prepared) ++stats.preparedFrames;
+  for (std::size_t k = 0; k < render::kPassCount; ++k) {
+    stats.passCpuMs[k].push_back(used.passCpuMs[k]);
+    stats.passGpuMs[k].push_back(used.passGpuMs[k]);
+  }
   if (stats.frames == 0) stats.budgetTrace.push_back({0, level.lights, level.shadows});
   const std::uint64_t windowsBefore = budget.windows();
   const bool changed = budget.update(frameMs);

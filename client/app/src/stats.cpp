@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <numeric>
 
 #include <nlohmann/json.hpp>
 
@@ -86,6 +87,24 @@ std::string statsToJson(const ClientStats& s) {
                  {"changes", s.budgetChanges},
                  {"trace", trace},
                  {"windows", windows}};
+  j["shadow_updates"] = {{"budget", s.shadowUpdateBudget},
+                         {"redrawn_total", std::accumulate(s.shadowRedrawn.begin(), s.shadowRedrawn.end(), 0.0)},
+                         {"redrawn_per_frame", summary(s.shadowRedrawn)},
+                         {"stale_frames_max", s.shadowStaleFramesMax},
+                         {"prepared_frames", s.preparedFrames}};
+  nlohmann::json passes = nlohmann::json::object();
+  for (std::size_t k = 0; k < s.passNames.size(); ++k) {
+    std::vector<double> gpu;
+    if (k < s.passGpuMs.size()) {
+      for (double g : s.passGpuMs[k]) {
+        if (g >= 0.0) gpu.push_back(g);
+      }
+    }
+    passes[s.passNames[k]] = {
+        {"cpu_median", k < s.passCpuMs.size() ? orNull(percentile(s.passCpuMs[k], 50)) : nlohmann::json(nullptr)},
+        {"gpu_median", orNull(percentile(gpu, 50))}};
+  }
+  j["passes_ms"] = passes;
   j["renderer"] = s.renderer;
   j["source"] = s.source;
   j["tonemap"] = s.toneMap;

@@ -114,9 +114,10 @@ struct Renderer::Impl {
   bool hasCasters = false;
 
   GLuint shadowProgram = 0, lightingProgram = 0, displayProgram = 0, logProgram = 0;
+  GLuint geometryProgram = 0, visibilityProgram = 0;
   GLuint backdropProgram = 0, dotsProgram = 0, emptyVao = 0;
   enum Buf { kLights, kShadowMats, kRegionTable, kRegionOffsets, kRegionIndices, kGlossy,
-             kPartial, kShadowParams, kRedraw, kBufCount };
+             kPartial, kShadowParams, kRedraw, kMaterials, kBufCount };
   GLuint buffers[kBufCount] = {};
   std::size_t capacity[kBufCount] = {};
 
@@ -126,6 +127,12 @@ struct Renderer::Impl {
   GLint maxLayers = 256;
 
   GLuint hdrTex = 0, hdrDepth = 0, hdrFbo = 0, displayTex = 0, displayFbo = 0;
+  GLuint gPosTex = 0, gNormalTex = 0, gFbo = 0;  // the G-buffer (shares hdrDepth)
+  bool geometryValid = false;
+  GLuint visTex = 0;            // cached visibility, RGBA8 array: 4 shadow layers per texel
+  std::size_t visLayers = 0;    // shadow layers it holds (a multiple of 4)
+  std::vector<char> visValid;   // per shadow layer: its cached visibility is current
+  std::vector<int> visList;     // scratch: the layers the visibility pass computes
   int fbWidth = 0, fbHeight = 0;
 
   // GPU timestamps at the pass boundaries, a ring of kTimerFrames frames (read when available,
@@ -135,10 +142,12 @@ struct Renderer::Impl {
   bool stampsPending[kTimerFrames] = {};
   int stampFrame = 0;
   double lastGpuMs = -1;
-  double lastPassGpuMs[kPassCount] = {-1, -1, -1, -1, -1, -1};
+  double lastPassGpuMs[kPassCount] = {-1, -1, -1, -1, -1, -1, -1, -1};
 
   LightSet lights;
   std::vector<float> extents;  // per light, angular radius (rad), 0: a point light
+  LightSet previousLights;     // the list before the last setLights (scratch)
+  std::vector<float> previousExtents;
   std::size_t dropped = 0;
   std::vector<GpuLight> gpuLights, gpuGlossy;
   std::vector<int> layerOf;
@@ -167,6 +176,7 @@ struct Renderer::Impl {
   std::vector<glm::vec4> shadowParams;  // per layer (shaders.h binding 7)
   std::vector<float> layerTexelWorld, layerDepthWorld;  // per layer, of its drawn matrix
   std::vector<float> layerExtent;       // per layer, the extent of the direction it serves
+  std::vector<float> layerDrawnExtent;  // per layer, the extent its parameters hold (-1: none)
   std::vector<int> redraw;
   std::uint64_t frameIndex = 0;
   int cachedMapSize = 0;
@@ -199,7 +209,7 @@ struct Renderer::Impl {
       glDeleteBuffers(1, &m.ebo);
     }
     for (GLuint p : {shadowProgram, lightingProgram, displayProgram, logProgram, backdropProgram,
-                     dotsProgram}) {
+                     dotsProgram, geometryProgram, visibilityProgram}) {
       if (p) glDeleteProgram(p);
     }
     glDeleteVertexArrays(1, &emptyVao);
@@ -211,6 +221,10 @@ struct Renderer::Impl {
     glDeleteFramebuffers(1, &hdrFbo);
     glDeleteTextures(1, &displayTex);
     glDeleteFramebuffers(1, &displayFbo);
+    glDeleteTextures(1, &gPosTex);
+    glDeleteTextures(1, &gNormalTex);
+    glDeleteFramebuffers(1, &gFbo);
+    glDeleteTextures(1, &visTex);
     glDeleteSamplers(1, &rawDepthSampler);
     glDeleteQueries(kTimerFrames * static_cast<GLsizei>(kPassCount + 1), &stamps[0][0]);
   }
@@ -263,6 +277,41 @@ struct Renderer::Impl {
     glTextureStorage2D(displayTex, 1, GL_RGBA8, w, h);
     glCreateFramebuffers(1, &displayFbo);
     glNamedFramebufferTexture(displayFbo, GL_COLOR_ATTACHMENT0, displayTex, 0);
+    glDeleteTextures(1, &gPosTex);
+    glDeleteTextures(1, &gNormalTex);
+    glDeleteFramebuffers(1, &gFbo);
+    glCreateTextures(GL_TEXTURE_2D, 1, &gPosTex);
+    glTextureStorage2D(gPosTex, 1, GL_RGBA32F, w, h);
+    glCreateTextures(GL_TEXTURE_2D, 1, &gNormalTex);
+    glTextureStorage2D(gNormalTex, 1, GL_RGBA16F, w, h);
+    for (GLuint t : {gPosTex, gNormalTex}) {
+      glTextureParameteri(t, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+      glTextureParameteri(t, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    }
+    glCreateFramebuffers(1, &gFbo);
+    glNamedFramebufferTexture(gFbo, GL_COLOR_ATTACHMENT0, gPosTex, 0);
+    glNamedFramebufferTexture(gFbo, GL_COLOR_ATTACHMENT1, gNormalTex, 0);
+    const GLenum attachments[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
+    glNamedFramebufferDrawBuffers(gFbo, 2, attachments);
+    glNamedFramebufferRenderbuffer(gFbo, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, hdrDepth);
+    geometryValid = false;
+    glDeleteTextures(1, &visTex);
+    visTex = 0;
+    visLayers = 0;
+  }
+
+  // The cached visibility holds at least `layers` shadow layers at the framebuffer's size; a
+  // new texture must be recomputed for every layer.
+  void ensureVisibility(std::size_t layers) {
+    const std::size_t want = std::max<std::size_t>((layers + 3) / 4 * 4, 4);
+    if (visTex != 0 && want <= visLayers) return;
+    glDeleteTextures(1, &visTex);
+    visLayers = want;
+    glCreateTextures(GL_TEXTURE_2D_ARRAY, 1, &visTex);
+    glTextureStorage3D(visTex, 1, GL_RGBA8, fbWidth, fbHeight, static_cast<GLsizei>(visLayers / 4));
+    glTextureParameteri(visTex, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTextureParameteri(visTex, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    visValid.assign(visLayers, 0);
   }
 
   // World -> light clip for a light from d: orthographic along -d, its x/y fitted to the
@@ -299,8 +348,17 @@ struct Renderer::Impl {
     return proj * view;
   }
 
+  glm::mat4 viewProjection(int w, int h) const {
+    return glm::perspective(glm::radians(camera.fovYDegrees),
+                            static_cast<float>(w) / static_cast<float>(h), camera.nearPlane,
+                            camera.farPlane) *
+           glm::lookAt(camera.eye, camera.target, camera.up);
+  }
+
   void prepare(const RenderSettings& st);
   void updateShadows(const RenderSettings& st, int mapSize);
+  void geometry(int w, int h);
+  void visibility(int w, int h);
   void shade(const RenderSettings& st, int w, int h);
   void toneMap(const RenderSettings& st, int w, int h);
   void output(const RenderSettings& st, int w, int h);
@@ -400,7 +458,15 @@ Result<std::unique_ptr<Renderer>> Renderer::create(GlContext& context, const Sce
                            "shadow");
   if (!shadow.ok()) return Error{shadow.error()};
   m.shadowProgram = shadow.value();
-  auto lighting = link({{GL_VERTEX_SHADER, shaders::kLightingVertex},
+  auto geometry = link({{GL_VERTEX_SHADER, shaders::kLightingVertex},
+                        {GL_FRAGMENT_SHADER, shaders::kGeometryFragment}},
+                       "geometry");
+  if (!geometry.ok()) return Error{geometry.error()};
+  m.geometryProgram = geometry.value();
+  auto visibility = link({{GL_COMPUTE_SHADER, shaders::kVisibilityCompute}}, "visibility");
+  if (!visibility.ok()) return Error{visibility.error()};
+  m.visibilityProgram = visibility.value();
+  auto lighting = link({{GL_VERTEX_SHADER, shaders::kFullscreenVertex},
                         {GL_FRAGMENT_SHADER, shaders::kLightingFragment}},
                        "lighting");
   if (!lighting.ok()) return Error{lighting.error()};
@@ -483,6 +549,15 @@ Result<std::unique_ptr<Renderer>> Renderer::create(GlContext& context, const Sce
     }
     m.meshes.push_back(g);
   }
+  // Materials by mesh (the G-buffer's w): albedo + specular weight, the lobe's exponent.
+  std::vector<glm::vec4> materials;
+  for (const Impl::GpuMesh& g : m.meshes) {
+    const float r = std::clamp(g.material.roughness, 0.02f, 1.0f);
+    materials.push_back(glm::vec4(g.material.albedo, g.material.specular));
+    materials.push_back(glm::vec4(2.0f / (r * r) - 2.0f, 0.0f, 0.0f, 0.0f));
+  }
+  upload(m.buffers[Impl::kMaterials], m.capacity[Impl::kMaterials], materials.data(),
+         materials.size() * sizeof(glm::vec4));
   m.ensureShadowMaps(1, 512);
   m.ensureTargets(context.width(), context.height());
   return std::unique_ptr<Renderer>(new Renderer(std::move(impl)));
@@ -490,6 +565,10 @@ Result<std::unique_ptr<Renderer>> Renderer::create(GlContext& context, const Sce
 
 void Renderer::setLights(const LightSet& lights, std::span<const float> extents) {
   Impl& m = *impl_;
+  // The list the renderer holds, kept to see whether the new one differs (a steady stream sends
+  // the same list every frame: then nothing is prepared again).
+  std::swap(m.lights, m.previousLights);
+  std::swap(m.extents, m.previousExtents);
   m.lights.clear();
   m.lights.reserve(lights.size());
   m.extents.clear();
@@ -509,7 +588,10 @@ void Renderer::setLights(const LightSet& lights, std::span<const float> extents)
     const float e = i < extents.size() ? extents[i] : 0.0f;
     m.extents.push_back(std::isfinite(e) && e > 0.0f ? std::min(e, 1.5707964f) : 0.0f);
   }
-  ++m.lightsVersion;
+  if (m.lights.direction != m.previousLights.direction || m.lights.rgb != m.previousLights.rgb ||
+      m.extents != m.previousExtents) {
+    ++m.lightsVersion;
+  }
 }
 
 std::size_t Renderer::droppedLights() const { return impl_->dropped; }
@@ -522,7 +604,9 @@ void Renderer::finish() const { glFinish(); }
 const char* passName(Pass pass) {
   switch (pass) {
     case Pass::Prepare: return "prepare";
+    case Pass::Geometry: return "geometry";
     case Pass::ShadowUpdate: return "shadow_update";
+    case Pass::Visibility: return "visibility";
     case Pass::Shading: return "shading";
     case Pass::Backdrop: return "backdrop";
     case Pass::ToneMap: return "tone_map";
@@ -541,6 +625,9 @@ void Renderer::Impl::prepare(const RenderSettings& st) {
   const std::size_t n = L.size();
   std::size_t s = std::min({st.shadowMaps, n, static_cast<std::size_t>(maxLayers)});
   if (!hasCasters) s = 0;  // nothing casts a shadow: no maps needed
+  // The cached visibility takes a byte per map and pixel: S within kMaxVisibilityBytes.
+  const std::size_t pixels = static_cast<std::size_t>(std::max(fbWidth, 1)) * static_cast<std::size_t>(std::max(fbHeight, 1));
+  s = std::min(s, std::max<std::size_t>(kMaxVisibilityBytes / pixels / 4 * 4, 4));
   const PrepareKey key{lightsVersion,      s,
                        st.clusterUnshadowed, st.regionCulling,
                        st.softShadows,       st.regionCount,
@@ -549,6 +636,7 @@ void Renderer::Impl::prepare(const RenderSettings& st) {
                        st.glossyMinLights};
   info.prepared = !(st.cacheShadows && key == prepared);
   if (!info.prepared) return;
+  const bool softChanged = prepared.soft != key.soft;
   prepared = key;
 
   // Shadow directions and each light's shadow direction.
@@ -664,10 +752,26 @@ void Renderer::Impl::prepare(const RenderSettings& st) {
   } else if (!regions) {
     buildRegionTable(st.regionCount);  // the shader's table binding must be valid
   }
-  // The layers' penumbra parameters follow the new extents (their matrices stay until redrawn).
-  for (std::size_t k = 0; k < shadowDirs.size(); ++k) layerParams(static_cast<std::size_t>(slotOf[k]));
-  upload(buffers[kShadowParams], capacity[kShadowParams], shadowParams.data(),
-         shadowParams.size() * sizeof(glm::vec4));
+  // The layers' penumbra parameters follow the new extents (their matrices stay until
+  // redrawn); a layer's cached visibility is recomputed when its extent changed by more than a
+  // tenth (or by 0.06 degrees near zero): a filtered stream's extents drift by less every frame.
+  ensureVisibility(layers);
+  layerDrawnExtent.resize(layers, -1.0f);
+  if (softChanged) std::fill(layerDrawnExtent.begin(), layerDrawnExtent.end(), -1.0f);
+  bool changed = false;
+  for (std::size_t k = 0; k < shadowDirs.size(); ++k) {
+    const std::size_t l = static_cast<std::size_t>(slotOf[k]);
+    const float was = layerDrawnExtent[l];
+    if (!(was >= 0.0f) || std::abs(layerExtent[l] - was) > 0.1f * was + 1e-3f) {
+      layerParams(l);
+      visValid[l] = 0;
+      changed = true;
+    }
+  }
+  if (changed) {
+    upload(buffers[kShadowParams], capacity[kShadowParams], shadowParams.data(),
+           shadowParams.size() * sizeof(glm::vec4));
+  }
 }
 
 // Layer l's shader parameters (binding 7): the penumbra in texels per unit of depth difference,
@@ -676,6 +780,7 @@ void Renderer::Impl::prepare(const RenderSettings& st) {
 // texels in world units as map depth (clip z).
 void Renderer::Impl::layerParams(std::size_t l) {
   const float extent = layerExtent[l];
+  layerDrawnExtent[l] = extent;
   const float texel = std::max(layerTexelWorld[l], 1e-9f);
   const float depth = std::max(layerDepthWorld[l], 1e-9f);
   const float soft = prepared.soft ? 2.0f * std::tan(std::min(extent, 1.2f)) * depth / texel : 0.0f;
@@ -699,10 +804,12 @@ void Renderer::Impl::updateShadows(const RenderSettings& st, int mapSize) {
   info.shadowStale = cache.staleSlots();
   info.shadowStaleFrames = cache.staleFrames();
   if (redraw.empty() || shadowCount == 0) return;
+  ensureVisibility(cache.slots());
   for (int l : redraw) {
     const std::size_t u = static_cast<std::size_t>(l);
     shadowMats[u] = shadowMatrix(cache.drawn(l), mapSize, layerTexelWorld[u], layerDepthWorld[u]);
     layerParams(u);
+    visValid[u] = 0;
   }
   upload(buffers[kShadowMats], capacity[kShadowMats], shadowMats.data(),
          shadowMats.size() * sizeof(glm::mat4));
@@ -736,46 +843,90 @@ void Renderer::Impl::updateShadows(const RenderSettings& st, int mapSize) {
   info.shadowRedrawn = redraw.size();
 }
 
-// Shading into the linear HDR target (alpha 1 where geometry, 0 background).
+// Geometry: the G-buffer (world position + material, normal) and the depth the backdrop tests
+// against; drawn only when the framebuffer changed (the scene and its camera are fixed).
+void Renderer::Impl::geometry(int w, int h) {
+  info.geometryDrawn = false;
+  if (geometryValid) return;
+  glBindFramebuffer(GL_FRAMEBUFFER, gFbo);
+  glViewport(0, 0, w, h);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  glDisable(GL_CULL_FACE);
+  const float zero[4] = {0, 0, 0, 0};
+  glClearNamedFramebufferfv(gFbo, GL_COLOR, 0, zero);
+  glClearNamedFramebufferfv(gFbo, GL_COLOR, 1, zero);
+  glClear(GL_DEPTH_BUFFER_BIT);
+  glUseProgram(geometryProgram);
+  const glm::mat4 vp = viewProjection(w, h);
+  glUniformMatrix4fv(0, 1, GL_FALSE, glm::value_ptr(vp));
+  for (std::size_t i = 0; i < meshes.size(); ++i) {
+    glUniform1f(1, static_cast<float>(i));
+    glBindVertexArray(meshes[i].vao);
+    glDrawElements(GL_TRIANGLES, meshes[i].indexCount, GL_UNSIGNED_INT, nullptr);
+  }
+  geometryValid = true;
+  std::fill(visValid.begin(), visValid.end(), 0);  // every layer's visibility, anew
+  info.geometryDrawn = true;
+}
+
+// Visibility: each pixel's V of the layers in use whose cached value is not current (their map
+// was redrawn, their extent changed, or the geometry is new), in one compute dispatch.
+void Renderer::Impl::visibility(int w, int h) {
+  info.visibilityUpdated = 0;
+  visList.clear();
+  for (std::size_t k = 0; k < shadowDirs.size() && k < slotOf.size(); ++k) {
+    const std::size_t l = static_cast<std::size_t>(slotOf[k]);
+    if (l < visValid.size() && !visValid[l]) visList.push_back(static_cast<int>(l));
+  }
+  if (visList.empty() || shadowCount == 0) return;
+  std::sort(visList.begin(), visList.end());
+  visList.erase(std::unique(visList.begin(), visList.end()), visList.end());
+  upload(buffers[kRedraw], capacity[kRedraw], visList.data(), visList.size() * sizeof(int));
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kShadowMats, buffers[kShadowMats]);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kShadowParams, buffers[kShadowParams]);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kRedraw, buffers[kRedraw]);
+  glUseProgram(visibilityProgram);
+  glBindTextureUnit(0, shadowTex);
+  glBindTextureUnit(2, shadowTex);
+  glBindSampler(2, rawDepthSampler);
+  glBindTextureUnit(3, gPosTex);
+  glBindImageTexture(0, visTex, 0, GL_TRUE, 0, GL_READ_WRITE, GL_RGBA8);
+  glUniform1i(0, static_cast<GLint>(visList.size()));
+  glUniform1f(10, 1.0f / static_cast<float>(std::max(shadowSize, 1)));
+  glMemoryBarrier(GL_FRAMEBUFFER_BARRIER_BIT | GL_TEXTURE_FETCH_BARRIER_BIT);
+  glDispatchCompute(static_cast<GLuint>((w + 7) / 8), static_cast<GLuint>((h + 7) / 8), 1);
+  glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+  glBindSampler(2, 0);
+  for (int l : visList) visValid[static_cast<std::size_t>(l)] = 1;
+  info.visibilityUpdated = visList.size();
+}
+
+// Shading (deferred) into the linear HDR target: alpha 1 where geometry, 0 background; the
+// depth stays the geometry pass's, for the backdrop.
 void Renderer::Impl::shade(const RenderSettings& st, int w, int h) {
   for (int b = 0; b < kBufCount; ++b) {
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, static_cast<GLuint>(b), buffers[b]);
   }
   glBindFramebuffer(GL_FRAMEBUFFER, hdrFbo);
   glViewport(0, 0, w, h);
-  glEnable(GL_DEPTH_TEST);
-  glDepthFunc(GL_LESS);
+  glDisable(GL_DEPTH_TEST);
   glDisable(GL_CULL_FACE);
   const float clear[4] = {0, 0, 0, 0};
   glClearNamedFramebufferfv(hdrFbo, GL_COLOR, 0, clear);
-  glClear(GL_DEPTH_BUFFER_BIT);
   if (st.lightsView) return;
   glUseProgram(lightingProgram);
-  glBindTextureUnit(0, shadowTex);
-  glBindTextureUnit(2, shadowTex);
-  glBindSampler(2, rawDepthSampler);
-  const Camera& cam = camera;
-  const glm::mat4 vp =
-      glm::perspective(glm::radians(cam.fovYDegrees), static_cast<float>(w) / static_cast<float>(h),
-                       cam.nearPlane, cam.farPlane) *
-      glm::lookAt(cam.eye, cam.target, cam.up);
+  glBindTextureUnit(3, gPosTex);
+  glBindTextureUnit(4, gNormalTex);
+  glBindTextureUnit(5, visTex);
   const std::size_t n = lights.size();
-  glUniformMatrix4fv(0, 1, GL_FALSE, glm::value_ptr(vp));
-  glUniform3fv(4, 1, glm::value_ptr(cam.eye));
+  glUniform3fv(4, 1, glm::value_ptr(camera.eye));
   glUniform1i(5, static_cast<GLint>(n));
   glUniform1i(6, glossy.useSet ? static_cast<GLint>(glossy.set.size()) : -1);  // -1: fused
   glUniform1i(7, st.regionCulling ? 1 : 0);
   glUniform1i(8, regions ? regions->cubeSize() : 1);
-  glUniform1f(10, 1.0f / static_cast<float>(std::max(shadowSize, 1)));
-  for (const GpuMesh& g : meshes) {
-    const float r = std::clamp(g.material.roughness, 0.02f, 1.0f);
-    glUniform3fv(1, 1, glm::value_ptr(g.material.albedo));
-    glUniform1f(2, g.material.specular);
-    glUniform1f(3, 2.0f / (r * r) - 2.0f);
-    glBindVertexArray(g.vao);
-    glDrawElements(GL_TRIANGLES, g.indexCount, GL_UNSIGNED_INT, nullptr);
-  }
-  glBindSampler(2, 0);
+  glBindVertexArray(emptyVao);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
 }
 
 // Tone map: the log-average luminance over covered pixels (work-group sums, summed here in
@@ -888,19 +1039,24 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
     }
   };
   const int mapSize = std::clamp(settings.shadowMapSize, 16, 8192);
+  m.ensureVisibility(m.cache.slots());
   boundary(0);
   m.prepare(settings);
   boundary(1);
-  m.updateShadows(settings, mapSize);
+  m.geometry(w, h);
   boundary(2);
-  m.shade(settings, w, h);
+  m.updateShadows(settings, mapSize);
   boundary(3);
-  // (backdrop: the environment behind the scene)
+  m.visibility(w, h);
   boundary(4);
-  m.toneMap(settings, w, h);
+  m.shade(settings, w, h);
   boundary(5);
-  m.output(settings, w, h);
+  // (backdrop: the environment behind the scene)
   boundary(6);
+  m.toneMap(settings, w, h);
+  boundary(7);
+  m.output(settings, w, h);
+  boundary(8);
   if (stamping) m.stampsPending[fi] = true;
   m.stampFrame = (fi + 1) % Impl::kTimerFrames;
   ++m.frameIndex;

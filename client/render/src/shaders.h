@@ -65,49 +65,37 @@ void main() {
 }
 )";
 
-// E = Sum rgb_i max(0, n.d_i) V_i; radiance = albedo / pi E + the glossy lobe over every light
-// (in the same loop) or over the glossy set H.
-inline constexpr const char* kLightingFragment = R"(#version 450 core
-struct Light { vec4 direction; vec4 rgb; };
-layout(std430, binding = 0) readonly buffer Lights { Light lights[]; };
-layout(std430, binding = 1) readonly buffer ShadowMatrices { mat4 shadowMatrix[]; };
-layout(std430, binding = 2) readonly buffer RegionTable { uint regionTable[]; };
-layout(std430, binding = 3) readonly buffer RegionOffsets { uint regionOffsets[]; };
-layout(std430, binding = 4) readonly buffer RegionIndices { uint regionIndices[]; };
-layout(std430, binding = 5) readonly buffer GlossyLights { Light glossy[]; };
-layout(std430, binding = 7) readonly buffer ShadowParams { vec4 shadowParam[]; };
-layout(binding = 0) uniform sampler2DArrayShadow shadowMaps;
-layout(binding = 2) uniform sampler2DArray shadowDepths;  // the same maps, raw depth
-layout(location = 1) uniform vec3 albedo;
-layout(location = 2) uniform float specular;
-layout(location = 3) uniform float exponent;
-layout(location = 4) uniform vec3 eye;
-layout(location = 5) uniform int lightCount;
-layout(location = 6) uniform int glossyCount;  // < 0: the lobe over every light (fused)
-layout(location = 7) uniform int useRegions;
-layout(location = 8) uniform int cubeSize;
-layout(location = 10) uniform float texelSize;
+// Geometry: world position (w = 1 + the mesh's material index; 0: no geometry) and normal per
+// pixel, drawn when the framebuffer or the scene changes; the visibility and shading passes
+// read it.
+inline constexpr const char* kGeometryFragment = R"(#version 450 core
+layout(location = 1) uniform float materialIndex;
 in vec3 wPosition;
 in vec3 wNormal;
-layout(location = 0) out vec4 colour;
-
-const float kPi = 3.14159265358979;
-
-// The texel of ls::AngularRegions::texelOf (face = 2 axis + sign, u, v the next two axes).
-uint texelOf(vec3 n) {
-  vec3 a = abs(n);
-  int axis = 2;
-  if (a.x >= a.y && a.x >= a.z) axis = 0; else if (a.y >= a.z) axis = 1;
-  float m = a[axis];
-  if (!(m > 0.0)) { n = vec3(0.0, 0.0, 1.0); axis = 2; m = 1.0; }
-  int face = 2 * axis + (n[axis] < 0.0 ? 1 : 0);
-  float u = n[(axis + 1) % 3] / m;
-  float v = n[(axis + 2) % 3] / m;
-  float half_ = 0.5 * float(cubeSize);
-  int col = clamp(int((u + 1.0) * half_), 0, cubeSize - 1);
-  int row = clamp(int((v + 1.0) * half_), 0, cubeSize - 1);
-  return uint((face * cubeSize + row) * cubeSize + col);
+layout(location = 0) out vec4 gPosition;
+layout(location = 1) out vec4 gNormal;
+void main() {
+  gPosition = vec4(wPosition, 1.0 + materialIndex);
+  gNormal = vec4(normalize(wNormal), 0.0);
 }
+)";
+
+// Visibility: per pixel, V of each shadow layer listed in RedrawLayers (binding 8, sorted
+// ascending, `count` of them) into the cached visibility image, 4 layers per RGBA8 texel (layer l
+// in texel layer l / 4, channel l % 4). Run for the layers whose map was redrawn (or all, after
+// the geometry changed): the shading pass then reads one texel per 4 maps instead of filtering
+// every map.
+inline constexpr const char* kVisibilityCompute = R"(#version 450 core
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(std430, binding = 1) readonly buffer ShadowMatrices { mat4 shadowMatrix[]; };
+layout(std430, binding = 7) readonly buffer ShadowParams { vec4 shadowParam[]; };
+layout(std430, binding = 8) readonly buffer RedrawLayers { int redrawLayer[]; };
+layout(binding = 0) uniform sampler2DArrayShadow shadowMaps;
+layout(binding = 2) uniform sampler2DArray shadowDepths;  // the same maps, raw depth
+layout(binding = 3) uniform sampler2D gPositions;
+layout(binding = 0, rgba8) uniform image2DArray visibilityImage;
+layout(location = 0) uniform int count;
+layout(location = 10) uniform float texelSize;
 
 // Visibility at p in shadow map `layer` (< 0: unshadowed, 1). The lookup point is moved towards
 // the light by the layer's depth offset (1.5 texels in world units, as clip z): a depth bias that
@@ -123,7 +111,7 @@ uint texelOf(vec3 n) {
 //    that width (Vogel's golden-angle disc), turned per pixel (interleaved gradient noise) so its
 //    steps read as fine grain instead of bands. Widths are clamped to kMaxPenumbra texels.
 const float kMaxPenumbra = 96.0;
-float visibility(float layerF, vec3 p) {
+float visibility(float layerF, vec3 p, ivec2 pixel) {
   if (layerF < 0.0) return 1.0;
   int layer = int(layerF);
   mat4 m = shadowMatrix[layer];
@@ -142,7 +130,7 @@ float visibility(float layerF, vec3 p) {
     if (blockers == 0.0) return 1.0;
     float width = min(q.x * (uvz.z - blocker / blockers), kMaxPenumbra);
     if (width > 1.5) {
-      float a = 6.2831853 * fract(52.9829189 * fract(dot(gl_FragCoord.xy, vec2(0.06711056, 0.00583715))));
+      float a = 6.2831853 * fract(52.9829189 * fract(dot(vec2(pixel) + 0.5, vec2(0.06711056, 0.00583715))));
       float v = 0.0;
       for (int i = 0; i < 8; ++i) {
         // Vogel's disc: radius sqrt((i + 0.5) / 8) of the penumbra's half width, golden angle.
@@ -161,71 +149,134 @@ float visibility(float layerF, vec3 p) {
   return 0.25 * v;
 }
 
+void main() {
+  ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
+  ivec2 size = textureSize(gPositions, 0);
+  if (pixel.x >= size.x || pixel.y >= size.y) return;
+  vec4 gp = texelFetch(gPositions, pixel, 0);
+  if (gp.w == 0.0) return;
+  int k = 0;
+  while (k < count) {
+    int texel = redrawLayer[k] / 4;
+    vec4 v = imageLoad(visibilityImage, ivec3(pixel, texel));
+    for (; k < count && redrawLayer[k] / 4 == texel; ++k) {
+      v[redrawLayer[k] % 4] = visibility(float(redrawLayer[k]), gp.xyz, pixel);
+    }
+    imageStore(visibilityImage, ivec3(pixel, texel), v);
+  }
+}
+)";
+
+// Shading (deferred: one fragment per pixel): E = Sum rgb_i max(0, n.d_i) V_i; radiance =
+// albedo / pi E + the glossy lobe over every light (in the same loop) or over the glossy set H.
+// V_i is the cached visibility of light i's shadow layer (the visibility pass).
+inline constexpr const char* kLightingFragment = R"(#version 450 core
+struct Light { vec4 direction; vec4 rgb; };
+struct MaterialData { vec4 albedoSpecular; vec4 exponent; };
+layout(std430, binding = 0) readonly buffer Lights { Light lights[]; };
+layout(std430, binding = 2) readonly buffer RegionTable { uint regionTable[]; };
+layout(std430, binding = 3) readonly buffer RegionOffsets { uint regionOffsets[]; };
+layout(std430, binding = 4) readonly buffer RegionIndices { uint regionIndices[]; };
+layout(std430, binding = 5) readonly buffer GlossyLights { Light glossy[]; };
+layout(std430, binding = 9) readonly buffer Materials { MaterialData materials[]; };
+layout(binding = 3) uniform sampler2D gPositions;
+layout(binding = 4) uniform sampler2D gNormals;
+layout(binding = 5) uniform sampler2DArray visibilityCache;
+layout(location = 4) uniform vec3 eye;
+layout(location = 5) uniform int lightCount;
+layout(location = 6) uniform int glossyCount;  // < 0: the lobe over every light (fused)
+layout(location = 7) uniform int useRegions;
+layout(location = 8) uniform int cubeSize;
+layout(location = 0) out vec4 colour;
+
+const float kPi = 3.14159265358979;
+ivec2 pixel;
+float exponent;
+int visTexel = -1;
+vec4 visValue;
+
+// The texel of ls::AngularRegions::texelOf (face = 2 axis + sign, u, v the next two axes).
+uint texelOf(vec3 n) {
+  vec3 a = abs(n);
+  int axis = 2;
+  if (a.x >= a.y && a.x >= a.z) axis = 0; else if (a.y >= a.z) axis = 1;
+  float m = a[axis];
+  if (!(m > 0.0)) { n = vec3(0.0, 0.0, 1.0); axis = 2; m = 1.0; }
+  int face = 2 * axis + (n[axis] < 0.0 ? 1 : 0);
+  float u = n[(axis + 1) % 3] / m;
+  float v = n[(axis + 2) % 3] / m;
+  float half_ = 0.5 * float(cubeSize);
+  int col = clamp(int((u + 1.0) * half_), 0, cubeSize - 1);
+  int row = clamp(int((v + 1.0) * half_), 0, cubeSize - 1);
+  return uint((face * cubeSize + row) * cubeSize + col);
+}
+
+// V of shadow layer `layerF` here (< 0: unshadowed, 1), one texel fetch per 4 layers (the
+// runs come in ascending layer order, so consecutive runs mostly share the texel).
+float cachedVisibility(float layerF) {
+  if (layerF < 0.0) return 1.0;
+  int layer = int(layerF);
+  if (layer / 4 != visTexel) {
+    visTexel = layer / 4;
+    visValue = texelFetch(visibilityCache, ivec3(pixel, visTexel), 0);
+  }
+  return visValue[layer % 4];
+}
+
 uint lightIndex(uint k, bool indexed) { return indexed ? regionIndices[k] : k; }
 
 // Sum rgb_i max(0, n.d_i) V_i over lights [first, end) (through the region list when indexed)
 // into e and, when withGlossy, the glossy lobe's Sum rgb_i (n.h_i)^exponent max(0, n.d_i) V_i
 // over the same lights into g (the lobe over every light: the lights a region list leaves out
-// have n.d <= 0 for every normal of the region, so they add nothing to either sum).
-// The CPU orders the lights by shadow layer, unshadowed last, so a list is runs of one layer:
-// a run's cosine-weighted rgb is summed, then its map is looked up once, for both sums. SIMD
-// execution (the lanes of llvmpipe and of a GPU) runs a branch's body for all lanes whenever one
-// takes it, so a lookup per light costs N lookups per fragment, even for lights without a map;
-// per run it costs S (+1).
+// have n.d <= 0 for every normal of the region, so they add nothing to either sum). V_i is the
+// cached visibility of the light's layer; the CPU orders the lights by layer, so a fragment
+// fetches one texel per 4 layers.
 void shade(vec3 n, vec3 v, uint first, uint end, bool indexed, bool withGlossy, out vec3 e,
            out vec3 g) {
   e = vec3(0.0);
   g = vec3(0.0);
-  uint k = first;
-  while (k < end) {
-    float layer = lights[lightIndex(k, indexed)].direction.w;
-    vec3 sum = vec3(0.0);
-    vec3 gsum = vec3(0.0);
-    for (; k < end; ++k) {
-      Light l = lights[lightIndex(k, indexed)];
-      if (l.direction.w != layer) break;
-      float c = dot(n, l.direction.xyz);
-      if (c > 0.0) {
-        sum += l.rgb.rgb * c;
-        if (withGlossy) {
-          vec3 h = normalize(l.direction.xyz + v);
-          gsum += l.rgb.rgb * (pow(max(dot(n, h), 0.0), exponent) * c);
-        }
+  for (uint k = first; k < end; ++k) {
+    Light l = lights[lightIndex(k, indexed)];
+    float c = dot(n, l.direction.xyz);
+    if (c > 0.0) {
+      vec3 w = l.rgb.rgb * (c * cachedVisibility(l.direction.w));
+      e += w;
+      if (withGlossy) {
+        vec3 h = normalize(l.direction.xyz + v);
+        g += w * pow(max(dot(n, h), 0.0), exponent);
       }
     }
-    float vis = visibility(layer, wPosition);
-    e += sum * vis;
-    g += gsum * vis;
   }
 }
 
-// The glossy lobe's Sum rgb_i (n.h_i)^exponent max(0, n.d_i) V_i over the glossy set, in runs of
-// one layer as above (the CPU orders the set the same way).
+// The glossy lobe's Sum rgb_i (n.h_i)^exponent max(0, n.d_i) V_i over the glossy set (ordered
+// by layer the same way).
 vec3 glossyLobe(vec3 n, vec3 v) {
   vec3 g = vec3(0.0);
-  int k = 0;
-  while (k < glossyCount) {
-    float layer = glossy[k].direction.w;
-    vec3 sum = vec3(0.0);
-    for (; k < glossyCount; ++k) {
-      Light l = glossy[k];
-      if (l.direction.w != layer) break;
-      float c = dot(n, l.direction.xyz);
-      if (c > 0.0) {
-        vec3 h = normalize(l.direction.xyz + v);
-        sum += l.rgb.rgb * (pow(max(dot(n, h), 0.0), exponent) * c);
-      }
+  for (int k = 0; k < glossyCount; ++k) {
+    Light l = glossy[k];
+    float c = dot(n, l.direction.xyz);
+    if (c > 0.0) {
+      vec3 h = normalize(l.direction.xyz + v);
+      g += l.rgb.rgb * (pow(max(dot(n, h), 0.0), exponent) * c * cachedVisibility(l.direction.w));
     }
-    g += sum * visibility(layer, wPosition);
   }
   return g;
 }
 
 void main() {
-  vec3 n = normalize(wNormal);
+  pixel = ivec2(gl_FragCoord.xy);
+  vec4 gp = texelFetch(gPositions, pixel, 0);
+  if (gp.w == 0.0) { colour = vec4(0.0); return; }
+  MaterialData mat = materials[int(gp.w) - 1];
+  vec3 albedo = mat.albedoSpecular.rgb;
+  float specular = mat.albedoSpecular.a;
+  exponent = mat.exponent.x;
+  vec3 wPosition = gp.xyz;
+  vec3 n = normalize(texelFetch(gNormals, pixel, 0).xyz);
   vec3 v = normalize(eye - wPosition);
   // glossyCount < 0: the lobe over every light, in the diffuse loop (one light fetch and one
-  // map lookup per run for both); >= 0: the lobe over the glossy set H alone.
+  // visibility read per run for both); >= 0: the lobe over the glossy set H alone.
   bool fused = glossyCount < 0 && specular > 0.0;
   vec3 e, g;
   if (useRegions != 0) {

@@ -23,6 +23,7 @@
 #include <string>
 
 #include "ls/core/result.h"
+#include "ls/render/renderer.h"
 
 namespace ls::client {
 
@@ -53,6 +54,10 @@ struct ClientOptions {
   bool cluster = true;              ///< lights beyond S take their cluster's shadow map (4.3; ls_render's measured default)
   bool culling = true;              ///< angular-region culling (4.1)
   bool glossySets = true;           ///< glossy L/H light sets (4.2)
+  /// Stream: at most this many moved shadow maps redrawn per frame, most moved first (0: no
+  /// limit). A light list (--lights-json) always redraws every moved map.
+  std::size_t shadowUpdates = render::RenderSettings{}.shadowUpdateBudget;
+  bool hardShadows = false;         ///< every light hard, its extent ignored
   double frameMs = 0.0;             ///< frame-time target (0: off)
   // Output.
   int width = 640, height = 480;

@@ -9,7 +9,13 @@
 //    (= "replaced_frames", arrived whole while the node was busy, + "lost_frames", never whole),
 //    "segments", "server_silences", "nan_frames_refused", "budget": {"target_ms", "changes",
 //    "trace": [[frame, lights, shadows], ...],
-//    "windows": [[frame, lights, shadows, median_ms], ...]}, "renderer", "source", "tonemap"}
+//    "windows": [[frame, lights, shadows, median_ms], ...]},
+//    "shadow_updates": {"budget", "redrawn_total", "redrawn_per_frame": {summary},
+//    "stale_frames_max", "prepared_frames"}, "passes_ms": {<pass>: {"cpu_median", "gpu_median"}},
+//    "renderer", "source", "tonemap"}
+// ("shadow_updates": the shadow maps each frame redrew, the most frames a moved map waited for
+// the budget, the frames whose light list had to be prepared; "passes_ms": each pass's medians,
+// GPU from timestamp queries, null where none was read.)
 // Frame times are the renderer's (GPU timer queries when available and plausible: "clock":
 // "gpu", else the CPU time of render() including the log-average read back: "cpu"; "gpu+cpu"
 // when some frames had no GPU reading, e.g. the first two). End-to-end latency is capture ->
@@ -75,6 +81,13 @@ struct ClientStats {
   std::uint64_t budgetChanges = 0;
   std::vector<BudgetTraceEntry> budgetTrace;  ///< the start level and every change
   std::vector<BudgetWindowEntry> budgetWindows;  ///< every measured window (frame-time target set)
+  std::size_t shadowUpdateBudget = 0;  ///< maps redrawn per frame at most (0: no limit)
+  std::vector<double> shadowRedrawn;   ///< per frame, maps the shadow update drew
+  std::uint64_t shadowStaleFramesMax = 0;  ///< the longest a moved map waited (frames)
+  std::uint64_t preparedFrames = 0;    ///< frames that ran the prepare pass
+  /// Per pass (render::Pass order): CPU ms and GPU ms (negative: no reading) per frame.
+  std::vector<std::vector<double>> passCpuMs, passGpuMs;
+  std::vector<std::string> passNames;
   std::string renderer;
   std::string source;   ///< "stream" or "lights-json"
   std::string toneMap;

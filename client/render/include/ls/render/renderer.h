@@ -6,16 +6,22 @@
 //
 // A frame is a chain of passes, each a function of its own with its time in FrameInfo:
 //  prepare (only when the light list or the settings that shape it changed: shadow directions,
-//    clustering, the GPU order, glossy set, region lists, the SSBO uploads) -> shadow update
-//    (ShadowCache: only the maps whose light moved more than the angle that shifts the map by
-//    half a texel, or that were never drawn; at most shadowUpdateBudget moved maps per frame,
-//    most moved first; all layers of one update in one instanced draw per caster mesh, gl_Layer
-//    from the vertex shader with ARB_shader_viewport_layer_array, else from a pass-through
-//    geometry shader; each an orthographic projection fitted to the casters' bounds seen from
-//    the light, its depth range to the whole scene's) -> shading (every light from one SSBO, no
-//    cap on the count; hard 3x3 PCF for a point light, PCSS sized by the light's angular extent
-//    for a cell light) -> backdrop -> tone map (log-average luminance by a compute reduction read
-//    back to the CPU; Reinhard or none) -> output (the light inset, the window).
+//    clustering, the GPU order, glossy set, region lists, the SSBO uploads) -> geometry (only
+//    when the framebuffer changed: world position, normal and material per pixel, a G-buffer;
+//    the scene and its camera are fixed) -> shadow update (ShadowCache: only the maps whose light
+//    moved more than the angle that shifts the map by half a texel, or that were never drawn; at
+//    most shadowUpdateBudget moved maps per frame, most moved first; all layers of one update in
+//    one instanced draw per caster mesh, gl_Layer from the vertex shader with
+//    ARB_shader_viewport_layer_array, else from a pass-through geometry shader; each an
+//    orthographic projection fitted to the casters' bounds seen from the light, its depth range
+//    to the whole scene's) -> visibility (a compute pass: each pixel's visibility of the layers
+//    just redrawn, cached as 8 bits per layer: hard 3x3 PCF for a point light, PCSS sized by the
+//    light's angular extent for a cell light) -> shading (deferred, one fragment per pixel:
+//    every light from one SSBO, no cap on the count, one cached visibility texel per 4 maps) ->
+//    backdrop -> tone map (log-average luminance by a compute reduction read back to the CPU;
+//    Reinhard or none) -> output (the light inset, the window).
+// The cached visibility costs width x height x S bytes (640 x 480 x 72: 22 MB; 1920 x 1080 x 256:
+// 530 MB); S is clamped so that it stays within kMaxVisibilityBytes.
 //
 // The accelerations (each has a switch in RenderSettings):
 //  - regionCulling (paper 4.1): ls_core's AngularRegions (K = 200) and per-region light lists
@@ -68,6 +74,8 @@ enum class ToneMap { Reinhard, None };
 ///    about 0.8 % of the full one.
 inline constexpr std::size_t kGlossyMinLights = std::numeric_limits<std::size_t>::max();
 inline constexpr double kGlossyTolerance = 0.01;
+/// The most GPU memory the cached visibility may take (width x height x shadow maps bytes).
+inline constexpr std::size_t kMaxVisibilityBytes = std::size_t{1} << 30;
 
 struct RenderSettings {
   std::size_t shadowMaps = 16;     ///< S: shadow maps for the first S lights (clamped to lights)
@@ -118,9 +126,11 @@ struct FrameTiming {
 };
 
 /// The passes of a frame, in order (renderer.h's header comment).
-enum class Pass { Prepare, ShadowUpdate, Shading, Backdrop, ToneMap, Output };
-inline constexpr std::size_t kPassCount = 6;
-const char* passName(Pass pass);  ///< "prepare", "shadow_update", "shading", "backdrop", ...
+enum class Pass { Prepare, Geometry, ShadowUpdate, Visibility, Shading, Backdrop, ToneMap, Output };
+inline constexpr std::size_t kPassCount = 8;
+/// "prepare", "geometry", "shadow_update", "visibility", "shading", "backdrop", "tone_map",
+/// "output".
+const char* passName(Pass pass);
 
 /// What the last render() used.
 struct FrameInfo {
@@ -128,12 +138,14 @@ struct FrameInfo {
   std::size_t shadowMaps = 0;   ///< shadow-map layers in use (drawn now or cached)
   std::size_t shadowRedrawn = 0;     ///< maps drawn by this frame's shadow update
   std::size_t shadowStale = 0;       ///< maps over the threshold left for later (budget)
+  std::size_t visibilityUpdated = 0;  ///< layers whose cached visibility this frame recomputed
+  bool geometryDrawn = false;   ///< the geometry pass ran (first frame, resize)
   std::uint64_t shadowStaleFrames = 0;  ///< frames the oldest of those has waited
   bool prepared = false;        ///< the prepare pass ran (the list or its settings changed)
   /// Per pass: CPU time of this frame (ms), and the GPU time of the latest frame whose
   /// timestamps are available (-1: none yet).
   double passCpuMs[kPassCount] = {};
-  double passGpuMs[kPassCount] = {-1, -1, -1, -1, -1, -1};
+  double passGpuMs[kPassCount] = {-1, -1, -1, -1, -1, -1, -1, -1};
   std::size_t glossyLights = 0; ///< lights of the glossy lobe (n_H, or all)
   double glossyError = -1;      ///< glossyLobeError of the last H tried (-1: none estimated)
   std::size_t meanRegionLights = 0;  ///< with culling: mean list length over regions
@@ -155,6 +167,7 @@ class Renderer {
   /// `extents` (empty, or one per light): each light's angular radius in radians, the patch of
   /// sky it stands for (the stream's per-light extent, schema 1.5); it sizes the light's
   /// penumbra. Empty, or a non-finite / negative value: a point light (hard shadow).
+  /// A list equal to the one held (a steady stream) changes nothing: it is not prepared again.
   void setLights(const LightSet& lights, std::span<const float> extents = {});
   std::size_t droppedLights() const;
   /// The scene moved (or its shadows must be redrawn for another reason): every cached map is
