@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "core/warp_test_maps.h"
+#include "ls/core/animation.h"
 #include "ls/core/cell_weights.h"
 #include "ls/core/lights.h"
 #include "ls/core/mapping.h"
@@ -298,4 +299,106 @@ TEST(CellWeights, WrongSizeOrNoLights) {
 }
 
 }  // namespace
+// Extents (cell_weights.h, "Extent"): alpha = 2 sqrt(1 - |M| / P), the radius of the disc whose
+// power is spread as the cell's.
+TEST(CellWeights, ExtentOfADiscSourceIsItsRadius) {
+  // A disc alone on a black map, well inside the cell of the light pointing at it (the nearest
+  // other light is 40 degrees away, so the bisector is 20 degrees out): its light's extent is
+  // the disc's radius, at a map of 1-degree cells and at one of 5-degree cells (where a 2-degree
+  // disc lies within one or two cells and only the carried mean directions know its size).
+  const double phi = 1.7, theta = 40.0 * kPi / 180.0;
+  const glm::dvec3 centre = sphericalToDirection(phi, theta);
+  const std::vector<glm::vec3> dirs = {
+      glm::vec3(centre), glm::vec3(0.0f, 0.0f, 1.0f),
+      glm::vec3(sphericalToDirection(phi + kHalfPi, 1.2)),
+      glm::vec3(sphericalToDirection(phi + kPi, 1.2)),
+      glm::vec3(sphericalToDirection(phi - kHalfPi, 1.2))};
+  for (const auto& [w, h] : {std::pair{360, 90}, std::pair{72, 18}}) {
+    for (const double deg : {2.0, 5.0, 10.0}) {
+      const double radius = deg * kPi / 180.0;
+      PolarMap map(w, h);
+      addDisc(map, centre, radius, glm::dvec3(500.0, 400.0, 300.0));
+      CellWeighter weighter(w, h);
+      weighter.weight(map, dirs);
+      ASSERT_EQ(weighter.extents().size(), dirs.size());
+      EXPECT_NEAR(weighter.extents()[0], radius, 0.15 * radius) << w << "x" << h << " " << deg;
+      // The other cells hold no power: point lights.
+      for (std::size_t k = 1; k < dirs.size(); ++k) EXPECT_EQ(weighter.extents()[k], 0.0f);
+    }
+  }
+}
+
+TEST(CellWeights, ExtentOfAUniformSkyCellIsTheCellsOwnRadius) {
+  // On a uniform sky a light's cell is a patch of solid angle Omega: its extent is about the
+  // radius of the disc of that solid angle, sqrt(Omega / pi) (exactly so for a round cap; a
+  // Voronoi cell is a polygon a little longer than round). Cells cut by the horizon are long
+  // strips along it, truly wider than a disc of their area (measured up to 1.5x): they are held
+  // to 60 %, the others (lights 10 degrees or more above the horizon) to 25 %.
+  PolarMap map(360, 90);
+  std::fill(map.rgb.begin(), map.rgb.end(), 1.0f);
+  for (const std::size_t n : {std::size_t{24}, std::size_t{72}, std::size_t{216}}) {
+    const std::vector<glm::vec3> dirs = sampledDirections(map, n);
+    CellWeighter w(map.width, map.height);
+    w.weight(map, dirs);
+    std::vector<double> ratio;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double omega = w.power()[k].x;  // L = 1: the power is the solid angle
+      const double disc = std::sqrt(omega / kPi);
+      const double bound = dirs[k].z >= std::sin(10.0 * kPi / 180.0) ? 0.25 : 0.6;
+      EXPECT_NEAR(w.extents()[k], disc, bound * disc) << n << " lights, light " << k << " at z "
+                                                      << dirs[k].z;
+      ratio.push_back(w.extents()[k] / disc);
+    }
+    std::nth_element(ratio.begin(), ratio.begin() + static_cast<long>(n / 2), ratio.end());
+    EXPECT_NEAR(ratio[n / 2], 1.0, 0.1) << n << " lights: the median cell";
+  }
+}
+
+TEST(CellWeights, ExtentIsFiniteOnDegenerateMaps) {
+  const std::vector<glm::vec3> dirs = randomDirections(24, 5);
+  // Black map: no power, point lights.
+  {
+    PolarMap map(90, 30);
+    CellWeighter w(map.width, map.height);
+    w.weight(map, dirs);
+    for (const float e : w.extents()) EXPECT_EQ(e, 0.0f);
+  }
+  // NaN and Inf pixels (and NaN mean directions) count as black.
+  {
+    PolarMap map = testmaps::skyGradient(90, 30);
+    ensureMeanDirections(map);
+    for (std::size_t k = 0; k < map.rgb.size(); k += 7) map.rgb[k] = std::nanf("");
+    for (std::size_t k = 3; k < map.rgb.size(); k += 11) map.rgb[k] = INFINITY;
+    for (std::size_t k = 0; k < map.meanDirection.size(); k += 13) map.meanDirection[k] = NAN;
+    CellWeighter w(map.width, map.height);
+    w.weight(map, dirs);
+    for (const float e : w.extents()) {
+      EXPECT_TRUE(std::isfinite(e));
+      EXPECT_GE(e, 0.0f);
+      EXPECT_LE(e, 2.0f);
+    }
+  }
+  // One hot cell on black, no mean directions: uniform over the cell, so the light holding it
+  // has about the cell's own size; the others are points.
+  {
+    PolarMap map(90, 30);
+    const int hj = 17, hi = 12;
+    float* c = map.cell(hj, hi);
+    c[0] = c[1] = c[2] = 1e30f;
+    CellWeighter w(map.width, map.height);
+    w.weight(map, dirs);
+    const double cell = std::sqrt(cellSolidAngle(hi, map.width, map.height) / kPi);
+    std::size_t hot = 0;
+    for (std::size_t k = 0; k < dirs.size(); ++k) {
+      EXPECT_TRUE(std::isfinite(w.extents()[k]));
+      if (w.power()[k].x > 0.0) {
+        hot = k;
+      } else {
+        EXPECT_EQ(w.extents()[k], 0.0f);
+      }
+    }
+    EXPECT_NEAR(w.extents()[hot], cell, 0.25 * cell);
+  }
+}
+
 }  // namespace ls

@@ -346,4 +346,70 @@ TEST(Cluster, EmptyInputGivesEmptyResult) {
 }
 
 }  // namespace
+// mergedExtents: alpha_c = sqrt(2 Sum P_i (alpha_i^2 / 2 + theta_ic^2) / Sum P_i).
+TEST(Cluster, MergedExtentOfOneMemberIsItsOwn) {
+  LightSet l;
+  l.push(glm::vec3(0.0f, 0.0f, 1.0f), glm::vec3(1.0f, 2.0f, 3.0f));
+  l.push(glm::vec3(1.0f, 0.0f, 0.0f), glm::vec3(0.5f));
+  ClusterOptions o;
+  o.budget = 64;  // eps 0.33 rad: the two lights, 90 degrees apart, stay apart
+  const ClusterResult c = clusterLights(l, o);
+  ASSERT_EQ(c.size(), 2u);
+  const std::vector<float> extents = {0.05f, 0.3f};
+  const std::vector<float> merged = mergedExtents(l, extents, c);
+  ASSERT_EQ(merged.size(), 2u);
+  EXPECT_NEAR(merged[0], 0.05f, 1e-6f);
+  EXPECT_NEAR(merged[1], 0.3f, 1e-6f);
+  // No extents: point lights stay points.
+  for (const float e : mergedExtents(l, {}, c)) EXPECT_EQ(e, 0.0f);
+}
+
+TEST(Cluster, MergedExtentOfTwoLightsIsTheirSecondMoment) {
+  for (const double theta : {0.01, 0.1, 0.3}) {
+    const glm::vec3 a(sphericalToDirection(0.4, 0.6 - theta));
+    const glm::vec3 b(sphericalToDirection(0.4, 0.6 + theta));  // 2 theta apart
+    ClusterOptions o;
+    o.budget = 1;
+    // Equal power, point lights: the cluster points half way, each member theta from it, so
+    // alpha = sqrt(2 theta^2) = theta sqrt 2.
+    LightSet equal;
+    equal.push(a, glm::vec3(1.0f));
+    equal.push(b, glm::vec3(1.0f));
+    const ClusterResult ce = clusterLights(equal, o);
+    ASSERT_EQ(ce.size(), 1u);
+    EXPECT_NEAR(mergedExtents(equal, {}, ce)[0], theta * std::sqrt(2.0), 1e-5 * theta) << theta;
+    // Power 3 : 1 and extents 0.02, 0.04: the cluster's direction is the luminance-weighted
+    // mean 3a + b, t1 = atan2(sin 2theta, 3 + cos 2theta) from a, t2 = 2 theta - t1 from b.
+    LightSet unequal;
+    unequal.push(a, glm::vec3(3.0f));
+    unequal.push(b, glm::vec3(1.0f));
+    const ClusterResult cu = clusterLights(unequal, o);
+    ASSERT_EQ(cu.size(), 1u);
+    const double t1 = std::atan2(std::sin(2 * theta), 3.0 + std::cos(2 * theta));
+    const double t2 = 2 * theta - t1;
+    const double a1 = 0.02, a2 = 0.04;
+    const double expect =
+        std::sqrt(2.0 * (3.0 * (a1 * a1 / 2 + t1 * t1) + 1.0 * (a2 * a2 / 2 + t2 * t2)) / 4.0);
+    const std::vector<float> ext = {static_cast<float>(a1), static_cast<float>(a2)};
+    EXPECT_NEAR(mergedExtents(unequal, ext, cu)[0], expect, 1e-4 * expect) << theta;
+  }
+}
+
+TEST(Cluster, MergedExtentsNeverNaN) {
+  LightSet l;
+  l.push(glm::vec3(0.0f, 0.0f, 1.0f), glm::vec3(0.0f));
+  l.push(glm::vec3(NAN, 0.0f, 1.0f), glm::vec3(0.0f));
+  l.push(glm::vec3(0.0f, 1.0f, 0.0f), glm::vec3(0.0f));
+  ClusterOptions o;
+  o.budget = 1;
+  const ClusterResult c = clusterLights(l, o);
+  const std::vector<float> ext = {NAN, -1.0f, INFINITY};
+  for (const float e : mergedExtents(l, ext, c)) {
+    EXPECT_TRUE(std::isfinite(e));
+    EXPECT_GE(e, 0.0f);
+  }
+  // A black cluster weights its members equally: +z twice and +y, about +z.
+  EXPECT_GT(mergedExtents(l, {}, c)[0], 0.0f);
+}
+
 }  // namespace ls

@@ -89,6 +89,7 @@ TEST(FrameProcessor, LevelsAreRescaledPrefixesOfTheWholeList) {
       const LightSet want = f.lights.prefix(level.count);
       EXPECT_LE(level.count, 216u);
       expectSame(level.lights, want);
+      EXPECT_TRUE(level.extent.empty());  // samples, not cells: extents unknown
       // Each level is a whole decomposition: sampled lights have equal luminance, so a prefix
       // carries the frame's luminous power; the filter's per-channel power scaling leaves the
       // luminances equal to about 1e-4 (lights differ in colour), hence the bound.
@@ -193,6 +194,7 @@ TEST(FrameProcessor, CellLevelsAreCellWeightedGeneratorsFilteredPerLight) {
   FrameProcessor p(o);
   TemporalFilterOptions lo = o.filter;
   lo.perLightPower = true;
+  lo.perLightExtent = true;
   std::vector<TemporalFilter> filters(3, TemporalFilter(lo));
   std::vector<std::vector<glm::vec3>> generators(3);
   std::vector<LightSet> raw(3);
@@ -229,7 +231,14 @@ TEST(FrameProcessor, CellLevelsAreCellWeightedGeneratorsFilteredPerLight) {
         }
       }
       raw[k] = cells.weight(map, g);
-      expectSame(f.levels[k].lights, filters[k].process(raw[k], r.totalRgb, time));
+      // Lights and extents (each light's cell's spread) filtered together.
+      LightSet lights;
+      std::vector<float> extent;
+      filters[k].process(raw[k], cells.extents(), r.totalRgb, time, lights, extent);
+      expectSame(f.levels[k].lights, lights);
+      EXPECT_EQ(f.levels[k].extent, extent);
+      ASSERT_EQ(f.levels[k].extent.size(), n);
+      for (const float e : f.levels[k].extent) EXPECT_TRUE(e >= 0.0f && e <= 2.0f);
       EXPECT_EQ(f.levels[k].count, n);
       // Every level carries the same filtered power as the whole list.
       const glm::dvec3 sum = f.levels[k].lights.totalRgb(), all = f.lights.totalRgb();

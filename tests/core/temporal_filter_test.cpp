@@ -753,5 +753,58 @@ TEST(TemporalFilter, PerLightPowerReproducesAConstantInputAndStartsNewLights) {
   }
 }
 
+// perLightExtent: each light's extent is filtered as its square with the same taps; directions
+// and powers are those of the filter without it.
+TEST(TemporalFilter, PerLightExtentIsSteadyAndLeavesTheRestAlone) {
+  for (TemporalFilterOptions o : allKinds()) {
+    o.perLightPower = true;
+    const TemporalFilterOptions plain = o;
+    o.perLightExtent = true;
+    TemporalFilter f(o), g(plain);
+    std::mt19937_64 rng(11);
+    const LightSet base = randomSet(9, rng);
+    const auto period = static_cast<std::uint64_t>(1e9 / o.fps);
+    const double gain = std::pow(10.0, -f.attenuationDb(0.5 * f.fps()) / 20.0);
+    const auto settled = static_cast<int>(f.gapFillLimitFrames());
+    std::vector<float> extent(base.size(), 0.2f), filtered;
+    LightSet out, ref;
+    for (int t = 0; t < settled + 12; ++t) {
+      LightSet in = base;
+      in.rgb[0] = glm::vec3(t % 2 == 0 ? 1.0f : 3.0f);
+      // Light 0's extent alternates between 0.1 and 0.3 (squares 0.01 and 0.09, mean 0.05);
+      // light 1 is a point; light 2 sends nonsense, taken as 0.
+      extent[0] = t % 2 == 0 ? 0.1f : 0.3f;
+      extent[1] = 0.0f;
+      extent[2] = t % 3 == 0 ? NAN : -1.0f;
+      const std::uint64_t ts = static_cast<std::uint64_t>(t) * period;
+      f.process(in, extent, in.totalRgb(), ts, out, filtered);
+      g.process(in, in.totalRgb(), ts, ref);
+      ASSERT_EQ(filtered.size(), in.size());
+      EXPECT_EQ(out.direction, ref.direction);
+      for (std::size_t i = 0; i < in.size(); ++i)
+        for (int c = 0; c < 3; ++c) EXPECT_NEAR(out.rgb[i][c], ref.rgb[i][c], 1e-5f * ref.rgb[i][c]);
+      for (const float e : filtered) {
+        EXPECT_TRUE(std::isfinite(e));
+        EXPECT_GE(e, 0.0f);
+      }
+      EXPECT_EQ(filtered[1], 0.0f);
+      EXPECT_EQ(filtered[2], 0.0f);
+      for (std::size_t i = 3; i < in.size(); ++i) EXPECT_NEAR(filtered[i], 0.2f, 1e-5f) << i;
+      if (o.kind == FilterKind::None) {
+        EXPECT_EQ(filtered[0], extent[0]);
+      } else if (t >= settled) {
+        // The square's alternation (+- 0.04) passes only with the Nyquist gain (plus what is
+        // left of the start's transient, < 1e-3 of it).
+        const double sq = static_cast<double>(filtered[0]) * filtered[0];
+        EXPECT_NEAR(sq, 0.05, 0.04 * gain + 1e-4) << t;
+      }
+    }
+    // Without the option (or the overload) nothing is filtered: the output is cleared.
+    std::vector<float> none = {1.0f};
+    g.process(base, extent, base.totalRgb(), 100 * period, ref, none);
+    EXPECT_TRUE(none.empty());
+  }
+}
+
 }  // namespace
 }  // namespace ls

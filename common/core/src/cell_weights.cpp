@@ -40,6 +40,18 @@ F4 select(I4 mask, F4 a, F4 b) {
   return std::bit_cast<F4>((std::bit_cast<I4>(a) & mask) | (std::bit_cast<I4>(b) & ~mask));
 }
 
+// A light's extent from its cell's power and moment (cell_weights.h): P = Sum Y omega (luminance
+// is linear in the power), |M| the resultant, alpha = 2 sqrt(1 - |M| / P) with 1 - |M| / P =
+// (P^2 - |M|^2) / (P (P + |M|)) from the squared length, clamped to [0, 1]; 0 without power.
+float cellExtent(const glm::dvec3& power, const glm::dvec3& moment) {
+  const double p = luminance(power.x, power.y, power.z);
+  if (!(p > 0.0) || !std::isfinite(p)) return 0.0f;
+  const double m2 = moment.x * moment.x + moment.y * moment.y + moment.z * moment.z;
+  if (!std::isfinite(m2)) return 0.0f;
+  const double spread = std::clamp((p * p - m2) / (p * (p + std::sqrt(m2))), 0.0, 1.0);
+  return static_cast<float>(2.0 * std::sqrt(spread));
+}
+
 }  // namespace
 
 std::string_view cellDirectionName(CellDirection d) {
@@ -422,6 +434,7 @@ void CellWeighter::weight(std::span<const glm::vec3> directions, LightSet& out) 
   const std::size_t n = directions.size();
   out.direction.resize(n);
   out.rgb.resize(n);
+  extent_.resize(n);
   power_.assign(n, glm::dvec3(0.0));
   moment_.assign(n, glm::dvec3(0.0));
   dots_ = 0;
@@ -464,6 +477,7 @@ void CellWeighter::weight(std::span<const glm::vec3> directions, LightSet& out) 
       carry[c] = power_[k][c] + carry[c] - static_cast<double>(f);
     }
     const glm::dvec3& m = moment_[k];
+    extent_[k] = cellExtent(power_[k], m);
     const double len = std::sqrt(m.x * m.x + m.y * m.y + m.z * m.z);
     if (options_.direction == CellDirection::Centroid && len > 0.0 && std::isfinite(len)) {
       out.direction[k] = glm::vec3(m / len);

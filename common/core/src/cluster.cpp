@@ -241,4 +241,46 @@ ClusterResult clusterLights(const LightSet& lights, const ClusterOptions& option
   return out;
 }
 
+std::vector<float> mergedExtents(const LightSet& lights, std::span<const float> extents,
+                                 const ClusterResult& clusters) {
+  const std::size_t count = clusters.size();
+  std::vector<float> out(count, 0.0f);
+  const std::size_t n = lights.size();
+  const auto unit = [](const glm::vec3& v) {
+    const glm::dvec3 d(v);
+    const double len = glm::length(d);
+    return (std::isfinite(len) && len > 0.0) ? d / len : glm::dvec3(0.0, 0.0, 1.0);
+  };
+  for (std::size_t c = 0; c < count && c + 1 < clusters.memberOffsets.size(); ++c) {
+    const glm::dvec3 dc = unit(clusters.lights.direction[c]);
+    double sumP = 0.0, sumM = 0.0, sumEq = 0.0;
+    std::size_t members = 0;
+    for (const std::uint32_t i : clusters.membersOf(c)) {
+      if (i >= n) continue;
+      const glm::dvec3 rgb(lights.rgb[i]);
+      double p = kLumR * rgb.x + kLumG * rgb.y + kLumB * rgb.z;
+      if (!(p > 0.0) || !std::isfinite(p)) p = 0.0;
+      const float e = i < extents.size() ? extents[i] : 0.0f;
+      const double a = (e > 0.0f && std::isfinite(e)) ? static_cast<double>(e) : 0.0;
+      // theta from the cross and dot products (accurate for small and large angles)
+      const glm::dvec3 d = unit(lights.direction[i]);
+      const double theta = std::atan2(glm::length(glm::cross(d, dc)), glm::dot(d, dc));
+      const double m = 0.5 * a * a + theta * theta;
+      sumP += p;
+      sumM += p * m;
+      sumEq += m;
+      ++members;
+    }
+    double second = 0.0;  // E[theta^2] of the cluster
+    if (sumP > 0.0 && std::isfinite(sumP) && std::isfinite(sumM)) {
+      second = sumM / sumP;
+    } else if (members > 0) {
+      second = sumEq / static_cast<double>(members);
+    }
+    const double alpha = std::sqrt(2.0 * std::max(second, 0.0));
+    out[c] = std::isfinite(alpha) ? static_cast<float>(alpha) : 0.0f;
+  }
+  return out;
+}
+
 }  // namespace ls

@@ -44,6 +44,11 @@ const LightSet& singleList(const FrameLights& frame, Weighting weighting) {
   return frame.lights;
 }
 
+std::span<const float> singleListExtent(const FrameLights& frame, Weighting weighting) {
+  if (weighting == Weighting::Cells && !frame.levels.empty()) return frame.levels.front().extent;
+  return {};
+}
+
 namespace {
 
 // The cell levels' sampler: the same method and pattern, as many positions as the largest level.
@@ -72,14 +77,18 @@ FrameProcessor::FrameProcessor(const FrameProcessorOptions& options)
   if (options_.weighting == Weighting::Cells) {
     TemporalFilterOptions lo = options_.filter;
     lo.perLightPower = true;  // a cell's power must not follow the noise of the frame
+    lo.perLightExtent = true;  // nor its extent (it follows the same cell)
     levelFilters_.assign(options_.levels.size(), TemporalFilter(lo));
     levelRaw_.resize(options_.levels.size());
+    levelRawExtent_.resize(options_.levels.size());
     generators_.resize(options_.levels.size());
     for (std::size_t k = 0; k < options_.levels.size(); ++k) {
       generators_[k].reserve(options_.levels[k]);
     }
     for (std::size_t k = 0; k < options_.levels.size(); ++k) {
       levelRaw_[k].reserve(options_.levels[k]);
+      levelRawExtent_[k].reserve(options_.levels[k]);
+      frame_.levels[k].extent.reserve(options_.levels[k]);
     }
   }
   for (std::size_t k = 0; k < options_.levels.size(); ++k) {
@@ -169,6 +178,7 @@ void FrameProcessor::weightCells(const PolarMap& map) {
       // stale by then). Once, when it stops: the empty list marks it.
       levelRaw_[k].direction.clear();
       levelRaw_[k].rgb.clear();
+      levelRawExtent_[k].clear();
       levelFilters_[k].reset();
     }
   }
@@ -214,6 +224,8 @@ void FrameProcessor::weightCells(const PolarMap& map) {
       }
     }
     cells_->weight(g, levelRaw_[k]);
+    const std::span<const float> e = cells_->extents();
+    levelRawExtent_[k].assign(e.begin(), e.end());
   }
 }
 
@@ -224,8 +236,8 @@ void FrameProcessor::filterLevels(std::uint64_t capture_time_ns) {
     for (std::size_t k = 0; k < frame_.levels.size(); ++k) {
       if (!frame_.levels[k].computed) continue;
       // The map's exact power is what each level carries and what its filter smooths.
-      levelFilters_[k].process(levelRaw_[k], levelPower_, capture_time_ns,
-                               frame_.levels[k].lights);
+      levelFilters_[k].process(levelRaw_[k], levelRawExtent_[k], levelPower_, capture_time_ns,
+                               frame_.levels[k].lights, frame_.levels[k].extent);
     }
     frame_.filterUs += usSince(t0);
     return;

@@ -63,7 +63,7 @@ TemporalFilter::TemporalFilter(const TemporalFilterOptions& options)
     : options_(options),
       kind_(options.kind),
       fps_(sanitizeFps(options.fps)),
-      w_(options.perLightPower ? 6 : 3) {
+      w_(options.perLightPower ? (options.perLightExtent ? 7 : 6) : 3) {
   if (!(options_.gapFactor >= 1.0) || !std::isfinite(options_.gapFactor)) options_.gapFactor = 1.5;
   if (!(options_.minFilteredNorm >= 0.0f)) options_.minFilteredNorm = 1e-3f;
   switch (kind_) {
@@ -193,7 +193,8 @@ void TemporalFilter::ensureCapacity(std::size_t n) {
   prev_.resize(w_ * cap);
 }
 
-void TemporalFilter::sanitizeInput(const LightSet& in, const glm::dvec3& power, const float* prev) {
+void TemporalFilter::sanitizeInput(const LightSet& in, std::span<const float> extent,
+                                   const glm::dvec3& power, const float* prev) {
   const std::size_t n = in.size();
   const std::size_t known = restart_ ? 0 : count_;  // lights with a previous input
   const float* src = floats(in.direction);
@@ -248,10 +249,18 @@ void TemporalFilter::sanitizeInput(const LightSet& in, const glm::dvec3& power, 
   bad += badRgb;
   rgbClean_ = badRgb == 0;
   const glm::dvec3 sum = rgbClean_ ? channelSums<false>(rgb, n3) : channelSums<true>(rgb, n3);
-  if (w_ == 6) {
+  if (w_ >= 6) {
     // Per-light power: the sanitised rgb is filtered beside the direction.
     for (std::size_t i = 0; i < n; ++i)
-      for (std::size_t c = 0; c < 3; ++c) dst[6 * i + 3 + c] = cleanRgb(rgb[3 * i + c]);
+      for (std::size_t c = 0; c < 3; ++c) dst[w_ * i + 3 + c] = cleanRgb(rgb[3 * i + c]);
+  }
+  if (w_ == 7) {
+    // Per-light extent, as its square (the second moment); missing, < 0 or not finite: 0.
+    const bool has = extent.size() == n;
+    for (std::size_t i = 0; i < n; ++i) {
+      const float a = has ? extent[i] : 0.0f;
+      dst[7 * i + 6] = (a > 0.0f && a <= 4.0f) ? a * a : 0.0f;
+    }
   }
   for (int ch = 0; ch < 3; ++ch) {
     if (isValidRadiance(power[ch])) {
@@ -325,7 +334,7 @@ void TemporalFilter::writeOutput(const LightSet& in, const float* filtered, cons
     }
     frame_.directionFallbacks = fallbacks;
   }
-  if (w == 6) {
+  if (w >= 6) {
     writePerLightPower(filtered, pf, out);
     return;
   }
@@ -380,7 +389,7 @@ void TemporalFilter::writePerLightPower(const float* filtered, const glm::dvec3&
   double acc[6] = {};
   for (std::size_t i = 0; i < n; ++i) {
     for (std::size_t c = 0; c < 3; ++c) {
-      const float f = std::max(filtered[6 * i + 3 + c], 0.0f);
+      const float f = std::max(filtered[w_ * i + 3 + c], 0.0f);
       orgb[3 * i + c] = f;
       acc[(i & 1) * 3 + c] += static_cast<double>(f);
     }
@@ -402,6 +411,18 @@ void TemporalFilter::writePerLightPower(const float* filtered, const glm::dvec3&
 
 void TemporalFilter::process(const LightSet& in, const glm::dvec3& power,
                              std::uint64_t capture_time_ns, LightSet& out) {
+  run(in, {}, power, capture_time_ns, out, nullptr);
+}
+
+void TemporalFilter::process(const LightSet& in, std::span<const float> extent,
+                             const glm::dvec3& power, std::uint64_t capture_time_ns, LightSet& out,
+                             std::vector<float>& extentOut) {
+  run(in, extent, power, capture_time_ns, out, &extentOut);
+}
+
+void TemporalFilter::run(const LightSet& in, std::span<const float> extent,
+                         const glm::dvec3& power, std::uint64_t capture_time_ns, LightSet& out,
+                         std::vector<float>* extentOut) {
   frame_ = TemporalFilterFrame{};
   const std::size_t n = in.size();
   handleTime(capture_time_ns);
@@ -414,7 +435,7 @@ void TemporalFilter::process(const LightSet& in, const glm::dvec3& power,
   countNew_ = n;
   const bool fir = !taps_.empty();
   LS_DCHECK(!fir || hist_.size() >= length_ * w_ * capacity_);
-  sanitizeInput(in, power, fir ? slot(head_) : prev_.data());
+  sanitizeInput(in, extent, power, fir ? slot(head_) : prev_.data());
   if (!restart_ && n > count_) frame_.newLights = n - count_;
 
   glm::dvec3 pf(0.0);
@@ -462,6 +483,15 @@ void TemporalFilter::process(const LightSet& in, const glm::dvec3& power,
     pf = curPower_;
   }
   writeOutput(in, filtered, cur_.data(), pf, out);
+  if (extentOut) {
+    if (w_ == 7) {
+      extentOut->resize(n);
+      for (std::size_t i = 0; i < n; ++i)
+        (*extentOut)[i] = std::sqrt(std::max(filtered[7 * i + 6], 0.0f));
+    } else {
+      extentOut->clear();
+    }
+  }
   LS_DCHECK(out.size() == n && count_ == n);
   started_ = true;
 }

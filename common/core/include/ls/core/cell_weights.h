@@ -32,6 +32,19 @@
 // lands where it is, at any map size), else the exact integral of w dw over the (sub-)cell.
 // Sampled keeps the input direction. A light whose cell has no power keeps its input direction
 // either way. Assignment uses the cell centres either way (the same cells with or without m).
+//
+// Extent (extents()): the angular radius of the uniform disc whose power is spread as the
+// light's cell's is, for the penumbra of the light's shadow. With M = Sum Y omega m over the
+// light's (sub-)cells (the moment the centroid is formed from) and P = Sum Y omega, the resultant
+// length |M| / P = E[cos theta] about the centroid, so E[theta^2] ~= 2 (1 - |M| / P), and the
+// disc of that second moment (E[theta^2] = alpha^2 / 2) has alpha = 2 sqrt(1 - |M| / P): for a
+// uniform cap of radius a exactly 2 sin(a / 2) = sqrt(Omega / pi) (its chord radius, within 1 %
+// of a up to a = 28 deg). 1 - |M| / P is formed as (P^2 - |M|^2) / (P (P + |M|)) in double and
+// clamped to [0, 1], so alpha is in [0, 2], finite, and 0 for a light without power. A source
+// smaller than a map cell keeps its own spread as far as the map's mean directions resolve it
+// (|m| < 1 carries the spread of the source pixels inside the cell; float m floors alpha at
+// about 5e-4 rad); without mean directions a map cell counts as uniform (the integral of w dw),
+// so a lone hot cell has the cell's own size.
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -93,6 +106,9 @@ class CellWeighter {
   const glm::dvec3& mapPower() const { return mapPower_; }
   /// The last call's power per light, in double (Sum = the map's integral of L).
   std::span<const glm::dvec3> power() const { return power_; }
+  /// The last call's extent per light, radians (see the header note: the radius of the disc
+  /// whose power is spread as the cell's; 0 for a light without power; never NaN).
+  std::span<const float> extents() const { return extent_; }
   /// The last call's light index of every (sub-)cell, row-major on the (W s) x (H s) grid
   /// (formed on the first request after a call).
   std::span<const std::uint32_t> labels() const;
@@ -169,6 +185,7 @@ class CellWeighter {
   mutable bool labelsCurrent_ = false;
   std::vector<glm::dvec3> power_;
   std::vector<glm::dvec3> moment_;          // Sum Y * integral of w dw
+  std::vector<float> extent_;               // per light, radians (from power_ and moment_)
   std::size_t dots_ = 0;
   std::size_t candidates_ = 0;
 };

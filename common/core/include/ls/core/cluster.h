@@ -70,4 +70,16 @@ bool preferKdTree(std::size_t lights, std::size_t budget);
 /// an empty result. Directions that are zero or not finite are taken as +z; output never NaN.
 ClusterResult clusterLights(const LightSet& lights, const ClusterOptions& options);
 
+/// Per cluster of `clusters` (clusterLights of `lights`), the angular extent (radians) of the
+/// uniform disc equivalent to its members: with P_i the luminance of member i, alpha_i its
+/// extent (`extents`, one per light of `lights`; empty or a missing, negative or non-finite
+/// value: 0, a point light) and theta_ic the angle from its direction to the cluster's,
+///   alpha_c = sqrt(2 Sum_i P_i (alpha_i^2 / 2 + theta_ic^2) / Sum_i P_i),
+/// the disc of the members' power-weighted second moment about the cluster's direction (a
+/// disc of radius a has E[theta^2] = a^2 / 2): one member gives its own extent, two point
+/// lights of equal power 2 theta apart theta sqrt 2. A cluster without power weights its
+/// members equally. Never NaN; the renderer sizes a clustered shadow's penumbra with it.
+std::vector<float> mergedExtents(const LightSet& lights, std::span<const float> extents,
+                                 const ClusterResult& clusters);
+
 }  // namespace ls

@@ -89,6 +89,12 @@ struct LightLevel {
   /// False when this frame did not compute the level (FrameProcessor::setDemand): `lights` is
   /// then the last list computed, and is not to be published for this frame.
   bool computed = true;
+  /// Weighting::Cells: each light's angular extent, radians, one per light: the radius of the
+  /// uniform disc whose power is spread as that of the light's cell (CellWeighter::extents;
+  /// the size of its shadow's penumbra), filtered in time with the light (its square with the
+  /// level's taps, TemporalFilterOptions::perLightExtent), so it does not flicker. Empty for
+  /// Weighting::Equal (not known: the lights are samples, not cells).
+  std::vector<float> extent;
 };
 
 /// What one frame gives.
@@ -126,6 +132,8 @@ FrameProcessorOptions singleListOptions(FrameProcessorOptions options);
 /// That list from a frame processed with singleListOptions: levels[0] with Cells (lights when
 /// there is no level), else lights.
 const LightSet& singleList(const FrameLights& frame, Weighting weighting);
+/// That list's extents (LightLevel::extent of levels[0] with Cells; empty otherwise).
+std::span<const float> singleListExtent(const FrameLights& frame, Weighting weighting);
 
 class FrameProcessor {
  public:
@@ -171,6 +179,7 @@ class FrameProcessor {
   std::optional<ShProjector> sh_;           // likewise
   std::vector<TemporalFilter> levelFilters_;  // Cells: one per level
   std::vector<LightSet> levelRaw_;          // Cells: each level's unfiltered lights
+  std::vector<std::vector<float>> levelRawExtent_;  // Cells: and their extents
   std::vector<std::vector<glm::vec3>> generators_;  // Cells: each level's cell generators
   SampleResult sampled_;
   LightSampler cellSampler_;   // Cells: the levels' positions, from tempered_

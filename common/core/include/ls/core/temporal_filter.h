@@ -17,6 +17,11 @@
 //   rgb_i,c     = f_i,c * Pf_c / Sum_j f_j,c               (Pf_c / N if Sum_j f_j,c = 0)
 // so a light's share of the power is as steady as its direction (lights whose power follows
 // noise in the frame, e.g. cell-integrated ones, keep steady powers) and Sum rgb_out = Pf still.
+// With Options::perLightExtent (and perLightPower) each light also carries an angular extent
+// alpha (radians, the process overload with extents), filtered as its second moment with the
+// same taps or recursion, clamped like the power: extent_out_i = sqrt(max(0, Sum_k w_k
+// alpha_i[t-k]^2)), so a shadow's penumbra is as steady as its light (a missing, negative or
+// non-finite input extent counts as 0).
 // Storage is structure-of-arrays: one contiguous slot of 3N floats per tap (6N with per-light
 // power: x, y, z, r, g, b per light) in a ring buffer; nothing is allocated per frame once the
 // largest light count has been seen.
@@ -91,6 +96,8 @@ struct TemporalFilterOptions {
   /// Filter each light's rgb too (with the same taps or recursion as its direction), not only
   /// the total: a light's power then does not follow noise in its share (see the header note).
   bool perLightPower = false;
+  /// With perLightPower: filter a per-light extent beside it (see the header note).
+  bool perLightExtent = false;
 };
 
 /// What happened to the last frame (for tests and the server's log).
@@ -111,6 +118,11 @@ class TemporalFilter {
   /// has been seen). `power` is the frame's total power, normally in.totalRgb().
   void process(const LightSet& in, const glm::dvec3& power, std::uint64_t capture_time_ns,
                LightSet& out);
+  /// The same with each light's extent (radians, `extent` one per light or empty: 0) filtered
+  /// into `extentOut` (resized to the light count; storage reused) when Options::perLightExtent
+  /// is set; without it `extentOut` is cleared.
+  void process(const LightSet& in, std::span<const float> extent, const glm::dvec3& power,
+               std::uint64_t capture_time_ns, LightSet& out, std::vector<float>& extentOut);
   /// As above, returning a new LightSet.
   LightSet process(const LightSet& in, const glm::dvec3& power, std::uint64_t capture_time_ns);
 
@@ -143,18 +155,21 @@ class TemporalFilter {
 
  private:
   // History access: slot s holds w_ * capacity_ floats (x, y, z of each light, and with
-  // perLightPower its r, g, b, interleaved).
+  // perLightPower its r, g, b, with perLightExtent its extent squared, interleaved).
   float* slot(std::size_t s) { return hist_.data() + s * w_ * capacity_; }
   std::size_t slotBack(std::size_t k) const { return (head_ + length_ - k) % length_; }
 
   void handleTime(std::uint64_t t_ns);
   void ensureCapacity(std::size_t n);
-  void sanitizeInput(const LightSet& in, const glm::dvec3& power, const float* prev);
+  void sanitizeInput(const LightSet& in, std::span<const float> extent, const glm::dvec3& power,
+                     const float* prev);
   void pushFir(bool restart);
   void stepIir(const float* x, const glm::dvec3& p);
   void writeOutput(const LightSet& in, const float* filtered, const float* newest,
                    const glm::dvec3& pf, LightSet& out);
   void writePerLightPower(const float* filtered, const glm::dvec3& pf, LightSet& out);
+  void run(const LightSet& in, std::span<const float> extent, const glm::dvec3& power,
+           std::uint64_t capture_time_ns, LightSet& out, std::vector<float>* extentOut);
 
   TemporalFilterOptions options_;
   FilterKind kind_;
@@ -163,7 +178,7 @@ class TemporalFilter {
   std::vector<float> tapsF_;   // the same in float (for directions)
   std::size_t length_ = 1;     // history slots (FIR taps; 1 otherwise)
   double alpha_ = 0.0;         // IIR smoothing factor per stage
-  std::size_t w_ = 3;          // floats per light in the state: 3 (direction), 6 (and rgb)
+  std::size_t w_ = 3;          // floats per light: 3 (direction), 6 (and rgb), 7 (and extent^2)
 
   std::size_t capacity_ = 0;   // lights the buffers hold
   std::size_t count_ = 0;      // lights in the history (last frame's size)
