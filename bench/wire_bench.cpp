@@ -149,7 +149,8 @@ BENCHMARK(BM_LayerBandwidth)
 // lights; the time measured is encoding that level.
 struct LevelFrame {
   ls::FrameLights frame;
-  std::vector<wire::EncodedLayer> levels;
+  std::vector<wire::EncodedLayer> levels;     // as the server sends them (1.5: with extents)
+  std::vector<wire::EncodedLayer> noExtents;  // the same without light_extent (as 1.4)
   std::vector<float> errors;
   std::vector<wire::EncodedLayer> layers;
 };
@@ -169,10 +170,14 @@ const LevelFrame& levelFrame() {
     out.errors = wire::levelErrors(lists);
     wire::FrameMeta meta = benchMeta();
     meta.sh = out.frame.sh;
-    for (std::size_t k = 0; k < out.frame.levels.size(); ++k)
-      out.levels.push_back(wire::encodeLevel(out.frame.levels[k].lights, static_cast<int>(k), 1944,
-                                             out.errors[k], meta)
-                               .value());
+    for (std::size_t k = 0; k < out.frame.levels.size(); ++k) {
+      const LightLevel& l = out.frame.levels[k];
+      out.levels.push_back(
+          wire::encodeLevel(l.lights, static_cast<int>(k), 1944, out.errors[k], meta, l.extent)
+              .value());
+      out.noExtents.push_back(
+          wire::encodeLevel(l.lights, static_cast<int>(k), 1944, out.errors[k], meta).value());
+    }
     out.layers = wire::encodeFrame(out.frame.lights, meta).value();
     return out;
   }();
@@ -192,9 +197,14 @@ void BM_LevelBandwidth(benchmark::State& state) {
   meta.sh = lf.frame.sh;
   for (auto _ : state)
     benchmark::DoNotOptimize(wire::encodeLevel(lf.frame.levels[k].lights, static_cast<int>(k),
-                                               1944, lf.errors[k], meta));
-  state.counters["lights"] = static_cast<double>(lf.frame.levels[k].lights.size());
+                                               1944, lf.errors[k], meta, lf.frame.levels[k].extent));
+  const double lights = static_cast<double>(lf.frame.levels[k].lights.size());
+  const double bytesNoExtent =
+      static_cast<double>(lf.noExtents[k].bytes.size() + lf.noExtents[k].topic.size());
+  state.counters["lights"] = lights;
   state.counters["level_bytes"] = bytes;
+  state.counters["bytes_per_light"] = bytes / lights;
+  state.counters["bytes_per_light_no_extent"] = bytesNoExtent / lights;
   state.counters["layers_0_to_k_bytes"] = layerBytes;
   state.counters["KB_per_s"] = bytes * fps / 1000.0;
   state.counters["est_error"] = static_cast<double>(lf.errors[k]);

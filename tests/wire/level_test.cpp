@@ -654,5 +654,120 @@ TEST(WireLevels, MalformedStreamInfoLevelsAreRejected) {
   fails(i, "control characters");
 }
 
+// Schema 1.5: each cell level light's angular extent rides in the level message (one u8 per
+// light), decodes within the quantisation bound and reaches the frame the receiver delivers; a
+// 1.4 message (no field) reads as unknown extents; a light_extent of the wrong size is refused
+// under its own reason.
+TEST(WireLevels, ExtentsTravelWithTheLevelsWithinTheQuantisationBound) {
+  const PolarMap map = testmaps::sunSky(1.0, 0.4, 0.05, 5000.0);
+  FrameProcessor proc(cellOptions());
+  const FrameLights& frame = proc.process(map, 5);
+  MemorySink sink;
+  FakeClock clock;
+  StreamWriter w(sink, writerOptions(clock, false, true));
+  ASSERT_TRUE(w.writeFrame(frame).ok());
+  for (std::size_t k = 0; k < frame.levels.size(); ++k) {
+    const LightLevel& want = frame.levels[k];
+    ASSERT_EQ(want.extent.size(), want.lights.size());
+    FrameReceiverOptions o = cellsReceiver();
+    o.budget.layers = static_cast<int>(k) + 1;
+    FrameReceiver r(o);
+    feedAll(r, sink);
+    std::optional<ReceivedFrame> got = r.take();
+    ASSERT_TRUE(got) << r.stats().describeRejections();
+    ASSERT_EQ(got->extents.size(), want.lights.size());
+    for (std::size_t i = 0; i < want.extent.size(); ++i) {
+      const double a = std::min<double>(want.extent[i], kMaxExtent);
+      const double q = 255.0 * std::sqrt(a / kMaxExtent);  // the exact code
+      EXPECT_NEAR(got->extents[i], a, kMaxExtent * (q + 1.25) / (255.0 * 255.0)) << k << " " << i;
+    }
+  }
+  // Bytes per light of a level with and without its extents: one more byte each, plus the
+  // field's tag and length
+  for (std::size_t k = 0; k < frame.levels.size(); ++k) {
+    const LightLevel& l = frame.levels[k];
+    FrameMeta meta;
+    meta.streamId = "cam";
+    Result<EncodedLayer> with = encodeLevel(l.lights, static_cast<int>(k), kN, 0.0f, meta, l.extent);
+    Result<EncodedLayer> without = encodeLevel(l.lights, static_cast<int>(k), kN, 0.0f, meta);
+    ASSERT_TRUE(with.ok() && without.ok());
+    const std::size_t n = l.lights.size();
+    EXPECT_GE(with->bytes.size(), without->bytes.size() + n + 2);
+    EXPECT_LE(with->bytes.size(), without->bytes.size() + n + 4);
+    std::printf("level %zu (%zu lights): %zu -> %zu bytes, %.2f -> %.2f bytes per light\n", k, n,
+                without->bytes.size(), with->bytes.size(),
+                static_cast<double>(without->bytes.size()) / static_cast<double>(n),
+                static_cast<double>(with->bytes.size()) / static_cast<double>(n));
+    Result<DecodedLayer> d = decodeLayer(without->bytes);
+    ASSERT_TRUE(d.ok());
+    EXPECT_TRUE(d->extents.empty());
+  }
+  // Extents of another count than the lights: the encoder refuses them
+  FrameMeta meta;
+  meta.streamId = "cam";
+  const std::vector<float> short1(frame.levels[1].lights.size() - 1, 0.1f);
+  EXPECT_FALSE(encodeLevel(frame.levels[1].lights, 1, kN, 0.0f, meta, short1).ok());
+
+  const std::string good = sink.messages[2].payload;  // level 1 (24 lights)
+  ASSERT_EQ(sink.messages[2].topic, topicForLevel("cam", 1));
+  pb::LightFrame base;
+  ASSERT_TRUE(base.ParseFromString(good));
+  ASSERT_EQ(base.schema_minor(), 5u);
+  ASSERT_EQ(base.light_extent().size(), 24u);
+  // A 1.4 level: no light_extent; it reads as before, with unknown extents
+  {
+    pb::LightFrame old = base;
+    old.set_schema_minor(4);
+    old.clear_light_extent();
+    FrameReceiverOptions o = cellsReceiver();
+    o.budget.layers = 2;
+    FrameReceiver r(o);
+    r.feed(sink.messages[0].topic, bytesOf(sink.messages[0].payload), 0);  // StreamInfo
+    r.feed(topicForLevel("cam", 1), bytesOf(old.SerializeAsString()), 0);
+    std::optional<ReceivedFrame> got = r.take();
+    ASSERT_TRUE(got) << r.stats().describeRejections();
+    EXPECT_EQ(got->lights.size(), 24u);
+    EXPECT_TRUE(got->extents.empty());
+  }
+  // Sizes other than 0 and the light count, and any light_extent in a layer: refused
+  const auto sized = [&](std::size_t bytes) {
+    pb::LightFrame m = base;
+    m.set_light_extent(std::string(bytes, '\x10'));
+    return m.SerializeAsString();
+  };
+  FrameReceiverOptions o = cellsReceiver();
+  o.budget.layers = 2;
+  FrameReceiver r(o);
+  r.feed(sink.messages[0].topic, bytesOf(sink.messages[0].payload), 0);
+  for (const std::size_t bytes : {std::size_t{1}, std::size_t{23}, std::size_t{25}, std::size_t{648}}) {
+    const std::string msg = sized(bytes);
+    Result<DecodedLayer> d = decodeLayer(msg);
+    ASSERT_FALSE(d.ok()) << bytes;
+    EXPECT_NE(d.error().find(kExtentSizeError), std::string::npos) << d.error();
+    r.feed(topicForLevel("cam", 1), bytesOf(msg), 0);
+  }
+  MemorySink layers;
+  StreamWriter lw(layers, writerOptions(clock, true, false));
+  ASSERT_TRUE(lw.writeFrame(frame.lights, 0).ok());
+  pb::LightFrame layer0;
+  ASSERT_TRUE(layer0.ParseFromString(layers.messages[1].payload));
+  ASSERT_EQ(layer0.list(), pb::LIGHT_LIST_LAYER);
+  EXPECT_TRUE(layer0.light_extent().empty());  // layers never carry extents
+  layer0.set_light_extent(std::string(layer0.layer_light_count(), '\x01'));
+  Result<DecodedLayer> asLayer = decodeLayer(layer0.SerializeAsString());
+  ASSERT_FALSE(asLayer.ok());
+  EXPECT_NE(asLayer.error().find(kExtentSizeError), std::string::npos) << asLayer.error();
+  EXPECT_EQ(r.stats().rejected[static_cast<std::size_t>(RejectReason::kExtentSize)], 4u);
+  EXPECT_EQ(r.stats().rejectedTotal(), 4u);
+  EXPECT_NE(r.stats().describeRejections().find(rejectReasonName(RejectReason::kExtentSize)),
+            std::string::npos);
+  EXPECT_FALSE(r.take());
+  // The good level still comes through
+  r.feed(topicForLevel("cam", 1), bytesOf(good), 0);
+  std::optional<ReceivedFrame> got = r.take();
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got->extents.size(), 24u);
+}
+
 }  // namespace
 }  // namespace ls::wire

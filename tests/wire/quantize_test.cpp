@@ -190,5 +190,32 @@ TEST(LogLuminance, RelativeErrorAndRange) {
   EXPECT_EQ(logLumEncode(2.0, 1.0), 0);              // above the max clamps to it
 }
 
+// Level light extents (1.5): alpha = (pi / 2) (q / 255)^2, q rounded in the square-root domain.
+TEST(Quantize, ExtentCodesRoundTripWithinTheirBound) {
+  EXPECT_EQ(extentEncode(0.0f), 0u);
+  EXPECT_EQ(extentEncode(-1.0f), 0u);
+  EXPECT_EQ(extentEncode(std::nanf("")), 0u);
+  EXPECT_EQ(extentEncode(10.0f), 255u);
+  EXPECT_EQ(extentEncode(INFINITY), 255u);
+  EXPECT_EQ(extentDecode(0), 0.0f);
+  EXPECT_NEAR(extentDecode(255), kMaxExtent, 1e-7);
+  double worstRel = 0.0;
+  for (int q = 0; q < 256; ++q) {
+    // Every code reads back as itself, and codes increase with alpha
+    EXPECT_EQ(extentEncode(extentDecode(static_cast<std::uint8_t>(q))), q);
+    if (q > 0) {
+      EXPECT_GT(extentDecode(static_cast<std::uint8_t>(q)),
+                extentDecode(static_cast<std::uint8_t>(q - 1)));
+    }
+  }
+  for (double a = 1e-6; a < kMaxExtent; a *= 1.01) {
+    const std::uint8_t q = extentEncode(static_cast<float>(a));
+    const double back = extentDecode(q);
+    EXPECT_LE(std::abs(back - a), kMaxExtent * (q + 0.75) / (255.0 * 255.0) + 1e-7) << a;
+    if (q >= 50) worstRel = std::max(worstRel, std::abs(back - a) / a);
+  }
+  EXPECT_LT(worstRel, 0.02);  // about 1 / q
+}
+
 }  // namespace
 }  // namespace ls::wire

@@ -171,7 +171,8 @@ TEST(StreamWriterAllocations, ReusedEncoderWritesTheBytesOfAFreshOne) {
       const std::vector<float> errors = levelErrors(lists);
       for (std::size_t k = 0; k < f.levels.size(); ++k) {
         const Result<EncodedLayer> l =
-            encodeLevel(f.levels[k].lights, static_cast<int>(k), n, errors[k], meta);
+            encodeLevel(f.levels[k].lights, static_cast<int>(k), n, errors[k], meta,
+                        f.levels[k].extent);
         ASSERT_TRUE(l.ok());
         expected.push_back({l.value().topic, l.value().bytes});
       }

@@ -425,8 +425,12 @@ Status FrameEncoder::encodeFrame(const LightSet& lights, const FrameMeta& meta,
 }
 
 Status FrameEncoder::encodeLevel(const LightSet& lights, int level, std::size_t streamLightCount,
-                                 float error, const FrameMeta& meta, EncodedLayer& out) {
+                                 float error, const FrameMeta& meta, EncodedLayer& out,
+                                 std::span<const float> extents) {
   Impl& w = *impl_;
+  if (!extents.empty() && extents.size() != lights.size())
+    return Error{"encodeLevel: " + std::to_string(extents.size()) + " extents for " +
+                 std::to_string(lights.size()) + " lights"};
   if (streamLightCount > kMaxLightCount)
     return Error{"encodeLevel: stream of " + std::to_string(streamLightCount) +
                  " lights (at most " + std::to_string(kMaxLightCount) + ")"};
@@ -453,6 +457,12 @@ Status FrameEncoder::encodeLevel(const LightSet& lights, int level, std::size_t 
   msg.set_filter_delay_ms(meta.filterDelayMs);
   msg.add_layer_error(std::isfinite(error) && error >= 0.0f ? error : 0.0f);
   setSh(msg, meta.sh);
+  if (!extents.empty()) {
+    std::string& e = *msg.mutable_light_extent();
+    e.resize(extents.size());
+    for (std::size_t i = 0; i < extents.size(); ++i)
+      e[i] = static_cast<char>(extentEncode(extents[i]));
+  }
   out.layer = level;
   out.level = true;
   out.topic = w.levelTopic(meta.streamId, level);
@@ -509,10 +519,11 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
 }
 
 Result<EncodedLayer> encodeLevel(const LightSet& lights, int level, std::size_t streamLightCount,
-                                 float error, const FrameMeta& meta) {
+                                 float error, const FrameMeta& meta,
+                                 std::span<const float> extents) {
   FrameEncoder encoder;
   EncodedLayer out;
-  if (Status s = encoder.encodeLevel(lights, level, streamLightCount, error, meta, out); !s)
+  if (Status s = encoder.encodeLevel(lights, level, streamLightCount, error, meta, out, extents); !s)
     return Error{s.error()};
   return out;
 }
@@ -574,6 +585,11 @@ Result<DecodedLayer> decodeLayer(std::span<const std::uint8_t> bytes) {
   if (msg.lights().size() != count * bpl)
     return fail("lights field of " + std::to_string(msg.lights().size()) + " bytes, expected " +
                 std::to_string(count * bpl) + " for " + std::to_string(count) + " lights");
+  // 1.5: a level's extents, one byte per light, or none
+  const std::size_t extentBytes = msg.light_extent().size();
+  if (extentBytes != 0 && (!isLevel || extentBytes != count))
+    return fail(std::string(kExtentSizeError) + std::to_string(extentBytes) + " bytes, expected " +
+                (isLevel ? "0 or " + std::to_string(count) : std::string("0 in a layer")));
 
   // Frame values
   if (!std::isfinite(msg.fps()) || msg.fps() < 0.0f) return fail("fps not finite and >= 0");
@@ -661,6 +677,11 @@ Result<DecodedLayer> decodeLayer(std::span<const std::uint8_t> bytes) {
     if (!std::isfinite(c.x) || !std::isfinite(c.y) || !std::isfinite(c.z))
       return fail("light " + std::to_string(first + i) + ": colour not finite");
     out.lights.push(octDecode(oc), c);
+  }
+  if (extentBytes != 0) {
+    const auto* e = reinterpret_cast<const std::uint8_t*>(msg.light_extent().data());
+    out.extents.resize(extentBytes);
+    for (std::size_t i = 0; i < extentBytes; ++i) out.extents[i] = extentDecode(e[i]);
   }
   return out;
 }

@@ -37,8 +37,9 @@ std::string describeInfo(const StreamInfoData& i) {
 }
 
 RejectReason decodeFailure(const std::string& error) {
-  return error.find("major version") != std::string::npos ? RejectReason::kOtherMajor
-                                                          : RejectReason::kMalformed;
+  if (error.find("major version") != std::string::npos) return RejectReason::kOtherMajor;
+  if (error.find(kExtentSizeError) != std::string::npos) return RejectReason::kExtentSize;
+  return RejectReason::kMalformed;
 }
 
 }  // namespace
@@ -61,6 +62,7 @@ const char* rejectReasonName(RejectReason r) {
     case RejectReason::kSequenceJump: return "sequence out of range";
     case RejectReason::kPowerMismatch: return "lights exceed total_rgb";
     case RejectReason::kNotFinite: return "not finite after rescaling";
+    case RejectReason::kExtentSize: return "light_extent size differs from the light count";
     case RejectReason::kCount: break;
   }
   return "?";
@@ -105,11 +107,12 @@ double FrameReceiver::estimateBytesPerSecond(const StreamInfoData& info, int lay
 }
 
 double FrameReceiver::estimateLevelBytesPerSecond(const StreamInfoData& info, int level) {
-  // One message: the level's packed lights (8 bytes each when cell-weighted, 6 when equal)
-  // plus a header, SH and topic of ~200 bytes.
+  // One message: the level's packed lights (8 bytes each and its extent byte when
+  // cell-weighted, 6 when equal) plus a header, SH and topic of ~200 bytes.
   if (level < 0 || static_cast<std::size_t>(level) >= info.levels.size()) return 0.0;
-  const double bpl = static_cast<double>(info.levelWeighting == "equal" ? kBytesPerLightEqual
-                                                                        : kBytesPerLightUnequal);
+  const double bpl = static_cast<double>(info.levelWeighting == "equal"
+                                             ? kBytesPerLightEqual
+                                             : kBytesPerLightUnequal + kBytesPerLightExtent);
   const double lights = static_cast<double>(info.levels[static_cast<std::size_t>(level)]);
   return (lights * bpl + 200.0) * static_cast<double>(info.fps);
 }
@@ -261,6 +264,7 @@ void FrameReceiver::onLevel(int topicLevel, std::span<const std::uint8_t> payloa
   out.estimatedError = level->layerError.empty() ? 0.0f : level->layerError.front();
   out.segment = segment_;
   out.lights = std::move(level->lights);
+  out.extents = std::move(level->extents);
   pending_ = std::move(out);
 }
 

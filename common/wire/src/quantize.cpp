@@ -201,4 +201,16 @@ std::optional<std::array<glm::dvec3, 9>> shDecode(const ShHalves& halves) {
   return out;
 }
 
+std::uint8_t extentEncode(float alpha) {
+  if (!(alpha > 0.0f)) return 0;
+  const double q = std::round(255.0 * std::sqrt(std::min(static_cast<double>(alpha), kMaxExtent) /
+                                                kMaxExtent));
+  return static_cast<std::uint8_t>(std::clamp(q, 0.0, 255.0));
+}
+
+float extentDecode(std::uint8_t q) {
+  const double t = q / 255.0;
+  return static_cast<float>(kMaxExtent * t * t);
+}
+
 }  // namespace ls::wire

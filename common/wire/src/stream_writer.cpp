@@ -188,9 +188,14 @@ Status StreamWriter::write(const LightSet& lights, const std::vector<LightLevel>
     // Levels carry their own power: the Equal / Unequal choice is made per level
     if (levelMessages_.size() < levels->size()) levelMessages_.resize(levels->size());
     for (std::size_t k = 0; k < levels->size(); ++k) {
-      if (!(*levels)[k].computed) continue;
-      if (Status s = encoder_.encodeLevel((*levels)[k].lights, static_cast<int>(k), n, errors[k],
-                                          meta, levelMessages_[k]);
+      const LightLevel& level = (*levels)[k];
+      if (!level.computed) continue;
+      // The level's extents (cell levels) travel with it; equal levels have none
+      const std::span<const float> extents =
+          level.extent.size() == level.lights.size() ? std::span<const float>(level.extent)
+                                                     : std::span<const float>();
+      if (Status s = encoder_.encodeLevel(level.lights, static_cast<int>(k), n, errors[k], meta,
+                                          levelMessages_[k], extents);
           !s)
         return Error{"frame " + std::to_string(meta.sequence) + ": " + s.error()};
     }

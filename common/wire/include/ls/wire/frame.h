@@ -35,8 +35,9 @@ inline constexpr std::uint32_t kSchemaMajor = 1;
 /// StreamInfo level_counts, level_error, level_weighting) and the SH ambient (sh_half, sh_scale).
 /// 1.3: Stats single_channel_frames. 1.4: Stats capture_to_publish_p50_us / _p99_us (latency
 /// from capture), levels_computed, layers_computed, demand_reported (work only for what is
-/// taken).
-inline constexpr std::uint32_t kSchemaMinor = 4;
+/// taken). 1.5: LightFrame light_extent (each level light's angular extent, one u8: quantize.h
+/// extentEncode).
+inline constexpr std::uint32_t kSchemaMinor = 5;
 
 /// Limits a decoder enforces on untrusted messages.
 inline constexpr std::size_t kMaxLightCount = 1u << 20;      ///< N per frame
@@ -49,6 +50,8 @@ inline constexpr std::size_t kErrorNormalCount = 64;         ///< normals of lay
 /// Bytes per light of each encoding.
 inline constexpr std::size_t kBytesPerLightEqual = 6;
 inline constexpr std::size_t kBytesPerLightUnequal = 8;
+/// 1.5: a level light's extent (light_extent), besides its encoding's bytes.
+inline constexpr std::size_t kBytesPerLightExtent = 1;
 
 enum class LightEncoding {
   Auto,     ///< Equal when every light's luminance is within kEqualLuminanceTolerance of the mean
@@ -107,10 +110,13 @@ Result<std::vector<EncodedLayer>> encodeFrame(const LightSet& lights, const Fram
 /// Encodes the complete list of light level `level` of a stream of `streamLightCount` lights as
 /// one message on topicForLevel(streamId, level). `lights.size()` must be
 /// layerBoundaries(streamLightCount)[level]; `error` is this level's estimated error (levelErrors).
-/// The message is self-contained: lights, totals, fps, filter, SH. Errors as encodeFrame, and
-/// for a level index or light count that does not fit the stream.
+/// The message is self-contained: lights, totals, fps, filter, SH, and (1.5) each light's
+/// angular extent when `extents` holds one per light (radians, LightLevel::extent; empty: not
+/// sent, the level's extents are unknown). Errors as encodeFrame, for a level index or light
+/// count that does not fit the stream, and for extents of another size than the lights.
 Result<EncodedLayer> encodeLevel(const LightSet& lights, int level, std::size_t streamLightCount,
-                                 float error, const FrameMeta& meta);
+                                 float error, const FrameMeta& meta,
+                                 std::span<const float> extents = {});
 
 /// Estimated diffuse error of each list against the last one (the most accurate): relative RMSE
 /// of luminance irradiance over referenceNormals(kErrorNormalCount), as layerErrors. The last
@@ -136,12 +142,20 @@ struct DecodedLayer {
   bool isLevel = false;          ///< a level message (schema 1.2)
   std::size_t streamLightCount = 0;  ///< levels: N of the stream (0 for layers)
   LightSet lights;               ///< lights [firstLight, firstLight + lights.size())
+  /// 1.5, levels: each light's angular extent (radians, quantize.h extentDecode), one per
+  /// light; empty when the message has none (layers, equal levels, 1.4 and older).
+  std::vector<float> extents;
 };
+
+/// The start of decodeLayer's error for a light_extent of the wrong size (FrameReceiver counts
+/// it as RejectReason::kExtentSize).
+inline constexpr std::string_view kExtentSizeError = "light_extent of ";
 
 /// Decodes one untrusted LightFrame message. Every size, count, index, code and value is
 /// checked: malformed protobuf, a different major version, a missing field, counts that do not
 /// match layerBoundaries(N), a lights field of the wrong size, non-finite or out-of-range values,
-/// invalid direction codes, SH halves that are not finite give an Error with one line saying
+/// invalid direction codes, SH halves that are not finite, a light_extent that is neither
+/// empty nor one byte per light of a level (any in a layer) give an Error with one line saying
 /// what; never NaN in the output. Schema 1.1 messages (no list, no SH) decode as layers.
 Result<DecodedLayer> decodeLayer(std::span<const std::uint8_t> bytes);
 Result<DecodedLayer> decodeLayer(std::string_view bytes);
@@ -243,7 +257,7 @@ class FrameEncoder {
   Status encodeFrame(const LightSet& lights, const FrameMeta& meta, std::vector<EncodedLayer>& out);
   /// encodeLevel into `out`, its strings reused.
   Status encodeLevel(const LightSet& lights, int level, std::size_t streamLightCount, float error,
-                     const FrameMeta& meta, EncodedLayer& out);
+                     const FrameMeta& meta, EncodedLayer& out, std::span<const float> extents = {});
   /// encodeHeartbeat / encodeStreamInfo into a buffer of the encoder (valid until the next call
   /// of the same function).
   const std::string& encodeHeartbeat(std::string_view streamId, std::uint64_t sequence,

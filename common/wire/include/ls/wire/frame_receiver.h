@@ -82,6 +82,10 @@ struct ReceivedFrame {
   float estimatedError = 0.0f;   ///< the server's estimate for this prefix / level (diffuse)
   std::uint64_t segment = 0;     ///< which segment of the stream (0 = the first StreamInfo)
   LightSet lights;               ///< the first n lights, rescaled by N / n; or the level's list
+  /// 1.5, a level: each light's angular extent, radians (the radius of the disc its cell's
+  /// power is spread over: the size of its shadow's penumbra), one per light; empty when not
+  /// known (layers, equal levels, a 1.4 server).
+  std::vector<float> extents;
   /// meta.sh: the frame's SH L2 ambient (from layer 0 or the level; nullopt from a 1.1 stream).
   const std::optional<ShCoefficients>& sh() const { return meta.sh; }
 };
@@ -101,6 +105,7 @@ enum class RejectReason : int {
                       ///< time at the stream's rate allows): a lone absurd number is ignored
   kPowerMismatch,     ///< decoded lights whose luminance exceeds the frame's total_rgb
   kNotFinite,         ///< rescaling (N / n) would overflow: the frame is refused
+  kExtentSize,        ///< a light_extent that is neither empty nor one byte per level light (1.5)
   kCount
 };
 const char* rejectReasonName(RejectReason r);

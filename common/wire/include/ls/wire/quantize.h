@@ -81,4 +81,12 @@ ShHalves shEncode(const std::array<glm::dvec3, 9>& sh);
 /// [2^-149, kMaxShScale].
 std::optional<std::array<glm::dvec3, 9>> shDecode(const ShHalves& halves);
 
+/// A level light's angular extent on the wire (LightFrame light_extent, 1.5): one u8 q,
+/// alpha = (pi / 2) (q / 255)^2 radians; q = round(255 sqrt(alpha / (pi / 2))) clamped to
+/// [0, 255] (NaN and alpha <= 0: 0, a point light); below pi / 2 the error |alpha' - alpha| is
+/// at most (pi / 2) (q + 0.75) / 255^2, about alpha / q.
+inline constexpr double kMaxExtent = 1.5707963267948966;  ///< pi / 2, q = 255
+std::uint8_t extentEncode(float alpha);
+float extentDecode(std::uint8_t q);
+
 }  // namespace ls::wire
