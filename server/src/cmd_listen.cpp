@@ -181,7 +181,9 @@ void runListen(ListenOptions& o) {
     }
     if (json) {
       const ShCoefficients* sh = frame->sh() ? &*frame->sh() : nullptr;
-      if (Status st = json->append({frame->meta.sequence, std::move(frame->lights)}, sh); !st) {
+      if (Status st = json->append(
+              {frame->meta.sequence, std::move(frame->lights), std::move(frame->extents)}, sh);
+          !st) {
         // The receiver refuses non-finite frames; anything else the writer refuses is
         // counted and left out, so the file stays valid.
         if (jsonRefused++ == 0) spdlog::warn("{}: not written to --json: {}", o.connect, st.error());

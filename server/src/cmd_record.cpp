@@ -524,7 +524,7 @@ void runExport(ExportOptions& o) {
   const record::McapReadResult res = reader->read([&](const record::McapMessageView& m) {
     receiver.feed(m.channel->topic, m.data, m.logTimeNs);
     while (std::optional<wire::ReceivedFrame> f = receiver.take()) {
-      frames.push_back({f->meta.sequence, std::move(f->lights)});
+      frames.push_back({f->meta.sequence, std::move(f->lights), std::move(f->extents)});
     }
     return true;
   });

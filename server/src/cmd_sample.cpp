@@ -178,7 +178,8 @@ void sampleOne(const PolarMap& map, const std::string& name, bool wasPolar,
   const double ms = 1e3 * (nowSeconds() - t0);
   const LightSet& lights = singleList(result, po.weighting);
 
-  Result<std::string> json = lightsToJson(lights, nullptr, &result.sh);
+  Result<std::string> json =
+      lightsToJson(lights, nullptr, &result.sh, singleListExtent(result, po.weighting));
   if (!json) throw UserError(json.error());
   writeText(o.jsonPath, json.value());
 
@@ -224,7 +225,7 @@ void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
   std::vector<ShCoefficients> sh;  // per input frame (entry k is aligned with input k)
   std::deque<PolarMap> pendingMaps;  // maps whose aligned output is not out yet (for previews)
   const bool perFramePreview = o.previewPath.find('%') != std::string::npos;
-  auto emit = [&](const LightSet& lights) {
+  auto emit = [&](const LightSet& lights, std::span<const float> extent) {
     const std::size_t k = frames.size();
     if (!o.previewPath.empty() && !pendingMaps.empty()) {
       if (perFramePreview || k == 0) {
@@ -234,7 +235,7 @@ void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
       }
       pendingMaps.pop_front();
     }
-    frames.push_back({k, lights});
+    frames.push_back({k, lights, std::vector<float>(extent.begin(), extent.end())});
   };
 
   SingleChannelMonitor channels;
@@ -252,7 +253,7 @@ void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
     sampleMs += 1e3 * (nowSeconds() - t0);
     sh.push_back(out.sh);
     if (!o.previewPath.empty()) pendingMaps.push_back(std::move(input->map));
-    if (t >= delay) emit(singleList(out, po.weighting));
+    if (t >= delay) emit(singleList(out, po.weighting), singleListExtent(out, po.weighting));
     if ((t + 1) % 100 == 0) spdlog::info("{} frames", t + 1);
     ++t;
     input = (o.maxFrames != 0 && t >= o.maxFrames) ? std::nullopt : nextFrame();
@@ -263,7 +264,7 @@ void sampleSequence(const FrameProvider& nextFrame, InputFrame first,
   for (; frames.size() < inputFrames; ++t) {
     lastTimeNs += static_cast<std::uint64_t>(std::llround(periodNs));
     const FrameLights& out = processor.hold(lastTimeNs);
-    if (t >= delay) emit(singleList(out, po.weighting));
+    if (t >= delay) emit(singleList(out, po.weighting), singleListExtent(out, po.weighting));
   }
 
   JsonMeta meta;

@@ -342,5 +342,74 @@ TEST(LightJson, StreamingWriterWritesTheSameShAsTheWholeDocument) {
   std::filesystem::remove(path);
 }
 
+// Extents (cell lights' angular radii) ride as an optional per-light "extent".
+TEST(LightJson, ExtentsBesideEachLightRoundTripAndAreOptional) {
+  const LightSet set = awkwardLights(9, 6);
+  std::vector<float> extents = {0.0f, 1e-6f, 0.01f, 0.123456789f, 1.5f, 3.0f, 0.2f, 0.3f, 0.0f, 2.0f};
+  ASSERT_EQ(extents.size(), set.size());
+  const Result<std::string> text = lightsToJson(set, nullptr, nullptr, extents);
+  ASSERT_TRUE(text.ok()) << text.error();
+  const nlohmann::json j = nlohmann::json::parse(text.value());
+  EXPECT_EQ(j["lights"][3]["extent"].get<float>(), 0.123456789f);
+  const Result<LightDocument> doc = parseLightDocument(text.value());
+  ASSERT_TRUE(doc.ok()) << doc.error();
+  expectSameSet(set, doc->lights);
+  EXPECT_EQ(doc->extent, extents);  // bit-exact, as every number
+  // Without extents nothing is written and nothing read; a reader of lights alone ignores them
+  const Result<std::string> plain = lightsToJson(set);
+  ASSERT_TRUE(plain.ok());
+  EXPECT_EQ(plain->find("extent"), std::string::npos);
+  EXPECT_TRUE(parseLightDocument(plain.value())->extent.empty());
+  ASSERT_TRUE(parseLightsJson(text.value()).ok());
+  // Some lights without one: those are points
+  const Result<LightDocument> partial = parseLightDocument(
+      R"({"lights": [{"direction": [0, 0, 1], "rgb": [1, 1, 1], "extent": 0.25},
+                     {"direction": [1, 0, 0], "rgb": [1, 1, 1]}]})");
+  ASSERT_TRUE(partial.ok()) << partial.error();
+  EXPECT_EQ(partial->extent, (std::vector<float>{0.25f, 0.0f}));
+  // Bad extents are refused by writer and reader alike, naming the light
+  for (const float bad : {-0.1f, kNaN, kInf, 3.5f}) {
+    std::vector<float> e = extents;
+    e[2] = bad;
+    const Result<std::string> refused = lightsToJson(set, nullptr, nullptr, e);
+    ASSERT_FALSE(refused.ok()) << bad;
+    EXPECT_NE(refused.error().find("lights[2].extent"), std::string::npos) << refused.error();
+  }
+  EXPECT_FALSE(lightsToJson(set, nullptr, nullptr, std::span(extents).first(3)).ok());
+  for (const char* bad : {R"("x")", "-1", "4"}) {
+    const std::string doc2 = std::string(R"({"lights": [{"direction": [0, 0, 1], "rgb": [1, 1, 1], "extent": )") +
+                             bad + "}]}";
+    const Result<LightDocument> r = parseLightDocument(doc2);
+    ASSERT_FALSE(r.ok()) << bad;
+    EXPECT_NE(r.error().find("lights[0].extent"), std::string::npos) << r.error();
+  }
+  // Sequences: per frame, through the whole-document and the streaming writer alike
+  std::vector<LightFrame> frames(2);
+  frames[0].index = 4;
+  frames[0].lights = set;
+  frames[0].extent = extents;
+  frames[1].index = 5;
+  frames[1].lights = set;  // no extents
+  const Result<std::string> seq = sequenceToJson(frames);
+  ASSERT_TRUE(seq.ok()) << seq.error();
+  const Result<std::vector<LightFrame>> back = parseSequenceJson(seq.value());
+  ASSERT_TRUE(back.ok()) << back.error();
+  EXPECT_EQ(back.value()[0].extent, extents);
+  EXPECT_TRUE(back.value()[1].extent.empty());
+  const std::filesystem::path path =
+      std::filesystem::path(::testing::TempDir()) / "light_json_extents.json";
+  {
+    Result<std::unique_ptr<SequenceJsonWriter>> w = SequenceJsonWriter::open(path);
+    ASSERT_TRUE(w.ok()) << w.error();
+    for (const LightFrame& f : frames) ASSERT_TRUE(w.value()->append(f).ok());
+    ASSERT_TRUE(w.value()->close().ok());
+  }
+  const Result<std::vector<LightFrame>> streamed = readSequenceJson(path);
+  ASSERT_TRUE(streamed.ok()) << streamed.error();
+  EXPECT_EQ(streamed.value()[0].extent, extents);
+  EXPECT_TRUE(streamed.value()[1].extent.empty());
+  std::filesystem::remove(path);
+}
+
 }  // namespace
 }  // namespace ls

@@ -60,12 +60,25 @@ std::string checkLight(const glm::vec3& d, const glm::vec3& c) {
   return {};
 }
 
-/// Appends the light array, indenting each light by `indent` spaces.
+/// The rule for a light's optional extent: a finite angle in [0, pi] radians.
+std::string checkExtent(float e) {
+  if (!std::isfinite(e)) return "extent: not finite";
+  if (e < 0.0f) return "extent: negative";
+  if (e > kMaxLightExtent) return "extent: above pi";
+  return {};
+}
+
+/// Appends the light array, indenting each light by `indent` spaces; with `extents` (one per
+/// light) each light also gets its "extent".
 Status appendLights(std::string& out, const LightSet& set, const std::string& where,
-                    int indent) {
+                    int indent, std::span<const float> extents = {}) {
   if (set.direction.size() != set.rgb.size()) {
     return Error{where + ": " + std::to_string(set.direction.size()) + " directions but " +
                  std::to_string(set.rgb.size()) + " rgb values"};
+  }
+  if (!extents.empty() && extents.size() != set.size()) {
+    return Error{where + ": " + std::to_string(extents.size()) + " extents for " +
+                 std::to_string(set.size()) + " lights"};
   }
   if (set.empty()) {
     out += "[]";
@@ -81,6 +94,12 @@ Status appendLights(std::string& out, const LightSet& set, const std::string& wh
     appendVec3(out, set.direction[i]);
     out += ", \"rgb\": ";
     appendVec3(out, set.rgb[i]);
+    if (!extents.empty()) {
+      const std::string bad = checkExtent(extents[i]);
+      if (!bad.empty()) return Error{where + "[" + std::to_string(i) + "]." + bad};
+      out += ", \"extent\": ";
+      appendFloat(out, extents[i]);
+    }
     out += i + 1 < set.size() ? "},\n" : "}\n";
   }
   out += pad.substr(2);
@@ -184,10 +203,13 @@ Result<glm::vec3> readVec3(const FloatJson& j, const std::string& where) {
   return v;
 }
 
-Result<LightSet> readLights(const FloatJson& j, const std::string& where) {
+Result<LightSet> readLights(const FloatJson& j, const std::string& where,
+                            std::vector<float>* extents = nullptr) {
   if (!j.is_array()) return Error{where + ": expected an array of lights"};
   LightSet set;
   set.reserve(j.size());
+  if (extents) extents->clear();
+  bool anyExtent = false;
   for (std::size_t i = 0; i < j.size(); ++i) {
     const std::string at = where + "[" + std::to_string(i) + "]";
     const FloatJson& light = j[i];
@@ -203,7 +225,18 @@ Result<LightSet> readLights(const FloatJson& j, const std::string& where) {
     const std::string problem = checkLight(dir.value(), rgb.value());
     if (!problem.empty()) return Error{at + "." + problem};
     set.push(dir.value(), rgb.value());
+    // Optional "extent": checked whenever present; a light without one is a point (0)
+    float extent = 0.0f;
+    if (const auto e = light.find("extent"); e != light.end()) {
+      if (!e->is_number()) return Error{at + ".extent: not a number"};
+      extent = e->get<float>();
+      const std::string bad = checkExtent(extent);
+      if (!bad.empty()) return Error{at + "." + bad};
+      anyExtent = true;
+    }
+    if (extents) extents->push_back(extent);
   }
+  if (extents && !anyExtent) extents->clear();  // none given: unknown, not all points
   return set;
 }
 
@@ -223,7 +256,7 @@ Result<std::optional<ShCoefficients>> readSh(const FloatJson& parent, const std:
 }  // namespace
 
 Result<std::string> lightsToJson(const LightSet& lights, const JsonMeta* meta,
-                                 const ShCoefficients* sh) {
+                                 const ShCoefficients* sh, std::span<const float> extents) {
   std::string out = "{\n";
   if (meta != nullptr && !meta->empty()) {
     if (Status s = appendMeta(out, *meta); !s) return Error{s.error()};
@@ -234,7 +267,7 @@ Result<std::string> lightsToJson(const LightSet& lights, const JsonMeta* meta,
     out += ",\n";
   }
   out += "  \"lights\": ";
-  if (Status s = appendLights(out, lights, "lights", 4); !s) return Error{s.error()};
+  if (Status s = appendLights(out, lights, "lights", 4, extents); !s) return Error{s.error()};
   out += "\n}\n";
   return out;
 }
@@ -260,7 +293,8 @@ Result<std::string> sequenceToJson(std::span<const LightFrame> frames, const Jso
     }
     out += "\"lights\": ";
     const std::string where = "frames[" + std::to_string(f) + "].lights";
-    if (Status s = appendLights(out, frames[f].lights, where, 6); !s) return Error{s.error()};
+    if (Status s = appendLights(out, frames[f].lights, where, 6, frames[f].extent); !s)
+      return Error{s.error()};
     out += '}';
   }
   out += frames.empty() ? "]\n}\n" : "\n  ]\n}\n";
@@ -282,11 +316,12 @@ Result<LightDocument> parseLightDocument(std::string_view json) {
   if (!doc->is_object()) return Error{"expected a JSON object with \"lights\""};
   const auto lights = doc->find("lights");
   if (lights == doc->end()) return Error{"missing \"lights\""};
-  Result<LightSet> set = readLights(*lights, "lights");
+  std::vector<float> extent;
+  Result<LightSet> set = readLights(*lights, "lights", &extent);
   if (!set) return Error{set.error()};
   Result<std::optional<ShCoefficients>> sh = readSh(doc.value(), "");
   if (!sh) return Error{sh.error()};
-  return LightDocument{std::move(set.value()), sh.value()};
+  return LightDocument{std::move(set.value()), sh.value(), std::move(extent)};
 }
 
 Result<std::vector<LightFrame>> parseSequenceJson(std::string_view json) {
@@ -311,9 +346,10 @@ Result<std::vector<LightFrame>> parseSequenceJson(std::string_view json) {
     }
     const auto lights = frame.find("lights");
     if (lights == frame.end()) return Error{at + ": missing \"lights\""};
-    Result<LightSet> set = readLights(*lights, at + ".lights");
+    std::vector<float> extent;
+    Result<LightSet> set = readLights(*lights, at + ".lights", &extent);
     if (!set) return Error{set.error()};
-    out.push_back({index->get<std::uint64_t>(), std::move(set.value())});
+    out.push_back({index->get<std::uint64_t>(), std::move(set.value()), std::move(extent)});
   }
   return out;
 }
@@ -359,7 +395,7 @@ Status SequenceJsonWriter::append(const LightFrame& frame, const ShCoefficients*
   }
   out += "\"lights\": ";
   const std::string where = "frames[" + std::to_string(frames_) + "].lights";
-  if (Status s = appendLights(out, frame.lights, where, 6); !s) return s;
+  if (Status s = appendLights(out, frame.lights, where, 6, frame.extent); !s) return s;
   out += '}';
   if (std::fwrite(out.data(), 1, out.size(), file_) != out.size() || std::fflush(file_) != 0)
     return Error{path_.string() + ": write failed"};

@@ -6,7 +6,10 @@
 // sh.h: real basis, DESIGN.md order, irradiance E(n) = Sum A_l L_lm Y_lm(n) with A = pi, 2pi/3,
 // pi/4; written as float32, finite, any sign; readers that do not want it ignore it, and a
 // document without it is read as before) and an optional "meta" object of named strings, numbers and booleans beside them. Readers
-// ignore members they do not know.
+// ignore members they do not know. A light may carry an optional "extent": its angular radius
+// in radians (the patch of sky a cell light stands for, the size of its shadow's penumbra;
+// finite, in [0, pi]); writers give every light one when the list has extents (cell levels),
+// none otherwise, and a reader takes a light without one as a point (0) when others have it.
 //
 // Numbers are the shortest decimal that reads back as the same float32 (std::to_chars), so a
 // write-read round trip is bit-exact and files stay small. Writers refuse NaN and Inf; both
@@ -32,6 +35,8 @@ namespace ls {
 
 /// Tolerance on |direction| - 1 for a light to count as a unit vector.
 inline constexpr double kUnitDirectionTolerance = 1e-3;
+/// Largest "extent" a light may carry (radians).
+inline constexpr float kMaxLightExtent = 3.14159265f;
 
 /// Extra top-level information written as "meta": {"key": value, ...}, in insertion order.
 struct JsonMeta {
@@ -53,19 +58,29 @@ struct JsonMeta {
 struct LightFrame {
   std::uint64_t index = 0;  ///< frame number
   LightSet lights;
+  std::vector<float> extent;  ///< each light's "extent" (radians), or empty: none written / read
+
+  LightFrame() = default;
+  /// {index, lights} as before extents, or {index, lights, extent}.
+  LightFrame(std::uint64_t i, LightSet l, std::vector<float> e = {})
+      : index(i), lights(std::move(l)), extent(std::move(e)) {}
 };
 
 /// A one-frame document: its lights and, if it has one, its "sh".
 struct LightDocument {
   LightSet lights;
   std::optional<ShCoefficients> sh;
+  std::vector<float> extent;  ///< each light's "extent" (radians); empty when no light has one
 };
 
-/// {"lights": [...]} for one frame (plus "meta" when given and non-empty). Error if a value is
-/// NaN or Inf, a direction is not unit, an rgb is negative, or the arrays differ in length.
+/// {"lights": [...]} for one frame (plus "meta" when given and non-empty, and each light's
+/// "extent" when `extents` is not empty). Error if a value is NaN or Inf, a direction is not
+/// unit, an rgb is negative, an extent is outside [0, pi], or the arrays differ in length.
 Result<std::string> lightsToJson(const LightSet& lights, const JsonMeta* meta = nullptr,
-                                 const ShCoefficients* sh = nullptr);
-/// {"frames": [{"index": k, "lights": [...]}, ...]} (plus "meta"), same rules.
+                                 const ShCoefficients* sh = nullptr,
+                                 std::span<const float> extents = {});
+/// {"frames": [{"index": k, "lights": [...]}, ...]} (plus "meta"), same rules (each frame's
+/// lights with their "extent" when LightFrame::extent is not empty).
 /// With `sh` non-empty (one per frame, else an error), each frame also gets its "sh".
 Result<std::string> sequenceToJson(std::span<const LightFrame> frames,
                                    const JsonMeta* meta = nullptr,
