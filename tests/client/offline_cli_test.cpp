@@ -73,16 +73,40 @@ TEST(OfflineCli, MissingOrBrokenFilesAreOneLine) {
   { std::ofstream(inf) << R"({"lights": [{"direction": [0, 0, 1], "rgb": [1e39, 1, 1]}]})"; }
   const fs::path neg = tempDir() / "neg.json";
   { std::ofstream(neg) << R"({"lights": [{"direction": [0, 0, 1], "rgb": [-1, 1, 1]}]})"; }
+  const fs::path badExtent = tempDir() / "bad-extent.json";
+  {
+    std::ofstream(badExtent)
+        << R"({"lights": [{"direction": [0, 0, 1], "rgb": [1, 1, 1], "extent": -0.1}]})";
+  }
   for (const std::string& args :
        {"--lights-json " + l.string() + " --scene /no/such/scene.glb",
         "--lights-json " + l.string() + " --scene " + broken.string(),
         std::string("--lights-json /no/such/lights.json"), "--lights-json " + notJson.string(),
-        "--lights-json " + inf.string(), "--lights-json " + neg.string()}) {
+        "--lights-json " + inf.string(), "--lights-json " + neg.string(),
+        "--lights-json " + badExtent.string()}) {
     SCOPED_TRACE(args);
     const auto r = client(args + " --frames 1");
     EXPECT_EQ(r.status, 1) << r.err;
     EXPECT_TRUE(test::oneLine(r.err)) << r.err;
   }
+}
+
+TEST(OfflineCli, LightListsWithExtentsAreTakenWithAPrefix) {
+  // Each light's optional "extent" (sample --json writes it for cell lights) is read and passed
+  // on; with --lights N the prefix keeps its lights' extents. Runs clean either way.
+  const LightSet all = test::spreadLights(24, 5);
+  std::vector<float> extents(all.size());
+  for (std::size_t i = 0; i < extents.size(); ++i) extents[i] = 0.01f * static_cast<float>(i);
+  const fs::path p = tempDir() / "extents.json";
+  {
+    const Result<std::string> text = lightsToJson(all, nullptr, nullptr, extents);
+    ASSERT_TRUE(text.ok()) << text.error();
+    std::ofstream(p) << text.value();
+  }
+  const Image whole = renderExr(p, "extents-all");
+  const Image prefix = renderExr(p, "extents-8", "--lights 8");
+  EXPECT_GT(test::meanValue(whole), 0.0);
+  EXPECT_GT(test::meanValue(prefix), 0.0);
 }
 
 TEST(OfflineCli, NoDisplayWithoutHeadlessIsAClearError) {

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <deque>
 #include <limits>
+#include <span>
 #include <system_error>
 #include <vector>
 
@@ -148,6 +149,7 @@ struct ClientApp::Impl {
 
   LightSet received;             // the newest renderable light list (whole received prefix)
   bool receivedLevel = false;    // received is a complete level (unequal power: no prefixes)
+  std::vector<float> receivedExtents;  // one angular radius per received light, or empty
   bool lightsChanged = true;     // received changed since the renderer got it
   BudgetLevel uploaded{};        // the level whose prefix the renderer holds
   std::size_t userCap = std::numeric_limits<std::size_t>::max();  // + / - keys
@@ -318,12 +320,21 @@ Status ClientApp::Impl::drawFrame(const std::optional<wire::FrameMeta>& meta, do
   if (lightsChanged || !(level == uploaded)) {
     // Fewer lights than received: an equal-power list's progressive prefix; a level's lights
     // carry their own cells' power, so they are merged (clustered, power summed) instead.
+    // Extents (penumbrae): a cluster gets the disc equivalent to its members' (mergedExtents),
+    // a prefix its lights' own.
+    const bool extents = receivedExtents.size() == received.size();
     if (receivedLevel && level.lights < received.size()) {
       ClusterOptions co;
       co.budget = level.lights;
-      renderer->setLights(clusterLights(received, co).lights);
+      const ClusterResult clusters = clusterLights(received, co);
+      const std::vector<float> merged =
+          extents ? mergedExtents(received, receivedExtents, clusters) : std::vector<float>();
+      renderer->setLights(clusters.lights, merged);
     } else {
-      renderer->setLights(prefixOf(received, level.lights));
+      const std::span<const float> own(receivedExtents);
+      renderer->setLights(prefixOf(received, level.lights),
+                          extents ? own.first(std::min(level.lights, own.size()))
+                                  : std::span<const float>());
     }
     uploaded = level;
     lightsChanged = false;
@@ -465,8 +476,12 @@ Status ClientApp::Impl::loop() {
       if (o.headless && o.frames == 0 && offlineIndex >= offline.size()) break;
       // Headless: one list per frame (wrapping for --frames beyond the file); a window cycles.
       if (o.headless || offlineIndex == 0 || offline.size() > 1) {
-        const LightSet& list = offline[offlineIndex % offline.size()].lights;
+        const OfflineFrame& file = offline[offlineIndex % offline.size()];
+        const LightSet& list = file.lights;
         received = o.lights > 0 ? prefixOf(list, o.lights) : list;
+        receivedExtents.assign(file.extents.begin(),
+                               file.extents.begin() + static_cast<std::ptrdiff_t>(std::min(
+                                                          file.extents.size(), received.size())));
         lightsChanged = true;
         ++offlineIndex;
       }
@@ -517,6 +532,7 @@ Status ClientApp::Impl::loop() {
         } else {
           receivedLevel = frame->level >= 0;
           received = std::move(frame->lights);
+          receivedExtents = std::move(frame->extents);
           lightsChanged = true;
           shownMeta = frame->meta;
           // Adaptation follows the capture clock between the frames displayed (frames replaced

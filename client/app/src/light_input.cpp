@@ -36,11 +36,12 @@ Result<std::vector<OfflineFrame>> loadLightsJson(const std::filesystem::path& pa
     if (!seq) return Error{path.string() + ": " + seq.error()};
     if (seq->empty()) return Error{path.string() + ": \"frames\" is empty"};
     frames.reserve(seq->size());
-    for (LightFrame& f : seq.value()) frames.push_back({f.index, std::move(f.lights)});
+    for (LightFrame& f : seq.value())
+      frames.push_back({f.index, std::move(f.lights), std::move(f.extent)});
   } else {
-    Result<LightSet> one = parseLightsJson(text.str());
+    Result<LightDocument> one = parseLightDocument(text.str());
     if (!one) return Error{path.string() + ": " + one.error()};
-    frames.push_back({0, std::move(one.value())});
+    frames.push_back({0, std::move(one->lights), std::move(one->extent)});
   }
   return frames;
 }

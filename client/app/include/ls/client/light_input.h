@@ -17,11 +17,15 @@ namespace ls::client {
 struct OfflineFrame {
   std::uint64_t index = 0;
   LightSet lights;
+  /// Each light's angular extent in radians (the lists' optional per-light "extent"), or
+  /// empty when the file gives none.
+  std::vector<float> extents;
 };
 
 /// Reads {"lights": [...]} (one frame) or {"frames": [...]} (a sequence) through ls_io's
-/// readers, which validate every value. Errors: one line starting with the path. A sequence
-/// without frames is an error.
+/// readers, which validate every value, with each light's optional "extent" (radians) into
+/// OfflineFrame::extents. Errors: one line starting with the path. A sequence without frames
+/// is an error.
 Result<std::vector<OfflineFrame>> loadLightsJson(const std::filesystem::path& path);
 
 /// True when every direction and rgb value is finite and every rgb >= 0: the renderer is
