@@ -20,6 +20,9 @@
 //   level is one complete message on its own topic, chosen by the same budgets (the largest
 //   level within `lights`, level `layers - 1`, the largest whose byte rate fits, or the
 //   smallest whose estimated error reaches targetError); layers and levels are never mixed.
+// - hands a level's per-light extents (schema 1.5, ReceivedFrame::extents) to the consumer with
+//   its lights; a level whose light_extent is neither absent nor one byte per light is refused
+//   (RejectReason::kExtentSize).
 // topics() is what the transport must subscribe to; it changes with the choice of layers.
 #include <array>
 #include <cstddef>
