@@ -93,6 +93,37 @@ BENCHMARK_CAPTURE(BM_Filter, Iir21Hz, FilterKind::Iir, 21.0)->Apply(sizes);
 BENCHMARK_CAPTURE(BM_Filter, Iir60Hz, FilterKind::Iir, 60.0)->Apply(sizes);
 BENCHMARK_CAPTURE(BM_Filter, None, FilterKind::None, 21.0)->Apply(sizes);
 
+// A cell level's filter (per-light power), with and without each light's extent beside it
+// (TemporalFilterOptions::perLightExtent: 7 floats per light in the history instead of 6).
+void BM_LevelFilter(benchmark::State& state, bool extents) {
+  const std::size_t n = static_cast<std::size_t>(state.range(0));
+  const std::vector<ls::LightSet> frames = jitteredFrames(n);
+  std::vector<glm::dvec3> powers;
+  for (const ls::LightSet& f : frames) powers.push_back(f.totalRgb());
+  std::vector<float> extent(n);
+  for (std::size_t i = 0; i < n; ++i) extent[i] = 0.01f + 0.001f * static_cast<float>(i % 97);
+  ls::TemporalFilterOptions options;
+  options.perLightPower = true;
+  options.perLightExtent = extents;
+  const std::uint64_t dt = static_cast<std::uint64_t>(1e9 / options.fps);
+  ls::TemporalFilter f(options);
+  ls::LightSet out;
+  std::vector<float> outExtent;
+  std::uint64_t t = 0;
+  int j = 0;
+  for (auto _ : state) {
+    f.process(frames[j], extent, powers[j], t, out, outExtent);
+    benchmark::DoNotOptimize(out.direction.data());
+    benchmark::DoNotOptimize(outExtent.data());
+    benchmark::ClobberMemory();
+    t += dt;
+    j = (j + 1) % kFrames;
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
+}
+BENCHMARK_CAPTURE(BM_LevelFilter, power, false)->Apply(sizes);
+BENCHMARK_CAPTURE(BM_LevelFilter, power_and_extent, true)->Apply(sizes);
+
 }  // namespace
 
 BENCHMARK_MAIN();
