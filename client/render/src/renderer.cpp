@@ -658,22 +658,12 @@ void Renderer::Impl::prepare(const RenderSettings& st) {
     }
     s = cr.size();
     byIdentity = false;  // clusters have no identity of their own: matched by direction
+    // A cluster's extent: the equivalent disc of its members (their own extents and their
+    // spread about the cluster's direction).
+    shadowExtents = mergedExtents(L, extents, cr);
     for (std::size_t c = 0; c < cr.size(); ++c) {
       shadowDirs.push_back(cr.lights.direction[c]);
-      // The cluster's extent: the equivalent disc of its members (their own extents and their
-      // spread about the cluster's direction, luminance-weighted).
-      double w = 0.0, m2 = 0.0;
-      for (std::uint32_t i : cr.membersOf(c)) {
-        layerOf[i] = static_cast<int>(c);
-        const glm::vec3& rgb = L.rgb[i];
-        const double y = 0.2126 * rgb.x + 0.7152 * rgb.y + 0.0722 * rgb.z;
-        const glm::dvec3 a(L.direction[i]), b(cr.lights.direction[c]);
-        const double t = std::atan2(glm::length(glm::cross(a, b)), glm::dot(a, b));
-        const double e = extents.empty() ? 0.0 : extents[i];
-        w += y;
-        m2 += y * (0.5 * e * e + t * t);
-      }
-      shadowExtents.push_back(w > 0.0 ? static_cast<float>(std::sqrt(2.0 * m2 / w)) : 0.0f);
+      for (std::uint32_t i : cr.membersOf(c)) layerOf[i] = static_cast<int>(c);
     }
   } else {
     for (std::size_t i = 0; i < s; ++i) {

@@ -105,12 +105,16 @@ layout(location = 10) uniform float texelSize;
 //  - A point light (shadowParam.x = 0), or a penumbra under 1.5 texels: 4 bilinear depth
 //    comparisons (hardware PCF) at +-0.5 texel, a 3x3-texel tent.
 //  - A light with an angular extent (PCSS, Fernando 2005, for a directional light): the
-//    penumbra at the receiver is (d_receiver - d_blocker) * shadowParam.x texels. 4 raw-depth
+//    penumbra at the receiver is (d_receiver - d_blocker) * shadowParam.x texels. 16 raw-depth
 //    taps over the widest penumbra a blocker could cast here (a blocker at the map's near
-//    plane) give the mean blocker depth (none: lit); then 8 bilinear comparisons on a disc of
+//    plane) give the mean blocker depth (none: lit); then 32 bilinear comparisons on a disc of
 //    that width (Vogel's golden-angle disc), turned per pixel (interleaved gradient noise) so its
 //    steps read as fine grain instead of bands. Widths are clamped to kMaxPenumbra texels.
 const float kMaxPenumbra = 96.0;
+// Taps of the blocker search and of the filter: the visibility pass runs only for maps just
+// redrawn, so it can afford a smooth estimate.
+const int kBlockerTaps = 16;
+const int kFilterTaps = 32;
 float visibility(float layerF, vec3 p, ivec2 pixel) {
   if (layerF < 0.0) return 1.0;
   int layer = int(layerF);
@@ -122,23 +126,24 @@ float visibility(float layerF, vec3 p, ivec2 pixel) {
   float search = min(q.x * uvz.z, kMaxPenumbra);
   if (search > 1.5) {
     float blocker = 0.0, blockers = 0.0;
-    for (int i = 0; i < 4; ++i) {
-      vec2 o = vec2((i & 1) == 0 ? -0.5 : 0.5, (i & 2) == 0 ? -0.5 : 0.5) * search;
+    float a0 = 6.2831853 * fract(52.9829189 * fract(dot(vec2(pixel) + 0.5, vec2(0.06711056, 0.00583715))));
+    for (int i = 0; i < kBlockerTaps; ++i) {
+      float t = a0 + 2.3999632 * float(i);
+      vec2 o = vec2(cos(t), sin(t)) * (sqrt((float(i) + 0.5) / float(kBlockerTaps)) * 0.5 * search);
       float d = texture(shadowDepths, vec3(uvz.xy + o * texelSize, layerF)).r;
       if (d < uvz.z) { blocker += d; blockers += 1.0; }
     }
     if (blockers == 0.0) return 1.0;
     float width = min(q.x * (uvz.z - blocker / blockers), kMaxPenumbra);
     if (width > 1.5) {
-      float a = 6.2831853 * fract(52.9829189 * fract(dot(vec2(pixel) + 0.5, vec2(0.06711056, 0.00583715))));
       float v = 0.0;
-      for (int i = 0; i < 8; ++i) {
-        // Vogel's disc: radius sqrt((i + 0.5) / 8) of the penumbra's half width, golden angle.
-        float t = a + 2.3999632 * float(i);
-        vec2 o = vec2(cos(t), sin(t)) * (sqrt((float(i) + 0.5) * 0.125) * 0.5 * width);
+      for (int i = 0; i < kFilterTaps; ++i) {
+        // Vogel's disc: radius sqrt((i + 0.5) / taps) of the penumbra's half width, golden angle.
+        float t = a0 + 2.3999632 * float(i);
+        vec2 o = vec2(cos(t), sin(t)) * (sqrt((float(i) + 0.5) / float(kFilterTaps)) * 0.5 * width);
         v += texture(shadowMaps, vec4(uvz.xy + o * texelSize, layerF, uvz.z));
       }
-      return 0.125 * v;
+      return v / float(kFilterTaps);
     }
   }
   float v = 0.0;
