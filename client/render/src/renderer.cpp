@@ -649,12 +649,21 @@ void Renderer::Impl::prepare(const RenderSettings& st) {
     co.budget = s;
     ClusterResult cr = clusterLights(L, co);
     // The radius eps(Q) is sized for lights over the whole sphere; a stream's hemisphere gives
-    // about half of Q clusters (216 lights, Q = 72: 31). One retry with Q scaled by the
-    // shortfall uses more of the S maps, kept only when it stays within S.
+    // about half of Q clusters (216 lights, Q = 72: 31), a cell level's uneven spacing fewer
+    // still (72 cell lights of studio, Q = 16: 5). Q is searched (bisection, at most 8
+    // clusterings, on a list change only) for the most clusters within S, so the maps are used.
     if (cr.size() < s) {
-      co.budget = s * s / std::max<std::size_t>(cr.size(), 1);
-      ClusterResult wider = clusterLights(L, co);
-      if (wider.size() <= s && wider.size() > cr.size()) cr = std::move(wider);
+      std::size_t lo = s, hi = std::max<std::size_t>(s + 1, s * s / std::max<std::size_t>(cr.size(), 1) * 2);
+      for (int step = 0; step < 8 && lo + 1 < hi && cr.size() < s; ++step) {
+        co.budget = lo + (hi - lo) / 2;
+        ClusterResult tried = clusterLights(L, co);
+        if (tried.size() <= s) {
+          lo = co.budget;
+          if (tried.size() > cr.size()) cr = std::move(tried);
+        } else {
+          hi = co.budget;
+        }
+      }
     }
     s = cr.size();
     byIdentity = false;  // clusters have no identity of their own: matched by direction
