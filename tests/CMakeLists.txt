@@ -147,6 +147,7 @@ if(TARGET ls_record)
 endif()
 if(LS_BUILD_SERVER)
   ls_add_tests(io ls_io)
+  target_link_libraries(io_environment_maps_test PRIVATE ls_wire)  # the bundled maps' backdrops
   # Command-line tests run the built executables; they write their inputs with OpenCV.
   find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
   ls_add_tests(capture ls_capture ${OpenCV_LIBS})

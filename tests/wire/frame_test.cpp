@@ -439,7 +439,7 @@ TEST(WireStats, CaptureToPublishLatencyRoundTripsAndAnOlderMessageReadsZero) {
   const std::string bytes = encodeStats(s);
   pb::Stats msg;
   ASSERT_TRUE(msg.ParseFromString(bytes));
-  EXPECT_EQ(msg.schema_minor(), 4u);
+  EXPECT_GE(msg.schema_minor(), 4u);  // 1.4 or later writes the latency
   EXPECT_EQ(msg.capture_to_publish_p50_us(), 5210.5);
   EXPECT_EQ(msg.capture_to_publish_p99_us(), 6034.25);
   Result<StatsData> d = decodeStats(bytesOf(bytes));

@@ -67,6 +67,7 @@ std::string schemaNameForTopic(std::string_view topic) {
     case wire::TopicKind::kInfo: return "lightstream.v1.StreamInfo";
     case wire::TopicKind::kHeartbeat: return "lightstream.v1.Heartbeat";
     case wire::TopicKind::kStats: return "lightstream.v1.Stats";
+    case wire::TopicKind::kBackdrop: return "lightstream.v1.EnvironmentImage";
     case wire::TopicKind::kOther: break;
   }
   return "";
@@ -122,13 +123,14 @@ std::optional<std::uint64_t> varintField(std::span<const std::uint8_t> b, std::u
 
 std::optional<std::uint64_t> payloadTimeNs(std::string_view topic,
                                            std::span<const std::uint8_t> payload) {
-  // LightFrame.capture_time_ns, Heartbeat.publish_time_ns and Stats.publish_time_ns are all
-  // field 5 of their message.
+  // LightFrame.capture_time_ns, Heartbeat.publish_time_ns, Stats.publish_time_ns and
+  // EnvironmentImage.capture_time_ns are all field 5 of their message.
   switch (wire::parseTopic(topic).kind) {
     case wire::TopicKind::kLayer:
     case wire::TopicKind::kLevel:
     case wire::TopicKind::kHeartbeat:
-    case wire::TopicKind::kStats: {
+    case wire::TopicKind::kStats:
+    case wire::TopicKind::kBackdrop: {
       std::optional<std::uint64_t> t = varintField(payload, 5);
       if (t && *t != 0) return t;
       return std::nullopt;

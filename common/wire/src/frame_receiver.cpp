@@ -61,6 +61,11 @@ const char* rejectReasonName(RejectReason r) {
     case RejectReason::kSequenceJump: return "sequence out of range";
     case RejectReason::kPowerMismatch: return "lights exceed total_rgb";
     case RejectReason::kNotFinite: return "not finite after rescaling";
+    case RejectReason::kBackdropMalformed: return "backdrop malformed";
+    case RejectReason::kBackdropOversize: return "backdrop too large";
+    case RejectReason::kBackdropCorrupt: return "backdrop data corrupt";
+    case RejectReason::kBackdropNotFinite: return "backdrop not finite";
+    case RejectReason::kBackdropStale: return "backdrop stale";
     case RejectReason::kCount: break;
   }
   return "?";
@@ -92,7 +97,12 @@ FrameReceiver::FrameReceiver(FrameReceiverOptions options) : options_(std::move(
   infoTopic_ = topicForInfo(options_.stream);
   heartbeatTopic_ = topicForHeartbeat(options_.stream);
   statsTopic_ = topicForStats(options_.stream);
+  baseTopics();
+}
+
+void FrameReceiver::baseTopics() {
   topics_ = {infoTopic_, heartbeatTopic_, statsTopic_};
+  if (options_.backdrop) topics_.push_back(topicForBackdrop(options_.stream));
 }
 
 double FrameReceiver::estimateBytesPerSecond(const StreamInfoData& info, int layers) {
@@ -118,6 +128,14 @@ void FrameReceiver::feed(std::string_view topic, std::span<const std::uint8_t> p
                          std::uint64_t receiveNs) {
   ++counters_.messages;
   counters_.bytes += topic.size() + payload.size();
+  const TopicParts parts = parseTopic(topic);
+  if (parts.kind == TopicKind::kBackdrop) {
+    // Not light: its bytes stay out of the byte-rate budget's window.
+    if (!options_.backdrop) return;
+    if (parts.stream != options_.stream) return reject(RejectReason::kUnknownTopic);
+    counters_.backdropBytes += topic.size() + payload.size();
+    return onBackdrop(payload);
+  }
   if (!windowStarted_) {
     windowStarted_ = true;
     windowStartNs_ = receiveNs;
@@ -125,7 +143,6 @@ void FrameReceiver::feed(std::string_view topic, std::span<const std::uint8_t> p
   }
   windowBytes_ += topic.size() + payload.size();
 
-  const TopicParts parts = parseTopic(topic);
   if (parts.kind == TopicKind::kOther || parts.stream != options_.stream) {
     reject(RejectReason::kUnknownTopic);
     return;
@@ -157,9 +174,40 @@ void FrameReceiver::feed(std::string_view topic, std::span<const std::uint8_t> p
       ++counters_.stats;
       return;
     }
+    case TopicKind::kBackdrop:
     case TopicKind::kOther:
       break;
   }
+}
+
+void FrameReceiver::onBackdrop(std::span<const std::uint8_t> payload) {
+  EnvironmentRefusal why = EnvironmentRefusal::kNone;
+  Result<EnvironmentImageData> image = decodeEnvironment(payload, &why);
+  if (!image) {
+    switch (why) {
+      case EnvironmentRefusal::kOtherMajor: return reject(RejectReason::kOtherMajor);
+      case EnvironmentRefusal::kOversize: return reject(RejectReason::kBackdropOversize);
+      case EnvironmentRefusal::kCorrupt: return reject(RejectReason::kBackdropCorrupt);
+      case EnvironmentRefusal::kNotFinite: return reject(RejectReason::kBackdropNotFinite);
+      case EnvironmentRefusal::kNone:
+      case EnvironmentRefusal::kMalformed: return reject(RejectReason::kBackdropMalformed);
+    }
+  }
+  if (image->streamId != options_.stream) return reject(RejectReason::kWrongStream);
+  // The sticky re-send of the image held is the same picture; an older one is refused.
+  if (backdropSeq_ && image->sequence < *backdropSeq_)
+    return reject(RejectReason::kBackdropStale);
+  if (backdropSeq_ && image->sequence == *backdropSeq_) return;
+  backdropSeq_ = image->sequence;
+  backdrop_ = std::move(image.value());
+  backdropFresh_ = true;
+  ++counters_.backdrops;
+}
+
+std::optional<EnvironmentImageData> FrameReceiver::takeBackdrop() {
+  if (!backdropFresh_ || !backdrop_) return std::nullopt;
+  backdropFresh_ = false;
+  return backdrop_;
 }
 
 void FrameReceiver::onInfo(std::span<const std::uint8_t> payload) {
@@ -377,13 +425,16 @@ void FrameReceiver::newSegment(std::string why) {
   lastTaken_.reset();
   lastComplete_.reset();
   lastSequence_.reset();
+  // A restarted server's images start at sequence 0 again: the next one is taken, whatever
+  // its number (the one held stays on screen until then).
+  backdropSeq_.reset();
   events_.push_back("segment " + std::to_string(segment_) + ": " + std::move(why));
 }
 
 void FrameReceiver::setLayers(int layers) {
   layers_ = layers;
   level_ = -1;
-  topics_ = {infoTopic_, heartbeatTopic_, statsTopic_};
+  baseTopics();
   for (int k = 0; k < layers_; ++k) topics_.push_back(topicForLayer(options_.stream, k));
 }
 
@@ -391,7 +442,8 @@ void FrameReceiver::setLevel(int level) {
   if (level != level_) pending_.reset();  // a frame of the other level is not handed out
   layers_ = 0;
   level_ = level;
-  topics_ = {infoTopic_, heartbeatTopic_, statsTopic_, topicForLevel(options_.stream, level)};
+  baseTopics();
+  topics_.push_back(topicForLevel(options_.stream, level));
   keep_ = info_->levels[static_cast<std::size_t>(level)];
 }
 

@@ -25,6 +25,28 @@ StreamWriter::StreamWriter(MessageSink& sink, StreamWriterOptions options)
   infoTopic_ = topicForInfo(info_.streamId);
   heartbeatTopic_ = topicForHeartbeat(info_.streamId);
   statsTopic_ = topicForStats(info_.streamId);
+  backdropTopic_ = topicForBackdrop(info_.streamId);
+}
+
+bool StreamWriter::wantsBackdrop() const { return sink_.wants(backdropTopic_); }
+
+Result<EncodedEnvironment> StreamWriter::writeBackdrop(const PolarMap& map,
+                                                       std::uint64_t captureTimeNs,
+                                                       const EnvironmentEncodeOptions& options) {
+  EnvironmentImageData meta;
+  meta.streamId = info_.streamId;
+  meta.sequence = counters_.frames > 0 ? counters_.frames - 1 : 0;
+  meta.captureTimeNs = captureTimeNs;
+  Result<EncodedEnvironment> e = encodeEnvironment(map, meta, options);
+  if (!e) return e;
+  if (put(backdropTopic_, e->message, now())) backdropLive_ = true;
+  return e;
+}
+
+void StreamWriter::forgetBackdrop() {
+  if (!backdropLive_) return;
+  sink_.forget(backdropTopic_);
+  backdropLive_ = false;
 }
 
 std::uint64_t StreamWriter::now() const {

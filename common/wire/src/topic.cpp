@@ -17,6 +17,7 @@ std::string topicForLevel(std::string_view id, int level) {
 std::string topicForInfo(std::string_view id) { return topicForStream(id) + "info/"; }
 std::string topicForHeartbeat(std::string_view id) { return topicForStream(id) + "hb/"; }
 std::string topicForStats(std::string_view id) { return topicForStream(id) + "stats/"; }
+std::string topicForBackdrop(std::string_view id) { return topicForStream(id) + "backdrop/"; }
 
 bool validStreamId(std::string_view id) {
   if (id.empty() || id.size() > kMaxStreamIdBytes) return false;
@@ -43,6 +44,8 @@ TopicParts parseTopic(std::string_view topic) {
     kind = TopicKind::kHeartbeat;
   } else if (rest == "stats/") {
     kind = TopicKind::kStats;
+  } else if (rest == "backdrop/") {
+    kind = TopicKind::kBackdrop;
   } else if (rest.starts_with("layer/") || rest.starts_with("level/")) {
     // "layer/<k>/" or "level/<k>/": k decimal, nothing else.
     const std::string_view digits = rest.substr(6, rest.size() - 7);
@@ -72,10 +75,10 @@ bool streamChar(char c) {
          c == '_' || c == '.' || c == '-';
 }
 
-// `rest` (after "ls1/<id>/") is a prefix of "info/", "hb/", "stats/", "layer/<k>/" or
+// `rest` (after "ls1/<id>/") is a prefix of "info/", "hb/", "stats/", "backdrop/", "layer/<k>/" or
 // "level/<k>/", k < 100.
 bool kindPrefix(std::string_view rest) {
-  for (std::string_view kind : {"info/", "hb/", "stats/", "layer/", "level/"})
+  for (std::string_view kind : {"info/", "hb/", "stats/", "backdrop/", "layer/", "level/"})
     if (kind.starts_with(rest)) return true;
   if (!rest.starts_with("layer/") && !rest.starts_with("level/")) return false;
   rest.remove_prefix(6);
@@ -113,7 +116,8 @@ bool subscriptionCanMatchAny(std::string_view prefix) {
 
 bool isSticky(std::string_view topic) {
   const TopicKind kind = parseTopic(topic).kind;
-  return kind == TopicKind::kInfo || kind == TopicKind::kLayer || kind == TopicKind::kLevel;
+  return kind == TopicKind::kInfo || kind == TopicKind::kLayer || kind == TopicKind::kLevel ||
+         kind == TopicKind::kBackdrop;
 }
 
 }  // namespace ls::wire

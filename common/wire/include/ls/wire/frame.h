@@ -35,8 +35,8 @@ inline constexpr std::uint32_t kSchemaMajor = 1;
 /// StreamInfo level_counts, level_error, level_weighting) and the SH ambient (sh_half, sh_scale).
 /// 1.3: Stats single_channel_frames. 1.4: Stats capture_to_publish_p50_us / _p99_us (latency
 /// from capture), levels_computed, layers_computed, demand_reported (work only for what is
-/// taken).
-inline constexpr std::uint32_t kSchemaMinor = 4;
+/// taken). 1.5: the EnvironmentImage message on "ls1/<id>/backdrop/" (environment.h).
+inline constexpr std::uint32_t kSchemaMinor = 5;
 
 /// Limits a decoder enforces on untrusted messages.
 inline constexpr std::size_t kMaxLightCount = 1u << 20;      ///< N per frame

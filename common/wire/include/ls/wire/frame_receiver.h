@@ -20,6 +20,10 @@
 //   level is one complete message on its own topic, chosen by the same budgets (the largest
 //   level within `lights`, level `layers - 1`, the largest whose byte rate fits, or the
 //   smallest whose estimated error reaches targetError); layers and levels are never mixed.
+// - with options.backdrop, takes the environment image too (schema 1.5, its own sticky topic,
+//   environment.h): each one decoded and checked (sizes bounded before decompression, values
+//   finite; refusals counted with the backdrop's own reasons) and the newest kept apart from
+//   the frames (backdrop(), takeBackdrop()); its bytes never count against a byte-rate budget.
 // topics() is what the transport must subscribe to; it changes with the choice of layers.
 #include <array>
 #include <cstddef>
@@ -32,6 +36,7 @@
 
 #include "ls/core/light_set.h"
 #include "ls/wire/assembler.h"
+#include "ls/wire/environment.h"
 #include "ls/wire/frame.h"
 
 namespace ls::wire {
@@ -71,6 +76,9 @@ struct FrameReceiverOptions {
   std::string stream = "default";
   ReceiverBudget budget;
   double rateWindowSeconds = 1.0;  ///< window of the measured byte rate
+  /// Take the environment image (topicForBackdrop) too; without, its topic is not in topics()
+  /// and a message on it is ignored.
+  bool backdrop = false;
 };
 
 /// One frame as a consumer uses it.
@@ -101,6 +109,12 @@ enum class RejectReason : int {
                       ///< time at the stream's rate allows): a lone absurd number is ignored
   kPowerMismatch,     ///< decoded lights whose luminance exceeds the frame's total_rgb
   kNotFinite,         ///< rescaling (N / n) would overflow: the frame is refused
+  // The environment image's own (1.5; EnvironmentRefusal):
+  kBackdropMalformed,  ///< not an EnvironmentImage (protobuf, stream id, encoding)
+  kBackdropOversize,   ///< above 16 KB, or width x height out of range
+  kBackdropCorrupt,    ///< data that does not decompress to exactly its size
+  kBackdropNotFinite,  ///< a scale or value that is not finite
+  kBackdropStale,      ///< older than the image held
   kCount
 };
 const char* rejectReasonName(RejectReason r);
@@ -119,6 +133,8 @@ struct ReceiverStats {
   std::uint64_t segments = 0;      ///< segments seen (the first StreamInfo starts segment 0)
   std::uint64_t heartbeats = 0;
   std::uint64_t stats = 0;         ///< Stats messages decoded
+  std::uint64_t backdrops = 0;     ///< environment images accepted
+  std::uint64_t backdropBytes = 0; ///< topic + payload bytes of the backdrop topic
   std::array<std::uint64_t, static_cast<std::size_t>(RejectReason::kCount)> rejected{};
   std::uint64_t rejectedTotal() const;
   /// "212 rejected: 200 malformed, 12 schema major" ("" when none).
@@ -161,6 +177,11 @@ class FrameReceiver {
   /// server's statistics polls this once per frame).
   std::optional<StatsData> takeStats();
   const ReceiverStats& stats() const { return counters_; }
+  /// The newest accepted environment image (nullopt before one; kept across segments until the
+/// next arrives).
+  const std::optional<EnvironmentImageData>& backdrop() const { return backdrop_; }
+  /// The newest environment image not handed out before, or nullopt.
+  std::optional<EnvironmentImageData> takeBackdrop();
   /// Layer bytes per second measured over the last full rate window.
   double bytesPerSecond() const { return rate_; }
 
@@ -174,6 +195,9 @@ class FrameReceiver {
   void onInfo(std::span<const std::uint8_t> payload);
   void onLayer(int topicLayer, std::span<const std::uint8_t> payload, std::uint64_t receiveNs);
   void onLevel(int topicLevel, std::span<const std::uint8_t> payload, std::uint64_t receiveNs);
+  void onBackdrop(std::span<const std::uint8_t> payload);
+  // info, heartbeat, stats (and the backdrop when taken): the topics of every choice
+  void baseTopics();
   // The checks of a frame's sequence number shared by layers and levels: false when refused.
   bool admitSequence(std::uint64_t seq, std::uint64_t receiveNs);
   void newSegment(std::string why);
@@ -206,6 +230,9 @@ class FrameReceiver {
   std::optional<HeartbeatData> heartbeat_;
   std::optional<StatsData> stats_;
   bool statsFresh_ = false;  // stats_ not yet handed out by takeStats()
+  std::optional<EnvironmentImageData> backdrop_;
+  bool backdropFresh_ = false;  // backdrop_ not yet handed out by takeBackdrop()
+  std::optional<std::uint64_t> backdropSeq_;  // its sequence, this segment (reset by a new one)
   ReceiverStats counters_;
   // Measured layer bytes: the current window and the rate of the last full one.
   std::uint64_t windowStartNs_ = 0;

@@ -23,6 +23,8 @@
 #include "ls/core/frame_processor.h"
 #include "ls/core/light_set.h"
 #include "ls/core/result.h"
+#include "ls/core/polar_map.h"
+#include "ls/wire/environment.h"
 #include "ls/wire/frame.h"
 #include "ls/wire/sink.h"
 
@@ -79,6 +81,18 @@ class StreamWriter {
   /// a list that stops being computed is forgotten by the sink (MessageSink::forget), and the
   /// level errors are renewed from frames that computed every level.
   Status writeFrame(const FrameLights& frame);
+  /// Whether the sink takes the environment image (topicForBackdrop: a subscriber of that
+  /// topic, or a recorder).
+  bool wantsBackdrop() const;
+  /// The environment image of `map` (environment.h: at most 16 KB, the resolution halved
+  /// until it fits) as the picture of the last written frame (its sequence; `captureTimeNs`
+  /// its capture time). The caller paces it (at most 2 Hz) and asks wantsBackdrop() first.
+  /// An encoding error writes nothing; the result says the resolution and bytes written.
+  Result<EncodedEnvironment> writeBackdrop(const PolarMap& map, std::uint64_t captureTimeNs,
+                                           const EnvironmentEncodeOptions& options = {});
+  /// The stream stops carrying the image for now (no one takes it): the sink forgets its
+  /// last value, so a later subscriber is not handed an old picture.
+  void forgetBackdrop();
   /// A heartbeat with the last written sequence (call while idle, e.g. once per frame period).
   bool heartbeat();
   /// StreamInfo now (e.g. after setInfo).
@@ -105,7 +119,8 @@ class StreamWriter {
   MessageSink& sink_;
   StreamWriterOptions options_;
   StreamInfoData info_;
-  std::string infoTopic_, heartbeatTopic_, statsTopic_;
+  std::string infoTopic_, heartbeatTopic_, statsTopic_, backdropTopic_;
+  bool backdropLive_ = false;  // an image written since the last forgetBackdrop
   bool infoDue_ = true;
   std::uint64_t lastInfoNs_ = 0;
   float filterDelayMs_ = 0.0f;

@@ -29,11 +29,13 @@ std::string topicForInfo(std::string_view streamId);
 std::string topicForHeartbeat(std::string_view streamId);
 /// "ls1/<id>/stats/": the server's Stats messages.
 std::string topicForStats(std::string_view streamId);
+/// "ls1/<id>/backdrop/": the environment image (schema 1.5, environment.h), sticky.
+std::string topicForBackdrop(std::string_view streamId);
 /// True for a usable stream id ([A-Za-z0-9_.-], 1..kMaxStreamIdBytes of frame.h: 128).
 bool validStreamId(std::string_view streamId);
 
 /// What a topic carries.
-enum class TopicKind { kLayer, kLevel, kInfo, kHeartbeat, kStats, kOther };
+enum class TopicKind { kLayer, kLevel, kInfo, kHeartbeat, kStats, kBackdrop, kOther };
 
 /// A parsed topic; kind kOther (and layer, level nullopt) for anything that is not "ls1/<s>/<kind>/"
 /// with a valid stream id.
@@ -47,14 +49,15 @@ TopicParts parseTopic(std::string_view topic);
 
 /// True if `prefix` can match a topic of stream `streamId`: a prefix of "ls1/<id>/" (the
 /// empty prefix included), or "ls1/<id>/" followed by a prefix of "info/", "hb/", "stats/",
-/// "layer/<k>/" or "level/<k>/" with k of at most two digits. There are a few hundred such prefixes per stream,
+/// "backdrop/", "layer/<k>/" or "level/<k>/" with k of at most two digits. There are a few hundred such prefixes per stream,
 /// so a publisher that admits only these holds a bounded set of subscriptions whatever its
 /// peers send; anything else could never match a message of the stream.
 bool subscriptionCanMatch(std::string_view prefix, std::string_view streamId);
 /// The same for any valid stream id (a relay, which does not know its streams).
 bool subscriptionCanMatchAny(std::string_view prefix);
 
-/// Sticky topics keep a last value on the publisher (info, layers, levels): a late joiner gets it.
+/// Sticky topics keep a last value on the publisher (info, layers, levels, backdrop): a late
+/// joiner gets it.
 bool isSticky(std::string_view topic);
 
 }  // namespace ls::wire
