@@ -46,6 +46,7 @@ struct ServeOptions {
   std::vector<std::string> allow;  // client .pub files admitted
   std::string record;        // MCAP file recorded at the source (empty: none)
   bool insecure = false;           // allow a non-loopback bind without CURVE
+  double backdropHz = 1.0;         // environment image rate (0: none), at most 2 Hz
 };
 
 // Cameras pace the loop themselves (their next() waits for the newest frame); files, videos
@@ -68,7 +69,10 @@ void runServe(ServeOptions& o) {
   if (!wire::validStreamId(o.stream)) {
     throw UserError("--stream '" + o.stream + "': use letters, digits, '_', '.', '-'");
   }
+  if (!(o.backdropHz >= 0.0 && o.backdropHz <= 2.0))
+    throw UserError("--backdrop-hz must be in [0, 2] (0: no environment image)");
   stream::StreamServerOptions so;
+  so.backdropHz = o.backdropHz;
   so.processing.sample = o.sample;
   so.processing.sample.method = methodFromName(o.method);
   so.processing.sample.pattern = patternFromName(o.pattern);
@@ -227,6 +231,10 @@ void addServeCommand(CLI::App& app) {
                   "processed and written; 1: one thread (default: the cores present, at most 2)")
       ->capture_default_str()
       ->check(CLI::Range(1, 2));
+  cmd->add_option("--backdrop-hz", o->backdropHz,
+                  "Environment image (topic ls1/<id>/backdrop/, <= 16 KB) at most this often, Hz, "
+                  "only while someone takes it; 0: none")
+      ->capture_default_str();
   cmd->add_option("--curve-key", o->curveKey,
                   "CURVE: the server's key file (keygen); clients must be in --allow");
   cmd->add_option("--allow", o->allow,

@@ -17,6 +17,7 @@
 #include "ls/core/cluster.h"
 #include "ls/core/light_sets.h"
 #include "ls/render/tonemap.h"
+#include "backdrop_pass.h"
 #include "shaders.h"
 
 namespace ls::render {
@@ -157,6 +158,7 @@ struct Renderer::Impl {
   } glossy;
   double logAverage = std::log(kLogAverageDelta);
   FrameInfo info;
+  std::unique_ptr<BackdropPass> environment;  // the environment image behind the scene
 
   ~Impl() {
     for (GpuMesh& m : meshes) {
@@ -371,6 +373,9 @@ Result<std::unique_ptr<Renderer>> Renderer::create(GlContext& context, const Sce
                    "light dots");
   if (!dots.ok()) return Error{dots.error()};
   m.dotsProgram = dots.value();
+  auto environment = BackdropPass::create();
+  if (!environment.ok()) return Error{environment.error()};
+  m.environment = std::move(environment.value());
 
   glCreateVertexArrays(1, &m.emptyVao);
   glCreateBuffers(Impl::kBufCount, m.buffers);
@@ -441,6 +446,7 @@ void Renderer::setLights(const LightSet& lights, std::span<const float> extents)
 }
 
 std::size_t Renderer::droppedLights() const { return impl_->dropped; }
+void Renderer::setBackdrop(const EnvImage& image) { impl_->environment->setImage(image); }
 const FrameInfo& Renderer::lastFrame() const { return impl_->info; }
 double Renderer::logAverageLuminance() const { return impl_->logAverage; }
 int Renderer::width() const { return impl_->fbWidth; }
@@ -614,6 +620,7 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
       glBindVertexArray(g.vao);
       glDrawElements(GL_TRIANGLES, g.indexCount, GL_UNSIGNED_INT, nullptr);
     }
+    if (settings.backdrop) m.environment->draw(vp);  // where no geometry is, alpha 0
   }
 
   // (3) Log-average luminance over covered pixels: work-group sums, summed here in double.

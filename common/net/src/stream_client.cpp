@@ -16,7 +16,8 @@ struct StreamClient::Impl {
 
   explicit Impl(const StreamClientOptions& o)
       : options(o),
-        receiver(wire::FrameReceiverOptions{o.stream, o.budget, o.subscriber.rateWindowSeconds}) {}
+        receiver(wire::FrameReceiverOptions{o.stream, o.budget, o.subscriber.rateWindowSeconds,
+                                            o.backdrop}) {}
 
   // Subscribes to exactly the receiver's topics (they change with StreamInfo and the budget).
   Status follow() {
@@ -79,6 +80,9 @@ int StreamClient::layers() const { return impl_->receiver.layers(); }
 int StreamClient::level() const { return impl_->receiver.level(); }
 const std::string& StreamClient::choiceReason() const { return impl_->receiver.choiceReason(); }
 std::optional<wire::StatsData> StreamClient::takeStats() { return impl_->receiver.takeStats(); }
+std::optional<wire::EnvironmentImageData> StreamClient::takeBackdrop() {
+  return impl_->receiver.takeBackdrop();
+}
 const std::optional<wire::StatsData>& StreamClient::latestStats() const {
   return impl_->receiver.lastStats();
 }

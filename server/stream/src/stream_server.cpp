@@ -96,7 +96,24 @@ Status StreamServer::publish(const capture::CapturedFrame& frame, Clock::time_po
   // The frame's publish_time_ns: StreamWriter stamps it with this clock as writeFrame begins.
   const std::uint64_t publishNs = wire::monotonicNowNs();
   if (Status st = writer_.writeFrame(lights); !st) return st;
-  const auto t3 = Clock::now();
+  auto t3 = Clock::now();
+  if (options_.backdropHz > 0.0) {
+    if (writer_.wantsBackdrop()) {
+      const auto period = std::chrono::duration<double>(1.0 / options_.backdropHz);
+      if (!lastBackdrop_ || t3 - *lastBackdrop_ >= period) {
+        Result<wire::EncodedEnvironment> e =
+            writer_.writeBackdrop(frame.map, frame.capture_time_ns);
+        if (!e) spdlog::warn("environment image: {}", e.error());
+        lastBackdrop_ = t3;
+        const auto t4 = Clock::now();
+        backdrop_.push_back(usBetween(t3, t4));
+        t3 = t4;
+      }
+    } else if (lastBackdrop_) {
+      writer_.forgetBackdrop();
+      lastBackdrop_.reset();
+    }
+  }
   // Latency from capture, when the capture time is on this clock: before the publish time, by
   // less than a minute (a source with times of its own, e.g. from 0, gives none).
   const std::uint64_t captured = frame.capture_time_ns;
@@ -139,6 +156,8 @@ void StreamServer::writeStats(Clock::time_point now) {
   s.stages = {stage("capture", capture_), stage("sample", sample_), stage("filter", filter_)};
   if (options_.publishLevels) s.stages.push_back(stage("cells", cells_));
   s.stages.push_back(stage("write", write_));
+  // The environment image's resampling and encoding, over the frames that wrote one.
+  if (!backdrop_.empty()) s.stages.push_back(stage("backdrop", backdrop_));
   s.stages.push_back(stage("frame", frame_));
   s.frameTimeUs = s.stages.back().medianUs;
   s.singleChannelFrames = channelCheck_.framesSeen();
@@ -174,7 +193,7 @@ void StreamServer::writeStats(Clock::time_point now) {
                  c.dropped);
   }
   for (std::vector<double>* v :
-       {&capture_, &sample_, &filter_, &cells_, &write_, &frame_, &latency_})
+       {&capture_, &sample_, &filter_, &cells_, &write_, &frame_, &latency_, &backdrop_})
     v->clear();
   windowFrames_ = 0;
   windowStart_ = now;

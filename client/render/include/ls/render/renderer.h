@@ -9,7 +9,9 @@
 // else from a pass-through geometry shader), each an orthographic projection fitted to the
 // scene bounds seen from the light; (2) the lighting pass, every light from one SSBO (no cap on
 // the count), 3x3 hardware-PCF shadow lookups; (3) the log-average luminance by a compute
-// reduction read back to the CPU; (4) tone mapping (Reinhard or none) and the light backdrop.
+// reduction read back to the CPU, the environment image behind the scene drawn before it
+// (setBackdrop, alpha 0: outside the average); (4) tone mapping (Reinhard or none) and the
+// light backdrop (the light-dots inset).
 //
 // The accelerations (each has a switch in RenderSettings):
 //  - regionCulling (paper 4.1): ls_core's AngularRegions (K = 200) and per-region light lists
@@ -43,6 +45,18 @@
 namespace ls::render {
 
 enum class ToneMap { Reinhard, None };
+
+/// The environment drawn behind the scene (the stream's environment image, wire/environment.h):
+/// linear RGB radiance, width x height x 3 floats, row 0 at the zenith, rows uniform in zenith
+/// angle down to the horizon, column j the azimuth [2 pi j / width, 2 pi (j + 1) / width) from
+/// +x towards +y (the PolarMap's layout; the scene's +z is the zenith). Below the horizon, which
+/// it does not cover, the backdrop is a dim ground: the horizon row at the same azimuth times
+/// kBackdropGroundFactor (a grey ground lit by the horizon; not a measurement).
+inline constexpr float kBackdropGroundFactor = 0.25f;
+struct EnvImage {
+  int width = 0, height = 0;
+  std::vector<float> rgb;
+};
 
 /// The glossy-set rule's constants (RenderSettings::glossySets), measured with
 /// bench/render/glossy_sets_bench.cpp (160 x 120, S = N shadow maps of 256^2, llvmpipe) against
@@ -92,6 +106,10 @@ struct RenderSettings {
   ToneMap toneMap = ToneMap::Reinhard;
   std::optional<double> exposureEv;  ///< fixed exposure (scale 2^EV) instead of the log-average
   double adaptedLogAverage = 0;    ///< natural-log average from ToneAdaptation (Reinhard, no EV)
+  /// The environment image (setBackdrop) behind the scene, in the linear target before the
+  /// tone map (the sky and the objects tone-mapped alike; alpha 0 there, so the log-average
+  /// over the objects is unchanged); drawn when an image is set.
+  bool backdrop = true;
   bool lightsInset = false;        ///< backdrop: light dots on an angular fisheye inset
   bool lightsView = false;         ///< --view lights: only the backdrop
   bool present = true;             ///< window: blit the display image to the screen
@@ -129,6 +147,9 @@ class Renderer {
   /// penumbra. Empty, or a non-finite / negative value: a point light (hard shadow).
   void setLights(const LightSet& lights, std::span<const float> extents = {});
   std::size_t droppedLights() const;
+  /// The environment image drawn behind the scene (RenderSettings::backdrop); an empty one
+  /// (width or height 0) removes it. Non-finite and negative values are drawn as 0.
+  void setBackdrop(const EnvImage& image);
   /// Draws one frame at the context's current size. Headless: offscreen only.
   FrameTiming render(const RenderSettings& settings);
   const FrameInfo& lastFrame() const;

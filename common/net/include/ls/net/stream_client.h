@@ -28,6 +28,8 @@ struct StreamClientOptions {
   SubscriberOptions subscriber;
   /// No message (frames or heartbeats) for this long: the server is silent.
   std::chrono::milliseconds silence{1000};
+  /// Subscribe to the environment image too (topicForBackdrop; schema 1.5): backdrop().
+  bool backdrop = false;
 };
 
 /// One frame as the node uses it.
@@ -61,6 +63,9 @@ class StreamClient {
   /// median and p99, drops, refusals): the newest one not handed out before, or nullopt.
   /// wire::describeStats() makes it one line. Read after poll(), which feeds it.
   std::optional<wire::StatsData> takeStats();
+  /// The newest environment image not handed out before (options.backdrop), or nullopt; read
+  /// after poll(), which feeds it.
+  std::optional<wire::EnvironmentImageData> takeBackdrop();
   /// The newest Stats message received (nullopt before the first).
   const std::optional<wire::StatsData>& latestStats() const;
   /// Frames the server published that this client never returned (sequence gaps, including

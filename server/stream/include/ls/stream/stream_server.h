@@ -13,7 +13,10 @@
 // when one appears, a line when it clears, and the frames that had one counted in Stats. Before
 // each frame the sink is asked what it takes (MessageSink::wants: the publisher's
 // subscriptions; a recorder takes everything) and only that is computed
-// (FrameProcessor::setDemand); Stats says what the last frame computed.
+// (FrameProcessor::setDemand); Stats says what the last frame computed. The environment image
+// (options.backdropHz, wire/environment.h) is encoded from the frame's map at most that often
+// and only while the sink takes its topic (a subscriber of it, or a recorder); when no one
+// does, the sink forgets its last value.
 //
 // Threads (options.threads >= 2): capture/unwarp of frame t + 1 (CapturePipeline::next on a
 // second thread, into the other of two CapturedFrame slots) overlaps processing and writing of
@@ -26,6 +29,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "ls/capture/pipeline.h"
@@ -60,6 +64,9 @@ struct StreamServerOptions {
   /// Adds what the server does not know itself to each Stats message (e.g. the publisher's
   /// refused CURVE clients and subscriptions); unset: nothing.
   std::function<void(wire::StatsData&)> statsExtra;
+  /// The environment image on topicForBackdrop at most this often, Hz (0: none; serve allows
+  /// up to 2), computed only while the sink takes it.
+  double backdropHz = 0.0;
 };
 
 /// What the loop did.
@@ -108,7 +115,9 @@ class StreamServer {
   // Per level: whether the sink takes it this frame (FrameProcessor::setDemand).
   std::unique_ptr<bool[]> wantLevels_;
   // Per-frame stage times of the current stats window, µs.
-  std::vector<double> capture_, sample_, filter_, cells_, write_, frame_;
+  std::vector<double> capture_, sample_, filter_, cells_, write_, frame_, backdrop_;
+  // When the last environment image was written (unset: none since it was last taken).
+  std::optional<Clock::time_point> lastBackdrop_;
   // Publish time minus capture time of the window's frames (capture times on the host clock), µs.
   std::vector<double> latency_;
   std::uint64_t skipped_ = 0;    ///< the pipeline's skipped frames at the last frame
