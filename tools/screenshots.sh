@@ -2,7 +2,7 @@
 # Regenerates the README's render-node pictures (docs/img/client-park.png, client-studio.png):
 # the built-in scene at 640x480 through `serve --source synth:MAP` (648 lights, the defaults) ->
 # `lightstream-client --headless` (the defaults: the largest cell level, 16 shadow maps,
-# clustering, Reinhard with adaptation). Usage: tools/screenshots.sh [OUTDIR] (default docs/img).
+# clustering, Reinhard with adaptation, the stream's environment image behind the scene). Usage: tools/screenshots.sh [OUTDIR] (default docs/img).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-docs/img}

@@ -79,6 +79,10 @@ int main(int argc, char** argv) {
                "Show the lights as dots on a fisheye inset of the upper hemisphere");
   app.add_option("--shadows", o.shadows, "Shadow maps for the first S lights")
       ->capture_default_str();
+  app.add_flag("--backdrop,!--no-backdrop", o.backdrop,
+               "Draw the stream's environment image behind the scene, through the same camera "
+               "and tone map (default, when the stream offers it; --no-backdrop: black, and the "
+               "node does not take the image's topic, at most 16 KB at 2 Hz)");
   app.add_flag("--cluster,!--no-cluster", o.cluster,
                "Lights beyond S share the shadow maps of their clusters (paper 4.3) instead of "
                "being lit without shadow (default; --no-cluster: lit without shadow)");

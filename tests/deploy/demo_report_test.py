@@ -97,6 +97,12 @@ expect(abs(lin(np.array(1.0)) - 1.0) < 1e-12 and abs(lin(np.array(0.5)) - 0.214)
        "sRGB decoding")
 expect(demo_report.relative_rms(a, np.zeros_like(a)) == math.inf, "error against black is inf")
 expect(demo_report.relative_rms(a[:10], a) is None, "shapes differ: no error")
+# A backdrop where the reference is black (no scene there) is not error.
+ref = a.copy()
+ref[:5] = 0.0  # no scene there
+sky = ref.copy()
+sky[:5] = 0.8  # the node's backdrop
+expect(demo_report.relative_rms(sky, ref) == 0.0, "the backdrop behind the scene does not count")
 # The bound falls with the light count and is capped.
 expect(demo_report.error_bound(24) > demo_report.error_bound(216) > demo_report.error_bound(1024),
        "bound falls with lights")

@@ -73,11 +73,16 @@ def srgb_to_linear(c):
 
 
 def relative_rms(image, reference):
-    """sqrt(mean (a - r)^2) / sqrt(mean r^2) in linear light; None if the shapes differ."""
+    """sqrt(mean (a - r)^2) / sqrt(mean r^2) in linear light over the pixels the reference's
+    scene covers (not black: the nodes draw the environment image behind the scene, the
+    reference, rendered from a light list, has none); None if the shapes differ."""
     import numpy as np  # noqa: PLC0415
     a, r = srgb_to_linear(image), srgb_to_linear(reference)
     if a.shape != r.shape:
         return None
+    covered = np.any(r > 0, axis=-1) if r.ndim == 3 else r > 0
+    if np.any(covered):
+        a, r = a[covered], r[covered]
     den = math.sqrt(float(np.mean(r * r)))
     if den == 0.0:
         return 0.0 if float(np.max(np.abs(a))) == 0.0 else math.inf

@@ -231,6 +231,7 @@ Status ClientApp::Impl::init() {
   settings.toneMap = o.toneMap == "none" ? render::ToneMap::None : render::ToneMap::Reinhard;
   settings.exposureEv = o.exposureEv;
   settings.lightsInset = o.lightsInset;
+  settings.backdrop = o.backdrop;
   settings.lightsView = o.view == "lights";
 
   stats.renderer = gl->rendererName();
@@ -248,6 +249,7 @@ Status ClientApp::Impl::init() {
     sc.budget.weights = o.weights == "cells" && o.layers < 0 ? wire::StreamWeights::Cells
                                                              : wire::StreamWeights::Equal;
     sc.subscriber.curve = curve;
+    sc.backdrop = o.backdrop;
     netContext = std::make_unique<net::Context>();
     Result<std::unique_ptr<net::StreamClient>> connected =
         net::StreamClient::connect(*netContext, o.connect, sc);
@@ -418,6 +420,10 @@ void ClientApp::Impl::finishStats(Clock::time_point firstDisplay, Clock::time_po
     stats.bytes = stream->subscriber().received("").bytes;
     const double s = secondsBetween(connectedAt, Clock::now());
     stats.bytesPerSecond = s > 0.0 ? static_cast<double>(stats.bytes) / s : 0.0;
+    stats.backdropImages = rs.backdrops;
+    stats.backdropBytes = rs.backdropBytes;
+    stats.backdropBytesPerSecond =
+        s > 0.0 ? static_cast<double>(rs.backdropBytes) / s : 0.0;
     stats.rejectedTotal = rs.rejectedTotal();
     for (std::size_t r = 0; r < rs.rejected.size(); ++r) {
       if (rs.rejected[r] > 0) {
@@ -474,6 +480,8 @@ Status ClientApp::Impl::loop() {
     } else {
       const auto wait = std::chrono::milliseconds(o.headless ? 100 : (streamFrames ? 0 : 10));
       std::optional<net::ClientFrame> frame = stream->poll(wait);
+      if (std::optional<wire::EnvironmentImageData> env = stream->takeBackdrop())
+        renderer->setBackdrop({env->width, env->height, std::move(env->rgb)});
       while (std::optional<std::string> event = stream->takeEvent()) {
         if (announced && !o.quiet) {
           spdlog::info("{}: {}; taking {}", o.connect, *event, stream->choiceReason());

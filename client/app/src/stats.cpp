@@ -56,6 +56,9 @@ std::string statsToJson(const ClientStats& s) {
   j["budget_choice"] = s.budgetChoice;
   j["bytes"] = s.bytes;
   j["bytes_per_second"] = s.bytesPerSecond;
+  j["backdrop"] = {{"images", s.backdropImages},
+                   {"bytes", s.backdropBytes},
+                   {"bytes_per_second", s.backdropBytesPerSecond}};
   if (s.source == "stream") {
     const std::vector<double>& l = s.latencyFromPublish ? s.publishLatencyMs : s.latencyMs;
     j["latency_ms"] = {{"samples", l.size()},

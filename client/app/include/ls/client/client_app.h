@@ -49,6 +49,9 @@ struct ClientOptions {
   std::string toneMap = "reinhard"; ///< reinhard | none
   std::string view = "normal";      ///< normal | lights
   bool lightsInset = false;
+  /// Draw the stream's environment image behind the scene (subscribes to its topic; costs the
+  /// node that topic's bandwidth, at most 16 KB at 2 Hz); false: --no-backdrop.
+  bool backdrop = true;
   std::size_t shadows = 16;         ///< shadow maps for the first S lights
   bool cluster = true;              ///< lights beyond S take their cluster's shadow map (4.3; ls_render's measured default)
   bool culling = true;              ///< angular-region culling (4.1)

@@ -3,6 +3,7 @@
 //   {"frames", "seconds", "fps", "frame_ms": {"median", "p99", "clock", "gpu_frames"},
 //    "lights": {"last", "min", "max", "median"}, "shadow_maps": {...}, "stream_lights",
 //    "layers_subscribed", "bytes", "bytes_per_second",
+//    "backdrop": {"images", "bytes", "bytes_per_second"} (the environment image's share of bytes),
 //    "latency_ms": {"samples", "p50", "p99", "from"} (null without a stream; "from": "capture",
 //    or "publish" when the source's capture times are not on its host's clock),
 //    "gl_errors", "rejected": {"total", <reason>: n ...}, "zmq_malformed", "missed_frames"
@@ -57,6 +58,9 @@ struct ClientStats {
   std::string budgetChoice;  ///< the stream budget's choice and why (StreamClient)
   std::uint64_t bytes = 0;         ///< bytes received (topics + payloads)
   double bytesPerSecond = 0.0;     ///< bytes / receiving time
+  std::uint64_t backdropImages = 0;   ///< environment images received (--backdrop)
+  std::uint64_t backdropBytes = 0;    ///< their bytes (topic + payload), part of `bytes`
+  double backdropBytesPerSecond = 0.0;  ///< backdropBytes / receiving time
   std::vector<double> latencyMs;   ///< capture -> displayed, per displayed stream frame
   /// publish -> displayed, for frames whose capture time is not on the capture host's clock
   std::vector<double> publishLatencyMs;
