@@ -136,6 +136,7 @@ if(TARGET ls_wire)
   target_link_libraries(wire_frame_test PRIVATE ls_proto)
   target_link_libraries(wire_receiver_hardening_test PRIVATE ls_proto)
   target_link_libraries(wire_level_test PRIVATE ls_proto)
+  target_link_libraries(wire_environment_receiver_test PRIVATE ls_proto)  # hostile backdrops
 endif()
 if(TARGET ls_net)
   ls_add_tests(net ls_net ls_net_internal)
