@@ -144,9 +144,10 @@ TEST(Resample, SanitisesFirst) {
   }
 }
 
-// Noise with independent channels uniform in log over 8 orders: nothing for zstd to find.
+// Noise with independent channels uniform in log over 8 orders, at the image's own resolution
+// (128 x 32, so resampling averages nothing away): nothing for zstd to find, the worst case.
 PolarMap noiseMap(unsigned seed) {
-  PolarMap map(360, 90);
+  PolarMap map(kEnvironmentWidth, kEnvironmentHeight);
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> logv(-4.0, 4.0);
   for (float& v : map.rgb) v = static_cast<float>(std::pow(10.0, logv(rng)));
@@ -157,13 +158,16 @@ TEST(Encode, WorstCaseNoiseIsHalvedUntilItFitsAndIsDeterministic) {
   const PolarMap map = noiseMap(3);
   EnvironmentImageData meta;
   meta.streamId = "s";
-  Result<EncodedEnvironment> a = encodeEnvironment(map, meta);
+  // From 256 x 64: 64 KB of incompressible words cannot fit, the resolution goes down by halves.
+  EnvironmentEncodeOptions o;
+  o.width = 256;
+  o.height = 64;
+  Result<EncodedEnvironment> a = encodeEnvironment(map, meta, o);
   ASSERT_TRUE(a.ok()) << a.error();
   EXPECT_LE(a->message.size(), kMaxEnvironmentMessageBytes);
-  // 256 x 64 of incompressible words (64 KB) cannot fit: the resolution went down by halves.
-  EXPECT_LT(a->width, kEnvironmentWidth);
-  EXPECT_EQ(a->width * kEnvironmentHeight, a->height * kEnvironmentWidth);
-  EXPECT_EQ(kEnvironmentWidth % a->width, 0);
+  EXPECT_LT(a->width, 256);
+  EXPECT_EQ(a->width * 64, a->height * 256);
+  EXPECT_EQ(256 % a->width, 0);
   // One size larger would not have fitted (the largest that fits is taken).
   EnvironmentImageData big;
   big.streamId = "s";
@@ -173,15 +177,20 @@ TEST(Encode, WorstCaseNoiseIsHalvedUntilItFitsAndIsDeterministic) {
   Result<std::string> larger = encodeEnvironmentImage(big);
   ASSERT_TRUE(larger.ok());
   EXPECT_GT(larger->size(), kMaxEnvironmentMessageBytes);
-  Result<EncodedEnvironment> b = encodeEnvironment(map, meta);
+  Result<EncodedEnvironment> b = encodeEnvironment(map, meta, o);
   ASSERT_TRUE(b.ok());
+  // From the default start (128 x 32) the noise fits as it is (about 14 KB: the shared
+  // exponent of three independent channels is not uniform), within the bound.
+  Result<EncodedEnvironment> d = encodeEnvironment(map, meta);
+  ASSERT_TRUE(d.ok());
+  EXPECT_LE(d->message.size(), kMaxEnvironmentMessageBytes);
   EXPECT_EQ(a->message, b->message);
   Result<EnvironmentImageData> back = decodeEnvironment(bytes(a->message));
   ASSERT_TRUE(back.ok()) << back.error();
   EXPECT_EQ(back->width, a->width);
   EXPECT_EQ(back->height, a->height);
-  std::printf("worst-case noise: %dx%d, %zu bytes (data %zu)\n", a->width, a->height,
-              a->message.size(), a->dataBytes);
+  std::printf("worst-case noise from 256x64: %dx%d, %zu bytes; from 128x32: %dx%d, %zu bytes\n",
+              a->width, a->height, a->message.size(), d->width, d->height, d->message.size());
 }
 
 TEST(Encode, MessageCarriesItsFrame) {

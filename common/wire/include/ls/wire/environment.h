@@ -29,9 +29,11 @@ namespace ls::wire {
 
 /// The hard bound of one EnvironmentImage message (serialised), bytes.
 inline constexpr std::size_t kMaxEnvironmentMessageBytes = 16384;
-/// The resolution the server tries first; halved (both sides) until the message fits.
-inline constexpr int kEnvironmentWidth = 256;
-inline constexpr int kEnvironmentHeight = 64;
+/// The resolution the server tries first; halved (both sides) until the message fits. 256 x 64
+/// fits no bundled map (every one compresses to 128 x 32 at 11-16 KB, tests/io/
+/// environment_maps_test), and trying it costs ~10 ms per image against 0.3-5 ms from 128 x 32.
+inline constexpr int kEnvironmentWidth = 128;
+inline constexpr int kEnvironmentHeight = 32;
 /// Decoder bounds: width * height at most this, each side at most kMaxEnvironmentSide.
 inline constexpr std::size_t kMaxEnvironmentPixels = 1u << 16;
 inline constexpr int kMaxEnvironmentSide = 4096;
@@ -65,7 +67,8 @@ struct EnvironmentEncodeOptions {
   int width = kEnvironmentWidth;    ///< the resolution tried first
   int height = kEnvironmentHeight;
   std::size_t maxBytes = kMaxEnvironmentMessageBytes;  ///< bound of the serialised message
-  int zstdLevel = 9;
+  /// zstd level: 3 is within 2 % of 9's size on the bundled maps and faster.
+  int zstdLevel = 3;
 };
 
 /// What encodeEnvironment wrote.
@@ -84,7 +87,7 @@ Result<EncodedEnvironment> encodeEnvironment(const PolarMap& map, const Environm
                                              const EnvironmentEncodeOptions& options = {});
 /// The same from an image already in the layout (meta.width x meta.height, meta.rgb): exactly
 /// that resolution, no halving (tests, tools).
-Result<std::string> encodeEnvironmentImage(const EnvironmentImageData& image, int zstdLevel = 9);
+Result<std::string> encodeEnvironmentImage(const EnvironmentImageData& image, int zstdLevel = 3);
 
 /// Why a message was refused.
 enum class EnvironmentRefusal {
