@@ -1,4 +1,5 @@
-// libFuzzer target: every decoder of untrusted bytes (LightFrame layers, StreamInfo, Heartbeat),
+// libFuzzer target: every decoder of untrusted bytes (LightFrame layers, StreamInfo, Heartbeat,
+// EnvironmentImage),
 // then the assembler. A crash, a sanitizer report or a broken invariant is a finding.
 #include <cstddef>
 #include <cstdint>
@@ -8,6 +9,7 @@
 
 #include "decode_invariants.h"
 #include "ls/wire/assembler.h"
+#include "ls/wire/environment.h"
 #include "ls/wire/frame.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -30,5 +32,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   (void)ls::wire::decodeStreamInfo(bytes);
   (void)ls::wire::decodeHeartbeat(bytes);
+  // An accepted environment image is exactly its size and holds only valid radiance.
+  if (auto env = ls::wire::decodeEnvironment(bytes); env.ok()) {
+    const ls::wire::EnvironmentImageData& e = env.value();
+    if (e.rgb.size() != 3 * static_cast<std::size_t>(e.width) * static_cast<std::size_t>(e.height))
+      std::abort();
+    for (const float v : e.rgb)
+      if (!(v >= 0.0f) || !std::isfinite(v)) std::abort();
+  } else if (env.error().empty()) {
+    std::abort();
+  }
   return 0;
 }

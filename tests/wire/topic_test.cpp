@@ -34,6 +34,15 @@ TEST(Topic, ParseRoundTrips) {
   EXPECT_EQ(parseTopic(topicForInfo("x")).kind, TopicKind::kInfo);
   EXPECT_EQ(parseTopic(topicForHeartbeat("x")).kind, TopicKind::kHeartbeat);
   EXPECT_EQ(parseTopic(topicForStats("x")).kind, TopicKind::kStats);
+  EXPECT_EQ(topicForBackdrop("x"), "ls1/x/backdrop/");
+  EXPECT_EQ(parseTopic(topicForBackdrop("x")).kind, TopicKind::kBackdrop);
+  EXPECT_EQ(parseTopic(topicForBackdrop("x")).stream, "x");
+  EXPECT_TRUE(isSticky(topicForBackdrop("x")));  // a late joiner gets the latest image
+  EXPECT_EQ(parseTopic("ls1/x/backdrop/0/").kind, TopicKind::kOther);
+  EXPECT_TRUE(subscriptionCanMatch(topicForBackdrop("s"), "s"));
+  EXPECT_TRUE(subscriptionCanMatch("ls1/s/back", "s"));
+  EXPECT_FALSE(subscriptionCanMatch("ls1/s/backdrop/x", "s"));
+  EXPECT_TRUE(subscriptionCanMatchAny(topicForBackdrop("any.stream")));
 }
 
 TEST(Topic, MalformedIsOther) {
