@@ -412,3 +412,52 @@ TEST(McapWriter, UnwritablePathIsOneLineError) {
 
 }  // namespace
 }  // namespace ls::record
+
+namespace ls::record {
+namespace {
+
+// The environment image (schema 1.5) is recorded like the rest: its own channel with the
+// EnvironmentImage schema, byte for byte, its capture time as the publish time.
+TEST(McapWriter, RecordsTheEnvironmentImage) {
+  const fs::path p = test::tempDir() / "backdrop.mcap";
+  Result<std::unique_ptr<McapWriter>> w = McapWriter::open(p, {});
+  ASSERT_TRUE(w.ok()) << w.error();
+  wire::MemorySink sent;
+  wire::TeeSink tee;
+  tee.add(sent);
+  tee.add(*w.value());
+  wire::StreamWriterOptions o;
+  o.info.streamId = "rec";
+  o.info.fps = 30.0f;
+  std::uint64_t clock = 1'000'000'000;
+  o.clock = [&clock] { return clock; };
+  wire::StreamWriter writer(tee, o);
+  EXPECT_TRUE(writer.wantsBackdrop());  // a recorder takes everything
+  PolarMap map(360, 90);
+  for (std::size_t k = 0; k < map.rgb.size(); ++k) map.rgb[k] = 0.1f * static_cast<float>(k % 97);
+  for (int f = 0; f < 3; ++f) {
+    ASSERT_TRUE(writer.writeFrame(test::lightsOf(24, 1.0f), clock - 5'000'000).ok());
+    ASSERT_TRUE(writer.writeBackdrop(map, clock - 5'000'000).ok());
+    clock += 33'333'333;
+  }
+  ASSERT_TRUE(w.value()->close().ok());
+  test::ReadBack back = readAll(p);
+  expectSame(back.messages, sent.messages);
+  Result<std::unique_ptr<McapReader>> r = McapReader::open(p);
+  ASSERT_TRUE(r.ok());
+  std::set<std::string> names;
+  for (const auto& [id, s] : r.value()->schemas()) names.insert(s.name);
+  EXPECT_TRUE(names.count("lightstream.v1.EnvironmentImage"));
+  int images = 0;
+  for (std::size_t i = 0; i < back.messages.size(); ++i) {
+    if (back.messages[i].topic != wire::topicForBackdrop("rec")) continue;
+    ++images;
+    auto e = wire::decodeEnvironment(wire::bytesOf(back.messages[i].payload));
+    ASSERT_TRUE(e.ok()) << e.error();
+    EXPECT_EQ(back.publishTimes[i], e->captureTimeNs);
+  }
+  EXPECT_EQ(images, 3);
+}
+
+}  // namespace
+}  // namespace ls::record
