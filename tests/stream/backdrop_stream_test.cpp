@@ -1,6 +1,7 @@
 // The environment image from the stream server (StreamServerOptions::backdropHz): written only
 // while the sink takes its topic, at most backdropHz, as the picture of the frame just written,
-// forgotten by the sink once when it stops being taken, never with backdropHz 0.
+// forgotten by the sink once when it stops being taken, never with backdropHz 0. It comes
+// before the frame it shows, so a node has it when that frame arrives.
 #include <atomic>
 #include <chrono>
 #include <functional>
@@ -73,7 +74,7 @@ TEST(StreamBackdrop, WrittenWhileTakenAtMostItsRateThenForgotten) {
   const int taken = sink.backdrops();
   EXPECT_GE(taken, 1);  // the first frame taken writes one at once
   EXPECT_LE(taken, 1 + static_cast<int>(seconds * 2.0));  // then at most 2 Hz
-  // It is the picture of the frame just before it, and decodes within the bound.
+  // It is the picture of the frame written just after it, and decodes within the bound.
   std::uint64_t lastFrame = 0;
   for (const auto& m : sink.memory.messages) {
     const wire::TopicParts p = wire::parseTopic(m.topic);
@@ -83,7 +84,7 @@ TEST(StreamBackdrop, WrittenWhileTakenAtMostItsRateThenForgotten) {
     auto e = wire::decodeEnvironment(wire::bytesOf(m.payload));
     ASSERT_TRUE(e.ok()) << e.error();
     EXPECT_EQ(e->streamId, "cam");
-    EXPECT_EQ(e->sequence + 1, lastFrame);  // after frame `sequence`'s heartbeat
+    EXPECT_EQ(e->sequence, lastFrame);  // before frame `sequence` (and its heartbeat)
     EXPECT_EQ(e->width, wire::kEnvironmentWidth);
   }
   // No longer taken: forgotten once, nothing more written.

@@ -35,7 +35,7 @@ Result<EncodedEnvironment> StreamWriter::writeBackdrop(const PolarMap& map,
                                                        const EnvironmentEncodeOptions& options) {
   EnvironmentImageData meta;
   meta.streamId = info_.streamId;
-  meta.sequence = counters_.frames > 0 ? counters_.frames - 1 : 0;
+  meta.sequence = counters_.frames;
   meta.captureTimeNs = captureTimeNs;
   Result<EncodedEnvironment> e = encodeEnvironment(map, meta, options);
   if (!e) return e;

@@ -92,28 +92,31 @@ Status StreamServer::publish(const capture::CapturedFrame& frame, Clock::time_po
     wantLevels_[k] = options_.publishLevels && writer_.wantsLevel(k);
   processor_.setDemand(layers, std::span<const bool>(wantLevels_.get(), levels));
   const FrameLights& lights = processor_.process(frame.map, frame.capture_time_ns);
-  const auto t2 = Clock::now();
-  // The frame's publish_time_ns: StreamWriter stamps it with this clock as writeFrame begins.
-  const std::uint64_t publishNs = wire::monotonicNowNs();
-  if (Status st = writer_.writeFrame(lights); !st) return st;
-  auto t3 = Clock::now();
+  auto t2 = Clock::now();
+  // The environment image before the frame's lists: a node that takes both has the picture
+  // when the frame it belongs to arrives (one connection keeps the order), so its first frame
+  // already stands in front of it.
   if (options_.backdropHz > 0.0) {
     if (writer_.wantsBackdrop()) {
       const auto period = std::chrono::duration<double>(1.0 / options_.backdropHz);
-      if (!lastBackdrop_ || t3 - *lastBackdrop_ >= period) {
+      if (!lastBackdrop_ || t2 - *lastBackdrop_ >= period) {
         Result<wire::EncodedEnvironment> e =
             writer_.writeBackdrop(frame.map, frame.capture_time_ns);
         if (!e) spdlog::warn("environment image: {}", e.error());
-        lastBackdrop_ = t3;
+        lastBackdrop_ = t2;
         const auto t4 = Clock::now();
-        backdrop_.push_back(usBetween(t3, t4));
-        t3 = t4;
+        backdrop_.push_back(usBetween(t2, t4));
+        t2 = t4;
       }
     } else if (lastBackdrop_) {
       writer_.forgetBackdrop();
       lastBackdrop_.reset();
     }
   }
+  // The frame's publish_time_ns: StreamWriter stamps it with this clock as writeFrame begins.
+  const std::uint64_t publishNs = wire::monotonicNowNs();
+  if (Status st = writer_.writeFrame(lights); !st) return st;
+  const auto t3 = Clock::now();
   // Latency from capture, when the capture time is on this clock: before the publish time, by
   // less than a minute (a source with times of its own, e.g. from 0, gives none).
   const std::uint64_t captured = frame.capture_time_ns;

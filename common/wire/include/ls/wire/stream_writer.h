@@ -85,8 +85,10 @@ class StreamWriter {
   /// topic, or a recorder).
   bool wantsBackdrop() const;
   /// The environment image of `map` (environment.h: at most 16 KB, the resolution halved
-  /// until it fits) as the picture of the last written frame (its sequence; `captureTimeNs`
-  /// its capture time). The caller paces it (at most 2 Hz) and asks wantsBackdrop() first.
+  /// until it fits) as the picture of the next frame to be written (sequence
+  /// counters().frames; `captureTimeNs` its capture time): written before that frame, so a
+  /// reader has it when the frame arrives. The caller paces it (at most 2 Hz) and asks
+  /// wantsBackdrop() first.
   /// An encoding error writes nothing; the result says the resolution and bytes written.
   Result<EncodedEnvironment> writeBackdrop(const PolarMap& map, std::uint64_t captureTimeNs,
                                            const EnvironmentEncodeOptions& options = {});
