@@ -128,6 +128,13 @@ TEST(StreamCli, ServeStreamIsSteadyAndItsStatsComplete) {
   EXPECT_EQ(s.value("layers_subscribed", -1), 0);
   EXPECT_EQ(s.value("level_subscribed", -1), 3);
   EXPECT_GT(s.value("bytes_per_second", 0.0), 0.0);
+  // The default path carries the environment image (serve --backdrop-hz 1, client --backdrop):
+  // at least one, within its bound, counted in the bytes.
+  ASSERT_TRUE(s["backdrop"].is_object()) << s.dump();
+  EXPECT_GE(s["backdrop"].value("images", 0), 1);
+  EXPECT_LE(s["backdrop"].value("bytes", 0),
+            (s["backdrop"].value("images", 0) + 1) * (16384 + 64));  // + a sticky re-send
+  EXPECT_LT(s["backdrop"].value("bytes", 0), s.value("bytes", 0));
   EXPECT_GT(s["frame_ms"].value("median", 0.0), 0.0);
   EXPECT_GE(s["frame_ms"].value("p99", 0.0), s["frame_ms"].value("median", 0.0));
   // The publisher's last-value cache re-sends layers to late joiners: those come back as
