@@ -17,6 +17,7 @@
 #include "ls/core/reference.h"
 #include "ls/io/image_io.h"
 #include "ls/wire/assembler.h"
+#include "ls/wire/environment.h"
 #include "ls/wire/frame.h"
 #include "ls/wire/stream_writer.h"
 
@@ -343,6 +344,31 @@ BENCHMARK(BM_TargetErrorLevels)
     ->ArgsProduct({{0, 1, 2, 3, 4, 5}, {200, 100, 50}})
     ->Iterations(1)
     ->Unit(benchmark::kMicrosecond);
+
+// The environment image of a bundled map (serve --backdrop-hz: resample, RGB9E5, zstd, the
+// message), at most twice a second on the server's frame thread. Counters: bytes and the
+// resolution that fitted the 16 KB bound. Argument: map index.
+void BM_EnvironmentImage(benchmark::State& state) {
+  const char* name = kBundledMaps[state.range(0)];
+  const auto loaded = loadEnvironmentMap(std::string(LS_DATA_DIR) + "/hdri/" + name + ".exr");
+  if (!loaded.ok()) {
+    state.SkipWithError(loaded.error().c_str());
+    return;
+  }
+  wire::EnvironmentImageData meta;
+  std::size_t bytes = 0;
+  int width = 0;
+  for (auto _ : state) {
+    Result<wire::EncodedEnvironment> e = wire::encodeEnvironment(loaded.value().map, meta);
+    bytes = e.ok() ? e->message.size() : 0;
+    width = e.ok() ? e->width : 0;
+    benchmark::DoNotOptimize(bytes);
+  }
+  state.counters["bytes"] = static_cast<double>(bytes);
+  state.counters["width"] = width;
+  state.SetLabel(name);
+}
+BENCHMARK(BM_EnvironmentImage)->DenseRange(0, 5)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 
