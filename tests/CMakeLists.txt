@@ -137,6 +137,7 @@ if(TARGET ls_wire)
   target_link_libraries(wire_frame_test PRIVATE ls_proto)
   target_link_libraries(wire_receiver_hardening_test PRIVATE ls_proto)
   target_link_libraries(wire_level_test PRIVATE ls_proto)
+  target_link_libraries(wire_environment_receiver_test PRIVATE ls_proto)  # hostile backdrops
 endif()
 if(TARGET ls_net)
   ls_add_tests(net ls_net ls_net_internal)
@@ -148,6 +149,7 @@ if(TARGET ls_record)
 endif()
 if(LS_BUILD_SERVER)
   ls_add_tests(io ls_io)
+  target_link_libraries(io_environment_maps_test PRIVATE ls_wire)  # the bundled maps' backdrops
   # Command-line tests run the built executables; they write their inputs with OpenCV.
   find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
   ls_add_tests(capture ls_capture ${OpenCV_LIBS})

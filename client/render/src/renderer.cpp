@@ -18,6 +18,7 @@
 #include "ls/core/light_sets.h"
 #include "ls/render/shadow_cache.h"
 #include "ls/render/tonemap.h"
+#include "backdrop_pass.h"
 #include "shaders.h"
 
 namespace ls::render {
@@ -201,6 +202,7 @@ struct Renderer::Impl {
   } glossy;
   double logAverage = std::log(kLogAverageDelta);
   FrameInfo info;
+  std::unique_ptr<BackdropPass> environment;  // the environment image behind the scene
 
   ~Impl() {
     for (GpuMesh& m : meshes) {
@@ -489,6 +491,9 @@ Result<std::unique_ptr<Renderer>> Renderer::create(GlContext& context, const Sce
                    "light dots");
   if (!dots.ok()) return Error{dots.error()};
   m.dotsProgram = dots.value();
+  auto environment = BackdropPass::create();
+  if (!environment.ok()) return Error{environment.error()};
+  m.environment = std::move(environment.value());
 
   glCreateVertexArrays(1, &m.emptyVao);
   glCreateBuffers(Impl::kBufCount, m.buffers);
@@ -595,6 +600,7 @@ void Renderer::setLights(const LightSet& lights, std::span<const float> extents)
 }
 
 std::size_t Renderer::droppedLights() const { return impl_->dropped; }
+void Renderer::setBackdrop(const EnvImage& image) { impl_->environment->setImage(image); }
 const FrameInfo& Renderer::lastFrame() const { return impl_->info; }
 double Renderer::logAverageLuminance() const { return impl_->logAverage; }
 int Renderer::width() const { return impl_->fbWidth; }
@@ -1050,7 +1056,12 @@ FrameTiming Renderer::render(const RenderSettings& settings) {
   boundary(4);
   m.shade(settings, w, h);
   boundary(5);
-  // (backdrop: the environment behind the scene)
+  // Backdrop: the environment behind the scene, at the far plane of the geometry's depth.
+  if (settings.backdrop && !settings.lightsView) {
+    glBindFramebuffer(GL_FRAMEBUFFER, m.hdrFbo);
+    glViewport(0, 0, w, h);
+    m.environment->draw(m.viewProjection(w, h));  // where no geometry is, alpha 0
+  }
   boundary(6);
   m.toneMap(settings, w, h);
   boundary(7);

@@ -92,7 +92,27 @@ Status StreamServer::publish(const capture::CapturedFrame& frame, Clock::time_po
     wantLevels_[k] = options_.publishLevels && writer_.wantsLevel(k);
   processor_.setDemand(layers, std::span<const bool>(wantLevels_.get(), levels));
   const FrameLights& lights = processor_.process(frame.map, frame.capture_time_ns);
-  const auto t2 = Clock::now();
+  auto t2 = Clock::now();
+  // The environment image before the frame's lists: a node that takes both has the picture
+  // when the frame it belongs to arrives (one connection keeps the order), so its first frame
+  // already stands in front of it.
+  if (options_.backdropHz > 0.0) {
+    if (writer_.wantsBackdrop()) {
+      const auto period = std::chrono::duration<double>(1.0 / options_.backdropHz);
+      if (!lastBackdrop_ || t2 - *lastBackdrop_ >= period) {
+        Result<wire::EncodedEnvironment> e =
+            writer_.writeBackdrop(frame.map, frame.capture_time_ns);
+        if (!e) spdlog::warn("environment image: {}", e.error());
+        lastBackdrop_ = t2;
+        const auto t4 = Clock::now();
+        backdrop_.push_back(usBetween(t2, t4));
+        t2 = t4;
+      }
+    } else if (lastBackdrop_) {
+      writer_.forgetBackdrop();
+      lastBackdrop_.reset();
+    }
+  }
   // The frame's publish_time_ns: StreamWriter stamps it with this clock as writeFrame begins.
   const std::uint64_t publishNs = wire::monotonicNowNs();
   if (Status st = writer_.writeFrame(lights); !st) return st;
@@ -139,6 +159,8 @@ void StreamServer::writeStats(Clock::time_point now) {
   s.stages = {stage("capture", capture_), stage("sample", sample_), stage("filter", filter_)};
   if (options_.publishLevels) s.stages.push_back(stage("cells", cells_));
   s.stages.push_back(stage("write", write_));
+  // The environment image's resampling and encoding, over the frames that wrote one.
+  if (!backdrop_.empty()) s.stages.push_back(stage("backdrop", backdrop_));
   s.stages.push_back(stage("frame", frame_));
   s.frameTimeUs = s.stages.back().medianUs;
   s.singleChannelFrames = channelCheck_.framesSeen();
@@ -174,7 +196,7 @@ void StreamServer::writeStats(Clock::time_point now) {
                  c.dropped);
   }
   for (std::vector<double>* v :
-       {&capture_, &sample_, &filter_, &cells_, &write_, &frame_, &latency_})
+       {&capture_, &sample_, &filter_, &cells_, &write_, &frame_, &latency_, &backdrop_})
     v->clear();
   windowFrames_ = 0;
   windowStart_ = now;

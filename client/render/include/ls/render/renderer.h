@@ -18,7 +18,8 @@
 //    just redrawn, cached as 8 bits per layer: hard 3x3 PCF for a point light, PCSS sized by the
 //    light's angular extent for a cell light) -> shading (deferred, one fragment per pixel:
 //    every light from one SSBO, no cap on the count, one cached visibility texel per 4 maps) ->
-//    backdrop -> tone map (log-average luminance by a compute reduction read back to the CPU;
+//    backdrop (the environment image, setBackdrop, at the far plane where no geometry is; alpha 0,
+//    outside the log-average) -> tone map (log-average luminance by a compute reduction read back to the CPU;
 //    Reinhard or none) -> output (the light inset, the window).
 // The cached visibility costs width x height x S bytes (640 x 480 x 72: 22 MB; 1920 x 1080 x 256:
 // 530 MB); S is clamped so that it stays within kMaxVisibilityBytes.
@@ -55,6 +56,18 @@
 namespace ls::render {
 
 enum class ToneMap { Reinhard, None };
+
+/// The environment drawn behind the scene (the stream's environment image, wire/environment.h):
+/// linear RGB radiance, width x height x 3 floats, row 0 at the zenith, rows uniform in zenith
+/// angle down to the horizon, column j the azimuth [2 pi j / width, 2 pi (j + 1) / width) from
+/// +x towards +y (the PolarMap's layout; the scene's +z is the zenith). Below the horizon, which
+/// it does not cover, the backdrop is a dim ground: the horizon row at the same azimuth times
+/// kBackdropGroundFactor (a grey ground lit by the horizon; not a measurement).
+inline constexpr float kBackdropGroundFactor = 0.25f;
+struct EnvImage {
+  int width = 0, height = 0;
+  std::vector<float> rgb;
+};
 
 /// The glossy-set rule's constants (RenderSettings::glossySets), measured with
 /// bench/render/glossy_sets_bench.cpp (160 x 120, S = N shadow maps of 256^2, llvmpipe) against
@@ -115,6 +128,10 @@ struct RenderSettings {
   ToneMap toneMap = ToneMap::Reinhard;
   std::optional<double> exposureEv;  ///< fixed exposure (scale 2^EV) instead of the log-average
   double adaptedLogAverage = 0;    ///< natural-log average from ToneAdaptation (Reinhard, no EV)
+  /// The environment image (setBackdrop) behind the scene, in the linear target before the
+  /// tone map (the sky and the objects tone-mapped alike; alpha 0 there, so the log-average
+  /// over the objects is unchanged); drawn when an image is set.
+  bool backdrop = true;
   bool lightsInset = false;        ///< backdrop: light dots on an angular fisheye inset
   bool lightsView = false;         ///< --view lights: only the backdrop
   bool present = true;             ///< window: blit the display image to the screen
@@ -173,6 +190,9 @@ class Renderer {
   /// The scene moved (or its shadows must be redrawn for another reason): every cached map is
   /// redrawn by the next frame.
   void invalidateShadows();
+  /// The environment image drawn behind the scene (RenderSettings::backdrop); an empty one
+  /// (width or height 0) removes it. Non-finite and negative values are drawn as 0.
+  void setBackdrop(const EnvImage& image);
   /// Draws one frame at the context's current size. Headless: offscreen only.
   FrameTiming render(const RenderSettings& settings);
   const FrameInfo& lastFrame() const;

@@ -37,6 +37,7 @@ inline constexpr std::uint32_t kSchemaMajor = 1;
 /// from capture), levels_computed, layers_computed, demand_reported (work only for what is
 /// taken). 1.5: LightFrame light_extent (each level light's angular extent, one u8: quantize.h
 /// extentEncode).
+/// 1.5 also: the EnvironmentImage message on "ls1/<id>/backdrop/" (environment.h).
 inline constexpr std::uint32_t kSchemaMinor = 5;
 
 /// Limits a decoder enforces on untrusted messages.
