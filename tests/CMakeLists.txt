@@ -73,6 +73,12 @@ function(ls_add_tests folder)
                                LS_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                                LS_PY_PROTO_DIR="${CMAKE_BINARY_DIR}/python")
     set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+    # One target per folder builds its tests only (deploy/test.sh's sanitizer build: the maths
+    # core and the GL tests, not the whole tree): `cmake --build build --target tests-render`.
+    if(NOT TARGET tests-${folder})
+      add_custom_target(tests-${folder})
+    endif()
+    add_dependencies(tests-${folder} ${target})
     if(DEFINED ls_labels_${target})
       set(labels ${ls_labels_${target}})
     else()
