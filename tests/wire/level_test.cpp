@@ -4,6 +4,7 @@
 // level by light budget, level index, byte rate or target error and says why; the SH ambient
 // rides in layer 0 and every level; 1.1 messages still decode; malformed level messages are
 // rejected and counted.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -416,6 +417,114 @@ TEST(WireLevels, ReceiverChoosesALevelByBudgetAndSaysWhy) {
     std::optional<ReceivedFrame> f = r.take();
     ASSERT_TRUE(f) << want;
     EXPECT_EQ(f->lights.size(), layerBoundaries(kN)[static_cast<std::size_t>(want - 1)]);
+  }
+}
+
+TEST(WireLevels, RequestLevelSwitchesOnTheNewLevelsFirstFrameWithoutAGap) {
+  // Make-before-break: while the new level's topic is only being subscribed, frames of the old
+  // level keep coming out; the first newer frame of the new level takes over; no sequence is
+  // skipped; the old topic leaves topics() only then.
+  const PolarMap map = testmaps::sunSky(1.0, 0.4, 0.05, 5000.0);
+  FrameProcessor proc(cellOptions());
+  MemorySink sink;
+  FakeClock clock;
+  StreamWriter w(sink, writerOptions(clock, false, true));
+  std::vector<std::size_t> starts;  // first message of each frame in the sink
+  for (int f = 0; f < 5; ++f) {
+    clock.t += 50'000'000;
+    starts.push_back(sink.messages.size());
+    ASSERT_TRUE(w.writeFrame(proc.process(map, 100 + static_cast<std::uint64_t>(f))).ok());
+  }
+  starts.push_back(sink.messages.size());
+  FrameReceiverOptions o = cellsReceiver();
+  o.budget.adaptLevel = false;
+  FrameReceiver r(o);
+  // Feeds frame f's messages on the topics the receiver subscribes to now (a subscriber's view).
+  const auto feedFrame = [&](int f, const std::vector<std::string>& topics) {
+    for (std::size_t i = starts[static_cast<std::size_t>(f)]; i < starts[static_cast<std::size_t>(f) + 1]; ++i) {
+      const MemorySink::Message& m = sink.messages[i];
+      if (std::find(topics.begin(), topics.end(), m.topic) == topics.end()) continue;
+      r.feed(m.topic, bytesOf(m.payload), m.logTimeNs);
+    }
+  };
+  feedFrame(0, {topicForInfo("cam"), topicForLevel("cam", 4)});
+  ASSERT_EQ(r.level(), 4) << r.choiceReason();
+  std::optional<ReceivedFrame> got = r.take();
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got->level, 4);
+  EXPECT_FALSE(r.requestLevel(5, "no such level"));
+  ASSERT_TRUE(r.requestLevel(2, "test: smaller"));
+  EXPECT_EQ(r.pendingLevel(), 2);
+  EXPECT_EQ(r.level(), 4);
+  const std::vector<std::string> both = r.topics();
+  EXPECT_NE(std::find(both.begin(), both.end(), topicForLevel("cam", 2)), both.end());
+  EXPECT_NE(std::find(both.begin(), both.end(), topicForLevel("cam", 4)), both.end());
+  // Frame 1: the subscription to level 2 has not reached the publisher yet: level 4 as before
+  feedFrame(1, {topicForLevel("cam", 4)});
+  got = r.take();
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got->level, 4);
+  EXPECT_EQ(got->meta.sequence, 1u);
+  // Frame 1 again at level 2 (the publisher's last value, sent on subscription): not newer
+  feedFrame(1, {topicForLevel("cam", 2)});
+  EXPECT_FALSE(r.take());
+  EXPECT_EQ(r.level(), 4);
+  // Frame 2 on both: level 2 takes over (its lights, its reason), level 4's copy is ignored
+  feedFrame(2, r.topics());
+  EXPECT_EQ(r.level(), 2);
+  EXPECT_EQ(r.pendingLevel(), -1);
+  got = r.take();
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got->level, 2);
+  EXPECT_EQ(got->meta.sequence, 2u);
+  EXPECT_EQ(got->lights.size(), layerBoundaries(kN)[2]);
+  EXPECT_NE(r.choiceReason().find("test: smaller"), std::string::npos) << r.choiceReason();
+  const std::vector<std::string> after = r.topics();
+  EXPECT_EQ(std::find(after.begin(), after.end(), topicForLevel("cam", 4)), after.end());
+  // Level 4 messages still in flight change nothing
+  feedFrame(3, {topicForLevel("cam", 4), topicForLevel("cam", 2)});
+  got = r.take();
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got->level, 2);
+  // Asking for the level taken cancels a pending switch
+  ASSERT_TRUE(r.requestLevel(3, "up"));
+  ASSERT_TRUE(r.requestLevel(2, "cancel"));
+  EXPECT_EQ(r.pendingLevel(), -1);
+  feedFrame(4, {topicForLevel("cam", 3), topicForLevel("cam", 2)});
+  got = r.take();
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got->level, 2);
+  EXPECT_EQ(r.stats().missedFrames, 0u);
+  EXPECT_EQ(r.stats().lostFrames, 0u);
+  EXPECT_EQ(r.stats().rejectedTotal(), 0u) << r.stats().describeRejections();
+}
+
+TEST(WireLevels, WithoutAdaptLevelARateBudgetKeepsTheFirstChoice) {
+  const PolarMap map = testmaps::sunSky(1.0, 0.4, 0.05, 5000.0);
+  FrameProcessor proc(cellOptions());
+  MemorySink sink;
+  FakeClock clock;
+  StreamWriter w(sink, writerOptions(clock, false, true));
+  ASSERT_TRUE(w.writeFrame(proc.process(map, 1)).ok());
+  Result<StreamInfoData> info = decodeStreamInfo(bytesOf(sink.messages[0].payload));
+  ASSERT_TRUE(info.ok());
+  for (const bool adapt : {true, false}) {
+    FrameReceiverOptions o = cellsReceiver();
+    o.budget.bytesPerSecond = FrameReceiver::estimateLevelBytesPerSecond(info.value(), 4) * 1.01;
+    o.budget.adaptLevel = adapt;
+    FrameReceiver r(o);
+    feedAll(r, sink);
+    ASSERT_EQ(r.level(), 4);
+    // Ten times the budget arrives (on other topics) for seconds: the adapting receiver steps
+    // down, the other leaves the level to its owner.
+    std::vector<std::uint8_t> junk(static_cast<std::size_t>(o.budget.bytesPerSecond), 0);
+    std::uint64_t t = sink.messages.back().logTimeNs;
+    for (int i = 0; i < 40; ++i) {
+      t += 100'000'000;
+      r.feed(topicForHeartbeat("cam"), junk, t);
+      r.tick(t);
+    }
+    EXPECT_EQ(r.level() < 4, adapt) << r.choiceReason();
   }
 }
 

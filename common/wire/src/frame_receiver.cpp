@@ -177,7 +177,8 @@ void FrameReceiver::onInfo(std::span<const std::uint8_t> payload) {
     // The periodic repeat, with the levels' latest error estimates: a target error re-chooses
     const bool errorsChanged = info_->levelError != decoded->levelError;
     info_->levelError = std::move(decoded->levelError);
-    if (errorsChanged && level_ >= 0 && options_.budget.targetError > 0.0 &&
+    if (errorsChanged && level_ >= 0 && options_.budget.adaptLevel &&
+        options_.budget.targetError > 0.0 &&
         options_.budget.lights == 0 && options_.budget.layers == 0 &&
         !(options_.budget.bytesPerSecond > 0.0))
       chooseLevel(true);
@@ -206,6 +207,22 @@ constexpr double kPowerTolerance = 0.01;
 
 }  // namespace
 
+namespace {
+
+// A level's lights: finite, and no more luminance than the total the level carries.
+std::optional<RejectReason> checkLevelLights(const DecodedLayer& level) {
+  for (const glm::vec3& c : level.lights.rgb)
+    if (!std::isfinite(c.x) || !std::isfinite(c.y) || !std::isfinite(c.z))
+      return RejectReason::kNotFinite;
+  const double totalY = luminance(level.totalRgb);
+  const double levelY = luminance(level.lights.totalRgb());
+  if (!std::isfinite(levelY) || levelY > totalY * (1.0 + kPowerTolerance) + 1e-30)
+    return RejectReason::kPowerMismatch;
+  return std::nullopt;
+}
+
+}  // namespace
+
 bool FrameReceiver::admitSequence(std::uint64_t seq, std::uint64_t receiveNs) {
   if (lastSequence_ && seq > *lastSequence_ &&
       seq - *lastSequence_ >
@@ -228,9 +245,26 @@ void FrameReceiver::onLevel(int topicLevel, std::span<const std::uint8_t> payloa
   if (info_->levels.empty() || level->streamLightCount != info_->lightCount)
     return reject(RejectReason::kInconsistent);
   // A level not taken (a subscription being changed): nothing to do with it
-  if (topicLevel != level_) return;
+  const bool switching = topicLevel == nextLevel_ && nextLevel_ >= 0;
+  if (topicLevel != level_ && !switching) return;
   const std::uint64_t seq = level->meta.sequence;
   if (!admitSequence(seq, receiveNs)) return;
+  if (switching) {
+    // The level asked for: its first frame newer than those of the current level handed out or
+    // held takes over (an older one, or the same frame at the other level, is passed over).
+    if ((lastTaken_ && seq <= *lastTaken_) || (pending_ && pending_->meta.sequence > seq)) return;
+    if (const std::optional<RejectReason> bad = checkLevelLights(level.value())) return reject(*bad);
+    // The current level's frame of the same sequence gives way without counting as replaced;
+    // an older one is replaced as usual (below)
+    if (pending_ && pending_->meta.sequence == seq) pending_.reset();
+    const std::string why = std::move(nextWhy_);
+    std::optional<ReceivedFrame> held = std::move(pending_);
+    setLevel(nextLevel_);
+    pending_ = std::move(held);
+    reason_ = "level " + std::to_string(level_) + " (" + std::to_string(keep_) + " " +
+              (info_->levelWeighting.empty() ? std::string() : info_->levelWeighting + " ") +
+              "lights): " + why;
+  }
   if (lastTaken_ && seq <= *lastTaken_) {
     if (*lastTaken_ - seq < 2) return reject(RejectReason::kStale);
     newSegment("sequence went back from " + std::to_string(*lastTaken_) + " to " +
@@ -243,14 +277,7 @@ void FrameReceiver::onLevel(int topicLevel, std::span<const std::uint8_t> payloa
     lastSequence_ = seq;
     lastSequenceNs_ = receiveNs;
   }
-  for (const glm::vec3& c : level->lights.rgb)
-    if (!std::isfinite(c.x) || !std::isfinite(c.y) || !std::isfinite(c.z))
-      return reject(RejectReason::kNotFinite);
-  // A level carries its own total: its decoded lights cannot carry more
-  const double totalY = luminance(level->totalRgb);
-  const double levelY = luminance(level->lights.totalRgb());
-  if (!std::isfinite(levelY) || levelY > totalY * (1.0 + kPowerTolerance) + 1e-30)
-    return reject(RejectReason::kPowerMismatch);
+  if (const std::optional<RejectReason> bad = checkLevelLights(level.value())) return reject(*bad);
   complete(seq);
   if (pending_) ++counters_.replaced;
   ReceivedFrame out;
@@ -383,12 +410,24 @@ void FrameReceiver::newSegment(std::string why) {
 void FrameReceiver::setLayers(int layers) {
   layers_ = layers;
   level_ = -1;
+  nextLevel_ = -1;
   topics_ = {infoTopic_, heartbeatTopic_, statsTopic_};
   for (int k = 0; k < layers_; ++k) topics_.push_back(topicForLayer(options_.stream, k));
 }
 
+bool FrameReceiver::requestLevel(int level, std::string why) {
+  if (!info_ || level_ < 0 || level < 0 || static_cast<std::size_t>(level) >= info_->levels.size())
+    return false;
+  nextLevel_ = level == level_ ? -1 : level;
+  nextWhy_ = std::move(why);
+  topics_ = {infoTopic_, heartbeatTopic_, statsTopic_, topicForLevel(options_.stream, level_)};
+  if (nextLevel_ >= 0) topics_.push_back(topicForLevel(options_.stream, nextLevel_));
+  return true;
+}
+
 void FrameReceiver::setLevel(int level) {
   if (level != level_) pending_.reset();  // a frame of the other level is not handed out
+  nextLevel_ = -1;                         // a switch asked for is over
   layers_ = 0;
   level_ = level;
   topics_ = {infoTopic_, heartbeatTopic_, statsTopic_, topicForLevel(options_.stream, level)};
@@ -553,6 +592,7 @@ void FrameReceiver::tick(std::uint64_t nowNs) {
     return;
   if (static_cast<double>(nowNs - lastChangeNs_) < 2.0 * windowNs) return;
   if (level_ >= 0) {
+    if (!options_.budget.adaptLevel) return;  // the owner moves the level (requestLevel)
     // The same rule for one level: the next smaller or larger one
     const int count = static_cast<int>(info_->levels.size());
     const double more = estimateLevelBytesPerSecond(*info_, level_ + 1);

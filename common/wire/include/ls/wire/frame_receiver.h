@@ -60,6 +60,10 @@ struct ReceiverBudget {
   /// per two rate windows), levels from StreamInfo's level_error.
   double targetError = 0.0;
   StreamWeights weights = StreamWeights::Cells;
+  /// Levels: re-choose the level at run time (the byte rate measured, newer error estimates).
+  /// false: the level stays as first chosen until requestLevel() changes it (a client whose own
+  /// controller moves it, net::StreamClient under lightstream-client --frame-ms / --rate).
+  bool adaptLevel = true;
 };
 
 /// A target-error client re-chooses its level as the server's estimates change: up at once when
@@ -144,6 +148,15 @@ class FrameReceiver {
   int layers() const { return layers_; }
   /// The level taken (-1: layers, or before StreamInfo).
   int level() const { return level_; }
+  /// Moves to another level at run time without a dark frame: the new level's topic is added
+  /// to topics() next to the current one, frames of the current level are still handed out,
+  /// and the first complete frame of the new level newer than those switches over (the old
+  /// topic leaves topics(), choiceReason() becomes "level k (n lights): <why>"). Asking for the
+  /// current level cancels a pending switch. False (nothing changes) on a stream without
+  /// levels, while taking layers, or for a level the stream does not have.
+  bool requestLevel(int level, std::string why);
+  /// The level being switched to (-1: none).
+  int pendingLevel() const { return nextLevel_; }
   /// What was chosen and why, one line ("level 2 (72 lights): estimated error 0.0031 <= target
   /// 0.005"); empty before StreamInfo.
   const std::string& choiceReason() const { return reason_; }
@@ -192,6 +205,8 @@ class FrameReceiver {
   FrameAssembler assembler_;
   int layers_ = 0;
   int level_ = -1;
+  int nextLevel_ = -1;       // requestLevel(): subscribed too, taken on its first newer frame
+  std::string nextWhy_;
   std::size_t keep_ = 0;
   std::string reason_;
   bool retargeted_ = false;  // layers by target error: chosen on a frame's errors yet
