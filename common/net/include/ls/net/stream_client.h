@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "ls/core/light_set.h"
 #include "ls/core/result.h"
@@ -54,6 +55,21 @@ class StreamClient {
   int layers() const;
   /// The light level subscribed to (-1: layers, or before StreamInfo).
   int level() const;
+  /// Moves to another level at run time, make-before-break: subscribes to the new level's
+  /// topic at once, keeps returning frames of the current level until the first complete
+  /// frame of the new one arrives, then unsubscribes the old one (no frame is missed for the
+  /// change). `why` becomes choiceReason(). False on a stream without levels (or while taking
+  /// layers) or for a level it does not have. Asking for the current level cancels a switch.
+  bool requestLevel(int level, std::string why);
+  /// The level being switched to (-1: none).
+  int pendingLevel() const;
+  /// Bytes per second received on level k's topic (payload + topic), measured over the last
+  /// rate window (options.subscriber.rateWindowSeconds); nullopt until level k has been
+  /// subscribed for a whole window (so a level just added or left reads nothing).
+  std::optional<double> measuredLevelBytesPerSecond(int level) const;
+  /// Bytes per second received on the other topics (StreamInfo, heartbeats, Stats, layers),
+  /// over the same window (0 before a whole window).
+  double measuredOtherBytesPerSecond() const;
   /// What the budget chose and why, one line ("level 2 (72 cells lights): estimated error
   /// 0.0031 <= target 0.005, the smallest level that reaches it"); empty before StreamInfo.
   const std::string& choiceReason() const;
