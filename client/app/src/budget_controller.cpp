@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <fmt/format.h>
+
 namespace ls::client {
 
 BudgetController::BudgetController(BudgetOptions options) : options_(options) {
@@ -100,6 +102,282 @@ bool BudgetController::update(double frameMs) {
     return true;
   }
   return false;
+}
+
+
+// ---------------------------------------------------------------------------------------------
+// LevelBudget
+
+namespace {
+
+std::string ms(double v) { return fmt::format("{:.3g} ms", v); }
+std::string bps(double v) { return fmt::format("{:.4g} B/s", v); }
+
+}  // namespace
+
+LevelBudget::LevelBudget(LevelBudgetOptions options) : options_(options) {
+  options_.shadowStepRatio = std::max(options_.shadowStepRatio, 1.01);
+  options_.window = std::max(options_.window, 1);
+  options_.holdFrames = std::max(options_.holdFrames, 0);
+  options_.maxHoldDoublings = std::clamp(options_.maxHoldDoublings, 0, 30);
+  // Smax, round(Smax r^-i) ..., 0: distinct counts, largest first.
+  for (int i = 0;; ++i) {
+    const double k = std::pow(options_.shadowStepRatio, -static_cast<double>(i));
+    const auto s = static_cast<std::size_t>(std::llround(static_cast<double>(options_.maxShadows) * k));
+    if (shadowLadder_.empty() || s < shadowLadder_.back()) shadowLadder_.push_back(s);
+    if (s == 0 || i > 10000) break;
+  }
+  if (shadowLadder_.back() != 0) shadowLadder_.push_back(0);
+}
+
+bool LevelBudget::setLevels(std::vector<std::size_t> lights, int start, int ceiling,
+                            std::vector<double> estimatedBytesPerSecond) {
+  lights_ = std::move(lights);
+  estimatedRate_ = std::move(estimatedBytesPerSecond);
+  if (estimatedRate_.size() != lights_.size() ||
+      std::any_of(estimatedRate_.begin(), estimatedRate_.end(),
+                  [](double v) { return !(v > 0.0) || !std::isfinite(v); }))
+    estimatedRate_.clear();
+  window_.clear();
+  prevConfig_.reset();
+  perLight_.reset();
+  perShadow_.reset();
+  blocks_.clear();
+  measuredRate_.clear();
+  if (lights_.empty()) return false;
+  const int top = static_cast<int>(lights_.size()) - 1;
+  ceiling_ = std::clamp(ceiling, 0, top);
+  level_ = std::clamp(start, 0, ceiling_);
+  rateLevel_ = options_.bytesPerSecond > 0.0 ? level_ : ceiling_;
+  shadows_ = shadowCap(level_);
+  changes_.push_back({frame_, level_, lightsOf(level_), shadows_,
+                      fmt::format("start: level {} of {} (the stream budget allows up to level {})",
+                                  level_, lights_.size(), ceiling_)});
+  return true;
+}
+
+bool LevelBudget::setCeiling(int ceiling) {
+  if (!active()) return false;
+  ceiling_ = std::clamp(ceiling, 0, static_cast<int>(lights_.size()) - 1);
+  if (!(options_.bytesPerSecond > 0.0) || rateLevel_ > ceiling_) rateLevel_ = ceiling_;
+  const bool frameBudget = options_.targetMs > 0.0;
+  const int next = frameBudget ? std::min(level_, rateLevel_) : rateLevel_;
+  if (next == level_) return false;
+  change(next, frameBudget ? std::min(shadows_, shadowCap(next)) : shadowCap(next),
+         fmt::format("the light budget: at most level {}", ceiling_));
+  return true;
+}
+
+std::size_t LevelBudget::shadowCap(int level) const {
+  return std::min(options_.maxShadows, lightsOf(level));
+}
+
+std::size_t LevelBudget::shadowBelow(std::size_t s) const {
+  for (std::size_t v : shadowLadder_)
+    if (v < s) return v;
+  return 0;
+}
+
+std::size_t LevelBudget::shadowAbove(std::size_t s) const {
+  std::size_t up = shadowLadder_.front();
+  for (std::size_t v : shadowLadder_)
+    if (v > s) up = v;
+  return std::max(up, s);
+}
+
+bool LevelBudget::blocked(const Config& c) const {
+  const auto it = blocks_.find(c);
+  return it != blocks_.end() && frame_ < it->second.until;
+}
+
+void LevelBudget::block(const Config& c) {
+  const auto [it, fresh] = blocks_.try_emplace(c);
+  Block& b = it->second;
+  b.failures = fresh ? 0 : std::min(b.failures + 1, options_.maxHoldDoublings);
+  b.until = frame_ + (static_cast<std::uint64_t>(options_.holdFrames) << b.failures);
+}
+
+void LevelBudget::change(int level, std::size_t shadows, std::string why) {
+  level_ = level;
+  shadows_ = shadows;
+  window_.clear();
+  changes_.push_back({frame_, level_, lightsOf(level_), shadows_, std::move(why)});
+}
+
+bool LevelBudget::update(double frameMs, int renderedLevel, std::size_t renderedShadows) {
+  ++frame_;
+  if (!active() || !(options_.targetMs > 0.0) || !std::isfinite(frameMs) || frameMs < 0.0)
+    return false;
+  // A frame of the level being left, or before the shadow count took effect: not this window's.
+  if (renderedLevel != level_ || renderedShadows != shadows_) {
+    window_.clear();
+    return false;
+  }
+  window_.push_back(frameMs);
+  if (window_.size() < static_cast<std::size_t>(options_.window)) return false;
+  std::vector<double> sorted = window_;
+  window_.clear();
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
+                   sorted.end());
+  const double m = sorted[sorted.size() / 2];
+  lastMedian_ = m;
+  ++windows_;
+  learn(m);
+  return frameDecision(m);
+}
+
+void LevelBudget::learn(double m) {
+  const Config now{level_, shadows_};
+  if (prevConfig_ && *prevConfig_ != now) {
+    const double dL = static_cast<double>(lightsOf(now.first)) -
+                      static_cast<double>(lightsOf(prevConfig_->first));
+    const double dS = static_cast<double>(now.second) - static_cast<double>(prevConfig_->second);
+    const double dm = m - prevMedian_;
+    if (dL != 0.0 && dS == 0.0) {
+      perLight_ = std::max(0.0, dm / dL);
+    } else if (dS != 0.0 && dL == 0.0) {
+      perShadow_ = std::max(0.0, dm / dS);
+    } else if (dL != 0.0 && perShadow_) {
+      perLight_ = std::max(0.0, (dm - *perShadow_ * dS) / dL);
+    } else if (dS != 0.0 && perLight_) {
+      perShadow_ = std::max(0.0, (dm - *perLight_ * dL) / dS);
+    }
+  }
+  prevConfig_ = now;
+  prevMedian_ = m;
+}
+
+bool LevelBudget::frameDecision(double m) {
+  const double target = options_.targetMs;
+  const double aim = target * options_.downTarget;
+  const double nowLights = static_cast<double>(lightsOf(level_));
+  const double nowShadows = static_cast<double>(shadows_);
+  const std::string over = fmt::format("frame time: median {} > {}", ms(m), ms(target * options_.upperBand));
+  if (m > target * options_.upperBand) {
+    // Lights first, while they help: the floor is level 0; "not helping" needs a measurement.
+    bool lightsHelp = level_ > 0;
+    std::string noHelp;
+    if (lightsHelp && perLight_) {
+      const double saving = *perLight_ * (nowLights - static_cast<double>(lightsOf(0)));
+      if (saving < options_.noHelpFraction * m) {
+        lightsHelp = false;
+        noHelp = fmt::format(", fewer lights would save {} (measured {:.3g} ms a light)", ms(saving),
+                             *perLight_);
+      }
+    }
+    if (lightsHelp) {
+      int next = level_ - 1;
+      // The measured cost per light says how far (the shadow maps are kept, a pessimistic guess)
+      while (perLight_ && next > 0 &&
+             m - *perLight_ * (nowLights - static_cast<double>(lightsOf(next))) > aim)
+        --next;
+      const std::size_t s = std::min(shadows_, shadowCap(next));
+      block({level_, shadows_});
+      change(next, s, over + ": fewer lights, the shadow maps kept" +
+                          (s < shadows_ ? std::string(" (as many as the lights)") : std::string()));
+      return true;
+    }
+    if (shadows_ > 0) {
+      std::size_t s = shadowBelow(shadows_);
+      while (perShadow_ && s > 0 && m - *perShadow_ * (nowShadows - static_cast<double>(s)) > aim)
+        s = shadowBelow(s);
+      block({level_, shadows_});
+      change(level_, s,
+             over + (level_ == 0 ? ", lights at the floor" : noHelp) + ": fewer shadow maps");
+      return true;
+    }
+    return false;  // the floor without shadow maps: nothing left to give
+  }
+  if (!(m < target * options_.lowerBand)) return false;
+  const std::string under = fmt::format("frame time: median {} < {}", ms(m), ms(target * options_.lowerBand));
+  // Shadow maps first (up to the lights of the level); no more lights while maps are missing.
+  const std::size_t cap = shadowCap(level_);
+  // With the cost per map / per light measured, a step is taken when its prediction fits; not
+  // yet measured, one step is tried (and measured: a failure is blocked and backs off).
+  if (shadows_ < cap) {
+    const auto predict = [&](std::size_t s) {
+      return m + perShadow_.value_or(0.0) * (static_cast<double>(s) - nowShadows);
+    };
+    std::size_t s = std::min(shadowAbove(shadows_), cap);
+    if (blocked({level_, s}) || (perShadow_ && predict(s) > aim)) return false;
+    while (perShadow_) {  // measured: as far as the prediction allows
+      const std::size_t more = std::min(shadowAbove(s), cap);
+      if (more == s || blocked({level_, more}) || predict(more) > aim) break;
+      s = more;
+    }
+    change(level_, s, under + (perShadow_ ? fmt::format(": shadow maps back first (predicted {})",
+                                                        ms(predict(s)))
+                                          : std::string(": shadow maps back first (a step, to measure)")));
+    return true;
+  }
+  if (level_ < std::min(ceiling_, rateLevel_)) {
+    const int next = level_ + 1;
+    const double predicted =
+        m + perLight_.value_or(0.0) * (static_cast<double>(lightsOf(next)) - nowLights);
+    if (blocked({next, shadows_}) || (perLight_ && predicted > aim)) return false;
+    change(next, shadows_, under + (perLight_ ? fmt::format(": more lights (predicted {})", ms(predicted))
+                                              : std::string(": more lights (a step, to measure)")));
+    return true;
+  }
+  return false;
+}
+
+bool LevelBudget::updateRate(double levelBytesPerSecond, double otherBytesPerSecond) {
+  const double budget = options_.bytesPerSecond;
+  if (!active() || !(budget > 0.0) || !std::isfinite(levelBytesPerSecond) ||
+      !std::isfinite(otherBytesPerSecond) || levelBytesPerSecond <= 0.0)
+    return false;
+  // Level k's expected bytes/s: the measured level's, scaled by the light count: by the bytes
+  // per light between it and the nearest other level measured (a message's fixed part cancels),
+  // or, with no other level measured yet, by the ratio of the stream's estimates (its bytes per
+  // light and per message), or n_k / n without them (which over-estimates a larger level).
+  measuredRate_[level_] = levelBytesPerSecond;
+  const double n = static_cast<double>(lights());
+  std::optional<double> perLight;
+  for (int d = 1; d < static_cast<int>(lights_.size()) && !perLight; ++d) {
+    for (const int k : {level_ - d, level_ + d}) {
+      const auto it = measuredRate_.find(k);
+      if (perLight || it == measuredRate_.end()) continue;
+      const double dn = n - static_cast<double>(lightsOf(k));
+      if (dn != 0.0) perLight = std::max(0.0, (levelBytesPerSecond - it->second) / dn);
+    }
+  }
+  const auto expected = [&](int k) {
+    const double nk = static_cast<double>(lightsOf(k));
+    const double level =
+        perLight                ? levelBytesPerSecond + *perLight * (nk - n)
+        : !estimatedRate_.empty() ? levelBytesPerSecond * estimatedRate_[static_cast<std::size_t>(k)] /
+                                        estimatedRate_[static_cast<std::size_t>(level_)]
+                                  : levelBytesPerSecond * nk / std::max(n, 1.0);
+    return level + std::max(0.0, otherBytesPerSecond);
+  };
+  const double measured = levelBytesPerSecond + std::max(0.0, otherBytesPerSecond);
+  const int before = rateLevel_;
+  std::string why;
+  if (measured > budget && level_ > 0) {
+    int k = level_ - 1;
+    while (k > 0 && expected(k) > budget) --k;
+    rateLevel_ = k;
+    why = fmt::format("rate: level {} measured {} > {}: level {} (expected {})", level_,
+                      bps(measured), bps(budget), k, bps(expected(k)));
+  } else if (measured <= budget && rateLevel_ < ceiling_ &&
+             expected(rateLevel_ + 1) <= options_.rateUpMargin * budget) {
+    ++rateLevel_;
+    why = fmt::format("rate: level {} expected {} <= {:g} x {}", rateLevel_, bps(expected(rateLevel_)),
+                      options_.rateUpMargin, bps(budget));
+  }
+  if (rateLevel_ == before) return false;
+  const bool frameBudget = options_.targetMs > 0.0;
+  // Without a frame-time target the level is the rate's; with one, the rate only caps it.
+  const int next = frameBudget ? std::min(level_, rateLevel_) : rateLevel_;
+  const std::size_t s = frameBudget ? std::min(shadows_, shadowCap(next)) : shadowCap(next);
+  if (next == level_ && s == shadows_) {
+    changes_.push_back({frame_, level_, lightsOf(level_), shadows_,
+                        why + fmt::format(" (the frame time keeps level {})", level_)});
+    return false;
+  }
+  change(next, s, why);
+  return true;
 }
 
 }  // namespace ls::client
