@@ -47,7 +47,9 @@ int main(int argc, char** argv) {
                                 "(subscribes to the fewest layers that cover N)");
   app.add_option("--layers", o.layers, "Take layers 0..K (default: all)")->excludes(lights);
   app.add_option("--rate", o.rateBytesPerSecond,
-                 "Take the most layers whose estimated bytes/s fit this budget");
+                 "Byte-rate budget B (bytes/s): on a stream with levels, the largest level whose "
+                 "measured bytes/s fit B, moved at run time (up only when the next level's "
+                 "expected bytes/s fit 0.8 B); on equal layers, the most layers that fit");
   app.add_option("--target-error", o.targetError,
                  "Take the fewest layers (the smallest level) whose estimated diffuse error "
                  "is at most E");
@@ -58,8 +60,11 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"equal", "cells"}))
       ->capture_default_str();
   app.add_option("--frame-ms", o.frameMs,
-                 "Frame-time target T (ms): adapt the light and shadow-map counts to hold it "
-                 "(0: off)")
+                 "Frame-time target T (ms), 0: off. On a stream with levels it moves the "
+                 "subscription between the levels (lights) and the shadow maps on their own "
+                 "ladder: over T the light level goes down first, shadow maps only at the "
+                 "smallest level (or when fewer lights would not help); under 0.8 T shadow maps "
+                 "come back first. On equal layers: a prefix of the lights, as before")
       ->capture_default_str();
   // Scene and look.
   app.add_option("--scene", o.scene,

@@ -146,8 +146,26 @@ struct ClientApp::Impl {
   render::RenderSettings settings;
   ClientStats stats;
 
+  // --frame-ms / --rate on a stream with levels: the subscription moves between the levels and
+  // the shadow maps on their own ladder (LevelBudget); otherwise `budget` above (a prefix or a
+  // cluster of what arrives).
+  LevelBudget levelBudget;
+  bool levelMode = false;
+  std::uint64_t levelSegment = std::numeric_limits<std::uint64_t>::max();  // set up for it
+  std::size_t levelChangesSeen = 0;
+  Clock::time_point lastRateCheck{};
+  struct Switch {
+    std::uint64_t askedFrame = 0;
+    int from = -1, to = -1;
+  };
+  std::optional<Switch> switching;   // a level asked for, not yet shown
+  int shownLevel = -1;               // the level of the lights drawn last
+  std::uint64_t shownSequence = 0;
+
   LightSet received;             // the newest renderable light list (whole received prefix)
   bool receivedLevel = false;    // received is a complete level (unequal power: no prefixes)
+  int receivedLevelIndex = -1;   // which level (-1: layers or a light list)
+  std::uint64_t receivedSequence = 0;
   bool lightsChanged = true;     // received changed since the renderer got it
   BudgetLevel uploaded{};        // the level whose prefix the renderer holds
   std::size_t userCap = std::numeric_limits<std::size_t>::max();  // + / - keys
@@ -162,11 +180,25 @@ struct ClientApp::Impl {
           b.targetMs = options.frameMs;
           b.maxShadows = options.shadows;
           return b;
+        }()),
+        levelBudget([&] {
+          LevelBudgetOptions b;
+          b.targetMs = options.frameMs;
+          b.bytesPerSecond = options.rateBytesPerSecond;
+          b.maxShadows = options.shadows;
+          return b;
         }()) {}
 
   Status init();
   Status loop();
   Status drawFrame(const std::optional<wire::FrameMeta>& meta, double dtSeconds);
+  std::size_t prepareLevelFrame();
+  std::size_t prepareBudgetFrame();
+  void measureBudgetFrame(double frameMs);
+  void measureLevelFrame(double frameMs, std::size_t shadowsAsked);
+  void followLevels();
+  void checkRate();
+  void applyLevelChanges();
   Status writeOutput(std::uint64_t index);
   Status screenshot();
   void onKey(render::Key key, bool& quit);
@@ -244,6 +276,8 @@ Status ClientApp::Impl::init() {
     sc.budget.layers = o.layers >= 0 ? o.layers + 1 : 0;
     sc.budget.bytesPerSecond = o.rateBytesPerSecond;
     sc.budget.targetError = o.targetError;
+    // A frame-time or byte-rate budget moves the level itself (LevelBudget, requestLevel)
+    sc.budget.adaptLevel = !(o.frameMs > 0.0 || o.rateBytesPerSecond > 0.0);
     // --layers takes the layers; otherwise --weights (cells by default).
     sc.budget.weights = o.weights == "cells" && o.layers < 0 ? wire::StreamWeights::Cells
                                                              : wire::StreamWeights::Equal;
@@ -269,11 +303,23 @@ void ClientApp::Impl::onKey(render::Key key, bool& quit) {
       quit = true;
       break;
     case render::Key::Minus:
+      if (levelMode) {  // a level at a time
+        (void)levelBudget.setCeiling(levelBudget.ceiling() - 1);
+        if (!o.quiet) spdlog::info("light budget: at most level {}", levelBudget.ceiling());
+        applyLevelChanges();
+        break;
+      }
       userCap = std::max<std::size_t>(1, static_cast<std::size_t>(std::floor(
                                              static_cast<double>(now) / r)));
       if (!o.quiet) spdlog::info("light budget: {} lights", std::min(userCap, received.size()));
       break;
     case render::Key::Plus:
+      if (levelMode) {
+        (void)levelBudget.setCeiling(levelBudget.ceiling() + 1);
+        if (!o.quiet) spdlog::info("light budget: at most level {}", levelBudget.ceiling());
+        applyLevelChanges();
+        break;
+      }
       userCap = static_cast<std::size_t>(std::ceil(static_cast<double>(std::max<std::size_t>(now, 1)) * r));
       if (userCap >= received.size()) userCap = std::numeric_limits<std::size_t>::max();
       if (!o.quiet) spdlog::info("light budget: {} lights", std::min(userCap, received.size()));
@@ -311,8 +357,126 @@ Status ClientApp::Impl::writeOutput(std::uint64_t index) {
                           renderer->height(), rgba);
 }
 
-// Draws the current lights at the budget's level, presents, measures, adapts.
-Status ClientApp::Impl::drawFrame(const std::optional<wire::FrameMeta>& meta, double dtSeconds) {
+void ClientApp::Impl::measureBudgetFrame(double frameMs) {
+  const BudgetLevel level = budget.level();
+  if (stats.frames == 0) stats.budgetTrace.push_back({0, level.lights, level.shadows});
+  const std::uint64_t windowsBefore = budget.windows();
+  const bool changed = budget.update(frameMs);
+  if (budget.windows() != windowsBefore) {
+    stats.budgetWindows.push_back(
+        {stats.frames + 1, level.lights, level.shadows, budget.lastMedianMs().value_or(0.0)});
+  }
+  if (changed) {
+    const BudgetLevel next = budget.level();
+    stats.budgetTrace.push_back({stats.frames + 1, next.lights, next.shadows});
+    if (!o.quiet) {
+      spdlog::info("budget: {} lights, {} shadow maps (median {:.2f} ms, target {:g} ms)",
+                   next.lights, next.shadows, budget.lastMedianMs().value_or(0.0), o.frameMs);
+    }
+  }
+}
+
+void ClientApp::Impl::measureLevelFrame(double frameMs, std::size_t shadowsAsked) {
+  const std::uint64_t windowsBefore = levelBudget.windows();
+  (void)levelBudget.update(frameMs, receivedLevelIndex, shadowsAsked);
+  if (levelBudget.windows() != windowsBefore) {
+    stats.budgetWindows.push_back({stats.frames + 1, received.size(), shadowsAsked,
+                                   levelBudget.lastMedianMs().value_or(0.0)});
+  }
+  applyLevelChanges();
+}
+
+// Every decision of the level budget: said once in the log and in the stats trace; the
+// subscription follows the level (make-before-break, StreamClient::requestLevel).
+void ClientApp::Impl::applyLevelChanges() {
+  const std::vector<LevelChange>& changes = levelBudget.changes();
+  for (; levelChangesSeen < changes.size(); ++levelChangesSeen) {
+    const LevelChange& c = changes[levelChangesSeen];
+    const bool start = stats.levelTrace.empty() || c.why.starts_with("start");
+    stats.levelTrace.push_back({stats.frames, c.level, c.lights, c.shadows, c.why});
+    stats.budgetTrace.push_back({stats.frames, c.lights, c.shadows});
+    if (!start) ++stats.budgetChanges;
+    if (!o.quiet) {
+      spdlog::info("budget: level {} ({} lights), {} shadow maps: {}", c.level, c.lights, c.shadows,
+                   c.why);
+    }
+  }
+  if (!stream || !levelBudget.active()) return;
+  const int want = levelBudget.level();
+  const int now = stream->pendingLevel() >= 0 ? stream->pendingLevel() : stream->level();
+  if (want == now) return;
+  const std::string why = levelBudget.changes().empty() ? std::string("the budget")
+                                                        : levelBudget.changes().back().why;
+  if (!stream->requestLevel(want, why)) return;
+  if (want == stream->level()) {
+    switching.reset();  // back to the level still shown: the switch is called off
+  } else {
+    switching = Switch{stats.frames, stream->level(), want};
+  }
+}
+
+// A new stream segment with levels: the level budget starts from the stream budget's choice.
+void ClientApp::Impl::followLevels() {
+  if (!stream || !stream->info()) return;
+  const std::uint64_t segment = stream->receiver().segment();
+  if (segment == levelSegment) return;
+  levelSegment = segment;
+  const bool wanted = o.frameMs > 0.0 || o.rateBytesPerSecond > 0.0;
+  const wire::StreamInfoData& info = *stream->info();
+  if (!wanted || stream->level() < 0 || info.levels.empty()) {
+    if (wanted && levelMode && !o.quiet) spdlog::info("budget: the stream has no levels now");
+    levelMode = false;
+    return;
+  }
+  // The highest level: the one --lights / --layers / --target-error chose, or the top with
+  // --rate (which then moves it) and without a stream budget.
+  const bool fixedCeiling =
+      o.lights > 0 || o.layers >= 0 || (o.targetError > 0.0 && !(o.rateBytesPerSecond > 0.0));
+  const int top = static_cast<int>(info.levels.size()) - 1;
+  levelMode = levelBudget.setLevels(info.levels, stream->level(), fixedCeiling ? stream->level() : top);
+  switching.reset();
+  lastRateCheck = Clock::now();
+  applyLevelChanges();
+}
+
+// --rate: once a rate window has been measured on the level alone, the budget may move it.
+void ClientApp::Impl::checkRate() {
+  if (!levelMode || !(o.rateBytesPerSecond > 0.0) || stream->pendingLevel() >= 0 ||
+      stream->level() != levelBudget.level())
+    return;
+  const auto window = std::chrono::duration<double>(1.0);  // the subscriber's rate window
+  if (Clock::now() - lastRateCheck < window) return;
+  const std::optional<double> measured = stream->measuredLevelBytesPerSecond(stream->level());
+  if (!measured) return;
+  lastRateCheck = Clock::now();
+  (void)levelBudget.updateRate(*measured, stream->measuredOtherBytesPerSecond());
+  applyLevelChanges();
+}
+
+// The level mode: the lights as they arrive (one complete level), the shadow maps of the ladder.
+std::size_t ClientApp::Impl::prepareLevelFrame() {
+  if (lightsChanged) {
+    renderer->setLights(received);
+    lightsChanged = false;
+  }
+  if (receivedLevelIndex != shownLevel && shownLevel >= 0 && !o.quiet) {
+    spdlog::info("subscription: level {} -> {} ({} lights) shown at frame {}{}", shownLevel,
+                 receivedLevelIndex, received.size(), stats.frames,
+                 switching ? fmt::format(", asked at frame {}", switching->askedFrame) : "");
+  }
+  if (receivedLevelIndex != shownLevel && shownLevel >= 0) {
+    stats.levelSwitches.push_back({switching ? switching->askedFrame : stats.frames, stats.frames,
+                                   shownLevel, receivedLevelIndex, shownSequence,
+                                   receivedSequence});
+    if (switching && switching->to == receivedLevelIndex) switching.reset();
+  }
+  shownLevel = receivedLevelIndex;
+  shownSequence = receivedSequence;
+  return levelBudget.shadows();
+}
+
+// Without levels (or without a budget): a prefix or a cluster of what arrived (BudgetController).
+std::size_t ClientApp::Impl::prepareBudgetFrame() {
   budget.setAvailable(std::min(userCap, received.size()));
   const BudgetLevel level = budget.level();
   if (lightsChanged || !(level == uploaded)) {
@@ -328,7 +492,13 @@ Status ClientApp::Impl::drawFrame(const std::optional<wire::FrameMeta>& meta, do
     uploaded = level;
     lightsChanged = false;
   }
-  settings.shadowMaps = level.shadows;
+  return level.shadows;
+}
+
+// Draws the current lights at the budget's level, presents, measures, adapts.
+Status ClientApp::Impl::drawFrame(const std::optional<wire::FrameMeta>& meta, double dtSeconds) {
+  const std::size_t shadowsAsked = levelMode ? prepareLevelFrame() : prepareBudgetFrame();
+  settings.shadowMaps = shadowsAsked;
   const bool adapt = settings.toneMap == render::ToneMap::Reinhard && !settings.exposureEv;
   if (adapt && !tone.initialised()) {
     // The very first frame: measure the scene once so it does not start from a guess.
@@ -379,20 +549,10 @@ Status ClientApp::Impl::drawFrame(const std::optional<wire::FrameMeta>& meta, do
   const render::FrameInfo& used = renderer->lastFrame();
   stats.lightsUsed.push_back(static_cast<double>(used.lights));
   stats.shadowsUsed.push_back(static_cast<double>(used.shadowMaps));
-  if (stats.frames == 0) stats.budgetTrace.push_back({0, level.lights, level.shadows});
-  const std::uint64_t windowsBefore = budget.windows();
-  const bool changed = budget.update(frameMs);
-  if (budget.windows() != windowsBefore) {
-    stats.budgetWindows.push_back(
-        {stats.frames + 1, level.lights, level.shadows, budget.lastMedianMs().value_or(0.0)});
-  }
-  if (changed) {
-    const BudgetLevel next = budget.level();
-    stats.budgetTrace.push_back({stats.frames + 1, next.lights, next.shadows});
-    if (!o.quiet) {
-      spdlog::info("budget: {} lights, {} shadow maps (median {:.2f} ms, target {:g} ms)",
-                   next.lights, next.shadows, budget.lastMedianMs().value_or(0.0), o.frameMs);
-    }
+  if (levelMode) {
+    measureLevelFrame(frameMs, shadowsAsked);
+  } else {
+    measureBudgetFrame(frameMs);
   }
   if (adapt) tone.update(renderer->logAverageLuminance(), dtSeconds);
   if (o.headless && !o.out.empty()) {
@@ -406,7 +566,10 @@ void ClientApp::Impl::finishStats(Clock::time_point firstDisplay, Clock::time_po
   if (stats.frames > 0) stats.seconds = secondsBetween(firstDisplay, lastDisplay);
   stats.glErrors = gl->glErrors();
   stats.streamLights = received.size();
-  stats.budgetChanges = budget.changes();
+  if (!levelMode) stats.budgetChanges = budget.changes();
+  if (stream && stream->info()) stats.levelLadder = stream->info()->levels;
+  stats.shadowLadder = levelBudget.shadowLadder();
+  stats.levelMode = levelMode;
   stats.frameClock = stats.gpuTimedFrames == 0              ? "cpu"
                      : stats.gpuTimedFrames == stats.frames ? "gpu"
                                                             : "gpu+cpu";
@@ -492,6 +655,8 @@ Status ClientApp::Impl::loop() {
           spdlog::info("{}: taking {}", o.connect, stream->choiceReason());
         }
       }
+      followLevels();
+      checkRate();
       if (o.printStats) {
         const auto& st = stream->receiver().lastStats();
         if (st && st->sequence != lastStatsSequence &&
@@ -516,6 +681,8 @@ Status ClientApp::Impl::loop() {
           refusedWarned = true;
         } else {
           receivedLevel = frame->level >= 0;
+          receivedLevelIndex = frame->level;
+          receivedSequence = frame->meta.sequence;
           received = std::move(frame->lights);
           lightsChanged = true;
           shownMeta = frame->meta;

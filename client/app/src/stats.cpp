@@ -82,10 +82,33 @@ std::string statsToJson(const ClientStats& s) {
   for (const BudgetWindowEntry& w : s.budgetWindows) {
     windows.push_back({w.frame, w.lights, w.shadows, w.medianMs});
   }
+  nlohmann::json levelTrace = nlohmann::json::array();
+  for (const LevelTraceEntry& e : s.levelTrace) {
+    levelTrace.push_back({{"frame", e.frame},
+                          {"level", e.level},
+                          {"lights", e.lights},
+                          {"shadows", e.shadows},
+                          {"why", e.why}});
+  }
+  nlohmann::json switches = nlohmann::json::array();
+  for (const LevelSwitchEntry& e : s.levelSwitches) {
+    switches.push_back({{"asked_frame", e.askedFrame},
+                        {"shown_frame", e.shownFrame},
+                        {"from", e.from},
+                        {"to", e.to},
+                        {"last_old_sequence", e.lastOldSequence},
+                        {"first_new_sequence", e.firstNewSequence}});
+  }
   j["budget"] = {{"target_ms", s.budgetTargetMs},
                  {"changes", s.budgetChanges},
                  {"trace", trace},
-                 {"windows", windows}};
+                 {"windows", windows},
+                 {"levels",
+                  {{"active", s.levelMode},
+                   {"ladder", s.levelLadder},
+                   {"shadow_ladder", s.shadowLadder},
+                   {"trace", levelTrace},
+                   {"switches", switches}}}};
   j["renderer"] = s.renderer;
   j["source"] = s.source;
   j["tonemap"] = s.toneMap;

@@ -3,10 +3,13 @@
 // only to the layers its budget uses) or from a light list file read at start-up, renders the
 // newest complete frame with ls_render (a frame that arrives while one is drawn replaces the
 // pending one: the receiver's mailbox keeps only the newest), adapts the light and shadow counts
-// to a frame-time target (BudgetController), and shows the result in a window or writes it
+// to a frame-time target and a byte rate (on a stream with levels LevelBudget, which moves the
+// subscription between the levels; otherwise BudgetController, a prefix of what arrives), and
+// shows the result in a window or writes it
 // (headless: PNG, tone-mapped sRGB, or linear float EXR) with a JSON summary of what it measured.
 //
-// Window keys: Esc quits, + and - raise and lower the light budget one ladder step (2^(1/4)),
+// Window keys: Esc quits, + and - raise and lower the light budget one ladder step (2^(1/4), or
+// one level of the stream),
 // S writes a screenshot (PNG) into --out or the working folder.
 //
 // Latency: capture -> displayed on the capture host's clock. The stream's StreamInfo carries

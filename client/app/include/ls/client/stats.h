@@ -9,7 +9,13 @@
 //    (= "replaced_frames", arrived whole while the node was busy, + "lost_frames", never whole),
 //    "segments", "server_silences", "nan_frames_refused", "budget": {"target_ms", "changes",
 //    "trace": [[frame, lights, shadows], ...],
-//    "windows": [[frame, lights, shadows, median_ms], ...]}, "renderer", "source", "tonemap"}
+//    "windows": [[frame, lights, shadows, median_ms], ...],
+//    "levels": {"active", "ladder": [n_k ...], "shadow_ladder": [...], "trace": [{"frame",
+//    "level", "lights", "shadows", "why"}, ...], "switches": [{"asked_frame", "shown_frame",
+//    "from", "to", "last_old_sequence", "first_new_sequence"}, ...]}},
+//    "renderer", "source", "tonemap"}
+// budget.levels is the level budget (--frame-ms / --rate on a stream with levels): its trace
+// has the start and every decision, its switches every change of the subscription as shown.
 // Frame times are the renderer's (GPU timer queries when available and plausible: "clock":
 // "gpu", else the CPU time of render() including the log-average read back: "cpu"; "gpu+cpu"
 // when some frames had no GPU reading, e.g. the first two). End-to-end latency is capture ->
@@ -41,6 +47,23 @@ struct BudgetWindowEntry {
   std::size_t lights = 0;
   std::size_t shadows = 0;
   double medianMs = 0.0;
+};
+
+/// One decision of the level budget (--frame-ms / --rate on a stream with levels).
+struct LevelTraceEntry {
+  std::uint64_t frame = 0;  ///< frames displayed when it was decided
+  int level = 0;
+  std::size_t lights = 0;
+  std::size_t shadows = 0;
+  std::string why;
+};
+
+/// One change of the subscription as displayed: the first frame of the new level shown.
+struct LevelSwitchEntry {
+  std::uint64_t askedFrame = 0;  ///< frames displayed when the level was asked for
+  std::uint64_t shownFrame = 0;  ///< ... when its first frame was shown (the old one until then)
+  int from = -1, to = -1;
+  std::uint64_t lastOldSequence = 0, firstNewSequence = 0;  ///< the stream frames either side
 };
 
 struct ClientStats {
@@ -75,6 +98,11 @@ struct ClientStats {
   std::uint64_t budgetChanges = 0;
   std::vector<BudgetTraceEntry> budgetTrace;  ///< the start level and every change
   std::vector<BudgetWindowEntry> budgetWindows;  ///< every measured window (frame-time target set)
+  bool levelMode = false;  ///< the budget moved the subscription between the stream's levels
+  std::vector<std::size_t> levelLadder;   ///< the stream's levels (light counts)
+  std::vector<std::size_t> shadowLadder;  ///< the shadow-map counts of the level budget
+  std::vector<LevelTraceEntry> levelTrace;
+  std::vector<LevelSwitchEntry> levelSwitches;
   std::string renderer;
   std::string source;   ///< "stream" or "lights-json"
   std::string toneMap;
