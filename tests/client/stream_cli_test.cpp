@@ -195,6 +195,74 @@ TEST(StreamCli, CellWeightsTakeOneCompleteLevel) {
   EXPECT_EQ(server.stop(), 0);
 }
 
+TEST(StreamCli, FrameBudgetMovesTheSubscriptionBetweenLevelsWithoutAGap) {
+  // --frame-ms far below what llvmpipe can do on serve's 216-light cell levels: the level
+  // budget steps the subscription down (216 -> ... -> 8 lights) before it gives up shadow maps,
+  // each change is in the stats trace with its frame and why, and every change of the
+  // subscription is make-before-break: the old level is shown until the new one's first frame,
+  // no frame is lost to it and none is shown without lights.
+  const fs::path log = tempDir() / "levels-serve.log";
+  Background server(serveArgs("park.exr", "tcp://127.0.0.1:*"), log);
+  const std::string ep = test::waitForEndpoint(log, kServing).value_or("");
+  ASSERT_FALSE(ep.empty()) << test::readFile(log);
+  const fs::path stats = tempDir() / "levels.json";
+  const int n = 90;
+  // Not quiet: the log says every change once
+  const auto r = test::run("lightstream-client --headless --connect " + ep + kSmall +
+                           " --shadows 8 --frame-ms 0.2 --frames " + std::to_string(n) +
+                           " --timeout 30 --stats " + stats.string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  const nlohmann::json s = readStats(stats);
+  expectCleanStats(s, n);
+  const nlohmann::json& lv = s["budget"]["levels"];
+  ASSERT_TRUE(lv.value("active", false)) << s.dump();
+  EXPECT_EQ(lv["ladder"], nlohmann::json({8, 24, 72, 216})) << s.dump();
+  const nlohmann::json& trace = lv["trace"];
+  ASSERT_GE(trace.size(), 3u) << s.dump();
+  EXPECT_EQ(trace[0].value("level", -1), 3) << s.dump();  // the start: every light
+  // Down the lights first (shadow maps kept, clipped to the level's lights), then the maps
+  int prevLevel = 3, lowest = 3;
+  std::size_t prevShadows = 8;
+  bool shadowsGiven = false;
+  for (std::size_t i = 1; i < trace.size(); ++i) {
+    const int level = trace[i].value("level", -1);
+    const std::size_t shadows = trace[i].value("shadows", 0u);
+    EXPECT_FALSE(trace[i].value("why", "").empty()) << trace[i].dump();
+    if (level < prevLevel) {
+      EXPECT_FALSE(shadowsGiven) << trace.dump();
+    }
+    if (shadows < prevShadows && level == prevLevel) {
+      EXPECT_EQ(level, 0) << trace.dump();
+      shadowsGiven = true;
+    }
+    lowest = std::min(lowest, level);
+    prevLevel = level;
+    prevShadows = shadows;
+  }
+  EXPECT_EQ(lowest, 0) << trace.dump();
+  EXPECT_LT(s.value("level_subscribed", 3), 3) << s.dump();
+  // The subscription changes as shown: old level until the new one's first (newer) frame
+  const nlohmann::json& switches = lv["switches"];
+  ASSERT_GE(switches.size(), 1u) << s.dump();
+  for (const nlohmann::json& w : switches) {
+    EXPECT_LT(w.value("to", 9), w.value("from", -1)) << w.dump();
+    EXPECT_GE(w.value("shown_frame", 0), w.value("asked_frame", 1)) << w.dump();
+    EXPECT_GT(w.value("first_new_sequence", 0), w.value("last_old_sequence", 0)) << w.dump();
+  }
+  // No frame lost to a subscription change, none shown dark
+  EXPECT_EQ(s.value("lost_frames", -1), 0) << s.dump();
+  EXPECT_GE(s["lights"].value("min", 0), 8) << s.dump();
+  EXPECT_EQ(s["rejected"].value("total", -1),
+            s["rejected"].value("stale", 0) + s["rejected"].value("duplicate", 0))
+      << s.dump();
+  // Said once per change in the log
+  const std::string said = r.out + r.err;
+  EXPECT_EQ(count(said, std::regex("budget: level ")), static_cast<int>(trace.size())) << said;
+  EXPECT_EQ(count(said, std::regex("subscription: level ")), static_cast<int>(switches.size()))
+      << said;
+  EXPECT_EQ(server.stop(), 0);
+}
+
 TEST(StreamCli, ServerVanishesAndReturnsWithOtherLight) {
   // serve (park) is killed; the client keeps its last lights and says so once; serve returns on
   // the same port with a much darker map (night); the client resumes, says so once, and its

@@ -268,7 +268,7 @@ bool LevelBudget::frameDecision(double m) {
     if (lightsHelp) {
       int next = level_ - 1;
       // The measured cost per light says how far (the shadow maps are kept, a pessimistic guess)
-      while (perLight_ && next > 0 &&
+      while (perLight_ && *perLight_ > 0.0 && next > 0 &&
              m - *perLight_ * (nowLights - static_cast<double>(lightsOf(next))) > aim)
         --next;
       const std::size_t s = std::min(shadows_, shadowCap(next));
@@ -279,7 +279,9 @@ bool LevelBudget::frameDecision(double m) {
     }
     if (shadows_ > 0) {
       std::size_t s = shadowBelow(shadows_);
-      while (perShadow_ && s > 0 && m - *perShadow_ * (nowShadows - static_cast<double>(s)) > aim)
+      // (a cost per map measured as nothing, noise, says nothing about how far: one step)
+      while (perShadow_ && *perShadow_ > 0.0 && s > 0 &&
+             m - *perShadow_ * (nowShadows - static_cast<double>(s)) > aim)
         s = shadowBelow(s);
       block({level_, shadows_});
       change(level_, s,
