@@ -220,14 +220,24 @@ add_test(NAME deploy.demo_report
 set_tests_properties(deploy.demo_report PROPERTIES LABELS fast TIMEOUT 60)
 # The render client's tests: the application library, and the command line run against the
 # server's serve (both executables are built first).
+# LS_TEST_SERVER_BIN_DIR: the client's command-line tests run `lightstream-server serve` from
+# there instead of this build's (deploy/test.sh: the sanitizer build tests the client and takes
+# the release build's server, so it need not build the server's ~60 files under ASan).
+set(LS_TEST_SERVER_BIN_DIR "" CACHE PATH
+    "Folder with the lightstream-server the client's tests run (empty: this build's bin/)")
 if(TARGET ls_client)
   ls_add_tests(client ls_client ls_io ls_net ls_wire)
   file(GLOB client_cli_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/client/*_cli_test.cpp)
   foreach(src ${client_cli_tests})
     get_filename_component(name ${src} NAME_WE)
     add_dependencies(client_${name} lightstream-client)
-    if(TARGET lightstream-server)
-      add_dependencies(client_${name} lightstream-server)
+    if(LS_TEST_SERVER_BIN_DIR)
+      target_compile_definitions(client_${name} PRIVATE LS_SERVER_BIN_DIR="${LS_TEST_SERVER_BIN_DIR}")
+    else()
+      target_compile_definitions(client_${name} PRIVATE LS_SERVER_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+      if(TARGET lightstream-server)
+        add_dependencies(client_${name} lightstream-server)
+      endif()
     endif()
   endforeach()
 endif()

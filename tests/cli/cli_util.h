@@ -114,8 +114,9 @@ class Background {
  public:
   Background(const std::string& args, std::filesystem::path log, const std::string& prefix = "")
       : log_(std::move(log)) {
-    const std::string cmd = prefix + "exec " + std::string(LS_BIN_DIR) + "/" + args + " > " +
-                            log_.string() + " 2>&1";
+    // `args` starts with the executable's name in LS_BIN_DIR, or its absolute path
+    const std::string exe = args.starts_with('/') ? args : std::string(LS_BIN_DIR) + "/" + args;
+    const std::string cmd = prefix + "exec " + exe + " > " + log_.string() + " 2>&1";
     pid_ = ::fork();
     if (pid_ == 0) {
       ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));

@@ -38,7 +38,10 @@ std::string synth(const std::string& map) {
 
 std::string serveArgs(const std::string& map, const std::string& bind, int lights = 216,
                       double fps = 20.0) {
-  return "lightstream-server serve --source " + synth(map) + " --bind '" + bind + "' --fps " +
+  // LS_SERVER_BIN_DIR: this build's bin/, or the one -DLS_TEST_SERVER_BIN_DIR names (the
+  // sanitizer build of deploy/test.sh runs the release build's server, not one of its own)
+  return std::string(LS_SERVER_BIN_DIR) + "/lightstream-server serve --source " + synth(map) +
+         " --bind '" + bind + "' --fps " +
          std::to_string(fps) + " --lights " + std::to_string(lights);
 }
 
