@@ -124,5 +124,92 @@ TEST(LevelFilter, AClientOfOneLevelReceivesNoByteOfTheOthers) {
       << wire::describeStats(*gotStats);
 }
 
+TEST(LevelFilter, RequestLevelMovesTheSubscriptionWithoutAGapAndMeasuresItsBytes) {
+  // StreamClient::requestLevel over ZeroMQ: every frame published comes out once, of the old
+  // level until the new one's first frame, then of the new; the old level's topic stops
+  // arriving; the new level's bytes/s are measured once it has been subscribed a whole window.
+  constexpr std::size_t kN = 648;
+  auto bound = Publisher::bind(testContext(), "tcp://127.0.0.1:*");
+  ASSERT_TRUE(bound.ok()) << bound.error();
+  Publisher& pub = *bound.value();
+  wire::StreamWriterOptions wo;
+  wo.info.streamId = "s";
+  wo.info.lightCount = kN;
+  wo.info.fps = 20.0f;
+  wo.layers = false;
+  wo.levels = true;
+  wire::StreamWriter writer(pub, wo);
+  ASSERT_TRUE(writer.writeInfo());
+  StreamClientOptions co;
+  co.stream = "s";
+  co.budget.weights = wire::StreamWeights::Cells;
+  co.budget.lights = 72;
+  co.budget.adaptLevel = false;
+  co.subscriber.rateWindowSeconds = 0.5;
+  auto connected = StreamClient::connect(testContext(), pub.endpoint(), co);
+  ASSERT_TRUE(connected.ok()) << connected.error();
+  StreamClient& client = *connected.value();
+  const auto deadline = Clock::now() + milliseconds(3000);
+  while (Clock::now() < deadline && !(client.level() == 2 && pub.stats().subscriptions >= 4)) {
+    pub.pump(milliseconds(5));
+    (void)client.poll(milliseconds(5));
+  }
+  ASSERT_EQ(client.level(), 2) << client.choiceReason();
+  FrameProcessor proc(ls::test::cellLevelOptions(kN));
+  const PolarMap map = testmaps::sunSky(1.0, 0.4, 0.05, 5000.0);
+  const FrameLights& frame = proc.process(map, 1);
+  std::vector<ClientFrame> got;
+  std::uint64_t level2AtSwitch = 0;
+  // One frame every 50 ms (the stream's 20 fps), polled as it goes
+  for (int f = 0; f < 40; ++f) {
+    if (f == 10) {
+      ASSERT_FALSE(client.requestLevel(7, "no such level"));
+      ASSERT_TRUE(client.requestLevel(1, "test"));
+      EXPECT_EQ(client.pendingLevel(), 1);
+    }
+    ASSERT_TRUE(writer.writeFrame(frame).ok());
+    const auto next = Clock::now() + milliseconds(50);
+    while (Clock::now() < next) {
+      pub.pump(milliseconds(1));
+      if (std::optional<ClientFrame> c = client.poll(milliseconds(1))) {
+        if (c->level == 1 && level2AtSwitch == 0)
+          level2AtSwitch = client.subscriber().received(wire::topicForLevel("s", 2)).bytes;
+        got.push_back(std::move(*c));
+      }
+    }
+  }
+  ASSERT_GE(got.size(), 35u);
+  EXPECT_EQ(client.level(), 1);
+  EXPECT_EQ(client.pendingLevel(), -1);
+  EXPECT_NE(client.choiceReason().find("test"), std::string::npos) << client.choiceReason();
+  // Old level until the switch, then the new one; consecutive sequences, none missed
+  bool switched = false;
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    if (i > 0) {
+      EXPECT_EQ(got[i].meta.sequence, got[i - 1].meta.sequence + 1) << i;
+    }
+    if (got[i].level == 1) switched = true;
+    EXPECT_EQ(got[i].level, switched ? 1 : 2) << i;
+    EXPECT_EQ(got[i].lights.size(), switched ? 24u : 72u) << i;
+  }
+  EXPECT_TRUE(switched);
+  EXPECT_EQ(client.missedFrames(), 0u);
+  EXPECT_EQ(client.receiver().stats().lostFrames, 0u);
+  // Level 2 unsubscribed with the switch: at most the frames in flight came after it
+  const std::uint64_t level2Bytes = client.subscriber().received(wire::topicForLevel("s", 2)).bytes;
+  const TopicCounters sent2 = pub.sent(wire::topicForLevel("s", 2));
+  ASSERT_GT(sent2.messages, 0u);
+  const std::uint64_t level2Message = sent2.bytes / sent2.messages;
+  EXPECT_LE(level2Bytes - level2AtSwitch, 2 * level2Message);
+  // Measured: level 1's messages (topic + payload) at 20 a second
+  const std::optional<double> measured = client.measuredLevelBytesPerSecond(1);
+  ASSERT_TRUE(measured);
+  const double perMessage = static_cast<double>(pub.sent(wire::topicForLevel("s", 1)).bytes) /
+                            static_cast<double>(pub.sent(wire::topicForLevel("s", 1)).messages);
+  EXPECT_NEAR(*measured, 20.0 * perMessage, 0.25 * 20.0 * perMessage);
+  EXPECT_FALSE(client.measuredLevelBytesPerSecond(2));  // left
+  EXPECT_FALSE(client.measuredLevelBytesPerSecond(3));  // never taken
+}
+
 }  // namespace
 }  // namespace ls::net
