@@ -227,6 +227,16 @@ set(LS_TEST_SERVER_BIN_DIR "" CACHE PATH
     "Folder with the lightstream-server the client's tests run (empty: this build's bin/)")
 if(TARGET ls_client)
   ls_add_tests(client ls_client ls_io ls_net ls_wire)
+  # Only in the sanitizer build (-O2 -fsanitize=address,undefined) GCC 12 reports
+  # -Wmaybe-uninitialized inside libstdc++'s <regex> (its std::function moves), which the
+  # command-line tests use: libstdc++'s code, not ours. Release builds keep the warning.
+  if(LS_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    file(GLOB client_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/client/*_test.cpp)
+    foreach(src ${client_tests})
+      get_filename_component(name ${src} NAME_WE)
+      target_compile_options(client_${name} PRIVATE -Wno-maybe-uninitialized)
+    endforeach()
+  endif()
   file(GLOB client_cli_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/client/*_cli_test.cpp)
   foreach(src ${client_cli_tests})
     get_filename_component(name ${src} NAME_WE)
