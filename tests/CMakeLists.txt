@@ -74,6 +74,12 @@ function(ls_add_tests folder)
                                LS_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                                LS_PY_PROTO_DIR="${CMAKE_BINARY_DIR}/python")
     set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+    # One target per folder builds its tests only (deploy/test.sh's sanitizer build: the maths
+    # core and the GL tests, not the whole tree): `cmake --build build --target tests-render`.
+    if(NOT TARGET tests-${folder})
+      add_custom_target(tests-${folder})
+    endif()
+    add_dependencies(tests-${folder} ${target})
     if(DEFINED ls_labels_${target})
       set(labels ${ls_labels_${target}})
     else()
@@ -217,14 +223,34 @@ add_test(NAME deploy.demo_report
 set_tests_properties(deploy.demo_report PROPERTIES LABELS fast TIMEOUT 60)
 # The render client's tests: the application library, and the command line run against the
 # server's serve (both executables are built first).
+# LS_TEST_SERVER_BIN_DIR: the client's command-line tests run `lightstream-server serve` from
+# there instead of this build's (deploy/test.sh: the sanitizer build tests the client and takes
+# the release build's server, so it need not build the server's ~60 files under ASan).
+set(LS_TEST_SERVER_BIN_DIR "" CACHE PATH
+    "Folder with the lightstream-server the client's tests run (empty: this build's bin/)")
 if(TARGET ls_client)
   ls_add_tests(client ls_client ls_io ls_net ls_wire)
+  # Only in the sanitizer build (-O2 -fsanitize=address,undefined) GCC 12 reports
+  # -Wmaybe-uninitialized inside libstdc++'s <regex> (its std::function moves), which the
+  # command-line tests use: libstdc++'s code, not ours. Release builds keep the warning.
+  if(LS_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    file(GLOB client_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/client/*_test.cpp)
+    foreach(src ${client_tests})
+      get_filename_component(name ${src} NAME_WE)
+      target_compile_options(client_${name} PRIVATE -Wno-maybe-uninitialized)
+    endforeach()
+  endif()
   file(GLOB client_cli_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/client/*_cli_test.cpp)
   foreach(src ${client_cli_tests})
     get_filename_component(name ${src} NAME_WE)
     add_dependencies(client_${name} lightstream-client)
-    if(TARGET lightstream-server)
-      add_dependencies(client_${name} lightstream-server)
+    if(LS_TEST_SERVER_BIN_DIR)
+      target_compile_definitions(client_${name} PRIVATE LS_SERVER_BIN_DIR="${LS_TEST_SERVER_BIN_DIR}")
+    else()
+      target_compile_definitions(client_${name} PRIVATE LS_SERVER_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+      if(TARGET lightstream-server)
+        add_dependencies(client_${name} lightstream-server)
+      endif()
     endif()
   endforeach()
 endif()

@@ -10,13 +10,18 @@
 //    (= "replaced_frames", arrived whole while the node was busy, + "lost_frames", never whole),
 //    "segments", "server_silences", "nan_frames_refused", "budget": {"target_ms", "changes",
 //    "trace": [[frame, lights, shadows], ...],
-//    "windows": [[frame, lights, shadows, median_ms], ...]},
+//    "windows": [[frame, lights, shadows, median_ms], ...],
+//    "levels": {"active", "ladder": [n_k ...], "shadow_ladder": [...], "trace": [{"frame",
+//    "level", "lights", "shadows", "why"}, ...], "switches": [{"asked_frame", "shown_frame",
+//    "from", "to", "last_old_sequence", "first_new_sequence"}, ...]}},
 //    "shadow_updates": {"budget", "redrawn_total", "redrawn_per_frame": {summary},
 //    "stale_frames_max", "prepared_frames"}, "passes_ms": {<pass>: {"cpu_median", "gpu_median"}},
 //    "renderer", "source", "tonemap"}
 // ("shadow_updates": the shadow maps each frame redrew, the most frames a moved map waited for
 // the budget, the frames whose light list had to be prepared; "passes_ms": each pass's medians,
 // GPU from timestamp queries, null where none was read.)
+// budget.levels is the level budget (--frame-ms / --rate on a stream with levels): its trace
+// has the start and every decision, its switches every change of the subscription as shown.
 // Frame times are the renderer's (GPU timer queries when available and plausible: "clock":
 // "gpu", else the CPU time of render() including the log-average read back: "cpu"; "gpu+cpu"
 // when some frames had no GPU reading, e.g. the first two). End-to-end latency is capture ->
@@ -48,6 +53,23 @@ struct BudgetWindowEntry {
   std::size_t lights = 0;
   std::size_t shadows = 0;
   double medianMs = 0.0;
+};
+
+/// One decision of the level budget (--frame-ms / --rate on a stream with levels).
+struct LevelTraceEntry {
+  std::uint64_t frame = 0;  ///< frames displayed when it was decided
+  int level = 0;
+  std::size_t lights = 0;
+  std::size_t shadows = 0;
+  std::string why;
+};
+
+/// One change of the subscription as displayed: the first frame of the new level shown.
+struct LevelSwitchEntry {
+  std::uint64_t askedFrame = 0;  ///< frames displayed when the level was asked for
+  std::uint64_t shownFrame = 0;  ///< ... when its first frame was shown (the old one until then)
+  int from = -1, to = -1;
+  std::uint64_t lastOldSequence = 0, firstNewSequence = 0;  ///< the stream frames either side
 };
 
 struct ClientStats {
@@ -92,6 +114,11 @@ struct ClientStats {
   /// Per pass (render::Pass order): CPU ms and GPU ms (negative: no reading) per frame.
   std::vector<std::vector<double>> passCpuMs, passGpuMs;
   std::vector<std::string> passNames;
+  bool levelMode = false;  ///< the budget moved the subscription between the stream's levels
+  std::vector<std::size_t> levelLadder;   ///< the stream's levels (light counts)
+  std::vector<std::size_t> shadowLadder;  ///< the shadow-map counts of the level budget
+  std::vector<LevelTraceEntry> levelTrace;
+  std::vector<LevelSwitchEntry> levelSwitches;
   std::string renderer;
   std::string source;   ///< "stream" or "lights-json"
   std::string toneMap;
