@@ -131,6 +131,7 @@ struct Renderer::Impl {
   GLuint gPosTex = 0, gNormalTex = 0, gFbo = 0;  // the G-buffer (shares hdrDepth)
   bool geometryValid = false;
   GLuint visTex = 0;            // cached visibility, RGBA8 array: 4 shadow layers per texel
+  GLuint visFbo = 0;            // draws into one layer of visTex
   std::size_t visLayers = 0;    // shadow layers it holds (a multiple of 4)
   std::vector<char> visValid;   // per shadow layer: its cached visibility is current
   std::vector<int> visList;     // scratch: the layers the visibility pass computes
@@ -227,6 +228,7 @@ struct Renderer::Impl {
     glDeleteTextures(1, &gNormalTex);
     glDeleteFramebuffers(1, &gFbo);
     glDeleteTextures(1, &visTex);
+    glDeleteFramebuffers(1, &visFbo);
     glDeleteSamplers(1, &rawDepthSampler);
     glDeleteQueries(kTimerFrames * static_cast<GLsizei>(kPassCount + 1), &stamps[0][0]);
   }
@@ -465,7 +467,9 @@ Result<std::unique_ptr<Renderer>> Renderer::create(GlContext& context, const Sce
                        "geometry");
   if (!geometry.ok()) return Error{geometry.error()};
   m.geometryProgram = geometry.value();
-  auto visibility = link({{GL_COMPUTE_SHADER, shaders::kVisibilityCompute}}, "visibility");
+  auto visibility = link({{GL_VERTEX_SHADER, shaders::kFullscreenVertex},
+                          {GL_FRAGMENT_SHADER, shaders::kVisibilityFragment}},
+                         "visibility");
   if (!visibility.ok()) return Error{visibility.error()};
   m.visibilityProgram = visibility.value();
   auto lighting = link({{GL_VERTEX_SHADER, shaders::kFullscreenVertex},
@@ -876,7 +880,7 @@ void Renderer::Impl::geometry(int w, int h) {
 }
 
 // Visibility: each pixel's V of the layers in use whose cached value is not current (their map
-// was redrawn, their extent changed, or the geometry is new), in one compute dispatch.
+// was redrawn, their extent changed, or the geometry is new): one fullscreen pass per layer.
 void Renderer::Impl::visibility(int w, int h) {
   info.visibilityUpdated = 0;
   visList.clear();
@@ -887,21 +891,31 @@ void Renderer::Impl::visibility(int w, int h) {
   if (visList.empty() || shadowCount == 0) return;
   std::sort(visList.begin(), visList.end());
   visList.erase(std::unique(visList.begin(), visList.end()), visList.end());
-  upload(buffers[kRedraw], capacity[kRedraw], visList.data(), visList.size() * sizeof(int));
+  if (visFbo == 0) glCreateFramebuffers(1, &visFbo);
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kShadowMats, buffers[kShadowMats]);
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kShadowParams, buffers[kShadowParams]);
-  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kRedraw, buffers[kRedraw]);
   glUseProgram(visibilityProgram);
   glBindTextureUnit(0, shadowTex);
   glBindTextureUnit(2, shadowTex);
   glBindSampler(2, rawDepthSampler);
   glBindTextureUnit(3, gPosTex);
-  glBindImageTexture(0, visTex, 0, GL_TRUE, 0, GL_READ_WRITE, GL_RGBA8);
-  glUniform1i(0, static_cast<GLint>(visList.size()));
   glUniform1f(10, 1.0f / static_cast<float>(std::max(shadowSize, 1)));
-  glMemoryBarrier(GL_FRAMEBUFFER_BARRIER_BIT | GL_TEXTURE_FETCH_BARRIER_BIT);
-  glDispatchCompute(static_cast<GLuint>((w + 7) / 8), static_cast<GLuint>((h + 7) / 8), 1);
-  glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+  glDisable(GL_DEPTH_TEST);
+  glBindVertexArray(emptyVao);
+  glViewport(0, 0, w, h);
+  int attached = -1;
+  for (int l : visList) {
+    if (l / 4 != attached) {
+      attached = l / 4;
+      glNamedFramebufferTextureLayer(visFbo, GL_COLOR_ATTACHMENT0, visTex, 0, attached);
+      glBindFramebuffer(GL_FRAMEBUFFER, visFbo);
+    }
+    const int c = l % 4;
+    glColorMask(c == 0, c == 1, c == 2, c == 3);
+    glUniform1i(0, l);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+  }
+  glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
   glBindSampler(2, 0);
   for (int l : visList) visValid[static_cast<std::size_t>(l)] = 1;
   info.visibilityUpdated = visList.size();

@@ -80,22 +80,19 @@ void main() {
 }
 )";
 
-// Visibility: per pixel, V of each shadow layer listed in RedrawLayers (binding 8, sorted
-// ascending, `count` of them) into the cached visibility image, 4 layers per RGBA8 texel (layer l
-// in texel layer l / 4, channel l % 4). Run for the layers whose map was redrawn (or all, after
-// the geometry changed): the shading pass then reads one texel per 4 maps instead of filtering
-// every map.
-inline constexpr const char* kVisibilityCompute = R"(#version 450 core
-layout(local_size_x = 8, local_size_y = 8) in;
+// Visibility: per pixel, V of shadow layer `layer` into its channel of the cached visibility
+// (layer l in texel layer l / 4, channel l % 4; the colour mask keeps the other three). One
+// fullscreen pass per layer whose map was redrawn (or every layer, after the geometry changed),
+// so the shading pass reads one texel per 4 maps instead of filtering every map.
+inline constexpr const char* kVisibilityFragment = R"(#version 450 core
 layout(std430, binding = 1) readonly buffer ShadowMatrices { mat4 shadowMatrix[]; };
 layout(std430, binding = 7) readonly buffer ShadowParams { vec4 shadowParam[]; };
-layout(std430, binding = 8) readonly buffer RedrawLayers { int redrawLayer[]; };
 layout(binding = 0) uniform sampler2DArrayShadow shadowMaps;
 layout(binding = 2) uniform sampler2DArray shadowDepths;  // the same maps, raw depth
 layout(binding = 3) uniform sampler2D gPositions;
-layout(binding = 0, rgba8) uniform image2DArray visibilityImage;
-layout(location = 0) uniform int count;
+layout(location = 0) uniform int layer;
 layout(location = 10) uniform float texelSize;
+layout(location = 0) out vec4 colour;
 
 // Visibility at p in shadow map `layer` (< 0: unshadowed, 1). The lookup point is moved towards
 // the light by the layer's depth offset (1.5 texels in world units, as clip z): a depth bias that
@@ -155,20 +152,9 @@ float visibility(float layerF, vec3 p, ivec2 pixel) {
 }
 
 void main() {
-  ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
-  ivec2 size = textureSize(gPositions, 0);
-  if (pixel.x >= size.x || pixel.y >= size.y) return;
+  ivec2 pixel = ivec2(gl_FragCoord.xy);
   vec4 gp = texelFetch(gPositions, pixel, 0);
-  if (gp.w == 0.0) return;
-  int k = 0;
-  while (k < count) {
-    int texel = redrawLayer[k] / 4;
-    vec4 v = imageLoad(visibilityImage, ivec3(pixel, texel));
-    for (; k < count && redrawLayer[k] / 4 == texel; ++k) {
-      v[redrawLayer[k] % 4] = visibility(float(redrawLayer[k]), gp.xyz, pixel);
-    }
-    imageStore(visibilityImage, ivec3(pixel, texel), v);
-  }
+  colour = vec4(gp.w == 0.0 ? 1.0 : visibility(float(layer), gp.xyz, pixel));
 }
 )";
 
