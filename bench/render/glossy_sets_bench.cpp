@@ -45,43 +45,11 @@
 #include "ls/render/context.h"
 #include "ls/render/renderer.h"
 #include "ls/render/scene.h"
+#include "image_compare.h"
 
 namespace {
 
 using ls::render::RenderSettings;
-
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
-
-double lum(const float* p) { return 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]; }
-
-struct Err {
-  double rmse = 0, max = 0;
-};
-
-Err imageError(const std::vector<float>& a, const std::vector<float>& b) {
-  double sumB = 0, sumSq = 0, maxAbs = 0;
-  std::size_t count = 0;
-  for (std::size_t i = 0; i + 2 < b.size(); i += 3) {
-    const double la = lum(&a[i]), lb = lum(&b[i]);
-    if (la == 0 && lb == 0) continue;
-    ++count;
-    sumB += lb;
-    const double d = std::abs(la - lb);
-    sumSq += d * d;
-    maxAbs = std::max(maxAbs, d);
-  }
-  if (count == 0 || sumB <= 0) return {};
-  const double mean = sumB / static_cast<double>(count);
-  return {std::sqrt(sumSq / static_cast<double>(count)) / mean, maxAbs / mean};
-}
 
 std::size_t oldHigh(std::size_t n) {
   return std::min<std::size_t>(n, std::min<std::size_t>(64, std::max<std::size_t>(8, n / 4)));
@@ -98,10 +66,10 @@ int main(int argc, char** argv) {
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
     if (k == "--maps") {
-      maps = split(v);
+      maps = ls::bench::splitList(v);
     } else if (k == "--counts") {
       counts.clear();
-      for (const std::string& c : split(v)) counts.push_back(std::stoul(c));
+      for (const std::string& c : ls::bench::splitList(v)) counts.push_back(std::stoul(c));
     } else if (k == "--size") {
       std::sscanf(v.c_str(), "%dx%d", &width, &height);
     } else if (k == "--map-size") {
@@ -111,7 +79,7 @@ int main(int argc, char** argv) {
     } else if (k == "--reps") {
       reps = std::stoi(v);
     } else if (k == "--modes") {
-      modes = split(v);
+      modes = ls::bench::splitList(v);
     } else {
       std::fprintf(stderr, "glossy_sets_bench: unknown option %s\n", k.c_str());
       return 2;
@@ -192,7 +160,7 @@ int main(int argc, char** argv) {
           const double firstMs = std::chrono::duration<double, std::milli>(
                                      std::chrono::steady_clock::now() - first).count();
           r.readLinear(img);
-          const Err e = imageError(img, full);
+          const ls::bench::ImageError e = ls::bench::imageError(img, full);
           const ls::render::FrameInfo info = r.lastFrame();
           std::vector<double> ms;
           for (int k = 0; k < reps; ++k) {

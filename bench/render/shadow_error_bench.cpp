@@ -28,45 +28,12 @@
 #include "ls/render/image_out.h"
 #include "ls/render/renderer.h"
 #include "ls/render/scene.h"
+#include "image_compare.h"
 #include "ls/render/tonemap.h"
 
 namespace {
 
 using ls::render::RenderSettings;
-
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
-
-double lum(const float* p) { return 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]; }
-
-struct Err {
-  double rmse = 0, mean = 0;
-};
-
-Err imageError(const std::vector<float>& a, const std::vector<float>& b) {
-  double sumB = 0, sumSq = 0, sumAbs = 0;
-  std::size_t count = 0;
-  for (std::size_t i = 0; i + 2 < b.size(); i += 3) {
-    const double la = lum(&a[i]), lb = lum(&b[i]);
-    if (la == 0 && lb == 0) continue;
-    ++count;
-    sumB += lb;
-    const double d = std::abs(la - lb);
-    sumSq += d * d;
-    sumAbs += d;
-  }
-  if (count == 0 || sumB <= 0) return {};
-  const double mean = sumB / static_cast<double>(count);
-  return {std::sqrt(sumSq / static_cast<double>(count)) / mean,
-          sumAbs / static_cast<double>(count) / mean};
-}
 
 // Reinhard of a linear image at a fixed log-average (so that every picture of a map compares).
 void writePicture(const std::filesystem::path& path, int w, int h, const std::vector<float>& rgb,
@@ -79,7 +46,7 @@ void writePicture(const std::filesystem::path& path, int w, int h, const std::ve
     return static_cast<std::uint8_t>(std::lround(255.0 * c));
   };
   for (std::size_t i = 0; i < static_cast<std::size_t>(w) * h; ++i) {
-    const double y = lum(&rgb[3 * i]), ys = y * scale;
+    const double y = ls::bench::luminance(&rgb[3 * i]), ys = y * scale;
     const double k = y > 0 ? (ys / (1.0 + ys)) / y : 0.0;
     for (int c = 0; c < 3; ++c) rgba[4 * i + c] = srgb(rgb[3 * i + c] * k);
     rgba[4 * i + 3] = 255;
@@ -97,10 +64,10 @@ int main(int argc, char** argv) {
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
     if (k == "--maps") {
-      maps = split(v);
+      maps = ls::bench::splitList(v);
     } else if (k == "--counts") {
       counts.clear();
-      for (const std::string& c : split(v)) counts.push_back(std::stoul(c));
+      for (const std::string& c : ls::bench::splitList(v)) counts.push_back(std::stoul(c));
     } else if (k == "--size") {
       std::sscanf(v.c_str(), "%dx%d", &width, &height);
     } else if (k == "--map-size") {
@@ -181,7 +148,7 @@ int main(int argc, char** argv) {
     double logSum = 0;
     std::size_t covered = 0;
     for (std::size_t k = 0; k + 2 < reference.size(); k += 3) {
-      const double y = lum(&reference[k]);
+      const double y = ls::bench::luminance(&reference[k]);
       if (y > 0) {
         logSum += std::log(ls::render::kLogAverageDelta + y);
         ++covered;
@@ -205,7 +172,7 @@ int main(int argc, char** argv) {
         r.setLights(lights, ext);
         r.render(s);
         r.readLinear(img);
-        const Err e = imageError(img, reference);
+        const ls::bench::ImageError e = ls::bench::imageError(img, reference);
         std::printf("%s,%s,%zu,%s,%zu,%.5f,%.5f\n", name.c_str(), half, n, mode,
                     r.lastFrame().shadowMaps, e.rmse, e.mean);
         std::fflush(stdout);

@@ -1,0 +1,50 @@
+#pragma once
+// What the render benchmarks share: comma lists on the command line and the image error of a
+// linear render against a reference (luminance over covered pixels, relative to the reference's
+// mean: rmse, mean and max of |difference|).
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace ls::bench {
+
+inline std::vector<std::string> splitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+inline double luminance(const float* p) { return 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]; }
+
+struct ImageError {
+  double rmse = 0, mean = 0, max = 0;
+};
+
+/// `a` against `b` (rgb floats, one triple per pixel) over pixels where either is non-zero.
+inline ImageError imageError(const std::vector<float>& a, const std::vector<float>& b) {
+  double sumB = 0, sumSq = 0, sumAbs = 0, maxAbs = 0;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i + 2 < b.size() && i + 2 < a.size(); i += 3) {
+    const double la = luminance(&a[i]), lb = luminance(&b[i]);
+    if (la == 0 && lb == 0) continue;
+    ++count;
+    sumB += lb;
+    const double d = std::abs(la - lb);
+    sumSq += d * d;
+    sumAbs += d;
+    maxAbs = std::max(maxAbs, d);
+  }
+  if (count == 0 || sumB <= 0) return {};
+  const double mean = sumB / static_cast<double>(count);
+  const double n = static_cast<double>(count);
+  return {std::sqrt(sumSq / n) / mean, sumAbs / n / mean, maxAbs / mean};
+}
+
+}  // namespace ls::bench
