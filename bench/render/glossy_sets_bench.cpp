@@ -85,24 +85,9 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  ls::render::ContextOptions co;
-  co.headless = true;
-  co.width = width;
-  co.height = height;
-  auto ctx = ls::render::GlContext::create(co);
-  if (!ctx.ok()) {
-    std::fprintf(stderr, "glossy_sets_bench: %s\n", ctx.error().c_str());
-    return 1;
-  }
-  auto made = ls::render::Renderer::create(*ctx.value(), ls::render::Scene::builtIn({}));
-  if (!made.ok()) {
-    std::fprintf(stderr, "glossy_sets_bench: %s\n", made.error().c_str());
-    return 1;
-  }
-  ls::render::Renderer& r = *made.value();
-  std::fprintf(stderr, "glossy_sets_bench: %s, %s, %dx%d, shadow maps %d^2\n",
-               ctx.value()->rendererName().c_str(), ctx.value()->platform().c_str(), width, height,
-               mapSize);
+  ls::bench::HeadlessRenderer gl = ls::bench::makeHeadlessRenderer("glossy_sets_bench", width, height, mapSize);
+  if (!gl.renderer) return 1;
+  ls::render::Renderer& r = *gl.renderer;
   std::printf("map,weights,lights,mode,n_h,estimate,rmse,max,ms\n");
   const std::size_t maxCount = *std::max_element(counts.begin(), counts.end());
   std::vector<float> full, img;
@@ -178,7 +163,7 @@ int main(int argc, char** argv) {
           std::fflush(stdout);
         }
         std::fprintf(stderr, "%s %s %zu done\n", name.c_str(), weights, n);
-        if (ctx.value()->glErrors() != 0) {
+        if (gl.context->glErrors() != 0) {
           std::fprintf(stderr, "glossy_sets_bench: GL errors\n");
           return 1;
         }

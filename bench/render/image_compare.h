@@ -1,15 +1,50 @@
 #pragma once
 // What the render benchmarks share: comma lists on the command line and the image error of a
 // linear render against a reference (luminance over covered pixels, relative to the reference's
-// mean: rmse, mean and max of |difference|).
+// mean: rmse, mean and max of |difference|), and the headless renderer of the built-in scene
+// they all draw with.
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdio>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "ls/render/context.h"
+#include "ls/render/renderer.h"
+#include "ls/render/scene.h"
+
 namespace ls::bench {
+
+/// A headless context and a renderer of the built-in scene at w x h.
+struct HeadlessRenderer {
+  std::unique_ptr<render::GlContext> context;
+  std::unique_ptr<render::Renderer> renderer;
+};
+
+/// Creates it and says on stderr what it runs on ("TOOL: renderer, platform, WxH, maps S^2");
+/// on failure says why ("TOOL: ...") and returns an empty one.
+inline HeadlessRenderer makeHeadlessRenderer(const char* tool, int w, int h, int mapSize) {
+  render::ContextOptions co;
+  co.headless = true;
+  co.width = w;
+  co.height = h;
+  auto ctx = render::GlContext::create(co);
+  if (!ctx.ok()) {
+    std::fprintf(stderr, "%s: %s\n", tool, ctx.error().c_str());
+    return {};
+  }
+  auto made = render::Renderer::create(*ctx.value(), render::Scene::builtIn({}));
+  if (!made.ok()) {
+    std::fprintf(stderr, "%s: %s\n", tool, made.error().c_str());
+    return {};
+  }
+  std::fprintf(stderr, "%s: %s, %s, %dx%d, shadow maps %d^2\n", tool,
+               ctx.value()->rendererName().c_str(), ctx.value()->platform().c_str(), w, h, mapSize);
+  return {std::move(ctx.value()), std::move(made.value())};
+}
 
 inline std::vector<std::string> splitList(const std::string& s) {
   std::vector<std::string> out;

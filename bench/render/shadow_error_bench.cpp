@@ -80,24 +80,9 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  ls::render::ContextOptions co;
-  co.headless = true;
-  co.width = width;
-  co.height = height;
-  auto ctx = ls::render::GlContext::create(co);
-  if (!ctx.ok()) {
-    std::fprintf(stderr, "shadow_error_bench: %s\n", ctx.error().c_str());
-    return 1;
-  }
-  auto made = ls::render::Renderer::create(*ctx.value(), ls::render::Scene::builtIn({}));
-  if (!made.ok()) {
-    std::fprintf(stderr, "shadow_error_bench: %s\n", made.error().c_str());
-    return 1;
-  }
-  ls::render::Renderer& r = *made.value();
-  std::fprintf(stderr, "shadow_error_bench: %s, %s, %dx%d, shadow maps %d^2\n",
-               ctx.value()->rendererName().c_str(), ctx.value()->platform().c_str(), width, height,
-               mapSize);
+  ls::bench::HeadlessRenderer gl = ls::bench::makeHeadlessRenderer("shadow_error_bench", width, height, mapSize);
+  if (!gl.renderer) return 1;
+  ls::render::Renderer& r = *gl.renderer;
   std::printf("map,half,lights,mode,maps,rmse,mean\n");
   constexpr std::size_t kReference = 1944, kBatch = 216;
   std::vector<float> reference, img;
@@ -183,7 +168,7 @@ int main(int argc, char** argv) {
       }
     }
     std::fprintf(stderr, "%s done\n", name.c_str());
-    if (ctx.value()->glErrors() != 0) {
+    if (gl.context->glErrors() != 0) {
       std::fprintf(stderr, "shadow_error_bench: GL errors\n");
       return 1;
     }

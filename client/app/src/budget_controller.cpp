@@ -7,6 +7,20 @@
 
 namespace ls::client {
 
+namespace {
+
+// The median of a completed measurement window (its upper median for an even count), which
+// is emptied for the next one.
+double takeMedian(std::vector<double>& window) {
+  std::vector<double> sorted = window;
+  window.clear();
+  const auto mid = sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2);
+  std::nth_element(sorted.begin(), mid, sorted.end());
+  return *mid;
+}
+
+}  // namespace
+
 BudgetController::BudgetController(BudgetOptions options) : options_(options) {
   options_.stepRatio = std::max(options_.stepRatio, 1.01);
   options_.window = std::max(options_.window, 1);
@@ -61,11 +75,7 @@ bool BudgetController::update(double frameMs) {
   if (!enabled() || !std::isfinite(frameMs) || frameMs < 0.0) return false;
   window_.push_back(frameMs);
   if (window_.size() < static_cast<std::size_t>(options_.window)) return false;
-  std::vector<double> sorted = window_;
-  window_.clear();
-  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
-                   sorted.end());
-  const double m = sorted[sorted.size() / 2];
+  const double m = takeMedian(window_);
   lastMedian_ = m;
   ++windows_;
   const double target = options_.targetMs;
@@ -215,11 +225,7 @@ bool LevelBudget::update(double frameMs, int renderedLevel, std::size_t rendered
   }
   window_.push_back(frameMs);
   if (window_.size() < static_cast<std::size_t>(options_.window)) return false;
-  std::vector<double> sorted = window_;
-  window_.clear();
-  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
-                   sorted.end());
-  const double m = sorted[sorted.size() / 2];
+  const double m = takeMedian(window_);
   lastMedian_ = m;
   ++windows_;
   learn(m);
