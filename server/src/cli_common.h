@@ -9,6 +9,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "ls/cli/contract.h"  // UserError: one line, exit 1
 #include "ls/core/pattern.h"
 #include "ls/core/temporal_filter.h"
 #include "ls/core/warp.h"
@@ -20,10 +21,6 @@ namespace ls::cli {
 /// other command main restores the default action before running it.
 std::atomic<bool>& stopRequested();
 
-/// A user error: printed as one line "lightstream-server: <message>", exit status 1.
-struct UserError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 /// "WxH" -> (W, H), both in [1, 16384].
 struct Size2 {

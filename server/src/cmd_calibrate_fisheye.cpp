@@ -171,7 +171,7 @@ void addCalibrateFisheyeCommands(CLI::App& calibrate) {
   fisheye->add_option("images", f->inputs,
                       "Checkerboard images: files, folders (sorted by name) or globs")
       ->required();
-  fisheye->add_option("-o,--output", f->output, "Lens file to write (YAML)")->required();
+  fisheye->add_option("-o,--out", f->output, "Lens file to write (YAML)")->required();
   fisheye->add_option("--board", f->board, "Inner corners COLSxROWS (not square)")
       ->capture_default_str();
   fisheye->add_option("--square-mm", f->squareMm, "Edge of one square, millimetres")
@@ -203,7 +203,7 @@ void addCalibrateFisheyeCommands(CLI::App& calibrate) {
       ->required();
   eq->add_option("--zenith-pixel", e->zenithPixel,
                  "X,Y: the pixel where the true zenith appears; levels a tilted camera");
-  eq->add_option("-o,--output", e->output, "Lens file to write (YAML)")->required();
+  eq->add_option("-o,--out", e->output, "Lens file to write (YAML)")->required();
   eq->callback([e] { runEquidistant(*e); });
 }
 

@@ -136,7 +136,7 @@ void addCalibratePhotometricCommands(CLI::App& calibrate) {
       "photometric", "Fit a logarithmic sensor response code = a ln(L) + b to gray patches of known luminance");
   photometric->add_option("patches", p->patches, "Patches CSV: luminance,code,role (role fit or check)")
       ->required();
-  photometric->add_option("-o,--output", p->output, "Response YAML to write")->required();
+  photometric->add_option("-o,--out", p->output, "Response YAML to write")->required();
   photometric->add_option("--bits", p->bits, "Sensor code depth")->capture_default_str()->check(CLI::Range(1, 16));
   photometric->callback([p] { runPhotometric(*p); });
 
@@ -150,7 +150,7 @@ void addCalibratePhotometricCommands(CLI::App& calibrate) {
       ->required()
       ->delimiter(',')
       ->allow_extra_args(false);  // one comma-separated token: the images follow
-  merge->add_option("-o,--output", m->output, "Response YAML (a table) to write")->required();
+  merge->add_option("-o,--out", m->output, "Response YAML (a table) to write")->required();
   merge->add_option("--hdr", m->hdr, "Also write the merged radiance image (.exr, .hdr or .pfm)");
   merge->add_option("--bits", m->bits, "Code depth of the images (0: the files' 8 or 16)")
       ->capture_default_str()

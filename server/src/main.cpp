@@ -10,6 +10,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 
 #include "cli_common.h"
+#include "ls/cli/contract.h"
 #include "cmd_calibrate_photometric.h"
 
 namespace {
@@ -46,10 +47,21 @@ int main(int argc, char** argv) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("lightstream"));
   spdlog::set_pattern("%v");
 
+  ls::cli::CommandLine commandLine("lightstream-server");
+  // Renamed in 0.2 (docs/usage.md, "One vocabulary"): the old names work, with a warning, for
+  // one release.
+  commandLine.addRenamed({"play", "--rate", {"--speed"}});
+  commandLine.addRenamed({"inspect", "--json", {"--format", "json"}});
+  commandLine.addRenamed({"listen", "--stats", {"--print-stats"}});
+  commandLine.addRenamed({"relay", "--seconds", {"--duration"}});
+  for (const char* c : {"fisheye", "equidistant", "photometric", "merge"})
+    commandLine.addRenamed({c, "--output", {"--out"}});
+
   CLI::App app{"lightstream-server: HDR environment maps and video to ordered directional lights "
                "(Havran et al., EGSR 2005)",
                "lightstream-server"};
   app.set_version_flag("--version", std::string("lightstream-server ") + LS_VERSION);
+  ls::cli::CommandLine::prepare(app);  // before the subcommands: they inherit it
   app.require_subcommand(1);
   app.fallthrough();  // `serve --config FILE` as well as `--config FILE serve`
   // Options of any subcommand from a file, one [section] per subcommand, e.g. [serve].
@@ -68,16 +80,5 @@ int main(int argc, char** argv) {
   ls::cli::addCalibrateFisheyeCommands(*calibrate);
   ls::cli::addCalibratePhotometricCommands(*calibrate);
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  } catch (const ls::cli::UserError& e) {
-    std::fprintf(stderr, "lightstream-server: %s\n", e.what());
-    return 1;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "lightstream-server: unexpected error: %s\n", e.what());
-    return 2;
-  }
-  return 0;
+  return commandLine.run(app, argc, argv);
 }
