@@ -40,8 +40,20 @@ done
 case $frames$fps$port in *[!0-9.]*) echo "demo.sh: --frames, --fps, --port take numbers" >&2; exit 2 ;; esac
 width=${size%x*} height=${size#*x}
 
-[ "$install" = 1 ] && bash deploy/install-deps.sh
-[ "$build" = 1 ] && bash deploy/build.sh
+# The main job installs and builds only what it runs (install-deps.sh --main, build.sh --main:
+# the server and the client, no tests); deploy/test.sh installs and builds the rest.
+t0=$(date +%s)
+if [ "$install" = 1 ]; then
+  echo "demo: [1/3] packages"
+  bash deploy/install-deps.sh --main
+fi
+t1=$(date +%s)
+if [ "$build" = 1 ]; then
+  echo "demo: [2/3] build"
+  bash deploy/build.sh --main
+fi
+t2=$(date +%s)
+echo "demo: [3/3] the demo (packages $((t1 - t0)) s, build $((t2 - t1)) s so far)"
 
 bin=$PWD/build/bin
 server=$bin/lightstream-server
@@ -196,9 +208,10 @@ EOF
 /usr/bin/python3 tools/demo/demo_report.py report "$out"
 status=0
 /usr/bin/python3 tools/demo/demo_report.py check "$out/summary.json" || status=1
-echo "demo: $(($(date +%s) - start)) s after the build. Outputs:"
+echo "demo: $(($(date +%s) - start)) s after the build ($(($(date +%s) - t0)) s in all). Outputs:"
 [ -f "$out/contact-sheet.png" ] && echo "  contact sheet  $out/contact-sheet.png"
 for f in "$out"/*.mp4; do [ -f "$f" ] && echo "  video          $f"; done
+command -v ffmpeg >/dev/null || echo "  videos         none: ffmpeg is not installed (deploy/install-deps.sh --all installs it)"
 echo "  take (MCAP)    $out/take.mcap  (lightstream-server inspect|play|export it)"
 echo "  summary        $out/summary.json, $out/summary.md; logs and frames in $out/<node>/"
 exit $status

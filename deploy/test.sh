@@ -2,7 +2,11 @@
 # Everything the demo does, then the whole test suite (ctest). Exit status is the suite's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash deploy/demo.sh
+# The test command installs and builds everything (the tests' extras too), then runs the demo
+# on that build, then the suite.
+bash deploy/install-deps.sh --all
+bash deploy/build.sh --all
+bash deploy/demo.sh --no-install --no-build
 jobs=$(nproc 2>/dev/null || echo 2)
 ctest --test-dir build --output-on-failure -j "$jobs" --timeout 600
 

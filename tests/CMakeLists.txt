@@ -38,6 +38,7 @@ set(ls_labels_capture_fisheye_calibration_test slow)            # Kannala-Brandt
 set(ls_labels_cli_sample_cli_test slow)                         # every method and pattern 11 s
 set(ls_labels_cli_stream_cli_test slow network)                 # CURVE admission 14 s
 set(ls_labels_cli_restart_cli_test fast network)                # two servers, a relay, 4 s
+set(ls_labels_cli_contract_cli_test fast network)                # every command's bad input, 6 s
 set(ls_labels_cli_one_path_cli_test fast network)               # serve + listen, 3 s
 set(ls_labels_cli_sysd_cli_test fast network)                   # serve, relay, record under a fake manager, 13 s
 # GL tests (headless EGL, llvmpipe on the CI box): gl plus a speed label; the reference and

@@ -2,6 +2,7 @@
 #include <atomic>
 #include <chrono>
 #include <csignal>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <thread>
@@ -10,6 +11,7 @@
 #include <spdlog/spdlog.h>
 
 #include "cli_common.h"
+#include "ls/cli/options.h"
 #include "net_cli.h"
 #include "ls/net/curve.h"
 #include "ls/net/relay.h"
@@ -22,7 +24,7 @@ namespace {
 struct RelayCliOptions {
   std::string connect;
   std::string bind = "tcp://127.0.0.1:5556";  // loopback unless told otherwise
-  double seconds = 0.0;  // 0: until SIGINT / SIGTERM
+  double durationS = 0.0;  // 0: until SIGINT / SIGTERM
   std::string curveKey;            // downstream: this relay's server key (keygen .key)
   std::vector<std::string> allow;  // downstream: client .pub files admitted
   std::string clientKey, serverKey;  // upstream: this relay's client key, the server's .pub
@@ -52,10 +54,16 @@ void runRelay(const RelayCliOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   while (!gRelayStop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (!relay.value()->running()) {
+      // The forwarding thread ended on its own (a socket failed): a relay that forwards nothing
+      // must not look alive to systemd or to its nodes.
+      sd.notifyStopping();
+      throw UserError(relay.value()->endStatus().error());
+    }
     watch.check(relay.value()->stats().authRefused);
     sd.notifyWatchdog();
-    if (o.seconds > 0.0 &&
-        std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.seconds)) {
+    if (o.durationS > 0.0 &&
+        std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.durationS)) {
       break;
     }
   }
@@ -89,19 +97,35 @@ void addRelayCommand(CLI::App& app) {
                   "CURVE upstream: the upstream server's public key file (.pub)");
   cmd->add_flag("--insecure", o->insecure,
                 "Allow --bind on an address other hosts can reach without CURVE");
-  cmd->add_option("--seconds", o->seconds, "Stop after this long (0: until SIGINT)")
-      ->capture_default_str();
+  cmd->add_option("--duration", o->durationS, "Stop after this many seconds (0: until SIGINT)")
+      ->capture_default_str()
+      ->check(inRange(0, 1e9));
   cmd->callback([o] { runRelay(*o); });
 
-  auto base = std::make_shared<std::string>();
+  struct KeygenOptions {
+    std::string base;
+    bool force = false;
+  };
+  auto k = std::make_shared<KeygenOptions>();
   CLI::App* keygen = app.add_subcommand(
       "keygen", "Make a CURVE key pair: BASE.key (secret, mode 0600) and BASE.pub (public)");
-  keygen->add_option("base", *base, "Path without extension")->required();
-  keygen->callback([base] {
-    Result<net::KeyPair> k = net::keygen(*base);
-    if (!k) throw UserError(k.error());
-    std::printf("%s\n", k->publicKey.c_str());
-    spdlog::info("wrote {0}.key and {0}.pub", *base);
+  keygen->add_option("base", k->base, "Path without extension")->required();
+  keygen->add_flag("--force", k->force,
+                   "Replace an existing pair (every node pinned to the old public key must then "
+                   "be given the new one)");
+  keygen->callback([k] {
+    if (!k->force) {
+      for (const char* ext : {".key", ".pub"}) {
+        std::error_code ec;
+        if (std::filesystem::exists(k->base + ext, ec))
+          throw UserError(k->base + ext + " exists: not replacing a key pair that nodes may be "
+                          "pinned to (give --force to replace it)");
+      }
+    }
+    Result<net::KeyPair> kp = net::keygen(k->base);
+    if (!kp) throw UserError(kp.error());
+    std::printf("%s\n", kp->publicKey.c_str());
+    spdlog::info("wrote {0}.key and {0}.pub", k->base);
   });
 }
 

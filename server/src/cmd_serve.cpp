@@ -14,6 +14,7 @@
 
 #include "capture_cli.h"
 #include "cli_common.h"
+#include "ls/cli/options.h"
 #include "net_cli.h"
 #include "ls/core/lights.h"
 #include "ls/net/curve.h"
@@ -209,10 +210,10 @@ void addServeCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--insecure", o->insecure,
                 "Allow --bind on an address other hosts can reach without CURVE");
-  cmd->add_option("--fps", o->fps, "Frame rate, Hz")->capture_default_str();
+  cmd->add_option("--fps", o->fps, "Frame rate, Hz")->capture_default_str()->check(inRange(0.01, 1000));
   cmd->add_option("-n,--lights", o->sample.count, "Lights per frame N (all layers)")
       ->capture_default_str()
-      ->check(CLI::Range(1, 1 << 20));
+      ->check(lightCount());
   cmd->add_option("--method", o->method, "havran | standard | median-cut")->capture_default_str();
   cmd->add_option("--pattern", o->pattern, "halton | halton-relaxed | sobol")
       ->capture_default_str();
@@ -225,16 +226,18 @@ void addServeCommand(CLI::App& app) {
   cmd->add_option("--polar", o->polar, "PolarMap size WxH")->capture_default_str();
   cmd->add_option("--stream", o->stream, "Stream id (topic prefix)")->capture_default_str();
   cmd->add_option("--frames", o->frames, "Stop after this many frames (0: run until SIGINT)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(integerIn(0, std::int64_t{1} << 40));
   cmd->add_option("--threads", o->threads,
                   "2: capture/unwarp of the next frame on a second thread while this one is "
                   "processed and written; 1: one thread (default: the cores present, at most 2)")
       ->capture_default_str()
-      ->check(CLI::Range(1, 2));
+      ->check(integerIn(1, 2));
   cmd->add_option("--backdrop-hz", o->backdropHz,
                   "Environment image (topic ls1/<id>/backdrop/, <= 16 KB) at most this often, Hz, "
                   "only while someone takes it; 0: none")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(inRange(0, 1000));
   cmd->add_option("--curve-key", o->curveKey,
                   "CURVE: the server's key file (keygen); clients must be in --allow");
   cmd->add_option("--allow", o->allow,

@@ -9,6 +9,7 @@
 #include <spdlog/spdlog.h>
 
 #include "cli_common.h"
+#include "ls/net/endpoint.h"
 
 namespace ls::cli {
 
@@ -65,20 +66,13 @@ std::optional<net::CurveClientOptions> clientCurve(const std::string& clientKey,
   return net::CurveClientOptions{client.value(), server->publicKey};
 }
 
-bool isLocalEndpoint(const std::string& endpoint) {
-  if (endpoint.starts_with("ipc://") || endpoint.starts_with("inproc://")) return true;
-  if (!endpoint.starts_with("tcp://")) return false;
-  std::string host = endpoint.substr(6);
-  if (host.starts_with("[")) {
-    const std::size_t close = host.find(']');
-    return close != std::string::npos && host.substr(1, close - 1) == "::1";
-  }
-  host = host.substr(0, host.rfind(':'));
-  return host.starts_with("127.") || host == "localhost";
-}
+bool isLocalEndpoint(const std::string& endpoint) { return net::isLocalEndpoint(endpoint); }
 
 void requireSecureBind(const std::string& option, const std::string& endpoint, bool curve,
                        bool insecure) {
+  // A malformed endpoint is said as such, not as a security lecture.
+  if (Result<std::string> e = net::normaliseEndpoint(endpoint, net::EndpointUse::kBind); !e)
+    throw UserError(option + ": " + e.error());
   if (curve || isLocalEndpoint(endpoint)) return;
   if (!insecure) {
     throw UserError(option + " " + endpoint +

@@ -16,6 +16,28 @@ namespace {
 
 using namespace ls::net::test;
 
+TEST(Relay, SaysWhetherItRunsAndWhyItStopped) {
+  auto pub = take(Publisher::bind(testContext(), "tcp://127.0.0.1:*"));
+  ASSERT_TRUE(pub);
+  auto hop = take(Relay::start(testContext(), pub->endpoint(), "tcp://127.0.0.1:*"));
+  ASSERT_TRUE(hop);
+  EXPECT_TRUE(hop->running());
+  EXPECT_TRUE(hop->endStatus().ok());
+  hop->stop();
+  EXPECT_FALSE(hop->running());
+  EXPECT_TRUE(hop->endStatus().ok()) << hop->endStatus().error();  // stopped when asked
+}
+
+TEST(Relay, RefusesMalformedEndpointsWithTheReason) {
+  auto r = Relay::start(testContext(), "tcp://127.0.0.1", "tcp://127.0.0.1:*");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(r.error().find("no port"), std::string::npos) << r.error();
+  auto d = Relay::start(testContext(), "tcp://127.0.0.1:5", "tcp://127.0.0.1:70000");
+  ASSERT_FALSE(d.ok());
+  EXPECT_NE(d.error().find("70000"), std::string::npos) << d.error();
+}
+
 TEST(Relay, TwoHopsCarryOnlySubscribedLayers) {
   auto pub = take(Publisher::bind(testContext(), "tcp://127.0.0.1:*"));
   ASSERT_TRUE(pub);

@@ -1,5 +1,7 @@
 #include "ls/net/publisher.h"
 
+#include "ls/net/endpoint.h"
+
 #include <algorithm>
 #include <limits>
 
@@ -156,8 +158,11 @@ struct Publisher::Impl {
   }
 };
 
-Result<std::unique_ptr<Publisher>> Publisher::bind(Context& context, const std::string& endpoint,
+Result<std::unique_ptr<Publisher>> Publisher::bind(Context& context, const std::string& given,
                                                    PublisherOptions options) {
+  Result<std::string> checked = normaliseEndpoint(given, EndpointUse::kBind);
+  if (!checked) return checked.status();
+  const std::string& endpoint = checked.value();
   auto impl = std::make_unique<Impl>();
   impl->options = std::move(options);
   impl->heartbeatTopic = wire::topicForHeartbeat(impl->options.stream);
@@ -184,7 +189,7 @@ Result<std::unique_ptr<Publisher>> Publisher::bind(Context& context, const std::
     impl->socket.bind(endpoint);
     impl->endpoint = impl->socket.get(zmq::sockopt::last_endpoint);
   } catch (const zmq::error_t& e) {
-    return Error{endpoint + ": cannot bind publisher: " + e.what()};
+    return makeError(ErrorCode::kNetwork, endpoint + ": cannot bind publisher: " + detail::bindHint(e));
   }
   return std::unique_ptr<Publisher>(new Publisher(std::move(impl)));
 }

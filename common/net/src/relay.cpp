@@ -1,5 +1,7 @@
 #include "ls/net/relay.h"
 
+#include "ls/net/endpoint.h"
+
 #include <string_view>
 
 #include <zmq.hpp>
@@ -29,6 +31,10 @@ struct Relay::Impl {
   std::size_t maxSubscriptions = 0;
   detail::PrefixCounts admitted;  // distinct prefixes subscribed downstream
   bool stopped = false;
+  // Why the loop ended: written by the loop thread before `ended` is set (release), read after
+  // (acquire).
+  std::atomic<bool> ended{false};
+  Status endStatus;
 
   // One message from downstream: a subscription (1 + prefix) or an unsubscription (0 + prefix).
   // Admitted ones take effect downstream (manual mode: for the peer that sent it) and travel
@@ -89,9 +95,16 @@ struct Relay::Impl {
         }
         if (items[1].revents & ZMQ_POLLIN) fromDownstream();
       }
-    } catch (const zmq::error_t&) {
-      // The context is closing: leave the loop.
+      endStatus = Status();
+    } catch (const zmq::error_t& e) {
+      // The context is closing, or a socket failed: say which, and stop.
+      endStatus = makeError(e.num() == ETERM ? ErrorCode::kUnavailable : ErrorCode::kNetwork,
+                            std::string("relay thread stopped: ") + e.what() +
+                                (e.num() == ETERM ? " (the context was closed)" : ""));
+    } catch (const std::exception& e) {
+      endStatus = makeError(ErrorCode::kInternal, std::string("relay thread stopped: ") + e.what());
     }
+    ended.store(true, std::memory_order_release);
     upstream.close();
     downstream.close();
     control.close();
@@ -99,9 +112,15 @@ struct Relay::Impl {
 };
 
 Result<std::unique_ptr<Relay>> Relay::start(Context& context,
-                                            const std::string& upstreamEndpoint,
-                                            const std::string& downstreamBind,
+                                            const std::string& upstreamGiven,
+                                            const std::string& downstreamGiven,
                                             RelayOptions options) {
+  Result<std::string> up = normaliseEndpoint(upstreamGiven, EndpointUse::kConnect);
+  if (!up) return up.status();
+  Result<std::string> down = normaliseEndpoint(downstreamGiven, EndpointUse::kBind);
+  if (!down) return down.status();
+  const std::string& upstreamEndpoint = up.value();
+  const std::string& downstreamBind = down.value();
   static std::atomic<std::uint64_t> relayCount{0};
   auto impl = std::make_unique<Impl>();
   const std::string controlEndpoint = "inproc://ls-relay-control-" + std::to_string(relayCount++);
@@ -143,7 +162,8 @@ Result<std::unique_ptr<Relay>> Relay::start(Context& context,
     impl->stopper.set(zmq::sockopt::linger, 0);
     impl->stopper.connect(controlEndpoint);
   } catch (const zmq::error_t& e) {
-    return Error{"relay " + upstreamEndpoint + " -> " + downstreamBind + ": " + e.what()};
+    return makeError(ErrorCode::kNetwork,
+                     "relay " + upstreamEndpoint + " -> " + downstreamBind + ": " + detail::bindHint(e));
   }
   // The three loop sockets move to the thread (thread creation is a full memory barrier).
   impl->maxSubscriptions = options.maxSubscriptions;
@@ -166,6 +186,13 @@ void Relay::stop() {
   }
   if (impl_->thread.joinable()) impl_->thread.join();
   impl_->stopper.close();
+}
+
+bool Relay::running() const { return !impl_->ended.load(std::memory_order_acquire); }
+
+Status Relay::endStatus() const {
+  if (running()) return Status();
+  return impl_->endStatus;
 }
 
 RelayStats Relay::stats() const {

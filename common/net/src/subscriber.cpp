@@ -1,5 +1,7 @@
 #include "ls/net/subscriber.h"
 
+#include "ls/net/endpoint.h"
+
 #include <zmq.hpp>
 #include <zmq_addon.hpp>
 
@@ -29,8 +31,11 @@ struct Subscriber::Impl {
 };
 
 Result<std::unique_ptr<Subscriber>> Subscriber::connect(Context& context,
-                                                        const std::string& endpoint,
+                                                        const std::string& given,
                                                         SubscriberOptions options) {
+  Result<std::string> checked = normaliseEndpoint(given, EndpointUse::kConnect);
+  if (!checked) return checked.status();
+  const std::string& endpoint = checked.value();
   if (!(options.rateWindowSeconds > 0.0)) return Error{"subscriber: rate window must be > 0"};
   auto impl = std::make_unique<Impl>();
   impl->options = std::move(options);

@@ -59,6 +59,12 @@ class Relay {
   /// Stops the forwarding thread and closes both sockets; idempotent.
   void stop();
   RelayStats stats() const;
+  /// False once the forwarding thread has ended: after stop(), or on its own when a socket
+  /// failed. Callers poll it so that a relay that stopped forwarding does not look alive.
+  bool running() const;
+  /// Why the thread ended: ok after stop(), an error with its reason otherwise (ok while
+  /// running).
+  Status endStatus() const;
 
  private:
   struct Impl;
