@@ -1,5 +1,8 @@
 #include "capture_cli.h"
 
+#include "ls/cli/options.h"
+#include "ls/core/animation.h"
+
 #include <algorithm>
 #include <optional>
 
@@ -10,12 +13,16 @@
 
 namespace ls::cli {
 
+const std::string kAnimationChoices =
+    "static | rotate | flicker | noise | blink | seam-sun | occluder";
+
 void addCaptureOptions(CLI::App& cmd, CaptureCliOptions& o) {
   cmd.add_option("--lens", o.lensPath, "Sources: lens file (calibrate fisheye/equidistant)");
   cmd.add_option("--response", o.responsePath,
                  "Sources: sensor response file (calibrate photometric/merge)");
-  cmd.add_option("--animation", o.animation,
-                 "synth source: rotate, flicker, noise, blink, seam-sun, occluder");
+  cmd.add_option("--animation", o.animation, "synth source: " + kAnimationChoices)
+      ->check(nameCheck([](const std::string& n) { return parseAnimation(n).has_value(); },
+                        kAnimationChoices));
   cmd.add_option("--seed", o.seed, "synth source: noise seed")->capture_default_str();
   cmd.add_flag("--loop", o.loop, "files / video sources: start again after the last frame");
 }

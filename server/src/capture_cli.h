@@ -11,6 +11,9 @@
 
 namespace ls::cli {
 
+/// The synthetic source's animation names (ls/core/animation.h), for --help and errors.
+extern const std::string kAnimationChoices;
+
 struct CaptureCliOptions {
   std::string source;         ///< KIND:ARG
   std::string lensPath;       ///< empty: the source's own (synth) or an error

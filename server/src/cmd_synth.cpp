@@ -6,7 +6,10 @@
 
 #include <spdlog/spdlog.h>
 
+#include "capture_cli.h"
 #include "cli_common.h"
+#include "ls/cli/options.h"
+#include "ls/core/animation.h"
 #include "ls/capture/synth_camera.h"
 
 namespace ls::cli {
@@ -83,9 +86,10 @@ void addSynthCommand(CLI::App& app) {
   cmd->add_option("--frames", o->frames, "Number of frames")->capture_default_str()
       ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1000000}));
   cmd->add_option("--out", o->out, "Output folder (created if needed)")->required();
-  cmd->add_option("--animation", o->animation,
-                  "static | rotate | flicker | noise | blink | seam-sun | occluder")
-      ->capture_default_str();
+  cmd->add_option("--animation", o->animation, kAnimationChoices)
+      ->capture_default_str()
+      ->check(nameCheck([](const std::string& n) { return parseAnimation(n).has_value(); },
+                        kAnimationChoices));
   cmd->add_option("--fps", o->fps, "Frame rate, Hz")->capture_default_str()
       ->check(CLI::Range(0.001, 1e6));
   cmd->add_option("--size", o->size, "Sensor size WxH")->capture_default_str();

@@ -2,6 +2,7 @@
 // Typed options: enums from one name table each, counts and rates range-checked at parse time
 // (before any value is used: "-5" never wraps into an unsigned count).
 #include <cstdint>
+#include <initializer_list>
 #include <limits>
 #include <string>
 #include <string_view>
@@ -98,6 +99,27 @@ CLI::Option* addEnumListOption(CLI::App& app, const std::string& flags, std::vec
   for (E v : target) def += (def.empty() ? "" : ",") + nameOf(names, v);
   opt->default_str(def);
   return opt;
+}
+
+/// A table from an enum's values and its library's name function (e.g. ls::animationName): the
+/// names are the library's, written once.
+template <class E, class NameFn>
+NameTable<E> tableOf(std::initializer_list<E> values, NameFn name) {
+  NameTable<E> t;
+  for (E v : values) t.emplace_back(std::string(name(v)), v);
+  return t;
+}
+
+/// For an option that stays a string in its library (e.g. a source's animation name): refuses,
+/// at parse time, a name `known` does not accept, listing `choices`.
+template <class KnownFn>
+CLI::Validator nameCheck(KnownFn known, std::string choices) {
+  return CLI::Validator(
+      [known, choices](std::string& s) -> std::string {
+        if (known(s)) return {};
+        return "unknown value '" + s + "' (" + choices + ")";
+      },
+      "", "name");
 }
 
 /// A number in [lo, hi], checked on the text before conversion: "abc", "-5" for an unsigned
