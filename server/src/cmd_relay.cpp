@@ -39,10 +39,10 @@ void runRelay(const RelayCliOptions& o) {
   ro.downstreamCurve = serverCurve(o.curveKey, o.allow);
   ro.upstreamCurve = clientCurve(o.clientKey, o.serverKey);
   requireSecureBind("--bind", o.bind, ro.downstreamCurve.has_value(), o.insecure);
-  logFdLimit("relay");
   net::Context context;  // outlives the relay (declared before it)
   Result<std::unique_ptr<net::Relay>> relay = net::Relay::start(context, o.connect, o.bind, ro);
   if (!relay) throw UserError(relay.error());
+  logFdLimit("relay");
   spdlog::info("relaying {} -> {} (upstream {}, downstream {})", o.connect,
                relay.value()->endpoint(), ro.upstreamCurve ? "CURVE" : "no security",
                ro.downstreamCurve ? "CURVE" : "no security");
