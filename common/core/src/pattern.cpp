@@ -1,5 +1,7 @@
 #include "ls/core/pattern.h"
 
+#include "ls/core/ladder.h"
+
 #include <algorithm>
 #include <array>
 #include <bit>
@@ -160,7 +162,8 @@ double toUnit(std::uint64_t bits) { return static_cast<double>(bits >> 11) * 0x1
 // ---- Relaxed Halton --------------------------------------------------------------------------
 
 // Block boundaries 8 * 3^k: block k is [kRelaxedBlocks[k-1], kRelaxedBlocks[k]).
-constexpr std::array<std::size_t, 6> kRelaxedBlocks = {8, 24, 72, 216, 648, 1944};
+constexpr std::array<std::size_t, 6> kRelaxedBlocks = {ladderCount(0), ladderCount(1), ladderCount(2),
+                                                       ladderCount(3), ladderCount(4), ladderCount(5)};
 
 // Relaxation settings, chosen by measuring the minimum distance and the build time (see
 // tests/core/pattern_test.cpp and bench/pattern_bench.cpp):

@@ -1,5 +1,7 @@
 #include "ls/wire/frame.h"
 
+#include "ls/core/ladder.h"
+
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
@@ -77,9 +79,8 @@ const std::vector<glm::dvec3>& errorNormals() {
 }  // namespace
 
 std::vector<std::size_t> layerBoundaries(std::size_t n) {
-  std::vector<std::size_t> ends;
-  for (std::size_t end = 8; end < n; end *= 3) ends.push_back(end);
-  ends.push_back(n);
+  std::vector<std::size_t> ends = ladderEnds(n);
+  if (ends.empty()) ends.push_back(0);  // a frame of no lights is one empty layer
   return ends;
 }
 
@@ -161,7 +162,8 @@ void layerErrors(const LightSet& lights, std::vector<float>& errors) {
   // S_k(n) = Sum_{i < n_k} Y_i max(0, n.d_i), per normal
   std::size_t ends[kMaxLayers];
   std::size_t layers = 0;
-  for (std::size_t end = 8; end < n && layers + 1 < kMaxLayers; end *= 3) ends[layers++] = end;
+  for (std::size_t end = kLadderFirst; end < n && layers + 1 < kMaxLayers; end *= kLadderRatio)
+    ends[layers++] = end;
   ends[layers++] = n;
   double atEnd[kMaxLayers][kErrorNormalCount];
   double partial[kErrorNormalCount] = {};
@@ -386,8 +388,7 @@ Status FrameEncoder::encodeFrame(const LightSet& lights, const FrameMeta& meta,
   if (Status s = pack(lights, meta, "encodeFrame", w); !s) return s;
   std::vector<std::size_t>& ends = w.ends;
   ends.clear();
-  for (std::size_t end = 8; end < lights.size(); end *= 3) ends.push_back(end);
-  ends.push_back(lights.size());
+  ends = layerBoundaries(lights.size());
   layerErrors(lights, w.errors);
   out.resize(ends.size());
   pb::LightFrame& msg = w.msg;
@@ -436,8 +437,7 @@ Status FrameEncoder::encodeLevel(const LightSet& lights, int level, std::size_t 
                  " lights (at most " + std::to_string(kMaxLightCount) + ")"};
   std::vector<std::size_t>& ends = w.ends;
   ends.clear();
-  for (std::size_t end = 8; end < streamLightCount; end *= 3) ends.push_back(end);
-  ends.push_back(streamLightCount);
+  ends = layerBoundaries(streamLightCount);
   if (level < 0 || static_cast<std::size_t>(level) >= ends.size() ||
       ends[static_cast<std::size_t>(level)] != lights.size())
     return Error{"encodeLevel: level " + std::to_string(level) + " of " +
