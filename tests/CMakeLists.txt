@@ -217,6 +217,14 @@ if(TARGET lightstream-server)
   set_tests_properties(deploy.demo_short PROPERTIES LABELS "slow;network" TIMEOUT 300
                        RESOURCE_LOCK lightstream-demo)
 endif()
+# docs/usage.md's option table is the programs' own --help (tools/docs/option_table.py): an
+# option added, renamed or re-described without the table fails here.
+if(TARGET lightstream-server AND TARGET lightstream-client AND NOT LS_SANITIZE)  # the release build
+  add_test(NAME hygiene.option_table
+           COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/docs/option_table.py
+                   ${CMAKE_BINARY_DIR}/bin --check ${CMAKE_SOURCE_DIR}/docs/usage.md)
+  set_tests_properties(hygiene.option_table PROPERTIES LABELS fast TIMEOUT 120)
+endif()
 # The demo's report and check (tools/demo/demo_report.py) on a made-up demo folder.
 add_test(NAME deploy.demo_report
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy/demo_report_test.py
