@@ -5,18 +5,18 @@
 
 #include <fmt/format.h>
 
+#include "ls/core/stats.h"
+
 namespace ls::client {
 
 namespace {
 
-// The median of a completed measurement window (its upper median for an even count), which
-// is emptied for the next one.
+// The median of a completed measurement window (its upper median for an even count,
+// ls/core/stats.h), which is emptied for the next one.
 double takeMedian(std::vector<double>& window) {
-  std::vector<double> sorted = window;
+  const double m = ls::median(window);
   window.clear();
-  const auto mid = sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2);
-  std::nth_element(sorted.begin(), mid, sorted.end());
-  return *mid;
+  return m;
 }
 
 }  // namespace

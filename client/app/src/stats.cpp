@@ -9,21 +9,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include "ls/core/stats.h"
+
 namespace ls::client {
 
-std::optional<double> percentile(std::vector<double> values, double p) {
-  values.erase(std::remove_if(values.begin(), values.end(),
-                              [](double v) { return !std::isfinite(v); }),
-               values.end());
-  if (values.empty()) return std::nullopt;
-  std::sort(values.begin(), values.end());
-  // Nearest rank: the smallest value with at least p % of the values at or below it.
-  const double rank = std::ceil(std::clamp(p, 0.0, 100.0) / 100.0 * static_cast<double>(values.size()));
-  const std::size_t i = rank < 1.0 ? 0 : static_cast<std::size_t>(rank) - 1;
-  return values[std::min(i, values.size() - 1)];
-}
-
 namespace {
+
+// The summaries' percentiles: nearest rank over the finite values (ls/core/stats.h).
+using ls::percentile;
 
 nlohmann::json orNull(std::optional<double> v) {
   return v ? nlohmann::json(*v) : nlohmann::json(nullptr);

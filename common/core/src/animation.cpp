@@ -14,15 +14,15 @@ namespace {
 
 constexpr double kDeg = kPi / 180.0;
 
-constexpr std::array<std::pair<AnimationKind, std::string_view>, 7> kNames{{
-    {AnimationKind::Static, "static"},
-    {AnimationKind::Rotate, "rotate"},
-    {AnimationKind::PowerFlicker, "flicker"},
-    {AnimationKind::SensorNoise, "noise"},
-    {AnimationKind::FluorescentBlink, "blink"},
-    {AnimationKind::SeamSun, "seam-sun"},
-    {AnimationKind::Occluder, "occluder"},
-}};
+constexpr NamedValue<AnimationKind> kNames[] = {
+    {"static", AnimationKind::Static},
+    {"rotate", AnimationKind::Rotate},
+    {"flicker", AnimationKind::PowerFlicker},
+    {"noise", AnimationKind::SensorNoise},
+    {"blink", AnimationKind::FluorescentBlink},
+    {"seam-sun", AnimationKind::SeamSun},
+    {"occluder", AnimationKind::Occluder},
+};
 
 double cellLuminance(const float* c) { return luminance(c[0], c[1], c[2]); }
 
@@ -45,18 +45,12 @@ glm::dvec3 brightestDirection(const PolarMap& map) {
 
 }  // namespace
 
-std::string_view animationName(AnimationKind k) {
-  for (const auto& [kind, name] : kNames) {
-    if (kind == k) return name;
-  }
-  return "static";
-}
+NameTable<AnimationKind> animationNames() { return kNames; }
+
+std::string_view animationName(AnimationKind k) { return nameOf(animationNames(), k, "static"); }
 
 std::optional<AnimationKind> parseAnimation(std::string_view name) {
-  for (const auto& [kind, n] : kNames) {
-    if (n == name) return kind;
-  }
-  return std::nullopt;
+  return valueNamed(animationNames(), name);
 }
 
 void addDisc(PolarMap& map, const glm::dvec3& direction, double radius, const glm::dvec3& rgb) {

@@ -54,14 +54,18 @@ float cellExtent(const glm::dvec3& power, const glm::dvec3& moment) {
 
 }  // namespace
 
+NameTable<CellDirection> cellDirectionNames() {
+  static constexpr NamedValue<CellDirection> kNames[] = {{"centroid", CellDirection::Centroid},
+                                                         {"sampled", CellDirection::Sampled}};
+  return kNames;
+}
+
 std::string_view cellDirectionName(CellDirection d) {
-  return d == CellDirection::Sampled ? "sampled" : "centroid";
+  return nameOf(cellDirectionNames(), d, "centroid");
 }
 
 std::optional<CellDirection> parseCellDirection(std::string_view name) {
-  if (name == "centroid") return CellDirection::Centroid;
-  if (name == "sampled") return CellDirection::Sampled;
-  return std::nullopt;
+  return valueNamed(cellDirectionNames(), name);
 }
 
 std::string_view cellSearchName(CellSearch s) {

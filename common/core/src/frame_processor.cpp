@@ -17,20 +17,18 @@ double usSince(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
-std::string_view weightingName(Weighting w) {
-  switch (w) {
-    case Weighting::Equal:
-      return "equal";
-    case Weighting::Cells:
-      return "cells";
-  }
-  return "equal";
+NameTable<Weighting> weightingNames() {
+  static constexpr NamedValue<Weighting> kNames[] = {{"equal", Weighting::Equal},
+                                                     {"cells", Weighting::Cells}};
+  return kNames;
 }
 
+std::string_view weightingName(Weighting w) { return nameOf(weightingNames(), w, "equal"); }
+
 Result<Weighting> weightingFromName(std::string_view name) {
-  if (name == "equal") return Weighting::Equal;
-  if (name == "cells") return Weighting::Cells;
-  return Error{"unknown weighting '" + std::string(name) + "' (equal, cells)"};
+  if (const std::optional<Weighting> w = valueNamed(weightingNames(), name)) return *w;
+  return makeError(ErrorCode::kInvalidArgument, "unknown weighting '" + std::string(name) + "' (" +
+                                                    joinNames(weightingNames()) + ")");
 }
 
 FrameProcessorOptions singleListOptions(FrameProcessorOptions options) {

@@ -8,18 +8,16 @@
 
 namespace ls {
 
-std::string_view errorMetricName(ErrorMetric m) {
-  switch (m) {
-    case ErrorMetric::Diffuse: return "diffuse";
-    case ErrorMetric::Shadow: return "shadow";
-  }
-  return "unknown";
+NameTable<ErrorMetric> errorMetricNames() {
+  static constexpr NamedValue<ErrorMetric> kNames[] = {{"diffuse", ErrorMetric::Diffuse},
+                                                       {"shadow", ErrorMetric::Shadow}};
+  return kNames;
 }
 
+std::string_view errorMetricName(ErrorMetric m) { return nameOf(errorMetricNames(), m); }
+
 std::optional<ErrorMetric> parseErrorMetric(std::string_view name) {
-  for (ErrorMetric m : {ErrorMetric::Diffuse, ErrorMetric::Shadow})
-    if (errorMetricName(m) == name) return m;
-  return std::nullopt;
+  return valueNamed(errorMetricNames(), name);
 }
 
 std::vector<std::size_t> haltonFriendlyCounts(std::size_t lo, std::size_t hi) {

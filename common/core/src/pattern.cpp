@@ -294,20 +294,16 @@ const std::vector<glm::dvec2>& relaxedTable() {
 
 }  // namespace
 
-std::string_view patternName(Pattern p) {
-  switch (p) {
-    case Pattern::Halton: return "halton";
-    case Pattern::HaltonRelaxed: return "halton-relaxed";
-    case Pattern::Sobol: return "sobol";
-  }
-  return "unknown";
+NameTable<Pattern> patternNames() {
+  static constexpr NamedValue<Pattern> kNames[] = {{"halton", Pattern::Halton},
+                                                   {"halton-relaxed", Pattern::HaltonRelaxed},
+                                                   {"sobol", Pattern::Sobol}};
+  return kNames;
 }
 
-std::optional<Pattern> parsePattern(std::string_view name) {
-  for (Pattern p : {Pattern::Halton, Pattern::HaltonRelaxed, Pattern::Sobol})
-    if (name == patternName(p)) return p;
-  return std::nullopt;
-}
+std::string_view patternName(Pattern p) { return nameOf(patternNames(), p); }
+
+std::optional<Pattern> parsePattern(std::string_view name) { return valueNamed(patternNames(), name); }
 
 double radicalInverse(unsigned base, std::uint64_t index) {
   switch (base) {

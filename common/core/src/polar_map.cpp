@@ -1,6 +1,7 @@
 #include "ls/core/polar_map.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <limits>
 #include <cstddef>
@@ -9,6 +10,30 @@
 #include "ls/core/mapping.h"
 
 namespace ls {
+
+Result<PolarSize> parsePolarSize(std::string_view text) {
+  const auto x = text.find_first_of("xX");
+  if (x == std::string_view::npos) {
+    return makeError(ErrorCode::kInvalidArgument,
+                     "size '" + std::string(text) + "' is not WxH (e.g. 360x90)");
+  }
+  PolarSize s;
+  const char* b = text.data();
+  const auto r1 = std::from_chars(b, b + x, s.width);
+  const auto r2 = std::from_chars(b + x + 1, b + text.size(), s.height);
+  if (r1.ec != std::errc() || r1.ptr != b + x || r2.ec != std::errc() ||
+      r2.ptr != b + text.size() || s.width < 1 || s.height < 1 || s.width > kMaxPolarSide ||
+      s.height > kMaxPolarSide) {
+    return makeError(ErrorCode::kInvalidArgument,
+                     "size '" + std::string(text) + "' is not WxH with 1 <= W, H <= 16384");
+  }
+  return s;
+}
+
+std::string polarSizeName(PolarSize size) {
+  return std::to_string(size.width) + "x" + std::to_string(size.height);
+}
+
 namespace {
 
 constexpr double kFloatMax = 3.4028234663852886e38;

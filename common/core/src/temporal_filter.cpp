@@ -59,6 +59,27 @@ FilterKind kindFor(double fps) {
   return std::abs(fps - kPaperFps) <= 0.5 ? FilterKind::PaperFir21Hz : FilterKind::DesignedFir;
 }
 
+NameTable<FilterChoice> filterChoiceNames() {
+  static constexpr NamedValue<FilterChoice> kNames[] = {
+      {"fir", FilterChoice::Fir}, {"iir", FilterChoice::Iir}, {"none", FilterChoice::None}};
+  return kNames;
+}
+
+std::string_view filterChoiceName(FilterChoice c) { return nameOf(filterChoiceNames(), c); }
+
+std::optional<FilterChoice> parseFilterChoice(std::string_view name) {
+  return valueNamed(filterChoiceNames(), name);
+}
+
+FilterKind filterKindFor(FilterChoice choice, double fps) {
+  switch (choice) {
+    case FilterChoice::Fir: return kindFor(fps);
+    case FilterChoice::Iir: return FilterKind::Iir;
+    case FilterChoice::None: return FilterKind::None;
+  }
+  return kindFor(fps);
+}
+
 TemporalFilter::TemporalFilter(const TemporalFilterOptions& options)
     : options_(options),
       kind_(options.kind),

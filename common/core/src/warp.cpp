@@ -684,19 +684,14 @@ glm::dvec3 HavranWarp::blendRgb(const Located& at) const {
 // Method names
 // ============================================================================================
 
-std::string_view methodName(Method m) {
-  switch (m) {
-    case Method::Havran: return "havran";
-    case Method::Standard: return "standard";
-    case Method::MedianCut: return "median-cut";
-  }
-  return "unknown";
+NameTable<Method> methodNames() {
+  static constexpr NamedValue<Method> kNames[] = {
+      {"havran", Method::Havran}, {"standard", Method::Standard}, {"median-cut", Method::MedianCut}};
+  return kNames;
 }
 
-std::optional<Method> parseMethod(std::string_view name) {
-  for (Method m : {Method::Havran, Method::Standard, Method::MedianCut})
-    if (methodName(m) == name) return m;
-  return std::nullopt;
-}
+std::string_view methodName(Method m) { return nameOf(methodNames(), m); }
+
+std::optional<Method> parseMethod(std::string_view name) { return valueNamed(methodNames(), name); }
 
 }  // namespace ls

@@ -8,6 +8,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include "ls/core/stats.h"
+
 namespace ls::stream {
 namespace {
 
@@ -18,18 +20,13 @@ double usBetween(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::micro>(b - a).count();
 }
 
-// Median and 99th percentile of a window of times (reorders it).
-wire::StageTimingData stage(const char* name, std::vector<double>& v) {
+// Median and 99th percentile of a window of times (the upper rule of ls/core/stats.h).
+wire::StageTimingData stage(const char* name, const std::vector<double>& v) {
   wire::StageTimingData s;
   s.name = name;
   if (v.empty()) return s;
-  const auto at = [&](double q) {
-    const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())));
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-    return v[k];
-  };
-  s.medianUs = at(0.5);
-  s.p99Us = at(0.99);
+  s.medianUs = upperPercentile(v, 50.0).value_or(0.0);
+  s.p99Us = upperPercentile(v, 99.0).value_or(0.0);
   return s;
 }
 

@@ -38,9 +38,6 @@
 
 namespace ls::client {
 
-/// p-th percentile (0..100) of `values` by nearest rank on the sorted copy; nullopt when empty.
-std::optional<double> percentile(std::vector<double> values, double p);
-
 struct BudgetTraceEntry {
   std::uint64_t frame = 0;
   std::size_t lights = 0;

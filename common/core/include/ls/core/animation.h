@@ -8,6 +8,7 @@
 
 #include <glm/vec3.hpp>
 
+#include "ls/core/names.h"
 #include "ls/core/polar_map.h"
 
 namespace ls {
@@ -22,6 +23,8 @@ enum class AnimationKind {
   Occluder,          ///< a person-sized dark band crossing the brightest region
 };
 
+/// static, rotate, flicker, noise, blink, seam-sun, occluder (names.h).
+NameTable<AnimationKind> animationNames();
 std::string_view animationName(AnimationKind k);
 std::optional<AnimationKind> parseAnimation(std::string_view name);
 

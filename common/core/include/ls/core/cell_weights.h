@@ -55,6 +55,7 @@
 #include <glm/vec3.hpp>
 
 #include "ls/core/light_set.h"
+#include "ls/core/names.h"
 #include "ls/core/polar_map.h"
 
 namespace ls {
@@ -63,6 +64,8 @@ enum class CellDirection {
   Centroid,  ///< the cell's power-weighted mean direction
   Sampled,   ///< the input direction
 };
+/// centroid, sampled (names.h).
+NameTable<CellDirection> cellDirectionNames();
 std::string_view cellDirectionName(CellDirection d);  ///< "centroid", "sampled"
 std::optional<CellDirection> parseCellDirection(std::string_view name);
 

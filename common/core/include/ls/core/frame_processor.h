@@ -24,6 +24,7 @@
 #include "ls/core/cell_weights.h"
 #include "ls/core/light_set.h"
 #include "ls/core/lights.h"
+#include "ls/core/names.h"
 #include "ls/core/polar_map.h"
 #include "ls/core/result.h"
 #include "ls/core/sh.h"
@@ -51,16 +52,21 @@ enum class Weighting {
   /// and rgb (index k of a level is the same light from frame to frame).
   Cells,
 };
+/// equal, cells (names.h).
+NameTable<Weighting> weightingNames();
 std::string_view weightingName(Weighting w);
 /// "equal" or "cells"; an error naming the choices otherwise.
 Result<Weighting> weightingFromName(std::string_view name);
+
+/// The weighting by default: cells, chosen on the bench's tuning half (issue 11).
+inline constexpr Weighting kDefaultWeighting = Weighting::Cells;
 
 struct FrameProcessorOptions {
   SampleOptions sample;          ///< N (the whole list), method, pattern
   TemporalFilterOptions filter;  ///< frame rate and filter kind
   /// Cells by default (chosen on the bench's tuning half, issue 11); FrameLights::lights is the
   /// equal-power progressive list whatever the weighting, so only `levels` depend on it.
-  Weighting weighting = Weighting::Cells;
+  Weighting weighting = kDefaultWeighting;
   /// With Weighting::Cells: how cells are assigned and where a light points (cell_weights.h).
   CellWeightOptions cells;
   /// With Weighting::Cells: a light's generator follows its newly sampled position when that

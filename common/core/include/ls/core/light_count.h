@@ -13,6 +13,7 @@
 #include "ls/core/frame_processor.h"
 #include "ls/core/light_set.h"
 #include "ls/core/lights.h"
+#include "ls/core/names.h"
 #include "ls/core/polar_map.h"
 #include "ls/core/reference.h"
 
@@ -23,6 +24,8 @@ enum class ErrorMetric {
   Diffuse,  ///< diffuseError over referenceNormals(): relative RMSE of E(n)
   Shadow,   ///< relativeRmse of shadowEstimate against shadowReference (ShadowScene{})
 };
+/// diffuse, shadow (names.h).
+NameTable<ErrorMetric> errorMetricNames();
 std::string_view errorMetricName(ErrorMetric m);  ///< "diffuse", "shadow"
 std::optional<ErrorMetric> parseErrorMetric(std::string_view name);
 

@@ -18,10 +18,14 @@ namespace ls {
 /// The defaults (standard, sobol) were chosen on the tuning half of the bench's maps and
 /// confirmed on the checking half (issue 11, docs/results.md "Defaults"): with cell weights
 /// (frame_processor.h) and with equal power alike, the least geometric-mean error.
+inline constexpr std::size_t kDefaultLightCount = 72;
+inline constexpr Method kDefaultMethod = Method::Standard;
+inline constexpr Pattern kDefaultPattern = Pattern::Sobol;
+
 struct SampleOptions {
-  std::size_t count = 72;                  ///< N, the number of lights
-  Method method = Method::Standard;        ///< inverse transform (or median cut)
-  Pattern pattern = Pattern::Sobol;        ///< sample pattern for the inverse transforms
+  std::size_t count = kDefaultLightCount;  ///< N, the number of lights
+  Method method = kDefaultMethod;          ///< inverse transform (or median cut)
+  Pattern pattern = kDefaultPattern;       ///< sample pattern for the inverse transforms
 };
 
 struct SampleResult {

@@ -19,6 +19,8 @@
 
 #include <glm/vec2.hpp>
 
+#include "ls/core/names.h"
+
 namespace ls {
 
 enum class Pattern {
@@ -27,6 +29,8 @@ enum class Pattern {
   Sobol,          ///< Owen-scrambled Sobol (0,2)-sequence, fixed seed
 };
 
+/// halton, halton-relaxed, sobol (names.h).
+NameTable<Pattern> patternNames();
 std::string_view patternName(Pattern p);
 std::optional<Pattern> parsePattern(std::string_view name);
 

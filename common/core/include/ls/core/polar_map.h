@@ -13,16 +13,32 @@
 // mean direction (polarCellMeanDirection). Operations that move radiance between cells without
 // knowing m (rotateAboutZenith, resizing) leave it empty; scaling a cell keeps it.
 #include <cstddef>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include <glm/vec3.hpp>
 
 #include "ls/core/image.h"
+#include "ls/core/result.h"
 
 namespace ls {
 
 inline constexpr int kDefaultPolarWidth = 360;
 inline constexpr int kDefaultPolarHeight = 90;
+
+/// A PolarMap's size, W x H cells (phi x theta); the default is the paper's 360 x 90.
+struct PolarSize {
+  int width = kDefaultPolarWidth;
+  int height = kDefaultPolarHeight;
+  friend bool operator==(const PolarSize&, const PolarSize&) = default;
+};
+inline constexpr int kMaxPolarSide = 16384;
+/// "WxH" (or "WXH") -> the size, 1 <= W, H <= kMaxPolarSide; kInvalidArgument naming the text
+/// otherwise.
+Result<PolarSize> parsePolarSize(std::string_view text);
+/// "360x90".
+std::string polarSizeName(PolarSize size);
 
 /// Luminance Y = 0.2126 R + 0.7152 G + 0.0722 B (Rec. 709 primaries).
 inline constexpr double luminance(double r, double g, double b) {

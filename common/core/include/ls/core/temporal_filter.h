@@ -61,6 +61,7 @@
 //   the largest finite float. lastFrame() counts what was sanitised.
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -68,6 +69,7 @@
 
 #include "ls/core/fir_design.h"
 #include "ls/core/light_set.h"
+#include "ls/core/names.h"
 
 namespace ls {
 
@@ -81,6 +83,16 @@ enum class FilterKind {
 
 /// The FIR for a frame rate: PaperFir21Hz within 21 +- 0.5 fps, DesignedFir otherwise.
 FilterKind kindFor(double fps);
+
+/// The filter a user names (--filter): the FIR (whose kind depends on the frame rate, kindFor),
+/// the IIR, or none. FilterKind is what runs; this is what is asked for.
+enum class FilterChoice { Fir, Iir, None };
+/// fir, iir, none (names.h).
+NameTable<FilterChoice> filterChoiceNames();
+std::string_view filterChoiceName(FilterChoice c);
+std::optional<FilterChoice> parseFilterChoice(std::string_view name);
+/// The kind that runs for a choice at `fps`: Fir -> kindFor(fps), Iir, None.
+FilterKind filterKindFor(FilterChoice choice, double fps);
 
 struct TemporalFilterOptions {
   /// Nominal frame rate [Hz], clamped to [1, 1000] (non-finite: 21). Sets the design of

@@ -27,6 +27,7 @@
 
 #include "ls/core/fast_trig.h"
 #include "ls/core/mapping.h"
+#include "ls/core/names.h"
 #include "ls/core/polar_map.h"
 
 namespace ls {
@@ -176,6 +177,8 @@ enum class Method {
   MedianCut,  ///< Debevec 2005 median cut (see median_cut.h); not progressive
 };
 
+/// havran, standard, median-cut (names.h).
+NameTable<Method> methodNames();
 std::string_view methodName(Method m);
 std::optional<Method> parseMethod(std::string_view name);
 
