@@ -40,6 +40,7 @@ if(LS_BUILD_SERVER)
   add_subdirectory(server/capture)
   if(LS_BUILD_NETWORK)
     add_subdirectory(server/stream)
+    add_subdirectory(server/bench)  # ls_bench_suite: the bench suites and the report
   endif()
   add_subdirectory(server)
   add_subdirectory(tools/data)  # hdr_convert: EXR <-> PFM for the data repair scripts

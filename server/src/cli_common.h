@@ -10,6 +10,7 @@
 #include <CLI/CLI.hpp>
 
 #include "ls/core/pattern.h"
+#include "ls/core/polar_map.h"
 #include "ls/core/temporal_filter.h"
 #include "ls/core/warp.h"
 
@@ -25,11 +26,19 @@ struct UserError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// "WxH" -> (W, H), both in [1, 16384].
-struct Size2 {
-  int width = 0;
-  int height = 0;
-};
+/// Runs fn; a library's own error type (one line, e.g. ls::bench::BenchError) is rethrown as
+/// a UserError, so the command prints it as its error and exits 1.
+template <class LibraryError, class Fn>
+void asUserError(Fn&& fn) {
+  try {
+    fn();
+  } catch (const LibraryError& e) {
+    throw UserError(e.what());
+  }
+}
+
+/// "WxH" -> (W, H), both in [1, 16384] (ls::parsePolarSize; UserError otherwise).
+using Size2 = PolarSize;
 Size2 parseSize(const std::string& text);
 
 /// Seconds since an arbitrary epoch, monotonic.
@@ -37,14 +46,8 @@ inline double nowSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-/// Median of a sample (copy).
-inline double median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
-
-/// Names of the command line -> values, or a UserError listing the valid names.
+/// Names of the command line -> values, or a UserError listing the valid names (serve's; the
+/// other commands parse them at parse time, processing_cli.h).
 Method methodFromName(const std::string& name);
 Pattern patternFromName(const std::string& name);
 /// fir (the paper's taps at 21 fps, a designed FIR otherwise), iir, none.

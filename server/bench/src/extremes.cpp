@@ -2,7 +2,7 @@
 // read back by loadEnvironmentMap (the sanitising rule), sampled by FrameProcessor and measured
 // against the reference quadrature of the sanitised map. The unsanitised map is also handed to
 // FrameProcessor directly (the core's own rule) to show it never lets a NaN out either.
-#include "bench_extremes.h"
+#include "ls/bench/extremes.h"
 
 #include <cmath>
 #include <fstream>
@@ -11,13 +11,13 @@
 
 #include <spdlog/spdlog.h>
 
-#include "cli_common.h"
+#include "ls/bench/error.h"
 #include "ls/core/frame_processor.h"
 #include "ls/core/polar_map.h"
 #include "ls/core/reference.h"
 #include "ls/io/image_io.h"
 
-namespace ls::cli {
+namespace ls::bench {
 namespace {
 
 namespace fs = std::filesystem;
@@ -149,14 +149,13 @@ PolarMap rawPolar(const Image& img) {
 }  // namespace
 
 std::vector<ExtremesRow> runExtremesBench(const ExtremesOptions& o) {
-  const Size2 polar = parseSize(o.polar);
-  std::vector<Method> methods;
-  for (const std::string& m : o.methods) methods.push_back(methodFromName(m));
+  const PolarSize polar = o.polar;
+  const std::vector<Method>& methods = o.methods;
   const fs::path base =
       o.baseMap.empty() ? fs::path(LS_DATA_DIR) / "hdri" / "park.exr" : o.baseMap;
   std::error_code ec;
   fs::create_directories(o.workDir, ec);
-  if (ec) throw UserError(o.workDir.string() + ": cannot create folder: " + ec.message());
+  if (ec) throw BenchError(o.workDir.string() + ": cannot create folder: " + ec.message());
 
   const ShadowScene scene;
   const std::vector<glm::dvec3> normals = referenceNormals();
@@ -169,10 +168,10 @@ std::vector<ExtremesRow> runExtremesBench(const ExtremesOptions& o) {
       raw = blankImage(polar.width, polar.height, 0.0f);
       c.fill(raw);
       file = o.workDir / (c.name + ".exr");
-      if (Status s = writeImage(file, raw); !s) throw UserError(s.error());
+      if (Status s = writeImage(file, raw); !s) throw BenchError(s.error());
     }
     Result<LoadedMap> loaded = loadEnvironmentMap(file, polar.width, polar.height);
-    if (!loaded) throw UserError(loaded.error());
+    if (!loaded) throw BenchError(loaded.error());
     const PolarMap& map = loaded->map;
     if (!c.fill) {
       // The base map's own values (a real map has no invalid ones, but count what there is).
@@ -223,7 +222,7 @@ std::vector<ExtremesRow> runExtremesBench(const ExtremesOptions& o) {
 
 void writeExtremesCsv(const std::vector<ExtremesRow>& rows, const fs::path& path) {
   std::ofstream csv(path);
-  if (!csv) throw UserError(path.string() + ": cannot open for writing");
+  if (!csv) throw BenchError(path.string() + ": cannot open for writing");
   csv.precision(10);
   csv << "case,input,method,n,lights,replaced,input_power,map_power,light_power,power_ratio,"
          "conserve_expected,conserved,non_finite,raw_non_finite,diffuse_error,shadow_error\n";
@@ -237,4 +236,4 @@ void writeExtremesCsv(const std::vector<ExtremesRow>& rows, const fs::path& path
   }
 }
 
-}  // namespace ls::cli
+}  // namespace ls::bench

@@ -1,5 +1,5 @@
 // bench --report: the suites' rows into a folder, then the plots and pages from them.
-#include "bench_report.h"
+#include "ls/bench/report.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -17,11 +17,12 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
-#include "cli_common.h"
+#include "clock.h"
+#include "ls/bench/error.h"
 
 extern char** environ;
 
-namespace ls::cli {
+namespace ls::bench {
 namespace {
 
 namespace fs = std::filesystem;
@@ -33,7 +34,7 @@ class StdoutToFile {
   explicit StdoutToFile(const fs::path& path) {
     std::fflush(stdout);
     const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd < 0) throw UserError(path.string() + ": cannot open for writing");
+    if (fd < 0) throw BenchError(path.string() + ": cannot open for writing");
     saved_ = ::dup(STDOUT_FILENO);
     ::dup2(fd, STDOUT_FILENO);
     ::close(fd);
@@ -292,7 +293,7 @@ std::vector<TextTable> markdownTables(const std::string& text) {
 
 void writeCsv(const TextTable& table, const fs::path& path) {
   std::ofstream csv(path);
-  if (!csv) throw UserError(path.string() + ": cannot open for writing");
+  if (!csv) throw BenchError(path.string() + ": cannot open for writing");
   for (std::size_t c = 0; c < table.columns.size(); ++c) {
     csv << (c ? "," : "") << csvField(table.columns[c]);
   }
@@ -305,7 +306,7 @@ void writeCsv(const TextTable& table, const fs::path& path) {
 
 TextTable readCsv(const fs::path& path) {
   std::ifstream in(path);
-  if (!in) throw UserError(path.string() + ": cannot read");
+  if (!in) throw BenchError(path.string() + ": cannot read");
   TextTable t;
   std::string line;
   if (std::getline(in, line)) t.columns = csvLine(line);
@@ -316,21 +317,21 @@ TextTable readCsv(const fs::path& path) {
 }
 
 void runReport(const ReportOptions& o, ReportSuites s) {
-  if (!s.core) throw UserError("report: no core suite");
+  if (!s.core) throw BenchError("report: no core suite");
   std::error_code ec;
   fs::create_directories(o.dir, ec);
   if (ec || !fs::is_directory(o.dir)) {
-    throw UserError(o.dir.string() + ": cannot create the report folder" +
+    throw BenchError(o.dir.string() + ": cannot create the report folder" +
                     (ec ? ": " + ec.message() : std::string()));
   }
   // What the last step needs is checked before the suites run (minutes, without --quick).
   if (!o.renderCsv.empty() && !fs::is_regular_file(o.renderCsv)) {
-    throw UserError(o.renderCsv.string() + ": no such file (--render-csv)");
+    throw BenchError(o.renderCsv.string() + ": no such file (--render-csv)");
   }
   const fs::path script = reportScript(o);
-  if (!fs::exists(script)) throw UserError(script.string() + ": report generator not found");
+  if (!fs::exists(script)) throw BenchError(script.string() + ": report generator not found");
   if (::access(o.python.c_str(), X_OK) != 0) {
-    throw UserError(o.python + " not found: the report needs Debian's python3 and "
+    throw BenchError(o.python + " not found: the report needs Debian's python3 and "
                     "python3-matplotlib");
   }
   const fs::path bundled = fs::path(LS_DATA_DIR) / "hdri";
@@ -357,8 +358,9 @@ void runReport(const ReportOptions& o, ReportSuites s) {
       run.repeats = 3;
     }
     std::vector<std::pair<std::string, fs::path>> runs;
-    for (const std::string& pattern : o.patterns) {
-      run.pattern = pattern;
+    for (Pattern p : o.patterns) {
+      const std::string pattern(patternName(p));
+      run.pattern = p;
       run.csv = o.dir / ("core-" + pattern + ".csv");
       fs::path md = run.csv;
       md.replace_extension(".md");
@@ -385,10 +387,10 @@ void runReport(const ReportOptions& o, ReportSuites s) {
                                : std::vector<std::string>{s.maps.front()};
     }
     if (o.quick) {
-      tb.sequences = {"rotate", "seam-sun"};
+      tb.sequences = {AnimationKind::Rotate, AnimationKind::SeamSun};
       tb.frames = 12;
       tb.counts = {16, 72};
-      tb.methods = {"havran"};
+      tb.methods = {Method::Havran};
       tb.clusterBudget = 0;
     }
     const fs::path md = o.dir / "temporal.md";
@@ -398,7 +400,7 @@ void runReport(const ReportOptions& o, ReportSuites s) {
       runTemporalBench(tb);
     }
     const std::vector<TextTable> tables = markdownTables(readText(md));
-    if (tables.empty()) throw UserError(md.string() + ": the temporal suite printed no table");
+    if (tables.empty()) throw BenchError(md.string() + ": the temporal suite printed no table");
     writeCsv(tables.front(), o.dir / "temporal.csv");
     done("temporal", t, tables.front().rows.size(),
          std::to_string(tb.maps.size()) + " maps x " + std::to_string(tb.sequences.size()) +
@@ -448,7 +450,7 @@ void runReport(const ReportOptions& o, ReportSuites s) {
     fs::remove(csv, ec);
     if (!o.renderCsv.empty()) {
       fs::copy_file(o.renderCsv, csv, fs::copy_options::overwrite_existing, ec);
-      if (ec) throw UserError(o.renderCsv.string() + ": cannot copy: " + ec.message());
+      if (ec) throw BenchError(o.renderCsv.string() + ": cannot copy: " + ec.message());
       note = "from " + o.renderCsv.string();
     } else {
       fs::path bench;
@@ -491,7 +493,7 @@ void runReport(const ReportOptions& o, ReportSuites s) {
   const int rc = runProcess({o.python, script.string(), o.dir.string()}, o.dir / "report.log",
                             o.dir / "report.stderr", 600.0);
   if (rc != 0) {
-    throw UserError("report generator failed (" + std::string(rc == -2 ? "over 600 s" : "exit " + std::to_string(rc)) +
+    throw BenchError("report generator failed (" + std::string(rc == -2 ? "over 600 s" : "exit " + std::to_string(rc)) +
                     "): " + lastLine(readText(o.dir / "report.stderr")) + " (the CSV files are in " +
                     o.dir.string() + ")");
   }
@@ -500,4 +502,4 @@ void runReport(const ReportOptions& o, ReportSuites s) {
                (o.dir / "report.md").string(), total.seconds());
 }
 
-}  // namespace ls::cli
+}  // namespace ls::bench

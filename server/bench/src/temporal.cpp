@@ -2,7 +2,7 @@
 // exercise what a live sky does (rotation, power flicker, sensor noise, a fluorescent lamp, a
 // sun crossing the seam, an occluder). Flicker alone would reward freezing the lights, so each
 // row also gives the error against the reference aligned by the filter's delay.
-#include "bench_temporal.h"
+#include "ls/bench/temporal.h"
 
 #include <algorithm>
 #include <cmath>
@@ -14,7 +14,7 @@
 #include <glm/geometric.hpp>
 #include <spdlog/spdlog.h>
 
-#include "cli_common.h"
+#include "ls/bench/error.h"
 #include "ls/core/animation.h"
 #include "ls/core/cluster.h"
 #include "ls/core/flicker.h"
@@ -24,7 +24,7 @@
 #include "ls/core/temporal_filter.h"
 #include "ls/io/image_io.h"
 
-namespace ls::cli {
+namespace ls::bench {
 namespace {
 
 struct Row {
@@ -85,36 +85,27 @@ double geoMean(const std::vector<double>& v) {
 }  // namespace
 
 void runTemporalBench(const TemporalBenchOptions& o) {
-  const Size2 polar = parseSize(o.polar);
-  std::vector<AnimationKind> kinds;
-  for (const std::string& s : o.sequences) {
-    const auto k = parseAnimation(s);
-    if (!k || *k == AnimationKind::Static) throw UserError("unknown sequence '" + s + "'");
-    kinds.push_back(*k);
+  const PolarSize polar = o.polar;
+  const std::vector<AnimationKind>& kinds = o.sequences;
+  for (AnimationKind k : kinds) {
+    if (k == AnimationKind::Static) throw BenchError("temporal bench: 'static' is no sequence");
   }
-  std::vector<Method> methods;
-  for (const std::string& m : o.methods.empty() ? std::vector<std::string>{"havran", "standard"}
-                                                : o.methods) {
-    const Method method = methodFromName(m);
-    if (method == Method::MedianCut) {
-      throw UserError("temporal bench method must be havran or standard, not '" + m + "'");
+  const std::vector<Method> methods =
+      o.methods.empty() ? std::vector<Method>{Method::Havran, Method::Standard} : o.methods;
+  for (Method m : methods) {
+    if (m == Method::MedianCut) {
+      throw BenchError("temporal bench method must be havran or standard, not 'median-cut'");
     }
-    methods.push_back(method);
   }
-  for (const std::string& f : o.filters) filterFromName(f, o.fps);  // fail before the work
-  std::vector<Weighting> weightings;
-  for (const std::string& w : o.weights) {
-    const Result<Weighting> r = weightingFromName(w);
-    if (!r) throw UserError("--temporal-weights: " + r.error());
-    weightings.push_back(r.value());
-  }
+  if (o.counts.empty()) throw BenchError("temporal bench: no light counts");
+  const std::vector<Weighting>& weightings = o.weights;
   const std::size_t maxN = *std::max_element(o.counts.begin(), o.counts.end());
   const ShadowScene scene;
   std::vector<Row> rows;
 
   for (const std::string& path : o.maps) {
     Result<LoadedMap> loaded = loadEnvironmentMap(path, polar.width, polar.height);
-    if (!loaded) throw UserError(loaded.error());
+    if (!loaded) throw BenchError(loaded.error());
     const std::string mapName = std::filesystem::path(path).stem().string();
     for (AnimationKind kind : kinds) {
       AnimationOptions ao;
@@ -134,7 +125,7 @@ void runTemporalBench(const TemporalBenchOptions& o) {
 
       for (Method method : methods) {
         for (std::size_t n : o.counts) {
-          for (const std::string& filterName : o.filters) {
+          for (FilterChoice filterChoice : o.filters) {
             for (Weighting weighting : weightings) {
               // The same per-frame path as sample and serve (FrameProcessor); with cell weights
               // the list of N is the cell-integrated level, filtered on its own.
@@ -142,7 +133,7 @@ void runTemporalBench(const TemporalBenchOptions& o) {
               po.sample.count = n;
               po.sample.method = method;
               po.filter.fps = o.fps;
-              po.filter.kind = filterFromName(filterName, o.fps);
+              po.filter.kind = filterKindFor(filterChoice, o.fps);
               po.weighting = weighting;
               po.cells = o.cells;
               po = singleListOptions(po);
@@ -172,7 +163,7 @@ void runTemporalBench(const TemporalBenchOptions& o) {
                 r.map = mapName;
                 r.sequence = std::string(animationName(kind));
                 r.method = std::string(methodName(method));
-                r.filter = filterName;
+                r.filter = std::string(filterChoiceName(filterChoice));
                 r.weights = std::string(weightingName(weighting));
                 r.n = n;
                 r.q = clustered ? o.clusterBudget : 0;
@@ -252,4 +243,4 @@ void runTemporalBench(const TemporalBenchOptions& o) {
   }
 }
 
-}  // namespace ls::cli
+}  // namespace ls::bench

@@ -1,5 +1,5 @@
 // Bytes on the wire per layer, measured on the messages StreamWriter really writes.
-#include "bench_wire.h"
+#include "ls/bench/wire.h"
 
 #include <cmath>
 #include <cstdint>
@@ -8,7 +8,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include "cli_common.h"
+#include "ls/bench/error.h"
 #include "ls/capture/synth_camera.h"
 #include "ls/core/animation.h"
 #include "ls/core/frame_processor.h"
@@ -18,19 +18,19 @@
 #include "ls/wire/stream_writer.h"
 #include "ls/wire/topic.h"
 
-namespace ls::cli {
+namespace ls::bench {
 namespace {
 
 namespace fs = std::filesystem;
 
-constexpr double kWriterFps = 21.0;  // the capture rate the frames are written at
+constexpr double kWriterFps = kPaperFps;  // the capture rate the frames are written at
 
 }  // namespace
 
 std::vector<WireRow> runWireBench(const WireBenchOptions& o) {
-  if (o.lights == 0) throw UserError("wire bench: --lights must be at least 1");
-  if (o.frames == 0) throw UserError("wire bench: frames must be at least 1");
-  const Size2 polar = parseSize(o.polar);
+  if (o.lights == 0) throw BenchError("wire bench: --lights must be at least 1");
+  if (o.frames == 0) throw BenchError("wire bench: frames must be at least 1");
+  const PolarSize polar = o.polar;
   std::vector<std::string> maps = o.maps;
   if (maps.empty()) maps.push_back((fs::path(LS_DATA_DIR) / "hdri" / "park.exr").string());
   const std::vector<std::size_t> bounds = wire::layerBoundaries(o.lights);
@@ -38,7 +38,7 @@ std::vector<WireRow> runWireBench(const WireBenchOptions& o) {
   std::vector<WireRow> rows;
   for (const std::string& path : maps) {
     Result<LoadedMap> loaded = loadEnvironmentMap(path, polar.width, polar.height);
-    if (!loaded) throw UserError(loaded.error());
+    if (!loaded) throw BenchError(loaded.error());
     const std::string name = fs::path(path).stem().string();
     spdlog::info("wire bench: {} ({} frames of {} lights)", name, o.frames, o.lights);
 
@@ -65,7 +65,7 @@ std::vector<WireRow> runWireBench(const WireBenchOptions& o) {
     for (std::size_t t = 0; t < o.frames; ++t) {
       clockNs = static_cast<std::uint64_t>(std::llround(static_cast<double>(t) * 1e9 / kWriterFps));
       const FrameLights& frame = processor.process(animator.frame(t), clockNs);
-      if (Status s = writer.writeFrame(frame); !s) throw UserError("wire bench: " + s.error());
+      if (Status s = writer.writeFrame(frame); !s) throw BenchError("wire bench: " + s.error());
     }
 
     // Bytes per topic kind (topic + payload, as the writer counts them).
@@ -129,7 +129,7 @@ std::vector<WireRow> runWireBench(const WireBenchOptions& o) {
 
 void writeWireCsv(const std::vector<WireRow>& rows, const fs::path& path) {
   std::ofstream csv(path);
-  if (!csv) throw UserError(path.string() + ": cannot open for writing");
+  if (!csv) throw BenchError(path.string() + ": cannot open for writing");
   csv.precision(10);
   csv << "map,item,index,lights,bytes_per_frame,cumulative_bytes_per_frame,hz,bytes_per_second,"
          "bytes_per_light\n";
@@ -142,4 +142,4 @@ void writeWireCsv(const std::vector<WireRow>& rows, const fs::path& path) {
   }
 }
 
-}  // namespace ls::cli
+}  // namespace ls::bench

@@ -12,14 +12,16 @@
 #include <string>
 #include <vector>
 
-namespace ls::cli {
+#include "ls/core/processing_options.h"
+
+namespace ls::bench {
 
 struct ExtremesOptions {
   std::filesystem::path workDir;  ///< the case maps are written here as EXR files
-  std::vector<std::string> methods{"havran", "standard", "median-cut"};
+  std::vector<Method> methods{Method::Havran, Method::Standard, Method::MedianCut};
   std::size_t lights = 72;        ///< N of the map cases
   std::filesystem::path baseMap;  ///< the real map of the N cases (default: bundled park.exr)
-  std::string polar = "360x90";
+  PolarSize polar = kDefaultPolar;
 };
 
 struct ExtremesRow {
@@ -44,11 +46,11 @@ struct ExtremesRow {
 inline constexpr double kPowerTolerance = 1e-5;
 
 /// Runs every case with every method. Errors (a file that cannot be written or read) throw
-/// UserError.
+/// BenchError.
 std::vector<ExtremesRow> runExtremesBench(const ExtremesOptions& options);
 /// CSV with a header line: case,input,method,n,lights,replaced,input_power,map_power,
 /// light_power,power_ratio,conserve_expected,conserved,non_finite,raw_non_finite,diffuse_error,
 /// shadow_error.
 void writeExtremesCsv(const std::vector<ExtremesRow>& rows, const std::filesystem::path& path);
 
-}  // namespace ls::cli
+}  // namespace ls::bench

@@ -15,11 +15,12 @@
 #include <string>
 #include <vector>
 
-#include "bench_extremes.h"
-#include "bench_temporal.h"
-#include "bench_wire.h"
+#include "ls/bench/extremes.h"
+#include "ls/bench/temporal.h"
+#include "ls/bench/wire.h"
+#include "ls/core/processing_options.h"
 
-namespace ls::cli {
+namespace ls::bench {
 
 struct ReportOptions {
   std::filesystem::path dir;  ///< output folder (created)
@@ -31,7 +32,7 @@ struct ReportOptions {
   /// executable (not with quick); none: the render plot is left out with a note.
   std::filesystem::path renderCsv;
   /// Patterns of the core suite, one run each (median cut does not use one).
-  std::vector<std::string> patterns{"halton", "halton-relaxed", "sobol"};
+  std::vector<Pattern> patterns{Pattern::Halton, Pattern::HaltonRelaxed, Pattern::Sobol};
   /// The report generator; empty: the source tree's tools/report/make_report.py, else
   /// <exe>/../share/lightstream/make_report.py.
   std::filesystem::path script;
@@ -41,7 +42,7 @@ struct ReportOptions {
 /// One run of the core suite as the bench command runs it: its rows for `pattern` as CSV at
 /// `csv` and its table on stdout. Empty or zero overrides keep the command's own options.
 struct CoreRun {
-  std::string pattern;
+  Pattern pattern = kDefaultPattern;
   std::filesystem::path csv;
   std::vector<std::string> maps;
   std::vector<std::size_t> counts;
@@ -54,10 +55,10 @@ struct ReportSuites {
   WireBenchOptions wire;
   ExtremesOptions extremes;                  ///< workDir is set to DIR/extremes
   std::vector<std::string> maps;             ///< the command's --maps (empty: bundled)
-  std::string polar = "360x90";
+  PolarSize polar = kDefaultPolar;
 };
 
-/// Runs everything and writes the report. UserError on a folder that cannot be written, a
+/// Runs everything and writes the report. BenchError on a folder that cannot be written, a
 /// suite's error, or a report generator that fails (its last line of stderr is in the message;
 /// the CSV files stay in DIR).
 void runReport(const ReportOptions& options, ReportSuites suites);
@@ -74,4 +75,4 @@ std::vector<TextTable> markdownTables(const std::string& text);
 void writeCsv(const TextTable& table, const std::filesystem::path& path);
 TextTable readCsv(const std::filesystem::path& path);
 
-}  // namespace ls::cli
+}  // namespace ls::bench

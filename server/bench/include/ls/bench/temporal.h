@@ -5,25 +5,28 @@
 #include <string>
 #include <vector>
 
+#include "ls/core/animation.h"
 #include "ls/core/cell_weights.h"
+#include "ls/core/processing_options.h"
 
-namespace ls::cli {
+namespace ls::bench {
 
 struct TemporalBenchOptions {
   std::vector<std::string> maps;  ///< base maps (each makes every sequence)
-  std::vector<std::string> sequences{"rotate", "flicker", "noise", "blink", "seam-sun",
-                                     "occluder"};
+  std::vector<AnimationKind> sequences{AnimationKind::Rotate,           AnimationKind::PowerFlicker,
+                                       AnimationKind::SensorNoise,      AnimationKind::FluorescentBlink,
+                                       AnimationKind::SeamSun,          AnimationKind::Occluder};
   std::vector<std::size_t> counts{16, 72, 256};
-  std::vector<std::string> methods;  ///< inverse transforms (empty: havran and standard)
-  std::vector<std::string> filters{"fir", "iir", "none"};
-  std::vector<std::string> weights{"equal", "cells"};  ///< weightings (frame_processor.h)
+  std::vector<Method> methods;  ///< inverse transforms (empty: havran and standard)
+  std::vector<FilterChoice> filters{FilterChoice::Fir, FilterChoice::Iir, FilterChoice::None};
+  std::vector<Weighting> weights{Weighting::Equal, Weighting::Cells};  ///< frame_processor.h
   CellWeightOptions cells;                             ///< with cells: direction, sub-cells
   std::size_t frames = 48;
-  double fps = 21.0;
+  double fps = kDefaultFps;
   std::size_t clusterBudget = 32;  ///< cluster the largest N to this Q as well (0: off)
-  std::string polar = "360x90";
+  PolarSize polar = kDefaultPolar;
 };
 
 void runTemporalBench(const TemporalBenchOptions& options);
 
-}  // namespace ls::cli
+}  // namespace ls::bench

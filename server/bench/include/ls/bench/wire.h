@@ -9,14 +9,16 @@
 #include <string>
 #include <vector>
 
-namespace ls::cli {
+#include "ls/core/processing_options.h"
+
+namespace ls::bench {
 
 struct WireBenchOptions {
   std::vector<std::string> maps;     ///< default: the bundled park.exr
   std::size_t lights = 1944;         ///< N of the stream (layers 8, 24, 72, ... up to N)
   std::size_t frames = 42;           ///< frames encoded per map (rotating 0.5 deg per frame)
-  std::vector<double> rates{21.0, 30.0, 60.0};  ///< frame rates of the bytes/s columns, Hz
-  std::string polar = "360x90";
+  std::vector<double> rates{kPaperFps, 30.0, 60.0};  ///< frame rates of the bytes/s columns, Hz
+  PolarSize polar = kDefaultPolar;
 };
 
 /// One item at one rate. item: "layer" (index k; lights = n_k, the lights a subscriber of
@@ -40,4 +42,4 @@ std::vector<WireRow> runWireBench(const WireBenchOptions& options);
 /// bytes_per_light.
 void writeWireCsv(const std::vector<WireRow>& rows, const std::filesystem::path& path);
 
-}  // namespace ls::cli
+}  // namespace ls::bench
