@@ -185,6 +185,26 @@ TEST(ImageIo, ReadsEightBitPngScaledToUnitRange) {
   for (float v : img->rgb) EXPECT_FLOAT_EQ(v, 0.2f);
 }
 
+// An 8-bit picture is no radiance: the map loader refuses it in one line naming the file and
+// its depth (readImage still reads it, for the capture's raw frames); 16-bit data is read.
+TEST(ImageIo, EnvironmentMapRefusesEightBitImages) {
+  TempDir dir;
+  const fs::path p8 = dir / "picture.png";
+  writeBytes(p8, makePng(100, 37, 2, 200));
+  ASSERT_TRUE(readImage(p8).ok());
+  const Result<LoadedMap> m = loadEnvironmentMap(p8);
+  ASSERT_FALSE(m.ok());
+  EXPECT_EQ(m.code(), ErrorCode::kUnsupported);
+  EXPECT_TRUE(startsWith(m.error(), p8.string() + ": 8-bit image")) << m.error();
+  EXPECT_EQ(m.error().find('\n'), std::string::npos) << m.error();
+  const fs::path p16 = dir / "linear16.png";
+  writeBytes(p16, makePng(100, 37, 2, 0x4000, 16));
+  const Result<LoadedMap> ok = loadEnvironmentMap(p16);
+  ASSERT_TRUE(ok.ok()) << ok.error();
+  const glm::dvec3 power = totalPower(ok->map);
+  EXPECT_GT(power.x + power.y + power.z, 0.0);
+}
+
 TEST(ImageIo, ReadsSixteenBitAndDropsAlpha) {
   TempDir dir;
   const fs::path p16 = dir / "rgb16.png";

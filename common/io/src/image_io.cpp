@@ -56,7 +56,11 @@ bool hasExrMagic(const std::filesystem::path& path) {
 
 }  // namespace
 
-Result<Image> readImage(const std::filesystem::path& path) {
+namespace {
+
+// readImage, telling the bits per sample of the file's integer data (0: float data).
+Result<Image> readImageBits(const std::filesystem::path& path, int& integerBits) {
+  integerBits = 0;
   // Check the file first: imread says nothing about why it returned an empty matrix.
   std::error_code ec;
   const auto status = std::filesystem::status(path, ec);
@@ -96,8 +100,8 @@ Result<Image> readImage(const std::filesystem::path& path) {
   // Sample type -> float: integers to [0, 1] by their full range, floats kept.
   double scale = 1.0;
   switch (raw.depth()) {
-    case CV_8U: scale = 1.0 / 255.0; break;
-    case CV_16U: scale = 1.0 / 65535.0; break;
+    case CV_8U: scale = 1.0 / 255.0; integerBits = 8; break;
+    case CV_16U: scale = 1.0 / 65535.0; integerBits = 16; break;
     case CV_16F:
     case CV_32F:
     case CV_64F: break;
@@ -121,6 +125,13 @@ Result<Image> readImage(const std::filesystem::path& path) {
   const std::size_t rowBytes = 3 * sizeof(float) * static_cast<std::size_t>(out.width);
   for (int y = 0; y < out.height; ++y) std::memcpy(out.pixel(0, y), rgb.ptr<float>(y), rowBytes);
   return out;
+}
+
+}  // namespace
+
+Result<Image> readImage(const std::filesystem::path& path) {
+  int bits = 0;
+  return readImageBits(path, bits);
 }
 
 Status writeImage(const std::filesystem::path& path, const Image& image) {
@@ -168,8 +179,16 @@ Result<LoadedMap> loadEnvironmentMap(const std::filesystem::path& path, int pola
     return pathError(path, "polar map size " + std::to_string(polarWidth) + "x" +
                                std::to_string(polarHeight) + " is not positive");
   }
-  Result<Image> image = readImage(path);
-  if (!image) return Error{image.error()};
+  int bits = 0;
+  Result<Image> image = readImageBits(path, bits);
+  if (!image) return image.status();
+  // 8 bits per sample cannot hold radiance (a picture, tone-mapped and clipped to 255 levels):
+  // refused rather than read as a dim, flat sky.
+  if (bits == 8) {
+    return makeError(ErrorCode::kUnsupported,
+                     path.string() + ": 8-bit image, not radiance: give an HDR map (.exr, .hdr, "
+                                     ".pfm, or 16-bit linear data)");
+  }
 
   LoadedMap out;
   out.sourceWidth = image->width;

@@ -39,7 +39,9 @@ struct LoadedMap {
 /// is sanitised (sanitizeEnvironmentImage: NaN, Inf -> 0, negative ringing -> 0 with its
 /// energy taken from its positive neighbours); an image of exactly the polar size is taken as a
 /// PolarMap (row 0 at the zenith), any other size as a full-sphere equirectangular map and
-/// resampled with polarFromEquirect() (area-weighted, power-preserving).
+/// resampled with polarFromEquirect() (area-weighted, power-preserving). An 8-bit file (a PNG
+/// or JPEG picture) is refused (kUnsupported, "PATH: 8-bit image, not radiance ..."): its
+/// values are a tone-mapped picture, not radiance; float and 16-bit files are read.
 Result<LoadedMap> loadEnvironmentMap(const std::filesystem::path& path,
                                      int polarWidth = kDefaultPolarWidth,
                                      int polarHeight = kDefaultPolarHeight);
