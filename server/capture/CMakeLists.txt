@@ -1,7 +1,9 @@
 # ls_capture: camera sources, photometric and geometric calibration, fisheye unwarp, the
-# synthetic camera. Server side only: never GL. Optional backends are found with pkg-config.
+# synthetic camera, and `sample` (map_sampler.h: maps, sequences or a camera -> light lists).
+# Server side only: never GL. Optional backends are found with pkg-config.
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc calib3d videoio)
 find_package(PkgConfig REQUIRED)
+find_package(fmt REQUIRED)  # map_sampler.cpp's log lines
 
 option(LS_WITH_ARAVIS "Build the Aravis (GigE Vision / USB3 Vision) source" ON)
 option(LS_WITH_LIBCAMERA "Build the libcamera source" ON)
@@ -9,7 +11,7 @@ option(LS_WITH_LIBCAMERA "Build the libcamera source" ON)
 file(GLOB LS_CAPTURE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(ls_capture STATIC ${LS_CAPTURE_SOURCES})
 target_include_directories(ls_capture PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(ls_capture PUBLIC ls_core ls_io PRIVATE ls_warnings ${OpenCV_LIBS})
+target_link_libraries(ls_capture PUBLIC ls_core ls_io PRIVATE ls_warnings ${OpenCV_LIBS} fmt::fmt)
 
 set(LS_HAVE_ARAVIS OFF PARENT_SCOPE)
 set(LS_HAVE_ARAVIS OFF)

@@ -18,7 +18,7 @@ void addBenchCommand(CLI::App& app) {
   cmd->add_option("--maps", c.maps, "Maps to measure (default: the bundled data/hdri maps)");
   cmd->add_option("--lights", c.counts, "Light counts N (each >= 1)")
       ->capture_default_str()
-      ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 20));
+      ->check(integerIn(1, kMaxLights));
   addEnumListOption(*cmd, "--methods", c.methods, methodNames(), "method", "Methods to compare");
   addEnumListOption(*cmd, "--patterns,--pattern", c.patterns, patternNames(), "pattern",
                     "Sample patterns of the inverse transforms");
@@ -29,13 +29,14 @@ void addBenchCommand(CLI::App& app) {
   cmd->add_option("--cell-subdivision", c.cells.subdivision,
                   "Cell weights: each map cell split into s x s sub-cells (1: whole cells)")
       ->capture_default_str()
-      ->check(CLI::Range(1, 8));
+      ->check(integerIn(1, 8));
   cmd->add_option("--procedural", c.procedural,
                   "With the bundled maps: add the procedural ones (procedural_maps.h)")
       ->capture_default_str();
   cmd->add_option("--flicker-frames", c.flickerFrames,
                   "Frames of the 0.5 degree/frame rotation for the flicker column (0: off)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(integerIn(0, std::int64_t{1} << 40));
   cmd->add_option("--target-errors", c.targetErrors,
                   "Diffuse errors for the --target-error light-count table (0: off)")
       ->capture_default_str();
@@ -64,19 +65,19 @@ void addBenchCommand(CLI::App& app) {
   cmd->add_option("--only", c.only, "Measure only the maps of these names (bundled or procedural)");
   cmd->add_option("--repeats", c.repeats, "Timed runs per measurement (median reported)")
       ->capture_default_str()
-      ->check(CLI::Range(1, 10000));
+      ->check(integerIn(1, 10000));
   cmd->add_option("--csv", c.csvPath, "Also write the rows as CSV");
   addEnumOption(*cmd, "--suite", o->suite, bench::suiteNames(), "suite",
                 "core: methods x N on each map; temporal: flicker, error and latency of the "
                 "filters on animated sequences; all: both");
   cmd->add_option("--frames", t.frames, "Temporal: frames per sequence")
       ->capture_default_str()
-      ->check(CLI::Range(3, 100000));
+      ->check(integerIn(3, 100000));
   addEnumListOption(*cmd, "--sequences", t.sequences, animationNames(), "sequence",
                     "Temporal: animated sequences (static refused)");
   cmd->add_option("--temporal-lights", t.counts, "Temporal: light counts N (each >= 1)")
       ->capture_default_str()
-      ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 20));
+      ->check(integerIn(1, kMaxLights));
   addEnumListOption(*cmd, "--temporal-methods", t.methods, methodNames(), "method",
                     "Temporal: inverse transforms havran, standard (default: both)")
       ->default_str("havran standard");
@@ -84,7 +85,8 @@ void addBenchCommand(CLI::App& app) {
                     "Temporal: weightings");
   cmd->add_option("--cluster", t.clusterBudget,
                   "Temporal: also cluster the largest N to this budget Q (0: off)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(integerIn(0, std::int64_t{1} << 40));
   cmd->add_option("--report", o->report.dir,
                   "Run every suite (core per pattern, temporal, wire, extremes, render) and write "
                   "CSV, PNG plots, DIR/report.html and DIR/report.md into DIR");

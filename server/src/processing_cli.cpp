@@ -1,8 +1,36 @@
 #include "processing_cli.h"
 
+#include <charconv>
 #include <cmath>
 
 namespace ls::cli {
+
+CLI::Validator integerIn(std::int64_t lo, std::int64_t hi) {
+  const std::string range = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+  return CLI::Validator(
+      [lo, hi, range](std::string& text) -> std::string {
+        std::int64_t v = 0;
+        const char* end = text.data() + text.size();
+        const auto r = std::from_chars(text.data(), end, v);
+        if (text.empty() || r.ec != std::errc() || r.ptr != end || v < lo || v > hi) {
+          return "'" + text + "' is not a whole number in " + range;
+        }
+        return {};
+      },
+      range, "integer range");
+}
+
+CLI::Validator nonNegative() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        double v = 0.0;
+        if (!CLI::detail::lexical_cast(text, v) || !std::isfinite(v) || v < 0.0) {
+          return "'" + text + "' is not a number >= 0";
+        }
+        return {};
+      },
+      ">= 0", "non-negative");
+}
 
 CLI::Option* addPolarOption(CLI::App& app, PolarSize& size, const std::string& flags,
                             const std::string& help) {
@@ -22,9 +50,9 @@ void addProcessingOptions(CLI::App& app, ProcessingOptions& o, const ProcessingF
   if (which.lights) {
     app.add_option_function<std::int64_t>(
            "-n,--lights", [&o](std::int64_t n) { o.lights = static_cast<std::size_t>(n); },
-           "Number of lights N (1 to " + std::to_string(kMaxLights) + ")")
+           "Number of lights N")
         ->default_str(std::to_string(o.lights))
-        ->check(CLI::Range(std::int64_t{1}, kMaxLights));
+        ->check(integerIn(1, kMaxLights));
   }
   if (which.method) {
     addEnumOption(app, "--method", o.method, methodNames(), "method",
@@ -59,7 +87,7 @@ void addProcessingOptions(CLI::App& app, ProcessingOptions& o, const ProcessingF
               double f = 0.0;
               if (!CLI::detail::lexical_cast(text, f) || !std::isfinite(f) || !(f > 0.0) ||
                   f > 1000.0) {
-                return "--fps must be in (0, 1000], not " + text;
+                return "'" + text + "' is not a frame rate in (0, 1000] Hz";
               }
               return {};
             },

@@ -70,6 +70,13 @@ struct ProcessingFlags {
 
 inline constexpr std::int64_t kMaxLights = 1 << 20;
 
+/// A check for a whole number in [lo, hi], on the option's text before it is converted (so
+/// "-5" is refused rather than wrapped into an unsigned count): "'x' is not a whole number in
+/// [lo, hi]".
+CLI::Validator integerIn(std::int64_t lo, std::int64_t hi);
+/// A check for a finite number >= 0: "'x' is not a number >= 0".
+CLI::Validator nonNegative();
+
 /// Registers the block on `app`, bound to `o`; the values `o` holds are the defaults --help
 /// shows (a command with other defaults, e.g. serve's 648 lights, sets them first). Counts are
 /// read as signed numbers, so "-5" reaches the range check instead of wrapping.

@@ -178,10 +178,26 @@ TEST(SampleCli, BlackMapGivesZeroPowerLights) {
   }
 }
 
-TEST(SampleCli, ZeroLightsIsAnEmptyList) {
-  const auto r = run("lightstream-server sample " + kPark + " --lights 0");
-  ASSERT_EQ(r.status, 0) << r.err;
-  EXPECT_EQ(checkedLights(r.out)["lights"].size(), 0u);
+// Issue 23's vocabulary: a light count is N >= 1; 0 (once an empty list) and negatives are
+// refused with a reason, before any map is read.
+TEST(SampleCli, ZeroOrNegativeLightsAreRefused) {
+  for (const char* n : {"0", "-5", "abc"}) {
+    const auto r = run("lightstream-server sample " + kPark + " --lights " + n);
+    EXPECT_NE(r.status, 0) << n;
+    EXPECT_TRUE(r.out.empty()) << n;
+    EXPECT_NE(r.err.find("--lights"), std::string::npos) << n << ": " << r.err;
+  }
+}
+
+// An 8-bit picture is no radiance: refused in one line naming the file and its depth.
+TEST(SampleCli, EightBitImageIsRefused) {
+  const std::string png = (tempDir() / "picture.png").string();
+  cv::imwrite(png, cv::Mat(37, 100, CV_8UC3, cv::Scalar(50, 100, 200)));
+  const auto r = run("lightstream-server sample " + png);
+  EXPECT_EQ(r.status, 1) << r.err;
+  EXPECT_TRUE(r.out.empty());
+  EXPECT_EQ(test::lineCount(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find(png + ": 8-bit image"), std::string::npos) << r.err;
 }
 
 TEST(SampleCli, PolarSizedFileIsReadAsPolarMap) {
