@@ -9,6 +9,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "ls/cli/contract.h"  // UserError: one line, exit 1
 #include "ls/core/pattern.h"
 #include "ls/core/polar_map.h"
 #include "ls/core/temporal_filter.h"
@@ -21,10 +22,6 @@ namespace ls::cli {
 /// other command main restores the default action before running it.
 std::atomic<bool>& stopRequested();
 
-/// A user error: printed as one line "lightstream-server: <message>", exit status 1.
-struct UserError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 /// Runs fn; a library's own error type (one line, e.g. ls::bench::BenchError) is rethrown as
 /// a UserError, so the command prints it as its error and exits 1.

@@ -19,13 +19,12 @@ void addBenchCommand(CLI::App& app) {
   cmd->add_option("--lights", c.counts, "Light counts N (each >= 1)")
       ->capture_default_str()
       ->check(integerIn(1, kMaxLights));
-  addEnumListOption(*cmd, "--methods", c.methods, methodNames(), "method", "Methods to compare");
-  addEnumListOption(*cmd, "--patterns,--pattern", c.patterns, patternNames(), "pattern",
+  addEnumListOption(*cmd, "--methods", c.methods, methodNames(), "Methods to compare");
+  addEnumListOption(*cmd, "--patterns,--pattern", c.patterns, patternNames(),
                     "Sample patterns of the inverse transforms");
-  addEnumListOption(*cmd, "--weights", c.weights, weightingNames(), "weighting", "Weightings");
+  addEnumListOption(*cmd, "--weights", c.weights, weightingNames(), "Weightings");
   addEnumOption(*cmd, "--cell-direction", c.cells.direction, cellDirectionNames(),
-                "cell direction", "Cell weights: centroid (power-weighted mean direction) or "
-                "sampled");
+                "Cell weights: centroid (power-weighted mean direction) or sampled");
   cmd->add_option("--cell-subdivision", c.cells.subdivision,
                   "Cell weights: each map cell split into s x s sub-cells (1: whole cells)")
       ->capture_default_str()
@@ -36,7 +35,7 @@ void addBenchCommand(CLI::App& app) {
   cmd->add_option("--flicker-frames", c.flickerFrames,
                   "Frames of the 0.5 degree/frame rotation for the flicker column (0: off)")
       ->capture_default_str()
-      ->check(integerIn(0, std::int64_t{1} << 40));
+      ->check(integerIn(0, kMaxCount));
   cmd->add_option("--target-errors", c.targetErrors,
                   "Diffuse errors for the --target-error light-count table (0: off)")
       ->capture_default_str();
@@ -67,26 +66,26 @@ void addBenchCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(integerIn(1, 10000));
   cmd->add_option("--csv", c.csvPath, "Also write the rows as CSV");
-  addEnumOption(*cmd, "--suite", o->suite, bench::suiteNames(), "suite",
+  addEnumOption(*cmd, "--suite", o->suite, bench::suiteNames(),
                 "core: methods x N on each map; temporal: flicker, error and latency of the "
                 "filters on animated sequences; all: both");
   cmd->add_option("--frames", t.frames, "Temporal: frames per sequence")
       ->capture_default_str()
       ->check(integerIn(3, 100000));
-  addEnumListOption(*cmd, "--sequences", t.sequences, animationNames(), "sequence",
+  addEnumListOption(*cmd, "--sequences", t.sequences, animationNames(),
                     "Temporal: animated sequences (static refused)");
   cmd->add_option("--temporal-lights", t.counts, "Temporal: light counts N (each >= 1)")
       ->capture_default_str()
       ->check(integerIn(1, kMaxLights));
-  addEnumListOption(*cmd, "--temporal-methods", t.methods, methodNames(), "method",
-                    "Temporal: inverse transforms havran, standard (default: both)")
-      ->default_str("havran standard");
-  addEnumListOption(*cmd, "--temporal-weights", t.weights, weightingNames(), "weighting",
+  addEnumListOption(*cmd, "--temporal-methods", t.methods, methodNames(),
+                    "Temporal: inverse transforms (median-cut refused)")
+      ->default_str("havran,standard");
+  addEnumListOption(*cmd, "--temporal-weights", t.weights, weightingNames(),
                     "Temporal: weightings");
   cmd->add_option("--cluster", t.clusterBudget,
                   "Temporal: also cluster the largest N to this budget Q (0: off)")
       ->capture_default_str()
-      ->check(integerIn(0, std::int64_t{1} << 40));
+      ->check(integerIn(0, kMaxCount));
   cmd->add_option("--report", o->report.dir,
                   "Run every suite (core per pattern, temporal, wire, extremes, render) and write "
                   "CSV, PNG plots, DIR/report.html and DIR/report.md into DIR");

@@ -66,14 +66,14 @@ void addSampleCommand(CLI::App& app) {
                   "the exact quadrature is at most E, for the chosen --weights (overrides "
                   "--lights); says which N and why")
       ->check(nonNegative());
-  addEnumOption(*cmd, "--metric", s.metric, errorMetricNames(), "metric",
+  addEnumOption(*cmd, "--metric", s.metric, errorMetricNames(),
                 "Error for --target-error");
   cmd->add_option("--max-lights", s.maxLights, "Largest N --target-error may pick")
       ->capture_default_str()
       ->check(integerIn(1, kMaxLights));
   cmd->add_option("--frames", s.maxFrames, "Sequences: at most this many input frames (0: all)")
       ->capture_default_str()
-      ->check(integerIn(0, std::int64_t{1} << 40));
+      ->check(integerIn(0, kMaxCount));
   cmd->add_option("--source", o->capture.source,
                   "Camera source instead of maps: files:GLOB, video:PATH|DEVICE, aravis:ID, "
                   "libcamera:ID, synth:MAP (through calibration and unwarp)");

@@ -1,36 +1,8 @@
 #include "processing_cli.h"
 
-#include <charconv>
 #include <cmath>
 
 namespace ls::cli {
-
-CLI::Validator integerIn(std::int64_t lo, std::int64_t hi) {
-  const std::string range = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
-  return CLI::Validator(
-      [lo, hi, range](std::string& text) -> std::string {
-        std::int64_t v = 0;
-        const char* end = text.data() + text.size();
-        const auto r = std::from_chars(text.data(), end, v);
-        if (text.empty() || r.ec != std::errc() || r.ptr != end || v < lo || v > hi) {
-          return "'" + text + "' is not a whole number in " + range;
-        }
-        return {};
-      },
-      range, "integer range");
-}
-
-CLI::Validator nonNegative() {
-  return CLI::Validator(
-      [](std::string& text) -> std::string {
-        double v = 0.0;
-        if (!CLI::detail::lexical_cast(text, v) || !std::isfinite(v) || v < 0.0) {
-          return "'" + text + "' is not a number >= 0";
-        }
-        return {};
-      },
-      ">= 0", "non-negative");
-}
 
 CLI::Option* addPolarOption(CLI::App& app, PolarSize& size, const std::string& flags,
                             const std::string& help) {
@@ -52,30 +24,29 @@ void addProcessingOptions(CLI::App& app, ProcessingOptions& o, const ProcessingF
            "-n,--lights", [&o](std::int64_t n) { o.lights = static_cast<std::size_t>(n); },
            "Number of lights N")
         ->default_str(std::to_string(o.lights))
-        ->check(integerIn(1, kMaxLights));
+        ->check(lightCount());
   }
   if (which.method) {
-    addEnumOption(app, "--method", o.method, methodNames(), "method",
+    addEnumOption(app, "--method", o.method, methodNames(),
                   "Inverse transform, or median cut");
   }
   if (which.pattern) {
-    addEnumOption(app, "--pattern", o.pattern, patternNames(), "pattern",
+    addEnumOption(app, "--pattern", o.pattern, patternNames(),
                   "Sample pattern of the inverse transforms");
   }
   if (which.weights) {
-    addEnumOption(app, "--weights", o.weighting, weightingNames(), "weighting",
+    addEnumOption(app, "--weights", o.weighting, weightingNames(),
                   "equal: every light carries 1/N of the power (the progressive list); cells: "
                   "the first N positions, each light given the power of its spherical Voronoi "
                   "cell (power conserved exactly; the list of N is not a prefix of 2N's)");
   }
   if (which.cellDirection) {
     addEnumOption(app, "--cell-direction", o.cellDirection, cellDirectionNames(),
-                  "cell direction",
                   "With --weights cells: centroid (the cell's power-weighted mean direction) or "
                   "sampled (keep the sampled position)");
   }
   if (which.filter) {
-    addEnumOption(app, "--filter", o.filter, filterChoiceNames(), "filter",
+    addEnumOption(app, "--filter", o.filter, filterChoiceNames(),
                   "Sequences: temporal filter (fir: the paper's taps at 21 fps, a "
                   "Parks-McClellan design at other rates)");
   }

@@ -2,9 +2,8 @@
 // The processing-options block every command that processes maps shares (sample, bench,
 // serve, score): --lights, --method, --pattern, --weights, --cell-direction, --filter, --fps,
 // --polar, parsed once at parse time into ls::ProcessingOptions (ls/core/processing_options.h,
-// where the defaults are named) and range-checked before any work. Enum-like options go
-// through one transformer per name table (ls/core/names.h): a wrong name is refused at parse
-// time, naming the choices.
+// where the defaults are named) and range-checked before any work (ls_cli's checks). Enum-like
+// options go through ls_cli's addEnumOption over the enum's one name table (ls/core/names.h).
 #include <cstdint>
 #include <string>
 #include <utility>
@@ -12,47 +11,33 @@
 
 #include <CLI/CLI.hpp>
 
+#include "ls/cli/options.h"
 #include "ls/core/names.h"
 #include "ls/core/processing_options.h"
 
 namespace ls::cli {
 
-/// A CLI11 transformer over an enum's name table: the option's text must be one of the names
-/// (exactly) and is replaced by the value, so the option binds to the enum itself. A wrong name
-/// fails the parse with "unknown NAME 'x' (a, b, c)". (Not CLI::CheckedTransformer: that also
-/// takes the values' raw integers and prints its map in the error.)
+/// An enum's name table (ls/core/names.h, beside the enum) as ls_cli's NameTable, for
+/// ls::cli::addEnumOption / addEnumListOption (ls/cli/options.h): the option binds to the enum
+/// and a wrong name is refused at parse time, naming the choices.
 template <class E>
-CLI::Validator enumTransformer(NameTable<E> table, std::string what) {
-  CLI::Validator v(
-      [table, what](std::string& text) -> std::string {
-        const std::optional<E> value = valueNamed(table, text);
-        if (!value) return "unknown " + what + " '" + text + "' (" + joinNames(table) + ")";
-        text = std::to_string(static_cast<long long>(*value));
-        return {};
-      },
-      "", what);
-  return v;
+NameTable<E> cliNames(::ls::NameTable<E> table) {
+  NameTable<E> names;
+  for (const NamedValue<E>& n : table) names.emplace_back(std::string(n.name), n.value);
+  return names;
 }
 
-/// An option holding one value of an enum; --help lists the names and shows the default's.
+/// ls_cli's enum options over a core name table; the list's help names the choices.
 template <class E>
-CLI::Option* addEnumOption(CLI::App& app, const std::string& flags, E& value,
-                           NameTable<E> table, const std::string& what, const std::string& help) {
-  return app.add_option(flags, value, help + " (" + joinNames(table, " | ") + ")")
-      ->transform(enumTransformer(table, what))
-      ->default_str(std::string(nameOf(table, value)));
+CLI::Option* addEnumOption(CLI::App& app, const std::string& flags, E& target,
+                           ::ls::NameTable<E> table, const std::string& help) {
+  return addEnumOption(app, flags, target, cliNames(table), help);
 }
-
-/// The same for a list of values.
 template <class E>
-CLI::Option* addEnumListOption(CLI::App& app, const std::string& flags, std::vector<E>& values,
-                               NameTable<E> table, const std::string& what,
-                               const std::string& help) {
-  std::string shown;
-  for (E e : values) shown += (shown.empty() ? "" : " ") + std::string(nameOf(table, e));
-  return app.add_option(flags, values, help + " (" + joinNames(table, " | ") + ")")
-      ->transform(enumTransformer(table, what))
-      ->default_str(shown);
+CLI::Option* addEnumListOption(CLI::App& app, const std::string& flags, std::vector<E>& target,
+                               ::ls::NameTable<E> table, const std::string& help) {
+  return addEnumListOption(app, flags, target, cliNames(table),
+                           help + " (" + ::ls::joinNames(table, " | ") + ")");
 }
 
 /// Which of the block's options a command takes (a command with option lists of its own, as
@@ -68,14 +53,11 @@ struct ProcessingFlags {
   bool polar = true;          ///< --polar WxH, 1 <= W, H <= 16384
 };
 
-inline constexpr std::int64_t kMaxLights = 1 << 20;
-
-/// A check for a whole number in [lo, hi], on the option's text before it is converted (so
-/// "-5" is refused rather than wrapped into an unsigned count): "'x' is not a whole number in
-/// [lo, hi]".
-CLI::Validator integerIn(std::int64_t lo, std::int64_t hi);
-/// A check for a finite number >= 0: "'x' is not a number >= 0".
-CLI::Validator nonNegative();
+inline constexpr std::int64_t kMaxLights = kMaxLightsOption;
+/// The largest frame or item count an option takes (checked on the text: "-5" never wraps).
+inline constexpr std::int64_t kMaxCount = std::int64_t{1} << 40;
+/// A finite number >= 0 (ls_cli's inRange).
+inline CLI::Validator nonNegative() { return inRange(0.0, 1e300); }
 
 /// Registers the block on `app`, bound to `o`; the values `o` holds are the defaults --help
 /// shows (a command with other defaults, e.g. serve's 648 lights, sets them first). Counts are
