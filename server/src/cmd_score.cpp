@@ -14,6 +14,7 @@
 #include "ls/core/reference.h"
 #include "ls/io/image_io.h"
 #include "ls/io/light_json.h"
+#include "processing_cli.h"
 
 namespace ls::cli {
 namespace {
@@ -21,7 +22,7 @@ namespace {
 struct ScoreOptions {
   std::string lights;  // a light list or sequence JSON
   std::string map;
-  std::string referencePolar = "1440x360";
+  PolarSize referencePolar{1440, 360};  // finer than the maps: sources smaller than a cell
   bool lastOnly = false;
 };
 
@@ -35,7 +36,7 @@ void runScore(const ScoreOptions& o) {
     throw UserError(o.lights + ": " + one.error());
   }
   if (frames.empty()) throw UserError(o.lights + ": no frames");
-  const Size2 size = parseSize(o.referencePolar);
+  const PolarSize size = o.referencePolar;
   Result<LoadedMap> loaded = loadEnvironmentMap(o.map, size.width, size.height);
   if (!loaded) throw UserError(loaded.error());
   const IrradianceReference ref(loaded->map);
@@ -61,9 +62,8 @@ void addScoreCommand(CLI::App& app) {
   cmd->add_option("lights", o->lights, "Light list or sequence JSON (sample, listen, export)")
       ->required();
   cmd->add_option("map", o->map, "The environment map the lights estimate")->required();
-  cmd->add_option("--reference-polar", o->referencePolar,
-                  "Map size WxH of the exact quadrature")
-      ->capture_default_str();
+  addPolarOption(*cmd, o->referencePolar, "--reference-polar",
+                 "Map size WxH of the exact quadrature");
   cmd->add_flag("--last", o->lastOnly, "Only the last frame of a sequence");
   cmd->callback([o] { runScore(*o); });
 }

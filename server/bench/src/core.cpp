@@ -210,10 +210,13 @@ void runCoreBench(CoreBenchOptions o) {
       for (std::size_t n : o.counts) {
         // The lights come from the per-frame path that sample and serve run (FrameProcessor,
         // no temporal filter), as `sample --weights` writes them: one code path for all.
-        FrameProcessorOptions po;
-        po.sample = {n, c.method, c.pattern};
-        po.filter.kind = FilterKind::None;
-        po.weighting = c.weighting;
+        ProcessingOptions choice;
+        choice.lights = n;
+        choice.method = c.method;
+        choice.pattern = c.pattern;
+        choice.weighting = c.weighting;
+        choice.filter = FilterChoice::None;
+        FrameProcessorOptions po = frameProcessorOptions(choice);
         po.cells = cells;
         po.cellSampleExponent = o.cellExponent;
         po = singleListOptions(po);
@@ -360,8 +363,9 @@ void runCoreBench(CoreBenchOptions o) {
       std::printf("| %s | %s |", bm.name.c_str(), bm.tuning ? "tuning" : "checking");
       for (double e : o.targetErrors) {
         for (Weighting w : {Weighting::Equal, Weighting::Cells}) {
-          FrameProcessorOptions po;
-          po.weighting = w;
+          ProcessingOptions choice;
+          choice.weighting = w;
+          const FrameProcessorOptions po = frameProcessorOptions(choice);
           const LightCountChoice c =
               chooseLightCount(bm.map, po, ErrorMetric::Diffuse, e, o.maxLights);
           std::printf(" %s%zu |", c.reached ? "" : ">", c.count);

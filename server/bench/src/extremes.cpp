@@ -191,10 +191,11 @@ std::vector<ExtremesRow> runExtremesBench(const ExtremesOptions& o) {
       r.input = c.input;
       r.method = std::string(methodName(method));
       r.n = c.nExplicit ? c.n : o.lights;
-      FrameProcessorOptions po;
-      po.sample.count = r.n;
-      po.sample.method = method;
-      po.filter.kind = FilterKind::None;
+      ProcessingOptions choice;
+      choice.lights = r.n;
+      choice.method = method;
+      choice.filter = FilterChoice::None;
+      const FrameProcessorOptions po = frameProcessorOptions(choice);
       FrameProcessor processor(po);
       const LightSet& lights = processor.process(map, 0).lights;
       r.lights = lights.size();

@@ -129,12 +129,13 @@ void runTemporalBench(const TemporalBenchOptions& o) {
             for (Weighting weighting : weightings) {
               // The same per-frame path as sample and serve (FrameProcessor); with cell weights
               // the list of N is the cell-integrated level, filtered on its own.
-              FrameProcessorOptions po;
-              po.sample.count = n;
-              po.sample.method = method;
-              po.filter.fps = o.fps;
-              po.filter.kind = filterKindFor(filterChoice, o.fps);
-              po.weighting = weighting;
+              ProcessingOptions choice;
+              choice.lights = n;
+              choice.method = method;
+              choice.fps = o.fps;
+              choice.filter = filterChoice;
+              choice.weighting = weighting;
+              FrameProcessorOptions po = frameProcessorOptions(choice);
               po.cells = o.cells;
               po = singleListOptions(po);
               const bool clusterToo = o.clusterBudget > 0 && n == maxN;

@@ -46,11 +46,10 @@ std::vector<WireRow> runWireBench(const WireBenchOptions& o) {
     ao.kind = AnimationKind::Rotate;
     ao.fps = kWriterFps;
     const Animator animator(loaded->map, ao);
-    FrameProcessorOptions po;
-    po.sample.count = o.lights;
-    po.filter.fps = kWriterFps;
-    po.filter.kind = kindFor(kWriterFps);
-    FrameProcessor processor(po);
+    ProcessingOptions choice;  // the defaults (fir at the paper's rate, cells), N lights
+    choice.lights = o.lights;
+    choice.fps = kWriterFps;
+    FrameProcessor processor(frameProcessorOptions(choice));
 
     wire::MemorySink sink;
     wire::StreamWriterOptions wo;
