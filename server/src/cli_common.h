@@ -43,13 +43,6 @@ inline double nowSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-/// Names of the command line -> values, or a UserError listing the valid names (serve's; the
-/// other commands parse them at parse time, processing_cli.h).
-Method methodFromName(const std::string& name);
-Pattern patternFromName(const std::string& name);
-/// fir (the paper's taps at 21 fps, a designed FIR otherwise), iir, none.
-FilterKind filterFromName(const std::string& name, double fps);
-
 
 /// Subcommand registration: each adds itself to the app and sets its callback.
 void addSampleCommand(CLI::App& app);

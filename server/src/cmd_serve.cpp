@@ -16,6 +16,7 @@
 #include "cli_common.h"
 #include "ls/cli/options.h"
 #include "net_cli.h"
+#include "processing_cli.h"
 #include "ls/core/lights.h"
 #include "ls/net/curve.h"
 #include "ls/net/publisher.h"
@@ -29,16 +30,17 @@ namespace ls::cli {
 namespace {
 
 
+// --weights of serve: what it publishes (the block's --weights picks one kind; serve can send both).
+enum class ServeWeights { Equal, Cells, Both };
+const cli::NameTable<ServeWeights> kServeWeights = {
+    {"equal", ServeWeights::Equal}, {"cells", ServeWeights::Cells}, {"both", ServeWeights::Both}};
+
 struct ServeOptions {
   CaptureCliOptions capture;
   std::string bind = "tcp://127.0.0.1:5555";  // loopback unless told otherwise
-  double fps = 21.0;
-  SampleOptions sample{648, Method::Standard, Pattern::Sobol};  // the bench-chosen defaults
-  std::string method = "standard";
-  std::string pattern = "sobol";
-  std::string filter = "fir";
-  std::string weights = "both";  // equal: layers; cells: levels; both (every client works)
-  std::string polar = "360x90";
+  // The shared block (processing_cli.h), at serve's own count: 648 lights = 8..648 in levels.
+  ProcessingOptions processing{.lights = 648};
+  ServeWeights weights = ServeWeights::Both;  // both: every client works
   std::string stream = "default";
   std::uint64_t frames = 0;  // 0: until SIGINT / SIGTERM
   // Capture/unwarp beside processing/writing: 2 stages, so more threads do not help.
@@ -65,8 +67,7 @@ void runServe(ServeOptions& o) {
     spdlog::info("stopped by signal during start-up");
     return;
   }
-  const Size2 polar = parseSize(o.polar);
-  if (!(o.fps > 0.0 && o.fps <= 1000.0)) throw UserError("--fps must be in (0, 1000]");
+  const Size2 polar{o.processing.polar.width, o.processing.polar.height};
   if (!wire::validStreamId(o.stream)) {
     throw UserError("--stream '" + o.stream + "': use letters, digits, '_', '.', '-'");
   }
@@ -74,22 +75,12 @@ void runServe(ServeOptions& o) {
     throw UserError("--backdrop-hz must be in [0, 2] (0: no environment image)");
   stream::StreamServerOptions so;
   so.backdropHz = o.backdropHz;
-  so.processing.sample = o.sample;
-  so.processing.sample.method = methodFromName(o.method);
-  so.processing.sample.pattern = patternFromName(o.pattern);
-  so.processing.filter.kind = filterFromName(o.filter, o.fps);
+  so.processing = frameProcessorOptions(o.processing);
   // --weights: the equal-power progressive layers, the cell-weighted levels, or both
-  if (o.weights == "both") {
-    so.processing.weighting = Weighting::Cells;
-    so.publishLayers = so.publishLevels = true;
-  } else {
-    Result<Weighting> w = weightingFromName(o.weights);
-    if (!w) throw UserError("--weights: " + w.error() + " or both");
-    so.processing.weighting = w.value();
-    so.publishLayers = w.value() == Weighting::Equal;
-    so.publishLevels = w.value() != Weighting::Equal;
-  }
-  so.fps = o.fps;
+  so.processing.weighting = o.weights == ServeWeights::Equal ? Weighting::Equal : Weighting::Cells;
+  so.publishLayers = o.weights != ServeWeights::Cells;
+  so.publishLevels = o.weights != ServeWeights::Equal;
+  so.fps = o.processing.fps;
   so.pace = !isCamera(o.capture.source);
   so.frames = o.frames;
   so.threads = o.threads;
@@ -98,7 +89,7 @@ void runServe(ServeOptions& o) {
   po.stream = o.stream;
   po.curve = serverCurve(o.curveKey, o.allow);
   requireSecureBind("--bind", o.bind, po.curve.has_value(), o.insecure);
-  capture::CapturePipeline pipeline = openCapture(o.capture, o.fps, polar);
+  capture::CapturePipeline pipeline = openCapture(o.capture, o.processing.fps, polar);
   if (gStop.load()) {
     spdlog::info("stopped by signal during start-up");
     return;
@@ -118,7 +109,7 @@ void runServe(ServeOptions& o) {
   info.polarWidth = polar.width;
   info.polarHeight = polar.height;
   info.serverVersion = LS_VERSION;
-  info.filter = o.filter;
+  info.filter = std::string(filterChoiceName(o.processing.filter));
 
   // --record: the publisher and the recorder take the same messages; the recorder queues them
   // for its own thread (compression and disk writes off the frame path). A failing disk stops
@@ -168,7 +159,7 @@ void runServe(ServeOptions& o) {
                so.publishLayers && so.publishLevels ? "layers and as many cell levels"
                : so.publishLevels                  ? "cell levels"
                                                    : "layers",
-               methodName(so.processing.sample.method), o.fps, o.filter,
+               methodName(so.processing.sample.method), o.processing.fps, filterChoiceName(o.processing.filter),
                server.processor().delayMs());
 
   Result<stream::StreamServerSummary> done = server.run(gStop);
@@ -210,20 +201,11 @@ void addServeCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--insecure", o->insecure,
                 "Allow --bind on an address other hosts can reach without CURVE");
-  cmd->add_option("--fps", o->fps, "Frame rate, Hz")->capture_default_str()->check(inRange(0.01, 1000));
-  cmd->add_option("-n,--lights", o->sample.count, "Lights per frame N (all layers)")
-      ->capture_default_str()
-      ->check(lightCount());
-  cmd->add_option("--method", o->method, "havran | standard | median-cut")->capture_default_str();
-  cmd->add_option("--pattern", o->pattern, "halton | halton-relaxed | sobol")
-      ->capture_default_str();
-  cmd->add_option("--filter", o->filter, "fir | iir | none")->capture_default_str();
-  cmd->add_option("--weights", o->weights,
-                  "equal: progressive layers of equal-power lights; cells: every level n_k "
-                  "(8, 24, 72, ...) as its own complete cell-weighted list on its own topic; "
-                  "both (studios mixing clients)")
-      ->capture_default_str();
-  cmd->add_option("--polar", o->polar, "PolarMap size WxH")->capture_default_str();
+  addProcessingOptions(*cmd, o->processing, {.weights = false});
+  addEnumOption(*cmd, "--weights", o->weights, kServeWeights,
+                "equal: progressive layers of equal-power lights; cells: every level n_k "
+                "(8, 24, 72, ...) as its own complete cell-weighted list on its own topic; "
+                "both (studios mixing clients)");
   cmd->add_option("--stream", o->stream, "Stream id (topic prefix)")->capture_default_str();
   cmd->add_option("--frames", o->frames, "Stop after this many frames (0: run until SIGINT)")
       ->capture_default_str()
