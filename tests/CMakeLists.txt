@@ -26,6 +26,7 @@ endif()
 set(ls_labels_core fast)
 set(ls_labels_wire fast)
 set(ls_labels_io fast)
+set(ls_labels_lightjson fast)
 set(ls_labels_capture fast)
 set(ls_labels_aravis fast network)
 set(ls_labels_net fast network)
@@ -112,6 +113,9 @@ function(ls_add_tests folder)
 endfunction()
 
 ls_add_tests(core ls_core)
+# JSON light lists (common/lightjson): no OpenCV, so in every build, the client-only one too.
+find_package(nlohmann_json 3 REQUIRED)
+ls_add_tests(lightjson ls_lightjson nlohmann_json::nlohmann_json)
 # sd_notify (common/sysd) against a fake service manager; the commands' own notifications are
 # tested in cli/sysd_cli_test.cpp.
 ls_add_tests(sysd ls_sysd)
@@ -150,7 +154,6 @@ if(TARGET ls_net)
 endif()
 if(TARGET ls_record)
   # MCAP writer/reader; the independent reader (tests/js, node) is compared in js_reader_test.
-  find_package(nlohmann_json 3 REQUIRED)
   ls_add_tests(record ls_record nlohmann_json::nlohmann_json)
 endif()
 if(LS_BUILD_SERVER)
@@ -229,7 +232,10 @@ set_tests_properties(deploy.demo_report PROPERTIES LABELS fast TIMEOUT 60)
 set(LS_TEST_SERVER_BIN_DIR "" CACHE PATH
     "Folder with the lightstream-server the client's tests run (empty: this build's bin/)")
 if(TARGET ls_client)
-  ls_add_tests(client ls_client ls_io ls_net ls_wire)
+  # No ls_io here: the client's tests build and run in a client-only build (-DLS_BUILD_SERVER=OFF;
+  # images are read back with ls_render's readers); the ones that need lightstream-server skip,
+  # saying why, when LS_SERVER_BIN_DIR has none.
+  ls_add_tests(client ls_client ls_lightjson ls_net ls_wire)
   # Only in the sanitizer build (-O2 -fsanitize=address,undefined) GCC 12 reports
   # -Wmaybe-uninitialized inside libstdc++'s <regex> (its std::function moves), which the
   # command-line tests use: libstdc++'s code, not ours. Release builds keep the warning.
@@ -253,4 +259,60 @@ if(TARGET ls_client)
       endif()
     endif()
   endforeach()
+endif()
+# The render client links no OpenCV (issue 23: a client-only build needs none), checked twice:
+# - its link graph as CMake has it (every target lightstream-client links, transitively) names
+#   neither ls_io nor an OpenCV library: this fails even where the linker's --as-needed would
+#   drop an unused libopencv from the executable;
+# - ldd of the executable, every library it loads, has no libopencv
+#   (tests/hygiene/no_library.cmake).
+function(ls_link_closure target out)
+  set(seen "")
+  set(all "")
+  set(todo ${target})
+  while(todo)
+    list(POP_FRONT todo t)
+    if(t IN_LIST seen OR NOT TARGET ${t})
+      continue()
+    endif()
+    list(APPEND seen ${t})
+    get_target_property(imported ${t} IMPORTED)
+    get_target_property(type ${t} TYPE)
+    set(libs "")
+    if(NOT imported AND NOT type STREQUAL "INTERFACE_LIBRARY")
+      get_target_property(libs ${t} LINK_LIBRARIES)
+    endif()
+    get_target_property(ilibs ${t} INTERFACE_LINK_LIBRARIES)
+    foreach(l ${libs} ${ilibs})
+      if(l MATCHES "NOTFOUND$")
+        continue()
+      endif()
+      string(REGEX REPLACE "^\\$<LINK_ONLY:(.*)>$" "\\1" l "${l}")
+      if(NOT l MATCHES "^\\$<")
+        list(APPEND todo ${l})
+        list(APPEND all ${l})
+      endif()
+    endforeach()
+  endwhile()
+  list(REMOVE_DUPLICATES all)
+  set(${out} ${all} PARENT_SCOPE)
+endfunction()
+if(TARGET lightstream-client)
+  ls_link_closure(lightstream-client client_links)
+  set(client_opencv "")
+  foreach(l ${client_links})
+    if(l MATCHES "^(ls_io|opencv_.*)$" OR l MATCHES "libopencv")
+      list(APPEND client_opencv ${l})
+    endif()
+  endforeach()
+  list(LENGTH client_links n)
+  add_test(NAME hygiene.client_link_graph_without_opencv
+           COMMAND ${CMAKE_COMMAND} -E echo
+                   "lightstream-client links ${n} libraries; OpenCV among them: [${client_opencv}]")
+  set_tests_properties(hygiene.client_link_graph_without_opencv PROPERTIES
+                       LABELS "fast;hygiene" TIMEOUT 60 FAIL_REGULAR_EXPRESSION "among them: \\[.+\\]")
+  add_test(NAME hygiene.client_links_no_opencv
+           COMMAND ${CMAKE_COMMAND} -DBINARY=$<TARGET_FILE:lightstream-client>
+                   "-DFORBIDDEN=libopencv" -P ${CMAKE_CURRENT_SOURCE_DIR}/hygiene/no_library.cmake)
+  set_tests_properties(hygiene.client_links_no_opencv PROPERTIES LABELS "fast;hygiene" TIMEOUT 60)
 endif()

@@ -1,15 +1,10 @@
 # ls_client: the render node's application layer (the ClientApp loop, the frame-time budget
 # controller, the stats summary, light lists read at start-up) over ls_render and ls_net.
-# ls_io (JSON light lists) is used only at start-up, never in the frame loop.
+# ls_lightjson (JSON light lists, no OpenCV) is used only at start-up, never in the frame loop.
 find_package(spdlog REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
-if(NOT TARGET ls_io)
-  message(FATAL_ERROR "ls_client needs ls_io (JSON light lists): configure with LS_BUILD_SERVER=ON "
-                      "or -DLS_BUILD_CLIENT=OFF")
-endif()
-
 file(GLOB LS_CLIENT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(ls_client STATIC ${LS_CLIENT_SOURCES})
 target_include_directories(ls_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ls_client PUBLIC ls_core ls_render ls_wire ls_net
-                                PRIVATE ls_io ls_sysd ls_warnings spdlog::spdlog nlohmann_json::nlohmann_json)
+                                PRIVATE ls_lightjson ls_sysd ls_warnings spdlog::spdlog nlohmann_json::nlohmann_json)

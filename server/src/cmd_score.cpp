@@ -13,7 +13,7 @@
 #include "cli_common.h"
 #include "ls/core/reference.h"
 #include "ls/io/image_io.h"
-#include "ls/io/light_json.h"
+#include "ls/lightjson/light_json.h"
 
 namespace ls::cli {
 namespace {

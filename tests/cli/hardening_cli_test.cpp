@@ -16,7 +16,7 @@
 #include <gtest/gtest.h>
 
 #include "cli/cli_util.h"
-#include "ls/io/light_json.h"
+#include "ls/lightjson/light_json.h"
 
 namespace ls {
 namespace {

@@ -15,8 +15,8 @@
 #include "cli/cli_util.h"
 #include "ls/core/image.h"
 #include "ls/core/light_set.h"
-#include "ls/io/image_io.h"
-#include "ls/io/light_json.h"
+#include "ls/lightjson/light_json.h"
+#include "ls/render/image_out.h"
 
 namespace ls::test {
 
@@ -56,11 +56,18 @@ inline nlohmann::json readStats(const fs::path& p) {
   return nlohmann::json::parse(text, nullptr, false);
 }
 
-/// Reads an image the client wrote (EXR linear float, PNG scaled to [0, 1]).
+/// Reads an image the client wrote (EXR linear float, PNG scaled to [0, 1]) with ls_render's
+/// readers (no OpenCV: these tests run in a client-only build).
 inline Image readPicture(const fs::path& p) {
-  Result<Image> r = readImage(p);
+  Result<render::FloatImage> r =
+      p.extension() == ".png" ? render::readPng(p) : render::readExr(p);
   EXPECT_TRUE(r.ok()) << (r.ok() ? "" : r.error());
-  return r.ok() ? std::move(r.value()) : Image{};
+  if (!r.ok()) return Image{};
+  Image im;
+  im.width = r->width;
+  im.height = r->height;
+  im.rgb = std::move(r->rgb);
+  return im;
 }
 
 inline bool allFinite(const Image& im) {

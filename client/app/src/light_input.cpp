@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ls/core/sanitize.h"
-#include "ls/io/light_json.h"
+#include "ls/lightjson/light_json.h"
 
 namespace ls::client {
 
@@ -16,7 +16,7 @@ Result<std::vector<OfflineFrame>> loadLightsJson(const std::filesystem::path& pa
   if (!in) return Error{path.string() + ": cannot read file"};
   std::stringstream text;
   text << in.rdbuf();
-  // Which of the two documents it is; ls_io then parses and validates it.
+  // Which of the two documents it is; ls_lightjson then parses and validates it.
   bool sequence = false;
   try {
     const nlohmann::json doc = nlohmann::json::parse(text.str());

@@ -1,10 +1,13 @@
 // PNG (libpng) and OpenEXR (float RGB) files.
 #include "ls/render/image_out.h"
 
+#include <bit>
 #include <csetjmp>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <memory>
+#include <vector>
 
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
@@ -110,6 +113,65 @@ Result<FloatImage> readExr(const std::filesystem::path& path) {
   } catch (const std::exception& e) {
     return Error{path.string() + ": cannot read EXR (" + e.what() + ")"};
   }
+}
+
+Result<FloatImage> readPng(const std::filesystem::path& path) {
+  std::unique_ptr<std::FILE, FileCloser> f(std::fopen(path.string().c_str(), "rb"));
+  if (!f) return Error{path.string() + ": cannot open for reading"};
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  png_infop info = png ? png_create_info_struct(png) : nullptr;
+  if (png == nullptr || info == nullptr) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    return Error{path.string() + ": libpng initialisation failed"};
+  }
+  // libpng reports errors by longjmp: the rows live in a buffer allocated before the jump point.
+  FloatImage img;
+  std::vector<std::uint8_t> rows;
+  if (setjmp(png_jmpbuf(png))) {  // NOLINT(cert-err52-cpp)
+    png_destroy_read_struct(&png, &info, nullptr);
+    return Error{path.string() + ": not a readable PNG"};
+  }
+  png_init_io(png, f.get());
+  png_read_info(png, info);
+  const png_byte type = png_get_color_type(png, info);
+  const int depth = png_get_bit_depth(png, info);
+  if (type != PNG_COLOR_TYPE_RGB && type != PNG_COLOR_TYPE_RGBA) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    return Error{path.string() + ": not an RGB or RGBA PNG"};
+  }
+  // 16-bit samples are big-endian in the file: host order for the memcpy below
+  if (depth == 16 && std::endian::native == std::endian::little) png_set_swap(png);
+  png_read_update_info(png, info);
+  img.width = static_cast<int>(png_get_image_width(png, info));
+  img.height = static_cast<int>(png_get_image_height(png, info));
+  const std::size_t channels = png_get_channels(png, info);
+  const std::size_t rowBytes = png_get_rowbytes(png, info);
+  rows.resize(rowBytes * static_cast<std::size_t>(img.height));
+  for (int y = 0; y < img.height; ++y) {
+    png_read_row(png, rows.data() + static_cast<std::size_t>(y) * rowBytes, nullptr);
+  }
+  png_destroy_read_struct(&png, &info, nullptr);
+  const std::size_t w = static_cast<std::size_t>(img.width);
+  img.rgb.resize(w * static_cast<std::size_t>(img.height) * 3);
+  const float scale = depth == 16 ? 1.0f / 65535.0f : 1.0f / 255.0f;
+  for (std::size_t y = 0; y < static_cast<std::size_t>(img.height); ++y) {
+    const std::uint8_t* row = rows.data() + y * rowBytes;
+    for (std::size_t x = 0; x < w; ++x) {
+      for (std::size_t c = 0; c < 3; ++c) {
+        const std::size_t i = x * channels + c;
+        float v = 0.0f;
+        if (depth == 16) {
+          std::uint16_t s = 0;
+          std::memcpy(&s, row + 2 * i, 2);
+          v = static_cast<float>(s);
+        } else {
+          v = static_cast<float>(row[i]);
+        }
+        img.rgb[(y * w + x) * 3 + c] = v * scale;
+      }
+    }
+  }
+  return img;
 }
 
 }  // namespace ls::render

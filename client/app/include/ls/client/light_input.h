@@ -22,7 +22,7 @@ struct OfflineFrame {
   std::vector<float> extents;
 };
 
-/// Reads {"lights": [...]} (one frame) or {"frames": [...]} (a sequence) through ls_io's
+/// Reads {"lights": [...]} (one frame) or {"frames": [...]} (a sequence) through ls_lightjson's
 /// readers, which validate every value, with each light's optional "extent" (radians) into
 /// OfflineFrame::extents. Errors: one line starting with the path. A sequence without frames
 /// is an error.

@@ -25,5 +25,8 @@ struct FloatImage {
 };
 /// Reads R, G, B of an OpenEXR file (missing channels are 0), for tests and tools.
 Result<FloatImage> readExr(const std::filesystem::path& path);
+/// Reads an 8- or 16-bit RGB(A) PNG as R, G, B scaled to [0, 1] by the full range (alpha
+/// dropped; no sRGB decoding: the values as stored), for tests and tools.
+Result<FloatImage> readPng(const std::filesystem::path& path);
 
 }  // namespace ls::render

@@ -1,4 +1,4 @@
-#include "ls/io/light_json.h"
+#include "ls/lightjson/light_json.h"
 
 #include <charconv>
 #include <cmath>

@@ -1,5 +1,5 @@
-// Light-list JSON (common/io/src/light_json.cpp): bit-exact round trips, validation, errors.
-#include "ls/io/light_json.h"
+// Light-list JSON (common/lightjson/src/light_json.cpp): bit-exact round trips, validation, errors.
+#include "ls/lightjson/light_json.h"
 
 #include <bit>
 #include <cmath>
