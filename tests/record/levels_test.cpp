@@ -75,7 +75,7 @@ std::vector<wire::ReceivedFrame> framesOf(const std::vector<wire::MemorySink::Me
   wire::FrameReceiverOptions o;
   o.stream = "rec";
   o.budget.weights = wire::StreamWeights::Cells;
-  o.budget.layers = level + 1;
+  o.budget.level = level;
   wire::FrameReceiver r(o);
   std::vector<wire::ReceivedFrame> out;
   for (const wire::MemorySink::Message& m : msgs) {

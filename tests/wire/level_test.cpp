@@ -112,7 +112,7 @@ TEST(WireLevels, DecodeToTheProcessorsCellListsWithinTheQuantisationBound) {
     double worstAngle = 0.0, worstLum = 0.0, worstChannel = 0.0;
     for (std::size_t k = 0; k < frame.levels.size(); ++k) {
       FrameReceiverOptions o = cellsReceiver();
-      o.budget.layers = static_cast<int>(k) + 1;  // level k
+      o.budget.level = static_cast<int>(k);
       FrameReceiver r(o);
       feedAll(r, sink);
       ASSERT_EQ(r.level(), static_cast<int>(k)) << r.choiceReason();
@@ -154,6 +154,69 @@ TEST(WireLevels, DecodeToTheProcessorsCellListsWithinTheQuantisationBound) {
   }
 }
 
+
+// --level K names the level plainly (ReceiverBudget::level): a K the stream has is taken
+// exactly; a K it lacks (past its last level, or a stream without levels) is refused and said,
+// never quietly replaced by its top level; the deprecated "layers K+1 means level K" still
+// takes level K for the callers that predate `level`.
+TEST(WireLevels, ALevelTheStreamLacksIsRefusedNotReplaced) {
+  FrameProcessor proc(cellOptions());
+  const FrameLights& frame = proc.process(testmaps::skyGradient(), 5);
+  const int count = static_cast<int>(frame.levels.size());
+  ASSERT_EQ(count, 5);
+  MemorySink levels, layers;
+  FakeClock clock;
+  StreamWriter wl(levels, writerOptions(clock, false, true));
+  ASSERT_TRUE(wl.writeFrame(frame).ok());
+  StreamWriter we(layers, writerOptions(clock, true, false));
+  ASSERT_TRUE(we.writeFrame(frame).ok());
+  const auto levelTopics = [](const FrameReceiver& r) {
+    return std::count_if(r.topics().begin(), r.topics().end(), [](const std::string& t) {
+      return t.find("/level/") != std::string::npos || t.find("/layer/") != std::string::npos;
+    });
+  };
+
+  for (const int k : {count, count + 4, 9}) {
+    FrameReceiverOptions o = cellsReceiver();
+    o.budget.level = k;
+    FrameReceiver r(o);
+    feedAll(r, levels);
+    EXPECT_EQ(r.level(), -1) << k;
+    EXPECT_FALSE(r.take()) << k;
+    EXPECT_EQ(levelTopics(r), 0) << k;
+    EXPECT_EQ(r.refusal(), "level " + std::to_string(k) + " asked for, but the stream has " +
+                               "levels 0.." + std::to_string(count - 1));
+    EXPECT_NE(r.choiceReason().find(r.refusal()), std::string::npos) << r.choiceReason();
+  }
+  {
+    FrameReceiverOptions o = cellsReceiver();
+    o.budget.level = 1;
+    FrameReceiver r(o);
+    feedAll(r, layers);
+    EXPECT_EQ(r.layers(), 0);
+    EXPECT_FALSE(r.take());
+    EXPECT_NE(r.refusal().find("no light levels"), std::string::npos) << r.refusal();
+  }
+  for (const int k : {0, count - 1}) {
+    FrameReceiverOptions o = cellsReceiver();
+    o.budget.level = k;
+    FrameReceiver r(o);
+    feedAll(r, levels);
+    EXPECT_TRUE(r.refusal().empty()) << r.refusal();
+    EXPECT_EQ(r.level(), k);
+    const std::optional<ReceivedFrame> got = r.take();
+    ASSERT_TRUE(got) << k;
+    EXPECT_EQ(got->lights.size(), frame.levels[static_cast<std::size_t>(k)].lights.size());
+  }
+  {
+    FrameReceiverOptions o = cellsReceiver();
+    o.budget.layers = 3;  // deprecated spelling of level 2
+    FrameReceiver r(o);
+    feedAll(r, levels);
+    EXPECT_EQ(r.level(), 2) << r.choiceReason();
+    EXPECT_TRUE(r.refusal().empty());
+  }
+}
 TEST(WireLevels, EachLevelIsOneSelfContainedMessageOnItsOwnTopic) {
   const PolarMap map = testmaps::sunSky(1.0, 0.4, 0.05, 5000.0);
   FrameProcessor proc(cellOptions());
@@ -674,7 +737,7 @@ TEST(WireLevels, MalformedLevelMessagesAreRejectedAndCounted) {
 
   // The receiver counts each kind of refusal, and the valid level still comes through
   FrameReceiverOptions o = cellsReceiver();
-  o.budget.layers = 2;  // level 1
+  o.budget.level = 1;
   FrameReceiver r(o);
   r.feed(topicForLevel("cam", 1), bytesOf(good), 0);  // before StreamInfo
   feedAll(r, sink);
@@ -779,7 +842,7 @@ TEST(WireLevels, ExtentsTravelWithTheLevelsWithinTheQuantisationBound) {
     const LightLevel& want = frame.levels[k];
     ASSERT_EQ(want.extent.size(), want.lights.size());
     FrameReceiverOptions o = cellsReceiver();
-    o.budget.layers = static_cast<int>(k) + 1;
+    o.budget.level = static_cast<int>(k);
     FrameReceiver r(o);
     feedAll(r, sink);
     std::optional<ReceivedFrame> got = r.take();
@@ -829,7 +892,7 @@ TEST(WireLevels, ExtentsTravelWithTheLevelsWithinTheQuantisationBound) {
     old.set_schema_minor(4);
     old.clear_light_extent();
     FrameReceiverOptions o = cellsReceiver();
-    o.budget.layers = 2;
+    o.budget.level = 1;
     FrameReceiver r(o);
     r.feed(sink.messages[0].topic, bytesOf(sink.messages[0].payload), 0);  // StreamInfo
     r.feed(topicForLevel("cam", 1), bytesOf(old.SerializeAsString()), 0);
@@ -845,7 +908,7 @@ TEST(WireLevels, ExtentsTravelWithTheLevelsWithinTheQuantisationBound) {
     return m.SerializeAsString();
   };
   FrameReceiverOptions o = cellsReceiver();
-  o.budget.layers = 2;
+  o.budget.level = 1;
   FrameReceiver r(o);
   r.feed(sink.messages[0].topic, bytesOf(sink.messages[0].payload), 0);
   for (const std::size_t bytes : {std::size_t{1}, std::size_t{23}, std::size_t{25}, std::size_t{648}}) {

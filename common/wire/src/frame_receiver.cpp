@@ -229,8 +229,7 @@ void FrameReceiver::onInfo(std::span<const std::uint8_t> payload) {
     const bool errorsChanged = info_->levelError != decoded->levelError;
     info_->levelError = std::move(decoded->levelError);
     if (errorsChanged && level_ >= 0 && options_.budget.adaptLevel &&
-        options_.budget.targetError > 0.0 &&
-        options_.budget.lights == 0 && options_.budget.layers == 0 &&
+        options_.budget.targetError > 0.0 && !fixedBudget() &&
         !(options_.budget.bytesPerSecond > 0.0))
       chooseLevel(true);
     return;
@@ -356,8 +355,7 @@ void FrameReceiver::onLayer(int topicLayer, std::span<const std::uint8_t> payloa
     return reject(RejectReason::kInconsistent);
   const std::uint64_t seq = layer->meta.sequence;
   if (!admitSequence(seq, receiveNs)) return;
-  if (topicLayer == 0 && level_ < 0 && options_.budget.targetError > 0.0 &&
-      options_.budget.lights == 0 && options_.budget.layers == 0 &&
+  if (topicLayer == 0 && level_ < 0 && options_.budget.targetError > 0.0 && !fixedBudget() &&
       !(options_.budget.bytesPerSecond > 0.0))
     retargetLayers(layer->layerError, receiveNs);
   // An incomplete frame held under a sequence far ahead of this one (the first layer of a
@@ -513,7 +511,11 @@ void FrameReceiver::chooseLevel(bool rechoose) {
     why = n[static_cast<std::size_t>(level)] <= want.lights
               ? "the largest level within " + std::to_string(want.lights) + " lights"
               : "the smallest level (more than " + std::to_string(want.lights) + " lights)";
+  } else if (want.level >= 0) {
+    level = want.level;  // choose() refused a level the stream lacks
+    why = "level " + std::to_string(want.level) + " asked for";
   } else if (want.layers > 0) {
+    // Deprecated: `layers` as "level layers-1" (ReceiverBudget::layers)
     level = std::min(want.layers, count) - 1;
     why = "level " + std::to_string(want.layers - 1) + " asked for";
   } else if (want.bytesPerSecond > 0.0) {
@@ -553,11 +555,37 @@ void FrameReceiver::chooseLevel(bool rechoose) {
             "lights): " + why;
 }
 
+bool FrameReceiver::fixedBudget() const {
+  const ReceiverBudget& b = options_.budget;
+  return b.lights > 0 || b.level >= 0 || b.layers > 0;
+}
+
 void FrameReceiver::choose() {
   const ReceiverBudget& want = options_.budget;
   const bool haveLayers = !info_->layerBoundaries.empty();
   const bool haveLevels = !info_->levels.empty();
   std::string note;
+  refusal_.clear();
+  if (want.lights == 0 && want.level >= 0) {
+    // One level asked for by number: the stream has it, or nothing is taken (never another)
+    const std::size_t count = info_->levels.size();
+    if (static_cast<std::size_t>(want.level) >= count) {
+      refusal_ = "level " + std::to_string(want.level) + " asked for, but the stream has " +
+                 (count == 0 ? "no light levels (" + std::to_string(info_->layerBoundaries.size()) +
+                                   " equal-power layers)"
+                             : "levels 0.." + std::to_string(count - 1));
+      layers_ = 0;
+      level_ = -1;
+      nextLevel_ = -1;
+      keep_ = 0;
+      pending_.reset();
+      baseTopics();
+      reason_ = "nothing: " + refusal_;
+      return;
+    }
+    chooseLevel();
+    return;
+  }
   if (haveLevels && (want.weights == StreamWeights::Cells || !haveLayers)) {
     chooseLevel();
     if (want.weights != StreamWeights::Cells)
@@ -645,8 +673,7 @@ void FrameReceiver::tick(std::uint64_t nowNs) {
   // above the budget for a whole window, the top layer goes; well below it (and the estimate
   // of one more layer fits), one comes back. One change per two rate windows at most.
   const double budget = options_.budget.bytesPerSecond;
-  if (!(budget > 0.0) || !info_ || options_.budget.lights > 0 || options_.budget.layers > 0)
-    return;
+  if (!(budget > 0.0) || !info_ || fixedBudget() || !refusal_.empty()) return;
   if (static_cast<double>(nowNs - lastChangeNs_) < 2.0 * windowNs) return;
   if (level_ >= 0) {
     if (!options_.budget.adaptLevel) return;  // the owner moves the level (requestLevel)

@@ -52,13 +52,21 @@ namespace ls::wire {
 enum class StreamWeights { Equal, Cells };
 const char* streamWeightsName(StreamWeights w);
 
-/// How much of a stream to take. The first that is set wins: lights, layers, bytes/s, target
-/// error; none set takes every layer (the largest level).
+/// How much of a stream to take. The first that is set wins: lights, level, layers, bytes/s,
+/// target error; none set takes every layer (the largest level). Built from what a user asked
+/// for by wire::budgetFromRequest (budget_request.h), the one mapping of listen, record and
+/// lightstream-client.
 struct ReceiverBudget {
   /// Layers: exactly the first `lights` lights (rescaled). Levels: the largest level of at most
   /// `lights` lights (level 0 when even that has more).
   std::size_t lights = 0;
-  int layers = 0;                ///< layers 0 .. layers-1; levels: level layers-1
+  /// Exactly light level `level` (-1: not set), whatever `weights` says. A stream without that
+  /// level (fewer levels, or none) is refused: no frame is taken and refusal() says why.
+  int level = -1;
+  /// Layers 0 .. layers-1 (0: not set). Deprecated on a stream with levels and weights Cells,
+  /// where it still takes level layers-1 for the callers that predate `level` (remove once
+  /// every caller builds its budget with budgetFromRequest).
+  int layers = 0;
   /// The most layers (the largest level) whose estimated rate fits; then adapted to the
   /// measured rate (a layer / level dropped when more arrives than the budget, added back when
   /// there is room).
@@ -184,6 +192,11 @@ class FrameReceiver {
   /// What was chosen and why, one line ("level 2 (72 lights): estimated error 0.0031 <= target
   /// 0.005"); empty before StreamInfo.
   const std::string& choiceReason() const { return reason_; }
+  /// Why the stream cannot give what the budget asks for, one line ("level 9 asked for, but the
+  /// stream has levels 0..4"); empty when it can (and before StreamInfo). While set, nothing
+  /// but info, heartbeat and stats is subscribed and no frame is handed out; a later StreamInfo
+  /// (a new segment) chooses again.
+  const std::string& refusal() const { return refusal_; }
   /// Lights per frame handed out (0 before StreamInfo).
   std::size_t lightsPerFrame() const { return keep_; }
   /// The current segment (0 before and after the first StreamInfo).
@@ -225,6 +238,8 @@ class FrameReceiver {
   // A frame `seq` arrived whole and goes into the mailbox: counts the frames lost before it.
   void complete(std::uint64_t seq);
   void choose();
+  // lights, level or layers set: the choice is fixed (no byte-rate or target-error moves)
+  bool fixedBudget() const;
   // rechoose: on a StreamInfo repeat's newer error estimates (a margin before going down)
   void chooseLevel(bool rechoose = false);
   void setLayers(int layers);
@@ -241,6 +256,7 @@ class FrameReceiver {
   std::string nextWhy_;
   std::size_t keep_ = 0;
   std::string reason_;
+  std::string refusal_;
   bool retargeted_ = false;  // layers by target error: chosen on a frame's errors yet
   std::optional<ReceivedFrame> pending_;
   std::optional<std::uint64_t> lastTaken_;
