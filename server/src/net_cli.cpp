@@ -54,15 +54,9 @@ std::optional<net::CurveServerOptions> serverCurve(const std::string& keyFile,
 
 std::optional<net::CurveClientOptions> clientCurve(const std::string& clientKey,
                                                    const std::string& serverKey) {
-  if (clientKey.empty() && serverKey.empty()) return std::nullopt;
-  if (clientKey.empty() || serverKey.empty()) {
-    throw UserError("CURVE needs both --client-key (keygen .key) and --server-key (.pub)");
-  }
-  Result<net::KeyPair> client = net::readKeyFile(clientKey);
-  if (!client) throw UserError(client.error());
-  Result<net::KeyPair> server = net::readKeyFile(serverKey);
-  if (!server) throw UserError(server.error());
-  return net::CurveClientOptions{client.value(), server->publicKey};
+  Result<std::optional<net::CurveClientOptions>> curve = net::loadClientCurve(clientKey, serverKey);
+  if (!curve) throw UserError(curve.error());
+  return std::move(curve.value());
 }
 
 bool isLocalEndpoint(const std::string& endpoint) {

@@ -14,7 +14,8 @@ namespace ls::cli {
 /// Server side (serve, relay downstream): --curve-key FILE --allow PUB... (none: no CURVE).
 std::optional<net::CurveServerOptions> serverCurve(const std::string& keyFile,
                                                    const std::vector<std::string>& allow);
-/// Client side (listen, relay upstream): --client-key FILE --server-key PUB (none: no CURVE).
+/// Client side (listen, relay upstream): --client-key FILE --server-key PUB (none: no CURVE),
+/// net::loadClientCurve's checks, its refusal a UserError.
 std::optional<net::CurveClientOptions> clientCurve(const std::string& clientKey,
                                                    const std::string& serverKey);
 

@@ -75,6 +75,56 @@ TEST(Curve, KeygenWritesSecretAndPublicFiles) {
   std::filesystem::remove_all(dir);
 }
 
+// The one client-key loader (listen, the relay's upstream, lightstream-client): each refusal
+// has its code and names the option and the file; a good pair loads as the files say.
+TEST(Curve, ClientKeyLoaderRefusesWithACode) {
+  const auto dir = std::filesystem::temp_directory_path() / "ls_net_client_curve_test";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  auto client = keygen(dir / "client");
+  auto server = keygen(dir / "server");
+  ASSERT_TRUE(client && server);
+  const auto key = [&](const char* name) { return (dir / name).string(); };
+
+  // Neither: no CURVE.
+  auto none = loadClientCurve("", "");
+  ASSERT_TRUE(none.ok()) << none.error();
+  EXPECT_FALSE(none.value().has_value());
+  // Both: this client's pair and the server's public key, from their files.
+  auto both = loadClientCurve(key("client.key"), key("server.pub"));
+  ASSERT_TRUE(both.ok()) << both.error();
+  ASSERT_TRUE(both.value().has_value());
+  EXPECT_EQ(both.value()->client.publicKey, client->publicKey);
+  EXPECT_EQ(both.value()->client.secretKey, client->secretKey);
+  EXPECT_EQ(both.value()->serverPublicKey, server->publicKey);
+
+  struct Case {
+    std::string clientKey, serverKey;
+    ErrorCode code;
+    std::string mentions;
+  };
+  std::ofstream(dir / "corrupt.key") << "public nonsense\n";
+  const Case cases[] = {
+      {key("client.key"), "", ErrorCode::kInvalidArgument, "--server-key"},
+      {"", key("server.pub"), ErrorCode::kInvalidArgument, "--client-key"},
+      // the client's .pub where its .key belongs: no secret to authenticate with
+      {key("client.pub"), key("server.pub"), ErrorCode::kInvalidArgument, "client.pub"},
+      {key("missing.key"), key("server.pub"), ErrorCode::kNotFound, "missing.key"},
+      {key("client.key"), key("missing.pub"), ErrorCode::kNotFound, "missing.pub"},
+      {key("corrupt.key"), key("server.pub"), ErrorCode::kCorrupt, "corrupt.key"},
+      {key("client.key"), key("corrupt.key"), ErrorCode::kCorrupt, "--server-key"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.clientKey + " | " + c.serverKey);
+    auto r = loadClientCurve(c.clientKey, c.serverKey);
+    ASSERT_FALSE(r.ok());
+    EXPECT_EQ(r.code(), c.code) << r.error();
+    EXPECT_NE(r.error().find(c.mentions), std::string::npos) << r.error();
+    EXPECT_EQ(r.error().find('\n'), std::string::npos) << r.error();
+  }
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Curve, InvalidOptionsAreErrors) {
   PublisherOptions po;
   po.curve = CurveServerOptions{"not a key", {}};

@@ -68,8 +68,12 @@ Status writeKeyFile(const std::filesystem::path& path, const KeyPair& keys) {
 }
 
 Result<KeyPair> readKeyFile(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec))
+    return makeError(ErrorCode::kNotFound, path.string() + ": no such key file");
   std::ifstream in(path);
-  if (!in) return Error{path.string() + ": cannot read key file"};
+  if (!in) return makeError(ErrorCode::kIoError, path.string() + ": cannot read key file");
+  const auto corrupt = [](std::string m) { return makeError(ErrorCode::kCorrupt, std::move(m)); };
   KeyPair keys;
   std::string line;
   int lineNumber = 0;
@@ -81,24 +85,48 @@ Result<KeyPair> readKeyFile(const std::filesystem::path& path) {
     std::string name, value, extra;
     fields >> name >> value;
     const std::string where = path.string() + ":" + std::to_string(lineNumber);
-    if (fields >> extra) return Error{where + ": trailing text"};
-    if (!isValidKey(value)) return Error{where + ": not a 40-character Z85 key"};
+    if (fields >> extra) return corrupt(where + ": trailing text");
+    if (!isValidKey(value)) return corrupt(where + ": not a 40-character Z85 key");
     if (name == "public") {
       keys.publicKey = value;
     } else if (name == "secret") {
       keys.secretKey = value;
     } else {
-      return Error{where + ": expected 'public' or 'secret', got '" + name + "'"};
+      return corrupt(where + ": expected 'public' or 'secret', got '" + name + "'");
     }
   }
-  if (keys.publicKey.empty()) return Error{path.string() + ": no public key line"};
+  if (keys.publicKey.empty()) return corrupt(path.string() + ": no public key line");
   if (!keys.secretKey.empty()) {
     Result<std::string> derived = publicKeyOf(keys.secretKey);
-    if (!derived) return Error{path.string() + ": " + derived.error()};
+    if (!derived) return corrupt(path.string() + ": " + derived.error());
     if (derived.value() != keys.publicKey)
-      return Error{path.string() + ": public key does not belong to the secret key"};
+      return corrupt(path.string() + ": public key does not belong to the secret key");
   }
   return keys;
+}
+
+Result<std::optional<CurveClientOptions>> loadClientCurve(
+    const std::filesystem::path& clientKeyFile, const std::filesystem::path& serverKeyFile) {
+  if (clientKeyFile.empty() && serverKeyFile.empty()) return std::optional<CurveClientOptions>{};
+  if (clientKeyFile.empty() || serverKeyFile.empty()) {
+    return makeError(ErrorCode::kInvalidArgument,
+                     std::string("CURVE needs both --client-key (keygen .key) and --server-key "
+                                 "(the server's .pub): only ") +
+                         (clientKeyFile.empty() ? "--server-key" : "--client-key") + " given");
+  }
+  if (!curveAvailable())
+    return makeError(ErrorCode::kUnsupported, "CURVE: this libzmq was built without it");
+  Result<KeyPair> client = readKeyFile(clientKeyFile);
+  if (!client) return Error{"--client-key " + client.error(), client.code()};
+  if (client->secretKey.empty()) {
+    return makeError(ErrorCode::kInvalidArgument,
+                     "--client-key " + clientKeyFile.string() +
+                         ": no secret key (give this client's .key file, not its .pub)");
+  }
+  Result<KeyPair> server = readKeyFile(serverKeyFile);
+  if (!server) return Error{"--server-key " + server.error(), server.code()};
+  return std::optional<CurveClientOptions>(
+      CurveClientOptions{std::move(client.value()), server->publicKey});
 }
 
 Result<KeyPair> keygen(const std::filesystem::path& base) {

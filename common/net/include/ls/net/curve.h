@@ -16,6 +16,7 @@
 // a server's allowlist is the public lines of its clients' .pub files.
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,7 @@ bool curveAvailable();
 /// Writes the key file (see the format above); the secret line only if secretKey is set.
 Status writeKeyFile(const std::filesystem::path& path, const KeyPair& keys);
 /// Reads a key file: the public line is required, the secret line optional; both checked.
+/// Errors: kNotFound (no such file), kIoError (unreadable), kCorrupt (its content).
 Result<KeyPair> readKeyFile(const std::filesystem::path& path);
 /// `lightstream-server keygen`: generates a pair, writes base.key (0600) and base.pub.
 Result<KeyPair> keygen(const std::filesystem::path& base);
@@ -56,5 +58,16 @@ struct CurveClientOptions {
   KeyPair client;
   std::string serverPublicKey;  ///< Z85
 };
+
+/// The client side from its two key files, the one loader of listen, the relay's upstream and
+/// lightstream-client (--client-key FILE --server-key FILE). Neither given: nullopt (no CURVE).
+/// Errors, one line naming the option and the file, with a code:
+/// - kInvalidArgument: only one of the two given, or a client key file without its secret
+///   line (a .pub given where the .key belongs);
+/// - kNotFound / kIoError: a file that does not exist / cannot be read;
+/// - kCorrupt: a malformed key file (readKeyFile's rules);
+/// - kUnsupported: this libzmq has no CURVE.
+Result<std::optional<CurveClientOptions>> loadClientCurve(
+    const std::filesystem::path& clientKeyFile, const std::filesystem::path& serverKeyFile);
 
 }  // namespace ls::net
