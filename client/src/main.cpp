@@ -9,6 +9,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "ls/cli/budget_options.h"
 #include "ls/client/client_app.h"
 
 namespace {
@@ -41,24 +42,9 @@ int main(int argc, char** argv) {
       "Render a light list instead of a stream: {\"lights\": [...]} or {\"frames\": [...]} "
       "(the sample command's JSON), read at start-up");
   connect->excludes(lightsJson);
-  // Budget (as listen).
-  auto* lights = app.add_option("--lights", o.lights,
-                                "Keep exactly the first N lights, rescaled by N_total / N "
-                                "(subscribes to the fewest layers that cover N)");
-  app.add_option("--layers", o.layers, "Take layers 0..K (default: all)")->excludes(lights);
-  app.add_option("--rate", o.rateBytesPerSecond,
-                 "Byte-rate budget B (bytes/s): on a stream with levels, the largest level whose "
-                 "measured bytes/s fit B, moved at run time (up only when the next level's "
-                 "expected bytes/s fit 0.8 B); on equal layers, the most layers that fit");
-  app.add_option("--target-error", o.targetError,
-                 "Take the fewest layers (the smallest level) whose estimated diffuse error "
-                 "is at most E");
-  app.add_option("--weights", o.weights,
-                 "cells: one complete cell-weighted level, the largest the budget allows "
-                 "(the equal layers, said once, when the stream has no levels); equal: the "
-                 "progressive equal-power layers")
-      ->check(CLI::IsMember({"equal", "cells"}))
-      ->capture_default_str();
+  // Budget: the options of listen and record (ls::cli::addBudgetOptions); a light list takes
+  // --lights only.
+  ls::cli::addBudgetOptions(app, o.budget);
   app.add_option("--frame-ms", o.frameMs,
                  "Frame-time target T (ms), 0: off. On a stream with levels it moves the "
                  "subscription between the levels (lights) and the shadow maps on their own "
@@ -76,8 +62,11 @@ int main(int argc, char** argv) {
                  "data/)");
   app.add_option("--roughness", o.roughness, "Roughness of every material, (0, 1]");
   app.add_option("--exposure", o.exposureEv,
-                 "Fixed exposure EV (scale 2^EV) instead of the adapted log-average");
-  app.add_option("--tonemap", o.toneMap, "reinhard | none (linear output)")->capture_default_str();
+                 "Fixed exposure EV (scale 2^EV) instead of the adapted log-average; with "
+                 "--format exr the linear values are multiplied by 2^EV");
+  app.add_option("--tonemap", o.toneMap,
+                 "reinhard | none (linear); default reinhard, none with --format exr (which "
+                 "refuses reinhard: EXR is linear radiance)");
   app.add_option("--view", o.view, "normal | lights (only the light backdrop)")
       ->capture_default_str();
   app.add_flag("--lights-inset", o.lightsInset,
@@ -115,7 +104,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--out", o.out,
                  "Folder: headless frames DIR/frame-000000.png|exr, and S-key screenshots");
-  app.add_option("--format", o.format, "png (tone-mapped sRGB) | exr (linear float RGB)")
+  app.add_option("--format", o.format,
+                 "png (tone-mapped sRGB) | exr (linear float RGB radiance, times 2^EV with "
+                 "--exposure; no tone map)")
       ->capture_default_str();
   app.add_option("--stats", o.stats, "Write a JSON summary of the run at exit");
   app.add_option("--timeout", o.timeoutSeconds,

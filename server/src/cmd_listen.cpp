@@ -13,10 +13,12 @@
 #include <spdlog/spdlog.h>
 
 #include "cli_common.h"
+#include "ls/cli/budget_options.h"
 #include "net_cli.h"
-#include "ls/io/light_json.h"
+#include "ls/lightjson/light_json.h"
 #include "ls/net/curve.h"
 #include "ls/net/stream_client.h"
+#include "ls/wire/budget_request.h"
 #include "ls/wire/frame.h"
 #include "ls/wire/stream_writer.h"
 
@@ -27,16 +29,11 @@ namespace {
 struct ListenOptions {
   std::string connect;
   std::string stream = "default";
-  std::size_t lights = 0;  // 0: not set
-  int layers = -1;         // -1: not set (all)
+  wire::BudgetRequest budget;  // --lights --layers --level --rate --target-error --weights
   std::uint64_t frames = 0;  // 0: until SIGINT or silence
   double timeoutS = 10.0;    // give up after this long without a frame
   std::string jsonPath;
-  double rate = 0.0;         // bytes/s budget (0: off)
-  std::string weights = "cells";  // cells: one level (layers when the stream has none); equal: layers
-  int level = -1;            // -1: not set
-  double targetError = 0.0;  // 0: off
-  bool stats = false;        // print every Stats message
+  bool printStats = false;   // print every Stats message
   std::string clientKey, serverKey;  // CURVE
   bool quiet = false;
 };
@@ -57,25 +54,13 @@ void runListen(ListenOptions& o) {
   // SIGINT / SIGTERM at any moment end the loop, write what was received and exit 0 (main
   // installs the handler before start-up; the flag is checked before the first frame).
   std::atomic<bool>& gListenStop = stopRequested();
-  if (o.lights > 0 && o.layers >= 0) throw UserError("give --lights or --layers, not both");
-  if (o.level >= 0 && (o.lights > 0 || o.layers >= 0))
-    throw UserError("give --level, --lights or --layers, not two of them");
-  if (o.weights != "equal" && o.weights != "cells")
-    throw UserError("--weights '" + o.weights + "': equal or cells");
-  if (!(o.targetError >= 0.0) || !std::isfinite(o.targetError))
-    throw UserError("--target-error must be a finite number >= 0");
-  if (!(o.rate >= 0.0) || !std::isfinite(o.rate))
-    throw UserError("--rate must be a finite number >= 0");
+  Result<wire::ReceiverBudget> budget = wire::budgetFromRequest(o.budget);
+  if (!budget) throw UserError(budget.error());
+  if (!(o.timeoutS > 0.0) || !std::isfinite(o.timeoutS))
+    throw UserError("--timeout must be a finite number of seconds > 0");
   net::StreamClientOptions co;
   co.stream = o.stream;
-  co.budget.lights = o.lights;
-  co.budget.layers = o.level >= 0 ? o.level + 1 : (o.layers >= 0 ? o.layers + 1 : 0);
-  co.budget.bytesPerSecond = o.rate;
-  co.budget.targetError = o.targetError;
-  // --level takes a level, --layers the layers; otherwise --weights (cells by default).
-  co.budget.weights = o.level >= 0 || (o.weights == "cells" && o.layers < 0)
-                          ? wire::StreamWeights::Cells
-                          : wire::StreamWeights::Equal;
+  co.budget = budget.value();
   co.subscriber.curve = clientCurve(o.clientKey, o.serverKey);
   net::Context context;  // outlives the client (declared before it)
   Result<std::unique_ptr<net::StreamClient>> connected =
@@ -126,13 +111,18 @@ void runListen(ListenOptions& o) {
       chosen = choice();
       announced = true;
     }
+    // A budget the stream cannot give (--level 9 of levels 0..4): refused, never another level
+    if (!client.receiver().refusal().empty()) {
+      if (json) (void)json->close();
+      throw UserError(o.connect + ": " + client.receiver().refusal());
+    }
     // A changed choice (byte rate, target error), once per change
     if (announced && choice() != chosen) {
       chosen = choice();
       spdlog::info("{}: now taking {}", o.connect, client.choiceReason());
     }
-    // --stats: every Stats message of the server, one line each
-    if (o.stats) {
+    // --print-stats: every Stats message of the server, one line each
+    if (o.printStats) {
       if (const std::optional<wire::StatsData> st = client.takeStats()) {
         std::printf("stats %s\n", wire::describeStats(*st).c_str());
         std::fflush(stdout);
@@ -201,10 +191,16 @@ void runListen(ListenOptions& o) {
   }
   const wire::ReceiverStats& rs = client.receiver().stats();
   // Missed = replaced in the mailbox (this loop was busy: the newest frame wins) + lost (never
-  // arrived whole).
-  spdlog::info("{} frames, {} missed ({} replaced, {} lost), {} segments, {:.0f} bytes/s at the end",
+  // arrived whole). The byte rate: every byte received over the whole run (connect to end), and
+  // the subscriber's last one-second window beside it.
+  const double runSeconds = std::chrono::duration<double>(Clock::now() - start).count();
+  const double meanBytesPerSecond =
+      runSeconds > 0.0 ? static_cast<double>(client.subscriber().received("").bytes) / runSeconds
+                       : 0.0;
+  spdlog::info("{} frames, {} missed ({} replaced, {} lost), {} segments, {:.0f} bytes/s mean "
+               "over the run ({:.1f} s; last second {:.0f} bytes/s)",
                frames, client.missedFrames(), rs.replaced, rs.lostFrames, rs.segments,
-               client.subscriber().bytesPerSecond());
+               meanBytesPerSecond, runSeconds, client.subscriber().bytesPerSecond());
   if (rs.rejectedTotal() > 0) spdlog::warn("{}: {}", o.connect, rs.describeRejections());
 }
 
@@ -216,26 +212,20 @@ void addListenCommand(CLI::App& app) {
       "listen", "Subscribe to a light stream: print every frame, optionally write the lights");
   cmd->add_option("--connect", o->connect, "ZeroMQ endpoint of a server or relay")->required();
   cmd->add_option("--stream", o->stream, "Stream id")->capture_default_str();
-  auto* lights = cmd->add_option("--lights", o->lights,
-                                 "Keep exactly the first N lights, rescaled (subscribes to the "
-                                 "fewest layers that cover N)");
-  cmd->add_option("--layers", o->layers, "Take layers 0..K (default: all)")->excludes(lights);
-  cmd->add_option("--rate", o->rate,
-                  "Take the most layers (the largest level) whose estimated bytes/s fit this "
-                  "budget");
-  cmd->add_option("--weights", o->weights,
-                  "cells: one complete cell-weighted level, the largest that fits the budget "
-                  "(falls back to the layers, saying so, when the stream has no levels); "
-                  "equal: a prefix of the progressive equal-power layers")
-      ->capture_default_str();
-  cmd->add_option("--level", o->level, "Take light level K (implies --weights cells)")
-      ->excludes(lights);
-  cmd->add_option("--target-error", o->targetError,
-                  "Take the fewest layers (the smallest level) whose estimated diffuse error is "
-                  "at most E (the server's estimate; says which it picked and why)");
-  cmd->add_flag("--stats", o->stats,
+  addBudgetOptions(*cmd, o->budget);
+  cmd->add_flag("--print-stats", o->printStats,
                 "Print every Stats message of the server (fps, per-stage median/p99, drops, "
                 "refusals), one line each");
+  // The old name of --print-stats (--stats will be a FILE, as the client's): hidden, warns once
+  cmd->add_flag_callback(
+         "--stats",
+         [o] {
+           spdlog::warn("listen --stats is now --print-stats (the old name goes in the next "
+                        "release)");
+           o->printStats = true;
+         },
+         "Deprecated: --print-stats")
+      ->group("");
   cmd->add_option("--frames", o->frames, "Stop after M frames (0: until silence)")
       ->capture_default_str();
   cmd->add_option("--timeout", o->timeoutS, "Give up after this many seconds without a frame")

@@ -85,6 +85,52 @@ TEST(StreamCli, ListenTakesExactlyTheLightsItAsksFor) {
   EXPECT_EQ(server.process.stop(), 0);
 }
 
+// The budget's contract (issue 23): counts are refused with the rule before anything is
+// subscribed (one line, exit 1); --level takes exactly the level asked for and a level the
+// stream lacks is refused naming the levels it has, never quietly its top level; --print-stats
+// is the flag's name (--stats still works, warning once); the closing byte rate is the mean
+// over the run and says so.
+TEST(StreamCli, ListenBudgetContract) {
+  const std::string nobody = "tcp://127.0.0.1:" + std::to_string(test::freeTcpPort());
+  const std::pair<const char*, const char*> refused[] = {
+      {"--lights -5", "--lights -5: N must be >= 1 (omit --lights for all the lights)"},
+      {"--lights 0", "--lights 0: N must be >= 1"},
+      {"--layers -3", "--layers -3: K must be in 0.."},
+      {"--level -1", "--level -1: K must be in 0.."},
+      {"--rate -10", "--rate -10: bytes/s must be a finite number >= 0"},
+      {"--level 2 --weights equal", "--level takes a cell-weighted level"},
+  };
+  for (const auto& [args, says] : refused) {
+    SCOPED_TRACE(args);
+    const auto r = run("lightstream-server listen --connect " + nobody + " --timeout 1 " + args);
+    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_EQ(test::lineCount(r.err), 1) << r.err;
+    EXPECT_EQ(r.err.rfind("lightstream-server: ", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find(says), std::string::npos) << r.err;
+  }
+
+  Bound server(serveArgs(), test::tempDir() / "serve-budget.log", kServing);
+  ASSERT_FALSE(server.endpoint.empty());
+  const std::string listen = "lightstream-server listen --connect " + server.endpoint;
+  // 648 lights: levels 8, 24, 72, 216, 648 (0..4)
+  const auto nine = run(listen + " --level 9 --frames 2 --timeout 20");
+  EXPECT_EQ(nine.status, 1) << nine.err;
+  EXPECT_NE(nine.err.find("lightstream-server: " + server.endpoint +
+                          ": level 9 asked for, but the stream has levels 0..4\n"),
+            std::string::npos)
+      << nine.err;
+  EXPECT_EQ(nine.out.find("seq "), std::string::npos) << nine.out;  // no frame of another level
+  const auto four = run(listen + " --level 4 --frames 2 --timeout 20 --print-stats");
+  ASSERT_EQ(four.status, 0) << four.err;
+  EXPECT_NE(four.out.find("lights 648/648  level 4"), std::string::npos) << four.out;
+  EXPECT_NE(four.err.find("bytes/s mean over the run ("), std::string::npos) << four.err;
+  EXPECT_EQ(four.err.find("--print-stats"), std::string::npos) << four.err;
+  const auto old = run(listen + " --frames 2 --timeout 20 --stats");
+  ASSERT_EQ(old.status, 0) << old.err;
+  EXPECT_NE(old.err.find("listen --stats is now --print-stats"), std::string::npos) << old.err;
+  EXPECT_EQ(server.process.stop(), 0);
+}
+
 TEST(StreamCli, FewerLayersMeanFewerBytes) {
   Bound server(serveArgs(), test::tempDir() / "serve2.log", kServing);
   ASSERT_FALSE(server.endpoint.empty());

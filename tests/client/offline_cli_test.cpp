@@ -63,6 +63,60 @@ TEST(OfflineCli, BadInputIsOneLineAndExitOne) {
   }
 }
 
+// The budget's and the output's contract (issue 23): a count is refused with its rule (not
+// "all lights" for 0 or -5), --level is a stream's, the linear EXR takes no tone map; each one
+// line "lightstream-client: ...", exit 1.
+TEST(OfflineCli, BudgetAndFormatRefusalsSayWhy) {
+  const fs::path l = test::writeLights("budget-input.json", test::spreadLights(8));
+  const std::string src = " --lights-json " + l.string();
+  const std::string stream = " --connect tcp://127.0.0.1:1";
+  const std::pair<std::string, const char*> refused[] = {
+      {src + " --lights -5", "--lights -5: N must be >= 1 (omit --lights for all the lights)"},
+      {src + " --lights 0", "--lights 0: N must be >= 1"},
+      {stream + " --layers -3", "--layers -3: K must be in 0.."},
+      {stream + " --level -2", "--level -2: K must be in 0.."},
+      {stream + " --level 1 --weights equal", "--level takes a cell-weighted level"},
+      {src + " --level 1", "need --connect"},
+      {src + " --format exr --tonemap reinhard", "--tonemap reinhard does not apply"},
+  };
+  for (const auto& [args, says] : refused) {
+    SCOPED_TRACE(args);
+    const auto r = client(args + " --frames 1");
+    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_TRUE(test::oneLine(r.err)) << r.err;
+    EXPECT_EQ(r.err.rfind("lightstream-client: ", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find(says), std::string::npos) << r.err;
+  }
+  const auto help = test::run("lightstream-client --help");
+  EXPECT_EQ(help.status, 0);
+  EXPECT_NE(help.out.find("--level"), std::string::npos) << help.out;
+}
+
+// --format exr is linear radiance: --exposure EV multiplies it by 2^EV (never ignored), and
+// without --tonemap it is written linear (the stats say "none").
+TEST(OfflineCli, ExposureScalesTheLinearExr) {
+  const fs::path l = test::writeLights("exr-exposure.json", test::spreadLights(16, 21));
+  const Image base = renderExr(l, "exr-ev0");
+  const Image up = renderExr(l, "exr-ev1", "--exposure 1");
+  const Image down = renderExr(l, "exr-ev-2", "--exposure -2");
+  ASSERT_FALSE(base.empty());
+  ASSERT_GT(test::meanValue(base), 0.0);
+  Image twice = base, quarter = base;
+  for (float& v : twice.rgb) v *= 2.0f;
+  for (float& v : quarter.rgb) v *= 0.25f;
+  EXPECT_LE(test::maxRelativeDifference(up, twice), 1e-6);
+  EXPECT_LE(test::maxRelativeDifference(down, quarter), 1e-6);
+
+  // No --tonemap with --format exr: linear, as --tonemap none
+  const fs::path out = tempDir() / "exr-default-tonemap";
+  const fs::path stats = tempDir() / "exr-default-tonemap.json";
+  const auto r = client("--lights-json " + l.string() + kSmall + " --format exr --frames 1 --out " +
+                        out.string() + " --stats " + stats.string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(readStats(stats).value("tonemap", ""), "none");
+  EXPECT_LE(test::maxRelativeDifference(readPicture(out / "frame-000000.exr"), base), 1e-6);
+}
+
 TEST(OfflineCli, MissingOrBrokenFilesAreOneLine) {
   const fs::path l = test::writeLights("files.json", test::spreadLights(8));
   const fs::path broken = tempDir() / "broken.obj";

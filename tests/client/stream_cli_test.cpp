@@ -45,6 +45,16 @@ std::string serveArgs(const std::string& map, const std::string& bind, int light
          std::to_string(fps) + " --lights " + std::to_string(lights);
 }
 
+// The tests that run serve skip, saying why, where there is no lightstream-server to run: a
+// client-only build (-DLS_BUILD_SERVER=OFF) without -DLS_TEST_SERVER_BIN_DIR.
+#define LS_REQUIRE_SERVER()                                                                  \
+  do {                                                                                       \
+    const fs::path exe = fs::path(LS_SERVER_BIN_DIR) / "lightstream-server";                 \
+    if (!fs::exists(exe))                                                                    \
+      GTEST_SKIP() << exe.string() << " does not exist: a client-only build; configure with " \
+                   << "-DLS_TEST_SERVER_BIN_DIR=<a build's bin/> to run the serve tests";     \
+  } while (0)
+
 constexpr const char* kServing = "serving .* on (tcp://[0-9.]+:[0-9]+)";
 
 std::string frameName(int k, const char* ext) {
@@ -105,6 +115,7 @@ TEST(StreamCli, PrefixOfAStreamEqualsItsRescaledFirstLights) {
 }
 
 TEST(StreamCli, ServeStreamIsSteadyAndItsStatsComplete) {
+  LS_REQUIRE_SERVER();
   // A static synthetic camera through serve: the tone-mapped display holds steady frame to
   // frame (< 0.5 %), and --stats has every field, with a latency and a byte rate.
   const fs::path log = tempDir() / "steady-serve.log";
@@ -122,7 +133,7 @@ TEST(StreamCli, ServeStreamIsSteadyAndItsStatsComplete) {
   for (const char* key : {"frames", "seconds", "fps", "frame_ms", "lights", "shadow_maps",
                           "stream_lights", "layers_subscribed", "bytes", "bytes_per_second",
                           "latency_ms", "gl_errors", "rejected", "zmq_malformed", "budget",
-                          "missed_frames", "replaced_frames", "lost_frames"}) {
+                          "frames_not_shown", "skipped_by_renderer", "lost_frames"}) {
     EXPECT_TRUE(s.contains(key)) << key << " " << s.dump();
   }
   EXPECT_GT(s.value("fps", 0.0), 0.0);
@@ -153,8 +164,8 @@ TEST(StreamCli, ServeStreamIsSteadyAndItsStatsComplete) {
   EXPECT_EQ(s["latency_ms"].value("from", ""), "capture") << s.dump();
   // A node slower than the stream misses frames: each one either arrived whole and was
   // replaced in the mailbox, or never arrived whole (one level, no budget change here).
-  EXPECT_LE(s.value("missed_frames", -1),
-            s.value("replaced_frames", 0) + s.value("lost_frames", 0))
+  EXPECT_LE(s.value("frames_not_shown", -1),
+            s.value("skipped_by_renderer", 0) + s.value("lost_frames", 0))
       << s.dump();
   EXPECT_GT(s["latency_ms"].value("p50", 0.0), 0.0);
   EXPECT_LT(s["latency_ms"].value("p99", 1e9), 5000.0);
@@ -168,6 +179,7 @@ TEST(StreamCli, ServeStreamIsSteadyAndItsStatsComplete) {
 }
 
 TEST(StreamCli, CellWeightsTakeOneCompleteLevel) {
+  LS_REQUIRE_SERVER();
   // serve's default publishes layers and cell-weighted levels; --weights cells --lights 72
   // takes exactly level 2 (8, 24, 72, 216), whose 72 lights carry the whole frame's power, so
   // the picture is as bright as the 216-light layers' (within the levels' own error).
@@ -206,6 +218,7 @@ TEST(StreamCli, CellWeightsTakeOneCompleteLevel) {
 }
 
 TEST(StreamCli, FrameBudgetMovesTheSubscriptionBetweenLevelsWithoutAGap) {
+  LS_REQUIRE_SERVER();
   // --frame-ms far below what llvmpipe can do on serve's 216-light cell levels: the level
   // budget steps the subscription down (216 -> ... -> 8 lights) before it gives up shadow maps,
   // each change is in the stats trace with its frame and why, and every change of the
@@ -274,6 +287,7 @@ TEST(StreamCli, FrameBudgetMovesTheSubscriptionBetweenLevelsWithoutAGap) {
 }
 
 TEST(StreamCli, ServerVanishesAndReturnsWithOtherLight) {
+  LS_REQUIRE_SERVER();
   // serve (park) is killed; the client keeps its last lights and says so once; serve returns on
   // the same port with a much darker map (night); the client resumes, says so once, and its
   // tone mapping adapts to the step within the stated time (90 % in tau ln 10 = 1.15 s).
@@ -403,6 +417,41 @@ TEST(StreamCli, AnEmptyStreamGivesBlackValidImages) {
   const Image im = readPicture(out / frameName(2, "exr"));
   ASSERT_EQ(im.width, 96);
   for (float v : im.rgb) ASSERT_EQ(v, 0.0f);
+}
+
+// --level K takes exactly level K; a K the stream lacks is refused, naming what it has, never
+// quietly another level: past the last level of serve's cell levels, or any level of a stream
+// of equal layers only.
+TEST(StreamCli, ALevelTheStreamLacksIsRefused) {
+  FakeStream layersOnly([](std::uint64_t) { return test::spreadLights(24, 3); });
+  ASSERT_FALSE(layersOnly.endpoint().empty());
+  const auto none = test::client("--connect " + layersOnly.endpoint() + kSmall +
+                                 " --level 0 --frames 2 --timeout 20");
+  EXPECT_EQ(none.status, 1) << none.err;
+  EXPECT_TRUE(test::oneLine(none.err)) << none.err;
+  EXPECT_NE(none.err.find("level 0 asked for, but the stream has no light levels"),
+            std::string::npos)
+      << none.err;
+
+  LS_REQUIRE_SERVER();
+  const fs::path log = tempDir() / "level-serve.log";
+  Background server(serveArgs("park.exr", "tcp://127.0.0.1:*"), log);
+  const std::optional<std::string> ep = test::waitForEndpoint(log, kServing);
+  ASSERT_TRUE(ep) << test::readFile(log);
+  // 216 lights: levels 8, 24, 72, 216 (0..3)
+  const auto nine = test::client("--connect " + *ep + kSmall + " --level 9 --frames 2 --timeout 20");
+  EXPECT_EQ(nine.status, 1) << nine.err;
+  EXPECT_TRUE(test::oneLine(nine.err)) << nine.err;
+  EXPECT_NE(nine.err.find("level 9 asked for, but the stream has levels 0..3"), std::string::npos)
+      << nine.err;
+  const fs::path stats = tempDir() / "level-two.json";
+  const auto two = test::client("--connect " + *ep + kSmall + " --level 2 --frames 3 --timeout 20" +
+                                " --stats " + stats.string());
+  ASSERT_EQ(two.status, 0) << two.err;
+  const nlohmann::json s = readStats(stats);
+  EXPECT_EQ(s.value("level_subscribed", -2), 2) << s.dump();
+  EXPECT_EQ(s["lights"].value("last", 0), 72) << s.dump();
+  EXPECT_EQ(server.stop(), 0);
 }
 
 TEST(StreamCli, BadFilesAndNoServerAreOneLine) {

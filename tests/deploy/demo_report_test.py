@@ -56,7 +56,8 @@ def write_node(d, name, frames, noise, stats_over=None, seed=0):
              "lights": {"median": 24}, "shadow_maps": {"median": 8}, "stream_lights": 1024,
              "layers_subscribed": 2, "bytes_per_second": 1500.0,
              "latency_ms": {"samples": frames, "p50": 12.0, "p99": 30.0}, "gl_errors": 0,
-             "rejected": {"total": 2, "stale": 2}, "missed_frames": 0, "renderer": "llvmpipe"}
+             "rejected": {"total": 2, "stale": 2}, "frames_not_shown": 0,
+             "skipped_by_renderer": 0, "lost_frames": 0, "renderer": "llvmpipe"}
     for k, v in (stats_over or {}).items():
         stats[k] = v
     with open(os.path.join(d, name, "stats.json"), "w") as f:

@@ -146,7 +146,10 @@ def summarize(demo_dir):
             gl_errors=s.get("gl_errors"), rejected=get(s, "rejected", "total"),
             rejected_other=sum(v for k, v in (s.get("rejected") or {}).items()
                                if k != "total" and k not in LAGGING_REJECTIONS),
-            missed_frames=s.get("missed_frames"), renderer=s.get("renderer"),
+            # frames the node never showed: skipped while it was busy drawing (not link loss),
+            # and lost on the way (never arrived whole)
+            skipped_by_renderer=s.get("skipped_by_renderer"), lost_frames=s.get("lost_frames"),
+            renderer=s.get("renderer"),
             stats_found=bool(s))
         row["error_bound"] = error_bound(row["lights"])
         row["error"] = None

@@ -59,20 +59,10 @@ std::uint64_t wallNowNs() {
                                         .count());
 }
 
-// CURVE client options from the two key files (the same rule as the server's listen).
-Result<std::optional<net::CurveClientOptions>> clientCurve(const std::string& clientKey,
-                                                           const std::string& serverKey) {
-  if (clientKey.empty() && serverKey.empty()) return std::optional<net::CurveClientOptions>{};
-  if (clientKey.empty() || serverKey.empty()) {
-    return Error{"CURVE needs both --client-key (keygen .key) and --server-key (.pub)"};
-  }
-  Result<net::KeyPair> client = net::readKeyFile(clientKey);
-  if (!client) return Error{client.error()};
-  if (client->secretKey.empty()) return Error{clientKey + ": no secret key (give the .key file)"};
-  Result<net::KeyPair> server = net::readKeyFile(serverKey);
-  if (!server) return Error{server.error()};
-  return std::optional<net::CurveClientOptions>(
-      net::CurveClientOptions{client.value(), server->publicKey});
+// --tonemap as applied: reinhard or none (unset: none for the linear EXR, reinhard for PNG).
+std::string effectiveToneMap(const ClientOptions& o) {
+  if (!o.toneMap.empty()) return o.toneMap;
+  return o.format == "exr" ? "none" : "reinhard";
 }
 
 // One line of the server's Stats message: fps, per-stage median / p99, drops.
@@ -92,14 +82,15 @@ Status validateOptions(const ClientOptions& o) {
   if (o.connect.empty() == o.lightsJson.empty()) {
     return Error{"give exactly one light source: --connect ENDPOINT or --lights-json FILE"};
   }
-  // A light list takes --lights N (its progressive prefix); layers and rates are a stream's.
-  if (!o.lightsJson.empty() && (o.layers >= 0 || o.rateBytesPerSecond > 0.0)) {
-    return Error{"--layers and --rate need --connect (a light list takes --lights N)"};
-  }
-  if (o.lights > 0 && o.layers >= 0) return Error{"give --lights or --layers, not both"};
-  if (o.layers < -1) return Error{"--layers must be >= 0"};
-  if (!(o.rateBytesPerSecond >= 0.0) || !std::isfinite(o.rateBytesPerSecond)) {
-    return Error{"--rate must be a finite number of bytes per second >= 0"};
+  // The stream budget's own rules (counts >= 1 / >= 0, one of --lights/--layers/--level, ...)
+  if (Result<wire::ReceiverBudget> b = wire::budgetFromRequest(o.budget); !b) return b.status();
+  // A light list takes --lights N (its progressive prefix); layers, levels and rates are a
+  // stream's.
+  const wire::BudgetRequest& want = o.budget;
+  if (!o.lightsJson.empty() && (want.layers || want.level || want.bytesPerSecond > 0.0 ||
+                                want.targetError > 0.0)) {
+    return Error{"--layers, --level, --rate and --target-error need --connect (a light list "
+                 "takes --lights N)"};
   }
   if (!o.lightsJson.empty() && (!o.clientKey.empty() || !o.serverKey.empty())) {
     return Error{"--client-key/--server-key need --connect"};
@@ -110,8 +101,13 @@ Status validateOptions(const ClientOptions& o) {
   if (o.exposureEv && (!std::isfinite(*o.exposureEv) || std::abs(*o.exposureEv) > 64.0)) {
     return Error{"--exposure must be a finite EV in [-64, 64]"};
   }
-  if (o.toneMap != "reinhard" && o.toneMap != "none") {
+  if (!o.toneMap.empty() && o.toneMap != "reinhard" && o.toneMap != "none") {
     return Error{"--tonemap must be reinhard or none, not '" + o.toneMap + "'"};
+  }
+  // EXR is linear radiance (times 2^EV with --exposure): a tone map is never applied to it.
+  if (o.format == "exr" && o.toneMap == "reinhard") {
+    return Error{"--format exr writes linear radiance: --tonemap reinhard does not apply to it "
+                 "(omit --tonemap, or give none; --exposure EV scales the values by 2^EV)"};
   }
   if (o.view != "normal" && o.view != "lights") {
     return Error{"--view must be normal or lights, not '" + o.view + "'"};
@@ -186,7 +182,7 @@ struct ClientApp::Impl {
         levelBudget([&] {
           LevelBudgetOptions b;
           b.targetMs = options.frameMs;
-          b.bytesPerSecond = options.rateBytesPerSecond;
+          b.bytesPerSecond = options.budget.bytesPerSecond;
           b.maxShadows = options.shadows;
           return b;
         }()) {}
@@ -238,7 +234,7 @@ Status ClientApp::Impl::init() {
   }
   std::optional<net::CurveClientOptions> curve;
   if (!o.connect.empty()) {
-    Result<std::optional<net::CurveClientOptions>> c = clientCurve(o.clientKey, o.serverKey);
+    Result<std::optional<net::CurveClientOptions>> c = net::loadClientCurve(o.clientKey, o.serverKey);
     if (!c) return Error{c.error()};
     curve = std::move(c.value());
   }
@@ -262,7 +258,7 @@ Status ClientApp::Impl::init() {
   settings.clusterUnshadowed = o.cluster;
   settings.regionCulling = o.culling;
   settings.glossySets = o.glossySets;
-  settings.toneMap = o.toneMap == "none" ? render::ToneMap::None : render::ToneMap::Reinhard;
+  settings.toneMap = effectiveToneMap(o) == "none" ? render::ToneMap::None : render::ToneMap::Reinhard;
   settings.exposureEv = o.exposureEv;
   settings.lightsInset = o.lightsInset;
   settings.backdrop = o.backdrop;
@@ -279,21 +275,17 @@ Status ClientApp::Impl::init() {
     stats.passNames.emplace_back(render::passName(static_cast<render::Pass>(k)));
   }
   stats.renderer = gl->rendererName();
-  stats.toneMap = o.toneMap;
+  stats.toneMap = effectiveToneMap(o);
   stats.budgetTargetMs = o.frameMs;
 
   if (!o.connect.empty()) {
     net::StreamClientOptions sc;
     sc.stream = o.stream;
-    sc.budget.lights = o.lights;
-    sc.budget.layers = o.layers >= 0 ? o.layers + 1 : 0;
-    sc.budget.bytesPerSecond = o.rateBytesPerSecond;
-    sc.budget.targetError = o.targetError;
+    Result<wire::ReceiverBudget> budgetWanted = wire::budgetFromRequest(o.budget);
+    if (!budgetWanted) return budgetWanted.status();  // validateOptions refused it already
+    sc.budget = budgetWanted.value();
     // A frame-time or byte-rate budget moves the level itself (LevelBudget, requestLevel)
-    sc.budget.adaptLevel = !(o.frameMs > 0.0 || o.rateBytesPerSecond > 0.0);
-    // --layers takes the layers; otherwise --weights (cells by default).
-    sc.budget.weights = o.weights == "cells" && o.layers < 0 ? wire::StreamWeights::Cells
-                                                             : wire::StreamWeights::Equal;
+    sc.budget.adaptLevel = !(o.frameMs > 0.0 || o.budget.bytesPerSecond > 0.0);
     sc.subscriber.curve = curve;
     sc.backdrop = o.backdrop;
     netContext = std::make_unique<net::Context>();
@@ -363,6 +355,11 @@ Status ClientApp::Impl::screenshot() {
 Status ClientApp::Impl::writeOutput(std::uint64_t index) {
   if (o.format == "exr") {
     renderer->readLinear(rgb);
+    // --exposure EV on linear output: the radiance times 2^EV (no tone map, no clamp)
+    if (o.exposureEv) {
+      const float scale = static_cast<float>(std::exp2(*o.exposureEv));
+      for (float& v : rgb) v *= scale;
+    }
     return render::writeExr(o.out / fmt::format("frame-{:06d}.exr", index), renderer->width(),
                             renderer->height(), rgb);
   }
@@ -435,17 +432,18 @@ void ClientApp::Impl::followLevels() {
   const std::uint64_t segment = stream->receiver().segment();
   if (segment == levelSegment) return;
   levelSegment = segment;
-  const bool wanted = o.frameMs > 0.0 || o.rateBytesPerSecond > 0.0;
+  const bool wanted = o.frameMs > 0.0 || o.budget.bytesPerSecond > 0.0;
   const wire::StreamInfoData& info = *stream->info();
   if (!wanted || stream->level() < 0 || info.levels.empty()) {
     if (wanted && levelMode && !o.quiet) spdlog::info("budget: the stream has no levels now");
     levelMode = false;
     return;
   }
-  // The highest level: the one --lights / --layers / --target-error chose, or the top with
-  // --rate (which then moves it) and without a stream budget.
-  const bool fixedCeiling =
-      o.lights > 0 || o.layers >= 0 || (o.targetError > 0.0 && !(o.rateBytesPerSecond > 0.0));
+  // The highest level: the one --lights / --level / --layers / --target-error chose, or the
+  // top with --rate (which then moves it) and without a stream budget.
+  const wire::BudgetRequest& want = o.budget;
+  const bool fixedCeiling = want.lights || want.level || want.layers ||
+                            (want.targetError > 0.0 && !(want.bytesPerSecond > 0.0));
   const int top = static_cast<int>(info.levels.size()) - 1;
   levelMode = levelBudget.setLevels(info.levels, stream->level(), fixedCeiling ? stream->level() : top);
   switching.reset();
@@ -455,7 +453,7 @@ void ClientApp::Impl::followLevels() {
 
 // --rate: once a rate window has been measured on the level alone, the budget may move it.
 void ClientApp::Impl::checkRate() {
-  if (!levelMode || !(o.rateBytesPerSecond > 0.0) || stream->pendingLevel() >= 0 ||
+  if (!levelMode || !(o.budget.bytesPerSecond > 0.0) || stream->pendingLevel() >= 0 ||
       stream->level() != levelBudget.level())
     return;
   const auto window = std::chrono::duration<double>(1.0);  // the subscriber's rate window
@@ -625,8 +623,8 @@ void ClientApp::Impl::finishStats(Clock::time_point firstDisplay, Clock::time_po
       }
     }
     stats.zmqMalformed = stream->subscriber().malformed();
-    stats.missedFrames = stream->missedFrames();
-    stats.replacedFrames = rs.replaced;
+    stats.framesNotShown = stream->missedFrames();
+    stats.skippedByRenderer = rs.replaced;
     stats.lostFrames = rs.lostFrames;
     stats.segments = rs.segments;
   }
@@ -667,7 +665,8 @@ Status ClientApp::Impl::loop() {
       if (o.headless || offlineIndex == 0 || offline.size() > 1) {
         const OfflineFrame& file = offline[offlineIndex % offline.size()];
         const LightSet& list = file.lights;
-        received = o.lights > 0 ? prefixOf(list, o.lights) : list;
+        received = o.budget.lights ? prefixOf(list, static_cast<std::size_t>(*o.budget.lights))
+                                   : list;
         receivedExtents.assign(file.extents.begin(),
                                file.extents.begin() + static_cast<std::ptrdiff_t>(std::min(
                                                           file.extents.size(), received.size())));
@@ -697,6 +696,11 @@ Status ClientApp::Impl::loop() {
         if (!o.quiet && !stream->choiceReason().empty()) {
           spdlog::info("{}: taking {}", o.connect, stream->choiceReason());
         }
+      }
+      // A budget the stream cannot give (--level 9 of levels 0..4): refused, never another level
+      if (!stream->receiver().refusal().empty()) {
+        result = Error{o.connect + ": " + stream->receiver().refusal()};
+        break;
       }
       followLevels();
       checkRate();
@@ -797,8 +801,8 @@ Status ClientApp::Impl::loop() {
   finishStats(firstDisplay, lastDisplay);
   if (stream && !o.quiet) {
     const wire::ReceiverStats& rs = stream->receiver().stats();
-    spdlog::info("{} frames displayed, {} stream frames, {} missed ({} replaced, {} lost), {} "
-                 "segments",
+    spdlog::info("{} frames displayed, {} stream frames, {} not shown ({} skipped by the "
+                 "renderer while busy, {} lost on the way), {} segments",
                  stats.frames, streamFrames, stream->missedFrames(), rs.replaced, rs.lostFrames,
                  rs.segments);
     if (rs.rejectedTotal() > 0) spdlog::warn("{}: {}", o.connect, rs.describeRejections());

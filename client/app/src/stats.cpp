@@ -74,8 +74,8 @@ std::string statsToJson(const ClientStats& s) {
   for (const auto& [reason, n] : s.rejected) rejected[reason] = n;
   j["rejected"] = rejected;
   j["zmq_malformed"] = s.zmqMalformed;
-  j["missed_frames"] = s.missedFrames;
-  j["replaced_frames"] = s.replacedFrames;
+  j["frames_not_shown"] = s.framesNotShown;
+  j["skipped_by_renderer"] = s.skippedByRenderer;
   j["lost_frames"] = s.lostFrames;
   j["segments"] = s.segments;
   j["server_silences"] = s.serverSilences;

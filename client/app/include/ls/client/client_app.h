@@ -27,6 +27,7 @@
 
 #include "ls/core/result.h"
 #include "ls/render/renderer.h"
+#include "ls/wire/budget_request.h"
 
 namespace ls::client {
 
@@ -37,20 +38,18 @@ struct ClientOptions {
   std::string stream = "default";   ///< stream id
   std::string clientKey, serverKey; ///< CURVE key files (both or none)
   std::filesystem::path lightsJson; ///< {"lights": ...} or {"frames": ...}, read at start-up
-  // Stream budget (as listen): the first that is set wins.
-  std::size_t lights = 0;           ///< exactly the first N lights (0: not set)
-  int layers = -1;                  ///< layers 0..K (-1: not set)
-  double rateBytesPerSecond = 0.0;  ///< the most layers whose bytes/s fit (0: off)
-  double targetError = 0.0;         ///< the fewest layers / smallest level reaching it (0: off)
-  /// cells (default): one complete cell-weighted level, the largest the budget allows (the
-  /// equal layers, said once, when the stream has no levels); equal: the progressive layers.
-  std::string weights = "cells";
+  /// Stream budget, as listen's (--lights, --layers, --level, --rate, --target-error,
+  /// --weights; wire::budgetFromRequest maps and checks it). A light list takes --lights only.
+  wire::BudgetRequest budget;
   // Scene and look.
   std::filesystem::path scene;      ///< empty: the built-in scene
   bool ground = true;
   std::optional<float> roughness;   ///< overrides every material, (0, 1]
-  std::optional<double> exposureEv; ///< fixed exposure instead of the adapted one
-  std::string toneMap = "reinhard"; ///< reinhard | none
+  /// Fixed exposure instead of the adapted one; --format exr: the linear values times 2^EV.
+  std::optional<double> exposureEv;
+  /// reinhard | none; empty: reinhard for png, none for exr (which writes linear radiance and
+  /// refuses reinhard).
+  std::string toneMap;
   std::string view = "normal";      ///< normal | lights
   bool lightsInset = false;
   /// Draw the stream's environment image behind the scene (subscribes to its topic; costs the

@@ -6,8 +6,9 @@
 //    "backdrop": {"images", "bytes", "bytes_per_second"} (the environment image's share of bytes),
 //    "latency_ms": {"samples", "p50", "p99", "from"} (null without a stream; "from": "capture",
 //    or "publish" when the source's capture times are not on its host's clock),
-//    "gl_errors", "rejected": {"total", <reason>: n ...}, "zmq_malformed", "missed_frames"
-//    (= "replaced_frames", arrived whole while the node was busy, + "lost_frames", never whole),
+//    "gl_errors", "rejected": {"total", <reason>: n ...}, "zmq_malformed", "frames_not_shown"
+//    (= "skipped_by_renderer", arrived whole while the node was busy drawing and replaced by a
+//    newer one: not link loss, + "lost_frames", never arrived whole: the link or the server),
 //    "segments", "server_silences", "nan_frames_refused", "budget": {"target_ms", "changes",
 //    "trace": [[frame, lights, shadows], ...],
 //    "windows": [[frame, lights, shadows, median_ms], ...],
@@ -97,8 +98,8 @@ struct ClientStats {
   std::map<std::string, std::uint64_t> rejected;  ///< receiver rejections by reason (non-zero)
   std::uint64_t rejectedTotal = 0;
   std::uint64_t zmqMalformed = 0;  ///< ZeroMQ messages the subscriber could not split
-  std::uint64_t missedFrames = 0;    ///< sequence gaps between the frames displayed
-  std::uint64_t replacedFrames = 0;  ///< ... of which arrived whole and were replaced unseen
+  std::uint64_t framesNotShown = 0;     ///< sequence gaps between the frames displayed
+  std::uint64_t skippedByRenderer = 0;  ///< ... of which arrived whole, replaced unseen (busy)
   std::uint64_t lostFrames = 0;      ///< ... of which never arrived whole
   std::uint64_t segments = 0;
   std::uint64_t serverSilences = 0;  ///< times the server went silent
