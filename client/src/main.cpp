@@ -2,7 +2,6 @@
 // and runs one ls::client::ClientApp.
 #include <csignal>
 #include <cstdio>
-#include <exception>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -10,6 +9,7 @@
 #include <spdlog/spdlog.h>
 
 #include "ls/cli/budget_options.h"
+#include "ls/cli/contract.h"
 #include "ls/client/client_app.h"
 
 namespace {
@@ -29,6 +29,8 @@ int main(int argc, char** argv) {
                "stream (or a light list), with shadows, glossy materials and tone mapping",
                "lightstream-client"};
   app.set_version_flag("--version", std::string("lightstream-client ") + LS_VERSION);
+  ls::cli::CommandLine commandLine("lightstream-client");
+  ls::cli::CommandLine::prepare(app);
 
   // Input.
   auto* connect = app.add_option("--connect", o.connect,
@@ -117,32 +119,12 @@ int main(int argc, char** argv) {
                "Print the server's Stats message once a second (fps, stage medians/p99, drops)");
   app.add_flag("-q,--quiet", o.quiet, "Print only warnings and errors");
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForVersion& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    // Every bad input is one line and exit status 1.
-    std::fprintf(stderr, "lightstream-client: %s (see --help)\n", e.what());
-    return 1;
-  }
-  try {
+  // Runs after a successful parse; every failure is one line (ls_cli's contract: a user error
+  // exit 1, an unexpected one exit 2).
+  app.callback([&o] {
     ls::Result<std::unique_ptr<ls::client::ClientApp>> client = ls::client::ClientApp::create(o);
-    if (!client) {
-      std::fprintf(stderr, "lightstream-client: %s\n", client.error().c_str());
-      return 1;
-    }
-    if (ls::Status st = client.value()->run(); !st) {
-      std::fprintf(stderr, "lightstream-client: %s\n", st.error().c_str());
-      return 1;
-    }
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "lightstream-client: unexpected error: %s\n", e.what());
-    return 2;
-  }
-  return 0;
+    if (!client) throw ls::cli::UserError(client.error());
+    if (ls::Status st = client.value()->run(); !st) throw ls::cli::UserError(st.error());
+  });
+  return commandLine.run(app, argc, argv);
 }

@@ -216,16 +216,6 @@ void addListenCommand(CLI::App& app) {
   cmd->add_flag("--print-stats", o->printStats,
                 "Print every Stats message of the server (fps, per-stage median/p99, drops, "
                 "refusals), one line each");
-  // The old name of --print-stats (--stats will be a FILE, as the client's): hidden, warns once
-  cmd->add_flag_callback(
-         "--stats",
-         [o] {
-           spdlog::warn("listen --stats is now --print-stats (the old name goes in the next "
-                        "release)");
-           o->printStats = true;
-         },
-         "Deprecated: --print-stats")
-      ->group("");
   cmd->add_option("--frames", o->frames, "Stop after M frames (0: until silence)")
       ->capture_default_str();
   cmd->add_option("--timeout", o->timeoutS, "Give up after this many seconds without a frame")

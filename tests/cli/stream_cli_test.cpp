@@ -127,7 +127,9 @@ TEST(StreamCli, ListenBudgetContract) {
   EXPECT_EQ(four.err.find("--print-stats"), std::string::npos) << four.err;
   const auto old = run(listen + " --frames 2 --timeout 20 --stats");
   ASSERT_EQ(old.status, 0) << old.err;
-  EXPECT_NE(old.err.find("listen --stats is now --print-stats"), std::string::npos) << old.err;
+  EXPECT_NE(old.err.find("warning: listen --stats is deprecated, use --print-stats"),
+            std::string::npos)
+      << old.err;
   EXPECT_EQ(server.process.stop(), 0);
 }
 
