@@ -21,7 +21,7 @@
 #include "ls/core/reference.h"
 #include "ls/core/temporal_filter.h"
 #include "ls/io/image_io.h"
-#include "ls/io/light_json.h"
+#include "ls/lightjson/light_json.h"
 #include "ls/io/preview.h"
 #include "ls/io/sequence.h"
 
