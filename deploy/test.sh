@@ -23,9 +23,9 @@ werror=OFF
 server_bin=""
 [ -x build/bin/lightstream-server ] && server_bin="$PWD/build/bin"
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLS_SANITIZE=ON \
-  -DLS_BUILD_NETWORK=ON -DLS_BUILD_SERVER=ON -DLS_BUILD_CLIENT=ON -DLS_BUILD_BENCH=OFF \
+  -DLS_BUILD_NETWORK=ON -DLS_BUILD_SERVER=OFF -DLS_BUILD_CLIENT=ON -DLS_BUILD_BENCH=OFF \
   -DLS_TEST_SERVER_BIN_DIR="$server_bin" -DLS_WERROR="$werror"
-cmake --build build-asan -j "$jobs" --target tests-core tests-sysd tests-render tests-client
+cmake --build build-asan -j "$jobs" --target tests-core tests-sysd tests-lightjson tests-render tests-client
 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
   ctest --test-dir build-asan --output-on-failure -j "$jobs" --timeout 900 \
-  -R '^(core|sysd|render|client|hygiene)[.]'
+  -R '^(core|sysd|lightjson|render|client|hygiene)[.]'
