@@ -8,6 +8,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include "ls/core/pacer.h"
+
 namespace ls::stream {
 namespace {
 
@@ -45,6 +47,21 @@ wire::StreamWriterOptions writerOptions(const StreamServerOptions& o) {
   w.levels = o.publishLevels;
   w.levelWeighting = std::string(weightingName(o.processing.weighting));
   return w;
+}
+
+// The frame schedule of a non-camera source: frame k is due k / fps after the start; more than
+// 4 frame periods behind, the schedule moves (no burst to catch up).
+Pacer framePacer(double fps) {
+  PacerOptions o;
+  o.speed = 1.0;
+  o.resyncAfter = std::chrono::nanoseconds(static_cast<std::int64_t>(4e9 / fps));
+  o.maxStep = std::chrono::milliseconds(5);
+  Pacer p(o);
+  p.start();
+  return p;
+}
+std::chrono::nanoseconds frameTime(double fps, std::uint64_t k) {
+  return std::chrono::nanoseconds(static_cast<std::int64_t>(static_cast<double>(k) * 1e9 / fps));
 }
 
 }  // namespace
@@ -206,9 +223,8 @@ Result<StreamServerSummary> StreamServer::run(const std::atomic<bool>& stop) {
   if (options_.threads >= 2) return runPipelined(stop);
   StreamServerSummary summary;
   if (!writer_.writeInfo()) spdlog::warn("the sink refused the first StreamInfo");
-  const auto period = std::chrono::duration_cast<Clock::duration>(
-      std::chrono::duration<double>(1.0 / options_.fps));
-  auto nextFrame = Clock::now();
+  Pacer pacer = framePacer(options_.fps);
+  std::uint64_t paced = 0;  // frames since the schedule's start
   while (!stop.load() && (options_.frames == 0 || writer_.counters().frames < options_.frames)) {
     Result<bool> more = step();
     if (!more) return Error{more.error()};
@@ -217,22 +233,8 @@ Result<StreamServerSummary> StreamServer::run(const std::atomic<bool>& stop) {
       if (idle_) idle_(std::chrono::milliseconds(0));
       continue;
     }
-    // Pace to the frame rate; far behind, do not try to catch up with a burst.
-    nextFrame += period;
-    const auto now = Clock::now();
-    if (nextFrame > now) {
-      while (!stop.load() && Clock::now() < nextFrame) {
-        const auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(
-            std::min<Clock::duration>(nextFrame - Clock::now(), std::chrono::milliseconds(5)));
-        if (idle_) {
-          idle_(wait);
-        } else {
-          std::this_thread::sleep_for(wait);
-        }
-      }
-    } else if (now - nextFrame > 4 * period) {
-      nextFrame = now;
-    }
+    // Pace to the frame rate; far behind, do not try to catch up with a burst (the Pacer).
+    (void)pacer.wait(frameTime(options_.fps, ++paced), stop, idle_);
   }
   summary.frames = writer_.counters().frames;
   summary.stoppedBySignal = stop.load();
@@ -256,11 +258,9 @@ Result<StreamServerSummary> StreamServer::runPipelined(const std::atomic<bool>& 
   std::condition_variable changed;
   bool ended = false;  // the capture thread is done (source ended, failed, limit or stop)
   bool quit = false;   // this thread is done: capture no more
-  const auto period = std::chrono::duration_cast<Clock::duration>(
-      std::chrono::duration<double>(1.0 / options_.fps));
 
   std::thread capture([&] {
-    auto nextFrame = Clock::now();
+    Pacer pacer = framePacer(options_.fps);
     std::uint64_t captured = 0;
     for (std::size_t k = 0;; k ^= 1) {
       {
@@ -282,18 +282,15 @@ Result<StreamServerSummary> StreamServer::runPipelined(const std::atomic<bool>& 
       }
       changed.notify_all();
       if (!options_.pace) continue;
-      // Pace to the frame rate as one thread does; far behind, do not try to catch up.
-      nextFrame += period;
-      const auto now = Clock::now();
-      if (nextFrame > now) {
-        // In steps of at most 5 ms: `stop` (a signal) notifies nobody.
+      // Pace to the frame rate as one thread does (the same Pacer schedule), waiting on the
+      // condition variable in steps of at most 5 ms: `stop` (a signal) notifies nobody.
+      const Clock::time_point nextFrame = pacer.due(frameTime(options_.fps, captured));
+      if (nextFrame > Clock::now()) {
         std::unique_lock lock(mutex);
         while (!quit && !stop.load() && Clock::now() < nextFrame) {
           changed.wait_until(lock, std::min(nextFrame, Clock::now() + std::chrono::milliseconds(5)));
         }
         if (quit) break;
-      } else if (now - nextFrame > 4 * period) {
-        nextFrame = now;
       }
     }
     {
