@@ -1,4 +1,4 @@
-// McapReader and recover(): see mcap.h. Every length read from the file is checked against
+// Reader and recover(): see mcap.h. Every length read from the file is checked against
 // what is left of the file or of its record before anything is allocated or read.
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -10,12 +10,12 @@
 
 #include <zstd.h>
 
-#include "ls/record/mcap.h"
+#include "ls/record/mcap_file.h"
 #include "mcap_common.h"
 
-namespace ls::record {
+namespace ls::mcap {
 
-using namespace detail;
+using namespace record::detail;
 
 namespace {
 
@@ -28,7 +28,7 @@ std::string hex32(std::uint32_t v) {
   return b;
 }
 
-bool parseSchema(Cursor& c, McapSchema& s) {
+bool parseSchema(Cursor& c, Schema& s) {
   s.id = c.get<std::uint16_t>();
   s.name = c.str();
   s.encoding = c.str();
@@ -36,7 +36,7 @@ bool parseSchema(Cursor& c, McapSchema& s) {
   return c.ok() && s.id != 0;
 }
 
-bool parseChannel(Cursor& c, McapChannel& ch) {
+bool parseChannel(Cursor& c, Channel& ch) {
   ch.id = c.get<std::uint16_t>();
   ch.schemaId = c.get<std::uint16_t>();
   ch.topic = c.str();
@@ -45,7 +45,7 @@ bool parseChannel(Cursor& c, McapChannel& ch) {
   return c.ok();
 }
 
-bool parseMetadata(Cursor& c, McapMetadata& m) {
+bool parseMetadata(Cursor& c, Metadata& m) {
   m.name = c.str();
   m.values = c.strMap();
   return c.ok();
@@ -53,19 +53,24 @@ bool parseMetadata(Cursor& c, McapMetadata& m) {
 
 }  // namespace
 
-Result<std::unique_ptr<McapReader>> McapReader::open(const std::filesystem::path& path) {
+Result<std::unique_ptr<Reader>> Reader::open(const std::filesystem::path& path) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return Error{path.string() + ": cannot open (" + std::strerror(errno) + ")"};
-  std::unique_ptr<McapReader> r(new McapReader());
+  if (fd < 0) {
+    const int e = errno;
+    return makeError(e == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIoError,
+                     path.string() + ": cannot open (" + std::strerror(e) + ")");
+  }
+  std::unique_ptr<Reader> r(new Reader());
   r->fd_ = fd;
   struct stat st {};
   if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-    return Error{path.string() + ": not a regular file"};
+    return makeError(ErrorCode::kInvalidArgument, path.string() + ": not a regular file");
   }
   r->size_ = static_cast<std::uint64_t>(st.st_size);
   std::uint8_t magic[8];
-  if (r->size_ < 8 || !r->readAt(0, magic, 8) || std::memcmp(magic, kMcapMagic, 8) != 0) {
-    return Error{path.string() + ": not an MCAP file (it does not start with the MCAP magic)"};
+  if (r->size_ < 8 || !r->readAt(0, magic, 8) || std::memcmp(magic, kMagic, 8) != 0) {
+    return makeError(ErrorCode::kCorrupt,
+                     path.string() + ": not an MCAP file (it does not start with the MCAP magic)");
   }
   // Header (a truncated one leaves profile and library empty).
   std::uint8_t head[9];
@@ -85,11 +90,11 @@ Result<std::unique_ptr<McapReader>> McapReader::open(const std::filesystem::path
   return r;
 }
 
-McapReader::~McapReader() {
+Reader::~Reader() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-bool McapReader::readAt(std::uint64_t offset, void* out, std::size_t size) {
+bool Reader::readAt(std::uint64_t offset, void* out, std::size_t size) {
   if (offset > size_ || size > size_ - offset) return false;
   auto* p = static_cast<char*>(out);
   std::size_t done = 0;
@@ -102,12 +107,12 @@ bool McapReader::readAt(std::uint64_t offset, void* out, std::size_t size) {
   return true;
 }
 
-void McapReader::readSummary() {
+void Reader::readSummary() {
   constexpr std::uint64_t kFooterBytes = 1 + 8 + 20;
   if (size_ < 8 + 9 + 13 + kFooterBytes + 8) return;
   std::uint8_t tail[kFooterBytes + 8];
   if (!readAt(size_ - sizeof tail, tail, sizeof tail)) return;
-  if (std::memcmp(tail + kFooterBytes, kMcapMagic, 8) != 0) return;  // not closed
+  if (std::memcmp(tail + kFooterBytes, kMagic, 8) != 0) return;  // not closed
   Cursor f(tail, kFooterBytes);
   if (f.get<std::uint8_t>() != static_cast<std::uint8_t>(Op::kFooter) ||
       f.get<std::uint64_t>() != 20) {
@@ -142,10 +147,10 @@ void McapReader::readSummary() {
     issue("summary: no DataEnd record before it; scanning instead");
     return;
   }
-  std::map<std::uint16_t, McapSchema> schemas;
-  std::map<std::uint16_t, McapChannel> channels;
-  std::optional<McapStatistics> stats;
-  std::vector<McapChunkIndex> chunks;
+  std::map<std::uint16_t, Schema> schemas;
+  std::map<std::uint16_t, Channel> channels;
+  std::optional<Statistics> stats;
+  std::vector<ChunkIndex> chunks;
   std::vector<std::pair<std::uint64_t, std::uint64_t>> metaIndex;
   Cursor c(reinterpret_cast<const std::uint8_t*>(summary.data()), summary.size());
   bool bad = false;
@@ -160,19 +165,19 @@ void McapReader::readSummary() {
     Cursor r(reinterpret_cast<const std::uint8_t*>(body.data()), body.size());
     switch (static_cast<Op>(op)) {
       case Op::kSchema: {
-        McapSchema s;
+        Schema s;
         if (!parseSchema(r, s) || schemas.size() >= kMaxSchemas) bad = true;
         else schemas[s.id] = std::move(s);
         break;
       }
       case Op::kChannel: {
-        McapChannel ch;
+        Channel ch;
         if (!parseChannel(r, ch) || channels.size() >= kMaxChannels) bad = true;
         else channels[ch.id] = std::move(ch);
         break;
       }
       case Op::kStatistics: {
-        McapStatistics s;
+        Statistics s;
         s.messageCount = r.get<std::uint64_t>();
         s.schemaCount = r.get<std::uint16_t>();
         s.channelCount = r.get<std::uint32_t>();
@@ -187,7 +192,7 @@ void McapReader::readSummary() {
         break;
       }
       case Op::kChunkIndex: {
-        McapChunkIndex ci;
+        ChunkIndex ci;
         ci.messageStartTime = r.get<std::uint64_t>();
         ci.messageEndTime = r.get<std::uint64_t>();
         ci.chunkStartOffset = r.get<std::uint64_t>();
@@ -224,7 +229,7 @@ void McapReader::readSummary() {
     issue("summary: malformed; scanning instead");
     return;
   }
-  std::sort(chunks.begin(), chunks.end(), [](const McapChunkIndex& a, const McapChunkIndex& b) {
+  std::sort(chunks.begin(), chunks.end(), [](const ChunkIndex& a, const ChunkIndex& b) {
     return a.chunkStartOffset < b.chunkStartOffset;
   });
   hasSummary_ = true;
@@ -236,7 +241,7 @@ void McapReader::readSummary() {
   for (const auto& [off, len] : metaIndex) scanMetadataFromSummary(off, len);
 }
 
-void McapReader::scanMetadataFromSummary(std::uint64_t offset, std::uint64_t length) {
+void Reader::scanMetadataFromSummary(std::uint64_t offset, std::uint64_t length) {
   if (length < 9 || length > kMaxRecordBytes) return;
   std::string rec(static_cast<std::size_t>(length), '\0');
   if (!readAt(offset, rec.data(), rec.size())) return;
@@ -244,12 +249,12 @@ void McapReader::scanMetadataFromSummary(std::uint64_t offset, std::uint64_t len
   if (c.get<std::uint8_t>() != static_cast<std::uint8_t>(Op::kMetadata)) return;
   const std::string_view body = c.bytes(c.get<std::uint64_t>());
   Cursor b(reinterpret_cast<const std::uint8_t*>(body.data()), body.size());
-  McapMetadata m;
+  Metadata m;
   if (c.ok() && parseMetadata(b, m)) metadata_.push_back(std::move(m));
 }
 
-bool McapReader::chunkMessages(std::uint64_t offset, std::uint64_t index, McapReadResult& result,
-                               const std::function<bool(const McapMessageView&)>& onMessage,
+bool Reader::chunkMessages(std::uint64_t offset, std::uint64_t index, ReadResult& result,
+                               const std::function<bool(const MessageView&)>& onMessage,
                                bool& stop, bool resync) {
   auto issue = [&](std::string m) {
     if (resync) return false;
@@ -312,13 +317,13 @@ bool McapReader::chunkMessages(std::uint64_t offset, std::uint64_t index, McapRe
       if (pass == 0) continue;
       Cursor b(reinterpret_cast<const std::uint8_t*>(body.data()), body.size());
       if (op == static_cast<std::uint8_t>(Op::kSchema)) {
-        McapSchema s;
+        Schema s;
         if (parseSchema(b, s) && schemas_.size() < kMaxSchemas) schemas_[s.id] = std::move(s);
       } else if (op == static_cast<std::uint8_t>(Op::kChannel)) {
-        McapChannel ch;
+        Channel ch;
         if (parseChannel(b, ch) && channels_.size() < kMaxChannels) channels_[ch.id] = std::move(ch);
       } else if (op == static_cast<std::uint8_t>(Op::kMessage)) {
-        McapMessageView m;
+        MessageView m;
         const auto ch = b.get<std::uint16_t>();
         m.sequence = b.get<std::uint32_t>();
         m.logTimeNs = b.get<std::uint64_t>();
@@ -347,7 +352,7 @@ bool McapReader::chunkMessages(std::uint64_t offset, std::uint64_t index, McapRe
   return true;
 }
 
-std::optional<std::uint64_t> McapReader::nextChunkCandidate(std::uint64_t from) {
+std::optional<std::uint64_t> Reader::nextChunkCandidate(std::uint64_t from) {
   // A chunk record: opcode 6, a length that fits, a header whose compression is "" or "zstd"
   // and whose records length closes the record exactly. Searched in 1 MiB windows.
   constexpr std::size_t kWindow = 1u << 20;
@@ -383,19 +388,19 @@ std::optional<std::uint64_t> McapReader::nextChunkCandidate(std::uint64_t from) 
   return std::nullopt;
 }
 
-McapReadResult McapReader::read(const std::function<bool(const McapMessageView&)>& onMessage,
-                                McapReadOptions options) {
-  McapReadResult result;
+ReadResult Reader::read(const std::function<bool(const MessageView&)>& onMessage,
+                                ReadOptions options) {
+  ReadResult result;
   bool stop = false;
   if (hasSummary_ && options.useSummary) {
     result.summaryUsed = true;
     std::uint64_t i = 0;
-    for (const McapChunkIndex& ci : chunkIndexes_) {
+    for (const ChunkIndex& ci : chunkIndexes_) {
       chunkMessages(ci.chunkStartOffset, i++, result, onMessage, stop);
       if (stop) break;
     }
     if (options.onMetadata) {
-      for (const McapMetadata& m : metadata_) options.onMetadata(m);
+      for (const Metadata& m : metadata_) options.onMetadata(m);
     }
     result.complete = true;
     result.validBytes = size_;
@@ -462,19 +467,19 @@ McapReadResult McapReader::read(const std::function<bool(const McapMessageView&)
         if (!readAt(pos + 9, buffer_.data(), buffer_.size())) break;
         Cursor b(reinterpret_cast<const std::uint8_t*>(buffer_.data()), buffer_.size());
         if (op == static_cast<std::uint8_t>(Op::kSchema)) {
-          McapSchema s;
+          Schema s;
           if (parseSchema(b, s) && schemas_.size() < kMaxSchemas) schemas_[s.id] = std::move(s);
         } else if (op == static_cast<std::uint8_t>(Op::kChannel)) {
-          McapChannel ch;
+          Channel ch;
           if (parseChannel(b, ch) && channels_.size() < kMaxChannels) channels_[ch.id] = std::move(ch);
         } else if (op == static_cast<std::uint8_t>(Op::kMetadata)) {
-          McapMetadata m;
+          Metadata m;
           if (parseMetadata(b, m) && metadata_.size() < kMaxMetadataRecords) {
             if (options.onMetadata) options.onMetadata(m);
             metadata_.push_back(std::move(m));
           }
         } else {
-          McapMessageView m;
+          MessageView m;
           const auto ch = b.get<std::uint16_t>();
           m.sequence = b.get<std::uint32_t>();
           m.logTimeNs = b.get<std::uint64_t>();
@@ -504,39 +509,53 @@ McapReadResult McapReader::read(const std::function<bool(const McapMessageView&)
 // ---- recover ----
 
 Result<RecoverReport> recover(const std::filesystem::path& in, const std::filesystem::path& out,
-                              McapWriterOptions options) {
+                              WriterOptions options, const RecoverHooks& hooks) {
   std::error_code ec;
   if (std::filesystem::exists(out, ec) && std::filesystem::equivalent(in, out, ec)) {
-    return Error{"recover: the output must be another file than the input"};
+    return makeError(ErrorCode::kInvalidArgument,
+                     "recover: the output must be another file than the input");
   }
-  Result<std::unique_ptr<McapReader>> opened = McapReader::open(in);
-  if (!opened) return Error{opened.error()};
-  McapReader& reader = *opened.value();
-  options.trackSegments = false;  // the segments of the input are copied
-  Result<std::unique_ptr<McapWriter>> made = McapWriter::open(out, options);
-  if (!made) return Error{made.error()};
-  McapWriter& writer = *made.value();
+  Result<std::unique_ptr<Reader>> opened = Reader::open(in);
+  if (!opened) return opened.status();
+  Reader& reader = *opened.value();
+  Result<std::unique_ptr<Writer>> made = Writer::open(out, std::move(options));
+  if (!made) return made.status();
+  Writer& writer = *made.value();
   RecoverReport report;
-  McapReadOptions ro;
+  ReadOptions ro;
   ro.useSummary = false;
-  ro.onMetadata = [&](const McapMetadata& m) {
-    if (m.name != "lightstream.recorder") writer.writeMetadata(m.name, m.values);
+  ro.onMetadata = [&](const Metadata& m) {
+    if (!hooks.keepMetadata || hooks.keepMetadata(m)) writer.writeMetadata(m.name, m.values);
   };
-  const McapReadResult r = reader.read(
-      [&](const McapMessageView& m) {
-        writer.writeMessage(m.channel->topic, m.data, m.logTimeNs, m.publishTimeNs, m.sequence);
+  // Output channels by input channel id, made at a channel's first message with its schema.
+  std::map<std::uint16_t, std::optional<std::uint16_t>> channels;
+  const ReadResult r = reader.read(
+      [&](const MessageView& m) {
+        auto it = channels.find(m.channel->id);
+        if (it == channels.end()) {
+          std::uint16_t schemaId = 0;
+          if (auto s = reader.schemas().find(m.channel->schemaId); s != reader.schemas().end()) {
+            schemaId = writer.addSchema(s->second.name, s->second.encoding, s->second.data);
+          }
+          it = channels.emplace(m.channel->id, writer.addChannel(m.channel->topic, schemaId,
+                                                                m.channel->messageEncoding,
+                                                                m.channel->metadata)).first;
+        }
+        if (it->second) {
+          writer.write(*it->second, m.data, m.logTimeNs, m.publishTimeNs, m.sequence);
+          if (hooks.onMessage) hooks.onMessage(m);
+        }
         return !writer.failed();
       },
       ro);
-  writer.setRecorderInfo("recovered_from", in.filename().string());
-  writer.setRecorderInfo("recovered_lost_bytes", std::to_string(reader.fileSize() - r.validBytes));
-  if (Status st = writer.close(); !st) return Error{st.error()};
   report.messages = r.messages;
   report.chunks = r.chunks;
   report.badChunks = r.badChunks;
   report.lostBytes = reader.fileSize() - r.validBytes;
   report.issues = r.issues;
+  if (hooks.beforeClose) hooks.beforeClose(writer, report);
+  if (Status st = writer.close(); !st) return makeError(st.code(), st.error());
   return report;
 }
 
-}  // namespace ls::record
+}  // namespace ls::mcap
