@@ -124,7 +124,7 @@ TEST(RecordCli, ListenTakesAReplayLikeALiveStream) {
                         " --frames 40 --timeout 20",
                     test::tempDir() / "listen.log");
   const auto play = test::run("lightstream-server play " + sourceTake().string() + " --bind " +
-                              endpoint(port) + " --wait-subscriber 10 --rate 2");
+                              endpoint(port) + " --wait-subscriber 10 --speed 2");
   ASSERT_EQ(play.status, 0) << play.err;
   EXPECT_EQ(listen.wait(20), 0) << listen.log();
   EXPECT_NE(listen.log().find("256 lights in 5 layers"), std::string::npos) << listen.log();
@@ -247,6 +247,105 @@ TEST(RecordCli, KilledRecorderIsRecoveredWithAtMostASecondLost) {
   std::sort(lostS.begin(), lostS.end());
   std::printf("kill -9 x%d: every file recovered; lost median %.3f s, worst %.3f s\n", runs,
               lostS.empty() ? 0.0 : lostS[lostS.size() / 2], worstLostS);
+}
+
+// The empty results of issue 23 exit 1 with a one-line reason (`lightstream-server: ...`).
+std::string lastLine(const std::string& s) {
+  std::string t = s;
+  while (!t.empty() && t.back() == '\n') t.pop_back();
+  const std::size_t at = t.rfind('\n');
+  return at == std::string::npos ? t : t.substr(at + 1);
+}
+
+TEST(RecordCli, RecordFromNoServerExitsOneAndLeavesNoFile) {
+  const fs::path take = test::tempDir() / "nothing.mcap";
+  const auto r = test::run("lightstream-server record --connect " + endpoint(test::freeTcpPort()) +
+                           " -o " + take.string() + " --duration 1");
+  EXPECT_EQ(r.status, 1) << r.err;
+  EXPECT_NE(lastLine(r.err).find("lightstream-server: no message from"), std::string::npos) << r.err;
+  EXPECT_NE(lastLine(r.err).find("removed"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(take));  // no empty take that reads as a recording
+}
+
+TEST(RecordCli, InspectOfAThirtyByteFileIsAnError) {
+  const fs::path p = test::tempDir() / "thirty.mcap";
+  std::string bytes = test::readFile(sourceTake()).substr(0, 30);  // magic + part of the header
+  std::FILE* f = std::fopen(p.c_str(), "wb");
+  std::fwrite(bytes.data(), 1, bytes.size(), f);
+  std::fclose(f);
+  const auto r = test::run("lightstream-server inspect " + p.string());
+  EXPECT_EQ(r.status, 1);
+  EXPECT_EQ(test::lineCount(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("nothing to inspect"), std::string::npos) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+}
+
+TEST(RecordCli, PlayPastTheEndIsAnError) {
+  const auto r = test::run("lightstream-server play " + sourceTake().string() + " --bind " +
+                           endpoint(test::freeTcpPort()) + " --start 100");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_EQ(test::lineCount(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("past the end of the take"), std::string::npos) << r.err;
+}
+
+TEST(RecordCli, PlayIsSecureLikeServe) {
+  // The default bind is loopback; a reachable one needs CURVE or --insecure.
+  const auto help = test::run("lightstream-server play --help");
+  EXPECT_EQ(help.status, 0);
+  EXPECT_NE(help.out.find("tcp://127.0.0.1:5555"), std::string::npos) << help.out;
+  EXPECT_NE(help.out.find("--curve-key"), std::string::npos) << help.out;
+  const int port = test::freeTcpPort();
+  const auto open = test::run("lightstream-server play " + sourceTake().string() +
+                              " --bind tcp://0.0.0.0:" + std::to_string(port));
+  EXPECT_EQ(open.status, 1);
+  EXPECT_EQ(test::lineCount(open.err), 1) << open.err;
+  EXPECT_NE(open.err.find("no CURVE security"), std::string::npos) << open.err;
+  const auto insecure = test::run("lightstream-server play " + sourceTake().string() +
+                                  " --bind tcp://0.0.0.0:" + std::to_string(port) +
+                                  " --insecure --speed max");
+  EXPECT_EQ(insecure.status, 0) << insecure.err;
+  EXPECT_NE(insecure.err.find("without CURVE (--insecure)"), std::string::npos) << insecure.err;
+  // CURVE: an allowed client takes the replay, on a reachable bind.
+  const fs::path d = test::tempDir();
+  for (const char* k : {"play-server", "play-client"}) {
+    ASSERT_EQ(test::run("lightstream-server keygen " + (d / k).string()).status, 0);
+  }
+  const int port2 = test::freeTcpPort();
+  Background listen("lightstream-server listen --connect " + endpoint(port2) +
+                        " --frames 5 --timeout 20 --server-key " + (d / "play-server.pub").string() +
+                        " --client-key " + (d / "play-client.key").string(),
+                    d / "play-curve-listen.log");
+  const auto curve = test::run("lightstream-server play " + sourceTake().string() +
+                               " --bind tcp://0.0.0.0:" + std::to_string(port2) + " --curve-key " +
+                               (d / "play-server.key").string() + " --allow " +
+                               (d / "play-client.pub").string() + " --wait-subscriber 10");
+  EXPECT_EQ(curve.status, 0) << curve.err;
+  EXPECT_EQ(listen.wait(20), 0) << listen.log();
+}
+
+TEST(RecordCli, OldNamesStillWorkAndWarnOnce) {
+  const auto rate = test::run("lightstream-server play " + sourceTake().string() + " --bind " +
+                              endpoint(test::freeTcpPort()) + " --rate max");
+  EXPECT_EQ(rate.status, 0) << rate.err;
+  const std::string warning = "--rate is deprecated, use --speed";
+  const std::size_t at = rate.err.find(warning);
+  EXPECT_NE(at, std::string::npos) << rate.err;
+  EXPECT_EQ(rate.err.find(warning, at + 1), std::string::npos) << rate.err;
+  const auto bad = test::run("lightstream-server play " + sourceTake().string() + " --speed 0");
+  EXPECT_EQ(bad.status, 1);
+  EXPECT_NE(bad.err.find("--speed must be in (0, 1000] or max"), std::string::npos) << bad.err;
+
+  const auto flag = test::run("lightstream-server inspect " + sourceTake().string() + " --json");
+  const auto format =
+      test::run("lightstream-server inspect " + sourceTake().string() + " --format json");
+  EXPECT_EQ(flag.status, 0);
+  EXPECT_EQ(format.status, 0);
+  EXPECT_EQ(flag.out, format.out);
+  EXPECT_NE(flag.err.find("--json is deprecated, use --format json"), std::string::npos) << flag.err;
+  EXPECT_EQ(format.err.find("deprecated"), std::string::npos) << format.err;
+  // A name outside text|json is refused (exit 1 once ls_cli's contract is merged; CLI11's 105 now).
+  EXPECT_NE(test::run("lightstream-server inspect " + sourceTake().string() + " --format xml").status,
+            0);
 }
 
 // serve --record with a file-size limit (ulimit -f, SIGXFSZ ignored): one error line, the
