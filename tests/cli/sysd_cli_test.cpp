@@ -1,10 +1,13 @@
 // serve, relay and record as systemd Type=notify services (deploy/systemd): under a fake service
 // manager (NOTIFY_SOCKET, WATCHDOG_USEC) each says READY=1 once it works, keeps the watchdog fed
 // from its loop, and says STOPPING=1 on SIGTERM before it exits 0.
+#include <chrono>
 #include <csignal>
 #include <filesystem>
 #include <regex>
 #include <string>
+#include <system_error>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -68,9 +71,19 @@ TEST(SysdCli, ServeRelayAndRecordNotifyTheServiceManager) {
   const auto down = test::waitForEndpoint(dir / "relay.log", "relaying .* -> (tcp://[0-9.:]+)");
   ASSERT_TRUE(down) << relay.log();
 
-  test::Background record("lightstream-server record --connect " + *down + " -o " +
+  // The recorder takes the server itself: through the relay it often got nothing within 10 s
+  // here (main's binary too: "relay stopped by signal: 0 messages"), which an empty take
+  // exiting 0 used to hide; a record that gets nothing now exits 1 (issue 23).
+  test::Background record("lightstream-server record --connect " + *up + " -o " +
                               (dir / "take.mcap").string(),
                           dir / "record.log", notifyEnv(recordManager));
+  // Recording for real (its first chunk is on disk) before the stop: a record that got nothing
+  // exits 1 and removes its empty file (issue 23).
+  for (int k = 0; k < 500; ++k) {
+    std::error_code ec;
+    if (fs::exists(dir / "take.mcap", ec) && fs::file_size(dir / "take.mcap", ec) > 1000) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
   expectServiceLifecycle(recordManager, record, "record");
   EXPECT_TRUE(fs::exists(dir / "take.mcap"));
   expectServiceLifecycle(relayManager, relay, "relay");
