@@ -38,6 +38,7 @@ set(ls_labels_capture_fisheye_calibration_test slow)            # Kannala-Brandt
 set(ls_labels_cli_sample_cli_test slow)                         # every method and pattern 11 s
 set(ls_labels_cli_stream_cli_test slow network)                 # CURVE admission 14 s
 set(ls_labels_cli_restart_cli_test fast network)                # two servers, a relay, 4 s
+set(ls_labels_cli_contract_cli_test fast network)                # every command's bad input, 6 s
 set(ls_labels_cli_one_path_cli_test fast network)               # serve + listen, 3 s
 set(ls_labels_cli_sysd_cli_test fast network)                   # serve, relay, record under a fake manager, 13 s
 # GL tests (headless EGL, llvmpipe on the CI box): gl plus a speed label; the reference and
@@ -215,6 +216,14 @@ if(TARGET lightstream-server)
                    ${CMAKE_BINARY_DIR}/demo-test)
   set_tests_properties(deploy.demo_short PROPERTIES LABELS "slow;network" TIMEOUT 300
                        RESOURCE_LOCK lightstream-demo)
+endif()
+# docs/usage.md's option table is the programs' own --help (tools/docs/option_table.py): an
+# option added, renamed or re-described without the table fails here.
+if(TARGET lightstream-server AND TARGET lightstream-client AND NOT LS_SANITIZE)  # the release build
+  add_test(NAME hygiene.option_table
+           COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/docs/option_table.py
+                   ${CMAKE_BINARY_DIR}/bin --check ${CMAKE_SOURCE_DIR}/docs/usage.md)
+  set_tests_properties(hygiene.option_table PROPERTIES LABELS fast TIMEOUT 120)
 endif()
 # The demo's report and check (tools/demo/demo_report.py) on a made-up demo folder.
 add_test(NAME deploy.demo_report
