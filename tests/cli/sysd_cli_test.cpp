@@ -79,7 +79,8 @@ TEST(SysdCli, ServeRelayAndRecordNotifyTheServiceManager) {
                           dir / "record.log", notifyEnv(recordManager));
   // Recording for real (its first chunk is on disk) before the stop: a record that got nothing
   // exits 1 and removes its empty file (issue 23).
-  for (int k = 0; k < 500; ++k) {
+  // 30 s: on a loaded box (load 7 on 2 cores) a first chunk took over 10 s (main's binary too).
+  for (int k = 0; k < 1500; ++k) {
     std::error_code ec;
     if (fs::exists(dir / "take.mcap", ec) && fs::file_size(dir / "take.mcap", ec) > 1000) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
