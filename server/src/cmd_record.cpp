@@ -84,13 +84,16 @@ void addRecordCommands(CLI::App& app) {
     cmd->add_option("-o,--out", r.out, "MCAP file to write")->required();
     cmd->add_option("--stream", r.stream, "Stream id")->capture_default_str();
     CLI::Option* layers =
-        cmd->add_option("--layers", r.layers, "Record layers 0..K only (default: every topic)");
+        cmd->add_option("--layers", r.layers, "Record layers 0..K only (default: every topic)")
+            ->check(CLI::Range(0, 1 << 16));
     cmd->add_option("--level", r.level,
                     "Record light level K only (a `serve --weights cells` stream; default: every "
                     "topic)")
+        ->check(CLI::Range(0, 1 << 16))
         ->excludes(layers);
     cmd->add_option("--duration", r.durationS, "Stop after this many seconds (0: until SIGINT)")
-        ->capture_default_str();
+        ->capture_default_str()
+        ->check(CLI::NonNegativeNumber);
     cmd->add_flag("--no-zstd", o->noZstd, "Store chunks uncompressed");
     cmd->add_option("--hwm", o->highWaterMark, "Receive queue, messages (0: unlimited)")
         ->capture_default_str();

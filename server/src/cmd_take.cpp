@@ -105,8 +105,10 @@ void addTakeCommands(CLI::App& app) {
     cmd->add_option("take", o->path, "MCAP file")->required();
     cmd->add_option("--json", o->json, "Output JSON file ({\"frames\": [...]})")->required();
     cmd->add_option("--stream", o->take.stream, "Stream id (default: the take's first)");
-    cmd->add_option("--layers", o->take.layers, "Take layers 0..K (default: all)");
-    cmd->add_option("--level", o->take.level, "Take light level K (a take with levels)");
+    cmd->add_option("--layers", o->take.layers, "Take layers 0..K (default: all)")
+        ->check(CLI::Range(0, 1 << 16));
+    cmd->add_option("--level", o->take.level, "Take light level K (a take with levels)")
+        ->check(CLI::Range(0, 1 << 16));
     cmd->callback([o] { runExport(*o); });
   }
   {

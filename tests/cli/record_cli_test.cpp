@@ -343,9 +343,14 @@ TEST(RecordCli, OldNamesStillWorkAndWarnOnce) {
   EXPECT_EQ(flag.out, format.out);
   EXPECT_NE(flag.err.find("--json is deprecated, use --format json"), std::string::npos) << flag.err;
   EXPECT_EQ(format.err.find("deprecated"), std::string::npos) << format.err;
-  // A name outside text|json is refused (exit 1 once ls_cli's contract is merged; CLI11's 105 now).
-  EXPECT_NE(test::run("lightstream-server inspect " + sourceTake().string() + " --format xml").status,
-            0);
+  // A name outside text|json, a negative layer: refused with one line, exit 1.
+  const auto xml = test::run("lightstream-server inspect " + sourceTake().string() + " --format xml");
+  EXPECT_EQ(xml.status, 1);
+  EXPECT_EQ(test::lineCount(xml.err), 1) << xml.err;
+  const auto layers = test::run("lightstream-server export " + sourceTake().string() +
+                                " --json /dev/null --layers -3");
+  EXPECT_EQ(layers.status, 1);
+  EXPECT_EQ(test::lineCount(layers.err), 1) << layers.err;
 }
 
 // serve --record with a file-size limit (ulimit -f, SIGXFSZ ignored): one error line, the
