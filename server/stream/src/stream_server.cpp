@@ -53,14 +53,15 @@ wire::StreamWriterOptions writerOptions(const StreamServerOptions& o) {
 // 4 frame periods behind, the schedule moves (no burst to catch up).
 Pacer framePacer(double fps) {
   PacerOptions o;
-  o.speed = 1.0;
-  o.resyncAfter = std::chrono::nanoseconds(static_cast<std::int64_t>(4e9 / fps));
+  o.speed = fps > 0.0 ? 1.0 : 0.0;  // no rate: unpaced
+  if (fps > 0.0) o.resyncAfter = std::chrono::nanoseconds(static_cast<std::int64_t>(4e9 / fps));
   o.maxStep = std::chrono::milliseconds(5);
   Pacer p(o);
   p.start();
   return p;
 }
 std::chrono::nanoseconds frameTime(double fps, std::uint64_t k) {
+  if (!(fps > 0.0)) return std::chrono::nanoseconds(0);
   return std::chrono::nanoseconds(static_cast<std::int64_t>(static_cast<double>(k) * 1e9 / fps));
 }
 
