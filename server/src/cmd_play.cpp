@@ -21,7 +21,6 @@ struct PlayOptions {
   std::string path;
   std::string bind = "tcp://127.0.0.1:5555";
   std::string speed = "1";
-  std::string rate;  // hidden, deprecated: --speed
   record::PlayerOptions player;
   double waitSubscriberS = 0.0;
   std::string curveKey;
@@ -29,10 +28,10 @@ struct PlayOptions {
   bool insecure = false;
 };
 
-void runPlay(PlayOptions& o, const CLI::App& cmd) {
-  warnDeprecated(cmd, "--rate", "--speed");
-  const bool byRate = cmd.count("--rate") > 0 && cmd.count("--speed") == 0;
-  Result<double> speed = record::parseSpeed(byRate ? o.rate : o.speed, byRate ? "--rate" : "--speed");
+// The old --rate (a speed factor) is rewritten to --speed, with a warning, by main's ls_cli
+// CommandLine (Renamed).
+void runPlay(PlayOptions& o) {
+  Result<double> speed = record::parseSpeed(o.speed);
   if (!speed) failWith(speed.status());
   o.player.speed = speed.value();
   net::PublisherOptions po;
@@ -48,7 +47,7 @@ void runPlay(PlayOptions& o, const CLI::App& cmd) {
   if (!bound) throw UserError(bound.error());
   net::Publisher& pub = *bound.value();
   spdlog::info("playing {} (stream '{}') on {} at speed {}{}{}", o.path, p.stream(),
-               pub.endpoint(), byRate ? o.rate : o.speed, o.player.loop ? ", looping" : "",
+               pub.endpoint(), o.speed, o.player.loop ? ", looping" : "",
                po.curve ? ", CURVE" : "");
   const std::atomic<bool>& stop = stopRequested();
   using Clock = std::chrono::steady_clock;
@@ -91,7 +90,6 @@ void addPlayCommand(CLI::App& app) {
                   "CURVE: client public key files (.pub), or folders of them, admitted");
   cmd->add_option("--speed", o->speed, "Replay speed factor: 1, 2, 0.5, ... or max")
       ->capture_default_str();
-  cmd->add_option("--rate", o->rate, "Deprecated: --speed")->group("");
   cmd->add_flag("--loop", o->player.loop, "Start again at the end (clients see a new segment)");
   cmd->add_option("--start", o->player.startS,
                   "Start this many seconds into the take (past its end: exit 1)");
@@ -102,7 +100,7 @@ void addPlayCommand(CLI::App& app) {
                   "Play a longer pause of the take as this many seconds")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 3600.0));
-  cmd->callback([o, cmd] { runPlay(*o, *cmd); });
+  cmd->callback([o] { runPlay(*o); });
 }
 
 }  // namespace ls::cli

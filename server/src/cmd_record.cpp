@@ -18,10 +18,6 @@ namespace ls::cli {
 
 void failWith(const Error& error) { throw UserError(error.message); }
 
-void warnDeprecated(const CLI::App& cmd, const std::string& option, const std::string& replacement) {
-  if (cmd.count(option) > 0) spdlog::warn("{} is deprecated, use {}", option, replacement);
-}
-
 namespace {
 
 struct RecordOptions {

@@ -14,7 +14,5 @@ void addPlayCommand(CLI::App& app);
 void addTakeCommands(CLI::App& app);
 /// A library error as the one-line user error (exit 1).
 [[noreturn]] void failWith(const Error& error);
-/// Warns once, when `option` was given, that it is deprecated for `replacement`.
-void warnDeprecated(const CLI::App& cmd, const std::string& option, const std::string& replacement);
 
 }  // namespace ls::cli

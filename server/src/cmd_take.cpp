@@ -17,15 +17,15 @@ namespace {
 struct InspectOptions {
   std::string path;
   std::string format = "text";
-  bool json = false;  // hidden, deprecated: --format json
   record::InspectOptions inspect;
 };
 
-void runInspect(InspectOptions& o, const CLI::App& cmd) {
-  warnDeprecated(cmd, "--json", "--format json");
+// The old flag --json is rewritten to --format json, with a warning, by main's ls_cli
+// CommandLine (Renamed).
+void runInspect(InspectOptions& o) {
   Result<record::TakeSummary> s = record::inspectTake(o.path, o.inspect);
   if (!s) failWith(s.status());
-  const bool json = o.json || o.format == "json";
+  const bool json = o.format == "json";
   std::fputs((json ? record::formatSummaryJson(s.value()) : record::formatSummaryText(s.value())).c_str(), stdout);
   std::fflush(stdout);
   if (s->badChunks > 0) {
@@ -94,9 +94,8 @@ void addTakeCommands(CLI::App& app) {
     cmd->add_option("--format", o->format, "text | json")
         ->capture_default_str()
         ->check(CLI::IsMember({"text", "json"}));
-    cmd->add_flag("--json", o->json, "Deprecated: --format json")->group("");
     cmd->add_flag("--quick", o->inspect.quick, "Use the summary only (no CRC check, no gap count)");
-    cmd->callback([o, cmd] { runInspect(*o, *cmd); });
+    cmd->callback([o] { runInspect(*o); });
   }
   {
     auto o = std::make_shared<ExportOptions>();
