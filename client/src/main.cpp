@@ -2,13 +2,14 @@
 // and runs one ls::client::ClientApp.
 #include <csignal>
 #include <cstdio>
-#include <exception>
 #include <string>
 
 #include <CLI/CLI.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "ls/cli/budget_options.h"
+#include "ls/cli/contract.h"
 #include "ls/client/client_app.h"
 
 namespace {
@@ -28,6 +29,8 @@ int main(int argc, char** argv) {
                "stream (or a light list), with shadows, glossy materials and tone mapping",
                "lightstream-client"};
   app.set_version_flag("--version", std::string("lightstream-client ") + LS_VERSION);
+  ls::cli::CommandLine commandLine("lightstream-client");
+  ls::cli::CommandLine::prepare(app);
 
   // Input.
   auto* connect = app.add_option("--connect", o.connect,
@@ -41,24 +44,9 @@ int main(int argc, char** argv) {
       "Render a light list instead of a stream: {\"lights\": [...]} or {\"frames\": [...]} "
       "(the sample command's JSON), read at start-up");
   connect->excludes(lightsJson);
-  // Budget (as listen).
-  auto* lights = app.add_option("--lights", o.lights,
-                                "Keep exactly the first N lights, rescaled by N_total / N "
-                                "(subscribes to the fewest layers that cover N)");
-  app.add_option("--layers", o.layers, "Take layers 0..K (default: all)")->excludes(lights);
-  app.add_option("--rate", o.rateBytesPerSecond,
-                 "Byte-rate budget B (bytes/s): on a stream with levels, the largest level whose "
-                 "measured bytes/s fit B, moved at run time (up only when the next level's "
-                 "expected bytes/s fit 0.8 B); on equal layers, the most layers that fit");
-  app.add_option("--target-error", o.targetError,
-                 "Take the fewest layers (the smallest level) whose estimated diffuse error "
-                 "is at most E");
-  app.add_option("--weights", o.weights,
-                 "cells: one complete cell-weighted level, the largest the budget allows "
-                 "(the equal layers, said once, when the stream has no levels); equal: the "
-                 "progressive equal-power layers")
-      ->check(CLI::IsMember({"equal", "cells"}))
-      ->capture_default_str();
+  // Budget: the options of listen and record (ls::cli::addBudgetOptions); a light list takes
+  // --lights only.
+  ls::cli::addBudgetOptions(app, o.budget);
   app.add_option("--frame-ms", o.frameMs,
                  "Frame-time target T (ms), 0: off. On a stream with levels it moves the "
                  "subscription between the levels (lights) and the shadow maps on their own "
@@ -76,8 +64,11 @@ int main(int argc, char** argv) {
                  "data/)");
   app.add_option("--roughness", o.roughness, "Roughness of every material, (0, 1]");
   app.add_option("--exposure", o.exposureEv,
-                 "Fixed exposure EV (scale 2^EV) instead of the adapted log-average");
-  app.add_option("--tonemap", o.toneMap, "reinhard | none (linear output)")->capture_default_str();
+                 "Fixed exposure EV (scale 2^EV) instead of the adapted log-average; with "
+                 "--format exr the linear values are multiplied by 2^EV");
+  app.add_option("--tonemap", o.toneMap,
+                 "reinhard | none (linear); default reinhard, none with --format exr (which "
+                 "refuses reinhard: EXR is linear radiance)");
   app.add_option("--view", o.view, "normal | lights (only the light backdrop)")
       ->capture_default_str();
   app.add_flag("--lights-inset", o.lightsInset,
@@ -115,7 +106,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--out", o.out,
                  "Folder: headless frames DIR/frame-000000.png|exr, and S-key screenshots");
-  app.add_option("--format", o.format, "png (tone-mapped sRGB) | exr (linear float RGB)")
+  app.add_option("--format", o.format,
+                 "png (tone-mapped sRGB) | exr (linear float RGB radiance, times 2^EV with "
+                 "--exposure; no tone map)")
       ->capture_default_str();
   app.add_option("--stats", o.stats, "Write a JSON summary of the run at exit");
   app.add_option("--timeout", o.timeoutSeconds,
@@ -126,32 +119,12 @@ int main(int argc, char** argv) {
                "Print the server's Stats message once a second (fps, stage medians/p99, drops)");
   app.add_flag("-q,--quiet", o.quiet, "Print only warnings and errors");
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForVersion& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    // Every bad input is one line and exit status 1.
-    std::fprintf(stderr, "lightstream-client: %s (see --help)\n", e.what());
-    return 1;
-  }
-  try {
+  // Runs after a successful parse; every failure is one line (ls_cli's contract: a user error
+  // exit 1, an unexpected one exit 2).
+  app.callback([&o] {
     ls::Result<std::unique_ptr<ls::client::ClientApp>> client = ls::client::ClientApp::create(o);
-    if (!client) {
-      std::fprintf(stderr, "lightstream-client: %s\n", client.error().c_str());
-      return 1;
-    }
-    if (ls::Status st = client.value()->run(); !st) {
-      std::fprintf(stderr, "lightstream-client: %s\n", st.error().c_str());
-      return 1;
-    }
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "lightstream-client: unexpected error: %s\n", e.what());
-    return 2;
-  }
-  return 0;
+    if (!client) throw ls::cli::UserError(client.error());
+    if (ls::Status st = client.value()->run(); !st) throw ls::cli::UserError(st.error());
+  });
+  return commandLine.run(app, argc, argv);
 }
