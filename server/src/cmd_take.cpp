@@ -7,7 +7,7 @@
 
 #include "cli_common.h"
 #include "cmd_record.h"
-#include "ls/io/light_json.h"
+#include "ls/lightjson/light_json.h"
 #include "ls/record/mcap.h"
 #include "ls/record/take.h"
 
