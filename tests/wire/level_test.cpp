@@ -157,8 +157,7 @@ TEST(WireLevels, DecodeToTheProcessorsCellListsWithinTheQuantisationBound) {
 
 // --level K names the level plainly (ReceiverBudget::level): a K the stream has is taken
 // exactly; a K it lacks (past its last level, or a stream without levels) is refused and said,
-// never quietly replaced by its top level; the deprecated "layers K+1 means level K" still
-// takes level K for the callers that predate `level`.
+// never quietly replaced by its top level.
 TEST(WireLevels, ALevelTheStreamLacksIsRefusedNotReplaced) {
   FrameProcessor proc(cellOptions());
   const FrameLights& frame = proc.process(testmaps::skyGradient(), 5);
@@ -207,14 +206,6 @@ TEST(WireLevels, ALevelTheStreamLacksIsRefusedNotReplaced) {
     const std::optional<ReceivedFrame> got = r.take();
     ASSERT_TRUE(got) << k;
     EXPECT_EQ(got->lights.size(), frame.levels[static_cast<std::size_t>(k)].lights.size());
-  }
-  {
-    FrameReceiverOptions o = cellsReceiver();
-    o.budget.layers = 3;  // deprecated spelling of level 2
-    FrameReceiver r(o);
-    feedAll(r, levels);
-    EXPECT_EQ(r.level(), 2) << r.choiceReason();
-    EXPECT_TRUE(r.refusal().empty());
   }
 }
 TEST(WireLevels, EachLevelIsOneSelfContainedMessageOnItsOwnTopic) {

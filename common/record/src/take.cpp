@@ -257,7 +257,8 @@ Result<TakeExport> exportTake(const std::filesystem::path& path, const ExportOpt
   }
   wire::FrameReceiverOptions ro;
   ro.stream = e.stream;
-  ro.budget.layers = o.level >= 0 ? o.level + 1 : (o.layers >= 0 ? o.layers + 1 : 0);
+  ro.budget.level = o.level;                          // -1: not set
+  ro.budget.layers = o.layers >= 0 ? o.layers + 1 : 0;  // layers 0..K
   // Cells by default (the largest level; the layers, said once, for a take without levels);
   // --layers takes the layers.
   ro.budget.weights = o.layers >= 0 ? wire::StreamWeights::Equal : wire::StreamWeights::Cells;

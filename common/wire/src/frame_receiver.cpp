@@ -514,10 +514,6 @@ void FrameReceiver::chooseLevel(bool rechoose) {
   } else if (want.level >= 0) {
     level = want.level;  // choose() refused a level the stream lacks
     why = "level " + std::to_string(want.level) + " asked for";
-  } else if (want.layers > 0) {
-    // Deprecated: `layers` as "level layers-1" (ReceiverBudget::layers)
-    level = std::min(want.layers, count) - 1;
-    why = "level " + std::to_string(want.layers - 1) + " asked for";
   } else if (want.bytesPerSecond > 0.0) {
     level = 0;  // at least the smallest level, whatever the budget
     while (level + 1 < count &&

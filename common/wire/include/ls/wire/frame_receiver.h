@@ -63,9 +63,7 @@ struct ReceiverBudget {
   /// Exactly light level `level` (-1: not set), whatever `weights` says. A stream without that
   /// level (fewer levels, or none) is refused: no frame is taken and refusal() says why.
   int level = -1;
-  /// Layers 0 .. layers-1 (0: not set). Deprecated on a stream with levels and weights Cells,
-  /// where it still takes level layers-1 for the callers that predate `level` (remove once
-  /// every caller builds its budget with budgetFromRequest).
+  /// Layers 0 .. layers-1 (0: not set); the equal-power layers only (a level is `level`).
   int layers = 0;
   /// The most layers (the largest level) whose estimated rate fits; then adapted to the
   /// measured rate (a layer / level dropped when more arrives than the budget, added back when
