@@ -159,7 +159,7 @@ finish "$small" node-24
 finish "$big" node-216
 finish "$recorder" record INT
 finish "$relay" relay
-"$server" inspect "$out/take.mcap" --json > "$out/take.mcap.json"
+"$server" inspect "$out/take.mcap" --format json > "$out/take.mcap.json"
 
 # The replay: the take, at its own pace, into a third node with the big budget.
 node node-replay "$replayed" --lights 216 --shadows 16 --cluster
