@@ -29,8 +29,8 @@ set(LS_DATA_DIR ${CMAKE_SOURCE_DIR}/data)
 add_subdirectory(common/core)
 add_subdirectory(common/sysd)  # sd_notify for the systemd units (deploy/systemd)
 add_subdirectory(common/lightjson)  # JSON light lists, no OpenCV (server and client)
-add_subdirectory(common/cli)   # ls_cli: the command-line contract (CLI11) of every program
 option(LS_BUILD_NETWORK "Build the wire format and the network layer (protobuf, ZeroMQ)" ON)
+add_subdirectory(common/cli)   # ls_cli: the command-line contract (CLI11) of every program
 if(LS_BUILD_NETWORK)
   add_subdirectory(proto)
   add_subdirectory(common/wire)

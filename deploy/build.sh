@@ -3,6 +3,7 @@
 #
 # Usage: deploy/build.sh [--main | --all] [extra cmake -D options...]
 #   --main  (default) only what the main job runs: lightstream-server and lightstream-client,
+#           the server's command files compiled as unity batches (LS_UNITY_BUILD),
 #           configured without the tests and benchmarks (they need packages the main job does
 #           not install)
 #   --all   every target: the tests (ctest) and the benchmarks as well
@@ -29,7 +30,7 @@ start=$(date +%s)
 if [ "$what" = main ]; then
   echo "build.sh: configuring (main job: server and client, no tests)"
   cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DLS_WERROR="$werror" \
-    -DLS_BUILD_TESTS=OFF -DLS_BUILD_BENCH=OFF "${launcher[@]}" "$@" > "$log" ||
+    -DLS_BUILD_TESTS=OFF -DLS_BUILD_BENCH=OFF -DLS_UNITY_BUILD=ON "${launcher[@]}" "$@" > "$log" ||
     { cat "$log" >&2; exit 1; }
   targets=(lightstream-server)
   grep -q '^LS_BUILD_CLIENT:BOOL=ON' build/CMakeCache.txt && targets+=(lightstream-client)
@@ -39,7 +40,7 @@ if [ "$what" = main ]; then
 else
   echo "build.sh: configuring (everything: tests and benchmarks too)"
   cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DLS_WERROR="$werror" \
-    -DLS_BUILD_TESTS=ON -DLS_BUILD_BENCH=ON "${launcher[@]}" "$@" > "$log" ||
+    -DLS_BUILD_TESTS=ON -DLS_BUILD_BENCH=ON -DLS_UNITY_BUILD=OFF "${launcher[@]}" "$@" > "$log" ||
     { cat "$log" >&2; exit 1; }
   configured=$(date +%s)
   echo "build.sh: building every target with $jobs jobs"
