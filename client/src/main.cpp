@@ -10,6 +10,7 @@
 
 #include "ls/cli/budget_options.h"
 #include "ls/cli/contract.h"
+#include "ls/cli/options.h"
 #include "ls/client/client_app.h"
 
 namespace {
@@ -62,19 +63,23 @@ int main(int argc, char** argv) {
   app.add_option("--data-dir", o.dataDir,
                  "Folder holding models/bunny.glb for the built-in scene (default: the build's "
                  "data/)");
-  app.add_option("--roughness", o.roughness, "Roughness of every material, (0, 1]");
+  app.add_option("--roughness", o.roughness, "Roughness of every material, (0, 1]")
+      ->check(ls::cli::inRange(1e-6, 1.0));
   app.add_option("--exposure", o.exposureEv,
                  "Fixed exposure EV (scale 2^EV) instead of the adapted log-average; with "
                  "--format exr the linear values are multiplied by 2^EV");
   app.add_option("--tonemap", o.toneMap,
                  "reinhard | none (linear); default reinhard, none with --format exr (which "
-                 "refuses reinhard: EXR is linear radiance)");
+                 "refuses reinhard: EXR is linear radiance)")
+      ->check(ls::cli::nameCheck([](const std::string& n) { return n == "reinhard" || n == "none"; }, "reinhard | none"));
   app.add_option("--view", o.view, "normal | lights (only the light backdrop)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(ls::cli::nameCheck([](const std::string& n) { return n == "normal" || n == "lights"; }, "normal | lights"));
   app.add_flag("--lights-inset", o.lightsInset,
                "Show the lights as dots on a fisheye inset of the upper hemisphere");
   app.add_option("--shadows", o.shadows, "Shadow maps for the first S lights")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(ls::cli::integerIn(0, 1 << 16));
   app.add_flag("--backdrop,!--no-backdrop", o.backdrop,
                "Draw the stream's environment image behind the scene, through the same camera "
                "and tone map (default, when the stream offers it; --no-backdrop: black, and the "
@@ -96,25 +101,32 @@ int main(int argc, char** argv) {
   app.add_flag("--no-glossy-sets", [&o](std::int64_t) { o.glossySets = false; },
                "Use every light for the glossy lobe (paper 4.2 off)");
   // Output.
-  app.add_option("--width", o.width, "Window or image width, pixels")->capture_default_str();
-  app.add_option("--height", o.height, "Window or image height, pixels")->capture_default_str();
+  app.add_option("--width", o.width, "Window or image width, pixels")
+      ->capture_default_str()
+      ->check(ls::cli::integerIn(1, 16384));
+  app.add_option("--height", o.height, "Window or image height, pixels")
+      ->capture_default_str()
+      ->check(ls::cli::integerIn(1, 16384));
   app.add_flag("--vsync", o.vsync, "Window: wait for the display's refresh");
   app.add_flag("--headless", o.headless, "No window: EGL without a display");
   app.add_option("--frames", o.frames,
                  "Stop after N frames (0: until Esc, the end of the light list, or --timeout "
                  "headless)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(ls::cli::integerIn(0, std::int64_t{1} << 40));
   app.add_option("--out", o.out,
                  "Folder: headless frames DIR/frame-000000.png|exr, and S-key screenshots");
   app.add_option("--format", o.format,
                  "png (tone-mapped sRGB) | exr (linear float RGB radiance, times 2^EV with "
                  "--exposure; no tone map)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(ls::cli::nameCheck([](const std::string& n) { return n == "png" || n == "exr"; }, "png | exr"));
   app.add_option("--stats", o.stats, "Write a JSON summary of the run at exit");
   app.add_option("--timeout", o.timeoutSeconds,
                  "Give up after this many seconds without a first frame (headless: without any "
                  "frame)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(ls::cli::inRange(0.001, 1e9));
   app.add_flag("--print-stats", o.printStats,
                "Print the server's Stats message once a second (fps, stage medians/p99, drops)");
   app.add_flag("-q,--quiet", o.quiet, "Print only warnings and errors");

@@ -13,6 +13,7 @@
 #include <spdlog/spdlog.h>
 
 #include "cli_common.h"
+#include "ls/cli/options.h"
 #include "ls/cli/budget_options.h"
 #include "net_cli.h"
 #include "ls/lightjson/light_json.h"
@@ -217,9 +218,11 @@ void addListenCommand(CLI::App& app) {
                 "Print every Stats message of the server (fps, per-stage median/p99, drops, "
                 "refusals), one line each");
   cmd->add_option("--frames", o->frames, "Stop after M frames (0: until silence)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(integerIn(0, std::int64_t{1} << 40));
   cmd->add_option("--timeout", o->timeoutS, "Give up after this many seconds without a frame")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(inRange(0.001, 1e9));
   cmd->add_option("--json", o->jsonPath,
                   "Write the received lights as a sequence JSON, frame by frame as they arrive "
                   "(closed on exit, SIGINT and SIGTERM included)");

@@ -388,7 +388,8 @@ Status FrameEncoder::encodeFrame(const LightSet& lights, const FrameMeta& meta,
   if (Status s = pack(lights, meta, "encodeFrame", w); !s) return s;
   std::vector<std::size_t>& ends = w.ends;
   ends.clear();
-  ends = layerBoundaries(lights.size());
+  ladderEnds(lights.size(), ends);
+  if (ends.empty()) ends.push_back(0);  // no lights: one empty layer
   layerErrors(lights, w.errors);
   out.resize(ends.size());
   pb::LightFrame& msg = w.msg;
@@ -437,7 +438,8 @@ Status FrameEncoder::encodeLevel(const LightSet& lights, int level, std::size_t 
                  " lights (at most " + std::to_string(kMaxLightCount) + ")"};
   std::vector<std::size_t>& ends = w.ends;
   ends.clear();
-  ends = layerBoundaries(streamLightCount);
+  ladderEnds(streamLightCount, ends);
+  if (ends.empty()) ends.push_back(0);
   if (level < 0 || static_cast<std::size_t>(level) >= ends.size() ||
       ends[static_cast<std::size_t>(level)] != lights.size())
     return Error{"encodeLevel: level " + std::to_string(level) + " of " +

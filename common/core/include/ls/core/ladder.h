@@ -21,11 +21,17 @@ constexpr std::size_t ladderCount(int k) {
 
 /// The ladder's counts below n, then n itself: the ends of the layers (or levels) of a frame of
 /// n lights. {n} for n <= 8 (one layer); empty for n = 0.
-inline std::vector<std::size_t> ladderEnds(std::size_t n) {
-  std::vector<std::size_t> ends;
-  if (n == 0) return ends;
+/// The same into `ends` (cleared first; no allocation once its capacity suffices: the frame
+/// loop's per-frame path reuses one vector).
+inline void ladderEnds(std::size_t n, std::vector<std::size_t>& ends) {
+  ends.clear();
+  if (n == 0) return;
   for (std::size_t end = kLadderFirst; end < n; end *= kLadderRatio) ends.push_back(end);
   ends.push_back(n);
+}
+inline std::vector<std::size_t> ladderEnds(std::size_t n) {
+  std::vector<std::size_t> ends;
+  ladderEnds(n, ends);
   return ends;
 }
 
