@@ -7,7 +7,6 @@ bin=${1:?usage: contract_table.sh BIN_DIR [DATA_DIR]}
 data=${2:-$(cd "$(dirname "$0")/../.." && pwd)/data}
 park=$data/hdri/park.exr
 tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
 printf 'x' > "$tmp/tiny.png"
 head -c 30 /dev/urandom > "$tmp/30bytes.mcap"
 /usr/bin/python3 -c "
@@ -20,6 +19,12 @@ open('$tmp/8bit.png', 'wb').write(png)"
 printf '[serve]\nlihgts = 72\nframes = 1\n' > "$tmp/typo.toml"
 S="$bin/lightstream-server"
 C="$bin/lightstream-client"
+# A live server for the readers' rows (listen, the client, record, play's take).
+"$S" serve --source "synth:$park" --fps 10 --lights 648 --bind tcp://127.0.0.1:45792 > "$tmp/serve.log" 2>&1 &
+serve_pid=$!
+trap 'kill $serve_pid 2>/dev/null; rm -rf "$tmp"' EXIT
+sleep 2
+"$S" record --connect tcp://127.0.0.1:45792 --out "$tmp/take.mcap" --duration 2 > /dev/null 2>&1
 rows=(
   "S|(no command)|"
   "S|sample --lights abc|sample --lights abc $park"
@@ -30,17 +35,24 @@ rows=(
   "S|serve --bind tcp://nonsense|serve --source synth:$park --frames 1 --bind tcp://nonsense"
   "S|serve --bind tcp://localhost:PORT|serve --source synth:$park --frames 1 --bind tcp://localhost:45791"
   "S|serve config typo lihgts|serve --source synth:$park --bind tcp://127.0.0.1:* --config $tmp/typo.toml"
-  "S|listen --lights -5|listen --connect tcp://127.0.0.1:45792 --lights -5 --timeout 1"
-  "S|listen --layers -3|listen --connect tcp://127.0.0.1:45792 --layers -3 --timeout 1"
+  "S|listen --lights -5|listen --connect tcp://127.0.0.1:45792 --lights -5 --frames 2 -q"
+  "S|listen --layers -3|listen --connect tcp://127.0.0.1:45792 --layers -3 --frames 2 -q"
+  "S|listen --level 9 (5 levels)|listen --connect tcp://127.0.0.1:45792 --level 9 --frames 2 -q"
+  "S|listen --connect tcp://localhost:PORT|listen --connect tcp://localhost:45792 --frames 2 -q"
   "S|relay --connect nonsense|relay --connect nonsense --duration 0.1"
   "S|record from no server|record --connect tcp://127.0.0.1:45793 --out $tmp/empty.mcap --duration 1"
   "S|inspect a 30-byte file|inspect $tmp/30bytes.mcap"
+  "S|inspect the take record left|inspect $tmp/empty.mcap"
+  "S|play --start past the end|play $tmp/take.mcap --start 100 --bind tcp://127.0.0.1:*"
+  "S|play --bind tcp://*:PORT (no CURVE)|play $tmp/take.mcap --bind tcp://*:45795 --end 0.5"
   "S|play a 30-byte file|play $tmp/30bytes.mcap --bind tcp://127.0.0.1:*"
   "S|keygen over an existing pair|keygen $tmp/k"
   "S|calibrate (no command)|calibrate"
-  "C|client --lights -5|--connect tcp://127.0.0.1:45794 --lights -5 --headless --frames 1"
-  "C|client --lights abc|--connect tcp://127.0.0.1:45794 --lights abc --headless --frames 1"
-  "C|client --level -1|--connect tcp://127.0.0.1:45794 --level -1 --headless --frames 1"
+  "C|client --lights -5|--connect tcp://127.0.0.1:45792 --lights -5 --headless --frames 1 --width 64 --height 48"
+  "C|client --lights 0|--connect tcp://127.0.0.1:45792 --lights 0 --headless --frames 1 --width 64 --height 48"
+  "C|client --lights abc|--connect tcp://127.0.0.1:45792 --lights abc --headless --frames 1"
+  "C|client --level 9 (5 levels)|--connect tcp://127.0.0.1:45792 --level 9 --headless --frames 1 --width 64 --height 48"
+  "C|client --format exr --tonemap reinhard|--connect tcp://127.0.0.1:45792 --format exr --tonemap reinhard --headless --frames 1"
 )
 "$S" keygen "$tmp/k" > /dev/null 2>&1
 echo "| command and bad input | exit | stderr lines | first line |"

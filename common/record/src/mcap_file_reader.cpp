@@ -94,6 +94,20 @@ Reader::~Reader() {
   if (fd_ >= 0) ::close(fd_);
 }
 
+bool Reader::takeDefinition(std::uint8_t op, Cursor& b) {
+  if (op == static_cast<std::uint8_t>(Op::kSchema)) {
+    Schema s;
+    if (parseSchema(b, s) && schemas_.size() < kMaxSchemas) schemas_[s.id] = std::move(s);
+    return true;
+  }
+  if (op == static_cast<std::uint8_t>(Op::kChannel)) {
+    Channel ch;
+    if (parseChannel(b, ch) && channels_.size() < kMaxChannels) channels_[ch.id] = std::move(ch);
+    return true;
+  }
+  return false;
+}
+
 bool Reader::readAt(std::uint64_t offset, void* out, std::size_t size) {
   if (offset > size_ || size > size_ - offset) return false;
   auto* p = static_cast<char*>(out);
@@ -316,12 +330,7 @@ bool Reader::chunkMessages(std::uint64_t offset, std::uint64_t index, ReadResult
       if (!r.ok()) return issue("malformed record inside");
       if (pass == 0) continue;
       Cursor b(reinterpret_cast<const std::uint8_t*>(body.data()), body.size());
-      if (op == static_cast<std::uint8_t>(Op::kSchema)) {
-        Schema s;
-        if (parseSchema(b, s) && schemas_.size() < kMaxSchemas) schemas_[s.id] = std::move(s);
-      } else if (op == static_cast<std::uint8_t>(Op::kChannel)) {
-        Channel ch;
-        if (parseChannel(b, ch) && channels_.size() < kMaxChannels) channels_[ch.id] = std::move(ch);
+      if (takeDefinition(op, b)) {
       } else if (op == static_cast<std::uint8_t>(Op::kMessage)) {
         MessageView m;
         const auto ch = b.get<std::uint16_t>();
@@ -466,12 +475,7 @@ ReadResult Reader::read(const std::function<bool(const MessageView&)>& onMessage
         buffer_.resize(static_cast<std::size_t>(len));
         if (!readAt(pos + 9, buffer_.data(), buffer_.size())) break;
         Cursor b(reinterpret_cast<const std::uint8_t*>(buffer_.data()), buffer_.size());
-        if (op == static_cast<std::uint8_t>(Op::kSchema)) {
-          Schema s;
-          if (parseSchema(b, s) && schemas_.size() < kMaxSchemas) schemas_[s.id] = std::move(s);
-        } else if (op == static_cast<std::uint8_t>(Op::kChannel)) {
-          Channel ch;
-          if (parseChannel(b, ch) && channels_.size() < kMaxChannels) channels_[ch.id] = std::move(ch);
+        if (takeDefinition(op, b)) {
         } else if (op == static_cast<std::uint8_t>(Op::kMetadata)) {
           Metadata m;
           if (parseMetadata(b, m) && metadata_.size() < kMaxMetadataRecords) {

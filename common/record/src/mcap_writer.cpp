@@ -193,15 +193,23 @@ const char* kStopped =
     "recover)";
 }  // namespace
 
-Result<std::unique_ptr<McapWriter>> McapWriter::open(const std::filesystem::path& path,
-                                                     McapWriterOptions options) {
-  auto error = std::make_shared<std::string>();
+namespace {
+// The generic layer's options of a take writer's (chunking, compression, library name).
+mcap::WriterOptions formatOptions(const McapWriterOptions& options) {
   mcap::WriterOptions fo;
   fo.zstd = options.zstd;
   fo.zstdLevel = options.zstdLevel;
   fo.chunkBytes = options.chunkBytes;
   fo.chunkIntervalNs = options.chunkIntervalNs;
   fo.library = options.library;
+  return fo;
+}
+}  // namespace
+
+Result<std::unique_ptr<McapWriter>> McapWriter::open(const std::filesystem::path& path,
+                                                     McapWriterOptions options) {
+  auto error = std::make_shared<std::string>();
+  mcap::WriterOptions fo = formatOptions(options);
   fo.onError = [error, cb = options.onError](const std::string& e) {
     *error = e + kStopped;
     if (cb) cb(*error);
@@ -329,12 +337,7 @@ Status McapWriter::close() {
 
 Result<RecoverReport> recover(const std::filesystem::path& in, const std::filesystem::path& out,
                               McapWriterOptions options) {
-  mcap::WriterOptions fo;
-  fo.zstd = options.zstd;
-  fo.zstdLevel = options.zstdLevel;
-  fo.chunkBytes = options.chunkBytes;
-  fo.chunkIntervalNs = options.chunkIntervalNs;
-  fo.library = options.library;
+  mcap::WriterOptions fo = formatOptions(options);
   fo.onError = options.onError;
   // The segments of the input are copied; its recorder record is replaced by one that counts
   // what was recovered.

@@ -24,6 +24,10 @@
 
 #include "ls/core/result.h"
 
+namespace ls::record::detail {
+class Cursor;  // mcap_common.h: bounded little-endian reads of a record
+}  // namespace ls::record::detail
+
 namespace ls::mcap {
 
 /// The 8 bytes at both ends of an MCAP file.
@@ -269,6 +273,8 @@ class Reader {
   // The next offset >= from that starts a plausible chunk record, or nullopt.
   std::optional<std::uint64_t> nextChunkCandidate(std::uint64_t from);
   void scanMetadataFromSummary(std::uint64_t offset, std::uint64_t length);
+  // A Schema or Channel record (`op`) taken into the maps; false for any other record.
+  bool takeDefinition(std::uint8_t op, record::detail::Cursor& body);
 
   int fd_ = -1;
   std::uint64_t size_ = 0;
