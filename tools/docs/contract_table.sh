@@ -23,8 +23,9 @@ C="$bin/lightstream-client"
 "$S" serve --source "synth:$park" --fps 10 --lights 648 --bind tcp://127.0.0.1:45792 > "$tmp/serve.log" 2>&1 &
 serve_pid=$!
 trap 'kill $serve_pid 2>/dev/null; rm -rf "$tmp"' EXIT
-sleep 2
-"$S" record --connect tcp://127.0.0.1:45792 --out "$tmp/take.mcap" --duration 2 > /dev/null 2>&1
+for _ in $(seq 100); do grep -q "^serving" "$tmp/serve.log" && break; sleep 0.2; done
+"$S" record --connect tcp://127.0.0.1:45792 --out "$tmp/take.mcap" --duration 3 > "$tmp/record.log" 2>&1 ||
+  { echo "contract_table.sh: the take for play's rows was not recorded:" >&2; cat "$tmp/record.log" >&2; }
 rows=(
   "S|(no command)|"
   "S|sample --lights abc|sample --lights abc $park"
