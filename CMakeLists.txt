@@ -64,6 +64,27 @@ if(LS_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 
+# deploy/build.sh --main (a build from scratch) compiles these targets as unity batches: their
+# files each include CLI11, spdlog, nlohmann-json, OpenCV or protobuf headers, so a batch of 16
+# costs little more than one file (issue 23: the main job's build 287 s -> see docs/results.md).
+# ls_core and ls_wire stay one object per file (their files' private helpers share names).
+# Incremental builds keep one object per file (OFF by default).
+option(LS_UNITY_BUILD "Compile the heavy-header targets as unity batches (faster from scratch)" OFF)
+if(LS_UNITY_BUILD)
+  foreach(t lightstream-server lightstream-client ls_cli ls_cli_budget ls_net ls_record ls_io
+            ls_capture ls_stream ls_bench_suite ls_render ls_client)
+    if(TARGET ${t})
+      set_target_properties(${t} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 16)
+      # A batch includes every file, so GCC sees the files' anonymous-namespace types used by
+      # their Impl classes as "included" and warns (-Wsubobject-linkage); one file per object
+      # (every other build, CI's included) keeps the warning.
+      if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+        target_compile_options(${t} PRIVATE -Wno-subobject-linkage)
+      endif()
+    endif()
+  endforeach()
+endif()
+
 include(cmake/Packaging.cmake)  # install layout, systemd units, CPack .deb (server, client)
 
 message(STATUS "lightstream ${PROJECT_VERSION}: server=${LS_BUILD_SERVER} client=${LS_BUILD_CLIENT} tests=${LS_BUILD_TESTS} bench=${LS_BUILD_BENCH} werror=${LS_WERROR}")

@@ -6,14 +6,6 @@ find_package(nlohmann_json 3 REQUIRED)
 file(GLOB LS_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_executable(lightstream-server ${LS_SERVER_SOURCES})
 target_link_libraries(lightstream-server PRIVATE ls_core ls_io ls_capture ls_bench_suite ls_stream ls_wire ls_net ls_record ls_sysd ls_cli ls_cli_budget ls_warnings nlohmann_json::nlohmann_json CLI11::CLI11 spdlog::spdlog)
-# deploy/build.sh --main (a build from scratch) compiles the command files as unity batches: each
-# includes CLI11, spdlog and the libraries' headers, so one batch of 16 costs a little more than
-# one file, not 16 (the measured times are in the closing note of issue 23). Incremental builds
-# keep one object per file (OFF by default).
-option(LS_UNITY_BUILD "Compile the command files as unity batches (faster from scratch)" OFF)
-if(LS_UNITY_BUILD)
-  set_target_properties(lightstream-server PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 16)
-endif()
 target_compile_definitions(lightstream-server PRIVATE
   LS_VERSION="${PROJECT_VERSION}" LS_DATA_DIR="${LS_DATA_DIR}"
   LS_REPORT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/report/make_report.py")

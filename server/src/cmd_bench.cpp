@@ -82,7 +82,7 @@ void addBenchCommand(CLI::App& app) {
       ->default_str("havran,standard");
   addEnumListOption(*cmd, "--temporal-weights", t.weights, weightingNames(),
                     "Temporal: weightings");
-  cmd->add_option("--cluster", t.clusterBudget,
+  cmd->add_option("--cluster-budget", t.clusterBudget,
                   "Temporal: also cluster the largest N to this budget Q (0: off)")
       ->capture_default_str()
       ->check(integerIn(0, kMaxCount));

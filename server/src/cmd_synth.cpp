@@ -104,7 +104,7 @@ void addSynthCommand(CLI::App& app) {
       ->capture_default_str()->check(CLI::Range(0.0, 100.0));
   cmd->add_option("--supersample", o->supersample, "s x s samples per pixel")
       ->capture_default_str()->check(CLI::Range(1, 16));
-  cmd->add_option("--exposure", o->exposure, "Sensor signal per unit radiance (0: automatic)")
+  cmd->add_option("--sensor-exposure", o->exposure, "Sensor signal per unit radiance (0: automatic)")
       ->capture_default_str()->check(CLI::Range(0.0, 1e30));
   cmd->add_option("--exposure-steps", o->exposureSteps,
                   "FRAME:FACTOR,... exposure times the reference from FRAME on");

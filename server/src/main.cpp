@@ -54,6 +54,9 @@ int main(int argc, char** argv) {
   commandLine.addRenamed({"inspect", "--json", {"--format", "json"}});
   commandLine.addRenamed({"listen", "--stats", {"--print-stats"}});
   commandLine.addRenamed({"relay", "--seconds", {"--duration"}});
+  // One name per meaning: the client's --exposure is a display EV, its --cluster a switch.
+  commandLine.addRenamed({"synth", "--exposure", {"--sensor-exposure"}});
+  commandLine.addRenamed({"bench", "--cluster", {"--cluster-budget"}});
   for (const char* c : {"fisheye", "equidistant", "photometric", "merge"})
     commandLine.addRenamed({c, "--output", {"--out"}});
 

@@ -54,7 +54,7 @@ struct Config {
   }
 };
 
-struct Row {
+struct CoreRow {
   std::string map;
   bool tuning = true;
   Config config;
@@ -128,10 +128,10 @@ double mean(const std::vector<double>& v) {
 }
 
 // Geometric mean over rows of diffuse x shadow error: the score a default is chosen by.
-double score(const std::vector<const Row*>& rows) {
+double score(const std::vector<const CoreRow*>& rows) {
   if (rows.empty()) return std::numeric_limits<double>::infinity();
   double s = 0.0;
-  for (const Row* r : rows) {
+  for (const CoreRow* r : rows) {
     s += std::log(std::max(r->diffuse, 1e-12)) + std::log(std::max(r->shadow, 1e-12));
   }
   return std::exp(s / static_cast<double>(rows.size()));
@@ -156,7 +156,7 @@ void runCoreBench(CoreBenchOptions o) {
   }
   const std::vector<BenchMap> maps = loadBenchMaps(o, polar);
 
-  std::vector<Row> rows;
+  std::vector<CoreRow> rows;
   struct ShRow {
     std::string map;
     bool tuning;
@@ -221,7 +221,7 @@ void runCoreBench(CoreBenchOptions o) {
         po.cellSampleExponent = o.cellExponent;
         po = singleListOptions(po);
         FrameProcessor processor(po);
-        Row row;
+        CoreRow row;
         row.map = bm.name;
         row.tuning = bm.tuning;
         row.config = c;
@@ -249,7 +249,7 @@ void runCoreBench(CoreBenchOptions o) {
   std::printf("| map | half | method | pattern | weights | N | CDF build (us) | whole frame (us) "
               "| diffuse err | shadow err | flicker F |\n"
               "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|\n");
-  for (const Row& r : rows) {
+  for (const CoreRow& r : rows) {
     std::printf("| %s | %s | %s | %s | %s | %zu%s | %.1f | %.1f | %.4f | %.4f | %.4f |\n",
                 r.map.c_str(), r.tuning ? "tuning" : "checking",
                 std::string(methodName(r.config.method)).c_str(),
@@ -259,7 +259,7 @@ void runCoreBench(CoreBenchOptions o) {
                 std::string(weightingName(r.config.weighting)).c_str(), r.n,
                 r.produced == r.n ? "" : "*", r.buildUs, r.frameUs, r.diffuse, r.shadow, r.flicker);
   }
-  if (std::any_of(rows.begin(), rows.end(), [](const Row& r) { return r.produced != r.n; })) {
+  if (std::any_of(rows.begin(), rows.end(), [](const CoreRow& r) { return r.produced != r.n; })) {
     std::printf("\n* fewer lights than asked (median cut stops at single cells or zero power)\n");
   }
 
@@ -281,7 +281,7 @@ void runCoreBench(CoreBenchOptions o) {
       std::printf("| %s |", c.name().c_str());
       for (std::size_t n : o.counts) {
         std::vector<double> d, s, f, t;
-        for (const Row& r : rows) {
+        for (const CoreRow& r : rows) {
           if (r.tuning != (half == 1) || r.n != n || r.config.name() != c.name()) continue;
           d.push_back(r.diffuse);
           s.push_back(r.shadow);
@@ -304,8 +304,8 @@ void runCoreBench(CoreBenchOptions o) {
   std::vector<std::pair<double, std::string>> tuningScores, checkingScores;
   for (const Config& c : configs) {
     if (c.method == Method::MedianCut) continue;  // not progressive, no light identity
-    std::vector<const Row*> tune, check;
-    for (const Row& r : rows) {
+    std::vector<const CoreRow*> tune, check;
+    for (const CoreRow& r : rows) {
       if (r.config.name() != c.name()) continue;
       (r.tuning ? tune : check).push_back(&r);
     }
@@ -380,7 +380,7 @@ void runCoreBench(CoreBenchOptions o) {
     if (!csv) throw BenchError(o.csvPath + ": cannot open for writing");
     csv << "map,half,method,pattern,weights,n,lights,build_us,frame_us,diffuse_error,"
            "shadow_error,flicker\n";
-    for (const Row& r : rows) {
+    for (const CoreRow& r : rows) {
       csv << r.map << ',' << (r.tuning ? "tuning" : "checking") << ','
           << methodName(r.config.method) << ','
           << (r.config.method == Method::MedianCut ? "-" : patternName(r.config.pattern)) << ','

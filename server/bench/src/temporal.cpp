@@ -27,7 +27,7 @@
 namespace ls::bench {
 namespace {
 
-struct Row {
+struct TemporalRow {
   std::string map, sequence, method, filter, weights;
   std::size_t n = 0;
   std::size_t q = 0;  // cluster budget, 0 = not clustered
@@ -59,7 +59,7 @@ class MotionMeter {
     prev_ = s;
     started_ = true;
   }
-  void finish(Row& r) {
+  void finish(TemporalRow& r) {
     if (angles_.empty()) return;
     const auto k = static_cast<std::ptrdiff_t>(
         std::min(angles_.size() - 1, static_cast<std::size_t>(0.99 * static_cast<double>(angles_.size()))));
@@ -101,7 +101,7 @@ void runTemporalBench(const TemporalBenchOptions& o) {
   const std::vector<Weighting>& weightings = o.weights;
   const std::size_t maxN = *std::max_element(o.counts.begin(), o.counts.end());
   const ShadowScene scene;
-  std::vector<Row> rows;
+  std::vector<TemporalRow> rows;
 
   for (const std::string& path : o.maps) {
     Result<LoadedMap> loaded = loadEnvironmentMap(path, polar.width, polar.height);
@@ -160,7 +160,7 @@ void runTemporalBench(const TemporalBenchOptions& o) {
                 }
                 const auto delay =
                     static_cast<std::size_t>(std::lround(processor.delayFrames()));
-                Row r;
+                TemporalRow r;
                 r.map = mapName;
                 r.sequence = std::string(animationName(kind));
                 r.method = std::string(methodName(method));
@@ -194,7 +194,7 @@ void runTemporalBench(const TemporalBenchOptions& o) {
               "| latency (ms) | delay | best delay | motion p99 (deg) | motion max (deg) "
               "| power change |\n"
               "|---|---|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-  for (const Row& r : rows) {
+  for (const TemporalRow& r : rows) {
     const std::string n = r.q ? std::to_string(r.n) + "->Q" + std::to_string(r.q)
                               : std::to_string(r.n);
     std::printf("| %s | %s | %s | %s | %s | %s | %.4f | %.4f | %.4f | %.1f | %zu | %zu | %.2f "
@@ -208,8 +208,8 @@ void runTemporalBench(const TemporalBenchOptions& o) {
   // same map, sequence, method, weighting and N (geometric mean and worst map), and the worst
   // map's motion and power change.
   using Key = std::tuple<std::string, std::string, std::size_t, std::string, std::string>;
-  std::map<Key, const Row*> none;
-  for (const Row& r : rows)
+  std::map<Key, const TemporalRow*> none;
+  for (const TemporalRow& r : rows)
     if (r.filter == "none" && r.q == 0)
       none[{r.map + "/" + r.sequence, r.method, r.n, r.weights, ""}] = &r;
   struct Agg {
@@ -217,7 +217,7 @@ void runTemporalBench(const TemporalBenchOptions& o) {
     double p99 = 0, max = 0, power = 0;
   };
   std::map<Key, Agg> agg;
-  for (const Row& r : rows) {
+  for (const TemporalRow& r : rows) {
     if (r.q != 0) continue;
     const auto it = none.find({r.map + "/" + r.sequence, r.method, r.n, r.weights, ""});
     if (it == none.end()) continue;

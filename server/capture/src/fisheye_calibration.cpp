@@ -1,4 +1,5 @@
 #include "ls/capture/fisheye_calibration.h"
+#include "ls/core/mapping.h"  // kPi
 
 #include <algorithm>
 #include <cmath>
@@ -14,8 +15,6 @@
 namespace ls::capture {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
-constexpr double kOpenCvOffset = 0.5;  // OpenCV pixel centres at integers, ours at + 0.5
 
 using text::firstLine;
 
@@ -69,8 +68,8 @@ Result<Fit> fit(const std::vector<std::vector<cv::Point3d>>& object,
   const double halfFov = 0.5 * options.guessFovDeg * kPi / 180.0;
   const double f0 = 0.5 * std::min(size.width, size.height) / halfFov;
   Fit out;
-  out.k = cv::Matx33d(f0, 0.0, 0.5 * size.width - kOpenCvOffset, 0.0, f0,
-                      0.5 * size.height - kOpenCvOffset, 0.0, 0.0, 1.0);
+  out.k = cv::Matx33d(f0, 0.0, 0.5 * size.width - kOpenCvPixelOffset, 0.0, f0,
+                      0.5 * size.height - kOpenCvPixelOffset, 0.0, 0.0, 1.0);
   out.d = cv::Vec4d(0.0, 0.0, 0.0, 0.0);
   std::vector<cv::Mat> rvecs, tvecs;
   const int flags = cv::fisheye::CALIB_USE_INTRINSIC_GUESS |
@@ -227,8 +226,8 @@ Result<FisheyeCalibration> calibrate(std::size_t count, const Loader& load,
   lens.height = size.height;
   lens.fx = best.k(0, 0);
   lens.fy = best.k(1, 1);
-  lens.cx = best.k(0, 2) + kOpenCvOffset;
-  lens.cy = best.k(1, 2) + kOpenCvOffset;
+  lens.cx = best.k(0, 2) + kOpenCvPixelOffset;
+  lens.cy = best.k(1, 2) + kOpenCvPixelOffset;
   lens.k = {best.d[0], best.d[1], best.d[2], best.d[3]};
   const double maxThetaDeg =
       options.maxThetaDeg > 0.0 ? options.maxThetaDeg : 0.5 * options.guessFovDeg;
@@ -257,8 +256,8 @@ Result<FisheyeCalibration> calibrate(std::size_t count, const Loader& load,
   double maxTheta = 0.0;
   for (const auto& view : image) {
     for (const cv::Point2d& p : view) {
-      const double a = (p.x + kOpenCvOffset - lens.cx) / lens.fx;
-      const double b = (p.y + kOpenCvOffset - lens.cy) / lens.fy;
+      const double a = (p.x + kOpenCvPixelOffset - lens.cx) / lens.fx;
+      const double b = (p.y + kOpenCvPixelOffset - lens.cy) / lens.fy;
       if (const auto t = probe.undistortTheta(std::hypot(a, b))) maxTheta = std::max(maxTheta, *t);
     }
   }
@@ -279,7 +278,7 @@ std::optional<std::vector<glm::dvec2>> findCheckerboard(const GrayImage& image,
   std::vector<glm::dvec2> out;
   out.reserve(corners.size());
   for (const cv::Point2f& c : corners) {
-    out.emplace_back(static_cast<double>(c.x) + kOpenCvOffset, static_cast<double>(c.y) + kOpenCvOffset);
+    out.emplace_back(static_cast<double>(c.x) + kOpenCvPixelOffset, static_cast<double>(c.y) + kOpenCvPixelOffset);
   }
   return out;
 }

@@ -1,4 +1,5 @@
 #include "ls/capture/lens.h"
+#include "ls/core/mapping.h"  // kPi
 
 #include <algorithm>
 #include <cmath>
@@ -16,11 +17,8 @@
 namespace ls::capture {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 constexpr int kMaxSensorSide = 65536;
 
-// OpenCV puts pixel centres at integers, we put them at integer + 0.5.
-constexpr double kOpenCvOffset = 0.5;
 
 bool finite(double v) { return std::isfinite(v); }
 
@@ -274,8 +272,8 @@ Status parseLens(const cv::FileNode& root, FisheyeLens& lens) {
   }
   lens.fx = k.at<double>(0, 0);
   lens.fy = k.at<double>(1, 1);
-  lens.cx = k.at<double>(0, 2) + kOpenCvOffset;
-  lens.cy = k.at<double>(1, 2) + kOpenCvOffset;
+  lens.cx = k.at<double>(0, 2) + kOpenCvPixelOffset;
+  lens.cy = k.at<double>(1, 2) + kOpenCvPixelOffset;
   cv::Mat d;
   if (Status s = readMatrix(root, "D", 4, 1, d, true); !s) return s;
   for (int i = 0; i < 4; ++i) lens.k[static_cast<std::size_t>(i)] = d.at<double>(i, 0);
@@ -338,8 +336,8 @@ Status writeLens(const std::filesystem::path& path, const FisheyeLens& lens) {
     fs << "model" << (lens.isEquidistant() ? "equidistant" : "kannala_brandt");
     fs << "width" << lens.width;
     fs << "height" << lens.height;
-    const cv::Matx33d k(lens.fx, 0.0, lens.cx - kOpenCvOffset, 0.0, lens.fy,
-                        lens.cy - kOpenCvOffset, 0.0, 0.0, 1.0);
+    const cv::Matx33d k(lens.fx, 0.0, lens.cx - kOpenCvPixelOffset, 0.0, lens.fy,
+                        lens.cy - kOpenCvPixelOffset, 0.0, 0.0, 1.0);
     fs << "K" << cv::Mat(k);
     const cv::Matx41d d(lens.k[0], lens.k[1], lens.k[2], lens.k[3]);
     fs << "D" << cv::Mat(d);

@@ -26,6 +26,10 @@
 
 namespace ls::capture {
 
+/// OpenCV puts pixel centres at integers, lightstream at integer + 0.5 (add this to go from
+/// OpenCV's pixel coordinates to ours).
+inline constexpr double kOpenCvPixelOffset = 0.5;
+
 struct FisheyeLens {
   int width = 1024;   ///< sensor width, pixels
   int height = 1024;  ///< sensor height, pixels
