@@ -19,13 +19,10 @@ namespace {
 
 struct PlayOptions {
   std::string path;
-  std::string bind = "tcp://127.0.0.1:5555";
+  SecureBindOptions secure{.bind = "tcp://127.0.0.1:5555"};
   std::string speed = "1";
   record::PlayerOptions player;
   double waitSubscriberS = 0.0;
-  std::string curveKey;
-  std::vector<std::string> allow;
-  bool insecure = false;
 };
 
 // The old --rate (a speed factor) is rewritten to --speed, with a warning, by main's ls_cli
@@ -35,15 +32,14 @@ void runPlay(PlayOptions& o) {
   if (!speed) failWith(speed.status());
   o.player.speed = speed.value();
   net::PublisherOptions po;
-  po.curve = serverCurve(o.curveKey, o.allow);
-  requireSecureBind("--bind", o.bind, po.curve.has_value(), o.insecure);
+  po.curve = o.secure.curve();
   Result<std::unique_ptr<record::Player>> player = record::Player::open(o.path, o.player);
   if (!player) failWith(player.status());
   record::Player& p = *player.value();
   po.stream = p.stream();
   po.sendHighWaterMark = 1'000'000;  // a replay at full speed does not drop at a recorder
   net::Context context;  // outlives the publisher (declared before it)
-  Result<std::unique_ptr<net::Publisher>> bound = net::Publisher::bind(context, o.bind, po);
+  Result<std::unique_ptr<net::Publisher>> bound = net::Publisher::bind(context, o.secure.bind, po);
   if (!bound) throw UserError(bound.error());
   net::Publisher& pub = *bound.value();
   spdlog::info("playing {} (stream '{}') on {} at speed {}{}{}", o.path, p.stream(),
@@ -78,16 +74,7 @@ void addPlayCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "play", "Publish a recorded take again with its original timing, as a live server does");
   cmd->add_option("take", o->path, "MCAP file")->required();
-  cmd->add_option("--bind", o->bind,
-                  "ZeroMQ endpoint to publish on (loopback by default; another interface needs "
-                  "CURVE or --insecure)")
-      ->capture_default_str();
-  cmd->add_flag("--insecure", o->insecure,
-                "Allow --bind on an address other hosts can reach without CURVE");
-  cmd->add_option("--curve-key", o->curveKey,
-                  "CURVE: the player's key file (keygen); clients must be in --allow");
-  cmd->add_option("--allow", o->allow,
-                  "CURVE: client public key files (.pub), or folders of them, admitted");
+  addSecureBindOptions(*cmd, o->secure, "clients");
   cmd->add_option("--speed", o->speed, "Replay speed factor: 1, 2, 0.5, ... or max")
       ->capture_default_str();
   cmd->add_flag("--loop", o->player.loop, "Start again at the end (clients see a new segment)");

@@ -23,12 +23,9 @@ namespace {
 
 struct RelayCliOptions {
   std::string connect;
-  std::string bind = "tcp://127.0.0.1:5556";  // loopback unless told otherwise
+  SecureBindOptions secure{.bind = "tcp://127.0.0.1:5556"};  // downstream, loopback by default
   double durationS = 0.0;  // 0: until SIGINT / SIGTERM
-  std::string curveKey;            // downstream: this relay's server key (keygen .key)
-  std::vector<std::string> allow;  // downstream: client .pub files admitted
   std::string clientKey, serverKey;  // upstream: this relay's client key, the server's .pub
-  bool insecure = false;
 };
 
 void runRelay(const RelayCliOptions& o) {
@@ -36,11 +33,10 @@ void runRelay(const RelayCliOptions& o) {
   // handler before start-up).
   std::atomic<bool>& gRelayStop = stopRequested();
   net::RelayOptions ro;
-  ro.downstreamCurve = serverCurve(o.curveKey, o.allow);
+  ro.downstreamCurve = o.secure.curve();
   ro.upstreamCurve = clientCurve(o.clientKey, o.serverKey);
-  requireSecureBind("--bind", o.bind, ro.downstreamCurve.has_value(), o.insecure);
   net::Context context;  // outlives the relay (declared before it)
-  Result<std::unique_ptr<net::Relay>> relay = net::Relay::start(context, o.connect, o.bind, ro);
+  Result<std::unique_ptr<net::Relay>> relay = net::Relay::start(context, o.connect, o.secure.bind, ro);
   if (!relay) throw UserError(relay.error());
   logFdLimit("relay");
   spdlog::info("relaying {} -> {} (upstream {}, downstream {})", o.connect,
@@ -83,20 +79,11 @@ void addRelayCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "relay", "Forward a light stream (XSUB/XPUB): subscriptions travel upstream");
   cmd->add_option("--connect", o->connect, "Upstream server or relay")->required();
-  cmd->add_option("--bind", o->bind,
-                  "Endpoint for downstream nodes (loopback by default; another interface needs "
-                  "CURVE or --insecure)")
-      ->capture_default_str();
-  cmd->add_option("--curve-key", o->curveKey,
-                  "CURVE downstream: this relay's key file (keygen); nodes must be in --allow");
-  cmd->add_option("--allow", o->allow,
-                  "CURVE downstream: node public key files (.pub), or folders of them, admitted");
+  addSecureBindOptions(*cmd, o->secure, "downstream nodes");
   cmd->add_option("--client-key", o->clientKey,
                   "CURVE upstream: this relay's client key file (keygen .key)");
   cmd->add_option("--server-key", o->serverKey,
                   "CURVE upstream: the upstream server's public key file (.pub)");
-  cmd->add_flag("--insecure", o->insecure,
-                "Allow --bind on an address other hosts can reach without CURVE");
   cmd->add_option("--duration", o->durationS, "Stop after this many seconds (0: until SIGINT)")
       ->capture_default_str()
       ->check(inRange(0, 1e9));

@@ -37,7 +37,7 @@ const cli::NameTable<ServeWeights> kServeWeights = {
 
 struct ServeOptions {
   CaptureCliOptions capture;
-  std::string bind = "tcp://127.0.0.1:5555";  // loopback unless told otherwise
+  SecureBindOptions secure{.bind = "tcp://127.0.0.1:5555"};  // loopback unless told otherwise
   // The shared block (processing_cli.h), at serve's own count: 648 lights = 8..648 in levels.
   ProcessingOptions processing{.lights = 648};
   ServeWeights weights = ServeWeights::Both;  // both: every client works
@@ -45,10 +45,7 @@ struct ServeOptions {
   std::uint64_t frames = 0;  // 0: until SIGINT / SIGTERM
   // Capture/unwarp beside processing/writing: 2 stages, so more threads do not help.
   int threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 2u));
-  std::string curveKey;      // server key file (keygen); empty: no security
-  std::vector<std::string> allow;  // client .pub files admitted
   std::string record;        // MCAP file recorded at the source (empty: none)
-  bool insecure = false;           // allow a non-loopback bind without CURVE
   double backdropHz = 1.0;         // environment image rate (0: none), at most 2 Hz
 };
 
@@ -87,8 +84,7 @@ void runServe(ServeOptions& o) {
 
   net::PublisherOptions po;
   po.stream = o.stream;
-  po.curve = serverCurve(o.curveKey, o.allow);
-  requireSecureBind("--bind", o.bind, po.curve.has_value(), o.insecure);
+  po.curve = o.secure.curve();
   capture::CapturePipeline pipeline = openCapture(o.capture, o.processing.fps, polar);
   if (gStop.load()) {
     spdlog::info("stopped by signal during start-up");
@@ -96,7 +92,7 @@ void runServe(ServeOptions& o) {
   }
   logFdLimit("serve");
   net::Context context;  // outlives the publisher (declared before it)
-  Result<std::unique_ptr<net::Publisher>> bound = net::Publisher::bind(context, o.bind, po);
+  Result<std::unique_ptr<net::Publisher>> bound = net::Publisher::bind(context, o.secure.bind, po);
   if (!bound) throw UserError(bound.error());
   net::Publisher& pub = *bound.value();
 
@@ -195,12 +191,7 @@ void addServeCommand(CLI::App& app) {
                   "files:GLOB, video:PATH|DEVICE, aravis:ID, libcamera:ID, synth:MAP")
       ->required();
   addCaptureOptions(*cmd, o->capture);
-  cmd->add_option("--bind", o->bind,
-                  "ZeroMQ endpoint to publish on (loopback by default; another interface needs "
-                  "CURVE or --insecure)")
-      ->capture_default_str();
-  cmd->add_flag("--insecure", o->insecure,
-                "Allow --bind on an address other hosts can reach without CURVE");
+  addSecureBindOptions(*cmd, o->secure, "clients");
   addProcessingOptions(*cmd, o->processing, {.weights = false});
   addEnumOption(*cmd, "--weights", o->weights, kServeWeights,
                 "equal: progressive layers of equal-power lights; cells: every level n_k "
@@ -220,10 +211,6 @@ void addServeCommand(CLI::App& app) {
                   "only while someone takes it; 0: none")
       ->capture_default_str()
       ->check(inRange(0, 1000));
-  cmd->add_option("--curve-key", o->curveKey,
-                  "CURVE: the server's key file (keygen); clients must be in --allow");
-  cmd->add_option("--allow", o->allow,
-                  "CURVE: client public key files (.pub), or folders of them, admitted");
   cmd->add_option("--record", o->record,
                   "Also record every published message to this MCAP file (at the source; written by its "
                   "own thread from a 64 MiB queue, drops counted if the disk falls behind)");

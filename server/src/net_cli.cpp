@@ -60,6 +60,26 @@ std::optional<net::CurveClientOptions> clientCurve(const std::string& clientKey,
   return std::move(curve.value());
 }
 
+std::optional<net::CurveServerOptions> SecureBindOptions::curve() const {
+  std::optional<net::CurveServerOptions> c = serverCurve(curveKey, allow);
+  requireSecureBind("--bind", bind, c.has_value(), insecure);
+  return c;
+}
+
+void addSecureBindOptions(CLI::App& cmd, SecureBindOptions& o, const std::string& peers) {
+  cmd.add_option("--bind", o.bind,
+                 "ZeroMQ endpoint to bind for " + peers +
+                     " (loopback by default; another interface needs CURVE or --insecure)")
+      ->capture_default_str();
+  cmd.add_flag("--insecure", o.insecure,
+               "Allow --bind on an address other hosts can reach without CURVE");
+  cmd.add_option("--curve-key", o.curveKey,
+                 "CURVE: this side's key file (keygen .key); " + peers + " must be in --allow");
+  cmd.add_option("--allow", o.allow,
+                 "CURVE: the public key files (.pub) of the " + peers +
+                     " admitted, or folders of them");
+}
+
 bool isLocalEndpoint(const std::string& endpoint) { return net::isLocalEndpoint(endpoint); }
 
 void requireSecureBind(const std::string& option, const std::string& endpoint, bool curve,

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "ls/net/curve.h"
 
 namespace ls::cli {
@@ -18,6 +20,20 @@ std::optional<net::CurveServerOptions> serverCurve(const std::string& keyFile,
 /// net::loadClientCurve's checks, its refusal a UserError.
 std::optional<net::CurveClientOptions> clientCurve(const std::string& clientKey,
                                                    const std::string& serverKey);
+
+/// The bound side of serve, play and relay, registered once: --bind, --insecure, --curve-key,
+/// --allow.
+struct SecureBindOptions {
+  std::string bind{};
+  bool insecure = false;
+  std::string curveKey{};          ///< this side's key file (keygen .key); empty: no CURVE
+  std::vector<std::string> allow{};  ///< the peers' .pub files (or folders of them) admitted
+  /// The CURVE options (none without --curve-key), after the secure-bind rule: a bind other
+  /// hosts can reach needs CURVE or --insecure (UserError otherwise).
+  std::optional<net::CurveServerOptions> curve() const;
+};
+/// Registers the four options; `peers` names who connects ("clients", "nodes").
+void addSecureBindOptions(CLI::App& cmd, SecureBindOptions& o, const std::string& peers);
 
 /// True for endpoints only this host can reach: tcp:// on 127.0.0.0/8, localhost or [::1],
 /// ipc:// and inproc://.

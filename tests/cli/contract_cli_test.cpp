@@ -73,17 +73,25 @@ std::vector<BadInput> badInputs() {
   };
 }
 
-TEST(ContractCli, BadInputIsOneLineAndExitOne) {
-  for (const BadInput& b : badInputs()) {
-    const test::RunResult r = test::run("lightstream-server " + b.args + " < /dev/null");
-    SCOPED_TRACE("lightstream-server " + b.args);
-    EXPECT_EQ(r.status, 1) << r.err;
-    const std::vector<std::string> lines = errorLines(r.err);
-    ASSERT_EQ(lines.size(), 1u) << r.err;
-    EXPECT_EQ(lines[0].rfind("lightstream-server: ", 0), 0u) << lines[0];
-    EXPECT_NE(lines[0].find(b.expected), std::string::npos) << lines[0];
-  }
+// One case per row (each a few hundred ms), so that a loaded machine never runs into the
+// timeout of one long test.
+class BadInputCase : public ::testing::TestWithParam<BadInput> {};
+
+TEST_P(BadInputCase, IsOneLineAndExitOne) {
+  const BadInput& b = GetParam();
+  const test::RunResult r = test::run("lightstream-server " + b.args + " < /dev/null");
+  SCOPED_TRACE("lightstream-server " + b.args);
+  EXPECT_EQ(r.status, 1) << r.err;
+  const std::vector<std::string> lines = errorLines(r.err);
+  ASSERT_EQ(lines.size(), 1u) << r.err;
+  EXPECT_EQ(lines[0].rfind("lightstream-server: ", 0), 0u) << lines[0];
+  EXPECT_NE(lines[0].find(b.expected), std::string::npos) << lines[0];
 }
+
+INSTANTIATE_TEST_SUITE_P(ContractCli, BadInputCase, ::testing::ValuesIn(badInputs()),
+                         [](const ::testing::TestParamInfo<BadInput>& row) {
+                           return "Row" + std::to_string(row.index);
+                         });
 
 TEST(ContractCli, HelpOfEveryCommandExitsZero) {
   for (const char* c : {"", "sample", "bench", "score", "synth", "serve", "listen", "relay",
@@ -121,6 +129,9 @@ TEST(ContractCli, LocalhostIsAcceptedWhereverAnEndpointIs) {
                          " --fps 20 --lights 8 --frames 400 --bind tcp://localhost:" +
                          std::to_string(port),
                          test::tempDir() / "serve-localhost.log");
+  // Serving (a loaded machine can take seconds to open the synthetic camera).
+  ASSERT_TRUE(test::waitForEndpoint(test::tempDir() / "serve-localhost.log", "serving .* on (tcp://[^ ]+)"))
+      << test::readFile(test::tempDir() / "serve-localhost.log");
   const test::RunResult listen = test::run("lightstream-server listen --connect tcp://localhost:" +
                                            std::to_string(port) + " --frames 3 --timeout 10 -q");
   EXPECT_EQ(listen.status, 0) << listen.err;
